@@ -1,0 +1,21 @@
+"""Parameters, the symbolic model and the direct-collocation solver of the prismatic biped.
+
+>>> import ocp
+>>> sol = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy")
+>>> sol.success, sol.energy                                   # doctest: +SKIP
+>>> samples = sol.sample(2001)                                # t, x, y, ..., zmp
+"""
+
+from .collocation import SCHEMES, Collocation, Transcription, collocation_coefficients, transcription
+from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, model
+from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, load_preset
+from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError, Stage, sample_trajectory
+from .solve import COSTS, default_continuation, solve
+
+__all__ = [
+    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "JERK", "OUTPUTS", "ROBOT_PARAMETERS",
+    "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE",
+    "Collocation", "Model", "Robot", "Solution", "SolveError", "Stage", "Step", "Transcription",
+    "collocation_coefficients", "default_continuation", "for_robot", "load_preset", "model",
+    "sample_trajectory", "solve", "transcription",
+]

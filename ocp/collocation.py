@@ -1,0 +1,304 @@
+"""Orthogonal collocation coefficients and the direct-collocation NLP of one step.
+
+Transcription (Biegler, *Nonlinear Programming*, SIAM 2010, ch. 10): on each mesh interval
+``[t_k, t_k + h_k]`` the state is the Lagrange polynomial through the interval start ``τ_0 = 0``
+and the ``d`` collocation points ``τ_1..τ_d`` (Gauss-Legendre or Gauss-Radau roots); the control
+(the jerk) is constant per interval. Integrals use the collocation quadrature.
+
+The NLP is built once per *shape* (mesh, scheme, degree, friction argument, Ipopt options) and
+cached; robot, step, height and cost are inputs of the built NLP (parameters and bounds), so a
+new value re-solves it without rebuilding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .model import JERK, STATE, model
+from .parameters import ROBOT_PARAMETERS
+
+SCHEMES = ("legendre", "radau")
+"""Collocation point families."""
+
+PARAMETERS = ROBOT_PARAMETERS + ("step_length", "step_duration", "energy_weight",
+                                 "torque_change_weight")
+"""Order of the NLP parameter vector ``p``."""
+
+BOUNDARY = ("x_start", "x_end", "xd_periodic", "y_periodic", "yd_periodic")
+"""Boundary equations of one step (MODEL.md §3), in order; ``yd_periodic`` is optional."""
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Lagrange basis on ``[0, 1]`` through ``τ_0 = 0`` and ``d`` collocation roots.
+
+    Attributes
+    ----------
+    scheme : str
+        ``"legendre"`` or ``"radau"``.
+    degree : int
+        Number of collocation points ``d`` (polynomial degree of the state).
+    tau : ndarray, shape (d + 1,)
+        ``0`` followed by the collocation roots.
+    derivative : ndarray, shape (d + 1, d)
+        ``derivative[r, j] = ℓ_r'(τ_{j+1})``.
+    end : ndarray, shape (d + 1,)
+        ``ℓ_r(1)``: the interval's end state is ``Σ_r end[r] X_r``.
+    weights : ndarray, shape (d,)
+        Quadrature weights ``∫_0^1 ℓ_{j+1}``, exact for degree ``2d − 1`` (Legendre) or
+        ``2d − 2`` (Radau).
+    """
+
+    scheme: str
+    degree: int
+    tau: np.ndarray = field(repr=False)
+    derivative: np.ndarray = field(repr=False)
+    end: np.ndarray = field(repr=False)
+    weights: np.ndarray = field(repr=False)
+
+    def basis(self, s: np.ndarray) -> np.ndarray:
+        """Lagrange basis values ``ℓ_r(s)``, shape ``(len(s), d + 1)``, for ``s`` in [0, 1]."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        values = np.ones((s.size, self.degree + 1))
+        for r in range(self.degree + 1):
+            for q in range(self.degree + 1):
+                if q != r:
+                    values[:, r] *= (s - self.tau[q]) / (self.tau[r] - self.tau[q])
+        return values
+
+
+@cache
+def collocation_coefficients(scheme: str = "legendre", degree: int = 3) -> Collocation:
+    """Collocation coefficients for ``scheme`` and ``degree`` (cached).
+
+    Parameters
+    ----------
+    scheme : str
+        ``"legendre"`` or ``"radau"``.
+    degree : int
+        Number of collocation points, 1 to 9.
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme = {scheme!r} is not allowed: use one of {SCHEMES}")
+    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 9:
+        raise ValueError(f"degree = {degree!r} is out of range: allowed integers 1 to 9")
+    degree = int(degree)
+    tau = np.array([0.0] + list(ca.collocation_points(degree, scheme)))
+    derivative = np.zeros((degree + 1, degree))
+    end = np.zeros(degree + 1)
+    weights = np.zeros(degree)
+    for r in range(degree + 1):
+        coefficients = np.array([1.0])
+        for q in range(degree + 1):
+            if q != r:
+                coefficients = np.convolve(coefficients, [1.0, -tau[q]]) / (tau[r] - tau[q])
+        polynomial = np.poly1d(coefficients)
+        end[r] = polynomial(1.0)
+        derivative[r, :] = np.polyder(polynomial)(tau[1:])
+        if r > 0:
+            weights[r - 1] = np.polyint(polynomial)(1.0)
+    return Collocation(scheme, degree, tau, derivative, end, weights)
+
+
+def check_mesh(mesh: Any) -> np.ndarray:
+    """Validate a mesh of normalized nodes ``0 = s_0 < s_1 < ... < s_N = 1``.
+
+    Parameters
+    ----------
+    mesh : int or sequence of float
+        Number of equal intervals (1 to 2000), or the nodes themselves.
+
+    Returns
+    -------
+    ndarray, shape (N + 1,)
+    """
+    if isinstance(mesh, (int, np.integer)) and not isinstance(mesh, bool):
+        if not 1 <= mesh <= 2000:
+            raise ValueError(f"intervals = {mesh!r} is out of range: allowed integers 1 to 2000")
+        return np.linspace(0.0, 1.0, int(mesh) + 1)
+    nodes = np.asarray(mesh, dtype=float).ravel()
+    if nodes.size < 2 or not np.all(np.isfinite(nodes)):
+        raise ValueError(f"mesh = {mesh!r}: expected at least 2 finite nodes from 0 to 1")
+    if abs(nodes[0]) > 1e-12 or abs(nodes[-1] - 1.0) > 1e-12 or np.any(np.diff(nodes) <= 0):
+        raise ValueError(f"mesh = {mesh!r}: nodes must rise strictly from 0 to 1")
+    nodes[0], nodes[-1] = 0.0, 1.0
+    return nodes
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each named block sits in the decision vector ``w = [vec(S), X_end, vec(U)]``.
+
+    ``S`` has shape ``(6, N (d + 1))``: per interval, the state at the interval start and at the
+    ``d`` collocation points (column-major); ``X_end`` the final state; ``U`` the jerks, ``(2, N)``.
+    """
+
+    intervals: int
+    degree: int
+
+    @property
+    def points(self) -> int:
+        return self.intervals * (self.degree + 1)
+
+    @property
+    def size(self) -> int:
+        return len(STATE) * (self.points + 1) + len(JERK) * self.intervals
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Split ``w`` into ``S`` (6, N, d + 1), ``X_end`` (6,), ``U`` (2, N)."""
+        w = np.asarray(w, dtype=float).ravel()
+        n_state = len(STATE) * self.points
+        states = w[:n_state].reshape((len(STATE), self.degree + 1, self.intervals),
+                                     order="F").transpose(0, 2, 1)
+        end = w[n_state:n_state + len(STATE)]
+        jerks = w[n_state + len(STATE):].reshape((len(JERK), self.intervals), order="F")
+        return states, end, jerks
+
+    def pack(self, states: np.ndarray, end: np.ndarray, jerks: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`unpack`."""
+        by_column = np.asarray(states).transpose(0, 2, 1)             # (6, d + 1, N)
+        return np.concatenate([by_column.reshape(-1, order="F"), np.ravel(end),
+                               np.asarray(jerks).reshape(-1, order="F")])
+
+
+class Transcription:
+    """The direct-collocation NLP of one step for one problem shape.
+
+    Build with :func:`transcription` (cached). The NLP *has* an Ipopt solver, its cost function and
+    its layout; parameters (:data:`PARAMETERS`) and bounds are given per solve.
+
+    Parameters
+    ----------
+    mesh : ndarray, shape (N + 1,)
+        Normalized nodes in [0, 1]; interval ``k`` lasts ``T (mesh[k+1] − mesh[k])``.
+    scheme, degree : str, int
+        Collocation family and number of points per interval.
+    friction : str
+        Friction argument of the model.
+    ipopt_options : tuple of (str, value)
+        Ipopt options (``"print_level"`` etc.), sorted.
+    """
+
+    def __init__(self, mesh: np.ndarray, scheme: str, degree: int, friction: str,
+                 ipopt_options: tuple[tuple[str, Any], ...]) -> None:
+        self.mesh = np.asarray(mesh, dtype=float)
+        self.collocation = collocation_coefficients(scheme, degree)
+        self.friction = friction
+        self.model = model(friction, exact_sign=False)
+        n = self.mesh.size - 1
+        d = degree
+        self.layout = Layout(n, d)
+        nx, nu = len(STATE), len(JERK)
+
+        states = ca.SX.sym("S", nx, n * (d + 1))
+        end = ca.SX.sym("X_end", nx)
+        jerks = ca.SX.sym("U", nu, n)
+        params = ca.SX.sym("p", len(PARAMETERS))
+        robot = params[: len(ROBOT_PARAMETERS)]
+        named = {name: params[i] for i, name in enumerate(PARAMETERS)}
+
+        eye = ca.DM.eye(n)
+        coll = self.collocation
+        select = ca.DM(np.vstack([np.zeros((1, d)), np.eye(d)]))
+        first = ca.DM(np.eye(d + 1)[:, [0]])
+        colloc_states = ca.mtimes(states, ca.kron(eye, select))          # (6, N d)
+        start_states = ca.mtimes(states, ca.kron(eye, first))            # (6, N)
+        colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
+        steps = named["step_duration"] * ca.DM(np.diff(self.mesh)).T     # (1, N) [s]
+        colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
+
+        rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
+        collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
+                          - rates * ca.repmat(colloc_steps, nx, 1))
+        continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
+                      - ca.horzcat(start_states[:, 1:], end))
+
+        mapped = self.model.mapped(n * d)
+        at_colloc = mapped(state=colloc_states, jerk=colloc_jerks, robot=robot)
+        quadrature = colloc_steps * ca.repmat(ca.DM(coll.weights).T, 1, n)
+        energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
+        torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
+
+        # Path constraints at every collocation point and at the mesh nodes (Radau's last root
+        # is the interval end already, so only the first node is added there).
+        if scheme == "radau":
+            node_states, node_jerks = start_states[:, 0], jerks[:, 0]
+        else:
+            node_states = ca.horzcat(start_states, end)
+            node_jerks = ca.horzcat(jerks, jerks[:, -1])
+        at_nodes = self.model.mapped(node_states.shape[1])(
+            state=node_states, jerk=node_jerks, robot=robot)
+        path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
+        self.path_points = path.shape[1]
+
+        x0, xT = start_states[:, 0], end
+        half = named["step_length"] / 2
+        boundary = ca.vertcat(x0[0] + half, xT[0] - half, x0[2] - xT[2], x0[1] - xT[1],
+                              x0[3] - xT[3])
+
+        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks))
+        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), boundary, ca.vec(path))
+        objective = named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
+        self.n_equalities = collocation_eq.numel() + continuity.numel()
+        self.n_constraints = g.numel()
+        self.costs = ca.Function("costs", [w, params], [energy, torque_change],
+                                 ["w", "p"], ["energy", "torque_change"])
+        options = {"ipopt." + key: value for key, value in ipopt_options}
+        options.setdefault("ipopt.print_level", 0)
+        options.setdefault("ipopt.sb", "yes")
+        options["print_time"] = False
+        self.solver = ca.nlpsol("biped_collocation", "ipopt",
+                                {"x": w, "p": params, "f": objective, "g": g}, options)
+
+    @property
+    def intervals(self) -> int:
+        return self.layout.intervals
+
+    def node_times(self, duration: float) -> np.ndarray:
+        """Times of every column of ``S``, shape ``(N, d + 1)`` [s]."""
+        starts = self.mesh[:-1, None] * duration
+        steps = np.diff(self.mesh)[:, None] * duration
+        return starts + steps * self.collocation.tau[None, :]
+
+    def constraint_bounds(self, periodic_vertical_velocity: bool) -> tuple[np.ndarray, np.ndarray]:
+        """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints."""
+        lower = np.zeros(self.n_constraints)
+        upper = np.zeros(self.n_constraints)
+        periodic = self.n_equalities + BOUNDARY.index("yd_periodic")
+        if not periodic_vertical_velocity:
+            lower[periodic], upper[periodic] = -np.inf, np.inf
+        lower[self.n_equalities + len(BOUNDARY):] = -np.inf
+        return lower, upper
+
+    def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """``lbx, ubx``: free, or ``y ≡ height`` (with ``ẏ = ÿ = y⃛ = 0``)."""
+        bounds = []
+        for value in (-np.inf, np.inf):
+            states, end, jerks = self.layout.unpack(np.full(self.layout.size, value))
+            if height is not None:
+                for name, fixed in (("y", height), ("yd", 0.0), ("ydd", 0.0)):
+                    states[STATE.index(name)] = fixed
+                    end[STATE.index(name)] = fixed
+                jerks[JERK.index("yddd")] = 0.0
+            bounds.append(self.layout.pack(states, end, jerks))
+        lower, upper = bounds
+        return lower, upper
+
+
+@cache
+def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
+            ipopt_options: tuple[tuple[str, Any], ...]) -> Transcription:
+    return Transcription(np.array(mesh), scheme, degree, friction, ipopt_options)
+
+
+def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
+                  ipopt_options: dict[str, Any] | None = None) -> Transcription:
+    """The cached :class:`Transcription` of a problem shape (built on first use)."""
+    collocation_coefficients(scheme, degree)  # validates
+    options = tuple(sorted((ipopt_options or {}).items()))
+    return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction, options)

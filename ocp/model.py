@@ -1,0 +1,210 @@
+"""The symbolic model of the prismatic biped, written once in CasADi (MODEL.md §2-3).
+
+Everything that needs the physics (the collocation NLP, the GA's fitness, the simulator, the
+reports) evaluates the functions built here; none of them writes an equation again.
+
+Inputs of every function, per time point:
+
+- ``state`` (6): ``x, y, xd, yd, xdd, ydd`` [m, m, m/s, m/s, m/s², m/s²];
+- ``jerk`` (2): ``xddd, yddd`` [m/s³] (only the torque-change rate depends on it);
+- ``robot`` (8): the numeric robot fields in the order of :data:`ocp.parameters.ROBOT_PARAMETERS`.
+
+The friction argument (``"paper"``, ``"joint"``, ``"none"``) and the sign (smooth ``tanh(v/ε)`` or
+exact ``sgn``) change the expression graph, so they select one of a few cached :class:`Model`
+instances; all numbers are inputs, so one built function serves every robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot
+
+STATE = ("x", "y", "xd", "yd", "xdd", "ydd")
+"""Names of the state entries, in order."""
+
+JERK = ("xddd", "yddd")
+"""Names of the jerk entries, in order."""
+
+CONSTRAINTS = ("zmp_front", "zmp_back", "contact", "leg_length", "height")
+"""Path constraints ``g(t) <= 0``, in order (MODEL.md §3):
+
+- ``zmp_front``: ``x (ÿ+g) − y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP ahead of the toe when positive;
+- ``zmp_back``: ``−x (ÿ+g) + y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP behind the heel when positive;
+- ``contact``: ``−(ÿ + g)`` [m/s²], the normal force is negative when positive;
+- ``leg_length``: ``l − l_max`` [m];
+- ``height``: ``y_min − y`` [m].
+"""
+
+OUTPUTS = (
+    "ankle_torque",
+    "prismatic_force",
+    "prismatic_torque",
+    "friction_force",
+    "joint_velocity",
+    "leg_length",
+    "zmp",
+    "normal_acceleration",
+    "energy_rate",
+    "torque_change_rate",
+    "constraints",
+)
+"""Outputs of :attr:`Model.point`, in order."""
+
+
+@dataclass(frozen=True)
+class Model:
+    """The model's CasADi functions for one friction argument and one kind of sign.
+
+    Build with :func:`model` (cached), not directly.
+
+    Attributes
+    ----------
+    friction : str
+        ``"paper"``, ``"joint"`` or ``"none"``.
+    exact_sign : bool
+        ``True``: ``sgn(v)``; ``False``: ``tanh(v / ε)`` with ``ε = friction_smoothing``.
+    point : casadi.Function
+        ``(state[6], jerk[2], robot[8]) -> OUTPUTS``, named inputs ``state, jerk, robot`` and
+        outputs as in :data:`OUTPUTS`; ``constraints`` is a 5-vector (:data:`CONSTRAINTS`).
+    """
+
+    friction: str
+    exact_sign: bool
+    point: ca.Function
+
+    def mapped(self, n: int) -> ca.Function:
+        """:attr:`point` mapped over ``n`` columns of ``state`` and ``jerk`` (cached per ``n``).
+
+        The ``robot`` input stays one column, shared by every point.
+        """
+        return _mapped(self, n)
+
+    def evaluate(self, state: np.ndarray, jerk: np.ndarray | None, robot: Robot | np.ndarray,
+                 ) -> dict[str, np.ndarray]:
+        """Evaluate every output at ``K`` time points.
+
+        Parameters
+        ----------
+        state : ndarray, shape (6, K)
+            ``x, y, xd, yd, xdd, ydd`` per column [SI].
+        jerk : ndarray, shape (2, K), or None
+            ``xddd, yddd`` per column [m/s³]; ``None`` means zero (only the torque-change rate
+            depends on it).
+        robot : Robot or ndarray, shape (8,)
+            The robot, or its :meth:`Robot.vector`.
+
+        Returns
+        -------
+        dict of str to ndarray
+            Each output of :data:`OUTPUTS` as shape ``(K,)``; ``constraints`` as ``(5, K)``.
+        """
+        state = np.atleast_2d(np.asarray(state, dtype=float))
+        if state.shape[0] != len(STATE):
+            raise ValueError(f"state has shape {state.shape}: expected (6, K)")
+        count = state.shape[1]
+        jerk = np.zeros((len(JERK), count)) if jerk is None else np.atleast_2d(jerk)
+        if jerk.shape != (len(JERK), count):
+            raise ValueError(f"jerk has shape {jerk.shape}: expected (2, {count})")
+        vector = robot.vector() if isinstance(robot, Robot) else np.asarray(robot, dtype=float)
+        values = self.mapped(count)(state, jerk, vector)
+        result = {name: np.asarray(value).ravel() for name, value in zip(OUTPUTS, values)}
+        result["constraints"] = np.asarray(values[OUTPUTS.index("constraints")])
+        return result
+
+
+@cache
+def _mapped(model_: Model, n: int) -> ca.Function:
+    return model_.point.map(f"{model_.point.name()}_map{n}", "serial", n, [2], [])
+
+
+def _symbols() -> tuple[ca.SX, ca.SX, ca.SX, dict[str, ca.SX]]:
+    state = ca.SX.sym("state", len(STATE))
+    jerk = ca.SX.sym("jerk", len(JERK))
+    robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    named = {name: state[i] for i, name in enumerate(STATE)}
+    named.update({name: jerk[i] for i, name in enumerate(JERK)})
+    named.update({name: robot[i] for i, name in enumerate(ROBOT_PARAMETERS)})
+    return state, jerk, robot, named
+
+
+@cache
+def model(friction: str = "paper", exact_sign: bool = False) -> Model:
+    """The model's functions for a friction argument (built once per argument and sign).
+
+    Parameters
+    ----------
+    friction : str
+        ``"paper"``: ``f_f = F_c sgn(ẏ cos θ)`` (the scan's argument); ``"joint"``:
+        ``f_f = F_c sgn(l̇)``, ``l̇ = ẋ sin θ + ẏ cos θ``; ``"none"``: ``f_f = 0``.
+    exact_sign : bool
+        Use ``sgn`` instead of ``tanh(v / ε)``. The exact sign has no useful derivative, so the
+        torque-change rate then omits the friction switches (MODEL.md §3); gradient-based solvers
+        need the smooth one.
+
+    Returns
+    -------
+    Model
+    """
+    if friction not in FRICTION_MODELS:
+        raise ValueError(f"friction = {friction!r} is not allowed: use one of {FRICTION_MODELS}")
+    state, jerk, robot, s = _symbols()
+    x, y, xd, yd, xdd, ydd = (s[name] for name in STATE)
+    m, g = s["mass"], s["gravity"]
+    normal_acceleration = ydd + g
+    leg_length = ca.sqrt(x**2 + y**2)
+    sin_theta, cos_theta = x / leg_length, y / leg_length
+    joint_velocity = xd * sin_theta + yd * cos_theta          # l̇ [m/s]
+    if friction == "paper":
+        friction_velocity = yd * cos_theta
+    elif friction == "joint":
+        friction_velocity = joint_velocity
+    else:
+        friction_velocity = ca.SX(0)
+    if friction == "none":
+        friction_force = ca.SX(0)
+    elif exact_sign:
+        friction_force = s["friction_force"] * ca.sign(friction_velocity)
+    else:
+        friction_force = s["friction_force"] * ca.tanh(friction_velocity / s["friction_smoothing"])
+
+    # Paper eq. (1), (2), (14); eq. (1) rewritten as m (y ẍ − x (ÿ + g)).
+    ankle_torque = m * (y * xdd - x * normal_acceleration)
+    prismatic_force = m * (sin_theta * xdd + cos_theta * ydd + g * cos_theta) + friction_force
+    prismatic_torque = prismatic_force * s["pinion_radius"]
+    zmp = -ankle_torque / (m * normal_acceleration)
+
+    energy_rate = 0.5 * (ankle_torque**2 + prismatic_torque**2)
+    state_rate = ca.vertcat(xd, yd, xdd, ydd, s["xddd"], s["yddd"])
+    torques = ca.vertcat(ankle_torque, prismatic_torque)
+    torque_rates = ca.jtimes(torques, state, state_rate)
+    torque_change_rate = 0.5 * ca.sumsqr(torque_rates)
+
+    moment = x * normal_acceleration - y * xdd                 # = x_zmp (ÿ + g)
+    limit = s["zmp_limit"] * normal_acceleration
+    constraints = ca.vertcat(
+        moment - limit,
+        -moment - limit,
+        -normal_acceleration,
+        leg_length - s["leg_length_max"],
+        s["height_min"] - y,
+    )
+    outputs = [ankle_torque, prismatic_force, prismatic_torque, friction_force, joint_velocity,
+               leg_length, zmp, normal_acceleration, energy_rate, torque_change_rate, constraints]
+    point = ca.Function(
+        f"biped_{friction}_{'sgn' if exact_sign else 'tanh'}",
+        [state, jerk, robot],
+        outputs,
+        ["state", "jerk", "robot"],
+        list(OUTPUTS),
+    )
+    return Model(friction=friction, exact_sign=exact_sign, point=point)
+
+
+def for_robot(robot: Robot, exact_sign: bool = False) -> Model:
+    """The cached :class:`Model` for ``robot.friction``."""
+    return model(robot.friction, exact_sign)

@@ -1,0 +1,208 @@
+"""Robot and step parameters, loaded from the preset file in ``data/``.
+
+Every number of the paper's preset lives in ``data/paper.toml`` and nowhere else; the dataclasses
+here validate values on construction and hand them to the symbolic model as one vector.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FRICTION_MODELS = ("paper", "joint", "none")
+"""Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
+
+ROBOT_PARAMETERS = (
+    "mass",
+    "gravity",
+    "zmp_limit",
+    "leg_length_max",
+    "height_min",
+    "friction_force",
+    "pinion_radius",
+    "friction_smoothing",
+)
+"""Order of the numeric robot fields in :meth:`Robot.vector` (the model's parameter input)."""
+
+
+def _preset_path(name: str) -> Path:
+    """Path of ``data/<name>.toml``, from a source checkout or an installed package."""
+    source = Path(__file__).resolve().parents[1] / "data" / f"{name}.toml"
+    if source.is_file():
+        return source
+    try:
+        installed = resources.files("ocp._data") / f"{name}.toml"
+    except ModuleNotFoundError:  # pragma: no cover - broken installation
+        installed = None
+    if installed is not None and installed.is_file():
+        return Path(str(installed))
+    raise FileNotFoundError(f"preset {name!r}: no file {name}.toml in data/")
+
+
+@cache
+def _load_preset_cached(name: str) -> dict[str, Any]:
+    with open(_preset_path(name), "rb") as handle:
+        return tomllib.load(handle)
+
+
+def load_preset(name: str = "paper") -> dict[str, Any]:
+    """Read a preset file of ``data/`` (TOML) as a dict of sections.
+
+    Parameters
+    ----------
+    name : str
+        File stem in ``data/``; ``"paper"`` is the paper's preset.
+
+    Returns
+    -------
+    dict
+        A fresh copy of the sections (``robot``, ``step``, ``genes``, ``ga`` ...).
+    """
+    return {section: dict(values) if isinstance(values, dict) else values
+            for section, values in _load_preset_cached(name).items()}
+
+
+def _check_range(owner: str, field: str, value: float, low: float, high: float,
+                 low_open: bool = True, high_open: bool = False) -> None:
+    """Raise ``ValueError`` naming ``owner.field`` unless ``value`` lies in the interval."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok:
+        ok = (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+    if not ok:
+        left = "(" if low_open else "["
+        right = ")" if high_open else "]"
+        high_text = "inf" if math.isinf(high) else f"{high:g}"
+        raise ValueError(
+            f"{owner}.{field} = {value!r} is out of range: allowed {left}{low:g}, {high_text}{right}"
+        )
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Point-mass prismatic biped (MODEL.md §1-2). All fields in SI units.
+
+    Parameters
+    ----------
+    mass : float
+        Point mass ``m`` [kg].
+    gravity : float
+        Gravitational acceleration ``g`` [m/s²].
+    zmp_limit : float
+        Half sole length: the ZMP must stay in ``[-zmp_limit, zmp_limit]`` [m].
+    leg_length_max : float
+        Longest leg ``l_max`` [m].
+    height_min : float
+        Lowest allowed height ``y_min`` of the mass [m].
+    friction_force : float
+        Coulomb friction ``F_c`` of the prismatic joint [N].
+    pinion_radius : float
+        Rack-and-pinion radius ``r``: motor torque ``τ_f = f r`` [m].
+    friction : str
+        Friction argument, one of ``"paper"`` (sgn(ẏ cos θ) as printed), ``"joint"`` (sgn(l̇)),
+        ``"none"``.
+    friction_smoothing : float
+        ``ε`` of the smooth sign ``tanh(v / ε)`` [m/s].
+    """
+
+    mass: float
+    gravity: float
+    zmp_limit: float
+    leg_length_max: float
+    height_min: float
+    friction_force: float
+    pinion_radius: float
+    friction: str
+    friction_smoothing: float
+
+    def __post_init__(self) -> None:
+        inf = math.inf
+        _check_range("Robot", "mass", self.mass, 0.0, inf)
+        _check_range("Robot", "gravity", self.gravity, 0.0, inf)
+        _check_range("Robot", "leg_length_max", self.leg_length_max, 0.0, inf)
+        _check_range("Robot", "zmp_limit", self.zmp_limit, 0.0, inf)
+        _check_range("Robot", "height_min", self.height_min, 0.0, self.leg_length_max,
+                     high_open=True)
+        _check_range("Robot", "friction_force", self.friction_force, 0.0, inf, low_open=False)
+        _check_range("Robot", "pinion_radius", self.pinion_radius, 0.0, inf)
+        _check_range("Robot", "friction_smoothing", self.friction_smoothing, 0.0, inf)
+        if self.friction not in FRICTION_MODELS:
+            raise ValueError(
+                f"Robot.friction = {self.friction!r} is not allowed: use one of {FRICTION_MODELS}"
+            )
+
+    @classmethod
+    def paper(cls, **changes: Any) -> "Robot":
+        """The paper's robot from ``data/paper.toml``; keyword arguments override fields."""
+        return cls(**{**load_preset("paper")["robot"], **changes})
+
+    def replace(self, **changes: Any) -> "Robot":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def vector(self) -> np.ndarray:
+        """Numeric fields in the order :data:`ROBOT_PARAMETERS`, the model's ``robot`` input."""
+        return np.array([float(getattr(self, name)) for name in ROBOT_PARAMETERS])
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field by name."""
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One walking step: the mass goes from ``x = -length/2`` to ``x = length/2``.
+
+    Parameters
+    ----------
+    length : float
+        Step length ``L`` [m], in (0, 2 m].
+    duration : float
+        Step time ``T`` [s], in (0, 10 s].
+    """
+
+    length: float
+    duration: float
+
+    def __post_init__(self) -> None:
+        _check_range("Step", "length", self.length, 0.0, 2.0)
+        _check_range("Step", "duration", self.duration, 0.0, 10.0)
+
+    @classmethod
+    def paper(cls, **changes: Any) -> "Step":
+        """The paper's step from ``data/paper.toml``; keyword arguments override fields."""
+        return cls(**{**load_preset("paper")["step"], **changes})
+
+    def replace(self, **changes: Any) -> "Step":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def vector(self) -> np.ndarray:
+        """``[length, duration]``."""
+        return np.array([float(self.length), float(self.duration)])
+
+    def as_dict(self) -> dict[str, Any]:
+        """Every field by name."""
+        return dataclasses.asdict(self)
+
+
+def check_reachable(step: Step, robot: Robot) -> None:
+    """Raise ``ValueError`` if the step's end points cannot be reached at the lowest height.
+
+    The ends ``(±L/2, y_min)`` must lie within ``leg_length_max`` of the ankle.
+    """
+    reach = math.hypot(step.length / 2, robot.height_min)
+    if reach > robot.leg_length_max:
+        raise ValueError(
+            f"Step.length = {step.length!r} is out of range for this robot: the ends at height "
+            f"{robot.height_min:g} m are {reach:.4g} m from the ankle, allowed up to "
+            f"leg_length_max = {robot.leg_length_max:g} m "
+            f"(length <= {2 * math.sqrt(robot.leg_length_max**2 - robot.height_min**2):.4g} m)"
+        )

@@ -1,0 +1,184 @@
+"""The result of a collocation solve, sampled from its collocation polynomials."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .model import STATE, for_robot
+from .parameters import Robot, Step
+
+if TYPE_CHECKING:
+    from .collocation import Transcription
+
+SAMPLE_FIELDS = ("t", "x", "y", "xd", "yd", "xdd", "ydd", "ankle_torque", "prismatic_torque",
+                 "zmp")
+"""Keys of :meth:`Solution.sample` (and of every trajectory result of the project)."""
+
+SAMPLE_UNITS = {"t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "m/s^2",
+                "ydd": "m/s^2", "ankle_torque": "N m", "prismatic_torque": "N m", "zmp": "m"}
+"""SI unit of each sample field."""
+
+
+class SolveError(RuntimeError):
+    """Raised by ``ocp.solve(..., raise_on_failure=True)`` when Ipopt did not succeed.
+
+    Attributes
+    ----------
+    solution : Solution
+        The failed solution, for inspection.
+    """
+
+    def __init__(self, solution: "Solution") -> None:
+        super().__init__(f"collocation solve failed: Ipopt status {solution.status!r} after "
+                         f"{solution.iterations} iterations")
+        self.solution = solution
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One Ipopt solve of the friction-smoothing continuation."""
+
+    friction_smoothing: float
+    status: str
+    iterations: int
+    solve_time: float
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """A collocation solution of one step.
+
+    Attributes
+    ----------
+    success : bool
+        ``True`` only when the last Ipopt solve returned ``Solve_Succeeded``. An
+        ``Solved_To_Acceptable_Level`` or any failure is ``False``.
+    status : str
+        Ipopt's return status of the last solve, in its own words.
+    energy : float
+        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [J], by the collocation quadrature.
+    torque_change : float
+        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s], by the collocation quadrature.
+    cost : str
+        The minimized cost, ``"energy"`` or ``"torque_change"``.
+    height : float or None
+        The fixed height [m] of a constant-height solve, else ``None``.
+    periodic_vertical_velocity : bool
+        Whether ``ẏ(0) = ẏ(T)`` was imposed.
+    iterations : int
+        Ipopt iterations, summed over the continuation stages.
+    solve_time : float
+        Wall time of all Ipopt solves [s] (building the NLP excluded).
+    build_time : float
+        Wall time spent building the NLP for this call [s] (0 when it was cached).
+    stages : tuple of Stage
+        The continuation on the friction smoothing, first to last.
+    robot, step : Robot, Step
+        The parameters solved for.
+    """
+
+    success: bool
+    status: str
+    energy: float
+    torque_change: float
+    cost: str
+    height: float | None
+    periodic_vertical_velocity: bool
+    iterations: int
+    solve_time: float
+    build_time: float
+    stages: tuple[Stage, ...]
+    robot: Robot
+    step: Step
+    transcription: "Transcription" = field(repr=False)
+    w: np.ndarray = field(repr=False)
+    lam_w: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+
+    @property
+    def scheme(self) -> str:
+        return self.transcription.collocation.scheme
+
+    @property
+    def degree(self) -> int:
+        return self.transcription.collocation.degree
+
+    @property
+    def intervals(self) -> int:
+        return self.transcription.intervals
+
+    @property
+    def mesh_times(self) -> np.ndarray:
+        """Mesh nodes [s], shape ``(N + 1,)``."""
+        return self.transcription.mesh * self.step.duration
+
+    def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """State and jerk at times ``t`` from the collocation polynomials.
+
+        Parameters
+        ----------
+        t : array_like, shape (K,)
+            Times in ``[0, T]`` [s].
+
+        Returns
+        -------
+        state : ndarray, shape (6, K)
+            ``x, y, xd, yd, xdd, ydd``.
+        jerk : ndarray, shape (2, K)
+            The interval's constant jerk ``xddd, yddd``.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        duration = self.step.duration
+        if np.any(t < -1e-12) or np.any(t > duration * (1 + 1e-12)):
+            raise ValueError(f"t must lie in [0, {duration:g}] s: got [{t.min():g}, {t.max():g}]")
+        mesh = self.transcription.mesh * duration
+        interval = np.clip(np.searchsorted(mesh, t, side="right") - 1, 0, self.intervals - 1)
+        local = (t - mesh[interval]) / (mesh[interval + 1] - mesh[interval])
+        basis = self.transcription.collocation.basis(np.clip(local, 0.0, 1.0))   # (K, d+1)
+        nodes, _, jerks = self.transcription.layout.unpack(self.w)          # (6, N, d+1)
+        state = np.einsum("skr,kr->sk", nodes[:, interval, :], basis)
+        return state, jerks[:, interval]
+
+    def sample(self, n: int = 2001) -> dict[str, np.ndarray]:
+        """Equally spaced samples over the step, from the collocation polynomials.
+
+        Parameters
+        ----------
+        n : int
+            Number of samples, from ``t = 0`` to ``t = T`` inclusive (at least 2).
+
+        Returns
+        -------
+        dict of str to ndarray, each shape (n,)
+            ``t`` [s], ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²], ``ankle_torque``,
+            ``prismatic_torque`` [N m], ``zmp`` [m] (see :data:`SAMPLE_FIELDS`).
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+            raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
+        t = np.linspace(0.0, self.step.duration, int(n))
+        return sample_trajectory(t, *self.states_at(t), self.robot)
+
+
+def sample_trajectory(t: np.ndarray, state: np.ndarray, jerk: np.ndarray | None,
+                      robot: Robot) -> dict[str, np.ndarray]:
+    """The :data:`SAMPLE_FIELDS` of a trajectory given as states at times ``t``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Times [s].
+    state : ndarray, shape (6, K)
+        ``x, y, xd, yd, xdd, ydd``.
+    jerk : ndarray, shape (2, K), or None
+        Jerks (not needed for the sampled fields).
+    robot : Robot
+        Parameters and friction argument (smooth sign).
+    """
+    values = for_robot(robot).evaluate(state, jerk, robot)
+    samples = {"t": np.asarray(t, dtype=float)}
+    samples.update({name: state[i].copy() for i, name in enumerate(STATE)})
+    samples.update({name: values[name] for name in ("ankle_torque", "prismatic_torque", "zmp")})
+    return samples

@@ -1,0 +1,234 @@
+"""``ocp.solve``: one step by direct collocation and Ipopt, with a friction-smoothing continuation."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from .collocation import Transcription, check_mesh, transcription
+from .model import STATE
+from .parameters import Robot, Step, check_reachable
+from .solution import SolveError, Solution, Stage
+
+COSTS = ("energy", "torque_change")
+"""Costs ``ocp.solve`` minimizes: ``J_CE`` or ``J_TC`` (MODEL.md §3)."""
+
+SUCCESS = "Solve_Succeeded"
+
+
+def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
+                  continuation: Sequence[float] | None) -> None:
+    if not isinstance(step, Step):
+        raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
+    if cost not in COSTS:
+        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
+    check_reachable(step, robot)
+    if height is not None:
+        top = math.sqrt(robot.leg_length_max**2 - (step.length / 2) ** 2)
+        if not (isinstance(height, (int, float)) and robot.height_min <= height <= top):
+            raise ValueError(f"height = {height!r} is out of range: allowed "
+                             f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach)")
+    if continuation is not None:
+        values = np.asarray(continuation, dtype=float)
+        if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values <= 0):
+            raise ValueError(f"continuation = {continuation!r}: expected positive friction "
+                             f"smoothings [m/s]")
+
+
+def default_continuation(robot: Robot, start: float = 0.1, factor: float = 10.0) -> list[float]:
+    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s].
+
+    Geometric by ``factor``; a single stage when friction is off or ``ε >= start``.
+    """
+    target = robot.friction_smoothing
+    if robot.friction == "none" or robot.friction_force == 0 or target >= start:
+        return [target]
+    stages = []
+    value = start
+    while value > target * (1 + 1e-9):
+        stages.append(value)
+        value /= factor
+    return stages + [target]
+
+
+def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[str, Any]
+                          ) -> np.ndarray:
+    """A decision vector interpolated from sampled trajectories (``t`` and the states)."""
+    missing = [name for name in ("t",) + STATE if name not in samples]
+    if missing:
+        raise ValueError(f"initial guess is missing {missing}: give t and {STATE}")
+    source_t = np.asarray(samples["t"], dtype=float)
+    scale = step.duration / source_t[-1]
+    times = problem.node_times(step.duration)
+    states = np.stack([np.interp(times, source_t * scale, np.asarray(samples[name], dtype=float))
+                       for name in STATE])
+    end = np.array([float(np.asarray(samples[name])[-1]) for name in STATE])
+    mid = (times[:, 0] + problem.mesh[1:] * step.duration) / 2
+    jerks = np.stack([np.interp(mid, source_t * scale,
+                                np.gradient(np.asarray(samples[acc], dtype=float), source_t * scale))
+                      for acc in ("xdd", "ydd")])
+    return problem.layout.pack(states, end, jerks)
+
+
+def _default_samples(step: Step, robot: Robot, height: float | None) -> dict[str, np.ndarray]:
+    """Uniform walk at a constant height (``height`` or 1.25 ``height_min``)."""
+    t = np.linspace(0.0, step.duration, 3)
+    level = height if height is not None else 1.25 * robot.height_min
+    zeros = np.zeros_like(t)
+    return {"t": t, "x": step.length * (t / step.duration - 0.5), "y": zeros + level,
+            "xd": zeros + step.length / step.duration, "yd": zeros, "xdd": zeros, "ydd": zeros}
+
+
+def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: float | None,
+                   guess: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    if guess is None:
+        return _initial_from_samples(problem, step, _default_samples(step, robot, height)), None, None
+    if isinstance(guess, Solution) and guess.transcription is problem:
+        return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
+    if hasattr(guess, "sample") and callable(guess.sample):
+        return _initial_from_samples(problem, step, guess.sample(4001)), None, None
+    if isinstance(guess, Mapping):
+        return _initial_from_samples(problem, step, guess), None, None
+    raise ValueError(f"initial_guess = {type(guess).__name__}: pass a Solution, a result with "
+                     f"sample(n), or a mapping of arrays t, {', '.join(STATE)}")
+
+
+def solve(
+    step: Step,
+    robot: Robot,
+    cost: str = "energy",
+    height: float | None = None,
+    *,
+    intervals: int = 40,
+    mesh: Sequence[float] | None = None,
+    degree: int = 3,
+    scheme: str = "legendre",
+    initial_guess: Any = None,
+    periodic_vertical_velocity: bool = False,
+    continuation: Sequence[float] | None = None,
+    ipopt_options: Mapping[str, Any] | None = None,
+    raise_on_failure: bool = False,
+) -> Solution:
+    """Solve one step as an optimal-control problem by direct collocation and Ipopt.
+
+    States ``x, y, ẋ, ẏ, ẍ, ÿ``, controls the jerks (constant per interval); boundary conditions
+    ``x(0) = −L/2``, ``x(T) = L/2``, ``ẋ(0) = ẋ(T)``, ``y(0) = y(T)``; path constraints (ZMP in the
+    sole, ``ÿ + g ≥ 0``, ``l ≤ l_max``, ``y ≥ y_min``) at every collocation point and mesh node
+    (MODEL.md §3, §5).
+
+    Parameters
+    ----------
+    step : Step
+        Step length and duration.
+    robot : Robot
+        Robot parameters; ``robot.friction`` selects the friction argument and
+        ``robot.friction_smoothing`` the final ``ε`` of ``tanh(v / ε)`` [m/s].
+    cost : {"energy", "torque_change"}
+        Minimize ``J_CE`` or ``J_TC``. Both are reported either way.
+    height : float or None
+        Fix ``y ≡ height`` [m] (the paper's constant-height trajectories); ``None``: free.
+    intervals : int
+        Number of equal mesh intervals (ignored when ``mesh`` is given).
+    mesh : sequence of float, optional
+        Normalized mesh nodes ``0 = s_0 < ... < s_N = 1``.
+    degree : int
+        Collocation points per interval (1 to 9).
+    scheme : {"legendre", "radau"}
+        Collocation points.
+    initial_guess : Solution, result with ``sample(n)``, mapping, or None
+        Another solution (its multipliers too when it has the same NLP shape), any result with a
+        ``sample(n)`` method (the GA's, say), or a mapping of arrays ``t, x, y, xd, yd, xdd, ydd``
+        (interpolated; time rescaled to this step). ``None``: a uniform walk at constant height.
+    periodic_vertical_velocity : bool
+        Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; MODEL.md §8).
+    continuation : sequence of float, optional
+        Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last. Default:
+        :func:`default_continuation` (0.1, 0.01, ... down to ``robot.friction_smoothing``).
+    ipopt_options : mapping, optional
+        Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``). A new set of
+        options builds a new NLP (cached after that).
+    raise_on_failure : bool
+        Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
+        with ``success=False``.
+
+    Returns
+    -------
+    Solution
+        ``success`` is ``True`` only for Ipopt's ``Solve_Succeeded``; otherwise ``status`` says
+        what Ipopt said, and the solution is never reported as optimal. To make a failure raise,
+        pass ``raise_on_failure=True``.
+
+    Raises
+    ------
+    ValueError
+        Bad input (before any solver runs), naming the parameter, its value and the allowed range.
+    SolveError
+        Only with ``raise_on_failure=True``, when the solve did not succeed.
+    """
+    _check_inputs(step, robot, cost, height, continuation)
+    if isinstance(periodic_vertical_velocity, (bool, np.bool_)) is False:
+        raise ValueError(f"periodic_vertical_velocity = {periodic_vertical_velocity!r}: "
+                         f"use True or False")
+    nodes = check_mesh(intervals if mesh is None else mesh)
+    if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
+        raise ValueError(f"ipopt_options = {ipopt_options!r}: pass a mapping of Ipopt options")
+    built = time.perf_counter()
+    problem = transcription(nodes, scheme, degree, robot.friction, dict(ipopt_options or {}))
+    build_time = time.perf_counter() - built
+    w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess)
+    lbx, ubx = problem.variable_bounds(None if height is None else float(height))
+    w = np.clip(w, lbx, ubx)
+    lbg, ubg = problem.constraint_bounds(bool(periodic_vertical_velocity))
+    weights = {"energy": (1.0, 0.0), "torque_change": (0.0, 1.0)}[cost]
+    smoothings = list(continuation) if continuation is not None else default_continuation(robot)
+
+    stages: list[Stage] = []
+    for epsilon in smoothings:
+        stage_robot = robot.replace(friction_smoothing=float(epsilon))
+        p = np.concatenate([stage_robot.vector(), step.vector(), weights])
+        arguments = {"x0": w, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        if lam_w is not None:
+            arguments.update(lam_x0=lam_w, lam_g0=lam_g)
+        started = time.perf_counter()
+        result = problem.solver(**arguments)
+        elapsed = time.perf_counter() - started
+        stats = problem.solver.stats()
+        stages.append(Stage(float(epsilon), str(stats["return_status"]),
+                            int(stats["iter_count"]), elapsed))
+        w = np.asarray(result["x"]).ravel()
+        lam_w = np.asarray(result["lam_x"]).ravel()
+        lam_g = np.asarray(result["lam_g"]).ravel()
+
+    p = np.concatenate([robot.vector(), step.vector(), weights])
+    energy, torque_change = (float(v) for v in problem.costs(w, p))
+    solution = Solution(
+        success=stages[-1].status == SUCCESS,
+        status=stages[-1].status,
+        energy=energy,
+        torque_change=torque_change,
+        cost=cost,
+        height=None if height is None else float(height),
+        periodic_vertical_velocity=bool(periodic_vertical_velocity),
+        iterations=sum(stage.iterations for stage in stages),
+        solve_time=sum(stage.solve_time for stage in stages),
+        build_time=build_time,
+        stages=tuple(stages),
+        robot=robot,
+        step=step,
+        transcription=problem,
+        w=w,
+        lam_w=lam_w,
+        lam_g=lam_g,
+    )
+    if raise_on_failure and not solution.success:
+        raise SolveError(solution)
+    return solution
+
+
+__all__ = ["COSTS", "SolveError", "default_continuation", "solve"]

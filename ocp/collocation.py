@@ -29,6 +29,13 @@ PARAMETERS = ROBOT_PARAMETERS + ("step_length", "step_duration", "energy_weight"
                                  "torque_change_weight")
 """Order of the NLP parameter vector ``p``."""
 
+DEFAULT_IPOPT = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive"}
+"""Ipopt options used unless the caller overrides them."""
+
+WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                    "warm_start_mult_bound_push": 1e-9}
+"""Ipopt options of a solve started from a converged solution of the same NLP shape."""
+
 BOUNDARY = ("x_start", "x_end", "xd_periodic", "y_periodic", "yd_periodic")
 """Boundary equations of one step (MODEL.md §3), in order; ``yd_periodic`` is optional."""
 
@@ -180,12 +187,15 @@ class Transcription:
         Collocation family and number of points per interval.
     friction : str
         Friction argument of the model.
+    constraint_points : int
+        Equally spaced interior points per interval where the path constraints are imposed too,
+        besides the collocation points and the mesh nodes.
     ipopt_options : tuple of (str, value)
         Ipopt options (``"print_level"`` etc.), sorted.
     """
 
     def __init__(self, mesh: np.ndarray, scheme: str, degree: int, friction: str,
-                 ipopt_options: tuple[tuple[str, Any], ...]) -> None:
+                 constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...]) -> None:
         self.mesh = np.asarray(mesh, dtype=float)
         self.collocation = collocation_coefficients(scheme, degree)
         self.friction = friction
@@ -231,6 +241,13 @@ class Transcription:
         else:
             node_states = ca.horzcat(start_states, end)
             node_jerks = ca.horzcat(jerks, jerks[:, -1])
+        if constraint_points:
+            # Extra equally spaced interior points per interval, on the state polynomials.
+            extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
+            interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
+            node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
+            node_jerks = ca.horzcat(
+                node_jerks, ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, constraint_points))))
         at_nodes = self.model.mapped(node_states.shape[1])(
             state=node_states, jerk=node_jerks, robot=robot)
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
@@ -248,12 +265,28 @@ class Transcription:
         self.n_constraints = g.numel()
         self.costs = ca.Function("costs", [w, params], [energy, torque_change],
                                  ["w", "p"], ["energy", "torque_change"])
-        options = {"ipopt." + key: value for key, value in ipopt_options}
-        options.setdefault("ipopt.print_level", 0)
-        options.setdefault("ipopt.sb", "yes")
-        options["print_time"] = False
-        self.solver = ca.nlpsol("biped_collocation", "ipopt",
-                                {"x": w, "p": params, "f": objective, "g": g}, options)
+        self._nlp = {"x": w, "p": params, "f": objective, "g": g}
+        self._options = dict(ipopt_options)
+        self._solvers: dict[bool, ca.Function] = {}
+
+    def solver(self, warm: bool = False) -> ca.Function:
+        """The Ipopt solver of this NLP (built on first use, then reused).
+
+        Parameters
+        ----------
+        warm : bool
+            The variant for a start from a converged neighbour: Ipopt's warm-start options
+            (``warm_start_init_point``, small ``mu_init`` and bound pushes) on top of the rest.
+        """
+        if warm not in self._solvers:
+            options = dict(DEFAULT_IPOPT)
+            if warm:
+                options.update(WARM_START_IPOPT)
+            options.update(self._options)
+            self._solvers[warm] = ca.nlpsol(
+                "biped_collocation_warm" if warm else "biped_collocation", "ipopt", self._nlp,
+                {"print_time": False, **{"ipopt." + key: value for key, value in options.items()}})
+        return self._solvers[warm]
 
     @property
     def intervals(self) -> int:
@@ -276,14 +309,15 @@ class Transcription:
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """``lbx, ubx``: free, or ``y ≡ height`` (with ``ẏ = ÿ = y⃛ = 0``)."""
+        """``lbx, ubx``: free, or ``y ≡ height``."""
         bounds = []
         for value in (-np.inf, np.inf):
             states, end, jerks = self.layout.unpack(np.full(self.layout.size, value))
             if height is not None:
+                # y(0) = h, ẏ(0) = ÿ(0) = 0 and zero vertical jerk: the collocation equations then
+                # give y ≡ h exactly, with few fixed variables.
                 for name, fixed in (("y", height), ("yd", 0.0), ("ydd", 0.0)):
-                    states[STATE.index(name)] = fixed
-                    end[STATE.index(name)] = fixed
+                    states[STATE.index(name), 0, 0] = fixed
                 jerks[JERK.index("yddd")] = 0.0
             bounds.append(self.layout.pack(states, end, jerks))
         lower, upper = bounds
@@ -292,13 +326,20 @@ class Transcription:
 
 @cache
 def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
-            ipopt_options: tuple[tuple[str, Any], ...]) -> Transcription:
-    return Transcription(np.array(mesh), scheme, degree, friction, ipopt_options)
+            constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...]) -> Transcription:
+    return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,
+                         ipopt_options)
 
 
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
-                  ipopt_options: dict[str, Any] | None = None) -> Transcription:
+                  constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None
+                  ) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use)."""
     collocation_coefficients(scheme, degree)  # validates
+    if (isinstance(constraint_points, bool) or not isinstance(constraint_points, (int, np.integer))
+            or not 0 <= constraint_points <= 50):
+        raise ValueError(f"constraint_points = {constraint_points!r} is out of range: allowed "
+                         f"integers 0 to 50")
     options = tuple(sorted((ipopt_options or {}).items()))
-    return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction, options)
+    return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
+                   int(constraint_points), options)

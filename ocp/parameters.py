@@ -34,16 +34,16 @@ ROBOT_PARAMETERS = (
 
 
 def _preset_path(name: str) -> Path:
-    """Path of ``data/<name>.toml``, from a source checkout or an installed package."""
+    """Path of ``data/<name>.toml``: installed as ``ocp._data``, or in a source checkout."""
+    try:
+        installed = Path(str(resources.files("ocp._data"))) / f"{name}.toml"
+    except ModuleNotFoundError:  # a source checkout: data/ beside ocp/
+        installed = None
+    if installed is not None and installed.is_file():
+        return installed
     source = Path(__file__).resolve().parents[1] / "data" / f"{name}.toml"
     if source.is_file():
         return source
-    try:
-        installed = resources.files("ocp._data") / f"{name}.toml"
-    except ModuleNotFoundError:  # pragma: no cover - broken installation
-        installed = None
-    if installed is not None and installed.is_file():
-        return Path(str(installed))
     raise FileNotFoundError(f"preset {name!r}: no file {name}.toml in data/")
 
 

@@ -86,11 +86,15 @@ def _default_samples(step: Step, robot: Robot, height: float | None) -> dict[str
 
 
 def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: float | None,
-                   guess: Any) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+                   guess: Any, same_problem: tuple[str, bool]
+                   ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """Decision vector and, for a neighbour of the same problem, its multipliers."""
     if guess is None:
         return _initial_from_samples(problem, step, _default_samples(step, robot, height)), None, None
     if isinstance(guess, Solution) and guess.transcription is problem:
-        return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
+        if (guess.cost, guess.periodic_vertical_velocity) == same_problem and guess.height == height:
+            return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
+        return guess.w.copy(), None, None
     if hasattr(guess, "sample") and callable(guess.sample):
         return _initial_from_samples(problem, step, guess.sample(4001)), None, None
     if isinstance(guess, Mapping):
@@ -109,6 +113,7 @@ def solve(
     mesh: Sequence[float] | None = None,
     degree: int = 3,
     scheme: str = "legendre",
+    constraint_points: int = 2,
     initial_guess: Any = None,
     periodic_vertical_velocity: bool = False,
     continuation: Sequence[float] | None = None,
@@ -141,6 +146,10 @@ def solve(
         Collocation points per interval (1 to 9).
     scheme : {"legendre", "radau"}
         Collocation points.
+    constraint_points : int
+        Equally spaced interior points per interval where the path constraints are imposed as
+        well (0 to 50): the state is a polynomial, so the ZMP can leave the sole between
+        collocation points unless it is checked there too.
     initial_guess : Solution, result with ``sample(n)``, mapping, or None
         Another solution (its multipliers too when it has the same NLP shape), any result with a
         ``sample(n)`` method (the GA's, say), or a mapping of arrays ``t, x, y, xd, yd, xdd, ydd``
@@ -179,9 +188,12 @@ def solve(
     if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
         raise ValueError(f"ipopt_options = {ipopt_options!r}: pass a mapping of Ipopt options")
     built = time.perf_counter()
-    problem = transcription(nodes, scheme, degree, robot.friction, dict(ipopt_options or {}))
+    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points,
+                            dict(ipopt_options or {}))
+    w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
+                                   (cost, bool(periodic_vertical_velocity)))
+    solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
-    w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess)
     lbx, ubx = problem.variable_bounds(None if height is None else float(height))
     w = np.clip(w, lbx, ubx)
     lbg, ubg = problem.constraint_bounds(bool(periodic_vertical_velocity))
@@ -196,9 +208,9 @@ def solve(
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
         started = time.perf_counter()
-        result = problem.solver(**arguments)
+        result = solver(**arguments)
         elapsed = time.perf_counter() - started
-        stats = problem.solver.stats()
+        stats = solver.stats()
         stages.append(Stage(float(epsilon), str(stats["return_status"]),
                             int(stats["iter_count"]), elapsed))
         w = np.asarray(result["x"]).ravel()

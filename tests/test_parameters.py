@@ -1,0 +1,86 @@
+"""The preset file and the validation of Robot and Step."""
+
+import math
+
+import numpy as np
+import pytest
+
+import ocp
+from ocp.parameters import check_reachable, load_preset
+
+
+def test_paper_preset_matches_model_md(robot, step):
+    # MODEL.md §1: the values of the paper (and the inferred pinion radius).
+    assert (robot.mass, robot.gravity, robot.zmp_limit) == (1.75, 9.81, 0.040)
+    assert (robot.leg_length_max, robot.height_min, robot.friction_force) == (0.40, 0.100, 12.0)
+    assert robot.pinion_radius == 0.04 and robot.friction == "paper"
+    assert robot.friction_smoothing == 1e-3
+    assert (step.length, step.duration) == (0.07, 0.8)
+
+
+def test_vector_follows_parameter_order(robot):
+    vector = robot.vector()
+    assert vector.shape == (len(ocp.ROBOT_PARAMETERS),)
+    for value, name in zip(vector, ocp.ROBOT_PARAMETERS):
+        assert value == getattr(robot, name)
+
+
+def test_overrides_and_replace_are_validated(robot):
+    assert ocp.Robot.paper(pinion_radius=0.02).pinion_radius == 0.02
+    assert robot.replace(friction="joint").friction == "joint"
+    with pytest.raises(ValueError, match="Robot.pinion_radius"):
+        robot.replace(pinion_radius=-0.01)
+
+
+def test_load_preset_returns_a_copy():
+    first = load_preset("paper")
+    first["robot"]["mass"] = 99.0
+    assert load_preset("paper")["robot"]["mass"] == 1.75
+    with pytest.raises(FileNotFoundError, match="nonexistent"):
+        load_preset("nonexistent")
+
+
+@pytest.mark.parametrize("field, value, allowed", [
+    ("mass", 0.0, "(0, inf]"),
+    ("mass", -1.0, "(0, inf]"),
+    ("mass", math.nan, "(0, inf]"),
+    ("gravity", 0.0, "(0, inf]"),
+    ("zmp_limit", 0.0, "(0, inf]"),
+    ("leg_length_max", -0.4, "(0, inf]"),
+    ("height_min", 0.5, "(0, 0.4)"),
+    ("height_min", 0.0, "(0, 0.4)"),
+    ("friction_force", -1.0, "[0, inf]"),
+    ("pinion_radius", 0.0, "(0, inf]"),
+    ("friction_smoothing", 0.0, "(0, inf]"),
+    ("mass", "heavy", "(0, inf]"),
+    ("mass", True, "(0, inf]"),
+])
+def test_robot_rejects_out_of_range(robot, field, value, allowed):
+    with pytest.raises(ValueError) as error:
+        robot.replace(**{field: value})
+    message = str(error.value)
+    assert f"Robot.{field}" in message and repr(value) in message and allowed in message
+
+
+def test_robot_rejects_unknown_friction(robot):
+    with pytest.raises(ValueError, match=r"Robot.friction = 'viscous'.*'paper', 'joint', 'none'"):
+        robot.replace(friction="viscous")
+
+
+@pytest.mark.parametrize("field, value", [("length", 0.0), ("length", 3.0), ("duration", -0.8),
+                                          ("duration", 11.0), ("duration", math.inf)])
+def test_step_rejects_out_of_range(step, field, value):
+    with pytest.raises(ValueError, match=f"Step.{field} = {value!r} is out of range"):
+        step.replace(**{field: value})
+
+
+def test_step_must_be_reachable(robot):
+    check_reachable(ocp.Step(0.7, 0.8), robot)
+    with pytest.raises(ValueError, match=r"Step.length = 0.8 .*leg_length_max = 0.4"):
+        check_reachable(ocp.Step(0.8, 0.8), robot)
+
+
+def test_as_dict_round_trip(robot, step):
+    assert ocp.Robot(**robot.as_dict()) == robot
+    assert ocp.Step(**step.as_dict()) == step
+    assert np.allclose(step.vector(), [0.07, 0.8])

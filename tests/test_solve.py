@@ -1,0 +1,194 @@
+"""``ocp.solve`` on the paper's step: convergence, constraints between knots, accuracy, errors."""
+
+import numpy as np
+import pytest
+
+import ocp
+from conftest import independent_energy
+
+ZMP_TOLERANCE = 1e-6   # m, on samples between collocation points
+CONTACT_TOLERANCE = 1e-6  # m/s², idem
+
+
+@pytest.mark.parametrize("name", ["energy", "torque_change", "height_100mm"])
+def test_paper_step_converges_and_keeps_constraints_between_knots(paper_solutions, robot, name):
+    solution = paper_solutions[name]
+    assert solution.success and solution.status == "Solve_Succeeded"
+    samples = solution.sample(2001)
+    assert samples["t"].size == 2001
+    normal = samples["ydd"] + robot.gravity
+    assert np.min(normal) >= -CONTACT_TOLERANCE
+    assert np.min(samples["y"]) >= robot.height_min - 1e-6
+    assert np.max(np.hypot(samples["x"], samples["y"])) <= robot.leg_length_max + 1e-5
+    # The ZMP constraint as imposed, |x_zmp| (ÿ + g) <= zmp_limit (ÿ + g), everywhere ...
+    moment = np.abs(samples["zmp"]) * normal
+    assert np.max(moment - robot.zmp_limit * normal) <= 1e-6
+    # ... and the ZMP itself wherever the ground pushes (it is undefined at zero normal force:
+    # the free minimum-CE step flies ballistically for part of the step, MODEL.md §8).
+    pushing = normal > 0.01 * robot.gravity
+    assert np.max(np.abs(samples["zmp"][pushing])) <= robot.zmp_limit + ZMP_TOLERANCE
+    if name != "energy":
+        assert pushing.all()
+
+
+def test_free_energy_minimum_exploits_the_step_change(paper_solutions, robot):
+    # MODEL.md §8: without periodic ẏ the free minimum-CE step hops (ÿ ≈ −g for a while) and
+    # leaves the step with a vertical-velocity jump the cost does not see.
+    s = paper_solutions["energy"].sample(2001)
+    assert np.mean(s["ydd"] + robot.gravity < 0.01 * robot.gravity) > 0.05
+    assert abs(s["yd"][0] - s["yd"][-1]) > 0.1
+
+
+def test_boundary_conditions(paper_solutions, step):
+    for solution in paper_solutions.values():
+        s = solution.sample(11)
+        assert s["x"][0] == pytest.approx(-step.length / 2, abs=1e-7)
+        assert s["x"][-1] == pytest.approx(step.length / 2, abs=1e-7)
+        assert s["xd"][0] == pytest.approx(s["xd"][-1], abs=1e-7)
+        assert s["y"][0] == pytest.approx(s["y"][-1], abs=1e-7)
+
+
+def test_constant_height_is_exactly_constant(paper_solutions):
+    y = paper_solutions["height_100mm"].sample(2001)["y"]
+    assert np.allclose(y, 0.100, atol=1e-7)
+
+
+def test_both_costs_are_reported_and_each_minimum_wins_its_own_cost(paper_solutions):
+    energy, torque = paper_solutions["energy"], paper_solutions["torque_change"]
+    assert energy.energy < torque.energy
+    assert torque.torque_change < energy.torque_change
+    assert all(np.isfinite([s.energy, s.torque_change]).all() for s in paper_solutions.values())
+
+
+@pytest.mark.parametrize("name", ["torque_change", "height_100mm"])
+def test_energy_agrees_with_independent_quadrature(paper_solutions, name):
+    solution = paper_solutions[name]
+    assert solution.energy == pytest.approx(independent_energy(solution), rel=5e-3)
+
+
+def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
+    # Periodic ẏ and no friction close the two loopholes of MODEL.md §8: the minimum-CE step is
+    # then a well-posed problem whose J_CE must converge with the mesh.
+    clean = robot.replace(friction="none")
+    coarse = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=40)
+    fine = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=80)
+    assert coarse.success and fine.success
+    assert fine.energy == pytest.approx(coarse.energy, rel=1e-2)
+    assert coarse.energy == pytest.approx(independent_energy(coarse), rel=5e-3)
+    s = coarse.sample(2001)
+    assert s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
+
+
+def test_constant_height_energy_is_mesh_converged(paper_solutions, step, robot):
+    fine = ocp.solve(step, robot, height=0.100, intervals=80)
+    assert fine.energy == pytest.approx(paper_solutions["height_100mm"].energy, rel=1e-2)
+
+
+def test_lipm_bounds_the_constant_height_minimum(paper_solutions, robot, step):
+    # The linear inverted pendulum x = A sinh(ω (t − T/2)) meets every boundary condition at
+    # constant height; its J_CE bounds the collocation minimum from above, and the optimum has
+    # nearly the LIPM's zero ankle torque (ZMP near the ankle).
+    h, T, L = 0.100, step.duration, step.length
+    omega = np.sqrt(robot.gravity / h)
+    t = np.linspace(0, T, 20001)
+    amplitude = L / 2 / np.sinh(omega * T / 2)
+    x = amplitude * np.sinh(omega * (t - T / 2))
+    xd = amplitude * omega * np.cosh(omega * (t - T / 2))
+    states = np.vstack([x, h + 0 * t, xd, 0 * t, omega**2 * x, 0 * t])
+    rates = ocp.for_robot(robot).evaluate(states, None, robot)
+    lipm_energy = np.trapezoid(rates["energy_rate"], t)
+    assert np.allclose(rates["ankle_torque"], 0, atol=1e-12)
+    optimum = paper_solutions["height_100mm"]
+    assert optimum.energy <= lipm_energy * (1 + 1e-4)
+    assert optimum.energy >= 0.95 * lipm_energy
+    assert np.max(np.abs(optimum.sample(2001)["zmp"])) < 0.25 * robot.zmp_limit
+
+
+def test_samples_come_from_the_collocation_polynomials(paper_solutions):
+    s = paper_solutions["torque_change"].sample(4001)
+    for position, velocity in (("x", "xd"), ("y", "yd"), ("xd", "xdd"), ("yd", "ydd")):
+        numeric = np.gradient(s[position], s["t"])
+        assert np.allclose(numeric[2:-2], s[velocity][2:-2], atol=1e-3 * np.ptp(s[velocity]) + 1e-9)
+    assert set(s) == set(ocp.SAMPLE_FIELDS)
+
+
+def test_warm_resolve_reuses_the_nlp(paper_solutions, step, robot):
+    base = paper_solutions["height_100mm"]
+    again = ocp.solve(step.replace(length=0.075), robot, height=0.100, initial_guess=base)
+    assert again.success
+    assert again.transcription is base.transcription
+    assert again.energy > base.energy  # a longer step at the same height costs more
+
+
+def test_radau_agrees_with_legendre(paper_solutions, step, robot):
+    radau = ocp.solve(step, robot, height=0.100, scheme="radau", degree=3)
+    assert radau.success
+    assert radau.energy == pytest.approx(paper_solutions["height_100mm"].energy, rel=1e-2)
+
+
+def test_guess_from_arrays_and_from_other_mesh(paper_solutions, step, robot):
+    tc = paper_solutions["torque_change"]
+    from_arrays = ocp.solve(step, robot, cost="torque_change", initial_guess=tc.sample(201),
+                            intervals=30)
+    assert from_arrays.success
+    assert from_arrays.energy == pytest.approx(tc.energy, rel=1e-2)
+
+
+def test_periodic_vertical_velocity(step, robot):
+    solution = ocp.solve(step, robot, periodic_vertical_velocity=True)
+    s = solution.sample(3)
+    assert solution.success and s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
+
+
+def test_failed_solve_is_reported_not_optimal(step, robot):
+    failed = ocp.solve(step, robot, cost="energy", ipopt_options={"max_iter": 2})
+    assert not failed.success
+    assert failed.status == "Maximum_Iterations_Exceeded"
+    with pytest.raises(ocp.SolveError, match="Maximum_Iterations_Exceeded") as error:
+        ocp.solve(step, robot, cost="energy", ipopt_options={"max_iter": 2}, raise_on_failure=True)
+    assert error.value.solution.success is False
+
+
+def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
+    stages = paper_solutions["energy"].stages
+    assert [s.friction_smoothing for s in stages] == ocp.default_continuation(robot)
+    assert stages[-1].friction_smoothing == robot.friction_smoothing
+    assert paper_solutions["energy"].iterations == sum(s.iterations for s in stages)
+    assert ocp.default_continuation(robot.replace(friction="none")) == [robot.friction_smoothing]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"cost": "time"}, "cost = 'time' is not allowed"),
+    ({"height": 0.05}, r"height = 0.05 is out of range: allowed \[0.1, 0.3985\]"),
+    ({"height": 0.5}, "height = 0.5 is out of range"),
+    ({"intervals": 0}, "intervals = 0 is out of range: allowed integers 1 to 2000"),
+    ({"mesh": [0.0, 0.6, 0.5, 1.0]}, "nodes must rise strictly from 0 to 1"),
+    ({"mesh": [0.1, 1.0]}, "nodes must rise strictly from 0 to 1"),
+    ({"degree": 0}, "degree = 0 is out of range: allowed integers 1 to 9"),
+    ({"scheme": "chebyshev"}, "scheme = 'chebyshev' is not allowed"),
+    ({"continuation": [0.1, -1.0]}, "continuation = .*positive friction smoothings"),
+    ({"initial_guess": 3.0}, "initial_guess = float"),
+    ({"initial_guess": {"t": [0, 1]}}, "initial guess is missing"),
+    ({"ipopt_options": ["tol"]}, "ipopt_options = .*mapping"),
+    ({"periodic_vertical_velocity": "yes"}, "periodic_vertical_velocity = 'yes'"),
+])
+def test_solve_rejects_bad_input_before_solving(step, robot, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.solve(step, robot, **kwargs)
+
+
+def test_solve_rejects_wrong_types_and_unreachable_steps(step, robot):
+    with pytest.raises(ValueError, match="step = .*ocp.Step"):
+        ocp.solve(0.07, robot)
+    with pytest.raises(ValueError, match="robot = .*ocp.Robot"):
+        ocp.solve(step, None)
+    with pytest.raises(ValueError, match="Step.length = 0.9"):
+        ocp.solve(ocp.Step(0.9, 0.8), robot)
+
+
+def test_sample_errors(paper_solutions):
+    solution = paper_solutions["height_100mm"]
+    with pytest.raises(ValueError, match="n = 1 is out of range"):
+        solution.sample(1)
+    with pytest.raises(ValueError, match=r"t must lie in \[0, 0.8\]"):
+        solution.states_at([0.9])

@@ -3,7 +3,8 @@
 Transcription (Biegler, *Nonlinear Programming*, SIAM 2010, ch. 10): on each mesh interval
 ``[t_k, t_k + h_k]`` the state is the Lagrange polynomial through the interval start ``τ_0 = 0``
 and the ``d`` collocation points ``τ_1..τ_d`` (Gauss-Legendre or Gauss-Radau roots); the control
-(the jerk) is constant per interval. Integrals use the collocation quadrature.
+(the jerk) is constant per interval, so that for ``d >= 3`` the polynomials are the exact
+solution of the chain of integrators. Integrals use the collocation quadrature.
 
 The NLP is built once per *shape* (mesh, scheme, degree, friction argument, Ipopt options) and
 cached; robot, step, height and cost are inputs of the built NLP (parameters and bounds), so a
@@ -76,6 +77,19 @@ class Collocation:
             for q in range(self.degree + 1):
                 if q != r:
                     values[:, r] *= (s - self.tau[q]) / (self.tau[r] - self.tau[q])
+        return values
+
+    def basis_derivative(self, s: np.ndarray) -> np.ndarray:
+        """Derivatives ``ℓ_r'(s)`` of the basis, shape ``(len(s), d + 1)``."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        values = np.zeros((s.size, self.degree + 1))
+        for r in range(self.degree + 1):
+            others = [q for q in range(self.degree + 1) if q != r]
+            for skip in others:
+                term = np.ones(s.size)
+                for q in others:
+                    term *= (1.0 if q == skip else (s - self.tau[q])) / (self.tau[r] - self.tau[q])
+                values[:, r] += term
         return values
 
 
@@ -199,6 +213,8 @@ class Transcription:
         self.mesh = np.asarray(mesh, dtype=float)
         self.collocation = collocation_coefficients(scheme, degree)
         self.friction = friction
+        self.constraint_points = int(constraint_points)
+        self.ipopt_options = dict(ipopt_options)
         self.model = model(friction, exact_sign=False)
         n = self.mesh.size - 1
         d = degree
@@ -237,19 +253,17 @@ class Transcription:
         # Path constraints at every collocation point and at the mesh nodes (Radau's last root
         # is the interval end already, so only the first node is added there).
         if scheme == "radau":
-            node_states, node_jerks = start_states[:, 0], jerks[:, 0]
+            node_states = start_states[:, 0]
         else:
             node_states = ca.horzcat(start_states, end)
-            node_jerks = ca.horzcat(jerks, jerks[:, -1])
         if constraint_points:
             # Extra equally spaced interior points per interval, on the state polynomials.
             extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
             interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
             node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
-            node_jerks = ca.horzcat(
-                node_jerks, ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, constraint_points))))
-        at_nodes = self.model.mapped(node_states.shape[1])(
-            state=node_states, jerk=node_jerks, robot=robot)
+        count = node_states.shape[1]
+        at_nodes = self.model.mapped(count)(  # the constraints do not depend on the jerk
+            state=node_states, jerk=ca.DM.zeros(nu, count), robot=robot)
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
         self.path_points = path.shape[1]
 
@@ -266,7 +280,6 @@ class Transcription:
         self.costs = ca.Function("costs", [w, params], [energy, torque_change],
                                  ["w", "p"], ["energy", "torque_change"])
         self._nlp = {"x": w, "p": params, "f": objective, "g": g}
-        self._options = dict(ipopt_options)
         self._solvers: dict[bool, ca.Function] = {}
 
     def solver(self, warm: bool = False) -> ca.Function:
@@ -282,7 +295,7 @@ class Transcription:
             options = dict(DEFAULT_IPOPT)
             if warm:
                 options.update(WARM_START_IPOPT)
-            options.update(self._options)
+            options.update(self.ipopt_options)
             self._solvers[warm] = ca.nlpsol(
                 "biped_collocation_warm" if warm else "biped_collocation", "ipopt", self._nlp,
                 {"print_time": False, **{"ipopt." + key: value for key, value in options.items()}})

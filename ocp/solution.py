@@ -128,7 +128,8 @@ class Solution:
         state : ndarray, shape (6, K)
             ``x, y, xd, yd, xdd, ydd``.
         jerk : ndarray, shape (2, K)
-            The interval's constant jerk ``xddd, yddd``.
+            ``xddd, yddd``: the derivative of the acceleration polynomials (the interval's
+            constant jerk for ``degree >= 3``).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         duration = self.step.duration
@@ -137,10 +138,15 @@ class Solution:
         mesh = self.transcription.mesh * duration
         interval = np.clip(np.searchsorted(mesh, t, side="right") - 1, 0, self.intervals - 1)
         local = (t - mesh[interval]) / (mesh[interval + 1] - mesh[interval])
-        basis = self.transcription.collocation.basis(np.clip(local, 0.0, 1.0))   # (K, d+1)
-        nodes, _, jerks = self.transcription.layout.unpack(self.w)          # (6, N, d+1)
-        state = np.einsum("skr,kr->sk", nodes[:, interval, :], basis)
-        return state, jerks[:, interval]
+        local = np.clip(local, 0.0, 1.0)
+        coefficients = self.transcription.collocation
+        nodes, _, _ = self.transcription.layout.unpack(self.w)              # (6, N, d+1)
+        state = np.einsum("skr,kr->sk", nodes[:, interval, :], coefficients.basis(local))
+        steps = np.diff(mesh)[interval]
+        slope = coefficients.basis_derivative(local) / steps[:, None]        # (K, d+1) [1/s]
+        accelerations = nodes[[STATE.index("xdd"), STATE.index("ydd")]][:, interval, :]
+        jerk = np.einsum("skr,kr->sk", accelerations, slope)
+        return state, jerk
 
     def sample(self, n: int = 2001) -> dict[str, np.ndarray]:
         """Equally spaced samples over the step, from the collocation polynomials.

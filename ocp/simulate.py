@@ -1,0 +1,515 @@
+"""Closed-loop simulation of the point mass under the paper's ZMP control law (MODEL.md §7).
+
+The plant is the point mass pushed by the ground reaction, which points from the ZMP ``(ξ, 0)``
+to the mass with a magnitude set by the input ``u`` [N/m] (paper eqs. 6-7)::
+
+    m ẍ = (x − ξ) u,        m ÿ = y u − m g
+
+and the controller (paper eqs. 8-9) chooses ``u`` and ``ξ`` from the tracking error::
+
+    u = ( −k_py (y − y_ref) − k_vy ẏ + m g ) / y
+    ξ = x + ( k_px (x − x_ref) + k_vx ẋ ) / u
+
+Signs, derived: substituting the law into the plant gives ``y u = m g − k_py (y − y_ref) − k_vy ẏ``
+and ``(x − ξ) u = −(k_px (x − x_ref) + k_vx ẋ)``, so the closed loop is the pair of linear PD loops
+
+    m ẍ = −k_px (x − x_ref) − k_vx ẋ,        m ÿ = −k_py (y − y_ref) − k_vy ẏ,
+
+stable for positive gains (natural frequency ``sqrt(k_p / m)``, damping ``k_v / (2 sqrt(k_p m))``).
+The signs of MODEL.md §7 are right. The damping acts on the velocity itself, not on its error: a
+moving reference is followed with a lag (``x − x_ref → −k_vx v / k_px`` on a ramp of speed ``v``),
+and the reference acceleration is not fed forward, so the paper's law never tracks exactly.
+
+With ``feed_forward=True`` the law becomes
+
+    y u = m (g + ÿ_ref) − k_py (y − y_ref) − k_vy (ẏ − ẏ_ref)
+    (x − ξ) u = m ẍ_ref − k_px (x − x_ref) − k_vx (ẋ − ẋ_ref)
+
+and the errors ``e = x − x_ref`` (and likewise in ``y``) obey ``m ë = −k_p e − k_v ė``: from the
+reference's own initial state the tracking is exact, and a perturbation decays as a damped
+oscillator.
+
+Integration: the ODE is written with the normal force ``N = y u`` and the horizontal force
+``F = (x − ξ) u`` the law commands, never with ``1/u``, so it stays defined where the ground would
+have to pull (``u ≤ 0``). There the foot has lost contact and the ZMP does not exist; the
+simulation continues as if the ground could pull and reports the first time it happened
+(:attr:`Simulation.lost_contact_at`). The ZMP is not saturated to the sole either: leaving the sole
+is reported (:attr:`Simulation.left_sole_at`), not prevented.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .parameters import Robot
+from .solution import Solution
+
+INTEGRATORS = ("cvodes", "idas")
+"""SUNDIALS integrators of CasADi that :func:`simulate` accepts."""
+
+REFERENCE_FIELDS = ("x", "y", "xd", "yd", "xdd", "ydd")
+"""Entries of the reference, in order: position [m], velocity [m/s], acceleration [m/s²]."""
+
+SIMULATED_STATE = ("x", "y", "xd", "yd")
+"""The simulated state, in order; ``initial_offset`` uses the same order."""
+
+DEFAULT_FREQUENCY = 25.0
+"""Default natural frequency of both closed loops [rad/s] (a controller choice, not the paper's)."""
+
+DEFAULT_DAMPING = 1.0
+"""Default damping ratio of both closed loops (critical damping)."""
+
+
+def _positive(name: str, value: Any, unit: str) -> float:
+    ok = (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+          and math.isfinite(value) and value > 0)
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed (0, inf) {unit}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Feedback gains of the ZMP controller (paper eqs. 8-9), SI units.
+
+    Parameters
+    ----------
+    k_px : float
+        Horizontal position gain [N/m].
+    k_vx : float
+        Horizontal velocity gain [N s/m].
+    k_py : float
+        Vertical position gain [N/m].
+    k_vy : float
+        Vertical velocity gain [N s/m].
+
+    Notes
+    -----
+    Each closed loop is ``m ë = −k_p e − k_v ė`` (see the module docstring), so
+    ``k_p = m ω²`` and ``k_v = 2 ζ m ω`` give natural frequency ``ω`` and damping ratio ``ζ``:
+    :meth:`tuned`. The default of :func:`simulate`, ``Gains.tuned(robot)`` (``ω = 25 rad/s``,
+    ``ζ = 1``), is ``k_p = 1093.75 N/m`` and ``k_v = 87.5 N s/m`` for the paper's 1.75 kg robot:
+    a critically damped loop with time constant ``1/ω = 40 ms``, 20 times shorter than the step.
+    """
+
+    k_px: float
+    k_vx: float
+    k_py: float
+    k_vy: float
+
+    def __post_init__(self) -> None:
+        for name, unit in (("k_px", "N/m"), ("k_vx", "N s/m"), ("k_py", "N/m"),
+                           ("k_vy", "N s/m")):
+            object.__setattr__(self, name, _positive(f"Gains.{name}", getattr(self, name), unit))
+
+    @classmethod
+    def tuned(cls, robot: Robot, frequency: float = DEFAULT_FREQUENCY,
+              damping: float = DEFAULT_DAMPING) -> "Gains":
+        """Gains giving both loops natural frequency ``frequency`` and damping ratio ``damping``.
+
+        Parameters
+        ----------
+        robot : Robot
+            Its ``mass`` [kg] scales the gains.
+        frequency : float
+            Natural frequency ``ω`` [rad/s], > 0.
+        damping : float
+            Damping ratio ``ζ``, > 0 (1 = critical).
+
+        Returns
+        -------
+        Gains
+            ``k_p = m ω²`` [N/m], ``k_v = 2 ζ m ω`` [N s/m], the same in ``x`` and ``y``.
+        """
+        if not isinstance(robot, Robot):
+            raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
+        omega = _positive("frequency", frequency, "rad/s")
+        zeta = _positive("damping", damping, "")
+        k_p = robot.mass * omega**2
+        k_v = 2.0 * zeta * robot.mass * omega
+        return cls(k_px=k_p, k_vx=k_v, k_py=k_p, k_vy=k_v)
+
+    def vector(self) -> np.ndarray:
+        """``[k_px, k_vx, k_py, k_vy]``."""
+        return np.array([self.k_px, self.k_vx, self.k_py, self.k_vy])
+
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """A closed-loop simulation of one trajectory. Arrays have shape ``(samples,)``.
+
+    Attributes
+    ----------
+    t : ndarray
+        Output times [s].
+    x, y : ndarray
+        Simulated position of the mass [m].
+    xd, yd : ndarray
+        Simulated velocity [m/s].
+    xdd, ydd : ndarray
+        Simulated acceleration [m/s²] (the closed-loop right-hand side at the output times).
+    u : ndarray
+        Control input ``u`` [N/m] (paper eq. 8); the ground reaction is ``u (x − ξ, y)``.
+    zmp : ndarray
+        ZMP ``ξ`` [m] (paper eq. 9), the actuating signal; ``nan`` where the normal force is not
+        positive (no contact: the ZMP does not exist).
+    normal_force : ndarray
+        Vertical ground reaction ``y u`` [N]; negative means the ground would have to pull.
+    horizontal_force : ndarray
+        Horizontal ground reaction ``(x − ξ) u`` [N].
+    x_ref, y_ref : ndarray
+        Reference position [m].
+    xd_ref, yd_ref : ndarray
+        Reference velocity [m/s].
+    tracking_error : ndarray
+        Euclidean position error ``|(x, y) − (x_ref, y_ref)|`` [m].
+    max_tracking_error : float
+        Largest ``tracking_error`` over the output times [m].
+    zmp_margin : float
+        ``zmp_limit − max |ξ|`` over the times with contact [m]; negative when the ZMP left the
+        sole; ``nan`` if there was never contact.
+    left_sole_at : float or None
+        First time [s] ``|ξ|`` exceeded ``zmp_limit + zmp_tolerance`` while in contact (linear
+        interpolation between output times), ``None`` if never.
+    lost_contact_at : float or None
+        First time [s] the normal force fell below ``−force_tolerance`` (interpolated likewise),
+        ``None`` if never.
+    success : bool
+        The integrator reached the end of the step.
+    status : str
+        ``"success"``, or the integrator's error message (the arrays are then ``nan``).
+    gains : Gains
+        The feedback gains used.
+    feed_forward : bool
+        Whether the reference velocity and acceleration were fed forward.
+    initial_offset : ndarray, shape (4,)
+        Start minus the reference's initial state: ``dx, dy`` [m], ``dxd, dyd`` [m/s].
+    robot : Robot
+        The simulated robot (``mass``, ``gravity``, ``zmp_limit`` used).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    xd: np.ndarray
+    yd: np.ndarray
+    xdd: np.ndarray
+    ydd: np.ndarray
+    u: np.ndarray
+    zmp: np.ndarray
+    normal_force: np.ndarray
+    horizontal_force: np.ndarray
+    x_ref: np.ndarray
+    y_ref: np.ndarray
+    xd_ref: np.ndarray
+    yd_ref: np.ndarray
+    tracking_error: np.ndarray
+    max_tracking_error: float
+    zmp_margin: float
+    left_sole_at: float | None
+    lost_contact_at: float | None
+    success: bool
+    status: str
+    gains: Gains
+    feed_forward: bool
+    initial_offset: np.ndarray
+    robot: Robot
+
+
+# -- the reference as a CasADi expression of time ---------------------------------------------
+
+
+def _step_select(t: ca.SX, breaks: np.ndarray, values: np.ndarray) -> ca.SX:
+    """``values[k]`` for ``breaks[k − 1] <= t < breaks[k]``: a piecewise constant of ``t``.
+
+    ``breaks`` (K − 1,) are the interior interval boundaries, ``values`` (K, ...) one row per
+    interval; the result is the first row plus the jumps at the boundaries already passed.
+    """
+    result = ca.SX(ca.DM(values[0]))
+    for boundary, jump in zip(breaks, np.diff(values, axis=0)):
+        if np.any(jump != 0):
+            result = result + ca.if_else(t >= boundary, 1, 0) * ca.DM(jump)
+    return result
+
+
+def _polynomial_reference(solution: Solution, t: ca.SX) -> ca.SX:
+    """The solution's collocation polynomials, exactly, as a 6-vector expression of ``t``.
+
+    Each mesh interval's state is a polynomial of degree ``solution.degree``; its monomial
+    coefficients (in the normalized time ``s = (t − t_k) / h_k``) are fitted through ``d + 1``
+    Chebyshev points inside the interval from :meth:`Solution.states_at`, which reproduces the
+    polynomial up to round-off.
+    """
+    mesh = solution.mesh_times
+    start, width = mesh[:-1], np.diff(mesh)
+    order = solution.degree + 1
+    nodes = 0.5 * (1.0 - np.cos(np.pi * (np.arange(order) + 0.5) / order))   # in (0, 1)
+    times = (start[:, None] + width[:, None] * nodes[None, :]).ravel()
+    states, _ = solution.states_at(times)                                     # (6, N·order)
+    states = states.reshape(len(REFERENCE_FIELDS), len(start), order)
+    vandermonde = np.vander(nodes, order, increasing=True)                    # (order, order)
+    coefficients = np.linalg.solve(vandermonde, states.transpose(2, 1, 0).reshape(order, -1))
+    coefficients = coefficients.reshape(order, len(start), len(REFERENCE_FIELDS))  # (p, N, 6)
+    rows = np.concatenate([start[:, None], width[:, None],
+                           coefficients.transpose(1, 2, 0).reshape(len(start), -1)], axis=1)
+    selected = _step_select(t, mesh[1:-1], rows)
+    s = (t - selected[0]) / selected[1]
+    table = ca.reshape(selected[2:], order, len(REFERENCE_FIELDS))            # column per field
+    value = table[order - 1, :]
+    for power in range(order - 2, -1, -1):                                    # Horner
+        value = value * s + table[power, :]
+    return value.T
+
+
+def _spline_reference(samples: Mapping[str, np.ndarray], t: ca.SX) -> ca.SX:
+    """A cubic B-spline through dense samples of every reference entry, as an expression of ``t``."""
+    grid = np.asarray(samples["t"], dtype=float)
+    values = np.stack([np.asarray(samples[name], dtype=float) for name in REFERENCE_FIELDS])
+    spline = ca.interpolant("reference", "bspline", [grid], values.ravel(order="F"))
+    return spline(t)
+
+
+def _reference_samples(trajectory: Any, count: int) -> dict[str, np.ndarray]:
+    if not (hasattr(trajectory, "sample") and callable(trajectory.sample)):
+        raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an ocp.Solution or a "
+                         f"result with sample(n) returning t, {', '.join(REFERENCE_FIELDS)}")
+    samples = trajectory.sample(count)
+    missing = [name for name in ("t",) + REFERENCE_FIELDS if name not in samples]
+    if missing:
+        raise ValueError(f"trajectory.sample(n) is missing {missing}: it must return t and "
+                         f"{', '.join(REFERENCE_FIELDS)}")
+    arrays = {name: np.asarray(samples[name], dtype=float).ravel()
+              for name in ("t",) + REFERENCE_FIELDS}
+    sizes = {array.size for array in arrays.values()}
+    grid = arrays["t"]
+    if len(sizes) != 1 or grid.size < 4:
+        raise ValueError(f"trajectory.sample(n) returned arrays of sizes {sorted(sizes)}: "
+                         f"expected one common size of at least 4")
+    if not all(np.all(np.isfinite(array)) for array in arrays.values()):
+        raise ValueError("trajectory.sample(n) returned non-finite values")
+    if np.any(np.diff(grid) <= 0):
+        raise ValueError("trajectory.sample(n) returned times t that are not strictly increasing")
+    return arrays
+
+
+# -- the closed loop -------------------------------------------------------------------------
+
+
+def _closed_loop(reference: ca.SX, t: ca.SX, robot: Robot, gains: Gains,
+                 feed_forward: bool) -> ca.Function:
+    """``(t, state[4]) -> (rate[4], normal_force, horizontal_force, reference[6])``."""
+    state = ca.SX.sym("state", len(SIMULATED_STATE))
+    x, y, xd, yd = (state[i] for i in range(len(SIMULATED_STATE)))
+    x_ref, y_ref, xd_ref, yd_ref, xdd_ref, ydd_ref = (reference[i]
+                                                      for i in range(len(REFERENCE_FIELDS)))
+    m, g = robot.mass, robot.gravity
+    if feed_forward:
+        normal = m * (g + ydd_ref) - gains.k_py * (y - y_ref) - gains.k_vy * (yd - yd_ref)
+        horizontal = m * xdd_ref - gains.k_px * (x - x_ref) - gains.k_vx * (xd - xd_ref)
+    else:   # the paper's law: y u and (x − ξ) u of eqs. 8-9
+        normal = m * g - gains.k_py * (y - y_ref) - gains.k_vy * yd
+        horizontal = -(gains.k_px * (x - x_ref) + gains.k_vx * xd)
+    rate = ca.vertcat(xd, yd, horizontal / m, (normal - m * g) / m)
+    return ca.Function("closed_loop", [t, state], [rate, normal, horizontal, reference],
+                       ["t", "state"], ["rate", "normal_force", "horizontal_force", "reference"])
+
+
+def _first_crossing(t: np.ndarray, excess: np.ndarray) -> float | None:
+    """First time ``excess`` turns positive, linearly interpolated; ``None`` if it never does."""
+    above = np.flatnonzero(excess > 0)
+    if above.size == 0:
+        return None
+    k = int(above[0])
+    if k == 0 or not np.isfinite(excess[k - 1]) or not np.isfinite(excess[k]):
+        return float(t[k])
+    fraction = -excess[k - 1] / (excess[k] - excess[k - 1])
+    return float(t[k - 1] + fraction * (t[k] - t[k - 1]))
+
+
+def _check_flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} = {value!r} is not allowed: use True or False")
+    return bool(value)
+
+
+def _check_count(name: str, value: Any, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
+    return int(value)
+
+
+def simulate(
+    trajectory: Any,
+    robot: Robot | None = None,
+    *,
+    gains: Gains | None = None,
+    feed_forward: bool = False,
+    initial_offset: Any = None,
+    samples: int = 2001,
+    integrator: str = "cvodes",
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    reference_samples: int = 4001,
+    zmp_tolerance: float = 1e-6,
+    force_tolerance: float = 1e-6,
+    integrator_options: Mapping[str, Any] | None = None,
+) -> Simulation:
+    """Track a trajectory in closed loop with the paper's ZMP controller (MODEL.md §7).
+
+    Parameters
+    ----------
+    trajectory : Solution or object with ``sample(n)``
+        The reference. An :class:`ocp.Solution` is tracked through its exact collocation
+        polynomials (:meth:`Solution.states_at`). Any other object (a GA result, say) must have
+        ``sample(n)`` returning arrays ``t, x, y, xd, yd, xdd, ydd`` (SI); a cubic B-spline through
+        ``reference_samples`` of them is the reference.
+    robot : Robot, optional
+        The simulated robot: ``mass`` [kg] and ``gravity`` [m/s²] in the plant and the law,
+        ``zmp_limit`` [m] for the sole check. Default: ``trajectory.robot``.
+    gains : Gains, optional
+        Feedback gains. Default ``Gains.tuned(robot)``: natural frequency 25 rad/s and damping 1
+        in both loops, i.e. ``k_p = m ω²``, ``k_v = 2 m ω`` (1093.75 N/m and 87.5 N s/m for the
+        paper's 1.75 kg robot).
+    feed_forward : bool
+        ``False`` (default): the paper's law, eqs. 8-9, velocity gains on ``ẋ, ẏ`` and no
+        reference acceleration. ``True``: add ``m ẍ_ref`` to the horizontal force ``(x − ξ) u``
+        and ``m ÿ_ref`` to the normal force ``y u``, and damp the velocity error
+        ``ẋ − ẋ_ref``, ``ẏ − ẏ_ref`` instead of the velocity; then the error obeys
+        ``m ë = −k_p e − k_v ė`` and the tracking from the reference's initial state is exact.
+    initial_offset : array_like, shape (4,), optional
+        Start minus the reference's initial state: ``dx, dy`` [m], ``dxd, dyd`` [m/s]. Default
+        zero (start on the reference).
+    samples : int
+        Output times, equally spaced over the trajectory's time span (at least 2).
+    integrator : {"cvodes", "idas"}
+        CasADi's SUNDIALS integrator.
+    rtol, atol : float
+        Relative and absolute integrator tolerances, in (0, 1).
+    reference_samples : int
+        Samples of a non-``Solution`` trajectory for its spline (at least 4).
+    zmp_tolerance : float
+        ``|ξ|`` may exceed ``zmp_limit`` by this much [m] before :attr:`Simulation.left_sole_at`
+        is set (a plan that rides on the sole's edge is not a violation), >= 0.
+    force_tolerance : float
+        The normal force may fall this far below zero [N] before
+        :attr:`Simulation.lost_contact_at` is set, >= 0.
+    integrator_options : mapping, optional
+        Further options for ``casadi.integrator`` (they override ``rtol``, ``atol``).
+
+    Returns
+    -------
+    Simulation
+        Simulated states, ``u``, ``ξ``, forces, reference, tracking error and the sole and
+        contact checks. An integrator failure gives ``success=False``, its message in
+        ``status`` and ``nan`` arrays.
+
+    Raises
+    ------
+    ValueError
+        Bad input, before integrating, naming the parameter, its value and the allowed range.
+
+    Notes
+    -----
+    The closed loop is integrated as ``m ẍ = F``, ``m ÿ = N − m g`` with the commanded forces
+    ``F = (x − ξ) u`` and ``N = y u`` (module docstring); ``u = N / y`` and ``ξ = x − y F / N``
+    are evaluated at the output times. The simulation continues through a loss of contact as
+    if the ground could pull; the ZMP is not saturated to the sole.
+    """
+    if robot is None:
+        robot = getattr(trajectory, "robot", None)
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot (or a trajectory "
+                         f"with a .robot)")
+    if gains is None:
+        gains = Gains.tuned(robot)
+    if not isinstance(gains, Gains):
+        raise ValueError(f"gains = {gains!r} is not allowed: pass an ocp.Gains or None")
+    feed_forward = _check_flag("feed_forward", feed_forward)
+    if initial_offset is None:
+        offset = np.zeros(len(SIMULATED_STATE))
+    else:
+        try:
+            offset = np.asarray(initial_offset, dtype=float)
+        except (TypeError, ValueError):
+            offset = np.full(1, np.nan)
+        if offset.shape != (len(SIMULATED_STATE),) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"initial_offset = {initial_offset!r} is not allowed: expected 4 "
+                             f"finite numbers dx, dy [m], dxd, dyd [m/s]")
+    samples = _check_count("samples", samples, 2)
+    reference_samples = _check_count("reference_samples", reference_samples, 4)
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator = {integrator!r} is not allowed: use one of {INTEGRATORS}")
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (_positive(name, value, "") < 1):
+            raise ValueError(f"{name} = {value!r} is out of range: allowed (0, 1)")
+    for name, value, unit in (("zmp_tolerance", zmp_tolerance, "m"),
+                              ("force_tolerance", force_tolerance, "N")):
+        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                and math.isfinite(value) and value >= 0):
+            raise ValueError(f"{name} = {value!r} is out of range: allowed [0, inf) {unit}")
+    if integrator_options is not None and not isinstance(integrator_options, Mapping):
+        raise ValueError(f"integrator_options = {integrator_options!r}: pass a mapping of "
+                         f"casadi.integrator options")
+
+    time_symbol = ca.SX.sym("t")
+    if isinstance(trajectory, Solution):
+        start, end = 0.0, float(trajectory.step.duration)
+        reference = _polynomial_reference(trajectory, time_symbol)
+    else:
+        dense = _reference_samples(trajectory, reference_samples)
+        start, end = float(dense["t"][0]), float(dense["t"][-1])
+        reference = _spline_reference(dense, time_symbol)
+    loop = _closed_loop(reference, time_symbol, robot, gains, feed_forward)
+    initial = np.asarray(loop(start, np.zeros(4))[3]).ravel()[:4] + offset
+    if initial[1] <= 0:
+        raise ValueError(f"initial_offset = {initial_offset!r} is out of range: the start height "
+                         f"y = {initial[1]:g} m must be > 0 (u = N / y)")
+
+    grid = np.linspace(start, end, samples)
+    state = ca.SX.sym("state", len(SIMULATED_STATE))
+    options = {"abstol": float(atol), "reltol": float(rtol), **dict(integrator_options or {})}
+    dae = {"x": state, "t": time_symbol, "ode": loop(time_symbol, state)[0]}
+    solver = ca.integrator("closed_loop", integrator, dae, start, grid, options)
+    try:
+        trajectory_states = np.asarray(solver(x0=initial)["xf"])              # (4, samples)
+        success, status = True, "success"
+    except RuntimeError as error:
+        trajectory_states = np.full((len(SIMULATED_STATE), samples), np.nan)
+        success, status = False, str(error).strip().splitlines()[-1]
+    trajectory_states[:, 0] = initial
+
+    rate, normal, horizontal, reference_values = (
+        np.asarray(value) for value in loop.map(samples)(grid, trajectory_states))
+    normal, horizontal = normal.ravel(), horizontal.ravel()
+    x, y, xd, yd = trajectory_states
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = normal / y
+        zmp = np.where(normal > 0, x - y * horizontal / normal, np.nan)
+    error = np.hypot(x - reference_values[0], y - reference_values[1])
+    contact = np.isfinite(zmp)
+    zmp_margin = (float(robot.zmp_limit - np.max(np.abs(zmp[contact]))) if contact.any()
+                  else math.nan)
+    sole_excess = np.where(contact, np.abs(zmp) - robot.zmp_limit - zmp_tolerance, -np.inf)
+    return Simulation(
+        t=grid, x=x, y=y, xd=xd, yd=yd, xdd=rate[2], ydd=rate[3], u=u, zmp=zmp,
+        normal_force=normal, horizontal_force=horizontal,
+        x_ref=reference_values[0], y_ref=reference_values[1],
+        xd_ref=reference_values[2], yd_ref=reference_values[3],
+        tracking_error=error,
+        max_tracking_error=float(np.max(error)) if success else math.nan,
+        zmp_margin=zmp_margin if success else math.nan,
+        left_sole_at=_first_crossing(grid, sole_excess) if success else None,
+        lost_contact_at=_first_crossing(grid, -normal - force_tolerance) if success else None,
+        success=success, status=status, gains=gains, feed_forward=feed_forward,
+        initial_offset=offset, robot=robot,
+    )
+
+
+__all__ = ["DEFAULT_DAMPING", "DEFAULT_FREQUENCY", "INTEGRATORS", "REFERENCE_FIELDS",
+           "SIMULATED_STATE", "Gains", "Simulation", "simulate"]

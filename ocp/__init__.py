@@ -10,12 +10,16 @@ from .collocation import SCHEMES, Collocation, Transcription, collocation_coeffi
 from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, model
 from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, load_preset
 from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError, Stage, sample_trajectory
+from .accuracy import ErrorEstimate, Refinement, constraint_violation, estimate_error, refine
+from .simulate import INTEGRATORS, Gains, Simulation, simulate
 from .solve import COSTS, default_continuation, solve
 
 __all__ = [
-    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "JERK", "OUTPUTS", "ROBOT_PARAMETERS",
-    "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE",
-    "Collocation", "Model", "Robot", "Solution", "SolveError", "Stage", "Step", "Transcription",
-    "collocation_coefficients", "default_continuation", "for_robot", "load_preset", "model",
-    "sample_trajectory", "solve", "transcription",
+    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
+    "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE",
+    "Collocation", "ErrorEstimate", "Gains", "Model", "Refinement", "Robot", "Simulation",
+    "Solution", "SolveError", "Stage", "Step", "Transcription",
+    "collocation_coefficients", "constraint_violation", "default_continuation", "estimate_error",
+    "for_robot", "load_preset", "model", "refine", "sample_trajectory", "simulate", "solve",
+    "transcription",
 ]

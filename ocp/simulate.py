@@ -157,10 +157,13 @@ class Simulation:
     u : ndarray
         Control input ``u`` [N/m] (paper eq. 8); the ground reaction is ``u (x − ξ, y)``.
     zmp : ndarray
-        ZMP ``ξ`` [m] (paper eq. 9), the actuating signal; ``nan`` where the normal force is not
-        positive (no contact: the ZMP does not exist).
+        ZMP ``ξ = x − y F / N`` [m] (paper eq. 9), the actuating signal; ``nan`` where there is
+        no contact (``contact`` false): there the ZMP does not exist, and ``F / N`` is 0/0
+        round-off (a ballistic phase of the plan).
     normal_force : ndarray
-        Vertical ground reaction ``y u`` [N]; negative means the ground would have to pull.
+        Vertical ground reaction ``N = y u`` [N]; negative means the ground would have to pull.
+    contact : ndarray of bool
+        ``N > force_tolerance``: the ground pushes and the ZMP is defined.
     horizontal_force : ndarray
         Horizontal ground reaction ``(x − ξ) u`` [N].
     x_ref, y_ref : ndarray
@@ -172,8 +175,8 @@ class Simulation:
     max_tracking_error : float
         Largest ``tracking_error`` over the output times [m].
     zmp_margin : float
-        ``zmp_limit − max |ξ|`` over the times with contact [m]; negative when the ZMP left the
-        sole; ``nan`` if there was never contact.
+        ``zmp_limit − max |ξ|`` over the times with ``contact`` [m]; negative when the ZMP left
+        the sole; ``nan`` if there was never contact.
     left_sole_at : float or None
         First time [s] ``|ξ|`` exceeded ``zmp_limit + zmp_tolerance`` while in contact (linear
         interpolation between output times), ``None`` if never.
@@ -204,6 +207,7 @@ class Simulation:
     u: np.ndarray
     zmp: np.ndarray
     normal_force: np.ndarray
+    contact: np.ndarray
     horizontal_force: np.ndarray
     x_ref: np.ndarray
     y_ref: np.ndarray
@@ -357,7 +361,7 @@ def simulate(
     atol: float = 1e-12,
     reference_samples: int = 4001,
     zmp_tolerance: float = 1e-6,
-    force_tolerance: float = 1e-6,
+    force_tolerance: float = 1e-5,
     integrator_options: Mapping[str, Any] | None = None,
 ) -> Simulation:
     """Track a trajectory in closed loop with the paper's ZMP controller (MODEL.md §7).
@@ -397,8 +401,10 @@ def simulate(
         ``|ξ|`` may exceed ``zmp_limit`` by this much [m] before :attr:`Simulation.left_sole_at`
         is set (a plan that rides on the sole's edge is not a violation), >= 0.
     force_tolerance : float
-        The normal force may fall this far below zero [N] before
-        :attr:`Simulation.lost_contact_at` is set, >= 0.
+        Normal forces within this much of zero [N] count as no contact (ZMP undefined, ``nan``);
+        the normal force must fall this far below zero before :attr:`Simulation.lost_contact_at`
+        is set, >= 0. The default, 1e-5 N (6e-7 of the paper robot's weight), sits above the
+        round-off of a plan's ballistic phase (~2e-7 N for the free minimum-CE step).
     integrator_options : mapping, optional
         Further options for ``casadi.integrator`` (they override ``rtol``, ``atol``).
 
@@ -490,15 +496,15 @@ def simulate(
     x, y, xd, yd = trajectory_states
     with np.errstate(divide="ignore", invalid="ignore"):
         u = normal / y
-        zmp = np.where(normal > 0, x - y * horizontal / normal, np.nan)
+        contact = normal > force_tolerance
+        zmp = np.where(contact, x - y * horizontal / normal, np.nan)
     error = np.hypot(x - reference_values[0], y - reference_values[1])
-    contact = np.isfinite(zmp)
     zmp_margin = (float(robot.zmp_limit - np.max(np.abs(zmp[contact]))) if contact.any()
                   else math.nan)
     sole_excess = np.where(contact, np.abs(zmp) - robot.zmp_limit - zmp_tolerance, -np.inf)
     return Simulation(
         t=grid, x=x, y=y, xd=xd, yd=yd, xdd=rate[2], ydd=rate[3], u=u, zmp=zmp,
-        normal_force=normal, horizontal_force=horizontal,
+        normal_force=normal, contact=contact, horizontal_force=horizontal,
         x_ref=reference_values[0], y_ref=reference_values[1],
         xd_ref=reference_values[2], yd_ref=reference_values[3],
         tracking_error=error,

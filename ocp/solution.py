@@ -78,6 +78,9 @@ class Solution:
         The continuation on the friction smoothing, first to last.
     robot, step : Robot, Step
         The parameters solved for.
+    interval_error : ndarray, shape (N,), or None
+        Estimated relative state error per mesh interval, set by :func:`ocp.refine` (``None``
+        until estimated; see :mod:`ocp.accuracy`).
     """
 
     success: bool
@@ -97,6 +100,7 @@ class Solution:
     w: np.ndarray = field(repr=False)
     lam_w: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
+    interval_error: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def scheme(self) -> str:

@@ -1,0 +1,192 @@
+"""How accurate is a collocation solution: error per interval, dense constraint check, refinement.
+
+The dynamics of this transcription are a chain of integrators driven by a jerk that is constant
+per interval, so for ``degree >= 3`` the collocation polynomials solve them exactly: a residual
+or a re-integration of the controls would report zero. What the mesh does limit is how well the
+piecewise-constant jerk represents the optimal one. The error estimate is therefore a mesh
+comparison (as in Richardson extrapolation and in dymos' higher-order grid check): the problem is
+re-solved on the bisected mesh, warm-started, and per interval the largest difference of the
+mechanical state ``x, y, ẋ, ẏ`` is taken, relative to each state's scale. Refinement splits the
+intervals whose estimate exceeds the tolerance and solves again, until the tolerance holds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import CONSTRAINTS, STATE
+from .solution import Solution
+from .solve import solve
+
+MECHANICAL_STATE = ("x", "y", "xd", "yd")
+"""The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""
+
+
+def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None) -> Solution:
+    """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
+
+    Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
+    options; only the final friction smoothing is solved (no continuation).
+    """
+    problem = solution.transcription
+    return solve(
+        solution.step, solution.robot, solution.cost, solution.height,
+        mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,
+        constraint_points=problem.constraint_points, ipopt_options=problem.ipopt_options,
+        periodic_vertical_velocity=solution.periodic_vertical_velocity,
+        continuation=[solution.robot.friction_smoothing],
+        initial_guess=solution if guess is None else guess,
+    )
+
+
+def state_scale(solution: Solution) -> np.ndarray:
+    """Scale of each mechanical state: ``max(|s|)`` over the step, at least ``L`` or ``L / T``."""
+    samples = solution.sample(2001)
+    length, duration = solution.step.length, solution.step.duration
+    floors = {"x": length, "y": length, "xd": length / duration, "yd": length / duration}
+    return np.array([max(np.max(np.abs(samples[name])), floors[name])
+                     for name in MECHANICAL_STATE])
+
+
+def _times_per_interval(mesh_times: np.ndarray, points: int) -> np.ndarray:
+    """``points`` equally spaced times inside each interval (ends included), shape (N, points)."""
+    fractions = np.linspace(0.0, 1.0, points)
+    return mesh_times[:-1, None] + np.diff(mesh_times)[:, None] * fractions[None, :]
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorEstimate:
+    """Estimated error of a solution, per mesh interval.
+
+    Attributes
+    ----------
+    interval_error : ndarray, shape (N,)
+        Largest relative difference of ``x, y, ẋ, ẏ`` on the interval between the solution and
+        its re-solve on the bisected mesh.
+    scale : ndarray, shape (4,)
+        The state scales used [m, m, m/s, m/s].
+    reference : Solution
+        The re-solve on the bisected mesh.
+    """
+
+    interval_error: np.ndarray
+    scale: np.ndarray
+    reference: Solution = field(repr=False)
+
+    @property
+    def max_error(self) -> float:
+        return float(np.max(self.interval_error))
+
+
+def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEstimate:
+    """Per-interval state error of a solution, by a re-solve on the bisected mesh.
+
+    Parameters
+    ----------
+    solution : Solution
+        A converged solution.
+    points_per_interval : int
+        Comparison points per interval (ends included), at least 2.
+    """
+    if not isinstance(solution, Solution):
+        raise ValueError(f"solution = {type(solution).__name__}: pass an ocp.Solution")
+    if points_per_interval < 2:
+        raise ValueError(f"points_per_interval = {points_per_interval!r} is out of range: "
+                         f"allowed integers >= 2")
+    mesh = solution.transcription.mesh
+    bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
+    reference = resolve_on_mesh(solution, bisected)
+    times = _times_per_interval(solution.mesh_times, points_per_interval)
+    rows = [STATE.index(name) for name in MECHANICAL_STATE]
+    coarse, _ = solution.states_at(times.ravel())
+    fine, _ = reference.states_at(times.ravel())
+    scale = state_scale(reference)
+    difference = np.abs(coarse[rows] - fine[rows]) / scale[:, None]
+    per_interval = difference.reshape(len(rows), *times.shape).max(axis=(0, 2))
+    return ErrorEstimate(per_interval, scale, reference)
+
+
+def constraint_violation(solution: Solution, points_per_interval: int = 51) -> np.ndarray:
+    """Largest value of each path constraint ``g <= 0`` per interval on a dense grid.
+
+    Parameters
+    ----------
+    solution : Solution
+    points_per_interval : int
+        Equally spaced check points per interval, ends included.
+
+    Returns
+    -------
+    ndarray, shape (5, N)
+        Rows in the order of :data:`ocp.CONSTRAINTS`; a positive entry is a violation between the
+        points where the NLP imposed the constraint (units of each constraint).
+    """
+    times = _times_per_interval(solution.mesh_times, points_per_interval)
+    state, jerk = solution.states_at(times.ravel())
+    values = solution.transcription.model.evaluate(state, jerk, solution.robot)["constraints"]
+    return values.reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
+
+
+@dataclass(frozen=True, eq=False)
+class Refinement:
+    """Result of :func:`refine`.
+
+    Attributes
+    ----------
+    solution : Solution
+        The last solution, with ``interval_error`` set.
+    converged : bool
+        Whether every interval met the tolerance.
+    tolerance : float
+        The relative state tolerance.
+    history : tuple of (int, float, float)
+        ``(intervals, max estimated error, J_CE)`` per round.
+    """
+
+    solution: Solution
+    converged: bool
+    tolerance: float
+    history: tuple[tuple[int, float, float], ...]
+
+
+def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
+           max_intervals: int = 2000) -> Refinement:
+    """Refine the mesh until the estimated relative state error is below ``tolerance``.
+
+    Each round estimates the error per interval (:func:`estimate_error`), splits every interval
+    whose estimate exceeds the tolerance in two, and re-solves warm-started from the bisected
+    reference.
+
+    Parameters
+    ----------
+    solution : Solution
+        The starting solution.
+    tolerance : float
+        Relative tolerance on ``x, y, ẋ, ẏ``, in (0, 1).
+    max_rounds : int
+        Most refinement rounds.
+    max_intervals : int
+        Stop before a mesh would exceed this many intervals.
+    """
+    if not 0 < tolerance < 1:
+        raise ValueError(f"tolerance = {tolerance!r} is out of range: allowed (0, 1)")
+    if max_rounds < 1:
+        raise ValueError(f"max_rounds = {max_rounds!r} is out of range: allowed integers >= 1")
+    history = []
+    current = solution
+    for _ in range(max_rounds):
+        estimate = estimate_error(current)
+        history.append((current.intervals, estimate.max_error, current.energy))
+        current = dataclasses.replace(current, interval_error=estimate.interval_error)
+        if estimate.max_error <= tolerance and current.success:
+            return Refinement(current, True, tolerance, tuple(history))
+        mesh = current.transcription.mesh
+        split = estimate.interval_error > tolerance
+        new_mesh = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[split]]))
+        if new_mesh.size - 1 > max_intervals:
+            break
+        current = resolve_on_mesh(current, new_mesh, guess=estimate.reference)
+    return Refinement(current, False, tolerance, tuple(history))

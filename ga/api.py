@@ -1,0 +1,180 @@
+"""``ga.optimize``: the paper's GA (GAOT's defaults, Table 1) over the 8 waypoint genes."""
+
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import Executor
+from typing import Any
+
+import numpy as np
+
+from ocp.parameters import Robot, Step, check_reachable, load_preset
+
+from .engine import run
+from .fitness import COSTS, Fitness, dense_constraints
+from .genes import GENE_NAMES, GeneBounds, robot_reach
+from .problem import Problem
+from .quadrature import QuadratureRule
+from .result import Result
+from .schedule import Schedule
+from .selection import NormalizedGeometric
+from .termination import MaxGenerations
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
+           seed: Any, executor: Any, exact_sign: Any, schedule: Any, selection: Any,
+           bounds: Any, quadrature: Any, penalty: Any) -> None:
+    """Raise ``ValueError`` naming the parameter, its value and what is allowed."""
+    if not isinstance(step, Step):
+        raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
+    if cost not in COSTS:
+        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
+    check_reachable(step, robot)
+    if height is not None:
+        top = robot_reach(step, robot)
+        if not (isinstance(height, (int, float)) and not isinstance(height, bool)
+                and math.isfinite(height) and robot.height_min <= height <= top):
+            raise ValueError(f"height = {height!r} is out of range: allowed "
+                             f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach) "
+                             f"or None")
+    if not _is_int(population) or not 2 <= population <= 10**7:
+        raise ValueError(f"population = {population!r} is out of range: allowed integers "
+                         f"in [2, 10000000]")
+    if not _is_int(generations) or not 1 <= generations <= 10**6:
+        raise ValueError(f"generations = {generations!r} is out of range: allowed integers "
+                         f"in [1, 1000000]")
+    if not _is_int(seed) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is out of range: allowed integers >= 0")
+    if executor is not None and not isinstance(executor, Executor):
+        raise ValueError(f"executor = {executor!r} is not allowed: pass a "
+                         f"concurrent.futures.Executor or None")
+    if not isinstance(exact_sign, (bool, np.bool_)):
+        raise ValueError(f"exact_sign = {exact_sign!r} is not allowed: use True or False")
+    if schedule is not None and not isinstance(schedule, Schedule):
+        raise ValueError(f"schedule = {schedule!r} is not allowed: pass a ga.Schedule or None")
+    if selection is not None and not callable(selection):
+        raise ValueError(f"selection = {selection!r} is not allowed: pass a callable "
+                         f"(rng, costs) -> indices, e.g. ga.NormalizedGeometric(q), or None")
+    if bounds is not None and not isinstance(bounds, GeneBounds):
+        raise ValueError(f"bounds = {bounds!r} is not allowed: pass a ga.GeneBounds or None")
+    if quadrature is not None and not isinstance(quadrature, QuadratureRule):
+        raise ValueError(f"quadrature = {quadrature!r} is not allowed: pass a "
+                         f"ga.QuadratureRule or None")
+    if penalty is not None and not (isinstance(penalty, (int, float))
+                                    and not isinstance(penalty, bool) and 0 <= penalty < math.inf):
+        raise ValueError(f"penalty = {penalty!r} is out of range: allowed [0, inf) or None")
+    free = GENE_NAMES if height is None else [n for n in GENE_NAMES if n not in ("y0", "k1", "k2")]
+    if "simple" in (schedule.names if schedule is not None else ("simple",)) and len(free) < 2:
+        raise ValueError("the simple crossover needs at least 2 free genes")
+
+
+def optimize(
+    step: Step,
+    robot: Robot,
+    cost: str = "energy",
+    height: float | None = None,
+    population: int | None = None,
+    generations: int | None = None,
+    seed: int = 0,
+    executor: Executor | None = None,
+    *,
+    exact_sign: bool = False,
+    schedule: Schedule | None = None,
+    selection: Any = None,
+    bounds: GeneBounds | None = None,
+    quadrature: QuadratureRule | None = None,
+    penalty: float | None = None,
+    preset: str = "paper",
+) -> Result:
+    """Minimize ``J_CE`` or ``J_TC`` over the 8 waypoint genes with GAOT's GA (paper §5, Table 1).
+
+    Parameters
+    ----------
+    step : Step
+        Step length ``L`` [m] and time ``T`` [s].
+    robot : Robot
+        Robot; ``robot.friction`` and ``robot.friction_smoothing`` (``ε`` [m/s]) set the model.
+    cost : {"energy", "torque_change"}
+        Minimize ``J_CE`` or ``J_TC`` (both are reported).
+    height : float or None
+        Constant-height run: ``y0 = height`` [m], ``k1 = k2 = 1`` fixed, 5 genes evolve.
+    population : int, optional
+        Population size ``P``; default ``[ga] population`` of the preset (80).
+    generations : int, optional
+        ``G_max``, populations including the initial one; default ``[ga] generations`` (50).
+    seed : int
+        Seed of the run's one :class:`numpy.random.Generator`: same seed, same run.
+    executor : concurrent.futures.Executor, optional
+        Evaluates fitness batches in parallel (threads or processes); the run is identical to
+        the serial one for the same seed.
+    exact_sign : bool
+        ``sgn`` instead of ``tanh(v / ε)`` in ``J_CE`` (``J_TC`` always uses ``tanh``).
+    schedule : Schedule, optional
+        Operators and counts; default :meth:`Schedule.gaot` (Table 1). Use
+        ``Schedule.gaot().replace("uniform", count=8)`` to re-weight or swap an operator.
+    selection : callable, optional
+        ``(rng, costs) -> indices``; default :class:`NormalizedGeometric` with ``[ga]
+        selection_q`` (0.08).
+    bounds : GeneBounds, optional
+        Gene box; default ``[genes]`` of the preset scaled to ``step`` (and ``height``).
+    quadrature : QuadratureRule, optional
+        Fitness grid; default from ``[ga]``.
+    penalty : float, optional
+        ``c`` of the constraint penalty; default ``[ga] penalty``.
+    preset : str
+        Preset file in ``data/`` for every default above.
+
+    Returns
+    -------
+    Result
+        Best genes, ``energy``, ``torque_change``, ``history`` (``G`` rows), ``evaluations``,
+        ``wall_time``, ``success`` (every constraint met on ``[ga] dense_check`` samples) and
+        ``sample(n)``.
+
+    Raises
+    ------
+    ValueError
+        Bad input, before anything runs, naming the parameter, its value and the allowed range.
+    """
+    config = load_preset(preset)["ga"]
+    population = int(config["population"]) if population is None else population
+    generations = int(config["generations"]) if generations is None else generations
+    _check(step, robot, cost, height, population, generations, seed, executor, exact_sign,
+           schedule, selection, bounds, quadrature, penalty)
+    if bounds is None:
+        bounds = GeneBounds.from_preset(step, None if height is None else float(height), preset)
+    fitness = Fitness(step, robot, cost,
+                      quadrature if quadrature is not None else QuadratureRule.from_config(config),
+                      float(config["penalty"]) if penalty is None else float(penalty),
+                      bool(exact_sign))
+    problem = Problem(bounds, fitness, executor)
+    schedule = Schedule.gaot(config) if schedule is None else schedule
+    selection = NormalizedGeometric(float(config["selection_q"])) if selection is None \
+        else selection
+    rng = np.random.default_rng(seed)
+
+    started = time.perf_counter()
+    record = run(problem.costs, problem.lower, problem.upper, population, schedule, selection,
+                 MaxGenerations(generations), rng)
+    wall_time = time.perf_counter() - started
+
+    best = bounds.expand(record.population[record.best])
+    values = fitness(best[None, :])
+    constraint_max = dense_constraints(best, step, robot, int(config["dense_check"]))[0]
+    return Result(
+        genes=best, gene_names=GENE_NAMES, cost=cost, value=float(record.costs[record.best]),
+        energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
+        penalty=float(values.penalty[0]), history=record.history,
+        evaluations=record.evaluations, wall_time=wall_time,
+        success=bool(np.all(constraint_max <= 0) and values.penalty[0] == 0),
+        constraint_max=constraint_max, height=None if height is None else float(height),
+        robot=robot, step=step, seed=int(seed), exact_sign=bool(exact_sign), bounds=bounds,
+        population=bounds.expand(record.population), population_costs=record.costs,
+    )

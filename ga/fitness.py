@@ -1,0 +1,222 @@
+"""The GA's fitness: ``J_CE`` or ``J_TC`` of the waypoint polynomials plus the penalty ``½ ∫ C dt``.
+
+Every physical quantity comes from the one CasADi model of :mod:`ocp.model` (``energy_rate``,
+``torque_change_rate`` and ``constraints`` outputs), mapped over the population and the
+quadrature grid of :mod:`ga.quadrature` in one call per chunk of individuals:
+
+    J_CE = ½ ∫₀ᵀ (τ² + τ_f²) dt,    J_TC = ½ ∫₀ᵀ (τ̇² + τ̇_f²) dt    (MODEL.md §3)
+
+The penalty follows the paper's form (``C = 0`` when every constraint holds, ``c`` otherwise):
+``C(t) = c × (number of constraints of ocp.CONSTRAINTS violated at t)``, integrated on the same
+grid, so an infeasible individual pays ``½ c`` per second of violation and per constraint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from ocp.model import CONSTRAINTS, JERK, STATE, Model, model
+from ocp.parameters import Robot, Step
+
+from .genes import GENE_NAMES, Polynomials, polynomials
+from .quadrature import QuadratureRule, grid
+
+COSTS = ("energy", "torque_change")
+"""Costs the GA minimizes: ``J_CE`` [N² m² s] or ``J_TC`` [N² m² / s] (MODEL.md §3)."""
+
+CHUNK = 64
+"""Individuals per mapped model call; smaller batches are padded to a power of two, so only a few
+mapped functions are ever built (each is cached by :meth:`ocp.Model.mapped`)."""
+
+
+@dataclass(frozen=True)
+class FitnessValues:
+    """Fitness of ``P`` individuals (shape ``(P,)`` each).
+
+    Attributes
+    ----------
+    cost : ndarray
+        The minimized value: ``J`` of the chosen cost plus the penalty.
+    energy : ndarray
+        ``J_CE`` [N² m² s], with ``sgn`` when ``exact_sign`` else ``tanh(v / ε)``.
+    torque_change : ndarray
+        ``J_TC`` [N² m² / s], always with the smooth ``tanh(v / ε)`` (MODEL.md §3).
+    penalty : ndarray
+        ``½ ∫ C dt`` on the fitness grid.
+    violation : ndarray
+        Largest constraint value ``max g`` on the fitness grid (``<= 0``: feasible there).
+    """
+
+    cost: np.ndarray
+    energy: np.ndarray
+    torque_change: np.ndarray
+    penalty: np.ndarray
+    violation: np.ndarray
+
+    @classmethod
+    def concatenate(cls, parts: list["FitnessValues"]) -> "FitnessValues":
+        """Join the values of consecutive batches."""
+        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
+                      for name in ("cost", "energy", "torque_change", "penalty", "violation")})
+
+
+def _padded(count: int) -> int:
+    """Next power of two ``>= count`` (batches up to :data:`CHUNK`)."""
+    return 1 << max(count - 1, 0).bit_length()
+
+
+def evaluate_model(model_: Model, state: np.ndarray, jerk: np.ndarray, robot: Robot,
+                   outputs: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The model's outputs at ``(P, ·, K)`` points, in chunks of :data:`CHUNK` individuals.
+
+    Parameters
+    ----------
+    model_ : ocp.Model
+        The model (friction argument and sign).
+    state : ndarray, shape (P, 6, K)
+    jerk : ndarray, shape (P, 2, K)
+    robot : Robot
+    outputs : tuple of str
+        Names of :data:`ocp.OUTPUTS` to return.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Each output as ``(P, K)``; ``constraints`` as ``(P, 5, K)``.
+    """
+    count, _, points = state.shape
+    vector = robot.vector()
+    names = list(model_.point.name_out())
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in outputs}
+    for begin in range(0, count, CHUNK):
+        size = min(CHUNK, count - begin)
+        padded = _padded(size)
+        block_state = np.empty((len(STATE), padded * points))
+        block_jerk = np.empty((len(JERK), padded * points))
+        block_state[:, : size * points] = state[begin:begin + size].transpose(1, 0, 2).reshape(
+            len(STATE), -1)
+        block_jerk[:, : size * points] = jerk[begin:begin + size].transpose(1, 0, 2).reshape(
+            len(JERK), -1)
+        if padded > size:                      # repeat the last point: harmless and finite
+            block_state[:, size * points:] = block_state[:, size * points - 1:size * points]
+            block_jerk[:, size * points:] = block_jerk[:, size * points - 1:size * points]
+        values = model_.mapped(padded * points)(block_state, block_jerk, vector)
+        for name in outputs:
+            value = np.asarray(values[names.index(name)])[:, : size * points]
+            if value.shape[0] == 1:
+                parts[name].append(value.reshape(size, points))
+            else:
+                parts[name].append(value.reshape(value.shape[0], size, points).transpose(1, 0, 2))
+    return {name: np.concatenate(chunks) for name, chunks in parts.items()}
+
+
+@dataclass(frozen=True)
+class Fitness:
+    """Fitness of gene vectors for one step, robot and cost (picklable, for process pools).
+
+    Parameters
+    ----------
+    step : Step
+        Step length and time.
+    robot : Robot
+        Robot; ``robot.friction`` and ``robot.friction_smoothing`` select the model.
+    cost : {"energy", "torque_change"}
+        Minimize ``J_CE`` or ``J_TC``.
+    rule : QuadratureRule
+        The fitness grid.
+    penalty : float
+        ``c`` of ``C(t) = c × (violated constraints at t)`` [cost units per second].
+    exact_sign : bool
+        Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, MODEL.md §3).
+    """
+
+    step: Step
+    robot: Robot
+    cost: str
+    rule: QuadratureRule
+    penalty: float
+    exact_sign: bool = False
+    outputs: tuple[str, ...] = field(default=("energy_rate", "torque_change_rate", "constraints"),
+                                     repr=False)
+
+    def __post_init__(self) -> None:
+        if self.cost not in COSTS:
+            raise ValueError(f"cost = {self.cost!r} is not allowed: use one of {COSTS}")
+        if not (isinstance(self.penalty, (int, float)) and 0 <= self.penalty < np.inf):
+            raise ValueError(f"penalty = {self.penalty!r} is out of range: allowed [0, inf)")
+
+    @classmethod
+    def from_config(cls, step: Step, robot: Robot, cost: str, config: Mapping[str, Any],
+                    exact_sign: bool = False) -> "Fitness":
+        """From the ``[ga]`` section of the preset (``penalty`` and the quadrature keys)."""
+        return cls(step, robot, cost, QuadratureRule.from_config(config),
+                   float(config["penalty"]), bool(exact_sign))
+
+    def grid(self, poly: Polynomials) -> tuple[np.ndarray, np.ndarray]:
+        """Fitness grid ``t, w`` of shape ``(P, K)`` (:func:`ga.quadrature.grid`)."""
+        return grid(poly, self.robot.friction, self.robot.friction_smoothing, self.rule)
+
+    def __call__(self, genes: np.ndarray) -> FitnessValues:
+        """Evaluate full gene vectors.
+
+        Parameters
+        ----------
+        genes : ndarray, shape (P, 8)
+            Gene order :data:`ga.genes.GENE_NAMES` [SI].
+
+        Returns
+        -------
+        FitnessValues
+        """
+        genes = np.atleast_2d(np.asarray(genes, dtype=float))
+        if genes.shape[1] != len(GENE_NAMES):
+            raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
+        poly = polynomials(genes, self.step)
+        t, w = self.grid(poly)
+        state, jerk = poly.states(t)
+        smooth = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
+                                self.outputs)
+        torque_change = np.sum(smooth["torque_change_rate"] * w, axis=1)
+        if self.exact_sign:
+            exact = evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
+                                   ("energy_rate",))
+            energy = np.sum(exact["energy_rate"] * w, axis=1)
+        else:
+            energy = np.sum(smooth["energy_rate"] * w, axis=1)
+        constraints = smooth["constraints"]                                 # (P, 5, K)
+        violated = np.sum(constraints > 0, axis=1)                          # (P, K)
+        penalty = 0.5 * self.penalty * np.sum(violated * w, axis=1)
+        objective = energy if self.cost == "energy" else torque_change
+        return FitnessValues(cost=objective + penalty, energy=energy,
+                             torque_change=torque_change, penalty=penalty,
+                             violation=constraints.max(axis=(1, 2)))
+
+
+def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
+                      ) -> np.ndarray:
+    """Largest value of each constraint on ``samples`` equally spaced times (ends included).
+
+    Parameters
+    ----------
+    genes : ndarray, shape (8,) or (P, 8)
+    step, robot : Step, Robot
+    samples : int
+        Number of times from 0 to ``T``.
+
+    Returns
+    -------
+    ndarray, shape (P, 5)
+        ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`; all ``<= 0`` means feasible.
+    """
+    poly = polynomials(np.atleast_2d(genes), step)
+    t = np.linspace(0.0, step.duration, samples)
+    state, jerk = poly.states(t)
+    values = evaluate_model(model(robot.friction, False), state, jerk, robot, ("constraints",))
+    return values["constraints"].max(axis=2)
+
+
+__all__ = ["CONSTRAINTS", "COSTS", "Fitness", "FitnessValues", "dense_constraints",
+           "evaluate_model"]

@@ -1,0 +1,302 @@
+"""The GA's 8 genes, their box bounds, and the waypoint polynomials they define (MODEL.md §4).
+
+Genes, in order (:data:`GENE_NAMES`): ``y0`` start = end height [m], ``xd0`` start = end
+horizontal speed [m/s], ``x1`` [m], ``k1`` [-], ``t1`` [s], ``x2`` [m], ``k2`` [-], ``t2`` [s],
+the two waypoints being ``P1 = (x1, k1 y0)`` passed at ``t1`` and ``P2 = (x2, k2 y0)`` at ``t2``.
+
+``x(t)`` is the quintic through ``x(0) = -L/2``, ``x(t1) = x1``, ``x(t2) = x2``, ``x(T) = L/2``,
+``ẋ(0) = ẋ(T) = xd0``; ``y(t)`` the cubic through ``y(0) = y(T) = y0``, ``y(t1) = k1 y0``,
+``y(t2) = k2 y0``. Both are solved for a whole population at once (stacked linear systems).
+Polynomials are kept in the normalized time ``s = t / T`` for conditioning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from ocp.parameters import Robot, Step, load_preset
+
+GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
+"""Gene order of every gene vector of the package."""
+
+GENE_UNITS = {"y0": "m", "xd0": "m/s", "x1": "m", "k1": "1", "t1": "s", "x2": "m", "k2": "1",
+              "t2": "s"}
+"""SI unit of each gene."""
+
+_SCALE_KIND = {"y0": "absolute", "xd0": "speed", "x1": "length", "k1": "absolute",
+               "t1": "duration", "x2": "length", "k2": "absolute", "t2": "duration"}
+"""How the ``[genes]`` section of the preset writes each bound: in m (or 1), in units of the mean
+speed ``L/T``, of the step length ``L`` or of the step time ``T``."""
+
+X_DEGREE = 5
+Y_DEGREE = 3
+
+
+def _scale(kind: str, step: Step) -> float:
+    return {"absolute": 1.0, "speed": step.length / step.duration, "length": step.length,
+            "duration": step.duration}[kind]
+
+
+@dataclass(frozen=True, eq=False)
+class GeneBounds:
+    """Box bounds of the 8 genes, and which of them evolve.
+
+    Attributes
+    ----------
+    lower, upper : ndarray, shape (8,)
+        Bounds in SI units (:data:`GENE_UNITS`), gene order :data:`GENE_NAMES`.
+    free : ndarray of bool, shape (8,)
+        Genes the GA evolves; the others are fixed at ``lower`` (= ``upper``).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    free: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("lower", "upper", "free"):
+            value = np.asarray(getattr(self, name), dtype=bool if name == "free" else float)
+            if value.shape != (len(GENE_NAMES),):
+                raise ValueError(f"GeneBounds.{name} has shape {value.shape}: expected (8,)")
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        for i, name in enumerate(GENE_NAMES):
+            low, high = self.lower[i], self.upper[i]
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ValueError(f"bounds of gene {name} = [{low!r}, {high!r}] are not allowed: "
+                                 f"need finite lower <= upper")
+            if self.free[i] and low == high:
+                raise ValueError(f"bounds of gene {name} = [{low!r}, {high!r}]: a free gene needs "
+                                 f"lower < upper")
+
+    @classmethod
+    def from_preset(cls, step: Step, height: float | None = None, preset: str = "paper",
+                    section: Mapping[str, Any] | None = None) -> "GeneBounds":
+        """Bounds from the ``[genes]`` section of a preset file, scaled to ``step``.
+
+        Parameters
+        ----------
+        step : Step
+            Positions scale with ``L``, times with ``T``, the speed with ``L/T``.
+        height : float or None
+            Constant-height run: ``y0 = height`` [m], ``k1 = k2 = 1`` fixed; ``None``: all free.
+        preset : str
+            Preset file stem in ``data/``.
+        section : mapping, optional
+            A ``[genes]`` section to use instead of the file's (same keys and units).
+        """
+        genes = dict(load_preset(preset)["genes"] if section is None else section)
+        missing = [name for name in GENE_NAMES if name not in genes]
+        if missing:
+            raise ValueError(f"[genes] is missing {missing}: it needs one [low, high] per gene "
+                             f"of {GENE_NAMES}")
+        lower, upper = np.empty(len(GENE_NAMES)), np.empty(len(GENE_NAMES))
+        for i, name in enumerate(GENE_NAMES):
+            pair = genes[name]
+            if len(pair) != 2:
+                raise ValueError(f"[genes] {name} = {pair!r}: expected [low, high]")
+            scale = _scale(_SCALE_KIND[name], step)
+            lower[i], upper[i] = float(pair[0]) * scale, float(pair[1]) * scale
+        free = np.ones(len(GENE_NAMES), dtype=bool)
+        if height is not None:
+            for name, value in (("y0", height), ("k1", 1.0), ("k2", 1.0)):
+                i = GENE_NAMES.index(name)
+                lower[i] = upper[i] = float(value)
+                free[i] = False
+        return cls(lower, upper, free)
+
+    @property
+    def free_lower(self) -> np.ndarray:
+        """Lower bounds of the free genes, shape ``(n_free,)``."""
+        return self.lower[self.free]
+
+    @property
+    def free_upper(self) -> np.ndarray:
+        """Upper bounds of the free genes, shape ``(n_free,)``."""
+        return self.upper[self.free]
+
+    @property
+    def free_names(self) -> tuple[str, ...]:
+        return tuple(name for name, f in zip(GENE_NAMES, self.free) if f)
+
+    def expand(self, free_genes: np.ndarray) -> np.ndarray:
+        """Full gene vectors from free ones.
+
+        Parameters
+        ----------
+        free_genes : ndarray, shape (P, n_free) or (n_free,)
+
+        Returns
+        -------
+        ndarray, shape (P, 8) or (8,)
+            The fixed genes filled in from ``lower``.
+        """
+        free_genes = np.asarray(free_genes, dtype=float)
+        full = np.broadcast_to(self.lower, free_genes.shape[:-1] + (len(GENE_NAMES),)).copy()
+        full[..., self.free] = free_genes
+        return full
+
+    def contains(self, genes: np.ndarray) -> np.ndarray:
+        """Whether full gene vectors ``(..., 8)`` lie inside the box."""
+        genes = np.asarray(genes, dtype=float)
+        return np.all((genes >= self.lower) & (genes <= self.upper), axis=-1)
+
+    def as_dict(self) -> dict[str, tuple[float, float]]:
+        """``{gene: (lower, upper)}`` in SI units."""
+        return {name: (float(lo), float(hi))
+                for name, lo, hi in zip(GENE_NAMES, self.lower, self.upper)}
+
+
+@dataclass(frozen=True, eq=False)
+class Polynomials:
+    """The waypoint polynomials of a population, in normalized time ``s = t / T``.
+
+    Attributes
+    ----------
+    x : ndarray, shape (P, 6)
+        Coefficients of ``x(s) = Σ x[:, k] s^k`` [m], ascending powers.
+    y : ndarray, shape (P, 4)
+        Coefficients of ``y(s)`` [m], ascending powers.
+    duration : float
+        Step time ``T`` [s].
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    duration: float
+
+    @property
+    def size(self) -> int:
+        """Number of individuals ``P``."""
+        return self.x.shape[0]
+
+    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """States and jerks at times ``t``.
+
+        Parameters
+        ----------
+        t : ndarray, shape (K,) or (P, K)
+            Times [s], shared by every individual or one row each.
+
+        Returns
+        -------
+        state : ndarray, shape (P, 6, K)
+            ``x, y, xd, yd, xdd, ydd`` [SI].
+        jerk : ndarray, shape (P, 2, K)
+            ``xddd, yddd`` [m/s³].
+        """
+        s = np.broadcast_to(np.asarray(t, dtype=float) / self.duration,
+                            (self.size,) + np.shape(t)[-1:])
+        rows = np.empty((self.size, 8, s.shape[-1]))
+        for coefficients, first in ((self.x, 0), (self.y, 1)):
+            current = coefficients
+            for derivative in range(4):
+                rows[:, first + 2 * derivative] = _horner(current, s) / self.duration**derivative
+                current = current[:, 1:] * np.arange(1, current.shape[1])
+        return rows[:, :6], rows[:, 6:]
+
+
+def _horner(coefficients: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``Σ_k c[:, k] s^k`` for coefficients ``(P, n)`` and points ``(P, K)``."""
+    value = np.zeros_like(s) + coefficients[:, -1:]
+    for k in range(coefficients.shape[1] - 2, -1, -1):
+        value = value * s + coefficients[:, k:k + 1]
+    return value
+
+
+def power_row(s: Any, degree: int, derivative: int = 0) -> list[Any]:
+    """``d^k/ds^k [1, s, ..., s^degree]`` as a list (``s`` a float, an array or a CasADi symbol)."""
+    row: list[Any] = []
+    for k in range(degree + 1):
+        factor = math.prod(range(k - derivative + 1, k + 1)) if k >= derivative else 0
+        row.append(factor * s ** (k - derivative) if k >= derivative else 0 * s)
+    return row
+
+
+def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, list]:
+    """The waypoint conditions as rows and right-hand sides, in normalized time ``s = t / T``.
+
+    Written once for both numpy (one column per individual) and CasADi (symbols).
+
+    Parameters
+    ----------
+    genes : sequence of 8
+        ``y0, xd0, x1, k1, t1, x2, k2, t2`` (floats, arrays ``(P,)`` or CasADi expressions).
+    step : Step
+
+    Returns
+    -------
+    x_rows, x_values : list
+        Six rows of the quintic's conditions ``x(0), x(s1), x(s2), x(1), x'(0), x'(1)`` and their
+        values ``-L/2, x1, x2, L/2, T xd0, T xd0``.
+    y_rows, y_values : list
+        Four rows of the cubic's ``y(0), y(s1), y(s2), y(1)`` and ``y0, k1 y0, k2 y0, y0``.
+    """
+    y0, xd0, x1, k1, t1, x2, k2, t2 = genes
+    length, duration = step.length, step.duration
+    s1, s2 = t1 / duration, t2 / duration
+    zero, one = 0 * s1, 0 * s1 + 1
+    x_rows = [power_row(zero, X_DEGREE), power_row(s1, X_DEGREE), power_row(s2, X_DEGREE),
+              power_row(one, X_DEGREE), power_row(zero, X_DEGREE, 1), power_row(one, X_DEGREE, 1)]
+    x_values = [zero - length / 2, x1, x2, zero + length / 2, xd0 * duration, xd0 * duration]
+    y_rows = [power_row(zero, Y_DEGREE), power_row(s1, Y_DEGREE), power_row(s2, Y_DEGREE),
+              power_row(one, Y_DEGREE)]
+    y_values = [y0, k1 * y0, k2 * y0, y0]
+    return x_rows, x_values, y_rows, y_values
+
+
+def polynomials(genes: np.ndarray, step: Step) -> Polynomials:
+    """Solve the waypoint polynomials of a population (stacked linear systems, no loop).
+
+    Parameters
+    ----------
+    genes : ndarray, shape (P, 8) or (8,)
+        Full gene vectors in the order :data:`GENE_NAMES` [SI].
+    step : Step
+        Step length ``L`` [m] and time ``T`` [s].
+
+    Returns
+    -------
+    Polynomials
+        ``P`` quintics ``x`` and cubics ``y``.
+
+    Raises
+    ------
+    ValueError
+        If a waypoint time is not strictly inside ``(0, T)`` or ``t1 >= t2`` (singular system).
+    """
+    genes = np.atleast_2d(np.asarray(genes, dtype=float))
+    if genes.ndim != 2 or genes.shape[-1] != len(GENE_NAMES):
+        raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
+    t1, t2 = genes[:, 4], genes[:, 7]
+    if not np.all((0 < t1) & (t1 < t2) & (t2 < step.duration)):
+        raise ValueError(f"waypoint times must satisfy 0 < t1 < t2 < T = {step.duration:g} s")
+    x_rows, x_values, y_rows, y_values = interpolation_conditions(tuple(genes.T), step)
+
+    def stack(rows: list, values: list) -> tuple[np.ndarray, np.ndarray]:
+        matrix = np.stack([np.stack(np.broadcast_arrays(*row), axis=-1) for row in rows], axis=1)
+        return matrix, np.stack(np.broadcast_arrays(*values), axis=-1)[..., None]
+
+    x = np.linalg.solve(*stack(x_rows, x_values))[..., 0]                    # (P, 6)
+    y = np.linalg.solve(*stack(y_rows, y_values))[..., 0]                    # (P, 4)
+    return Polynomials(x=x, y=y, duration=float(step.duration))
+
+
+def check_genes(genes: Any, bounds: GeneBounds, name: str = "genes") -> np.ndarray:
+    """Validate full gene vectors against the box; return them as float array ``(..., 8)``."""
+    array = np.asarray(genes, dtype=float)
+    if array.shape[-1:] != (len(GENE_NAMES),) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} = {genes!r}: expected finite arrays of shape (..., 8), "
+                         f"genes {GENE_NAMES}")
+    if not np.all(bounds.contains(array)):
+        raise ValueError(f"{name} lies outside the gene bounds {bounds.as_dict()}")
+    return array
+
+
+def robot_reach(step: Step, robot: Robot) -> float:
+    """Highest ``y0`` [m] from which the leg reaches the step's ends ``x = ±L/2``."""
+    return math.sqrt(max(robot.leg_length_max**2 - (step.length / 2) ** 2, 0.0))

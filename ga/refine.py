@@ -1,0 +1,304 @@
+"""Gradient-based refinement of a GA result over the same genes (CasADi + Ipopt).
+
+The NLP has the GA's parameterization and model: decision variables are the evolved genes (in the
+same box) and the times ``t_s`` of the friction switches found at the start point; the quintic and
+cubic are solved symbolically (``casadi.solve`` on the same conditions as
+:func:`ga.genes.interpolation_conditions`), the cost is the GA's quadrature (same break points
+``0, T, t_s ± Δ_s, t_s`` and Gauss-Legendre points, now functions of the variables, with
+``q(t_s) = 0`` imposed and the break points kept in order), and the path constraints of
+``ocp.CONSTRAINTS`` are imposed exactly on ``refine_constraint_points`` equally spaced times
+instead of penalized. Derivatives are exact (SX graph, Ipopt with the exact Hessian).
+
+If the switch structure at the optimum differs from the start's (a switch appeared, vanished or
+two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` times. The reported
+``J`` is always re-evaluated with the GA's :class:`ga.Fitness`, so the two numbers are comparable.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, Mapping
+
+import casadi as ca
+import numpy as np
+
+from ocp.model import model
+from ocp.parameters import ROBOT_PARAMETERS, Step, load_preset
+
+from .fitness import Fitness, dense_constraints
+from .genes import Polynomials, interpolation_conditions, polynomials
+from .quadrature import (SWITCH_SLOTS, QuadratureRule, friction_argument, gauss_legendre,
+                         spare_slots, switches)
+from .result import Result
+
+SUCCESS = "Solve_Succeeded"
+ACCEPTED = (SUCCESS, "Solved_To_Acceptable_Level")
+"""Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """A local optimum near a GA result.
+
+    Attributes
+    ----------
+    genes : ndarray, shape (8,)
+        Refined genes, order :data:`ga.genes.GENE_NAMES` [SI].
+    cost : str
+        ``"energy"`` or ``"torque_change"``.
+    objective : float
+        ``J`` of ``cost`` at :attr:`genes`, by the GA's fitness quadrature.
+    start_objective : float
+        ``J`` of ``cost`` at the start genes, same quadrature.
+    energy, torque_change : float
+        ``J_CE`` [N² m² s] and ``J_TC`` [N² m² / s] at :attr:`genes` (fitness quadrature).
+    nlp_objective : float
+        ``J`` as the NLP computed it (should equal :attr:`objective`).
+    status : str
+        Ipopt's return status of the last round.
+    success : bool
+        Ipopt returned ``Solve_Succeeded`` and every constraint holds on the dense check to
+        ``[ga] refine_tolerance`` (the NLP imposes them on a coarser grid).
+    iterations : int
+        Ipopt iterations over all rounds.
+    rounds : int
+        NLPs solved (1 unless the switch structure changed).
+    constraint_max : ndarray, shape (5,)
+        ``max_t g_i`` on ``[ga] dense_check`` equally spaced times.
+    solve_time : float
+        Wall time of the Ipopt solves [s].
+    """
+
+    genes: np.ndarray
+    cost: str
+    objective: float
+    start_objective: float
+    energy: float
+    torque_change: float
+    nlp_objective: float
+    status: str
+    success: bool
+    iterations: int
+    rounds: int
+    constraint_max: np.ndarray
+    solve_time: float
+
+    @property
+    def improvement(self) -> float:
+        """``1 − J / J_start``: how far above the local optimum the start was (relative)."""
+        return 1.0 - self.objective / self.start_objective
+
+
+def _symbolic_states(coefficients_x: ca.SX, coefficients_y: ca.SX, t: Any, duration: float,
+                     ) -> tuple[list[ca.SX], list[ca.SX]]:
+    """``x, y, ẋ, ẏ, ẍ, ÿ`` and ``x⃛, y⃛`` at times ``t`` (row), from ascending coefficients."""
+    s = t / duration
+    rows: list[list[ca.SX]] = [[], []]
+    for index, coefficients in enumerate((coefficients_x, coefficients_y)):
+        current = [coefficients[k] for k in range(coefficients.numel())]
+        for derivative in range(4):
+            value = 0 * s + current[-1]
+            for c in reversed(current[:-1]):
+                value = value * s + c
+            rows[index].append(value / duration**derivative)
+            current = [k * current[k] for k in range(1, len(current))]
+    (x, xd, xdd, xddd), (y, yd, ydd, yddd) = rows
+    return [x, y, xd, yd, xdd, ydd], [xddd, yddd]
+
+
+def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing: float,
+               ) -> tuple[tuple[bool, ...], tuple[int, ...], np.ndarray]:
+    """Used switch slots, the order of the break points, and the switch times at a point."""
+    times, rates, _ = switches(poly, friction, rule)
+    used = ~np.isnan(times[0])
+    duration = poly.duration
+    spare, spare_half = spare_slots(duration, times.shape[1])
+    half = np.where(used, np.minimum(rule.switch_width * smoothing / np.where(used, rates[0], 1.0),
+                                     rule.max_window * duration), spare_half)
+    centre = np.where(used, times[0], spare)
+    interior = np.concatenate([centre - half, centre, centre + half])
+    order = np.argsort(interior, kind="stable")
+    return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
+
+
+@lru_cache(maxsize=16)
+def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
+         fixed: tuple[float, ...], used: tuple[bool, ...], order: tuple[int, ...],
+         constraint_points: int, options: tuple[tuple[str, Any], ...]) -> tuple[Any, int, int]:
+    """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints."""
+    duration = step.duration
+    free_count, switch_count = sum(free), sum(used)
+    w = ca.SX.sym("w", free_count + switch_count)
+    scale = ca.SX.sym("scale")
+    robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))       # ε varies in the continuation
+    smoothing = robot_vector[ROBOT_PARAMETERS.index("friction_smoothing")]
+    genes, k = [], 0
+    for i, is_free in enumerate(free):
+        genes.append(w[k] if is_free else ca.SX(fixed[i]))
+        k += is_free
+    x_rows, x_values, y_rows, y_values = interpolation_conditions(genes, step)
+    coefficients_x = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in x_rows]), ca.vertcat(*x_values))
+    coefficients_y = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in y_rows]), ca.vertcat(*y_values))
+
+    def states(t: Any) -> tuple[ca.SX, ca.SX]:
+        rows, jerks = _symbolic_states(coefficients_x, coefficients_y, t, duration)
+        return ca.vertcat(*rows), ca.vertcat(*jerks)
+
+    # Break points as functions of the switch variables (same formula as ga.quadrature.grid).
+    slots = len(used)
+    spare, spare_half = spare_slots(duration, slots)
+    centres, halves, switch_equations = [], [], []
+    j = 0
+    for slot in range(slots):
+        if used[slot]:
+            t_switch = w[free_count + j]
+            j += 1
+            state, _ = states(t_switch)
+            q, _, rate = friction_argument(*[state[i] for i in range(6)], friction)
+            switch_equations.append(q)
+            centres.append(t_switch)
+            halves.append(ca.fmin(rule.switch_width * smoothing / ca.fabs(rate),
+                                  rule.max_window * duration))
+        else:
+            centres.append(ca.SX(spare[slot]))
+            halves.append(ca.SX(spare_half))
+    # Interior break points in the start's order; clipping to [0, T] keeps them ordered.
+    raw = [c - h for c, h in zip(centres, halves)] + centres \
+        + [c + h for c, h in zip(centres, halves)]
+    raw = [raw[i] for i in order]
+    ordering = ca.vertcat(*[b - a for a, b in zip(raw[:-1], raw[1:])])       # >= 0
+    breaks = [ca.SX(0.0)] + [ca.fmin(ca.fmax(b, 0.0), duration) for b in raw] + [ca.SX(duration)]
+    nodes, weights = gauss_legendre(rule.points)
+    times, quadrature = [], []
+    for left, right in zip(breaks[:-1], breaks[1:]):
+        for node, weight in zip(nodes, weights):
+            times.append(left + (right - left) * node)
+            quadrature.append((right - left) * weight)
+    t_quad = ca.horzcat(*times)
+    state, jerk = states(t_quad)
+    values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
+    names = list(model(friction, False).point.name_out())
+    rate = values[names.index("energy_rate" if cost == "energy" else "torque_change_rate")]
+    objective = ca.dot(rate.T, ca.vertcat(*quadrature))
+
+    t_check = np.linspace(0.0, duration, constraint_points)
+    check_state, check_jerk = states(ca.DM(t_check).T)
+    path = model(friction, False).mapped(constraint_points)(check_state, check_jerk,
+                                                              robot_vector)
+    path = ca.vec(path[names.index("constraints")])                          # <= 0
+    g = ca.vertcat(path, -ordering, *switch_equations)
+    solver = ca.nlpsol("refine", "ipopt", {"x": w, "p": ca.vertcat(scale, robot_vector),
+                                           "f": objective * scale, "g": g},
+                       dict(options))
+    inequalities = path.numel() + ordering.numel()
+    return solver, inequalities, g.numel()
+
+
+def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
+           preset: str = "paper") -> Refinement:
+    """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
+
+    Parameters
+    ----------
+    start : Result
+        A :func:`ga.optimize` result: its best genes are the start point; its step, robot, gene
+        bounds (fixed genes stay fixed) and cost define the NLP.
+    cost : {"energy", "torque_change"}, optional
+        Cost to minimize; default ``start.cost``.
+    ipopt_options : mapping, optional
+        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations.
+    preset : str
+        Preset for the quadrature rule and the refine settings.
+
+    Returns
+    -------
+    Refinement
+        Refined genes, ``J`` before and after (the GA's quadrature), Ipopt status.
+
+    Raises
+    ------
+    ValueError
+        If ``start`` is not a :class:`ga.Result` or ``cost`` is unknown.
+    """
+    if not isinstance(start, Result):
+        raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
+    cost = start.cost if cost is None else cost
+    if cost not in ("energy", "torque_change"):
+        raise ValueError(f"cost = {cost!r} is not allowed: use one of ('energy', 'torque_change')")
+    if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
+        raise ValueError(f"ipopt_options = {ipopt_options!r}: pass a mapping of Ipopt options")
+    config = load_preset(preset)["ga"]
+    step, robot, bounds = start.step, start.robot, start.bounds
+    rule = QuadratureRule.from_config(config)
+    fitness = Fitness(step, robot, cost, rule, float(config["penalty"]))
+    # The GA's best often sits on gene bounds: start the interior point method there, not pushed
+    # inward, and with a small barrier (a warm start).
+    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+               "ipopt.max_iter": int(config["refine_max_iter"]), "ipopt.mu_init": 1e-6,
+               "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9}
+    options.update({(k if "." in k or k == "print_time" else f"ipopt.{k}"): v
+                    for k, v in (ipopt_options or {}).items()})
+    frozen_options = tuple(sorted(options.items()))
+    free = tuple(bool(f) for f in bounds.free)
+    fixed = tuple(float(v) for v in bounds.lower)
+
+    def objective_of(genes: np.ndarray) -> float:
+        values = fitness(genes[None, :])
+        return float((values.energy if cost == "energy" else values.torque_change)[0])
+
+    genes = start.genes.copy()
+    start_objective = objective_of(genes)
+    scale = 1.0 / max(start_objective, 1e-12)
+    target = robot.friction_smoothing
+    stages = [float(e) for e in config["refine_continuation"] if e > target] + [target]
+    if robot.friction == "none" or robot.friction_force == 0:
+        stages = [target]
+    iterations, rounds, solve_time = 0, 0, 0.0
+    status, nlp_objective = "not run", float("nan")
+    slots = SWITCH_SLOTS[robot.friction]
+    margin = rule.max_window * step.duration
+    for epsilon in stages:
+        stage_robot = robot.replace(friction_smoothing=epsilon)
+        parameters = np.concatenate([[scale], stage_robot.vector()])
+        structure = _structure(polynomials(genes, step), robot.friction, rule, epsilon)
+        for _ in range(int(config["refine_rounds"])):
+            used, order, switch_times = structure
+            solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, fixed, used,
+                                               order, int(config["refine_constraint_points"]),
+                                               frozen_options)
+            lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), -margin)])
+            ubx = np.concatenate([bounds.free_upper,
+                                  np.full(len(switch_times), step.duration + margin)])
+            x0 = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
+            lbg = np.concatenate([np.full(inequalities, -np.inf), np.zeros(total - inequalities)])
+            began = time.perf_counter()
+            solution = solver(x0=x0, p=parameters, lbx=lbx, ubx=ubx, lbg=lbg, ubg=np.zeros(total))
+            solve_time += time.perf_counter() - began
+            stats = solver.stats()
+            status, rounds = stats["return_status"], rounds + 1
+            iterations += int(stats["iter_count"])
+            # Ipopt relaxes bounds by ~1e-8: clip back into the gene box.
+            candidate = np.clip(bounds.expand(np.asarray(solution["x"]).ravel()[
+                : int(bounds.free.sum())]), bounds.lower, bounds.upper)
+            if status in ACCEPTED:
+                genes = candidate
+                nlp_objective = float(solution["f"]) / scale
+            new_structure = _structure(polynomials(genes, step), robot.friction, rule, epsilon)
+            if new_structure[:2] == structure[:2] or slots == 0:
+                break
+            structure = new_structure
+    values = fitness(genes[None, :])
+    constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]))[0]
+    return Refinement(
+        genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
+        energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
+        nlp_objective=nlp_objective, status=status,
+        success=bool(status == SUCCESS
+                     and np.all(constraint_max <= float(config["refine_tolerance"]))),
+        iterations=iterations, rounds=rounds, constraint_max=constraint_max,
+        solve_time=solve_time)
+
+
+__all__ = ["Refinement", "refine"]

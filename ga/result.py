@@ -1,0 +1,118 @@
+"""The result of one GA run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ocp.parameters import Robot, Step
+from ocp.solution import sample_trajectory
+
+from .engine import HISTORY_COLUMNS
+from .genes import GENE_NAMES, GeneBounds, Polynomials, polynomials
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """Best individual of a GA run, with its history.
+
+    Attributes
+    ----------
+    genes : ndarray, shape (8,)
+        Best genes in the order :attr:`gene_names` [SI] (fixed genes included).
+    gene_names : tuple of str
+        :data:`ga.genes.GENE_NAMES`.
+    cost : str
+        The minimized cost, ``"energy"`` or ``"torque_change"``.
+    value : float
+        The best fitness: ``J`` of ``cost`` plus the penalty (what the GA ranked).
+    energy : float
+        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` of the best [N² m² s], on the fitness quadrature.
+    torque_change : float
+        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` of the best [N² m² / s], smooth friction.
+    penalty : float
+        ``½ ∫ C dt`` of the best on the fitness grid (0 when feasible there).
+    history : ndarray, shape (G, 4)
+        One row per generation: generation, best, mean, std of the cost (penalty included).
+    evaluations : int
+        Individuals evaluated (children equal to a parent are not).
+    wall_time : float
+        Wall time of the run [s] (validation and result excluded).
+    success : bool
+        Every constraint met (``g <= 0``) on the dense check of :attr:`constraint_max`.
+    constraint_max : ndarray, shape (5,)
+        ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``.
+    height : float or None
+        Fixed height [m] of a constant-height run, else ``None``.
+    robot, step : Robot, Step
+    seed : int
+    exact_sign : bool
+        Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)``.
+    bounds : GeneBounds
+    population, population_costs : ndarray
+        Last population ``(P, 8)`` and its costs ``(P,)``.
+    """
+
+    genes: np.ndarray
+    gene_names: tuple[str, ...]
+    cost: str
+    value: float
+    energy: float
+    torque_change: float
+    penalty: float
+    history: np.ndarray
+    evaluations: int
+    wall_time: float
+    success: bool
+    constraint_max: np.ndarray
+    height: float | None
+    robot: Robot
+    step: Step
+    seed: int
+    exact_sign: bool
+    bounds: GeneBounds = field(repr=False)
+    population: np.ndarray = field(repr=False)
+    population_costs: np.ndarray = field(repr=False)
+
+    history_columns = HISTORY_COLUMNS
+
+    @property
+    def objective(self) -> float:
+        """``J`` of the minimized cost (without the penalty)."""
+        return self.energy if self.cost == "energy" else self.torque_change
+
+    def genes_by_name(self) -> dict[str, float]:
+        """``{gene name: value}`` [SI]."""
+        return {name: float(value) for name, value in zip(GENE_NAMES, self.genes)}
+
+    def polynomials(self) -> Polynomials:
+        """The best trajectory's quintic ``x`` and cubic ``y``."""
+        return polynomials(self.genes, self.step)
+
+    def converged_generation(self, tolerance: float = 0.01) -> int:
+        """First generation whose best cost is within ``tolerance`` (relative) of the final best."""
+        best = self.history[:, 1]
+        final = best[-1]
+        close = np.abs(best - final) <= tolerance * abs(final)
+        return int(self.history[np.argmax(close), 0])
+
+    def sample(self, n: int = 2001) -> dict[str, np.ndarray]:
+        """Equally spaced samples of the best trajectory, from its exact polynomials.
+
+        Parameters
+        ----------
+        n : int
+            Number of samples from ``t = 0`` to ``t = T`` inclusive (at least 2).
+
+        Returns
+        -------
+        dict of str to ndarray, each shape (n,)
+            The fields of :data:`ocp.SAMPLE_FIELDS`: ``t`` [s], ``x, y`` [m], ``xd, yd`` [m/s],
+            ``xdd, ydd`` [m/s²], ``ankle_torque``, ``prismatic_torque`` [N m], ``zmp`` [m].
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+            raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
+        t = np.linspace(0.0, self.step.duration, int(n))
+        state, jerk = self.polynomials().states(t)
+        return sample_trajectory(t, state[0], jerk[0], self.robot)

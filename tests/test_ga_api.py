@@ -1,0 +1,77 @@
+"""``ga.optimize`` input checks, constant height, torque change and ``ga.refine``."""
+
+import numpy as np
+import pytest
+
+import ga
+import ocp
+
+STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"step": 0.07}, "step = 0.07"),
+    ({"robot": "paper"}, "robot = 'paper'"),
+    ({"cost": "speed"}, r"cost = 'speed' is not allowed: use one of \('energy', 'torque_change'\)"),
+    ({"height": 0.05}, r"height = 0.05 is out of range: allowed \[0.1, 0.3985\]"),
+    ({"height": 0.5}, "height = 0.5 is out of range"),
+    ({"population": 1}, r"population = 1 is out of range: allowed integers in \[2,"),
+    ({"population": 80.0}, "population = 80.0"),
+    ({"generations": 0}, r"generations = 0 is out of range: allowed integers in \[1,"),
+    ({"seed": -1}, r"seed = -1 is out of range: allowed integers >= 0"),
+    ({"seed": 1.5}, "seed = 1.5"),
+    ({"executor": "threads"}, "executor = 'threads' is not allowed"),
+    ({"exact_sign": 1}, "exact_sign = 1 is not allowed"),
+    ({"schedule": [1]}, "schedule = "),
+    ({"selection": 0.08}, "selection = 0.08"),
+    ({"bounds": {}}, "bounds = "),
+    ({"quadrature": 10}, "quadrature = 10"),
+    ({"penalty": -1.0}, r"penalty = -1.0 is out of range: allowed \[0, inf\)"),
+])
+def test_bad_input_raises_before_running(changes, match):
+    arguments = {"step": STEP, "robot": ROBOT, **changes}
+    with pytest.raises(ValueError, match=match):
+        ga.optimize(**arguments)
+
+
+def test_unreachable_step_raises():
+    with pytest.raises(ValueError, match="Step.length"):
+        ga.optimize(STEP.replace(length=0.9), ROBOT)
+
+
+def test_constant_height_run_keeps_the_height():
+    result = ga.optimize(STEP, ROBOT, height=0.125, seed=1, generations=20)
+    assert result.genes[0] == 0.125 and result.genes[3] == 1.0 and result.genes[6] == 1.0
+    assert np.allclose(result.sample(501)["y"], 0.125)
+    assert result.height == 0.125 and result.gene_names == ga.GENE_NAMES
+    assert result.bounds.free.sum() == 5
+
+
+def test_torque_change_run_reports_both_costs():
+    result = ga.optimize(STEP, ROBOT, cost="torque_change", seed=0, generations=10,
+                         population=30)
+    assert result.cost == "torque_change" and result.objective == result.torque_change
+    assert result.energy > 0 and result.history.shape == (10, 4)
+    exact = ga.optimize(STEP, ROBOT, seed=0, generations=5, population=20, exact_sign=True)
+    assert exact.exact_sign and exact.energy > 0
+
+
+def test_refine_starts_from_the_ga_and_does_not_get_worse():
+    result = ga.optimize(STEP, ROBOT, seed=2, generations=20)
+    local = ga.refine(result)
+    assert local.start_objective == pytest.approx(result.energy)
+    assert local.objective <= local.start_objective * (1 + 1e-9)
+    assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
+    assert np.all(local.constraint_max <= 1e-5)
+    assert result.bounds.contains(local.genes)
+    assert isinstance(local.status, str) and local.iterations > 0
+    with pytest.raises(ValueError, match="start = "):
+        ga.refine(result.genes)
+    with pytest.raises(ValueError, match="cost = "):
+        ga.refine(result, cost="speed")
+
+
+def test_sample_rejects_bad_n():
+    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
+    with pytest.raises(ValueError, match="n = 1 is out of range"):
+        result.sample(1)

@@ -1,0 +1,83 @@
+"""Gene bounds and the waypoint polynomials."""
+
+import numpy as np
+import pytest
+
+import ga
+import ocp
+from ga.genes import GENE_NAMES, GeneBounds, polynomials
+
+STEP = ocp.Step.paper()
+
+
+def random_genes(count, seed=0, step=STEP):
+    bounds = GeneBounds.from_preset(step)
+    rng = np.random.default_rng(seed)
+    return bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
+
+
+def test_bounds_follow_the_preset_and_scale_with_the_step():
+    section = ocp.load_preset()["genes"]
+    bounds = GeneBounds.from_preset(STEP).as_dict()
+    assert bounds["x1"] == pytest.approx((-STEP.length / 2, 0.0))
+    assert bounds["x2"] == pytest.approx((0.0, STEP.length / 2))
+    assert bounds["t1"][1] <= STEP.duration / 2 <= bounds["t2"][0]
+    assert bounds["y0"] == pytest.approx(tuple(section["y0"]))
+    # highest waypoint at most 0.1 m above y0
+    assert (bounds["k1"][1] - 1) * bounds["y0"][1] <= 0.1 + 1e-12
+    longer = GeneBounds.from_preset(STEP.replace(length=0.14, duration=1.6)).as_dict()
+    assert longer["x1"] == pytest.approx((-0.07, 0.0))
+    assert longer["t2"][1] == pytest.approx(2 * bounds["t2"][1])
+    assert longer["xd0"] == pytest.approx(bounds["xd0"])            # L/T unchanged
+
+
+def test_constant_height_fixes_y0_k1_k2():
+    bounds = GeneBounds.from_preset(STEP, height=0.125)
+    assert bounds.free_names == ("xd0", "x1", "t1", "x2", "t2")
+    full = bounds.expand(np.zeros((3, 5)))
+    assert np.all(full[:, 0] == 0.125) and np.all(full[:, [3, 6]] == 1.0)
+
+
+def test_polynomial_conditions_hold_exactly_for_a_whole_population():
+    genes = random_genes(200)
+    poly = polynomials(genes, STEP)
+    assert poly.x.shape == (200, 6) and poly.y.shape == (200, 4)
+    T = STEP.duration
+    ends, _ = poly.states(np.array([0.0, T]))
+    assert np.allclose(ends[:, 0], [-STEP.length / 2, STEP.length / 2], atol=1e-14)
+    assert np.allclose(ends[:, 2, 0], genes[:, 1], atol=1e-13)
+    assert np.allclose(ends[:, 2, 1], genes[:, 1], atol=1e-13)
+    assert np.allclose(ends[:, 1], genes[:, [0]], atol=1e-14)
+    waypoints, _ = poly.states(genes[:, [4, 7]])                       # per-individual times
+    assert np.allclose(waypoints[:, 0], genes[:, [2, 5]], atol=1e-14)
+    assert np.allclose(waypoints[:, 1], genes[:, [0]] * genes[:, [3, 6]], atol=1e-14)
+
+
+def test_batched_equals_one_at_a_time_and_derivatives_are_consistent():
+    genes = random_genes(5, seed=3)
+    batch = polynomials(genes, STEP)
+    t = np.linspace(0, STEP.duration, 7)
+    for i in range(5):
+        one = polynomials(genes[i], STEP)
+        assert np.array_equal(one.x[0], batch.x[i]) and np.array_equal(one.y[0], batch.y[i])
+    h = 1e-5
+    state, jerk = batch.states(t[1:-1])
+    derivative = (batch.states(t[1:-1] + h)[0] - batch.states(t[1:-1] - h)[0]) / (2 * h)
+    assert np.allclose(derivative[:, :4], state[:, 2:], rtol=1e-6, atol=1e-8)
+    assert np.allclose(derivative[:, 4:], jerk, rtol=1e-6, atol=1e-6)
+    # x is a quintic and y a cubic: y's jerk is constant
+    assert np.allclose(jerk[:, 1], jerk[:, 1, :1])
+
+
+def test_bad_genes_raise():
+    genes = random_genes(1)
+    genes[0, 4] = genes[0, 7] + 0.01
+    with pytest.raises(ValueError, match="t1 < t2"):
+        polynomials(genes, STEP)
+    with pytest.raises(ValueError, match=r"\(P, 8\)"):
+        polynomials(np.zeros((2, 7)), STEP)
+    with pytest.raises(ValueError, match="gene y0"):
+        GeneBounds(np.r_[1.0, np.zeros(7)], np.zeros(8), np.ones(8, bool))
+    with pytest.raises(ValueError, match="missing"):
+        GeneBounds.from_preset(STEP, section={"y0": [0.1, 0.2]})
+    assert GENE_NAMES == ga.GENE_NAMES == ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")

@@ -1,0 +1,19 @@
+"""Cross-validation, the paper's comparison, HDF5 results, figures and the ``biped`` command.
+
+>>> import ocp, compare
+>>> report = compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), cost="energy")
+>>> everything = compare.reproduce()                              # doctest: +SKIP
+>>> compare.save("results.h5", everything)                        # doctest: +SKIP
+>>> compare.load("results.h5").comparison.reductions              # doctest: +SKIP
+"""
+
+from .crossval import CrossValidation, crossvalidate, margins, summary
+from .reproduce import (Comparison, Reductions, Reproduction, Sensitivity, comparison_of,
+                        reproduce, sensitivity, sensitivity_text, table_text)
+from .store import NotOurFile, Results, load, save
+
+__all__ = [
+    "Comparison", "CrossValidation", "NotOurFile", "Reductions", "Reproduction", "Results",
+    "Sensitivity", "comparison_of", "crossvalidate", "load", "margins", "reproduce", "save",
+    "sensitivity", "sensitivity_text", "summary", "table_text",
+]

@@ -13,6 +13,7 @@ new value re-solves it without rebuilding.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -21,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .model import JERK, STATE, model
-from .parameters import ROBOT_PARAMETERS
+from .parameters import ROBOT_PARAMETERS, Robot
 
 SCHEMES = ("legendre", "radau")
 """Collocation point families."""
@@ -312,6 +313,31 @@ class Transcription:
         starts = self.mesh[:-1, None] * duration
         steps = np.diff(self.mesh)[:, None] * duration
         return starts + steps * self.collocation.tau[None, :]
+
+    def quadrature(self, states_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+                   robot: Robot, duration: float) -> tuple[float, float]:
+        """``J_CE`` and ``J_TC`` of any trajectory by this NLP's collocation quadrature.
+
+        Parameters
+        ----------
+        states_at : callable
+            ``t (K,) -> (state (6, K), jerk (2, K))`` of the trajectory.
+        robot : Robot
+            Parameters (the smooth friction sign with ``robot.friction_smoothing``).
+        duration : float
+            Step time ``T`` [s].
+
+        Returns
+        -------
+        energy, torque_change : float
+            The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``.
+        """
+        times = self.node_times(duration)[:, 1:]                             # (N, d)
+        state, jerk = states_at(times.ravel())
+        rates = self.model.evaluate(state, jerk, robot)
+        weights = (np.diff(self.mesh) * duration)[:, None] * self.collocation.weights[None, :]
+        return (float(rates["energy_rate"] @ weights.ravel()),
+                float(rates["torque_change_rate"] @ weights.ravel()))
 
     def constraint_bounds(self, periodic_vertical_velocity: bool) -> tuple[np.ndarray, np.ndarray]:
         """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints."""

@@ -1,0 +1,328 @@
+"""The ``biped`` command: solve, ga, crossval, reproduce, show, simulate."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+PROGRAM = "biped"
+
+
+class CommandError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise CommandError(f"{message} (see '{self.prog} --help')")
+
+
+def _progress(started: float):
+    def say(message: str) -> None:
+        print(f"[{time.perf_counter() - started:6.1f} s] {message}", file=sys.stderr, flush=True)
+    return say
+
+
+def _writable_file(value: str | None) -> Path | None:
+    """Fail before any work when a results file cannot be written."""
+    if value is None:
+        return None
+    path = Path(value)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise CommandError(f"--out {value!r} is a folder, not a file")
+    if not folder.is_dir():
+        raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
+    if not _can_write_in(folder) or (path.exists() and not os.access(path, os.W_OK)):
+        raise CommandError(f"--out {value!r}: not writable")
+    return path
+
+
+def _can_write_in(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried, since permissions can mislead)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def _writable_folder(value: str | None) -> Path | None:
+    if value is None:
+        return None
+    path = Path(value)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise CommandError(f"--figures {value!r}: cannot create the folder ({error.strerror})")
+    if not _can_write_in(path):
+        raise CommandError(f"--figures {value!r}: not writable")
+    return path
+
+
+def _problem_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("step and robot (default: the paper's preset)")
+    group.add_argument("--length", type=float, help="step length L [m] (paper: 0.07)")
+    group.add_argument("--duration", type=float, help="step time T [s] (paper: 0.8)")
+    group.add_argument("--friction", choices=("paper", "joint", "none"),
+                       help="Coulomb friction argument (paper: 'paper', sgn(ẏ cos θ))")
+    group.add_argument("--pinion-radius", type=float, help="pinion radius r [m] (preset 0.04)")
+    group.add_argument("--smoothing", type=float, help="friction smoothing ε [m/s] (preset 1e-3)")
+
+
+def _problem(args: argparse.Namespace):
+    import ocp
+
+    step_changes = {k: v for k, v in (("length", args.length), ("duration", args.duration))
+                    if v is not None}
+    robot_changes = {k: v for k, v in (("friction", args.friction),
+                                       ("pinion_radius", args.pinion_radius),
+                                       ("friction_smoothing", args.smoothing)) if v is not None}
+    return ocp.Step.paper(**step_changes), ocp.Robot.paper(**robot_changes)
+
+
+def _cost_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cost", choices=("energy", "torque_change"), default="energy",
+                        help="minimize J_CE (energy, default) or J_TC (torque_change)")
+
+
+def _save(path: Path | None, *items: Any, argv: Sequence[str]) -> None:
+    if path is None:
+        return
+    from .store import save
+
+    save(path, *items, command=shlex.join([PROGRAM, *argv]))
+    print(f"wrote {path}")
+
+
+def _print_trajectory(name: str, result: Any) -> None:
+    samples = result.sample(2001)
+    print(f"{name}: success={result.success}  J_CE={result.energy:.6g} J  "
+          f"J_TC={result.torque_change:.6g} N^2 m^2/s  max|zmp|={1e3 * abs(samples['zmp']).max():.2f} mm  "
+          f"y in [{1e3 * samples['y'].min():.1f}, {1e3 * samples['y'].max():.1f}] mm")
+
+
+def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import ocp
+
+    out = _writable_file(args.out)
+    step, robot = _problem(args)
+    solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
+                         intervals=args.intervals, degree=args.degree, scheme=args.scheme,
+                         periodic_vertical_velocity=args.periodic)
+    if args.tol is not None:
+        refinement = ocp.refine(solution, tolerance=args.tol, max_rounds=args.max_rounds)
+        for intervals, error, energy in refinement.history:
+            print(f"  mesh {intervals:5d} intervals: estimated state error {error:.3e}, "
+                  f"J_CE {energy:.8g}")
+        print(f"refinement to {args.tol:g}: {'converged' if refinement.converged else 'NOT converged'}")
+        solution = refinement.solution
+    print(f"Ipopt: {solution.status} after {solution.iterations} iterations, "
+          f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s)")
+    _print_trajectory("collocation", solution)
+    _save(out, solution, argv=argv)
+    return 0 if solution.success else 1
+
+
+def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import ga
+
+    out = _writable_file(args.out)
+    step, robot = _problem(args)
+    result = ga.optimize(step, robot, cost=args.cost, height=args.height,
+                         population=args.population, generations=args.generations, seed=args.seed)
+    print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
+          f"from generation {result.converged_generation()}")
+    print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))
+    _print_trajectory("ga", result)
+    _save(out, result, argv=argv)
+    return 0 if result.success else 1
+
+
+def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .crossval import crossvalidate, summary
+
+    out = _writable_file(args.out)
+    step, robot = _problem(args)
+    report = crossvalidate(step, robot, cost=args.cost, seed=args.seed, intervals=args.intervals)
+    print(summary(report))
+    _save(out, report, argv=argv)
+    return 0 if report.order_ok else 1
+
+
+def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .reproduce import reproduce, sensitivity_text, table_text
+
+    out = _writable_file(args.out)
+    figures = _writable_folder(args.figures)
+    step, robot = _problem(args)
+    started = time.perf_counter()
+    result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
+                       with_sensitivity=not args.no_sensitivity, progress=_progress(started))
+    from .crossval import summary
+
+    print(table_text(result.comparison))
+    for report in result.crossval.values():
+        print()
+        print(summary(report))
+    if result.sensitivity is not None:
+        print()
+        print("sensitivity of the two reductions (min CE against TC and against the best "
+              "constant height):")
+        print(sensitivity_text(result.sensitivity))
+    _save(out, result, argv=argv)
+    if figures is not None:
+        from .figures import make_figures
+
+        for path in make_figures(result, figures):
+            print(f"wrote {path}")
+    print(f"done in {time.perf_counter() - started:.1f} s")
+    return 0
+
+
+def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .reproduce import sensitivity_text, table_text
+    from .store import load
+
+    results = load(args.file)
+    attributes = results.attributes
+    print(f"{args.file}: created {attributes.get('created')}, prismatic-biped "
+          f"{attributes.get('package_version')}, casadi {attributes.get('casadi_version')}")
+    print(f"command: {attributes.get('command')}")
+    print(f"step: L = {results.step.length:g} m, T = {results.step.duration:g} s; robot: "
+          f"friction {results.robot.friction!r}, r = {results.robot.pinion_radius:g} m, "
+          f"eps = {results.robot.friction_smoothing:g} m/s")
+    if results.comparison is not None:
+        print(table_text(results.comparison))
+    else:
+        print(f"{'run':<28} {'success':>8} {'J_CE [J]':>10} {'J_TC':>10}")
+        for (method, name), run in sorted(results.runs.items()):
+            print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
+                  f"{run.torque_change:10.4g}")
+    for cost, report in results.crossval.items():
+        print(f"crossval {cost}: " + report.message)
+    if results.sensitivity is not None:
+        print(sensitivity_text(results.sensitivity))
+    return 0
+
+
+def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import ocp
+
+    from .store import load
+
+    results = load(args.file)
+    if args.run is not None:
+        method, _, name = args.run.partition("/")
+        if (method, name) not in results.runs:
+            raise CommandError(f"--run {args.run!r} is not in {args.file}: choose from "
+                               + ", ".join(f"{m}/{n}" for m, n in sorted(results.runs)))
+        chosen = [(method, name)]
+    else:
+        chosen = sorted(results.runs)
+    offset = tuple(args.offset) if args.offset else None
+    print(f"{'run':<28} {'law':<13} {'max error [mm]':>15} {'ZMP margin [mm]':>16} "
+          f"{'left sole [s]':>14} {'lost contact [s]':>17}")
+    for key in chosen:
+        simulation = ocp.simulate(results.runs[key], feed_forward=args.feed_forward,
+                                  initial_offset=offset)
+        left = "-" if simulation.left_sole_at is None else f"{simulation.left_sole_at:.4f}"
+        lost = "-" if simulation.lost_contact_at is None else f"{simulation.lost_contact_at:.4f}"
+        print(f"{key[0] + '/' + key[1]:<28} {'feed-forward' if args.feed_forward else 'paper':<13} "
+              f"{1e3 * simulation.max_tracking_error:15.3f} {1e3 * simulation.zmp_margin:16.2f} "
+              f"{left:>14} {lost:>17}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``biped`` and its subcommands."""
+    parser = _Parser(prog=PROGRAM, description="Optimal walking of a prismatic-joint biped "
+                     "(Capi et al. 2002): the paper's GA and direct collocation on one model.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    solve = sub.add_parser("solve", help="one step by direct collocation and Ipopt")
+    _cost_arguments(solve)
+    solve.add_argument("--height", type=float, help="constant height y ≡ H [m]")
+    solve.add_argument("--intervals", type=int, default=40, help="mesh intervals (default 40)")
+    solve.add_argument("--degree", type=int, default=3, help="collocation points per interval")
+    solve.add_argument("--scheme", choices=("legendre", "radau"), default="legendre")
+    solve.add_argument("--periodic", action="store_true", help="impose ẏ(0) = ẏ(T)")
+    solve.add_argument("--tol", type=float,
+                       help="refine the mesh until the estimated relative state error is below TOL")
+    solve.add_argument("--max-rounds", type=int, default=6, help="refinement rounds (default 6)")
+    solve.add_argument("--out", help="write the solution to this HDF5 file")
+    _problem_arguments(solve)
+    solve.set_defaults(handler=_command_solve)
+
+    genetic = sub.add_parser("ga", help="the paper's genetic algorithm (GAOT, Table 1)")
+    _cost_arguments(genetic)
+    genetic.add_argument("--height", type=float, help="constant height y ≡ H [m]")
+    genetic.add_argument("--seed", type=int, default=0)
+    genetic.add_argument("--population", type=int, help="population size (preset 80)")
+    genetic.add_argument("--generations", type=int, help="generations (preset 50)")
+    genetic.add_argument("--out", help="write the result to this HDF5 file")
+    _problem_arguments(genetic)
+    genetic.set_defaults(handler=_command_ga)
+
+    crossval = sub.add_parser("crossval", help="check the GA's optimum against gradient-based ones")
+    _cost_arguments(crossval)
+    crossval.add_argument("--seed", type=int, default=0)
+    crossval.add_argument("--intervals", type=int, default=40)
+    crossval.add_argument("--out", help="write the report to this HDF5 file")
+    _problem_arguments(crossval)
+    crossval.set_defaults(handler=_command_crossval)
+
+    reproduce = sub.add_parser("reproduce", help="the paper's comparison by both methods, "
+                               "cross-validation, sensitivity, HDF5 and figures (the main job)")
+    reproduce.add_argument("--out", default="results.h5", help="HDF5 file (default results.h5)")
+    reproduce.add_argument("--figures", default="figures", help="PNG folder (default figures)")
+    reproduce.add_argument("--seed", type=int, default=0)
+    reproduce.add_argument("--intervals", type=int, default=40)
+    reproduce.add_argument("--no-sensitivity", action="store_true",
+                           help="skip the sensitivity study (about 10 x faster)")
+    _problem_arguments(reproduce)
+    reproduce.set_defaults(handler=_command_reproduce)
+
+    show = sub.add_parser("show", help="the summary table of a results file")
+    show.add_argument("file")
+    show.set_defaults(handler=_command_show)
+
+    simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
+                              "the paper's ZMP controller")
+    simulate.add_argument("file")
+    simulate.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy)")
+    simulate.add_argument("--feed-forward", action="store_true",
+                          help="add the reference acceleration (off: the paper's law)")
+    simulate.add_argument("--offset", type=float, nargs=4, metavar=("DX", "DY", "DXD", "DYD"),
+                          help="perturbed start [m, m, m/s, m/s]")
+    simulate.set_defaults(handler=_command_simulate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``biped``; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.handler(args, argv))
+    except CommandError as error:
+        print(f"{PROGRAM}: error: {error}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError, PermissionError, IsADirectoryError) as error:
+        print(f"{PROGRAM}: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROGRAM}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

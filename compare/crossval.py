@@ -1,0 +1,179 @@
+"""Cross-validation of the GA's optimum against gradient-based optima on the same model.
+
+For one cost and one step (MODEL.md §5): (a) the GA's best polynomial re-evaluated by the
+collocation's quadrature, (b) a gradient-based refinement over the same 8 genes started from the
+GA's best (:func:`ga.refine`), (c) the free collocation optimum warm-started from the GA's
+trajectory. A polynomial is one point of the collocation's space, so the expected order is
+``free <= refined <= GA`` up to the discretization error; anything else is reported loudly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import ga
+import ocp
+
+METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
+"""The J values a cross-validation reports, in order."""
+
+ORDER_TOLERANCE = 0.01
+"""Relative slack of the order check ``free <= refined <= GA`` (the discretization error)."""
+
+CONTACT_FRACTION = 0.01
+"""The ZMP margin is taken where the normal acceleration ``ÿ + g`` exceeds this fraction of g
+(the ZMP is undefined at zero normal force)."""
+
+
+def margins(samples: dict[str, np.ndarray], robot: ocp.Robot) -> dict[str, float]:
+    """ZMP margin [m], contact margin [m/s²] and vertical-velocity jump [m/s] of a sampling.
+
+    ``zmp_margin = zmp_limit − max |x_zmp|`` where the ground pushes (``ÿ + g > 0.01 g``);
+    ``contact_margin = min (ÿ + g)``; ``velocity_jump = ẏ(0) − ẏ(T)``.
+    """
+    normal = samples["ydd"] + robot.gravity
+    pushing = normal > CONTACT_FRACTION * robot.gravity
+    zmp = np.abs(samples["zmp"][pushing]) if pushing.any() else np.array([np.inf])
+    return {
+        "zmp_margin": float(robot.zmp_limit - np.max(zmp)),
+        "contact_margin": float(np.min(normal)),
+        "velocity_jump": float(samples["yd"][0] - samples["yd"][-1]),
+        "flight_fraction": float(1.0 - np.mean(pushing)),
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class CrossValidation:
+    """The three checks of a GA optimum (see the module docstring).
+
+    Attributes
+    ----------
+    cost : str
+        ``"energy"`` or ``"torque_change"``.
+    values : dict of str to float
+        ``J`` of the cost for each of :data:`METHODS`.
+    gaps : dict of str to float
+        ``refined_vs_ga``, ``free_vs_ga``, ``free_vs_refined``: ``1 − J_a / J_b``, and
+        ``quadrature`` = ``J_GA(collocation quadrature) / J_GA(GA quadrature) − 1``.
+    metrics : dict of str to dict
+        Per method ``ga``, ``refined``, ``free``: :func:`margins` on a dense sampling.
+    order_ok : bool
+        ``free <= refined <= GA`` within :data:`ORDER_TOLERANCE`.
+    message : str
+        One line on the order, loud when it fails.
+    ga_result : ga.Result
+    refinement : ga.Refinement
+    free : ocp.Solution
+    """
+
+    cost: str
+    values: dict[str, float]
+    gaps: dict[str, float]
+    metrics: dict[str, dict[str, float]]
+    order_ok: bool
+    message: str
+    ga_result: Any = field(repr=False)
+    refinement: Any = field(repr=False)
+    free: ocp.Solution = field(repr=False)
+
+
+def _objective(result: Any, cost: str) -> float:
+    return float(result.energy if cost == "energy" else result.torque_change)
+
+
+def _refined_samples(refinement: Any, start: Any, samples: int) -> dict[str, np.ndarray]:
+    t = np.linspace(0.0, start.step.duration, samples)
+    state, jerk = ga.polynomials(refinement.genes, start.step).states(t)
+    return ocp.sample_trajectory(t, state[0], jerk[0], start.robot)
+
+
+def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) -> tuple[bool, str]:
+    """Check ``free <= refined <= GA`` (with relative slack) and say so in one line."""
+    free, refined, best = values["free"], values["refined"], values["ga"]
+    problems = []
+    if refined > best * (1 + tolerance):
+        problems.append(f"refined J {refined:.5g} is ABOVE the GA's {best:.5g}")
+    if free > refined * (1 + tolerance):
+        problems.append(f"free collocation J {free:.5g} is ABOVE the refined polynomial's "
+                        f"{refined:.5g}")
+    if problems:
+        return False, "ORDER VIOLATED: " + "; ".join(problems)
+    return True, f"order holds: free {free:.5g} <= refined {refined:.5g} <= GA {best:.5g}"
+
+
+def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
+                  ga_result: Any = None, intervals: int = 40, samples: int = 2001,
+                  solve_options: dict[str, Any] | None = None) -> CrossValidation:
+    """Run the GA (or take its result) and check its optimum three ways on the same model.
+
+    Parameters
+    ----------
+    step, robot : ocp.Step, ocp.Robot
+        The problem; both methods use ``robot.friction`` and ``robot.friction_smoothing``.
+    cost : {"energy", "torque_change"}
+        The cost minimized and compared.
+    seed : int
+        GA seed (ignored with ``ga_result``).
+    ga_result : ga.Result, optional
+        A finished GA run of the same step, robot and cost.
+    intervals : int
+        Collocation mesh of (a) and (c).
+    samples : int
+        Dense sampling of the margins.
+    solve_options : dict, optional
+        More keyword arguments of :func:`ocp.solve` for (c).
+    """
+    if cost not in ocp.COSTS:
+        raise ValueError(f"cost = {cost!r} is not allowed: use one of {ocp.COSTS}")
+    best = ga_result if ga_result is not None else ga.optimize(step, robot, cost=cost, seed=seed)
+    if best.cost != cost:
+        raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
+    refinement = ga.refine(best)
+    free = ocp.solve(step, robot, cost=cost, intervals=intervals, initial_guess=best,
+                     continuation=[robot.friction_smoothing], **(solve_options or {}))
+    if not free.success:  # from the GA's trajectory at the final ε directly failed: continue in ε
+        free = ocp.solve(step, robot, cost=cost, intervals=intervals, initial_guess=best,
+                         **(solve_options or {}))
+
+    polynomial = best.polynomials()
+    on_quadrature = free.transcription.quadrature(
+        lambda t: tuple(array[0] for array in polynomial.states(t)), robot, step.duration)
+    values = {
+        "ga": _objective(best, cost),
+        "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
+        "refined": float(refinement.objective),
+        "free": _objective(free, cost),
+    }
+    gaps = {
+        "refined_vs_ga": 1.0 - values["refined"] / values["ga"],
+        "free_vs_ga": 1.0 - values["free"] / values["ga"],
+        "free_vs_refined": 1.0 - values["free"] / values["refined"],
+        "quadrature": values["ga_on_collocation_quadrature"] / values["ga"] - 1.0,
+    }
+    metrics = {
+        "ga": margins(best.sample(samples), robot),
+        "refined": margins(_refined_samples(refinement, best, samples), robot),
+        "free": margins(free.sample(samples), robot),
+    }
+    order_ok, message = order_message(values)
+    if not free.success:
+        order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
+    return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free)
+
+
+def summary(report: CrossValidation) -> str:
+    """A few lines of text: the J values, the gaps and the margins."""
+    unit = "J" if report.cost == "energy" else "N^2 m^2/s"
+    lines = [f"cross-validation of minimum {report.cost} ({unit}):"]
+    for name in METHODS:
+        lines.append(f"  {name:<30} {report.values[name]:.6g}")
+    lines.append("  gaps: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in report.gaps.items()))
+    for name, metric in report.metrics.items():
+        lines.append(f"  {name:<8} zmp margin {1e3 * metric['zmp_margin']:7.2f} mm, contact "
+                     f"margin {metric['contact_margin']:7.3f} m/s^2, yd(0)-yd(T) "
+                     f"{metric['velocity_jump']:+.4f} m/s, flight {100 * metric['flight_fraction']:.1f} %")
+    lines.append("  " + report.message)
+    return "\n".join(lines)

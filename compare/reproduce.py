@@ -1,0 +1,288 @@
+"""The paper's comparison (MODEL.md §6) by both methods, and its sensitivity to what is unpublished.
+
+Minimum CE, minimum TC and the constant heights of ``[comparison] heights``, each by the GA and
+by collocation; the table of ``J_CE``; the reductions ``1 − J_CE(CE) / J_CE(other)`` against TC
+and against the best constant height, beside the paper's 30 % and 24 %; and the same two
+reductions over the friction argument, the pinion radius and alternative gene ranges.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+import ga
+import ocp
+
+from .crossval import CrossValidation, crossvalidate
+
+METHODS = ("ga", "collocation")
+"""The two methods, as named in the results file."""
+
+Progress = Callable[[str], None]
+
+
+def comparison_preset(preset: str = "paper") -> dict[str, Any]:
+    """The ``[comparison]`` section of a preset (heights, paper's reductions, sensitivity grid)."""
+    return ocp.load_preset(preset)["comparison"]
+
+
+def height_name(height: float) -> str:
+    """``0.1 -> "height_100mm"``."""
+    return f"height_{round(height * 1000):d}mm"
+
+
+def run_names(heights: list[float]) -> list[str]:
+    """``energy``, ``torque_change`` and one ``height_...`` per height."""
+    return ["energy", "torque_change"] + [height_name(h) for h in heights]
+
+
+@dataclass(frozen=True)
+class Reductions:
+    """``1 − J_CE(min CE) / J_CE(other)`` for one method."""
+
+    vs_torque_change: float
+    vs_constant_height: float
+    best_height: str
+
+    @classmethod
+    def of(cls, energies: dict[str, float]) -> "Reductions":
+        heights = {name: value for name, value in energies.items() if name.startswith("height_")}
+        best = min(heights, key=heights.get)
+        return cls(1.0 - energies["energy"] / energies["torque_change"],
+                   1.0 - energies["energy"] / heights[best], best)
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """The comparison table of one step (both methods).
+
+    Attributes
+    ----------
+    names : tuple of str
+        Run names, rows of the table.
+    energy, torque_change : dict of str to ndarray, shape (len(names),)
+        ``J_CE`` [J] and ``J_TC`` per method (``"ga"``, ``"collocation"``).
+    success : dict of str to ndarray of bool
+    reductions : dict of str to Reductions
+    paper_reduction_vs_torque_change, paper_reduction_vs_constant_height : float
+        The paper's 0.30 and 0.24.
+    """
+
+    names: tuple[str, ...]
+    energy: dict[str, np.ndarray]
+    torque_change: dict[str, np.ndarray]
+    success: dict[str, np.ndarray]
+    reductions: dict[str, Reductions]
+    paper_reduction_vs_torque_change: float
+    paper_reduction_vs_constant_height: float
+
+
+@dataclass(frozen=True, eq=False)
+class Sensitivity:
+    """The two reductions over the unpublished parameters.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        One per configuration, e.g. ``"friction=joint, r=0.02 m, genes=preset"``.
+    friction, pinion_radius, gene_ranges : tuple
+        The configuration of each row.
+    reduction_vs_torque_change, reduction_vs_constant_height : dict of str to ndarray
+        Per method, one value per row.
+    best_height : dict of str to tuple of str
+        Per method, the lowest constant height of each row.
+    """
+
+    labels: tuple[str, ...]
+    friction: tuple[str, ...]
+    pinion_radius: tuple[float, ...]
+    gene_ranges: tuple[str, ...]
+    reduction_vs_torque_change: dict[str, np.ndarray]
+    reduction_vs_constant_height: dict[str, np.ndarray]
+    best_height: dict[str, tuple[str, ...]]
+
+
+@dataclass(frozen=True, eq=False)
+class Reproduction:
+    """Everything ``biped reproduce`` computes.
+
+    Attributes
+    ----------
+    robot, step : ocp.Robot, ocp.Step
+    runs : dict of (method, name) to result
+        ``ga.Result`` for ``"ga"``, ``ocp.Solution`` for ``"collocation"``.
+    comparison : Comparison
+    crossval : dict of str to CrossValidation
+        Per cost.
+    sensitivity : Sensitivity or None
+    wall_time : float
+        [s]
+    """
+
+    robot: ocp.Robot
+    step: ocp.Step
+    runs: dict[tuple[str, str], Any]
+    comparison: Comparison
+    crossval: dict[str, CrossValidation] = field(default_factory=dict)
+    sensitivity: Sensitivity | None = None
+    wall_time: float = 0.0
+
+
+def _gene_bounds(step: ocp.Step, height: float | None, ranges: dict[str, Any] | None,
+                 preset: str) -> ga.GeneBounds:
+    section = dict(ocp.load_preset(preset)["genes"])
+    section.update(ranges or {})
+    return ga.GeneBounds.from_preset(step, height, section=section)
+
+
+def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: int = 0,
+             intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
+             preset: str = "paper", progress: Progress | None = None
+             ) -> dict[tuple[str, str], Any]:
+    """The runs of the comparison, by both methods."""
+    say = progress or (lambda message: None)
+    cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
+    cases += [(height_name(h), "energy", h) for h in heights]
+    runs: dict[tuple[str, str], Any] = {}
+    for name, cost, height in cases:
+        say(f"ga {name}")
+        runs[("ga", name)] = ga.optimize(step, robot, cost=cost, height=height, seed=seed,
+                                         bounds=_gene_bounds(step, height, gene_ranges, preset))
+        say(f"collocation {name}")
+        runs[("collocation", name)] = ocp.solve(step, robot, cost=cost, height=height,
+                                                intervals=intervals)
+    return runs
+
+
+def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: str = "paper"
+                  ) -> Comparison:
+    """The table and the reductions of a set of runs."""
+    settings = comparison_preset(preset)
+    energy, torque, success, reductions = {}, {}, {}, {}
+    for method in METHODS:
+        energy[method] = np.array([runs[(method, n)].energy for n in names])
+        torque[method] = np.array([runs[(method, n)].torque_change for n in names])
+        success[method] = np.array([bool(runs[(method, n)].success) for n in names])
+        reductions[method] = Reductions.of(dict(zip(names, energy[method])))
+    return Comparison(tuple(names), energy, torque, success, reductions,
+                      float(settings["paper_reduction_vs_torque_change"]),
+                      float(settings["paper_reduction_vs_constant_height"]))
+
+
+def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: int = 40,
+                preset: str = "paper", progress: Progress | None = None) -> Sensitivity:
+    """The reductions over friction argument × pinion radius, and over the gene-range variants."""
+    settings = comparison_preset(preset)
+    heights = list(settings["heights"])
+    names = run_names(heights)
+    configurations = [(friction, float(radius), "preset")
+                      for friction in settings["sensitivity_friction"]
+                      for radius in settings["sensitivity_pinion_radius"]]
+    configurations += [(robot.friction, robot.pinion_radius, variant)
+                       for variant in settings["gene_ranges"]]
+    labels, vs_tc, vs_height, best = [], {m: [] for m in METHODS}, {m: [] for m in METHODS}, \
+        {m: [] for m in METHODS}
+    for friction, radius, variant in configurations:
+        label = f"friction={friction}, r={radius:g} m, genes={variant}"
+        labels.append(label)
+        ranges = None if variant == "preset" else settings["gene_ranges"][variant]
+        config_robot = robot.replace(friction=friction, pinion_radius=radius)
+        runs = run_both(step, config_robot, heights, seed=seed, intervals=intervals,
+                        gene_ranges=ranges, preset=preset,
+                        progress=(lambda m, label=label: progress(f"[{label}] {m}"))
+                        if progress else None)
+        table = comparison_of(runs, names, preset)
+        for method in METHODS:
+            vs_tc[method].append(table.reductions[method].vs_torque_change)
+            vs_height[method].append(table.reductions[method].vs_constant_height)
+            best[method].append(table.reductions[method].best_height)
+    return Sensitivity(
+        tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
+        tuple(c[2] for c in configurations),
+        {m: np.array(v) for m, v in vs_tc.items()}, {m: np.array(v) for m, v in vs_height.items()},
+        {m: tuple(v) for m, v in best.items()})
+
+
+def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
+              intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
+              preset: str = "paper", progress: Progress | None = None) -> Reproduction:
+    """Run the paper's comparison by both methods (MODEL.md §6), with cross-validation and the
+    sensitivity study.
+
+    Parameters
+    ----------
+    step, robot : ocp.Step, ocp.Robot, optional
+        Default: the paper's preset.
+    seed : int
+        Seed of every GA run.
+    intervals : int
+        Collocation mesh.
+    with_sensitivity, with_crossval : bool
+        Include the sensitivity study and the cross-validation of both costs.
+    preset : str
+        Preset file of the heights, gene ranges and sensitivity grid.
+    progress : callable, optional
+        Called with a short message before each run.
+    """
+    started = time.perf_counter()
+    step = step or ocp.Step.paper()
+    robot = robot or ocp.Robot.paper()
+    heights = list(comparison_preset(preset)["heights"])
+    names = run_names(heights)
+    runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
+                    progress=progress)
+    table = comparison_of(runs, names, preset)
+    crossval = {}
+    if with_crossval:
+        for cost in ocp.COSTS:
+            if progress:
+                progress(f"cross-validation {cost}")
+            crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
+                                           intervals=intervals)
+    study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
+                         progress=progress) if with_sensitivity else None)
+    return Reproduction(robot, step, runs, table, crossval, study,
+                        time.perf_counter() - started)
+
+
+def table_text(comparison: Comparison) -> str:
+    """The J_CE table and the reductions as plain text."""
+    lines = [f"{'trajectory':<16} {'GA J_CE [J]':>12} {'colloc J_CE [J]':>16} "
+             f"{'GA J_TC':>10} {'colloc J_TC':>12}"]
+    for i, name in enumerate(comparison.names):
+        flags = ["" if comparison.success[m][i] else " (failed)" for m in METHODS]
+        lines.append(f"{name:<16} {comparison.energy['ga'][i]:12.5f}{flags[0]:<0} "
+                     f"{comparison.energy['collocation'][i]:16.5f}{flags[1]:<0} "
+                     f"{comparison.torque_change['ga'][i]:10.4g} "
+                     f"{comparison.torque_change['collocation'][i]:12.4g}")
+    lines.append("")
+    lines.append(f"{'reduction of J_CE by min CE':<36} {'GA':>8} {'colloc':>8} {'paper':>8}")
+    ga_r, co_r = comparison.reductions["ga"], comparison.reductions["collocation"]
+    lines.append(f"{'vs minimum TC':<36} {100 * ga_r.vs_torque_change:7.1f}% "
+                 f"{100 * co_r.vs_torque_change:7.1f}% "
+                 f"{100 * comparison.paper_reduction_vs_torque_change:7.1f}%")
+    lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
+                 f"{100 * co_r.vs_constant_height:7.1f}% "
+                 f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
+    lines.append(f"{'  best constant height':<36} {ga_r.best_height:>8} {co_r.best_height:>8} "
+                 f"{'100mm':>8}")
+    return "\n".join(lines)
+
+
+def sensitivity_text(study: Sensitivity) -> str:
+    """The sensitivity table as plain text."""
+    lines = [f"{'configuration':<46} {'vs TC GA':>9} {'colloc':>8} {'vs h GA':>9} {'colloc':>8} "
+             f"{'best h GA':>12} {'colloc':>12}"]
+    for i, label in enumerate(study.labels):
+        lines.append(
+            f"{label:<46} {100 * study.reduction_vs_torque_change['ga'][i]:8.1f}% "
+            f"{100 * study.reduction_vs_torque_change['collocation'][i]:7.1f}% "
+            f"{100 * study.reduction_vs_constant_height['ga'][i]:8.1f}% "
+            f"{100 * study.reduction_vs_constant_height['collocation'][i]:7.1f}% "
+            f"{study.best_height['ga'][i]:>12} {study.best_height['collocation'][i]:>12}")
+    return "\n".join(lines)

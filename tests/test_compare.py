@@ -1,0 +1,216 @@
+"""Cross-validation, the comparison, the HDF5 file and the ``biped`` command."""
+
+import datetime as dt
+
+import h5py
+import numpy as np
+import pytest
+
+import compare
+import ga
+import ocp
+from compare import store
+from compare.cli import main
+from compare.reproduce import Reductions, run_names
+
+
+@pytest.fixture(scope="module")
+def reproduction(step, robot):
+    """The comparison without the sensitivity study (the cross-validation included)."""
+    return compare.reproduce(step, robot, with_sensitivity=False)
+
+
+@pytest.fixture(scope="module")
+def saved(reproduction, tmp_path_factory):
+    path = tmp_path_factory.mktemp("results") / "results.h5"
+    fake_study = compare.Sensitivity(
+        labels=("a", "b"), friction=("paper", "joint"), pinion_radius=(0.01, 0.04),
+        gene_ranges=("preset", "preset"),
+        reduction_vs_torque_change={"ga": np.array([0.1, 0.2]), "collocation": np.array([0.3, 0.4])},
+        reduction_vs_constant_height={"ga": np.array([0.5, 0.6]),
+                                      "collocation": np.array([0.7, 0.8])},
+        best_height={"ga": ("height_100mm", "height_250mm"),
+                     "collocation": ("height_100mm", "height_100mm")})
+    full = compare.Reproduction(reproduction.robot, reproduction.step, reproduction.runs,
+                                reproduction.comparison, reproduction.crossval, fake_study, 1.0)
+    compare.save(path, full, command="biped reproduce --out results.h5")
+    return path, full
+
+
+def test_reductions_by_hand():
+    r = Reductions.of({"energy": 0.7, "torque_change": 1.0, "height_100mm": 0.8,
+                       "height_200mm": 0.9})
+    assert r.vs_torque_change == pytest.approx(0.3)
+    assert r.vs_constant_height == pytest.approx(1 - 0.7 / 0.8)
+    assert r.best_height == "height_100mm"
+
+
+def test_comparison_has_every_run_by_both_methods(reproduction):
+    names = run_names(compare.reproduce.__globals__["comparison_preset"]()["heights"])
+    assert reproduction.comparison.names == tuple(names)
+    for method in ("ga", "collocation"):
+        assert np.all(reproduction.comparison.success[method])
+        energies = dict(zip(names, reproduction.comparison.energy[method]))
+        # the minimum-CE run has the lowest J_CE of its method
+        assert energies["energy"] == min(energies.values())
+
+
+def test_crossvalidation_order_on_the_paper_step(reproduction):
+    for cost, report in reproduction.crossval.items():
+        assert report.order_ok, report.message
+        v = report.values
+        assert v["free"] <= v["refined"] * 1.01 <= v["ga"] * 1.01 * 1.01
+        # (a): the GA's J_CE by the collocation quadrature agrees with its own quadrature
+        if cost == "energy":
+            assert abs(report.gaps["quadrature"]) < 0.01
+    metrics = reproduction.crossval["energy"].metrics
+    assert metrics["ga"]["zmp_margin"] > 0 and metrics["ga"]["contact_margin"] > 0
+
+
+def test_order_check_reports_loudly():
+    ok, message = compare.crossval.order_message({"ga": 1.0, "refined": 1.2, "free": 0.5})
+    assert not ok and message.startswith("ORDER VIOLATED") and "ABOVE the GA" in message
+    ok, message = compare.crossval.order_message({"ga": 1.0, "refined": 0.5, "free": 0.9})
+    assert not ok and "free collocation J" in message
+
+
+def test_file_layout(saved):
+    path, full = saved
+    with h5py.File(path, "r") as f:
+        dt.datetime.fromisoformat(f.attrs["created"])
+        for key in ("package_version", "casadi_version", "command"):
+            assert f.attrs[key]
+        assert f["robot"].attrs["mass"] == 1.75 and f["step"].attrs["duration"] == 0.8
+        run = f["runs/ga/energy"]
+        assert list(run["genes"].attrs["names"]) == list(ga.GENE_NAMES)
+        assert list(run["history"].attrs["columns"]) == ["generation", "best", "mean", "std"]
+        for key in ocp.SAMPLE_FIELDS:
+            assert run[key].attrs["units"] == ocp.SAMPLE_UNITS[key]
+            assert f["runs/collocation/height_100mm"][key].shape == (2001,)
+        assert np.isnan(f["runs/collocation/energy"].attrs["height"])
+        assert f["runs/collocation/height_125mm"].attrs["height"] == 0.125
+        assert f["comparison"].attrs["paper_reduction_vs_torque_change"] == 0.30
+        assert f["comparison"].attrs["paper_reduction_vs_constant_height"] == 0.24
+        assert "reduction_vs_torque_change" in f["comparison/ga"].attrs
+        assert "crossval/energy/free" in f and "sensitivity/ga" in f
+
+
+def test_round_trip_of_every_result_type(saved):
+    path, full = saved
+    back = compare.load(path)
+    assert back.robot == full.robot and back.step == full.step
+    assert set(back.runs) == set(full.runs)
+    for key, original in full.runs.items():
+        loaded = back.runs[key]
+        assert type(loaded) is type(original)
+        assert loaded.energy == original.energy and loaded.success == original.success
+        a, b = original.sample(7), loaded.sample(7)
+        for name in ocp.SAMPLE_FIELDS:
+            assert np.allclose(a[name], b[name], rtol=1e-12, atol=1e-15)
+    assert np.array_equal(back.runs[("ga", "energy")].history, full.runs[("ga", "energy")].history)
+    for method in ("ga", "collocation"):
+        assert back.comparison.reductions[method] == full.comparison.reductions[method]
+        assert np.array_equal(back.comparison.energy[method], full.comparison.energy[method])
+    report, original = back.crossval["energy"], full.crossval["energy"]
+    assert report.values == original.values and report.message == original.message
+    assert np.array_equal(report.refinement.genes, original.refinement.genes)
+    assert report.free.energy == original.free.energy
+    assert back.sensitivity.labels == full.sensitivity.labels
+    assert np.array_equal(back.sensitivity.reduction_vs_constant_height["collocation"],
+                          full.sensitivity.reduction_vs_constant_height["collocation"])
+    # a loaded solution warm-starts a new solve of the same shape
+    warm = ocp.solve(back.step, back.robot, height=0.1, initial_guess=back.runs[
+        ("collocation", "height_100mm")])
+    assert warm.success and warm.iterations <= 10
+
+
+def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
+    solution = reproduction.runs[("collocation", "height_125mm")]
+    best = reproduction.runs[("ga", "torque_change")]
+    path = compare.save(tmp_path / "two.h5", solution, best)
+    back = compare.load(path)
+    assert set(back.runs) == {("collocation", "height_125mm"), ("ga", "torque_change")}
+    assert back.comparison is None and back.sensitivity is None
+
+
+def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
+    path = tmp_path / "results.h5"
+
+    def broken(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(store, "_write_comparison", broken)
+    with pytest.raises(KeyboardInterrupt):
+        compare.save(path, reproduction)
+    assert list(tmp_path.iterdir()) == []
+    # an existing file is left as it was
+    compare.save(path, reproduction.runs[("ga", "energy")])
+    before = path.read_bytes()
+    with pytest.raises(KeyboardInterrupt):
+        compare.save(path, reproduction)
+    assert path.read_bytes() == before and len(list(tmp_path.iterdir())) == 1
+
+
+def test_not_our_file(tmp_path):
+    text = tmp_path / "notes.txt"
+    text.write_text("hello")
+    with pytest.raises(compare.NotOurFile, match="not an HDF5 file"):
+        compare.load(text)
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    with pytest.raises(compare.NotOurFile, match="not a prismatic-biped results file"):
+        compare.load(other)
+    with pytest.raises(FileNotFoundError):
+        compare.load(tmp_path / "missing.h5")
+
+
+def test_save_errors(reproduction, tmp_path):
+    with pytest.raises(ValueError, match="at least one result"):
+        compare.save(tmp_path / "x.h5")
+    with pytest.raises(ValueError, match="does not exist"):
+        compare.save(tmp_path / "no" / "x.h5", reproduction.runs[("ga", "energy")])
+    with pytest.raises(ValueError, match="cannot store float"):
+        compare.save(tmp_path / "x.h5", reproduction.runs[("ga", "energy")], 3.0)
+
+
+def test_cli_show(saved, capsys):
+    path, _ = saved
+    assert main(["show", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "reduction of J_CE by min CE" in out and "biped reproduce --out results.h5" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bogus"], "invalid choice: 'bogus'"),
+    (["solve", "--intervals", "x"], "invalid int value: 'x'"),
+    (["solve", "--height", "0.05"], "height = 0.05 is out of range"),
+    (["solve", "--pinion-radius", "-1"], "Robot.pinion_radius = -1.0 is out of range"),
+    (["ga", "--population", "1"], "population"),
+    (["solve", "--out", "/nonexistent/x.h5"], "does not exist"),
+    (["reproduce", "--out", "/proc/x.h5"], "--out '/proc/x.h5'"),
+    (["reproduce", "--figures", "/proc/figs"], "--figures '/proc/figs'"),
+    (["show", "/nonexistent.h5"], "no results file"),
+    (["show", "/etc/hostname"], "is not an HDF5 file"),
+    (["simulate", "/nonexistent.h5"], "no results file"),
+])
+def test_cli_errors_are_one_line(argv, message, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("biped: error: ") and message in lines[0]
+    assert "Traceback" not in captured.err
+
+
+def test_cli_simulate_unknown_run(saved, capsys):
+    path, _ = saved
+    assert main(["simulate", str(path), "--run", "ga/nothing"]) == 2
+    assert "--run 'ga/nothing' is not in" in capsys.readouterr().err
+
+
+def test_cli_solve_writes_a_file(tmp_path, capsys):
+    path = tmp_path / "solve.h5"
+    assert main(["solve", "--height", "0.12", "--out", str(path)]) == 0
+    assert "Solve_Succeeded" in capsys.readouterr().out
+    loaded = compare.load(path)
+    assert ("collocation", "height_120mm") in loaded.runs

@@ -187,17 +187,17 @@ def convergence_figure(results: Any, sampled: Samples) -> Figure | None:
 
 def torques_figure(results: Any, sampled: Samples) -> Figure | None:
     """Ankle torque and prismatic (motor) torque against time for min CE and min TC (Fig. 8)."""
+    keys = {"ankle_torque": "ankle torque τ",
+            "prismatic_torque": "prismatic joint torque τ_f = f r"}
     figure, panels = _new_figure(2, width=11.5)
-    drawn = False
-    for axes, key, title in zip(panels, ("ankle_torque", "prismatic_torque"),
-                                ("ankle torque τ", "prismatic joint torque τ_f = f r")):
-        for cost in COST_LABELS:
-            drawn |= _plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
-        axes.axhline(0.0, color="black", linewidth=0.6)
-        _finish(axes, title, "time t [s]", "torque [N m]")
-    if not drawn:
+    drawn = [_plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
+             for axes, key in zip(panels, keys) for cost in COST_LABELS]
+    if not any(drawn):
         plt.close(figure)
         return None
+    for axes, title in zip(panels, keys.values()):
+        axes.axhline(0.0, color="black", linewidth=0.6)
+        _finish(axes, title, "time t [s]", "torque [N m]")
     figure.suptitle("Torques (paper Fig. 8); GA solid, collocation dashed")
     return figure
 
@@ -288,8 +288,10 @@ def _reduction_text(comparison: Any) -> str:
         lines.append(f"{METHOD_LABELS[method]:>11}: {100 * r.vs_torque_change:5.1f} % vs TC, "
                      f"{100 * r.vs_constant_height:5.1f} % vs best height "
                      f"({_run_label(r.best_height)})")
-    lines.append(f"{'paper':>11}: {100 * comparison.paper_reduction_vs_torque_change:5.1f} % vs TC, "
-                 f"{100 * comparison.paper_reduction_vs_constant_height:5.1f} % vs y = 100 mm")
+    paper_tc = comparison.paper_reduction_vs_torque_change
+    paper_height = comparison.paper_reduction_vs_constant_height
+    lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
+                 f"{100 * paper_height:5.1f} % vs y = 100 mm")
     return "\n".join(lines)
 
 

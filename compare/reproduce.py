@@ -8,8 +8,10 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -174,43 +176,69 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: st
                       float(settings["paper_reduction_vs_constant_height"]))
 
 
+def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[float],
+                              ranges: dict[str, Any] | None, seed: int, intervals: int,
+                              preset: str) -> dict[str, Reductions]:
+    """Both methods' reductions for one configuration (run in a worker process)."""
+    runs = run_both(step, robot, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
+                    preset=preset)
+    return comparison_of(runs, run_names(heights), preset).reductions
+
+
 def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: int = 40,
-                preset: str = "paper", progress: Progress | None = None) -> Sensitivity:
-    """The reductions over friction argument × pinion radius, and over the gene-range variants."""
+                preset: str = "paper", workers: int | None = None,
+                progress: Progress | None = None) -> Sensitivity:
+    """The reductions over friction argument × pinion radius, and over the gene-range variants.
+
+    Parameters
+    ----------
+    step, robot : ocp.Step, ocp.Robot
+        The base problem; each configuration changes the robot's friction and pinion radius, or
+        the gene ranges (``[comparison.gene_ranges]`` of the preset).
+    seed, intervals, preset
+        As in :func:`reproduce`.
+    workers : int, optional
+        Worker processes (default: one per core; 1 runs in this process).
+    progress : callable, optional
+        Called with a message as each configuration finishes.
+    """
     settings = comparison_preset(preset)
     heights = list(settings["heights"])
-    names = run_names(heights)
     configurations = [(friction, float(radius), "preset")
                       for friction in settings["sensitivity_friction"]
                       for radius in settings["sensitivity_pinion_radius"]]
     configurations += [(robot.friction, robot.pinion_radius, variant)
                        for variant in settings["gene_ranges"]]
-    labels, vs_tc, vs_height, best = [], {m: [] for m in METHODS}, {m: [] for m in METHODS}, \
-        {m: [] for m in METHODS}
-    for friction, radius, variant in configurations:
-        label = f"friction={friction}, r={radius:g} m, genes={variant}"
-        labels.append(label)
-        ranges = None if variant == "preset" else settings["gene_ranges"][variant]
-        config_robot = robot.replace(friction=friction, pinion_radius=radius)
-        runs = run_both(step, config_robot, heights, seed=seed, intervals=intervals,
-                        gene_ranges=ranges, preset=preset,
-                        progress=(lambda m, label=label: progress(f"[{label}] {m}"))
-                        if progress else None)
-        table = comparison_of(runs, names, preset)
-        for method in METHODS:
-            vs_tc[method].append(table.reductions[method].vs_torque_change)
-            vs_height[method].append(table.reductions[method].vs_constant_height)
-            best[method].append(table.reductions[method].best_height)
+    labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
+    jobs = [(step, robot.replace(friction=f, pinion_radius=r), heights,
+             None if v == "preset" else settings["gene_ranges"][v], seed, intervals, preset)
+            for f, r, v in configurations]
+    workers = workers or os.cpu_count() or 1
+    results: list[dict[str, Reductions]] = []
+    if workers == 1:
+        for label, job in zip(labels, jobs):
+            results.append(_configuration_reductions(*job))
+            if progress:
+                progress(f"sensitivity: {label}")
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(_configuration_reductions, *job) for job in jobs]
+            for label, future in zip(labels, futures):
+                results.append(future.result())
+                if progress:
+                    progress(f"sensitivity: {label}")
     return Sensitivity(
         tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
         tuple(c[2] for c in configurations),
-        {m: np.array(v) for m, v in vs_tc.items()}, {m: np.array(v) for m, v in vs_height.items()},
-        {m: tuple(v) for m, v in best.items()})
+        {m: np.array([r[m].vs_torque_change for r in results]) for m in METHODS},
+        {m: np.array([r[m].vs_constant_height for r in results]) for m in METHODS},
+        {m: tuple(r[m].best_height for r in results) for m in METHODS})
 
 
 def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
-              preset: str = "paper", progress: Progress | None = None) -> Reproduction:
+              preset: str = "paper", workers: int | None = None,
+              progress: Progress | None = None) -> Reproduction:
     """Run the paper's comparison by both methods (MODEL.md §6), with cross-validation and the
     sensitivity study.
 
@@ -226,6 +254,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         Include the sensitivity study and the cross-validation of both costs.
     preset : str
         Preset file of the heights, gene ranges and sensitivity grid.
+    workers : int, optional
+        Processes of the sensitivity study (default: one per core).
     progress : callable, optional
         Called with a short message before each run.
     """
@@ -245,7 +275,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
             crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
                                            intervals=intervals)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
-                         progress=progress) if with_sensitivity else None)
+                         workers=workers, progress=progress) if with_sensitivity else None)
     return Reproduction(robot, step, runs, table, crossval, study,
                         time.perf_counter() - started)
 

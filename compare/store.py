@@ -147,7 +147,7 @@ def _write_comparison(group: h5py.Group, comparison: Comparison) -> None:
         _attrs(sub, {"reduction_vs_torque_change": r.vs_torque_change,
                      "reduction_vs_constant_height": r.vs_constant_height,
                      "best_height": r.best_height})
-        sub.create_dataset("energy", data=comparison.energy[method]).attrs["units"] = "J"
+        sub.create_dataset("energy", data=comparison.energy[method]).attrs["units"] = "N^2 m^2 s"
         sub.create_dataset("torque_change", data=comparison.torque_change[method]
                            ).attrs["units"] = "N^2 m^2/s"
         sub.create_dataset("success", data=comparison.success[method])

@@ -25,17 +25,26 @@ MECHANICAL_STATE = ("x", "y", "xd", "yd")
 """The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""
 
 
-def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None) -> Solution:
+IPOPT_TOLERANCE = 1e-10
+"""Ipopt ``tol`` of the re-solves: below the error being estimated."""
+
+
+def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
+                    ipopt_tolerance: float | None = IPOPT_TOLERANCE) -> Solution:
     """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
 
     Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
-    options; only the final friction smoothing is solved (no continuation).
+    options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
+    smoothing is solved (no continuation).
     """
     problem = solution.transcription
+    options = dict(problem.ipopt_options)
+    if ipopt_tolerance is not None:
+        options["tol"] = ipopt_tolerance
     return solve(
         solution.step, solution.robot, solution.cost, solution.height,
         mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,
-        constraint_points=problem.constraint_points, ipopt_options=problem.ipopt_options,
+        constraint_points=problem.constraint_points, ipopt_options=options,
         periodic_vertical_velocity=solution.periodic_vertical_velocity,
         continuation=[solution.robot.friction_smoothing],
         initial_guess=solution if guess is None else guess,

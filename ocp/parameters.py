@@ -11,7 +11,6 @@ import math
 import tomllib
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -34,16 +33,12 @@ ROBOT_PARAMETERS = (
 
 
 def _preset_path(name: str) -> Path:
-    """Path of ``data/<name>.toml``: installed as ``ocp._data``, or in a source checkout."""
-    try:
-        installed = Path(str(resources.files("ocp._data"))) / f"{name}.toml"
-    except ModuleNotFoundError:  # a source checkout: data/ beside ocp/
-        installed = None
-    if installed is not None and installed.is_file():
-        return installed
-    source = Path(__file__).resolve().parents[1] / "data" / f"{name}.toml"
-    if source.is_file():
-        return source
+    """Path of ``data/<name>.toml``: installed as ``ocp/_data``, or in a source checkout."""
+    here = Path(__file__).resolve().parent
+    for folder in (here / "_data", here.parent / "data"):
+        candidate = folder / f"{name}.toml"
+        if candidate.is_file():
+            return candidate
     raise FileNotFoundError(f"preset {name!r}: no file {name}.toml in data/")
 
 

@@ -25,6 +25,10 @@ MECHANICAL_STATE = ("x", "y", "xd", "yd")
 """The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""
 
 
+RICHARDSON_FACTOR = 4.0 / 3.0
+"""``2^p / (2^p − 1)`` for the lowest order ``p = 2`` of a piecewise-constant control: the
+difference to the bisected mesh times this factor bounds the error asymptotically."""
+
 IPOPT_TOLERANCE = 1e-10
 """Ipopt ``tol`` of the re-solves: below the error being estimated."""
 
@@ -113,7 +117,8 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     coarse, _ = solution.states_at(times.ravel())
     fine, _ = reference.states_at(times.ravel())
     scale = state_scale(reference)
-    difference = np.abs(coarse[rows] - fine[rows]) / scale[:, None]
+    # Richardson: with an error of order p >= 2, |s_N - s*| <= |s_N - s_2N| 2^p / (2^p - 1) <= 4/3 ...
+    difference = RICHARDSON_FACTOR * np.abs(coarse[rows] - fine[rows]) / scale[:, None]
     per_interval = difference.reshape(len(rows), *times.shape).max(axis=(0, 2))
     return ErrorEstimate(per_interval, scale, reference)
 

@@ -214,3 +214,12 @@ def test_cli_solve_writes_a_file(tmp_path, capsys):
     assert "Solve_Succeeded" in capsys.readouterr().out
     loaded = compare.load(path)
     assert ("collocation", "height_120mm") in loaded.runs
+
+
+def test_cli_simulate_runs_the_stored_trajectory(saved, capsys):
+    path, _ = saved
+    assert main(["simulate", str(path), "--run", "collocation/height_100mm", "--feed-forward"]) == 0
+    out = capsys.readouterr().out
+    row = [line for line in out.splitlines() if line.startswith("collocation/height_100mm")][0]
+    assert "feed-forward" in row
+    assert float(row.split()[2]) < 1e-3  # feed-forward tracks the plan (error in mm)

@@ -1,0 +1,77 @@
+"""Error estimates, dense constraint checks and mesh refinement of collocation solutions."""
+
+import numpy as np
+import pytest
+
+import ocp
+from ocp.accuracy import MECHANICAL_STATE, constraint_violation, estimate_error, refine
+
+TIGHT = {"tol": 1e-10}
+
+
+@pytest.fixture(scope="module")
+def constant_height(step, robot):
+    """The 100 mm constant-height step on coarse meshes and a 16 times finer reference."""
+    meshes = {n: ocp.solve(step, robot, height=0.100, intervals=n, ipopt_options=TIGHT)
+              for n in (10, 20, 40)}
+    reference = ocp.solve(step, robot, height=0.100, intervals=160, ipopt_options=TIGHT)
+    return meshes, reference
+
+
+def _real_error(solution, reference, scale, points=21):
+    n = solution.intervals
+    t = np.linspace(0.0, solution.step.duration, n * points + 1)[:-1].reshape(n, points)
+    rows = [ocp.STATE.index(name) for name in MECHANICAL_STATE]
+    a, _ = solution.states_at(t.ravel())
+    b, _ = reference.states_at(t.ravel())
+    return (np.abs(a[rows] - b[rows]) / scale[:, None]).reshape(len(rows), n, points).max(axis=(0, 2))
+
+
+def test_estimate_bounds_the_error_on_every_interval(constant_height):
+    meshes, reference = constant_height
+    for n in (10, 20):
+        estimate = estimate_error(meshes[n])
+        real = _real_error(meshes[n], reference, estimate.scale)
+        assert estimate.interval_error.shape == (n,)
+        assert np.all(estimate.interval_error >= real), (n, estimate.interval_error / real)
+        assert estimate.max_error < 2.0 * real.max()  # and it is not a wild over-estimate
+
+
+def test_estimate_falls_at_the_order_of_the_scheme(constant_height):
+    meshes, _ = constant_height
+    errors = [estimate_error(meshes[n]).max_error for n in (10, 20, 40)]
+    rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    # piecewise-constant jerk: order 2 at least (measured about 2.9 here)
+    assert np.all(rates > 2.0), rates
+
+
+def test_refinement_reaches_the_tolerance(step, robot):
+    start = ocp.solve(step, robot, height=0.100, intervals=10)
+    result = refine(start, tolerance=1e-4)
+    assert result.converged and result.solution.success
+    final = result.solution
+    assert final.interval_error is not None and final.interval_error.max() <= 1e-4
+    assert final.intervals > 10 and [h[0] for h in result.history][0] == 10
+    assert final.energy == pytest.approx(start.energy, rel=1e-3)
+
+
+def test_dense_constraint_check(paper_solutions, robot):
+    height = constraint_violation(paper_solutions["height_100mm"])
+    assert height.shape == (len(ocp.CONSTRAINTS), 40)
+    assert np.all(height <= 1e-7)
+    # the free minimum-CE step rides its ZMP and contact constraints: values near zero are
+    # reported per interval, a violation between the imposed points shows as a positive entry
+    free = constraint_violation(paper_solutions["energy"])
+    contact = free[ocp.CONSTRAINTS.index("contact")]
+    assert np.max(contact) > -1e-3
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda s: refine(s, tolerance=0.0), r"tolerance = 0.0 is out of range: allowed \(0, 1\)"),
+    (lambda s: refine(s, tolerance=1e-6, max_rounds=0), "max_rounds = 0 is out of range"),
+    (lambda s: estimate_error(s, points_per_interval=1), "points_per_interval = 1"),
+    (lambda s: estimate_error(3.0), "solution = float"),
+])
+def test_accuracy_errors(paper_solutions, call, message):
+    with pytest.raises(ValueError, match=message):
+        call(paper_solutions["height_100mm"])

@@ -100,7 +100,9 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     Parameters
     ----------
     solution : Solution
-        A converged solution.
+        A converged solution, solved with Ipopt's ``tol`` at most :data:`IPOPT_TOLERANCE`
+        (``ipopt_options={"tol": 1e-10}``): a looser solve leaves an optimization error that the
+        estimate would count as discretization error.
     points_per_interval : int
         Comparison points per interval (ends included), at least 2.
     """
@@ -190,7 +192,8 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
     if max_rounds < 1:
         raise ValueError(f"max_rounds = {max_rounds!r} is out of range: allowed integers >= 1")
     history = []
-    current = solution
+    # the estimate compares two optima: solve this one as tightly as its reference will be
+    current = resolve_on_mesh(solution, solution.transcription.mesh)
     for _ in range(max_rounds):
         estimate = estimate_error(current)
         history.append((current.intervals, estimate.max_error, current.energy))

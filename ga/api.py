@@ -9,11 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from ocp.parameters import Robot, Step, check_reachable, load_preset
+from ocp.parameters import Robot, Step, check_problem, load_preset
 
 from .engine import run
-from .fitness import COSTS, Fitness, dense_constraints
-from .genes import GENE_NAMES, GeneBounds, robot_reach
+from .fitness import Fitness, dense_constraints
+from .genes import GENE_NAMES, GeneBounds
 from .problem import Problem
 from .quadrature import QuadratureRule
 from .result import Result
@@ -30,20 +30,7 @@ def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, gener
            seed: Any, executor: Any, exact_sign: Any, schedule: Any, selection: Any,
            bounds: Any, quadrature: Any, penalty: Any) -> None:
     """Raise ``ValueError`` naming the parameter, its value and what is allowed."""
-    if not isinstance(step, Step):
-        raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
-    if not isinstance(robot, Robot):
-        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
-    if cost not in COSTS:
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
-    check_reachable(step, robot)
-    if height is not None:
-        top = robot_reach(step, robot)
-        if not (isinstance(height, (int, float)) and not isinstance(height, bool)
-                and math.isfinite(height) and robot.height_min <= height <= top):
-            raise ValueError(f"height = {height!r} is out of range: allowed "
-                             f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach) "
-                             f"or None")
+    check_problem(step, robot, cost, height)
     if not _is_int(population) or not 2 <= population <= 10**7:
         raise ValueError(f"population = {population!r} is out of range: allowed integers "
                          f"in [2, 10000000]")

@@ -19,13 +19,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from ocp.model import CONSTRAINTS, JERK, STATE, Model, model
-from ocp.parameters import Robot, Step
+from ocp.parameters import COSTS, Robot, Step
 
 from .genes import GENE_NAMES, Polynomials, polynomials
 from .quadrature import QuadratureRule, grid
-
-COSTS = ("energy", "torque_change")
-"""Costs the GA minimizes: ``J_CE`` [N² m² s] or ``J_TC`` [N² m² / s] (MODEL.md §3)."""
 
 CHUNK = 64
 """Individuals per mapped model call; smaller batches are padded to a power of two, so only a few

@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ocp.parameters import Robot, Step, load_preset
+from ocp.parameters import Step, load_preset
 
 GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
 """Gene order of every gene vector of the package."""
@@ -296,7 +296,3 @@ def check_genes(genes: Any, bounds: GeneBounds, name: str = "genes") -> np.ndarr
         raise ValueError(f"{name} lies outside the gene bounds {bounds.as_dict()}")
     return array
 
-
-def robot_reach(step: Step, robot: Robot) -> float:
-    """Highest ``y0`` [m] from which the leg reaches the step's ends ``x = ±L/2``."""
-    return math.sqrt(max(robot.leg_length_max**2 - (step.length / 2) ** 2, 0.0))

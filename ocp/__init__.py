@@ -8,11 +8,11 @@
 
 from .collocation import SCHEMES, Collocation, Transcription, collocation_coefficients, transcription
 from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, model
-from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, load_preset
+from .parameters import COSTS, FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, load_preset
 from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError, Stage, sample_trajectory
 from .accuracy import ErrorEstimate, Refinement, constraint_violation, estimate_error, refine
 from .simulate import INTEGRATORS, Gains, Simulation, simulate
-from .solve import COSTS, default_continuation, solve
+from .solve import default_continuation, solve
 
 __all__ = [
     "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",

@@ -19,6 +19,9 @@ import numpy as np
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
 
+COSTS = ("energy", "torque_change")
+"""The two costs: ``J_CE = ½ ∫ (τ² + τ_f²) dt`` and ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` (MODEL.md §3)."""
+
 ROBOT_PARAMETERS = (
     "mass",
     "gravity",
@@ -201,3 +204,34 @@ def check_reachable(step: Step, robot: Robot) -> None:
             f"leg_length_max = {robot.leg_length_max:g} m "
             f"(length <= {2 * math.sqrt(robot.leg_length_max**2 - robot.height_min**2):.4g} m)"
         )
+
+
+def leg_reach(step: Step, robot: Robot) -> float:
+    """Highest height [m] from which the leg reaches the step's ends ``x = ±L/2``."""
+    return math.sqrt(max(robot.leg_length_max**2 - (step.length / 2) ** 2, 0.0))
+
+
+def check_problem(step: Any, robot: Any, cost: Any, height: Any) -> None:
+    """Validate the arguments every optimizer takes, before it runs.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, its value and what is allowed: ``step`` and ``robot`` must be a
+        :class:`Step` and a :class:`Robot`, ``cost`` one of :data:`COSTS`, the step reachable
+        (:func:`check_reachable`), ``height`` ``None`` or in ``[height_min, leg_reach]``.
+    """
+    if not isinstance(step, Step):
+        raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
+    if cost not in COSTS:
+        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
+    check_reachable(step, robot)
+    if height is not None:
+        top = leg_reach(step, robot)
+        if not (isinstance(height, (int, float)) and not isinstance(height, bool)
+                and math.isfinite(height) and robot.height_min <= height <= top):
+            raise ValueError(f"height = {height!r} is out of range: allowed "
+                             f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach) "
+                             f"or None")

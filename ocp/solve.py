@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -11,29 +10,15 @@ import numpy as np
 
 from .collocation import Transcription, check_mesh, transcription
 from .model import STATE
-from .parameters import Robot, Step, check_reachable
+from .parameters import Robot, Step, check_problem
 from .solution import SolveError, Solution, Stage
-
-COSTS = ("energy", "torque_change")
-"""Costs ``ocp.solve`` minimizes: ``J_CE`` or ``J_TC`` (MODEL.md §3)."""
 
 SUCCESS = "Solve_Succeeded"
 
 
 def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
                   continuation: Sequence[float] | None) -> None:
-    if not isinstance(step, Step):
-        raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
-    if not isinstance(robot, Robot):
-        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
-    if cost not in COSTS:
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
-    check_reachable(step, robot)
-    if height is not None:
-        top = math.sqrt(robot.leg_length_max**2 - (step.length / 2) ** 2)
-        if not (isinstance(height, (int, float)) and robot.height_min <= height <= top):
-            raise ValueError(f"height = {height!r} is out of range: allowed "
-                             f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach)")
+    check_problem(step, robot, cost, height)
     if continuation is not None:
         values = np.asarray(continuation, dtype=float)
         if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values <= 0):
@@ -243,4 +228,4 @@ def solve(
     return solution
 
 
-__all__ = ["COSTS", "SolveError", "default_continuation", "solve"]
+__all__ = ["SolveError", "default_continuation", "solve"]

@@ -1,6 +1,5 @@
 """Shared fixtures: the paper's preset and solves reused across tests."""
 
-import warnings
 
 import numpy as np
 import pytest

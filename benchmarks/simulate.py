@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import ocp  # noqa: E402
-from ocp.simulate import Gains, simulate  # noqa: E402
+from ocp.simulation import Gains, simulate  # noqa: E402
 
 OFFSET = (0.005, 0.005, 0.05, 0.05)   # dx, dy [m], dxd, dyd [m/s]
 CASES = {

@@ -68,13 +68,21 @@ def _writable_folder(value: str | None) -> Path | None:
 
 
 def _problem_arguments(parser: argparse.ArgumentParser) -> None:
+    from ocp.parameters import FRICTION_MODELS, load_preset
+
+    preset = load_preset("paper")
+    robot, step = preset["robot"], preset["step"]
     group = parser.add_argument_group("step and robot (default: the paper's preset)")
-    group.add_argument("--length", type=float, help="step length L [m] (paper: 0.07)")
-    group.add_argument("--duration", type=float, help="step time T [s] (paper: 0.8)")
-    group.add_argument("--friction", choices=("paper", "joint", "none"),
-                       help="Coulomb friction argument (paper: 'paper', sgn(ẏ cos θ))")
-    group.add_argument("--pinion-radius", type=float, help="pinion radius r [m] (preset 0.04)")
-    group.add_argument("--smoothing", type=float, help="friction smoothing ε [m/s] (preset 1e-3)")
+    group.add_argument("--length", type=float, help=f"step length L [m] (preset {step['length']})")
+    group.add_argument("--duration", type=float,
+                       help=f"step time T [s] (preset {step['duration']})")
+    group.add_argument("--friction", choices=FRICTION_MODELS,
+                       help=f"Coulomb friction argument (preset {robot['friction']!r}; 'paper' is "
+                            f"sgn(ẏ cos θ) as printed, 'joint' sgn(l̇))")
+    group.add_argument("--pinion-radius", type=float,
+                       help=f"pinion radius r [m] (preset {robot['pinion_radius']}, not published)")
+    group.add_argument("--smoothing", type=float,
+                       help=f"friction smoothing ε [m/s] (preset {robot['friction_smoothing']})")
 
 
 def _problem(args: argparse.Namespace):
@@ -266,8 +274,10 @@ def build_parser() -> argparse.ArgumentParser:
     _cost_arguments(genetic)
     genetic.add_argument("--height", type=float, help="constant height y ≡ H [m]")
     genetic.add_argument("--seed", type=int, default=0)
-    genetic.add_argument("--population", type=int, help="population size (preset 80)")
-    genetic.add_argument("--generations", type=int, help="generations (preset 50)")
+    genetic.add_argument("--population", type=int, help="population size (default: [ga] of the "
+                         "preset)")
+    genetic.add_argument("--generations", type=int, help="generations (default: [ga] of the "
+                         "preset)")
     genetic.add_argument("--out", help="write the result to this HDF5 file")
     _problem_arguments(genetic)
     genetic.set_defaults(handler=_command_ga)

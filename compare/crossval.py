@@ -16,6 +16,8 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.collocation import check_mesh
+from ocp.parameters import check_problem
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
 """The J values a cross-validation reports, in order."""
@@ -61,7 +63,9 @@ class CrossValidation:
     metrics : dict of str to dict
         Per method ``ga``, ``refined``, ``free``: :func:`margins` on a dense sampling.
     order_ok : bool
-        ``free <= refined <= GA`` within :data:`ORDER_TOLERANCE`.
+        ``free <= refined <= GA`` within :data:`ORDER_TOLERANCE`, the refined polynomial feasible
+        on the dense check and the free collocation solved (a refinement that is feasible but
+        stopped short of Ipopt's ``Solve_Succeeded`` is said in ``message``).
     message : str
         One line on the order, loud when it fails.
     ga_result : ga.Result
@@ -126,8 +130,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     solve_options : dict, optional
         More keyword arguments of :func:`ocp.solve` for (c).
     """
-    if cost not in ocp.COSTS:
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of {ocp.COSTS}")
+    check_problem(step, robot, cost, None)
+    check_mesh(intervals)
     best = ga_result if ga_result is not None else ga.optimize(step, robot, cost=cost, seed=seed)
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
@@ -159,6 +163,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
+    tolerance = float(ocp.load_preset()["ga"]["refine_tolerance"])
+    if not np.all(refinement.constraint_max <= tolerance):
+        order_ok, message = False, (f"REFINED POLYNOMIAL INFEASIBLE (max g = "
+                                    f"{np.max(refinement.constraint_max):.3g}); " + message)
+    elif not refinement.success:
+        message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
     if not free.success:
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
     return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free)

@@ -19,6 +19,8 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.collocation import check_mesh
+from ocp.parameters import check_problem
 
 from .crossval import CrossValidation, crossvalidate
 
@@ -262,6 +264,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     started = time.perf_counter()
     step = step or ocp.Step.paper()
     robot = robot or ocp.Robot.paper()
+    check_mesh(intervals)  # bad input fails before any run
+    check_problem(step, robot, "energy", None)
     heights = list(comparison_preset(preset)["heights"])
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
@@ -299,8 +303,9 @@ def table_text(comparison: Comparison) -> str:
     lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
+    paper_best = height_name(float(comparison_preset()["paper_best_height"]))
     lines.append(f"{'  best constant height':<36} {ga_r.best_height:>8} {co_r.best_height:>8} "
-                 f"{'100mm':>8}")
+                 f"{paper_best:>8}")
     return "\n".join(lines)
 
 

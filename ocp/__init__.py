@@ -4,22 +4,40 @@
 >>> sol = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy")
 >>> sol.success, sol.energy                                   # doctest: +SKIP
 >>> samples = sol.sample(2001)                                # t, x, y, ..., zmp
+
+The bottom layer (parameters, model, solution) is imported at once; the collocation, the solver,
+the accuracy tools and the simulator load on first use, so that ``ga`` (which needs only the
+model) never imports the collocation.
 """
 
-from .collocation import SCHEMES, Collocation, Transcription, collocation_coefficients, transcription
+from importlib import import_module
+
 from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, model
 from .parameters import COSTS, FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, load_preset
 from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError, Stage, sample_trajectory
-from .accuracy import ErrorEstimate, Refinement, constraint_violation, estimate_error, refine
-from .simulate import INTEGRATORS, Gains, Simulation, simulate
-from .solve import default_continuation, solve
+
+_LAZY = {
+    "collocation": ("SCHEMES", "Collocation", "Transcription", "collocation_coefficients",
+                    "transcription"),
+    "solver": ("default_continuation", "solve"),
+    "accuracy": ("ErrorEstimate", "Refinement", "constraint_violation", "estimate_error",
+                 "refine"),
+    "simulation": ("INTEGRATORS", "Gains", "Simulation", "simulate"),
+}
+_HOME = {name: module for module, names in _LAZY.items() for name in names}
+
+
+def __getattr__(name: str):
+    """Load the upper layers of ``ocp`` on first use (PEP 562)."""
+    if name in _HOME:
+        value = getattr(import_module(f".{_HOME[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ocp' has no attribute {name!r}")
+
 
 __all__ = [
-    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
-    "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE",
-    "Collocation", "ErrorEstimate", "Gains", "Model", "Refinement", "Robot", "Simulation",
-    "Solution", "SolveError", "Stage", "Step", "Transcription",
-    "collocation_coefficients", "constraint_violation", "default_continuation", "estimate_error",
-    "for_robot", "load_preset", "model", "refine", "sample_trajectory", "simulate", "solve",
-    "transcription",
+    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "JERK", "OUTPUTS", "ROBOT_PARAMETERS",
+    "SAMPLE_FIELDS", "SAMPLE_UNITS", "STATE", "Model", "Robot", "Solution", "SolveError", "Stage",
+    "Step", "for_robot", "load_preset", "model", "sample_trajectory", *_HOME,
 ]

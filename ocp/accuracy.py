@@ -19,7 +19,7 @@ import numpy as np
 
 from .model import CONSTRAINTS, STATE
 from .solution import Solution
-from .solve import solve
+from .solver import solve
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
 """The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""
@@ -64,6 +64,16 @@ def state_scale(solution: Solution) -> np.ndarray:
                      for name in MECHANICAL_STATE])
 
 
+def _check_solution(solution: object) -> None:
+    if not isinstance(solution, Solution):
+        raise ValueError(f"solution = {type(solution).__name__}: pass an ocp.Solution")
+
+
+def _check_integer(name: str, value: object, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
+
+
 def _times_per_interval(mesh_times: np.ndarray, points: int) -> np.ndarray:
     """``points`` equally spaced times inside each interval (ends included), shape (N, points)."""
     fractions = np.linspace(0.0, 1.0, points)
@@ -106,11 +116,8 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     points_per_interval : int
         Comparison points per interval (ends included), at least 2.
     """
-    if not isinstance(solution, Solution):
-        raise ValueError(f"solution = {type(solution).__name__}: pass an ocp.Solution")
-    if points_per_interval < 2:
-        raise ValueError(f"points_per_interval = {points_per_interval!r} is out of range: "
-                         f"allowed integers >= 2")
+    _check_solution(solution)
+    _check_integer("points_per_interval", points_per_interval, 2)
     mesh = solution.transcription.mesh
     bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
     reference = resolve_on_mesh(solution, bisected)
@@ -140,6 +147,8 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
         Rows in the order of :data:`ocp.CONSTRAINTS`; a positive entry is a violation between the
         points where the NLP imposed the constraint (units of each constraint).
     """
+    _check_solution(solution)
+    _check_integer("points_per_interval", points_per_interval, 2)
     times = _times_per_interval(solution.mesh_times, points_per_interval)
     state, jerk = solution.states_at(times.ravel())
     values = solution.transcription.model.evaluate(state, jerk, solution.robot)["constraints"]
@@ -155,7 +164,8 @@ class Refinement:
     solution : Solution
         The last solution, with ``interval_error`` set.
     converged : bool
-        Whether every interval met the tolerance.
+        Whether every interval met the tolerance, with the solution and its bisected reference
+        both solved successfully (a failed re-solve ends the refinement unconverged).
     tolerance : float
         The relative state tolerance.
     history : tuple of (int, float, float)
@@ -187,10 +197,12 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
     max_intervals : int
         Stop before a mesh would exceed this many intervals.
     """
-    if not 0 < tolerance < 1:
+    _check_solution(solution)
+    if (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
+            or not 0 < tolerance < 1):
         raise ValueError(f"tolerance = {tolerance!r} is out of range: allowed (0, 1)")
-    if max_rounds < 1:
-        raise ValueError(f"max_rounds = {max_rounds!r} is out of range: allowed integers >= 1")
+    _check_integer("max_rounds", max_rounds, 1)
+    _check_integer("max_intervals", max_intervals, 1)
     history = []
     # the estimate compares two optima: solve this one as tightly as its reference will be
     current = resolve_on_mesh(solution, solution.transcription.mesh)
@@ -198,7 +210,9 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         estimate = estimate_error(current)
         history.append((current.intervals, estimate.max_error, current.energy))
         current = dataclasses.replace(current, interval_error=estimate.interval_error)
-        if estimate.max_error <= tolerance and current.success:
+        if not (current.success and estimate.reference.success):
+            break  # an estimate from a failed solve proves nothing
+        if estimate.max_error <= tolerance:
             return Refinement(current, True, tolerance, tuple(history))
         mesh = current.transcription.mesh
         split = estimate.interval_error > tolerance

@@ -117,16 +117,23 @@ def collocation_coefficients(scheme: str = "legendre", degree: int = 3) -> Collo
     end = np.zeros(degree + 1)
     weights = np.zeros(degree)
     for r in range(degree + 1):
-        coefficients = np.array([1.0])
-        for q in range(degree + 1):
-            if q != r:
-                coefficients = np.convolve(coefficients, [1.0, -tau[q]]) / (tau[r] - tau[q])
-        polynomial = np.poly1d(coefficients)
+        polynomial = _lagrange(tau, r)
         end[r] = polynomial(1.0)
         derivative[r, :] = np.polyder(polynomial)(tau[1:])
-        if r > 0:
-            weights[r - 1] = np.polyint(polynomial)(1.0)
+    # Quadrature on the collocation roots alone: the Lagrange basis through τ_1..τ_d (the
+    # basis with τ_0 would put weight on τ_0 for Radau with d = 1).
+    for j in range(degree):
+        weights[j] = np.polyint(_lagrange(tau[1:], j))(1.0)
     return Collocation(scheme, degree, tau, derivative, end, weights)
+
+
+def _lagrange(nodes: np.ndarray, r: int) -> np.poly1d:
+    """The Lagrange polynomial that is 1 at ``nodes[r]`` and 0 at the other nodes."""
+    coefficients = np.array([1.0])
+    for q, node in enumerate(nodes):
+        if q != r:
+            coefficients = np.convolve(coefficients, [1.0, -node]) / (nodes[r] - node)
+    return np.poly1d(coefficients)
 
 
 def check_mesh(mesh: Any) -> np.ndarray:
@@ -299,9 +306,15 @@ class Transcription:
             if warm:
                 options.update(WARM_START_IPOPT)
             options.update(self.ipopt_options)
-            self._solvers[warm] = ca.nlpsol(
-                "biped_collocation_warm" if warm else "biped_collocation", "ipopt", self._nlp,
-                {"print_time": False, **{"ipopt." + key: value for key, value in options.items()}})
+            try:
+                self._solvers[warm] = ca.nlpsol(
+                    "biped_collocation_warm" if warm else "biped_collocation", "ipopt",
+                    self._nlp,
+                    {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}})
+            except RuntimeError as error:
+                reason = str(error).strip().splitlines()[-1][:300]
+                raise ValueError(f"ipopt_options = {self.ipopt_options!r}: rejected ({reason})"
+                                 ) from None
         return self._solvers[warm]
 
     @property

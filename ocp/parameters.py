@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 from dataclasses import dataclass
 from functools import cache
@@ -230,7 +231,7 @@ def check_problem(step: Any, robot: Any, cost: Any, height: Any) -> None:
     check_reachable(step, robot)
     if height is not None:
         top = leg_reach(step, robot)
-        if not (isinstance(height, (int, float)) and not isinstance(height, bool)
+        if not (isinstance(height, numbers.Real) and not isinstance(height, (bool, np.bool_))
                 and math.isfinite(height) and robot.height_min <= height <= top):
             raise ValueError(f"height = {height!r} is out of range: allowed "
                              f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach) "

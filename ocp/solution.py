@@ -119,6 +119,17 @@ class Solution:
         """Mesh nodes [s], shape ``(N + 1,)``."""
         return self.transcription.mesh * self.step.duration
 
+    def constraint_max(self, points_per_interval: int = 51) -> np.ndarray:
+        """Largest value of each path constraint ``g <= 0`` on a dense grid, shape (5,).
+
+        Order :data:`ocp.CONSTRAINTS`; a positive entry is a violation between the points where
+        the NLP imposed the constraint (``success`` only speaks for those points). See
+        :func:`ocp.constraint_violation` for the values per interval.
+        """
+        from .accuracy import constraint_violation
+
+        return constraint_violation(self, points_per_interval).max(axis=1)
+
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t`` from the collocation polynomials.
 

@@ -62,8 +62,13 @@ def test_dense_constraint_check(paper_solutions, robot):
     # the free minimum-CE step rides its ZMP and contact constraints: values near zero are
     # reported per interval, a violation between the imposed points shows as a positive entry
     free = constraint_violation(paper_solutions["energy"])
-    contact = free[ocp.CONSTRAINTS.index("contact")]
-    assert np.max(contact) > -1e-3
+    # it flies (contact constraint active, ÿ + g = 0) and keeps the ZMP constraint to 1e-6
+    # between the imposed points; the leg overshoots its length by micrometres there, reported
+    assert abs(np.max(free[ocp.CONSTRAINTS.index("contact")])) < 1e-5
+    assert np.max(free[[ocp.CONSTRAINTS.index("zmp_front"), ocp.CONSTRAINTS.index("zmp_back")]]) < 1e-6
+    leg = np.max(free[ocp.CONSTRAINTS.index("leg_length")])
+    assert -1e-9 < leg < 1e-5
+    assert np.array_equal(paper_solutions["energy"].constraint_max(), free.max(axis=1))
 
 
 @pytest.mark.parametrize("call, message", [

@@ -119,9 +119,12 @@ def test_round_trip_of_every_result_type(saved):
     assert np.array_equal(back.sensitivity.reduction_vs_constant_height["collocation"],
                           full.sensitivity.reduction_vs_constant_height["collocation"])
     # a loaded solution warm-starts a new solve of the same shape
-    warm = ocp.solve(back.step, back.robot, height=0.1, initial_guess=back.runs[
-        ("collocation", "height_100mm")])
+    loaded = back.runs[("collocation", "height_100mm")]
+    warm = ocp.solve(back.step, back.robot, height=0.1, initial_guess=loaded,
+                     continuation=[back.robot.friction_smoothing])
+    assert warm.transcription is loaded.transcription  # the same cached NLP
     assert warm.success and warm.iterations <= 10
+    assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)
 
 
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):

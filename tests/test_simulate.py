@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ocp
-from ocp.simulate import Gains, Simulation, simulate
+from ocp.simulation import Gains, Simulation, simulate
 
 OFFSET = (0.005, 0.005, 0.05, 0.05)   # dx, dy [m], dxd, dyd [m/s]
 TIGHT = 1e-8                          # m, tracking error the integrator tolerances allow

@@ -192,3 +192,49 @@ def test_sample_errors(paper_solutions):
         solution.sample(1)
     with pytest.raises(ValueError, match=r"t must lie in \[0, 0.8\]"):
         solution.states_at([0.9])
+
+
+@pytest.mark.parametrize("scheme", ocp.SCHEMES)
+@pytest.mark.parametrize("degree", [1, 2, 3, 4, 5])
+def test_collocation_quadrature_is_exact_to_its_order(scheme, degree):
+    coefficients = ocp.collocation_coefficients(scheme, degree)
+    assert coefficients.weights.sum() == pytest.approx(1.0, abs=1e-12)
+    exact_degree = 2 * degree - 1 if scheme == "legendre" else 2 * degree - 2
+    roots = coefficients.tau[1:]
+    for k in range(exact_degree + 1):
+        assert coefficients.weights @ roots**k == pytest.approx(1.0 / (k + 1), abs=1e-12)
+    # the derivative matrix differentiates the interpolating polynomial exactly
+    for k in range(degree + 1):
+        values = coefficients.tau**k
+        expected = k * roots ** max(k - 1, 0) if k else np.zeros(degree)
+        assert np.allclose(values @ coefficients.derivative, expected, atol=1e-10)
+
+
+def test_radau_degree_one_energy_matches_the_samples(step, robot):
+    solution = ocp.solve(step, robot, height=0.100, scheme="radau", degree=1, intervals=80)
+    assert solution.success
+    assert solution.energy == pytest.approx(independent_energy(solution), rel=2e-2)
+
+
+def test_continuation_must_end_at_the_robot_smoothing(step, robot):
+    with pytest.raises(ValueError, match=r"continuation\[-1\] = 0.1 must equal "
+                                         r"robot.friction_smoothing = 0.001"):
+        ocp.solve(step, robot, continuation=[0.1])
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"ipopt_options": {"no_such_option": 1}}, "ipopt_options = .*rejected .*no_such_option"),
+    ({"initial_guess": {"t": [0.0, 0.8], "x": [0, 1, 2], "y": [0, 1], "xd": [0, 0], "yd": [0, 0],
+                        "xdd": [0, 0], "ydd": [0, 0]}}, "initial guess arrays have lengths"),
+    ({"initial_guess": {"t": [0.0, 0.0], "x": [0, 1], "y": [0, 1], "xd": [0, 0], "yd": [0, 0],
+                        "xdd": [0, 0], "ydd": [0, 0]}}, "expected times rising strictly from 0"),
+    ({"continuation": "fast"}, "continuation = 'fast'"),
+    ({"height": True}, "height = True is out of range"),
+])
+def test_more_bad_input(step, robot, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.solve(step, robot, **kwargs)
+
+
+def test_numpy_heights_are_accepted(step, robot):
+    assert ocp.solve(step, robot, height=np.float32(0.12)).success

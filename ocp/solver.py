@@ -10,7 +10,7 @@ import numpy as np
 
 from .collocation import Transcription, check_mesh, transcription
 from .model import STATE
-from .parameters import Robot, Step, check_problem
+from .parameters import Robot, Step, check_problem, load_preset
 from .solution import SolveError, Solution, Stage
 
 SUCCESS = "Solve_Succeeded"
@@ -20,17 +20,28 @@ def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
                   continuation: Sequence[float] | None) -> None:
     check_problem(step, robot, cost, height)
     if continuation is not None:
-        values = np.asarray(continuation, dtype=float)
-        if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values <= 0):
+        try:
+            values = np.asarray(continuation, dtype=float)
+        except (TypeError, ValueError):
+            values = np.array([np.nan])
+        if (values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values))
+                or np.any(values <= 0)):
             raise ValueError(f"continuation = {continuation!r}: expected positive friction "
                              f"smoothings [m/s]")
+        if values[-1] != robot.friction_smoothing:
+            raise ValueError(f"continuation[-1] = {float(values[-1])!r} must equal "
+                             f"robot.friction_smoothing = {robot.friction_smoothing!r}: the "
+                             f"solution is reported for the robot's smoothing")
 
 
-def default_continuation(robot: Robot, start: float = 0.1, factor: float = 10.0) -> list[float]:
-    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s].
+def default_continuation(robot: Robot, preset: str = "paper") -> list[float]:
+    """Friction smoothings ``ε`` from ``[collocation] continuation_start`` of the preset down to
+    ``robot.friction_smoothing`` [m/s], geometric by ``continuation_factor``.
 
-    Geometric by ``factor``; a single stage when friction is off or ``ε >= start``.
+    A single stage when friction is off or ``ε >= start``.
     """
+    settings = load_preset(preset)["collocation"]
+    start, factor = float(settings["continuation_start"]), float(settings["continuation_factor"])
     target = robot.friction_smoothing
     if robot.friction == "none" or robot.friction_force == 0 or target >= start:
         return [target]
@@ -48,7 +59,14 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     missing = [name for name in ("t",) + STATE if name not in samples]
     if missing:
         raise ValueError(f"initial guess is missing {missing}: give t and {STATE}")
-    source_t = np.asarray(samples["t"], dtype=float)
+    source_t = np.asarray(samples["t"], dtype=float).ravel()
+    lengths = {name: np.asarray(samples[name]).size for name in STATE}
+    if source_t.size < 2 or np.any(np.diff(source_t) <= 0) or source_t[0] != 0:
+        raise ValueError(f"initial guess t = {samples['t']!r}: expected times rising strictly "
+                         f"from 0")
+    if any(size != source_t.size for size in lengths.values()):
+        raise ValueError(f"initial guess arrays have lengths {lengths}: each must match t "
+                         f"({source_t.size})")
     scale = step.duration / source_t[-1]
     times = problem.node_times(step.duration)
     states = np.stack([np.interp(times, source_t * scale, np.asarray(samples[name], dtype=float))
@@ -143,7 +161,8 @@ def solve(
         Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; MODEL.md §8).
     continuation : sequence of float, optional
         Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last. Default:
-        :func:`default_continuation` (0.1, 0.01, ... down to ``robot.friction_smoothing``).
+        :func:`default_continuation` (``[collocation]`` of the preset, down to
+        ``robot.friction_smoothing``).
     ipopt_options : mapping, optional
         Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``). A new set of
         options builds a new NLP (cached after that).

@@ -284,15 +284,3 @@ def polynomials(genes: np.ndarray, step: Step) -> Polynomials:
     x = np.linalg.solve(*stack(x_rows, x_values))[..., 0]                    # (P, 6)
     y = np.linalg.solve(*stack(y_rows, y_values))[..., 0]                    # (P, 4)
     return Polynomials(x=x, y=y, duration=float(step.duration))
-
-
-def check_genes(genes: Any, bounds: GeneBounds, name: str = "genes") -> np.ndarray:
-    """Validate full gene vectors against the box; return them as float array ``(..., 8)``."""
-    array = np.asarray(genes, dtype=float)
-    if array.shape[-1:] != (len(GENE_NAMES),) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} = {genes!r}: expected finite arrays of shape (..., 8), "
-                         f"genes {GENE_NAMES}")
-    if not np.all(bounds.contains(array)):
-        raise ValueError(f"{name} lies outside the gene bounds {bounds.as_dict()}")
-    return array
-

@@ -127,6 +127,11 @@ class Simple:
                          np.concatenate([p2[:cut], p1[cut:]])])
 
 
+def _pick_gene(rng: np.random.Generator, child: np.ndarray) -> int:
+    """GAOT's gene choice ``round(U (n − 1))`` (0-based)."""
+    return int(matlab_round(rng.random() * (child.shape[1] - 1)))
+
+
 @dataclass(frozen=True)
 class Boundary:
     """Boundary mutation: one gene (``round(U (n − 1))``) set to its lower or upper bound (½ each)."""
@@ -138,7 +143,7 @@ class Boundary:
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
         child = parents.copy()
-        gene = int(matlab_round(rng.random() * (child.shape[1] - 1)))
+        gene = _pick_gene(rng, child)
         child[0, gene] = context.lower[gene] if rng.random() < 0.5 else context.upper[gene]
         return child
 
@@ -154,7 +159,7 @@ class Uniform:
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
         child = parents.copy()
-        gene = int(matlab_round(rng.random() * (child.shape[1] - 1)))
+        gene = _pick_gene(rng, child)
         low, high = context.lower[gene], context.upper[gene]
         child[0, gene] = low + rng.random() * (high - low)
         return child
@@ -168,6 +173,16 @@ def delta(rng: np.random.Generator, generation: int, generations: int, span: np.
         ratio = 0.99
     draw = rng.random() if np.ndim(span) == 0 else rng.random(np.shape(span))
     return span * (draw * (1 - ratio)) ** shape
+
+
+def _non_uniform_move(rng: np.random.Generator, context: Context, gene: int, value: float,
+                      up: bool, shape: float) -> float:
+    """Move ``value`` toward the upper (``up``) or lower bound of ``gene`` by :func:`delta`."""
+    if up:
+        return value + delta(rng, context.generation, context.generations,
+                             context.upper[gene] - value, shape)
+    return value - delta(rng, context.generation, context.generations,
+                         value - context.lower[gene], shape)
 
 
 @dataclass(frozen=True)
@@ -187,15 +202,9 @@ class NonUniform:
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
         child = parents.copy()
-        gene = int(matlab_round(rng.random() * (child.shape[1] - 1)))
-        value = child[0, gene]
-        if matlab_round(rng.random()):
-            value = value + delta(rng, context.generation, context.generations,
-                                  context.upper[gene] - value, self.shape)
-        else:
-            value = value - delta(rng, context.generation, context.generations,
-                                  value - context.lower[gene], self.shape)
-        child[0, gene] = value
+        gene = _pick_gene(rng, child)
+        up = bool(matlab_round(rng.random()))
+        child[0, gene] = _non_uniform_move(rng, context, gene, child[0, gene], up, self.shape)
         return child
 
 
@@ -219,14 +228,8 @@ class MultiNonUniform:
         child = parents.copy()
         up = matlab_round(rng.random(child.shape[1])).astype(bool)
         for gene in range(child.shape[1]):
-            value = child[0, gene]
-            if up[gene]:
-                value = value + delta(rng, context.generation, context.generations,
-                                      context.upper[gene] - value, self.shape)
-            else:
-                value = value - delta(rng, context.generation, context.generations,
-                                      value - context.lower[gene], self.shape)
-            child[0, gene] = value
+            child[0, gene] = _non_uniform_move(rng, context, gene, child[0, gene], up[gene],
+                                               self.shape)
         return child
 
 

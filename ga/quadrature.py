@@ -215,11 +215,3 @@ def grid(poly: Polynomials, friction: str, smoothing: float | None, rule: Quadra
     t = (start + width * nodes).reshape(count, -1)
     w = (width * weights).reshape(count, -1)
     return t, w
-
-
-def uniform_grid(duration: float, panels: int, points: int) -> tuple[np.ndarray, np.ndarray]:
-    """Composite Gauss-Legendre on ``panels`` equal panels (a reference rule), shape ``(K,)``."""
-    nodes, weights = gauss_legendre(points)
-    edges = np.linspace(0.0, duration, panels + 1)
-    width = np.diff(edges)[:, None]
-    return (edges[:-1, None] + width * nodes).ravel(), (width * weights).ravel()

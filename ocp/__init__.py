@@ -33,6 +33,8 @@ def __getattr__(name: str):
         value = getattr(import_module(f".{_HOME[name]}", __name__), name)
         globals()[name] = value
         return value
+    if name in _LAZY:  # the submodule itself, e.g. ocp.accuracy.IPOPT_TOLERANCE
+        return import_module(f".{name}", __name__)
     raise AttributeError(f"module 'ocp' has no attribute {name!r}")
 
 

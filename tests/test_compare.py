@@ -196,6 +196,9 @@ def test_cli_show(saved, capsys):
     (["show", "/nonexistent.h5"], "no results file"),
     (["show", "/etc/hostname"], "is not an HDF5 file"),
     (["simulate", "/nonexistent.h5"], "no results file"),
+    (["reproduce", "--intervals", "0", "--out", "/tmp/never.h5", "--figures", "/tmp/never"],
+     "intervals = 0 is out of range"),
+    (["crossval", "--intervals", "0"], "intervals = 0 is out of range"),
 ])
 def test_cli_errors_are_one_line(argv, message, capsys):
     assert main(argv) == 2

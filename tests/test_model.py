@@ -145,3 +145,13 @@ def test_ga_does_not_import_the_collocation():
             "'ocp.simulation', 'compare') if m in sys.modules]; print(bad); sys.exit(bool(bad))")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_lazy_layers_resolve_functions_and_modules():
+    import importlib
+
+    fresh = importlib.import_module("ocp")
+    assert callable(fresh.solve) and callable(fresh.simulate)
+    assert fresh.accuracy.IPOPT_TOLERANCE > 0 and fresh.collocation.SCHEMES == ("legendre", "radau")
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        fresh.nothing

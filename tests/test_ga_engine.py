@@ -100,3 +100,13 @@ def test_paper_run_history_and_feasible_best():
     assert result.evaluations < 80 + 49 * 30
     assert 1 <= result.converged_generation() <= 50
     assert result.wall_time > 0.0  # measured, not asserted: see benchmarks/ga.py
+
+
+def test_process_pool_gives_the_serial_run():
+    from concurrent.futures import ProcessPoolExecutor
+
+    serial = ga.optimize(STEP, ROBOT, seed=5, generations=6)
+    with ProcessPoolExecutor(2) as pool:
+        parallel = ga.optimize(STEP, ROBOT, seed=5, generations=6, executor=pool)
+    assert np.array_equal(serial.genes, parallel.genes)
+    assert np.array_equal(serial.history, parallel.history)

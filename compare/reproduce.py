@@ -286,7 +286,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
 
 def table_text(comparison: Comparison) -> str:
     """The J_CE table and the reductions as plain text."""
-    lines = [f"{'trajectory':<16} {'GA J_CE [J]':>12} {'colloc J_CE [J]':>16} "
+    lines = ["J_CE = ½∫(τ² + τ_f²) dt [N² m² s] (the paper's 'J'); J_TC [N² m²/s]",
+             f"{'trajectory':<16} {'GA J_CE':>12} {'colloc J_CE':>16} "
              f"{'GA J_TC':>10} {'colloc J_TC':>12}"]
     for i, name in enumerate(comparison.names):
         flags = ["" if comparison.success[m][i] else " (failed)" for m in METHODS]

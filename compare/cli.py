@@ -134,6 +134,12 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
         solution = refinement.solution
     print(f"Ipopt: {solution.status} after {solution.iterations} iterations, "
           f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s)")
+    import ocp
+
+    violated = [f"{name} {value:.3g}" for name, value in zip(ocp.CONSTRAINTS,
+                                                             solution.constraint_max) if value > 0]
+    print("dense constraint check between the imposed points: "
+          + ("every constraint holds" if not violated else "VIOLATED: " + ", ".join(violated)))
     _print_trajectory("collocation", solution)
     _save(out, solution, argv=argv)
     return 0 if solution.success else 1
@@ -326,7 +332,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CommandError as error:
         print(f"{PROGRAM}: error: {error}", file=sys.stderr)
         return 2
-    except (ValueError, FileNotFoundError, PermissionError, IsADirectoryError) as error:
+    except (ValueError, OSError) as error:  # bad values, missing or unwritable files
         print(f"{PROGRAM}: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -100,6 +100,9 @@ def _write_solution(group: h5py.Group, solution: ocp.Solution, samples: int) -> 
         group.create_dataset(key, data=getattr(solution, key))
     if solution.interval_error is not None:
         group.create_dataset("interval_error", data=solution.interval_error)
+    if solution.constraint_max is not None:
+        dense = group.create_dataset("constraint_max", data=solution.constraint_max)
+        dense.attrs["names"] = list(ocp.CONSTRAINTS)
     stages = np.array([(s.friction_smoothing, s.iterations, s.solve_time) for s in solution.stages])
     table = group.create_dataset("stages", data=stages)
     table.attrs["columns"] = ["friction_smoothing", "iterations", "solve_time"]
@@ -287,7 +290,8 @@ def _read_solution(group: h5py.Group) -> ocp.Solution:
         build_time=float(a["build_time_s"]), stages=stages, robot=robot, step=step,
         transcription=problem, w=group["w"][()], lam_w=group["lam_w"][()],
         lam_g=group["lam_g"][()],
-        interval_error=group["interval_error"][()] if "interval_error" in group else None)
+        interval_error=group["interval_error"][()] if "interval_error" in group else None,
+        constraint_max=group["constraint_max"][()] if "constraint_max" in group else None)
 
 
 def _read_ga(group: h5py.Group) -> Any:

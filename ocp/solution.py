@@ -17,6 +17,9 @@ SAMPLE_FIELDS = ("t", "x", "y", "xd", "yd", "xdd", "ydd", "ankle_torque", "prism
                  "zmp")
 """Keys of :meth:`Solution.sample` (and of every trajectory result of the project)."""
 
+DENSE_CHECK_POINTS = 51
+"""Check points per interval (ends included) of the constraint check after a solve."""
+
 SAMPLE_UNITS = {"t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "m/s^2",
                 "ydd": "m/s^2", "ankle_torque": "N m", "prismatic_torque": "N m", "zmp": "m"}
 """SI unit of each sample field."""
@@ -81,6 +84,11 @@ class Solution:
     interval_error : ndarray, shape (N,), or None
         Estimated relative state error per mesh interval, set by :func:`ocp.refine` (``None``
         until estimated; see :mod:`ocp.accuracy`).
+    constraint_max : ndarray, shape (5,)
+        Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
+        dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
+        entry is a violation between the points where the NLP imposed the constraint, which
+        ``success`` does not see. :func:`ocp.constraint_violation` gives it per interval.
     """
 
     success: bool
@@ -101,6 +109,7 @@ class Solution:
     lam_w: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
     interval_error: np.ndarray | None = field(default=None, repr=False)
+    constraint_max: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def scheme(self) -> str:
@@ -118,17 +127,6 @@ class Solution:
     def mesh_times(self) -> np.ndarray:
         """Mesh nodes [s], shape ``(N + 1,)``."""
         return self.transcription.mesh * self.step.duration
-
-    def constraint_max(self, points_per_interval: int = 51) -> np.ndarray:
-        """Largest value of each path constraint ``g <= 0`` on a dense grid, shape (5,).
-
-        Order :data:`ocp.CONSTRAINTS`; a positive entry is a violation between the points where
-        the NLP imposed the constraint (``success`` only speaks for those points). See
-        :func:`ocp.constraint_violation` for the values per interval.
-        """
-        from .accuracy import constraint_violation
-
-        return constraint_violation(self, points_per_interval).max(axis=1)
 
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t`` from the collocation polynomials.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -11,7 +12,7 @@ import numpy as np
 from .collocation import Transcription, check_mesh, transcription
 from .model import STATE
 from .parameters import Robot, Step, check_problem, load_preset
-from .solution import SolveError, Solution, Stage
+from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage
 
 SUCCESS = "Solve_Succeeded"
 
@@ -242,9 +243,18 @@ def solve(
         lam_w=lam_w,
         lam_g=lam_g,
     )
+    solution = checked(solution)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
     return solution
+
+
+def checked(solution: Solution) -> Solution:
+    """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in."""
+    from .accuracy import constraint_violation
+
+    return dataclasses.replace(
+        solution, constraint_max=constraint_violation(solution, DENSE_CHECK_POINTS).max(axis=1))
 
 
 __all__ = ["SolveError", "default_continuation", "solve"]

@@ -68,7 +68,7 @@ def test_dense_constraint_check(paper_solutions, robot):
     assert np.max(free[[ocp.CONSTRAINTS.index("zmp_front"), ocp.CONSTRAINTS.index("zmp_back")]]) < 1e-6
     leg = np.max(free[ocp.CONSTRAINTS.index("leg_length")])
     assert -1e-9 < leg < 1e-5
-    assert np.array_equal(paper_solutions["energy"].constraint_max(), free.max(axis=1))
+    assert np.array_equal(paper_solutions["energy"].constraint_max, free.max(axis=1))
 
 
 @pytest.mark.parametrize("call, message", [

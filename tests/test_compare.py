@@ -104,6 +104,7 @@ def test_round_trip_of_every_result_type(saved):
         loaded = back.runs[key]
         assert type(loaded) is type(original)
         assert loaded.energy == original.energy and loaded.success == original.success
+        assert np.array_equal(loaded.constraint_max, original.constraint_max)
         a, b = original.sample(7), loaded.sample(7)
         for name in ocp.SAMPLE_FIELDS:
             assert np.allclose(a[name], b[name], rtol=1e-12, atol=1e-15)

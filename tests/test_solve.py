@@ -238,3 +238,13 @@ def test_more_bad_input(step, robot, kwargs, message):
 
 def test_numpy_heights_are_accepted(step, robot):
     assert ocp.solve(step, robot, height=np.float32(0.12)).success
+
+
+def test_dense_check_after_every_solve(paper_solutions):
+    for name, solution in paper_solutions.items():
+        dense = solution.constraint_max
+        assert dense.shape == (len(ocp.CONSTRAINTS),)
+        if name != "energy":
+            assert np.all(dense <= 1e-7), (name, dense)
+    # the free minimum-CE step rides its constraints: the check sees values at zero, not below
+    assert np.max(paper_solutions["energy"].constraint_max) > -1e-5

@@ -111,10 +111,16 @@ def _save(path: Path | None, *items: Any, argv: Sequence[str]) -> None:
 
 
 def _print_trajectory(name: str, result: Any) -> None:
+    from .crossval import margins
+
     samples = result.sample(2001)
-    print(f"{name}: success={result.success}  J_CE={result.energy:.6g} J  "
-          f"J_TC={result.torque_change:.6g} N^2 m^2/s  max|zmp|={1e3 * abs(samples['zmp']).max():.2f} mm  "
-          f"y in [{1e3 * samples['y'].min():.1f}, {1e3 * samples['y'].max():.1f}] mm")
+    metric = margins(samples, result.robot)
+    print(f"{name}: success={result.success}  J_CE={result.energy:.6g} N^2 m^2 s  "
+          f"J_TC={result.torque_change:.6g} N^2 m^2/s")
+    print(f"  y in [{1e3 * samples['y'].min():.1f}, {1e3 * samples['y'].max():.1f}] mm, ZMP margin "
+          f"{1e3 * metric['zmp_margin']:.2f} mm where the ground pushes, flight "
+          f"{100 * metric['flight_fraction']:.1f} % of the step, yd(0) - yd(T) = "
+          f"{metric['velocity_jump']:+.4f} m/s")
 
 
 def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:

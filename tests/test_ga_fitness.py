@@ -73,6 +73,10 @@ def test_exact_sign_energy_matches_a_reference_cut_at_the_switches():
     times, _, _ = switches(polynomials(genes, STEP), "paper", fitness.rule)
     ref = reference(genes, robot, True, split=times, panels=2000)
     assert np.max(np.abs(values.energy / ref[:, 0] - 1)) < 1e-3
+    # and against a reference that knows nothing of the switch times: a uniform grid fine
+    # enough (h = 20 µs) that a jump of the integrand costs < 1e-4 of J
+    blind = reference(genes, robot, True, panels=40000)
+    assert np.max(np.abs(values.energy / blind[:, 0] - 1)) < 1e-3
     smooth = Fitness.from_config(STEP, robot, "energy", CONFIG)(genes)
     assert np.allclose(values.torque_change, smooth.torque_change)     # TC always smooth
 

@@ -38,6 +38,10 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'ocp' has no attribute {name!r}")
 
 
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME) | set(_LAZY))
+
+
 __all__ = [
     "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "JERK", "OUTPUTS", "ROBOT_PARAMETERS",
     "SAMPLE_FIELDS", "SAMPLE_UNITS", "STATE", "Model", "Robot", "Solution", "SolveError", "Stage",

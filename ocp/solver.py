@@ -216,6 +216,9 @@ def solve(
         result = solver(**arguments)
         elapsed = time.perf_counter() - started
         stats = solver.stats()
+        if stats["return_status"] == "Invalid_Option":  # a value Ipopt refused (not a solve)
+            raise ValueError(f"ipopt_options = {dict(ipopt_options or {})!r}: Ipopt rejected an "
+                             f"option value (Invalid_Option); see Ipopt's option list")
         stages.append(Stage(float(epsilon), str(stats["return_status"]),
                             int(stats["iter_count"]), elapsed))
         w = np.asarray(result["x"]).ravel()

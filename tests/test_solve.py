@@ -229,6 +229,7 @@ def test_continuation_must_end_at_the_robot_smoothing(step, robot):
     ({"initial_guess": {"t": [0.0, 0.0], "x": [0, 1], "y": [0, 1], "xd": [0, 0], "yd": [0, 0],
                         "xdd": [0, 0], "ydd": [0, 0]}}, "expected times rising strictly from 0"),
     ({"continuation": "fast"}, "continuation = 'fast'"),
+    ({"ipopt_options": {"linear_solver": "no_such_solver"}}, "Invalid_Option|rejected"),
     ({"height": True}, "height = True is out of range"),
 ])
 def test_more_bad_input(step, robot, kwargs, message):

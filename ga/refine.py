@@ -189,9 +189,13 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
                                                               robot_vector)
     path = ca.vec(path[names.index("constraints")])                          # <= 0
     g = ca.vertcat(path, -ordering, *switch_equations)
-    solver = ca.nlpsol("refine", "ipopt", {"x": w, "p": ca.vertcat(scale, robot_vector),
-                                           "f": objective * scale, "g": g},
-                       dict(options))
+    try:
+        solver = ca.nlpsol("refine", "ipopt", {"x": w, "p": ca.vertcat(scale, robot_vector),
+                                               "f": objective * scale, "g": g},
+                           dict(options))
+    except RuntimeError as error:
+        reason = str(error).strip().splitlines()[-1][:300]
+        raise ValueError(f"ipopt_options = {dict(options)!r}: rejected ({reason})") from None
     inequalities = path.numel() + ordering.numel()
     return solver, inequalities, g.numel()
 

@@ -75,3 +75,9 @@ def test_sample_rejects_bad_n():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
     with pytest.raises(ValueError, match="n = 1 is out of range"):
         result.sample(1)
+
+
+def test_refine_rejects_unknown_ipopt_options():
+    best = ga.optimize(STEP, ROBOT, generations=3)
+    with pytest.raises(ValueError, match="ipopt_options = .*rejected .*bogus_option"):
+        ga.refine(best, ipopt_options={"bogus_option": 1})

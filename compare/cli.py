@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 PROGRAM = "biped"
 
 
@@ -142,10 +144,15 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s)")
     import ocp
 
+    from .crossval import dense_tolerance
+
+    tolerance = dense_tolerance()
     violated = [f"{name} {value:.3g}" for name, value in zip(ocp.CONSTRAINTS,
-                                                             solution.constraint_max) if value > 0]
-    print("dense constraint check between the imposed points: "
-          + ("every constraint holds" if not violated else "VIOLATED: " + ", ".join(violated)))
+                                                             solution.constraint_max)
+                if not value <= tolerance]
+    print(f"dense constraint check between the imposed points (tolerance {tolerance:g}): "
+          + ("every constraint holds" if not violated else "VIOLATED: " + ", ".join(violated))
+          + f"; max g = {np.nanmax(solution.constraint_max):.3g}")
     _print_trajectory("collocation", solution)
     _save(out, solution, argv=argv)
     return 0 if solution.success else 1
@@ -222,7 +229,7 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if results.comparison is not None:
         print(table_text(results.comparison))
     else:
-        print(f"{'run':<28} {'success':>8} {'J_CE [J]':>10} {'J_TC':>10}")
+        print(f"{'run':<28} {'success':>8} {'J_CE':>10} {'J_TC':>10}   (N^2 m^2 s, N^2 m^2/s)")
         for (method, name), run in sorted(results.runs.items()):
             print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
                   f"{run.torque_change:10.4g}")

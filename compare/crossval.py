@@ -108,9 +108,15 @@ def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) 
     return True, f"order holds: free {free:.5g} <= refined {refined:.5g} <= GA {best:.5g}"
 
 
+def dense_tolerance(preset: str = "paper") -> float:
+    """``[collocation] dense_tolerance``: the largest ``g`` accepted on a dense check."""
+    return float(ocp.load_preset(preset)["collocation"]["dense_tolerance"])
+
+
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
-                  ga_result: Any = None, intervals: int = 40, samples: int = 2001,
-                  solve_options: dict[str, Any] | None = None) -> CrossValidation:
+                  ga_result: Any = None, intervals: int = 40, constraint_points: int = 8,
+                  samples: int = 2001, solve_options: dict[str, Any] | None = None
+                  ) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -125,6 +131,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         A finished GA run of the same step, robot and cost.
     intervals : int
         Collocation mesh of (a) and (c).
+    constraint_points : int
+        Interior points per interval where (c) imposes the path constraints as well: the margins
+        are compared on a dense sampling, so (c) is held to the constraints densely too.
     samples : int
         Dense sampling of the margins.
     solve_options : dict, optional
@@ -136,11 +145,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     refinement = ga.refine(best)
-    free = ocp.solve(step, robot, cost=cost, intervals=intervals, initial_guess=best,
-                     continuation=[robot.friction_smoothing], **(solve_options or {}))
+    options = {"intervals": intervals, "constraint_points": constraint_points,
+               **(solve_options or {})}
+    free = ocp.solve(step, robot, cost=cost, initial_guess=best,
+                     continuation=[robot.friction_smoothing], **options)
     if not free.success:  # from the GA's trajectory at the final ε directly failed: continue in ε
-        free = ocp.solve(step, robot, cost=cost, intervals=intervals, initial_guess=best,
-                         **(solve_options or {}))
+        free = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
 
     polynomial = best.polynomials()
     on_quadrature = free.transcription.quadrature(
@@ -164,6 +174,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     }
     order_ok, message = order_message(values)
     tolerance = float(ocp.load_preset()["ga"]["refine_tolerance"])
+    if not np.all(free.constraint_max <= dense_tolerance()):
+        worst = int(np.argmax(free.constraint_max))
+        order_ok, message = False, (f"FREE COLLOCATION VIOLATES {ocp.CONSTRAINTS[worst]} BETWEEN "
+                                    f"ITS POINTS (g = {free.constraint_max[worst]:.3g}); " + message)
     if not np.all(refinement.constraint_max <= tolerance):
         order_ok, message = False, (f"REFINED POLYNOMIAL INFEASIBLE (max g = "
                                     f"{np.max(refinement.constraint_max):.3g}); " + message)
@@ -176,7 +190,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
 
 def summary(report: CrossValidation) -> str:
     """A few lines of text: the J values, the gaps and the margins."""
-    unit = "J" if report.cost == "energy" else "N^2 m^2/s"
+    unit = "N^2 m^2 s" if report.cost == "energy" else "N^2 m^2/s"
     lines = [f"cross-validation of minimum {report.cost} ({unit}):"]
     for name in METHODS:
         lines.append(f"  {name:<30} {report.values[name]:.6g}")

@@ -305,8 +305,9 @@ def table_text(comparison: Comparison) -> str:
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
     paper_best = height_name(float(comparison_preset()["paper_best_height"]))
-    lines.append(f"{'  best constant height':<36} {ga_r.best_height:>8} {co_r.best_height:>8} "
-                 f"{paper_best:>8}")
+    lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
+                 f"{co_r.best_height.removeprefix('height_'):>8} "
+                 f"{paper_best.removeprefix('height_'):>8}")
     return "\n".join(lines)
 
 

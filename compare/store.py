@@ -409,13 +409,21 @@ def load(path: str | os.PathLike) -> Results:
         if _text(handle.attrs.get("format", "")) != FORMAT:
             raise NotOurFile(f"{str(source)!r} is not a prismatic-biped results file "
                              f"(no format attribute {FORMAT!r})")
-        attributes = {k: (_text(v) if isinstance(v, (bytes, str)) else v)
-                      for k, v in handle.attrs.items()}
-        robot, step = _read_parameters(handle)
-        runs = {(method, name): _read_run(group)
-                for method, methods in handle["runs"].items() for name, group in methods.items()}
-        comparison = _read_comparison(handle["comparison"]) if "comparison" in handle else None
-        crossval = ({cost: _read_crossval(group) for cost, group in handle["crossval"].items()}
-                    if "crossval" in handle else {})
-        study = _read_sensitivity(handle["sensitivity"]) if "sensitivity" in handle else None
+        version = handle.attrs.get("format_version")
+        if version != FORMAT_VERSION:
+            raise NotOurFile(f"{str(source)!r} has format_version {_text(version)}: this version of "
+                             f"prismatic-biped reads {FORMAT_VERSION}")
+        try:
+            attributes = {k: (_text(v) if isinstance(v, (bytes, str)) else v)
+                          for k, v in handle.attrs.items()}
+            robot, step = _read_parameters(handle)
+            runs = {(method, name): _read_run(group) for method, methods in handle["runs"].items()
+                    for name, group in methods.items()}
+            comparison = (_read_comparison(handle["comparison"]) if "comparison" in handle
+                          else None)
+            crossval = ({cost: _read_crossval(group) for cost, group in handle["crossval"].items()}
+                        if "crossval" in handle else {})
+            study = _read_sensitivity(handle["sensitivity"]) if "sensitivity" in handle else None
+        except (KeyError, TypeError) as error:  # our format attribute, but not our layout
+            raise NotOurFile(f"{str(source)!r} is damaged or incomplete: {error}") from None
     return Results(attributes, robot, step, runs, comparison, crossval, study)

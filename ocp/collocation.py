@@ -61,8 +61,8 @@ class Collocation:
     end : ndarray, shape (d + 1,)
         ``ℓ_r(1)``: the interval's end state is ``Σ_r end[r] X_r``.
     weights : ndarray, shape (d,)
-        Quadrature weights ``∫_0^1 ℓ_{j+1}``, exact for degree ``2d − 1`` (Legendre) or
-        ``2d − 2`` (Radau).
+        Quadrature weights ``∫_0^1 L_j`` of the Lagrange basis ``L_j`` through the roots
+        ``τ_1..τ_d`` alone, exact for degree ``2d − 1`` (Legendre) or ``2d − 2`` (Radau).
     """
 
     scheme: str

@@ -77,7 +77,7 @@ def _check_range(owner: str, field: str, value: float, low: float, high: float,
         ok = (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
     if not ok:
         left = "(" if low_open else "["
-        right = ")" if high_open else "]"
+        right = ")" if high_open or math.isinf(high) else "]"
         high_text = "inf" if math.isinf(high) else f"{high:g}"
         raise ValueError(
             f"{owner}.{field} = {value!r} is out of range: allowed {left}{low:g}, {high_text}{right}"

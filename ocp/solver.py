@@ -35,14 +35,18 @@ def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
                              f"solution is reported for the robot's smoothing")
 
 
-def default_continuation(robot: Robot, preset: str = "paper") -> list[float]:
-    """Friction smoothings ``ε`` from ``[collocation] continuation_start`` of the preset down to
-    ``robot.friction_smoothing`` [m/s], geometric by ``continuation_factor``.
+def default_continuation(robot: Robot, start: float | None = None, factor: float | None = None,
+                         *, preset: str = "paper") -> list[float]:
+    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s],
+    geometric by ``factor``; both default to ``[collocation]`` of the preset (0.1 m/s, 10).
 
     A single stage when friction is off or ``ε >= start``.
     """
     settings = load_preset(preset)["collocation"]
-    start, factor = float(settings["continuation_start"]), float(settings["continuation_factor"])
+    start = float(settings["continuation_start"] if start is None else start)
+    factor = float(settings["continuation_factor"] if factor is None else factor)
+    if not (start > 0 and factor > 1):
+        raise ValueError(f"start = {start!r}, factor = {factor!r}: need start > 0 and factor > 1")
     target = robot.friction_smoothing
     if robot.friction == "none" or robot.friction_force == 0 or target >= start:
         return [target]

@@ -230,3 +230,19 @@ def test_cli_simulate_runs_the_stored_trajectory(saved, capsys):
     row = [line for line in out.splitlines() if line.startswith("collocation/height_100mm")][0]
     assert "feed-forward" in row
     assert float(row.split()[2]) < 1e-3  # feed-forward tracks the plan (error in mm)
+
+
+def test_damaged_or_newer_files_are_not_ours(tmp_path):
+    damaged = tmp_path / "damaged.h5"
+    with h5py.File(damaged, "w") as f:
+        f.attrs["format"] = store.FORMAT
+        f.attrs["format_version"] = store.FORMAT_VERSION
+    with pytest.raises(compare.NotOurFile, match="damaged or incomplete"):
+        compare.load(damaged)
+    newer = tmp_path / "newer.h5"
+    with h5py.File(newer, "w") as f:
+        f.attrs["format"] = store.FORMAT
+        f.attrs["format_version"] = 99
+    with pytest.raises(compare.NotOurFile, match="format_version 99"):
+        compare.load(newer)
+    assert main(["show", str(damaged)]) == 2

@@ -148,10 +148,17 @@ def test_ga_does_not_import_the_collocation():
 
 
 def test_lazy_layers_resolve_functions_and_modules():
-    import importlib
+    # in a fresh interpreter, and after the submodules were imported by another path
+    import subprocess
+    import sys
 
-    fresh = importlib.import_module("ocp")
-    assert callable(fresh.solve) and callable(fresh.simulate)
-    assert fresh.accuracy.IPOPT_TOLERANCE > 0 and fresh.collocation.SCHEMES == ("legendre", "radau")
-    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
-        fresh.nothing
+    code = ("import ocp.accuracy, ocp.simulation, ocp; "
+            "assert callable(ocp.solve) and callable(ocp.simulate) and callable(ocp.refine); "
+            "assert ocp.accuracy.IPOPT_TOLERANCE > 0; "
+            "assert ocp.collocation.SCHEMES == ('legendre', 'radau'); "
+            "from ocp import transcription, Gains; "
+            "import importlib; fresh = importlib.import_module('ocp')\n"
+            "try:\n    fresh.nothing\nexcept AttributeError as e:\n    assert 'nothing' in str(e)\n"
+            "else:\n    raise SystemExit(1)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

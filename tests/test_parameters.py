@@ -41,19 +41,19 @@ def test_load_preset_returns_a_copy():
 
 
 @pytest.mark.parametrize("field, value, allowed", [
-    ("mass", 0.0, "(0, inf]"),
-    ("mass", -1.0, "(0, inf]"),
-    ("mass", math.nan, "(0, inf]"),
-    ("gravity", 0.0, "(0, inf]"),
-    ("zmp_limit", 0.0, "(0, inf]"),
-    ("leg_length_max", -0.4, "(0, inf]"),
+    ("mass", 0.0, "(0, inf)"),
+    ("mass", -1.0, "(0, inf)"),
+    ("mass", math.nan, "(0, inf)"),
+    ("gravity", 0.0, "(0, inf)"),
+    ("zmp_limit", 0.0, "(0, inf)"),
+    ("leg_length_max", -0.4, "(0, inf)"),
     ("height_min", 0.5, "(0, 0.4)"),
     ("height_min", 0.0, "(0, 0.4)"),
-    ("friction_force", -1.0, "[0, inf]"),
-    ("pinion_radius", 0.0, "(0, inf]"),
-    ("friction_smoothing", 0.0, "(0, inf]"),
-    ("mass", "heavy", "(0, inf]"),
-    ("mass", True, "(0, inf]"),
+    ("friction_force", -1.0, "[0, inf)"),
+    ("pinion_radius", 0.0, "(0, inf)"),
+    ("friction_smoothing", 0.0, "(0, inf)"),
+    ("mass", "heavy", "(0, inf)"),
+    ("mass", True, "(0, inf)"),
 ])
 def test_robot_rejects_out_of_range(robot, field, value, allowed):
     with pytest.raises(ValueError) as error:

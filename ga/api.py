@@ -26,6 +26,28 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
+def check_bounds_fit_step(bounds: GeneBounds, step: Step) -> None:
+    """Raise ``ValueError`` unless the gene box keeps the waypoints inside the step.
+
+    The passing times must satisfy ``0 < t1 < t2 < T`` for every individual (else the
+    interpolation conditions coincide and the polynomial systems are singular), and the waypoints
+    must lie within ``[-L/2, L/2]``: bounds built for another step fail here, before the run.
+    """
+    index = {name: i for i, name in enumerate(GENE_NAMES)}
+    low, high = bounds.lower, bounds.upper
+    half, duration = step.length / 2, step.duration
+    if not (0 < low[index["t1"]] and high[index["t1"]] < low[index["t2"]]
+            and high[index["t2"]] < duration):
+        raise ValueError(f"bounds of t1 = [{low[index['t1']]:g}, {high[index['t1']]:g}] s and t2 = "
+                         f"[{low[index['t2']]:g}, {high[index['t2']]:g}] s are not allowed: need "
+                         f"0 < t1 < t2 < T = {duration:g} s for every individual")
+    for name in ("x1", "x2"):
+        i = index[name]
+        if low[i] < -half - 1e-12 or high[i] > half + 1e-12:
+            raise ValueError(f"bounds of {name} = [{low[i]:g}, {high[i]:g}] m are out of range: "
+                             f"allowed within [{-half:g}, {half:g}] m (the step's ends)")
+
+
 def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
            seed: Any, executor: Any, exact_sign: Any, schedule: Any, selection: Any,
            bounds: Any, quadrature: Any, penalty: Any) -> None:
@@ -51,6 +73,8 @@ def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, gener
                          f"(rng, costs) -> indices, e.g. ga.NormalizedGeometric(q), or None")
     if bounds is not None and not isinstance(bounds, GeneBounds):
         raise ValueError(f"bounds = {bounds!r} is not allowed: pass a ga.GeneBounds or None")
+    if bounds is not None:
+        check_bounds_fit_step(bounds, step)
     if quadrature is not None and not isinstance(quadrature, QuadratureRule):
         raise ValueError(f"quadrature = {quadrature!r} is not allowed: pass a "
                          f"ga.QuadratureRule or None")

@@ -81,3 +81,12 @@ def test_refine_rejects_unknown_ipopt_options():
     best = ga.optimize(STEP, ROBOT, generations=3)
     with pytest.raises(ValueError, match="ipopt_options = .*rejected .*bogus_option"):
         ga.refine(best, ipopt_options={"bogus_option": 1})
+
+
+def test_bounds_that_do_not_fit_the_step_fail_before_the_run():
+    other = ga.GeneBounds.from_preset(ocp.Step(0.3, 2.0))
+    with pytest.raises(ValueError, match="bounds of t1 .* 0 < t1 < t2 < T = 0.8 s"):
+        ga.optimize(STEP, ROBOT, bounds=other)
+    wide_x = ga.GeneBounds.from_preset(ocp.Step(0.3, 0.8))
+    with pytest.raises(ValueError, match=r"bounds of x1 = \[-0.15, 0\] m are out of range"):
+        ga.optimize(STEP, ROBOT, bounds=wide_x)

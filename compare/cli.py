@@ -144,7 +144,7 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s)")
     import ocp
 
-    from .crossval import dense_tolerance
+    from ocp.solution import dense_tolerance
 
     tolerance = dense_tolerance()
     violated = [f"{name} {value:.3g}" for name, value in zip(ocp.CONSTRAINTS,

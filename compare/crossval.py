@@ -18,6 +18,7 @@ import ga
 import ocp
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
+from ocp.solution import dense_tolerance
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
 """The J values a cross-validation reports, in order."""
@@ -106,11 +107,6 @@ def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) 
     if problems:
         return False, "ORDER VIOLATED: " + "; ".join(problems)
     return True, f"order holds: free {free:.5g} <= refined {refined:.5g} <= GA {best:.5g}"
-
-
-def dense_tolerance(preset: str = "paper") -> float:
-    """``[collocation] dense_tolerance``: the largest ``g`` accepted on a dense check."""
-    return float(ocp.load_preset(preset)["collocation"]["dense_tolerance"])
 
 
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .model import CONSTRAINTS, STATE
+from .model import STATE
 from .solution import Solution
 from .solver import solve
 
@@ -74,12 +74,6 @@ def _check_integer(name: str, value: object, low: int) -> None:
         raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
 
 
-def _times_per_interval(mesh_times: np.ndarray, points: int) -> np.ndarray:
-    """``points`` equally spaced times inside each interval (ends included), shape (N, points)."""
-    fractions = np.linspace(0.0, 1.0, points)
-    return mesh_times[:-1, None] + np.diff(mesh_times)[:, None] * fractions[None, :]
-
-
 @dataclass(frozen=True, eq=False)
 class ErrorEstimate:
     """Estimated error of a solution, per mesh interval.
@@ -121,7 +115,7 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     mesh = solution.transcription.mesh
     bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
     reference = resolve_on_mesh(solution, bisected)
-    times = _times_per_interval(solution.mesh_times, points_per_interval)
+    times = solution.interval_times(points_per_interval)
     rows = [STATE.index(name) for name in MECHANICAL_STATE]
     coarse, _ = solution.states_at(times.ravel())
     fine, _ = reference.states_at(times.ravel())
@@ -149,10 +143,7 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
     """
     _check_solution(solution)
     _check_integer("points_per_interval", points_per_interval, 2)
-    times = _times_per_interval(solution.mesh_times, points_per_interval)
-    state, jerk = solution.states_at(times.ravel())
-    values = solution.transcription.model.evaluate(state, jerk, solution.robot)["constraints"]
-    return values.reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
+    return solution.interval_constraints(points_per_interval)
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .model import STATE, for_robot
-from .parameters import Robot, Step
+from .model import CONSTRAINTS, STATE, for_robot
+from .parameters import Robot, Step, load_preset
 
 if TYPE_CHECKING:
     from .collocation import Transcription
@@ -19,6 +19,11 @@ SAMPLE_FIELDS = ("t", "x", "y", "xd", "yd", "xdd", "ydd", "ankle_torque", "prism
 
 DENSE_CHECK_POINTS = 51
 """Check points per interval (ends included) of the constraint check after a solve."""
+
+
+def dense_tolerance(preset: str = "paper") -> float:
+    """``[collocation] dense_tolerance``: the largest ``g`` accepted on the dense check."""
+    return float(load_preset(preset)["collocation"]["dense_tolerance"])
 
 SAMPLE_UNITS = {"t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "m/s^2",
                 "ydd": "m/s^2", "ankle_torque": "N m", "prismatic_torque": "N m", "zmp": "m"}
@@ -127,6 +132,19 @@ class Solution:
     def mesh_times(self) -> np.ndarray:
         """Mesh nodes [s], shape ``(N + 1,)``."""
         return self.transcription.mesh * self.step.duration
+
+    def interval_times(self, points: int) -> np.ndarray:
+        """``points`` equally spaced times in each mesh interval (ends included), shape (N, points)."""
+        mesh = self.mesh_times
+        fractions = np.linspace(0.0, 1.0, points)
+        return mesh[:-1, None] + np.diff(mesh)[:, None] * fractions[None, :]
+
+    def interval_constraints(self, points: int = DENSE_CHECK_POINTS) -> np.ndarray:
+        """Largest value of each path constraint per mesh interval on ``points`` times, (5, N)."""
+        times = self.interval_times(points)
+        state, jerk = self.states_at(times.ravel())
+        values = self.transcription.model.evaluate(state, jerk, self.robot)["constraints"]
+        return values.reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
 
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t`` from the collocation polynomials.

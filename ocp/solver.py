@@ -258,10 +258,8 @@ def solve(
 
 def checked(solution: Solution) -> Solution:
     """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in."""
-    from .accuracy import constraint_violation
-
     return dataclasses.replace(
-        solution, constraint_max=constraint_violation(solution, DENSE_CHECK_POINTS).max(axis=1))
+        solution, constraint_max=solution.interval_constraints(DENSE_CHECK_POINTS).max(axis=1))
 
 
 __all__ = ["SolveError", "default_continuation", "solve"]

@@ -87,6 +87,11 @@ def _problem_arguments(parser: argparse.ArgumentParser) -> None:
                        help=f"friction smoothing ε [m/s] (preset {robot['friction_smoothing']})")
 
 
+_FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
+                "Robot.pinion_radius": "--pinion-radius", "Robot.friction_smoothing": "--smoothing"}
+"""The parameter behind each problem flag, to name the flag in an error."""
+
+
 def _problem(args: argparse.Namespace):
     import ocp
 
@@ -95,7 +100,37 @@ def _problem(args: argparse.Namespace):
     robot_changes = {k: v for k, v in (("friction", args.friction),
                                        ("pinion_radius", args.pinion_radius),
                                        ("friction_smoothing", args.smoothing)) if v is not None}
-    return ocp.Step.paper(**step_changes), ocp.Robot.paper(**robot_changes)
+    try:
+        return ocp.Step.paper(**step_changes), ocp.Robot.paper(**robot_changes)
+    except ValueError as error:
+        text = str(error)
+        flag = next((f for name, f in _FIELD_FLAGS.items() if text.startswith(name)), None)
+        raise CommandError(f"{flag}: {text}" if flag else text) from None
+
+
+def _check_flags(args: argparse.Namespace) -> None:
+    """Range checks of the numeric flags, naming the flag, before any work."""
+    from ocp.checks import check_int, check_real
+
+    checks = {
+        "tol": lambda v: check_real("--tol", v, 0.0, 1.0, low_open=True, high_open=True),
+        "max_rounds": lambda v: check_int("--max-rounds", v, 1, 100),
+        "intervals": lambda v: check_int("--intervals", v, 1, 2000),
+        "degree": lambda v: check_int("--degree", v, 1, 9),
+        "height": lambda v: check_real("--height", v, 0.0, low_open=True, unit="m"),
+        "seed": lambda v: check_int("--seed", v, 0),
+        "population": lambda v: check_int("--population", v, 2, 10**7),
+        "generations": lambda v: check_int("--generations", v, 1, 10**6),
+    }
+    try:
+        for name, check in checks.items():
+            value = getattr(args, name, None)
+            if value is not None:
+                check(value)
+        for value in getattr(args, "offset", None) or ():
+            check_real("--offset", value)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
 
 
 def _cost_arguments(parser: argparse.ArgumentParser) -> None:
@@ -141,18 +176,16 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(f"refinement to {args.tol:g}: {'converged' if refinement.converged else 'NOT converged'}")
         solution = refinement.solution
     print(f"Ipopt: {solution.status} after {solution.iterations} iterations, "
-          f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s)")
-    import ocp
-
+          f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s), "
+          f"{solution.intervals} intervals")
     from ocp.solution import dense_tolerance
 
-    tolerance = dense_tolerance()
-    violated = [f"{name} {value:.3g}" for name, value in zip(ocp.CONSTRAINTS,
-                                                             solution.constraint_max)
-                if not value <= tolerance]
-    print(f"dense constraint check between the imposed points (tolerance {tolerance:g}): "
-          + ("every constraint holds" if not violated else "VIOLATED: " + ", ".join(violated))
+    print(f"dense constraint check between the imposed points (tolerance {dense_tolerance():g}): "
+          + ("every constraint holds" if not solution.violations else "VIOLATED: "
+             + ", ".join(f"{k} {v:.3g}" for k, v in solution.violations.items()))
           + f"; max g = {np.nanmax(solution.constraint_max):.3g}")
+    if not solution.success:
+        print(f"NOT A SUCCESS: {solution.failure}")
     _print_trajectory("collocation", solution)
     _save(out, solution, argv=argv)
     return 0 if solution.success else 1
@@ -255,11 +288,14 @@ def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     else:
         chosen = sorted(results.runs)
     offset = tuple(args.offset) if args.offset else None
+    try:  # every run first, so that an offset out of range fails before any output
+        simulations = [(key, ocp.simulate(results.runs[key], feed_forward=args.feed_forward,
+                                          initial_offset=offset)) for key in chosen]
+    except ValueError as error:
+        raise CommandError(str(error).replace("initial_offset", "--offset", 1)) from None
     print(f"{'run':<28} {'law':<13} {'max error [mm]':>15} {'ZMP margin [mm]':>16} "
           f"{'left sole [s]':>14} {'lost contact [s]':>17}")
-    for key in chosen:
-        simulation = ocp.simulate(results.runs[key], feed_forward=args.feed_forward,
-                                  initial_offset=offset)
+    for key, simulation in simulations:
         left = "-" if simulation.left_sole_at is None else f"{simulation.left_sole_at:.4f}"
         lost = "-" if simulation.lost_contact_at is None else f"{simulation.lost_contact_at:.4f}"
         print(f"{key[0] + '/' + key[1]:<28} {'feed-forward' if args.feed_forward else 'paper':<13} "
@@ -341,6 +377,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = build_parser().parse_args(argv)
+        _check_flags(args)
         return int(args.handler(args, argv))
     except BrokenPipeError:  # the reader went away (| head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

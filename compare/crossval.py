@@ -1,6 +1,6 @@
 """Cross-validation of the GA's optimum against gradient-based optima on the same model.
 
-For one cost and one step (MODEL.md §5): (a) the GA's best polynomial re-evaluated by the
+For one cost and one step (docs/model.md §7): (a) the GA's best polynomial re-evaluated by the
 collocation's quadrature, (b) a gradient-based refinement over the same 8 genes started from the
 GA's best (:func:`ga.refine`), (c) the free collocation optimum warm-started from the GA's
 trajectory. A polynomial is one point of the collocation's space, so the expected order is
@@ -145,7 +145,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                **(solve_options or {})}
     free = ocp.solve(step, robot, cost=cost, initial_guess=best,
                      continuation=[robot.friction_smoothing], **options)
-    if not free.success:  # from the GA's trajectory at the final ε directly failed: continue in ε
+    if not free.converged:  # from the GA's trajectory at the final ε directly failed: continue in ε
         free = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
 
     polynomial = best.polynomials()
@@ -179,7 +179,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                                     f"{np.max(refinement.constraint_max):.3g}); " + message)
     elif not refinement.success:
         message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
-    if not free.success:
+    if not free.converged:
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
     return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free)
 

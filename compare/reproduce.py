@@ -1,4 +1,4 @@
-"""The paper's comparison (MODEL.md §6) by both methods, and its sensitivity to what is unpublished.
+"""The paper's comparison (docs/model.md §7) by both methods, and its sensitivity to what is unpublished.
 
 Minimum CE, minimum TC and the constant heights of ``[comparison] heights``, each by the GA and
 by collocation; the table of ``J_CE``; the reductions ``1 − J_CE(CE) / J_CE(other)`` against TC
@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,6 +22,7 @@ from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
 
 from .crossval import CrossValidation, crossvalidate
+from .workers import run_in_processes
 
 METHODS = ("ga", "collocation")
 """The two methods, as named in the results file."""
@@ -223,12 +223,11 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
             if progress:
                 progress(f"sensitivity: {label}")
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(_configuration_reductions, *job) for job in jobs]
-            for label, future in zip(labels, futures):
-                results.append(future.result())
-                if progress:
-                    progress(f"sensitivity: {label}")
+        for label, reductions in zip(labels, run_in_processes(_configuration_reductions, jobs,
+                                                              workers)):
+            results.append(reductions)
+            if progress:
+                progress(f"sensitivity: {label}")
     return Sensitivity(
         tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
         tuple(c[2] for c in configurations),
@@ -241,7 +240,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
               preset: str = "paper", workers: int | None = None,
               progress: Progress | None = None) -> Reproduction:
-    """Run the paper's comparison by both methods (MODEL.md §6), with cross-validation and the
+    """Run the paper's comparison by both methods (docs/model.md §7), with cross-validation and the
     sensitivity study.
 
     Parameters

@@ -85,6 +85,7 @@ def _write_solution(group: h5py.Group, solution: ocp.Solution, samples: int) -> 
     _attrs(group, {
         "cost": solution.cost, "height": solution.height, "energy": solution.energy,
         "torque_change": solution.torque_change, "success": solution.success,
+        "converged": solution.converged,
         "status": solution.status, "wall_time_s": solution.solve_time + solution.build_time,
         "solve_time_s": solution.solve_time, "build_time_s": solution.build_time,
         "iterations": solution.iterations, "scheme": problem.collocation.scheme,
@@ -282,7 +283,9 @@ def _read_solution(group: h5py.Group) -> ocp.Solution:
     stages = tuple(ocp.Stage(float(row[0]), _text(status), int(row[1]), float(row[2]))
                    for row, status in zip(table[()], table.attrs["status"]))
     return ocp.Solution(
-        success=bool(a["success"]), status=_text(a["status"]), energy=float(a["energy"]),
+        success=bool(a["success"]), status=_text(a["status"]),
+        converged=bool(a["converged"]) if "converged" in a else _text(a["status"]) == "Solve_Succeeded",
+        energy=float(a["energy"]),
         torque_change=float(a["torque_change"]), cost=_text(a["cost"]),
         height=_height(a["height"]),
         periodic_vertical_velocity=bool(a["periodic_vertical_velocity"]),

@@ -1,4 +1,4 @@
-"""The GAOT generation loop (``ga.m``; MODEL.md §4), on any batch cost function.
+"""The GAOT generation loop (``ga.m``; docs/model.md §4), on any batch cost function.
 
 One generation, as GAOT does it:
 

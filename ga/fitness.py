@@ -4,7 +4,7 @@ Every physical quantity comes from the one CasADi model of :mod:`ocp.model` (``e
 ``torque_change_rate`` and ``constraints`` outputs), mapped over the population and the
 quadrature grid of :mod:`ga.quadrature` in one call per chunk of individuals:
 
-    J_CE = ½ ∫₀ᵀ (τ² + τ_f²) dt,    J_TC = ½ ∫₀ᵀ (τ̇² + τ̇_f²) dt    (MODEL.md §3)
+    J_CE = ½ ∫₀ᵀ (τ² + τ_f²) dt,    J_TC = ½ ∫₀ᵀ (τ̇² + τ̇_f²) dt    (docs/model.md §3)
 
 The penalty follows the paper's form (``C = 0`` when every constraint holds, ``c`` otherwise):
 ``C(t) = c × (number of constraints of ocp.CONSTRAINTS violated at t)``, integrated on the same
@@ -18,6 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ocp.interrupts import stop_on_interrupt
 from ocp.model import CONSTRAINTS, JERK, STATE, Model, model
 from ocp.parameters import COSTS, Robot, Step
 
@@ -40,7 +41,7 @@ class FitnessValues:
     energy : ndarray
         ``J_CE`` [N² m² s], with ``sgn`` when ``exact_sign`` else ``tanh(v / ε)``.
     torque_change : ndarray
-        ``J_TC`` [N² m² / s], always with the smooth ``tanh(v / ε)`` (MODEL.md §3).
+        ``J_TC`` [N² m² / s], always with the smooth ``tanh(v / ε)`` (docs/model.md §3).
     penalty : ndarray
         ``½ ∫ C dt`` on the fitness grid.
     violation : ndarray
@@ -88,25 +89,27 @@ def evaluate_model(model_: Model, state: np.ndarray, jerk: np.ndarray, robot: Ro
     vector = robot.vector()
     names = list(model_.point.name_out())
     parts: dict[str, list[np.ndarray]] = {name: [] for name in outputs}
-    for begin in range(0, count, CHUNK):
-        size = min(CHUNK, count - begin)
-        padded = _padded(size)
-        block_state = np.empty((len(STATE), padded * points))
-        block_jerk = np.empty((len(JERK), padded * points))
-        block_state[:, : size * points] = state[begin:begin + size].transpose(1, 0, 2).reshape(
-            len(STATE), -1)
-        block_jerk[:, : size * points] = jerk[begin:begin + size].transpose(1, 0, 2).reshape(
-            len(JERK), -1)
-        if padded > size:                      # repeat the last point: harmless and finite
-            block_state[:, size * points:] = block_state[:, size * points - 1:size * points]
-            block_jerk[:, size * points:] = block_jerk[:, size * points - 1:size * points]
-        values = model_.mapped(padded * points)(block_state, block_jerk, vector)
-        for name in outputs:
-            value = np.asarray(values[names.index(name)])[:, : size * points]
-            if value.shape[0] == 1:
-                parts[name].append(value.reshape(size, points))
-            else:
-                parts[name].append(value.reshape(value.shape[0], size, points).transpose(1, 0, 2))
+    with stop_on_interrupt():  # CasADi turns Ctrl-C into a SystemError: raise it as such
+        for begin in range(0, count, CHUNK):
+            size = min(CHUNK, count - begin)
+            padded = _padded(size)
+            block_state = np.empty((len(STATE), padded * points))
+            block_jerk = np.empty((len(JERK), padded * points))
+            block_state[:, : size * points] = state[begin:begin + size].transpose(1, 0, 2).reshape(
+                len(STATE), -1)
+            block_jerk[:, : size * points] = jerk[begin:begin + size].transpose(1, 0, 2).reshape(
+                len(JERK), -1)
+            if padded > size:                      # repeat the last point: harmless and finite
+                block_state[:, size * points:] = block_state[:, size * points - 1:size * points]
+                block_jerk[:, size * points:] = block_jerk[:, size * points - 1:size * points]
+            values = model_.mapped(padded * points)(block_state, block_jerk, vector)
+            for name in outputs:
+                value = np.asarray(values[names.index(name)])[:, : size * points]
+                if value.shape[0] == 1:
+                    parts[name].append(value.reshape(size, points))
+                else:
+                    parts[name].append(
+                        value.reshape(value.shape[0], size, points).transpose(1, 0, 2))
     return {name: np.concatenate(chunks) for name, chunks in parts.items()}
 
 
@@ -127,7 +130,7 @@ class Fitness:
     penalty : float
         ``c`` of ``C(t) = c × (violated constraints at t)`` [cost units per second].
     exact_sign : bool
-        Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, MODEL.md §3).
+        Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, docs/model.md §3).
     """
 
     step: Step

@@ -1,4 +1,4 @@
-"""The GA's 8 genes, their box bounds, and the waypoint polynomials they define (MODEL.md §4).
+"""The GA's 8 genes, their box bounds, and the waypoint polynomials they define (docs/model.md §4).
 
 Genes, in order (:data:`GENE_NAMES`): ``y0`` start = end height [m], ``xd0`` start = end
 horizontal speed [m/s], ``x1`` [m], ``k1`` [-], ``t1`` [s], ``x2`` [m], ``k2`` [-], ``t2`` [s],

@@ -1,4 +1,4 @@
-"""GAOT's crossover and mutation operators (Houck, Joines, Kay 1995; MODEL.md §4).
+"""GAOT's crossover and mutation operators (Houck, Joines, Kay 1995; docs/model.md §4).
 
 Each operator is a small frozen object called as ``operator(rng, parents, context)``:
 

@@ -10,7 +10,7 @@ intervals then end exactly at the jumps). The integrand is smooth inside every i
 Gauss-Legendre converges fast; the shape ``(P, K)`` is the same for every individual, so the model
 is evaluated for the whole population in one mapped call.
 
-The switches are the sign changes of the friction argument of MODEL.md §2, found from the
+The switches are the sign changes of the friction argument of docs/model.md §2, found from the
 polynomials: ``"paper"`` ``v = ẏ cos θ`` (sign of ``ẏ``, as ``cos θ = y / l > 0``), ``"joint"``
 ``v = l̇ = (x ẋ + y ẏ) / l``.
 """

@@ -24,6 +24,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
+from ocp import ipopt
 from ocp.model import model
 from ocp.parameters import ROBOT_PARAMETERS, Step, load_preset
 
@@ -33,8 +34,7 @@ from .quadrature import (SWITCH_SLOTS, QuadratureRule, friction_argument, gauss_
                          spare_slots, switches)
 from .result import Result
 
-SUCCESS = "Solve_Succeeded"
-ACCEPTED = (SUCCESS, "Solved_To_Acceptable_Level")
+ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
 
 
@@ -231,8 +231,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     cost = start.cost if cost is None else cost
     if cost not in ("energy", "torque_change"):
         raise ValueError(f"cost = {cost!r} is not allowed: use one of ('energy', 'torque_change')")
-    if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
-        raise ValueError(f"ipopt_options = {ipopt_options!r}: pass a mapping of Ipopt options")
+    ipopt_options = ipopt.check_options(ipopt_options)
     config = load_preset(preset)["ga"]
     step, robot, bounds = start.step, start.robot, start.bounds
     rule = QuadratureRule.from_config(config)
@@ -278,9 +277,9 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             x0 = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
             lbg = np.concatenate([np.full(inequalities, -np.inf), np.zeros(total - inequalities)])
             began = time.perf_counter()
-            solution = solver(x0=x0, p=parameters, lbx=lbx, ubx=ubx, lbg=lbg, ubg=np.zeros(total))
+            solution, stats = ipopt.run(solver, ipopt_options, x0=x0, p=parameters, lbx=lbx,
+                                        ubx=ubx, lbg=lbg, ubg=np.zeros(total))
             solve_time += time.perf_counter() - began
-            stats = solver.stats()
             status, rounds = stats["return_status"], rounds + 1
             iterations += int(stats["iter_count"])
             # Ipopt relaxes bounds by ~1e-8: clip back into the gene box.
@@ -299,7 +298,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
-        success=bool(status == SUCCESS
+        success=bool(status == ipopt.SUCCESS
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
         solve_time=solve_time)

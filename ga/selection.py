@@ -1,4 +1,4 @@
-"""GAOT's normalized geometric selection (``normGeomSelect.m``; MODEL.md §4)."""
+"""GAOT's normalized geometric selection (``normGeomSelect.m``; docs/model.md §4)."""
 
 from __future__ import annotations
 

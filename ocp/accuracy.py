@@ -39,7 +39,7 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
 
     Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
     options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
-    smoothing is solved (no continuation).
+    smoothing is solved (no continuation), and the mesh is kept as given (no dense repair).
     """
     problem = solution.transcription
     options = dict(problem.ipopt_options)
@@ -52,6 +52,7 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
         periodic_vertical_velocity=solution.periodic_vertical_velocity,
         continuation=[solution.robot.friction_smoothing],
         initial_guess=solution if guess is None else guess,
+        dense_repair=0,  # the error estimate needs exactly this mesh
     )
 
 
@@ -156,7 +157,8 @@ class Refinement:
         The last solution, with ``interval_error`` set.
     converged : bool
         Whether every interval met the tolerance, with the solution and its bisected reference
-        both solved successfully (a failed re-solve ends the refinement unconverged).
+        both converged in Ipopt (a failed re-solve ends the refinement unconverged); the
+        solution's own ``success`` also needs its dense check.
     tolerance : float
         The relative state tolerance.
     history : tuple of (int, float, float)
@@ -201,7 +203,7 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         estimate = estimate_error(current)
         history.append((current.intervals, estimate.max_error, current.energy))
         current = dataclasses.replace(current, interval_error=estimate.interval_error)
-        if not (current.success and estimate.reference.success):
+        if not (current.converged and estimate.reference.converged):
             break  # an estimate from a failed solve proves nothing
         if estimate.max_error <= tolerance:
             return Refinement(current, True, tolerance, tuple(history))

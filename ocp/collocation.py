@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 import casadi as ca
@@ -41,7 +41,7 @@ WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start
 """Ipopt options of a solve started from a converged solution of the same NLP shape."""
 
 BOUNDARY = ("x_start", "x_end", "xd_periodic", "y_periodic", "yd_periodic")
-"""Boundary equations of one step (MODEL.md §3), in order; ``yd_periodic`` is optional."""
+"""Boundary equations of one step (docs/model.md §3), in order; ``yd_periodic`` is optional."""
 
 
 @dataclass(frozen=True)
@@ -136,27 +136,41 @@ def _lagrange(nodes: np.ndarray, r: int) -> np.poly1d:
     return np.poly1d(coefficients)
 
 
-def check_mesh(mesh: Any) -> np.ndarray:
+MAX_INTERVALS = 2000
+"""Most mesh intervals of one NLP."""
+
+
+def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     """Validate a mesh of normalized nodes ``0 = s_0 < s_1 < ... < s_N = 1``.
 
     Parameters
     ----------
     mesh : int or sequence of float
-        Number of equal intervals (1 to 2000), or the nodes themselves.
+        Number of equal intervals (1 to :data:`MAX_INTERVALS`), or the nodes themselves.
+    name : str
+        The caller's parameter name (``"intervals"`` or ``"mesh"``), for the error.
 
     Returns
     -------
     ndarray, shape (N + 1,)
     """
     if isinstance(mesh, (int, np.integer)) and not isinstance(mesh, bool):
-        if not 1 <= mesh <= 2000:
-            raise ValueError(f"intervals = {mesh!r} is out of range: allowed integers 1 to 2000")
+        if not 1 <= mesh <= MAX_INTERVALS:
+            raise ValueError(f"{name} = {mesh!r} is out of range: allowed integers 1 to "
+                             f"{MAX_INTERVALS}")
         return np.linspace(0.0, 1.0, int(mesh) + 1)
-    nodes = np.asarray(mesh, dtype=float).ravel()
-    if nodes.size < 2 or not np.all(np.isfinite(nodes)):
-        raise ValueError(f"mesh = {mesh!r}: expected at least 2 finite nodes from 0 to 1")
+    if name == "intervals":
+        raise ValueError(f"intervals = {mesh!r} is not allowed: pass an integer from 1 to "
+                         f"{MAX_INTERVALS}")
+    try:
+        nodes = np.asarray(mesh, dtype=float).ravel()
+    except (TypeError, ValueError):
+        nodes = np.array([np.nan])
+    if nodes.size < 2 or not np.all(np.isfinite(nodes)) or nodes.size - 1 > MAX_INTERVALS:
+        raise ValueError(f"{name} = {mesh!r}: expected 2 to {MAX_INTERVALS + 1} finite nodes "
+                         f"from 0 to 1")
     if abs(nodes[0]) > 1e-12 or abs(nodes[-1] - 1.0) > 1e-12 or np.any(np.diff(nodes) <= 0):
-        raise ValueError(f"mesh = {mesh!r}: nodes must rise strictly from 0 to 1")
+        raise ValueError(f"{name} = {mesh!r}: nodes must rise strictly from 0 to 1")
     nodes[0], nodes[-1] = 0.0, 1.0
     return nodes
 
@@ -378,7 +392,7 @@ class Transcription:
         return lower, upper
 
 
-@cache
+@lru_cache(maxsize=64)
 def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
             constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...]) -> Transcription:
     return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,

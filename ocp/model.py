@@ -1,4 +1,4 @@
-"""The symbolic model of the prismatic biped, written once in CasADi (MODEL.md §2-3).
+"""The symbolic model of the prismatic biped, written once in CasADi (docs/model.md §2-3).
 
 Everything that needs the physics (the collocation NLP, the GA's fitness, the simulator, the
 reports) evaluates the functions built here; none of them writes an equation again.
@@ -22,6 +22,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .interrupts import stop_on_interrupt
 from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot
 
 STATE = ("x", "y", "xd", "yd", "xdd", "ydd")
@@ -31,7 +32,7 @@ JERK = ("xddd", "yddd")
 """Names of the jerk entries, in order."""
 
 CONSTRAINTS = ("zmp_front", "zmp_back", "contact", "leg_length", "height")
-"""Path constraints ``g(t) <= 0``, in order (MODEL.md §3):
+"""Path constraints ``g(t) <= 0``, in order (docs/model.md §3):
 
 - ``zmp_front``: ``x (ÿ+g) − y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP ahead of the toe when positive;
 - ``zmp_back``: ``−x (ÿ+g) + y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP behind the heel when positive;
@@ -111,9 +112,10 @@ class Model:
         if jerk.shape != (len(JERK), count):
             raise ValueError(f"jerk has shape {jerk.shape}: expected (2, {count})")
         vector = robot.vector() if isinstance(robot, Robot) else np.asarray(robot, dtype=float)
-        values = self.mapped(count)(state, jerk, vector)
-        result = {name: np.asarray(value).ravel() for name, value in zip(OUTPUTS, values)}
-        result["constraints"] = np.asarray(values[OUTPUTS.index("constraints")])
+        with stop_on_interrupt():  # CasADi can turn Ctrl-C into a SystemError
+            values = self.mapped(count)(state, jerk, vector)
+            result = {name: np.asarray(value).ravel() for name, value in zip(OUTPUTS, values)}
+            result["constraints"] = np.asarray(values[OUTPUTS.index("constraints")])
         return result
 
 
@@ -143,7 +145,7 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
         ``f_f = F_c sgn(l̇)``, ``l̇ = ẋ sin θ + ẏ cos θ``; ``"none"``: ``f_f = 0``.
     exact_sign : bool
         Use ``sgn`` instead of ``tanh(v / ε)``. The exact sign has no useful derivative, so the
-        torque-change rate then omits the friction switches (MODEL.md §3); gradient-based solvers
+        torque-change rate then omits the friction switches (docs/model.md §3); gradient-based solvers
         need the smooth one.
 
     Returns

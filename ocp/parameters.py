@@ -17,11 +17,13 @@ from typing import Any
 
 import numpy as np
 
+from .checks import check_real
+
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
 
 COSTS = ("energy", "torque_change")
-"""The two costs: ``J_CE = ½ ∫ (τ² + τ_f²) dt`` and ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` (MODEL.md §3)."""
+"""The two costs: ``J_CE = ½ ∫ (τ² + τ_f²) dt`` and ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` (docs/model.md §3)."""
 
 ROBOT_PARAMETERS = (
     "mass",
@@ -69,24 +71,33 @@ def load_preset(name: str = "paper") -> dict[str, Any]:
             for section, values in _load_preset_cached(name).items()}
 
 
-def _check_range(owner: str, field: str, value: float, low: float, high: float,
-                 low_open: bool = True, high_open: bool = False) -> None:
-    """Raise ``ValueError`` naming ``owner.field`` unless ``value`` lies in the interval."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
-    if not ok:
-        left = "(" if low_open else "["
-        right = ")" if high_open or math.isinf(high) else "]"
-        high_text = "inf" if math.isinf(high) else f"{high:g}"
-        raise ValueError(
-            f"{owner}.{field} = {value!r} is out of range: allowed {left}{low:g}, {high_text}{right}"
-        )
+def _validate(instance: Any) -> None:
+    """Check every numeric field against its ``metadata["range"]`` and store it as ``float``.
+
+    A range is ``(low, high)`` with both ends open or closed as ``metadata["open"]`` says; a bound
+    may be the name of another field (``height_min`` below ``leg_length_max``).
+    """
+    owner = type(instance).__name__
+    for spec in dataclasses.fields(instance):
+        if "range" not in spec.metadata:
+            continue
+        low, high = (getattr(instance, bound) if isinstance(bound, str) else bound
+                     for bound in spec.metadata["range"])
+        low_open, high_open = spec.metadata.get("open", (True, False))
+        value = check_real(f"{owner}.{spec.name}", getattr(instance, spec.name), low, high,
+                           low_open=low_open, high_open=high_open, unit=spec.metadata["unit"])
+        object.__setattr__(instance, spec.name, value)
+
+
+def _quantity(unit: str, low: float | str, high: float | str,
+              open_ends: tuple[bool, bool] = (True, False)) -> Any:
+    """A dataclass field with its SI unit and physically sensible range."""
+    return dataclasses.field(metadata={"unit": unit, "range": (low, high), "open": open_ends})
 
 
 @dataclass(frozen=True)
 class Robot:
-    """Point-mass prismatic biped (MODEL.md §1-2). All fields in SI units.
+    """Point-mass prismatic biped (docs/model.md §1-2). All fields in SI units.
 
     Parameters
     ----------
@@ -111,27 +122,18 @@ class Robot:
         ``ε`` of the smooth sign ``tanh(v / ε)`` [m/s].
     """
 
-    mass: float
-    gravity: float
-    zmp_limit: float
-    leg_length_max: float
-    height_min: float
-    friction_force: float
-    pinion_radius: float
+    mass: float = _quantity("kg", 0.0, 1000.0)
+    gravity: float = _quantity("m/s^2", 0.0, 100.0)
+    zmp_limit: float = _quantity("m", 0.0, 1.0)
+    leg_length_max: float = _quantity("m", 0.0, 10.0)
+    height_min: float = _quantity("m", 0.0, "leg_length_max", (True, True))
+    friction_force: float = _quantity("N", 0.0, 10000.0, (False, False))
+    pinion_radius: float = _quantity("m", 0.0, 1.0)
     friction: str
-    friction_smoothing: float
+    friction_smoothing: float = _quantity("m/s", 0.0, 10.0)
 
     def __post_init__(self) -> None:
-        inf = math.inf
-        _check_range("Robot", "mass", self.mass, 0.0, inf)
-        _check_range("Robot", "gravity", self.gravity, 0.0, inf)
-        _check_range("Robot", "leg_length_max", self.leg_length_max, 0.0, inf)
-        _check_range("Robot", "zmp_limit", self.zmp_limit, 0.0, inf)
-        _check_range("Robot", "height_min", self.height_min, 0.0, self.leg_length_max,
-                     high_open=True)
-        _check_range("Robot", "friction_force", self.friction_force, 0.0, inf, low_open=False)
-        _check_range("Robot", "pinion_radius", self.pinion_radius, 0.0, inf)
-        _check_range("Robot", "friction_smoothing", self.friction_smoothing, 0.0, inf)
+        _validate(self)
         if self.friction not in FRICTION_MODELS:
             raise ValueError(
                 f"Robot.friction = {self.friction!r} is not allowed: use one of {FRICTION_MODELS}"
@@ -167,12 +169,11 @@ class Step:
         Step time ``T`` [s], in (0, 10 s].
     """
 
-    length: float
-    duration: float
+    length: float = _quantity("m", 0.0, 2.0)
+    duration: float = _quantity("s", 0.0, 10.0)
 
     def __post_init__(self) -> None:
-        _check_range("Step", "length", self.length, 0.0, 2.0)
-        _check_range("Step", "duration", self.duration, 0.0, 10.0)
+        _validate(self)
 
     @classmethod
     def paper(cls, **changes: Any) -> "Step":

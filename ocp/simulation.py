@@ -1,4 +1,4 @@
-"""Closed-loop simulation of the point mass under the paper's ZMP control law (MODEL.md §7).
+"""Closed-loop simulation of the point mass under the paper's ZMP control law (docs/model.md §6).
 
 The plant is the point mass pushed by the ground reaction, which points from the ZMP ``(ξ, 0)``
 to the mass with a magnitude set by the input ``u`` [N/m] (paper eqs. 6-7)::
@@ -16,7 +16,7 @@ and ``(x − ξ) u = −(k_px (x − x_ref) + k_vx ẋ)``, so the closed loop is
     m ẍ = −k_px (x − x_ref) − k_vx ẋ,        m ÿ = −k_py (y − y_ref) − k_vy ẏ,
 
 stable for positive gains (natural frequency ``sqrt(k_p / m)``, damping ``k_v / (2 sqrt(k_p m))``).
-The signs of MODEL.md §7 are right. The damping acts on the velocity itself, not on its error: a
+The signs of docs/model.md §6 are right. The damping acts on the velocity itself, not on its error: a
 moving reference is followed with a lag (``x − x_ref → −k_vx v / k_px`` on a ramp of speed ``v``),
 and the reference acceleration is not fed forward, so the paper's law never tracks exactly.
 
@@ -47,6 +47,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .interrupts import stop_on_interrupt
 from .parameters import Robot
 from .solution import Solution
 
@@ -58,6 +59,10 @@ REFERENCE_FIELDS = ("x", "y", "xd", "yd", "xdd", "ydd")
 
 SIMULATED_STATE = ("x", "y", "xd", "yd")
 """The simulated state, in order; ``initial_offset`` uses the same order."""
+
+MAX_OFFSET_SPEED = 10.0
+"""Largest start-velocity offset [m/s] :func:`simulate` accepts (the paper's step moves at
+0.09 m/s on average)."""
 
 DEFAULT_FREQUENCY = 25.0
 """Default natural frequency of both closed loops [rad/s] (a controller choice, not the paper's)."""
@@ -364,7 +369,7 @@ def simulate(
     force_tolerance: float = 1e-5,
     integrator_options: Mapping[str, Any] | None = None,
 ) -> Simulation:
-    """Track a trajectory in closed loop with the paper's ZMP controller (MODEL.md §7).
+    """Track a trajectory in closed loop with the paper's ZMP controller (docs/model.md §6).
 
     Parameters
     ----------
@@ -447,6 +452,11 @@ def simulate(
         if offset.shape != (len(SIMULATED_STATE),) or not np.all(np.isfinite(offset)):
             raise ValueError(f"initial_offset = {initial_offset!r} is not allowed: expected 4 "
                              f"finite numbers dx, dy [m], dxd, dyd [m/s]")
+        reach = robot.leg_length_max
+        if np.any(np.abs(offset[:2]) > reach) or np.any(np.abs(offset[2:]) > MAX_OFFSET_SPEED):
+            raise ValueError(f"initial_offset = {initial_offset!r} is out of range: allowed "
+                             f"|dx|, |dy| <= leg_length_max = {reach:g} m and |dxd|, |dyd| <= "
+                             f"{MAX_OFFSET_SPEED:g} m/s")
     samples = _check_count("samples", samples, 2)
     reference_samples = _check_count("reference_samples", reference_samples, 4)
     if integrator not in INTEGRATORS:
@@ -482,12 +492,13 @@ def simulate(
     options = {"abstol": float(atol), "reltol": float(rtol), **dict(integrator_options or {})}
     dae = {"x": state, "t": time_symbol, "ode": loop(time_symbol, state)[0]}
     solver = ca.integrator("closed_loop", integrator, dae, start, grid, options)
-    try:
-        trajectory_states = np.asarray(solver(x0=initial)["xf"])              # (4, samples)
-        success, status = True, "success"
-    except RuntimeError as error:
-        trajectory_states = np.full((len(SIMULATED_STATE), samples), np.nan)
-        success, status = False, str(error).strip().splitlines()[-1]
+    with stop_on_interrupt():  # SUNDIALS turns Ctrl-C into a RuntimeError: raise it as such
+        try:
+            trajectory_states = np.asarray(solver(x0=initial)["xf"])          # (4, samples)
+            success, status = True, "success"
+        except RuntimeError as error:
+            trajectory_states = np.full((len(SIMULATED_STATE), samples), np.nan)
+            success, status = False, str(error).strip().splitlines()[-1]
     trajectory_states[:, 0] = initial
 
     rate, normal, horizontal, reference_values = (

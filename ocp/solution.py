@@ -31,7 +31,7 @@ SAMPLE_UNITS = {"t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "
 
 
 class SolveError(RuntimeError):
-    """Raised by ``ocp.solve(..., raise_on_failure=True)`` when Ipopt did not succeed.
+    """Raised by ``ocp.solve(..., raise_on_failure=True)`` when the solve is not a success.
 
     Attributes
     ----------
@@ -40,8 +40,8 @@ class SolveError(RuntimeError):
     """
 
     def __init__(self, solution: "Solution") -> None:
-        super().__init__(f"collocation solve failed: Ipopt status {solution.status!r} after "
-                         f"{solution.iterations} iterations")
+        super().__init__(f"collocation solve failed after {solution.iterations} iterations: "
+                         f"{solution.failure}")
         self.solution = solution
 
 
@@ -62,12 +62,16 @@ class Solution:
     Attributes
     ----------
     success : bool
-        ``True`` only when the last Ipopt solve returned ``Solve_Succeeded``. An
-        ``Solved_To_Acceptable_Level`` or any failure is ``False``.
+        ``True`` only when Ipopt converged (:attr:`converged`) AND every path constraint holds
+        on the dense check between the points where the NLP imposed it (:attr:`constraint_max`
+        within :func:`dense_tolerance`). ``Solved_To_Acceptable_Level`` or any failure is
+        ``False``; :attr:`failure` says why in words.
     status : str
         Ipopt's return status of the last solve, in its own words.
+    converged : bool
+        The last Ipopt solve returned ``Solve_Succeeded``.
     energy : float
-        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [J], by the collocation quadrature.
+        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [N² m² s], by the collocation quadrature.
     torque_change : float
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s], by the collocation quadrature.
     cost : str
@@ -98,6 +102,7 @@ class Solution:
 
     success: bool
     status: str
+    converged: bool
     energy: float
     torque_change: float
     cost: str
@@ -115,6 +120,26 @@ class Solution:
     lam_g: np.ndarray = field(repr=False)
     interval_error: np.ndarray | None = field(default=None, repr=False)
     constraint_max: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def violations(self) -> dict[str, float]:
+        """Path constraints whose dense-check maximum exceeds :func:`dense_tolerance`, by name."""
+        if self.constraint_max is None:
+            return {}
+        tolerance = dense_tolerance()
+        return {name: float(value) for name, value in zip(CONSTRAINTS, self.constraint_max)
+                if not value <= tolerance}
+
+    @property
+    def failure(self) -> str:
+        """Why the solution is not a success, in words (empty for a success)."""
+        if not self.converged:
+            return f"Ipopt did not converge ({self.status})"
+        if self.violations:
+            worst = ", ".join(f"{name} g = {value:.3g}" for name, value in self.violations.items())
+            return (f"Ipopt converged, but the dense check fails between the imposed points: "
+                    f"{worst} > {dense_tolerance():g}")
+        return ""
 
     @property
     def scheme(self) -> str:
@@ -164,6 +189,9 @@ class Solution:
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         duration = self.step.duration
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"t = {t!r} is not allowed: times must be finite, in [0, "
+                             f"{duration:g}] s")
         if np.any(t < -1e-12) or np.any(t > duration * (1 + 1e-12)):
             raise ValueError(f"t must lie in [0, {duration:g}] s: got [{t.min():g}, {t.max():g}]")
         mesh = self.transcription.mesh * duration

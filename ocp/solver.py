@@ -9,12 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from .collocation import Transcription, check_mesh, transcription
+from . import ipopt
+from .collocation import MAX_INTERVALS, Transcription, check_mesh, transcription
 from .model import STATE
 from .parameters import Robot, Step, check_problem, load_preset
-from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage
-
-SUCCESS = "Solve_Succeeded"
+from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
 
 
 def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
@@ -64,7 +63,10 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     missing = [name for name in ("t",) + STATE if name not in samples]
     if missing:
         raise ValueError(f"initial guess is missing {missing}: give t and {STATE}")
-    source_t = np.asarray(samples["t"], dtype=float).ravel()
+    try:
+        source_t = np.asarray(samples["t"], dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"initial guess t = {samples['t']!r}: expected numbers") from None
     lengths = {name: np.asarray(samples[name]).size for name in STATE}
     if source_t.size < 2 or np.any(np.diff(source_t) <= 0) or source_t[0] != 0:
         raise ValueError(f"initial guess t = {samples['t']!r}: expected times rising strictly "
@@ -72,6 +74,14 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     if any(size != source_t.size for size in lengths.values()):
         raise ValueError(f"initial guess arrays have lengths {lengths}: each must match t "
                          f"({source_t.size})")
+    for name in ("t",) + STATE:
+        try:
+            values = np.asarray(samples[name], dtype=float)
+        except (TypeError, ValueError):
+            values = np.array([np.nan])
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"initial guess {name} is not allowed: every value must be a finite "
+                             f"number (found NaN, inf or non-numbers)")
     scale = step.duration / source_t[-1]
     times = problem.node_times(step.duration)
     states = np.stack([np.interp(times, source_t * scale, np.asarray(samples[name], dtype=float))
@@ -126,6 +136,7 @@ def solve(
     periodic_vertical_velocity: bool = False,
     continuation: Sequence[float] | None = None,
     ipopt_options: Mapping[str, Any] | None = None,
+    dense_repair: int = 2,
     raise_on_failure: bool = False,
 ) -> Solution:
     """Solve one step as an optimal-control problem by direct collocation and Ipopt.
@@ -133,7 +144,7 @@ def solve(
     States ``x, y, ẋ, ẏ, ẍ, ÿ``, controls the jerks (constant per interval); boundary conditions
     ``x(0) = −L/2``, ``x(T) = L/2``, ``ẋ(0) = ẋ(T)``, ``y(0) = y(T)``; path constraints (ZMP in the
     sole, ``ÿ + g ≥ 0``, ``l ≤ l_max``, ``y ≥ y_min``) at every collocation point and mesh node
-    (MODEL.md §3, §5).
+    (docs/model.md §3, §5).
 
     Parameters
     ----------
@@ -163,7 +174,7 @@ def solve(
         ``sample(n)`` method (the GA's, say), or a mapping of arrays ``t, x, y, xd, yd, xdd, ydd``
         (interpolated; time rescaled to this step). ``None``: a uniform walk at constant height.
     periodic_vertical_velocity : bool
-        Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; MODEL.md §8).
+        Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; docs/model.md §8).
     continuation : sequence of float, optional
         Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last. Default:
         :func:`default_continuation` (``[collocation]`` of the preset, down to
@@ -171,6 +182,12 @@ def solve(
     ipopt_options : mapping, optional
         Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``). A new set of
         options builds a new NLP (cached after that).
+    dense_repair : int
+        After the solve the path constraints are checked on a dense grid (51 times per interval)
+        between the points where the NLP imposed them. Where Ipopt converged but that check
+        fails, bisect the failing intervals and re-solve from the solution at the final ``ε``,
+        up to this many times (0 to 10; 0 keeps the mesh as given). The returned mesh can
+        therefore be finer than asked (``sol.intervals``).
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.
@@ -178,9 +195,11 @@ def solve(
     Returns
     -------
     Solution
-        ``success`` is ``True`` only for Ipopt's ``Solve_Succeeded``; otherwise ``status`` says
-        what Ipopt said, and the solution is never reported as optimal. To make a failure raise,
-        pass ``raise_on_failure=True``.
+        ``success`` is ``True`` only when Ipopt returned ``Solve_Succeeded`` (``converged``) and
+        the dense check holds (``constraint_max`` within the preset's ``dense_tolerance``);
+        otherwise ``status`` says what Ipopt said and ``failure`` why it is not a success, and
+        the solution is never reported as optimal. To make a failure raise, pass
+        ``raise_on_failure=True``.
 
     Raises
     ------
@@ -188,19 +207,24 @@ def solve(
         Bad input (before any solver runs), naming the parameter, its value and the allowed range.
     SolveError
         Only with ``raise_on_failure=True``, when the solve did not succeed.
+    KeyboardInterrupt
+        Ctrl-C during a solve stops the whole call (no half-solved stage is continued).
     """
     _check_inputs(step, robot, cost, height, continuation)
     if isinstance(periodic_vertical_velocity, (bool, np.bool_)) is False:
         raise ValueError(f"periodic_vertical_velocity = {periodic_vertical_velocity!r}: "
                          f"use True or False")
-    nodes = check_mesh(intervals if mesh is None else mesh)
-    if ipopt_options is not None and not isinstance(ipopt_options, Mapping):
-        raise ValueError(f"ipopt_options = {ipopt_options!r}: pass a mapping of Ipopt options")
+    if isinstance(dense_repair, bool) or not isinstance(dense_repair, (int, np.integer)) \
+            or not 0 <= dense_repair <= 10:
+        raise ValueError(f"dense_repair = {dense_repair!r} is out of range: allowed integers "
+                         f"0 to 10")
+    nodes = check_mesh(intervals if mesh is None else mesh,
+                       "intervals" if mesh is None else "mesh")
+    options = ipopt.check_options(ipopt_options)
     built = time.perf_counter()
-    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points,
-                            dict(ipopt_options or {}))
+    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options)
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
-                                   (cost, bool(periodic_vertical_velocity)))
+                                     (cost, bool(periodic_vertical_velocity)))
     solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(None if height is None else float(height))
@@ -217,12 +241,8 @@ def solve(
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
         started = time.perf_counter()
-        result = solver(**arguments)
+        result, stats = ipopt.run(solver, options, **arguments)
         elapsed = time.perf_counter() - started
-        stats = solver.stats()
-        if stats["return_status"] == "Invalid_Option":  # a value Ipopt refused (not a solve)
-            raise ValueError(f"ipopt_options = {dict(ipopt_options or {})!r}: Ipopt rejected an "
-                             f"option value (Invalid_Option); see Ipopt's option list")
         stages.append(Stage(float(epsilon), str(stats["return_status"]),
                             int(stats["iter_count"]), elapsed))
         w = np.asarray(result["x"]).ravel()
@@ -231,9 +251,10 @@ def solve(
 
     p = np.concatenate([robot.vector(), step.vector(), weights])
     energy, torque_change = (float(v) for v in problem.costs(w, p))
-    solution = Solution(
-        success=stages[-1].status == SUCCESS,
+    solution = checked(Solution(
+        success=False,
         status=stages[-1].status,
+        converged=stages[-1].status == ipopt.SUCCESS,
         energy=energy,
         torque_change=torque_change,
         cost=cost,
@@ -249,17 +270,51 @@ def solve(
         w=w,
         lam_w=lam_w,
         lam_g=lam_g,
-    )
-    solution = checked(solution)
+    ))
+    for _ in range(dense_repair):
+        if not solution.converged or not solution.violations:
+            break
+        solution = _repaired(solution)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
     return solution
 
 
 def checked(solution: Solution) -> Solution:
-    """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in."""
-    return dataclasses.replace(
+    """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in
+    and ``success`` set from it: Ipopt converged and no constraint is violated on the check."""
+    solution = dataclasses.replace(
         solution, constraint_max=solution.interval_constraints(DENSE_CHECK_POINTS).max(axis=1))
+    return dataclasses.replace(solution, success=solution.converged and not solution.violations)
+
+
+def _repaired(solution: Solution) -> Solution:
+    """Re-solve with the intervals that fail the dense check bisected, at the final ``ε``.
+
+    Warm-started from ``solution``; the stages, iterations and times of both solves add up.
+    A re-solve that does not converge returns ``solution`` unchanged.
+    """
+    problem = solution.transcription
+    failing = np.any(solution.interval_constraints(DENSE_CHECK_POINTS)
+                     > dense_tolerance(), axis=0)
+    mesh = problem.mesh
+    finer = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[failing]]))
+    if finer.size - 1 > MAX_INTERVALS:
+        return solution
+    again = solve(solution.step, solution.robot, solution.cost, solution.height, mesh=finer,
+                  degree=problem.collocation.degree, scheme=problem.collocation.scheme,
+                  constraint_points=problem.constraint_points,
+                  ipopt_options=problem.ipopt_options,
+                  periodic_vertical_velocity=solution.periodic_vertical_velocity,
+                  continuation=[solution.robot.friction_smoothing], initial_guess=solution,
+                  dense_repair=0)
+    if not again.converged:
+        return solution
+    return dataclasses.replace(
+        again, stages=solution.stages + again.stages,
+        iterations=solution.iterations + again.iterations,
+        solve_time=solution.solve_time + again.solve_time,
+        build_time=solution.build_time + again.build_time)
 
 
 __all__ = ["SolveError", "default_continuation", "solve"]

@@ -1,4 +1,4 @@
-"""GAOT's operators and selection against their definitions (MODEL.md §4)."""
+"""GAOT's operators and selection against their definitions (docs/model.md §4)."""
 
 import numpy as np
 import pytest

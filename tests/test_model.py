@@ -1,4 +1,4 @@
-"""The symbolic model against hand-derived physics (MODEL.md §2-3)."""
+"""The symbolic model against hand-derived physics (docs/model.md §2-3)."""
 
 import numpy as np
 import pytest

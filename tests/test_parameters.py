@@ -10,7 +10,7 @@ from ocp.parameters import check_reachable, load_preset
 
 
 def test_paper_preset_matches_model_md(robot, step):
-    # MODEL.md §1: the values of the paper (and the inferred pinion radius).
+    # docs/model.md §1: the values of the paper (and the inferred pinion radius).
     assert (robot.mass, robot.gravity, robot.zmp_limit) == (1.75, 9.81, 0.040)
     assert (robot.leg_length_max, robot.height_min, robot.friction_force) == (0.40, 0.100, 12.0)
     assert robot.pinion_radius == 0.04 and robot.friction == "paper"
@@ -41,25 +41,39 @@ def test_load_preset_returns_a_copy():
 
 
 @pytest.mark.parametrize("field, value, allowed", [
-    ("mass", 0.0, "(0, inf)"),
-    ("mass", -1.0, "(0, inf)"),
-    ("mass", math.nan, "(0, inf)"),
-    ("gravity", 0.0, "(0, inf)"),
-    ("zmp_limit", 0.0, "(0, inf)"),
-    ("leg_length_max", -0.4, "(0, inf)"),
-    ("height_min", 0.5, "(0, 0.4)"),
-    ("height_min", 0.0, "(0, 0.4)"),
-    ("friction_force", -1.0, "[0, inf)"),
-    ("pinion_radius", 0.0, "(0, inf)"),
-    ("friction_smoothing", 0.0, "(0, inf)"),
-    ("mass", "heavy", "(0, inf)"),
-    ("mass", True, "(0, inf)"),
+    ("mass", 0.0, "(0, 1000] kg"),
+    ("mass", -1.0, "(0, 1000] kg"),
+    ("mass", math.nan, "(0, 1000] kg"),
+    ("mass", 1e300, "(0, 1000] kg"),
+    ("gravity", 0.0, "(0, 100] m/s^2"),
+    ("gravity", 1e300, "(0, 100] m/s^2"),
+    ("zmp_limit", 0.0, "(0, 1] m"),
+    ("zmp_limit", 1e20, "(0, 1] m"),
+    ("leg_length_max", -0.4, "(0, 10] m"),
+    ("leg_length_max", 1e300, "(0, 10] m"),
+    ("height_min", 0.5, "(0, 0.4) m"),
+    ("height_min", 0.0, "(0, 0.4) m"),
+    ("friction_force", -1.0, "[0, 10000] N"),
+    ("friction_force", 1e300, "[0, 10000] N"),
+    ("pinion_radius", 0.0, "(0, 1] m"),
+    ("pinion_radius", 1e300, "(0, 1] m"),
+    ("friction_smoothing", 0.0, "(0, 10] m/s"),
+    ("friction_smoothing", math.inf, "(0, 10] m/s"),
+    ("mass", "heavy", "(0, 1000] kg"),
+    ("mass", True, "(0, 1000] kg"),
 ])
 def test_robot_rejects_out_of_range(robot, field, value, allowed):
     with pytest.raises(ValueError) as error:
         robot.replace(**{field: value})
     message = str(error.value)
     assert f"Robot.{field}" in message and repr(value) in message and allowed in message
+
+
+@pytest.mark.parametrize("value", [np.float32(0.07), np.float64(0.07), np.int64(1)])
+def test_numpy_numbers_are_numbers(value):
+    step = ocp.Step.paper(length=value)
+    assert type(step.length) is float and step.length == pytest.approx(float(value))
+    assert type(ocp.Robot.paper(pinion_radius=value).pinion_radius) is float
 
 
 def test_robot_rejects_unknown_friction(robot):

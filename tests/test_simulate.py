@@ -222,7 +222,7 @@ def test_feed_forward_reproduces_the_plan_and_its_zmp(paper_solutions, robot, na
 
 
 def test_free_energy_plan_is_tracked_but_its_zmp_is_ill_defined_in_flight(paper_solutions, robot):
-    # MODEL.md §8: the free minimum-CE step flies ballistically (normal force ≈ 0) for part of the
+    # docs/model.md §8: the free minimum-CE step flies ballistically (normal force ≈ 0) for part of the
     # step; tracking is exact, but ξ = x − y F / N is 0/0 there. Where the ground pushes, the ZMP
     # is the plan's and inside the sole.
     solution = paper_solutions["energy"]

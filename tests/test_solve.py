@@ -24,7 +24,7 @@ def test_paper_step_converges_and_keeps_constraints_between_knots(paper_solution
     moment = np.abs(samples["zmp"]) * normal
     assert np.max(moment - robot.zmp_limit * normal) <= 1e-6
     # ... and the ZMP itself wherever the ground pushes (it is undefined at zero normal force:
-    # the free minimum-CE step flies ballistically for part of the step, MODEL.md §8).
+    # the free minimum-CE step flies ballistically for part of the step, docs/model.md §8).
     pushing = normal > 0.01 * robot.gravity
     assert np.max(np.abs(samples["zmp"][pushing])) <= robot.zmp_limit + ZMP_TOLERANCE
     if name != "energy":
@@ -32,7 +32,7 @@ def test_paper_step_converges_and_keeps_constraints_between_knots(paper_solution
 
 
 def test_free_energy_minimum_exploits_the_step_change(paper_solutions, robot):
-    # MODEL.md §8: without periodic ẏ the free minimum-CE step hops (ÿ ≈ −g for a while) and
+    # docs/model.md §8: without periodic ẏ the free minimum-CE step hops (ÿ ≈ −g for a while) and
     # leaves the step with a vertical-velocity jump the cost does not see.
     s = paper_solutions["energy"].sample(2001)
     assert np.mean(s["ydd"] + robot.gravity < 0.01 * robot.gravity) > 0.05
@@ -67,7 +67,7 @@ def test_energy_agrees_with_independent_quadrature(paper_solutions, name):
 
 
 def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
-    # Periodic ẏ and no friction close the two loopholes of MODEL.md §8: the minimum-CE step is
+    # Periodic ẏ and no friction close the two loopholes of docs/model.md §8: the minimum-CE step is
     # then a well-posed problem whose J_CE must converge with the mesh.
     clean = robot.replace(friction="none")
     coarse = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=40)
@@ -150,8 +150,13 @@ def test_failed_solve_is_reported_not_optimal(step, robot):
 
 
 def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
-    stages = paper_solutions["energy"].stages
-    assert [s.friction_smoothing for s in stages] == ocp.default_continuation(robot)
+    solution = paper_solutions["energy"]
+    stages, continuation = solution.stages, ocp.default_continuation(robot)
+    assert [s.friction_smoothing for s in stages[:len(continuation)]] == continuation
+    # a dense repair adds one stage per re-solve, at the final smoothing, on a finer mesh
+    repairs = stages[len(continuation):]
+    assert all(s.friction_smoothing == robot.friction_smoothing for s in repairs)
+    assert (solution.intervals > 40) == bool(repairs)
     assert stages[-1].friction_smoothing == robot.friction_smoothing
     assert paper_solutions["energy"].iterations == sum(s.iterations for s in stages)
     assert ocp.default_continuation(robot.replace(friction="none")) == [robot.friction_smoothing]

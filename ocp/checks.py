@@ -1,0 +1,73 @@
+"""Checks of user input: one place for the range errors every public function raises.
+
+Each raises ``ValueError`` naming the parameter, its value and the allowed range, so that bad input
+fails before any solver runs.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+
+
+def _interval(low: float, high: float, low_open: bool, high_open: bool) -> str:
+    left = "(" if low_open or math.isinf(low) else "["
+    right = ")" if high_open or math.isinf(high) else "]"
+    low_text = "-inf" if math.isinf(low) else f"{low:g}"
+    high_text = "inf" if math.isinf(high) else f"{high:g}"
+    return f"{left}{low_text}, {high_text}{right}"
+
+
+def is_real(value: Any) -> bool:
+    """A real number (Python or NumPy), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def check_real(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
+               low_open: bool = False, high_open: bool = False, unit: str = "") -> float:
+    """A finite real number in the interval, as ``float``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name as the user wrote it (``"Robot.mass"``, ``"--tol"``).
+    value : object
+        The value given.
+    low, high : float
+        Bounds of the allowed interval.
+    low_open, high_open : bool
+        Exclude the bound.
+    unit : str
+        Unit shown after the interval.
+    """
+    ok = is_real(value) and math.isfinite(float(value))
+    if ok:
+        number = float(value)
+        ok = ((number > low if low_open else number >= low)
+              and (number < high if high_open else number <= high))
+    if not ok:
+        interval = _interval(low, high, low_open, high_open)
+        raise ValueError(f"{name} = {value!r} is out of range: allowed {interval}"
+                         + (f" {unit}" if unit else ""))
+    return float(value)
+
+
+def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
+    """An integer (Python or NumPy, not a bool) in ``[low, high]``, as ``int``."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if ok:
+        ok = low <= value and (high is None or value <= high)
+    if not ok:
+        allowed = f"integers >= {low}" if high is None else f"integers {low} to {high}"
+        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
+    return int(value)
+
+
+def check_flag(name: str, value: Any) -> bool:
+    """``True`` or ``False`` (NumPy's too), as ``bool``."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} = {value!r} is not allowed: use True or False")
+    return bool(value)

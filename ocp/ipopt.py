@@ -1,0 +1,89 @@
+"""One way to call Ipopt through CasADi: options checked first, interrupts raised, statuses named.
+
+Used by the collocation (:func:`ocp.solve`) and by the GA's gene refinement (``ga.refine``).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Mapping
+from typing import Any
+
+import casadi as ca
+
+from .interrupts import stop_on_interrupt
+
+SUCCESS = "Solve_Succeeded"
+"""Ipopt's status of a converged solve; every other status is not a success."""
+
+
+def check_options(options: Any, name: str = "ipopt_options") -> dict[str, Any]:
+    """Validate Ipopt options before a solver is built.
+
+    Parameters
+    ----------
+    options : mapping or None
+        Option names to values (``{"tol": 1e-10}``).
+    name : str
+        The caller's parameter name, for the error.
+
+    Returns
+    -------
+    dict
+        A copy (empty for ``None``).
+
+    Raises
+    ------
+    ValueError
+        Not a mapping, a name that is not a string, or a numeric value that is NaN or infinite
+        (Ipopt would run to its iteration limit on ``tol = nan``).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ValueError(f"{name} = {options!r}: pass a mapping of Ipopt options")
+    for key, value in options.items():
+        if not isinstance(key, str):
+            raise ValueError(f"{name} key {key!r} is not allowed: option names are strings")
+        if (isinstance(value, numbers.Real) and not isinstance(value, bool)
+                and not math.isfinite(float(value))):
+            raise ValueError(f"{name}[{key!r}] = {value!r} is out of range: Ipopt's numeric "
+                             f"options must be finite")
+    return dict(options)
+
+
+def run(solver: ca.Function, options: Mapping[str, Any] | None = None, name: str = "ipopt_options",
+        **arguments: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One Ipopt solve: ``solver(**arguments)`` and its stats.
+
+    Parameters
+    ----------
+    solver : casadi.Function
+        An ``nlpsol`` with the ``"ipopt"`` plugin.
+    options : mapping, optional
+        The caller's Ipopt options, quoted when Ipopt refuses one of their values.
+    name : str
+        The caller's parameter name for those options.
+    **arguments
+        ``x0``, ``p``, ``lbx`` ... as ``nlpsol`` takes them.
+
+    Returns
+    -------
+    result, stats : dict
+        The solver's outputs and ``solver.stats()``.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        SIGINT arrived during the solve (CasADi itself would only warn and return).
+    ValueError
+        Ipopt refused an option value (``Invalid_Option``): a bad input, not a solve.
+    """
+    with stop_on_interrupt():
+        result = solver(**arguments)
+    stats = solver.stats()
+    if stats["return_status"] == "Invalid_Option":
+        raise ValueError(f"{name} = {dict(options or {})!r}: Ipopt rejected an option value "
+                         f"(Invalid_Option); see Ipopt's option list")
+    return result, stats

@@ -1,0 +1,176 @@
+"""Nothing wrong is reported as right: success needs the dense check, Ctrl-C stops, bad input fails
+before any solver runs."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import ga
+import ocp
+from compare.workers import run_in_processes
+from ocp.solution import dense_tolerance
+
+LONG_CONTINUATION = [0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001]
+"""Seven Ipopt solves in a row: a SIGINT sent early lands inside one of them."""
+
+
+def interrupt_after(seconds: float) -> threading.Timer:
+    """SIGINT to this process from a timer thread, as Ctrl-C would send it."""
+    timer = threading.Timer(seconds, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    return timer
+
+
+# ------------------------------------------------------------------ success means the dense check
+
+
+def test_converged_but_violated_between_points_is_not_a_success(step, robot):
+    coarse = ocp.solve(step, robot, intervals=1, dense_repair=0)
+    assert coarse.converged and coarse.status == "Solve_Succeeded"
+    assert max(coarse.constraint_max) > dense_tolerance()
+    assert coarse.success is False and coarse.violations
+    assert "dense check" in coarse.failure and "Ipopt converged" in coarse.failure
+    with pytest.raises(ocp.SolveError, match="dense check"):
+        ocp.solve(step, robot, intervals=1, dense_repair=0, raise_on_failure=True)
+
+
+def test_dense_repair_bisects_the_failing_intervals(step, robot):
+    coarse = ocp.solve(step, robot, intervals=4, dense_repair=0)
+    failing = int(np.sum(np.any(coarse.interval_constraints() > dense_tolerance(), axis=0)))
+    assert failing > 0
+    repaired = ocp.solve(step, robot, intervals=4, dense_repair=1)
+    assert repaired.intervals == 4 + failing
+    assert len(repaired.stages) == len(coarse.stages) + 1
+    assert repaired.iterations == sum(s.iterations for s in repaired.stages)
+
+
+def test_every_success_meets_the_dense_check(paper_solutions):
+    for solution in paper_solutions.values():
+        assert solution.success == (solution.converged and not solution.violations)
+        if solution.success:
+            assert np.all(solution.constraint_max <= dense_tolerance())
+            assert solution.failure == ""
+
+
+def test_an_unconverged_solve_says_why(step, robot):
+    solution = ocp.solve(step, robot, ipopt_options={"max_iter": 2})
+    assert not solution.converged and not solution.success
+    assert "did not converge" in solution.failure and solution.status in solution.failure
+
+
+# ------------------------------------------------------------------ Ctrl-C
+
+
+def test_interrupt_inside_ipopt_raises(step, robot):
+    ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION[-1:])  # build first
+    started = time.perf_counter()
+    timer = interrupt_after(0.15)
+    with pytest.raises(KeyboardInterrupt):
+        ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION)
+    timer.join()
+    assert time.perf_counter() - started < 5
+
+
+def test_interrupt_inside_the_gene_refinement_raises(step, robot):
+    start = ga.optimize(step, robot, seed=0, generations=3)
+    ga.refine(start)  # build the NLPs first, so that the signal lands in Ipopt
+    timer = interrupt_after(0.05)
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(20):
+            ga.refine(start)
+    timer.join()
+
+
+def test_interrupt_inside_the_ga_raises(step, robot):
+    timer = interrupt_after(0.2)
+    with pytest.raises(KeyboardInterrupt):
+        ga.optimize(step, robot, seed=0, generations=10_000)
+    timer.join()
+
+
+def _sleep(seconds: float) -> float:
+    time.sleep(seconds)
+    return seconds
+
+
+def test_interrupted_worker_pool_stops_at_once():
+    timer = interrupt_after(0.5)
+    started = time.perf_counter()
+    results = []
+    with pytest.raises(KeyboardInterrupt):
+        for value in run_in_processes(_sleep, [(0.1,)] + [(5.0,)] * 8, workers=2):
+            results.append(value)
+    timer.join()
+    assert results == [0.1]
+    assert time.perf_counter() - started < 3  # not the 20 s the pending jobs would take
+
+
+def test_worker_pool_keeps_job_order():
+    assert list(run_in_processes(_sleep, [(0.2,), (0.0,), (0.1,)], workers=2)) == [0.2, 0.0, 0.1]
+
+
+def test_cli_interrupt_exits_130_and_writes_nothing(tmp_path):
+    out = tmp_path / "solve.h5"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "compare.cli", "solve", "--intervals", "160", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    time.sleep(4.0)  # imports and the NLP build, then inside Ipopt
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, (stdout, stderr)
+    assert stderr.strip().splitlines()[-1] == "biped: interrupted"
+    assert "Traceback" not in stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------ bad input before any solver
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"ipopt_options": {"tol": math.nan}}, r"ipopt_options\['tol'\] = nan"),
+    ({"ipopt_options": {"tol": math.inf}}, r"ipopt_options\['tol'\] = inf"),
+    ({"intervals": "40"}, r"intervals = '40'"),
+    ({"mesh": [0.0, "a", 1.0]}, r"mesh = "),
+    ({"dense_repair": -1}, r"dense_repair = -1"),
+])
+def test_bad_solve_options_name_the_parameter(step, robot, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.solve(step, robot, **kwargs)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_initial_guess_with_nan_or_inf_fails_before_the_solve(step, robot, bad):
+    guess = ocp.solve(step, robot, intervals=8).sample(50)
+    guess["x"] = np.full(50, bad)
+    with pytest.raises(ValueError, match="initial guess x"):
+        ocp.solve(step, robot, initial_guess=guess)
+
+
+def test_gene_refinement_rejects_nan_ipopt_option(step, robot):
+    start = ga.optimize(step, robot, seed=0, generations=2)
+    with pytest.raises(ValueError, match=r"ipopt_options\['tol'\] = nan"):
+        ga.refine(start, ipopt_options={"tol": math.nan})
+
+
+@pytest.mark.parametrize("t", [[math.nan], [0.1, math.inf]])
+def test_states_at_rejects_non_finite_times(paper_solutions, t):
+    with pytest.raises(ValueError, match="times must be finite"):
+        paper_solutions["energy"].states_at(t)
+
+
+@pytest.mark.parametrize("offset, message", [
+    ((math.nan, 0, 0, 0), "expected 4 finite numbers"),
+    ((1e9, 0, 0, 0), "leg_length_max"),
+    ((0, 0, 0, 1e3), "m/s"),
+])
+def test_simulation_offset_out_of_range(paper_solutions, offset, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.simulate(paper_solutions["energy"], initial_offset=offset)

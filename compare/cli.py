@@ -8,7 +8,9 @@ import shlex
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,10 +34,20 @@ def _progress(started: float):
     return say
 
 
-def _writable_file(value: str | None) -> Path | None:
+@dataclass(frozen=True)
+class _OutFile:
+    """A results file to write at the end of a command, and what it was when the command began."""
+
+    path: Path
+    fingerprint: Any
+
+
+def _writable_file(value: str | None) -> _OutFile | None:
     """Fail before any work when a results file cannot be written."""
     if value is None:
         return None
+    from .store import fingerprint
+
     path = Path(value)
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
@@ -44,7 +56,7 @@ def _writable_file(value: str | None) -> Path | None:
         raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
     if not _can_write_in(folder) or (path.exists() and not os.access(path, os.W_OK)):
         raise CommandError(f"--out {value!r}: not writable")
-    return path
+    return _OutFile(path, fingerprint(path))
 
 
 def _can_write_in(folder: Path) -> bool:
@@ -138,13 +150,22 @@ def _cost_arguments(parser: argparse.ArgumentParser) -> None:
                         help="minimize J_CE (energy, default) or J_TC (torque_change)")
 
 
-def _save(path: Path | None, *items: Any, argv: Sequence[str]) -> None:
-    if path is None:
+def _save(out: _OutFile | None, *items: Any, argv: Sequence[str]) -> None:
+    if out is None:
         return
-    from .store import save
+    from .store import ResultsFileChanged, save
 
-    save(path, *items, command=shlex.join([PROGRAM, *argv]))
-    print(f"wrote {path}")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResultsFileChanged)
+        save(out.path, *items, command=shlex.join([PROGRAM, *argv]),
+             unchanged_since=out.fingerprint)
+    for warning in caught:
+        if issubclass(warning.category, ResultsFileChanged):
+            print(f"{PROGRAM}: warning: {warning.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(warning.message, warning.category, warning.filename,
+                                 warning.lineno)
+    print(f"wrote {out.path}")
 
 
 def _print_trajectory(name: str, result: Any) -> None:

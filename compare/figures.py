@@ -12,6 +12,7 @@ collocation dashed). The code reads only the attributes ``robot``, ``runs``, ``c
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +28,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 from matplotlib.ticker import PercentFormatter  # noqa: E402
 
+from .atomic import atomic_write_bytes  # noqa: E402
 from .crossval import CONTACT_FRACTION  # noqa: E402
 from .reproduce import METHODS, comparison_preset, height_name  # noqa: E402
 
@@ -427,7 +429,9 @@ def _writable_folder(folder: str | os.PathLike) -> Path:
 
 def _save(figure: Figure, path: Path) -> None:
     try:
-        figure.savefig(path, dpi=DPI)
+        image = io.BytesIO()  # drawn in memory, then written whole: no partial PNG on failure
+        figure.savefig(image, format="png", dpi=DPI)
+        atomic_write_bytes(path, image.getbuffer())
     except OSError as error:
         raise ValueError(f"folder = {str(path.parent)!r}: cannot write {path.name} ({error})"
                          ) from None

@@ -174,3 +174,33 @@ def test_states_at_rejects_non_finite_times(paper_solutions, t):
 def test_simulation_offset_out_of_range(paper_solutions, offset, message):
     with pytest.raises(ValueError, match=message):
         ocp.simulate(paper_solutions["energy"], initial_offset=offset)
+
+
+# ------------------------------------------------------------------ two writers of one file
+
+
+def test_cli_warns_when_another_process_wrote_the_target(tmp_path, monkeypatch, capsys):
+    from compare import cli, store
+
+    out = tmp_path / "solve.h5"
+    real_solve = ocp.solve
+
+    def solve_while_another_writes(*args, **kwargs):
+        out.write_bytes(b"written by another process meanwhile")
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(ocp, "solve", solve_while_another_writes)
+    status = cli.main(["solve", "--intervals", "4", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert status in (0, 1)
+    assert "biped: warning:" in captured.err and "since this run began" in captured.err
+    assert store.load(out).runs  # ours won, and says so
+
+
+def test_cli_does_not_warn_for_an_untouched_target(tmp_path, capsys):
+    from compare import cli
+
+    out = tmp_path / "solve.h5"
+    out.write_bytes(b"an older file")
+    cli.main(["solve", "--intervals", "4", "--out", str(out)])
+    assert "warning" not in capsys.readouterr().err

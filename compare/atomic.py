@@ -1,0 +1,167 @@
+"""Write a file all at once or not at all, and clear what killed writers left behind.
+
+The bytes go to a temporary file in the target's folder, named ``.NAME.<pid>.<token>.tmp``, which
+is flushed, synced to disk and renamed onto the target (:func:`os.replace`, atomic on POSIX). Any
+exception (a full disk, ``Ctrl-C``) removes the temporary file and leaves an older target as it
+was. A process killed outright (``kill -9``, power loss) cannot clean up; its temporary file is
+removed by the next write of the same target, once no process of that id is alive.
+
+>>> from compare.atomic import atomic_write_bytes
+>>> atomic_write_bytes("figure.png", png_bytes)                          # doctest: +SKIP
+PosixPath('figure.png')
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import secrets
+from collections.abc import Callable
+from pathlib import Path
+
+__all__ = ["atomic_write_bytes", "remove_stale_temporaries", "temporary_name"]
+
+_SUFFIX = ".tmp"
+
+
+def temporary_name(target: Path, pid: int | None = None) -> Path:
+    """A fresh temporary path for ``target``: ``.NAME.<pid>.<token>.tmp`` in the same folder.
+
+    Parameters
+    ----------
+    target : Path
+        The file that will be written.
+    pid : int, optional
+        Process id put in the name; default the running process.
+
+    Returns
+    -------
+    Path
+        A path that no other writer uses (the random token keeps threads of one process apart).
+    """
+    pid = os.getpid() if pid is None else pid
+    return target.with_name(f".{target.name}.{pid}.{secrets.token_hex(4)}{_SUFFIX}")
+
+
+def _temporary_pattern(target: Path) -> re.Pattern[str]:
+    """Names of ``target``'s temporaries, the pid captured; also the older ``.NAME.<pid>.tmp``."""
+    return re.compile(rf"\.{re.escape(target.name)}\.(\d+)(?:\.[0-9a-f]+)?{re.escape(_SUFFIX)}")
+
+
+def _process_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (``True`` when unsure, so that nothing live is removed)."""
+    if pid <= 0:  # os.kill(0, ...) would address our own process group
+        return True
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # PermissionError: another user's process, alive
+        return True
+    return True
+
+
+def remove_stale_temporaries(target: str | os.PathLike) -> list[Path]:
+    """Remove the temporaries of ``target`` left by writers that no longer run.
+
+    A temporary is stale when no process with the id in its name is alive. Those of live
+    processes, including the running one, are kept; so are files that merely look similar.
+
+    Parameters
+    ----------
+    target : path-like
+        The file whose leftover temporaries are cleared.
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    target = Path(target)
+    if os.name != "posix":  # os.kill(pid, 0) is not a liveness test elsewhere
+        return []
+    pattern = _temporary_pattern(target)
+    removed = []
+    try:
+        entries = list(os.scandir(target.parent if str(target.parent) else "."))
+    except OSError:
+        return []
+    for entry in entries:
+        match = pattern.fullmatch(entry.name)
+        if match is None or _process_alive(int(match.group(1))):
+            continue
+        try:
+            os.unlink(entry.path)
+        except FileNotFoundError:  # another writer cleared it first
+            continue
+        except OSError:  # not ours to remove (permissions): leave it
+            continue
+        removed.append(Path(entry.path))
+    return removed
+
+
+def _sync_folder(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (best effort: not every system can sync a folder)."""
+    try:
+        descriptor = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(descriptor)
+    except OSError:
+        pass
+    finally:
+        os.close(descriptor)
+
+
+def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memoryview, *,
+                       before_replace: Callable[[], None] | None = None) -> Path:
+    """Write ``data`` to ``target`` atomically: the whole new content or the old file untouched.
+
+    Stale temporaries of ``target`` (see :func:`remove_stale_temporaries`) are removed first.
+    The data go to a temporary file in the target's folder, which is flushed, synced and renamed
+    onto ``target``.
+
+    Parameters
+    ----------
+    target : path-like
+        File to write (replaced if it exists).
+    data : bytes-like
+        The complete new content.
+    before_replace : callable, optional
+        Called with no argument after the data are on disk, just before the rename (e.g. to warn
+        that the target changed meanwhile). An exception from it aborts the write.
+
+    Returns
+    -------
+    Path
+        ``target``.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written (disk full, file size limit, permissions ...). The message
+        names ``target``; ``errno`` is that of the failure. No temporary file is left behind.
+    """
+    target = Path(target)
+    remove_stale_temporaries(target)
+    temporary = temporary_name(target)
+    try:
+        with open(temporary, "xb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        if before_replace is not None:
+            before_replace()
+        os.replace(temporary, target)
+    except OSError as error:
+        temporary.unlink(missing_ok=True)
+        reason = error.strerror or str(error)
+        raise OSError(error.errno, f"cannot write {str(target)!r}: {reason}") from error
+    except BaseException:
+        temporary.unlink(missing_ok=True)
+        raise
+    _sync_folder(target.parent if str(target.parent) else Path("."))
+    return target

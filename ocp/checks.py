@@ -49,9 +49,11 @@ def check_real(name: str, value: Any, low: float = -math.inf, high: float = math
         ok = ((number > low if low_open else number >= low)
               and (number < high if high_open else number <= high))
     if not ok:
-        interval = _interval(low, high, low_open, high_open)
-        raise ValueError(f"{name} = {value!r} is out of range: allowed {interval}"
-                         + (f" {unit}" if unit else ""))
+        if math.isinf(low) and math.isinf(high):
+            allowed = "any finite number"
+        else:
+            allowed = _interval(low, high, low_open, high_open) + (f" {unit}" if unit else "")
+        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
     return float(value)
 
 

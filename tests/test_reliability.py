@@ -204,3 +204,41 @@ def test_cli_does_not_warn_for_an_untouched_target(tmp_path, capsys):
     out.write_bytes(b"an older file")
     cli.main(["solve", "--intervals", "4", "--out", str(out)])
     assert "warning" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["solve", "--tol", "0"], "--tol = 0.0"),
+    (["solve", "--tol", "-1"], "--tol = -1.0"),
+    (["solve", "--tol", "nan"], "--tol = nan"),
+    (["solve", "--max-rounds", "-1"], "--max-rounds = -1"),
+    (["solve", "--intervals", "0"], "--intervals = 0"),
+    (["solve", "--length", "5"], "--length: Step.length = 5.0"),
+    (["solve", "--smoothing", "0"], "--smoothing: Robot.friction_smoothing = 0.0"),
+    (["ga", "--population", "1"], "--population = 1"),
+    (["ga", "--seed", "-3"], "--seed = -3"),
+])
+def test_cli_flags_out_of_range_fail_before_any_work(argv, flag, capsys, monkeypatch):
+    from compare import cli
+
+    def no_solver(*args, **kwargs):
+        raise AssertionError("a solver ran")
+
+    monkeypatch.setattr(ocp, "solve", no_solver)
+    monkeypatch.setattr(ga, "optimize", no_solver)
+    assert cli.main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith(f"biped: error: {flag}")
+
+
+@pytest.mark.parametrize("offset, text", [(["nan", "0", "0", "0"], "finite"),
+                                          (["1e9", "0", "0", "0"], "out of range")])
+def test_cli_simulate_offset_fails_before_any_output(tmp_path, capsys, step, robot, offset, text):
+    import compare
+    from compare import cli
+
+    path = compare.save(tmp_path / "one.h5", ocp.solve(step, robot, intervals=8))
+    assert cli.main(["simulate", str(path), "--offset", *offset]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert "--offset" in captured.err and text in captured.err

@@ -192,20 +192,12 @@ class Polynomials:
         s = np.broadcast_to(np.asarray(t, dtype=float) / self.duration,
                             (self.size,) + np.shape(t)[-1:])
         rows = np.empty((self.size, 8, s.shape[-1]))
-        for coefficients, first in ((self.x, 0), (self.y, 1)):
-            current = coefficients
+        for first, coefficients in enumerate((self.x, self.y)):
             for derivative in range(4):
-                rows[:, first + 2 * derivative] = _horner(current, s) / self.duration**derivative
-                current = current[:, 1:] * np.arange(1, current.shape[1])
+                derived = np.polynomial.polynomial.polyder(coefficients, derivative, axis=1)
+                value = np.polynomial.polynomial.polyval(s, derived.T[..., None], tensor=False)
+                rows[:, first + 2 * derivative] = value / self.duration**derivative
         return rows[:, :6], rows[:, 6:]
-
-
-def _horner(coefficients: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``Σ_k c[:, k] s^k`` for coefficients ``(P, n)`` and points ``(P, K)``."""
-    value = np.zeros_like(s) + coefficients[:, -1:]
-    for k in range(coefficients.shape[1] - 2, -1, -1):
-        value = value * s + coefficients[:, k:k + 1]
-    return value
 
 
 def power_row(s: Any, degree: int, derivative: int = 0) -> list[Any]:

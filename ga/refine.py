@@ -99,10 +99,8 @@ def _symbolic_states(coefficients_x: ca.SX, coefficients_y: ca.SX, t: Any, durat
     for index, coefficients in enumerate((coefficients_x, coefficients_y)):
         current = [coefficients[k] for k in range(coefficients.numel())]
         for derivative in range(4):
-            value = 0 * s + current[-1]
-            for c in reversed(current[:-1]):
-                value = value * s + c
-            rows[index].append(value / duration**derivative)
+            descending = ca.vertcat(*reversed(current))
+            rows[index].append(ca.polyval(descending, s) / duration**derivative)
             current = [k * current[k] for k in range(1, len(current))]
     (x, xd, xdd, xddd), (y, yd, ydd, yddd) = rows
     return [x, y, xd, yd, xdd, ydd], [xddd, yddd]

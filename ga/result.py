@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
 from ocp.parameters import Robot, Step
 from ocp.solution import sample_trajectory
@@ -97,8 +98,44 @@ class Result:
         close = np.abs(best - final) <= tolerance * abs(final)
         return int(self.history[np.argmax(close), 0])
 
+    def states_at(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """State and jerk of the best trajectory at times ``t``, from its exact polynomials.
+
+        The same interface as :meth:`ocp.Solution.states_at`: the quintic ``x(t)`` and the cubic
+        ``y(t)`` of :attr:`genes` and their derivatives, evaluated exactly.
+
+        Parameters
+        ----------
+        t : array_like, shape (K,)
+            Times in ``[0, T]`` [s].
+
+        Returns
+        -------
+        state : ndarray, shape (6, K)
+            ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²].
+        jerk : ndarray, shape (2, K)
+            ``xddd, yddd`` [m/s³] (``yddd`` is constant: ``y`` is a cubic).
+
+        Raises
+        ------
+        ValueError
+            A time that is not finite or lies outside ``[0, T]``, or ``t`` of more than one
+            dimension.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        duration = self.step.duration
+        if t.ndim != 1:
+            raise ValueError(f"t has shape {t.shape}: pass times of shape (K,)")
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"t = {t!r} is not allowed: times must be finite, in [0, "
+                             f"{duration:g}] s")
+        if np.any(t < -1e-12) or np.any(t > duration * (1 + 1e-12)):
+            raise ValueError(f"t must lie in [0, {duration:g}] s: got [{t.min():g}, {t.max():g}]")
+        state, jerk = self.polynomials().states(t)
+        return state[0], jerk[0]
+
     def sample(self, n: int = 2001) -> dict[str, np.ndarray]:
-        """Equally spaced samples of the best trajectory, from its exact polynomials.
+        """Equally spaced samples of the best trajectory, from :meth:`states_at`.
 
         Parameters
         ----------
@@ -114,5 +151,4 @@ class Result:
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
             raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
         t = np.linspace(0.0, self.step.duration, int(n))
-        state, jerk = self.polynomials().states(t)
-        return sample_trajectory(t, state[0], jerk[0], self.robot)
+        return sample_trajectory(t, *self.states_at(t), self.robot)

@@ -71,6 +71,31 @@ def test_refine_starts_from_the_ga_and_does_not_get_worse():
         ga.refine(result, cost="speed")
 
 
+def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
+    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
+    t = np.linspace(0.0, STEP.duration, 9)
+    state, jerk = result.states_at(t)
+    assert state.shape == (6, 9) and jerk.shape == (2, 9)
+    exact_state, exact_jerk = ga.polynomials(result.genes, STEP).states(t)
+    assert np.array_equal(state, exact_state[0]) and np.array_equal(jerk, exact_jerk[0])
+    genes = result.genes_by_name()
+    assert state[0, [0, -1]] == pytest.approx([-STEP.length / 2, STEP.length / 2], abs=1e-14)
+    assert state[1, [0, -1]] == pytest.approx([genes["y0"]] * 2, abs=1e-14)
+    assert state[2, [0, -1]] == pytest.approx([genes["xd0"]] * 2, abs=1e-13)
+    one_state, one_jerk = result.states_at([genes["t1"]])
+    assert one_state[:2, 0] == pytest.approx([genes["x1"], genes["k1"] * genes["y0"]], abs=1e-14)
+    assert np.allclose(jerk[1], one_jerk[1, 0])                  # y is a cubic
+    samples = result.sample(9)
+    for i, name in enumerate(ocp.STATE):
+        assert np.array_equal(samples[name], state[i])
+    for bad, match in (([np.nan], "t = .* is not allowed: times must be finite"),
+                       ([-0.01, 0.2], r"t must lie in \[0, 0.8\] s: got \[-0.01, 0.2\]"),
+                       ([0.81], r"t must lie in \[0, 0.8\] s"),
+                       (np.zeros((2, 2)), r"t has shape \(2, 2\)")):
+        with pytest.raises(ValueError, match=match):
+            result.states_at(bad)
+
+
 def test_sample_rejects_bad_n():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
     with pytest.raises(ValueError, match="n = 1 is out of range"):

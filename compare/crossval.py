@@ -70,7 +70,7 @@ class CrossValidation:
     message : str
         One line on the order, loud when it fails.
     ga_result : ga.Result
-    refinement : ga.Refinement
+    refinement : ga.GeneRefinement
     free : ocp.Solution
     """
 

@@ -336,7 +336,7 @@ def _read_comparison(group: h5py.Group) -> Comparison:
 def _read_crossval(group: h5py.Group) -> CrossValidation:
     r = group["refinement"]
     ra = r.attrs
-    refinement = ga.Refinement(
+    refinement = ga.GeneRefinement(
         genes=r["genes"][()], cost=_text(ra["cost"]), objective=float(ra["objective"]),
         start_objective=float(ra["start_objective"]), energy=float(ra["energy"]),
         torque_change=float(ra["torque_change"]), nlp_objective=float(ra["nlp_objective"]),

@@ -3,28 +3,25 @@
 >>> import ocp, ga
 >>> best = ga.optimize(ocp.Step.paper(), ocp.Robot.paper(), cost="energy", seed=0)
 >>> best.energy, best.success, best.history.shape                    # doctest: +SKIP
+>>> state, jerk = best.states_at([0.0, 0.4, 0.8])                    # (6, 3), (2, 3)
 >>> samples = best.sample(2001)                                      # t, x, y, ..., zmp
 >>> local = ga.refine(best)                                          # Ipopt from the GA's best
+
+The engine, the operators and the fitness internals stay in their modules (``ga.engine``,
+``ga.operators``, ``ga.fitness`` ...); only what a user calls is exported here.
 """
 
 from .api import optimize
-from .engine import HISTORY_COLUMNS, Run, run
-from .fitness import COSTS, Fitness, FitnessValues, dense_constraints
-from .genes import GENE_NAMES, GENE_UNITS, GeneBounds, Polynomials, polynomials
-from .operators import (OPERATORS, Arithmetic, Boundary, Context, Heuristic, MultiNonUniform,
-                        NonUniform, Simple, Uniform)
+from .fitness import Fitness
+from .gene_refinement import GeneRefinement, refine
+from .genes import GENE_NAMES, GENE_UNITS, GeneBounds, polynomials
 from .problem import Problem
 from .quadrature import QuadratureRule
-from .refine import Refinement, refine
 from .result import Result
-from .schedule import Application, Schedule
+from .schedule import Schedule
 from .selection import NormalizedGeometric
-from .termination import MaxGenerations
 
 __all__ = [
-    "COSTS", "GENE_NAMES", "GENE_UNITS", "HISTORY_COLUMNS", "OPERATORS",
-    "Application", "Arithmetic", "Boundary", "Context", "Fitness", "FitnessValues", "GeneBounds",
-    "Heuristic", "MaxGenerations", "MultiNonUniform", "NonUniform", "NormalizedGeometric",
-    "Polynomials", "Problem", "QuadratureRule", "Refinement", "Result", "Run", "Schedule",
-    "Simple", "Uniform", "dense_constraints", "optimize", "polynomials", "refine", "run",
+    "GENE_NAMES", "GENE_UNITS", "Fitness", "GeneBounds", "GeneRefinement", "NormalizedGeometric",
+    "Problem", "QuadratureRule", "Result", "Schedule", "optimize", "polynomials", "refine",
 ]

@@ -19,7 +19,6 @@ from .quadrature import QuadratureRule
 from .result import Result
 from .schedule import Schedule
 from .selection import NormalizedGeometric
-from .termination import MaxGenerations
 
 
 def _is_int(value: Any) -> bool:
@@ -173,7 +172,7 @@ def optimize(
 
     started = time.perf_counter()
     record = run(problem.costs, problem.lower, problem.upper, population, schedule, selection,
-                 MaxGenerations(generations), rng)
+                 generations, rng)
     wall_time = time.perf_counter() - started
 
     best = bounds.expand(record.population[record.best])

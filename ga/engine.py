@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ocp.checks import check_int
+
 from .operators import Context, pick_index
 from .schedule import Schedule
-from .selection import NormalizedGeometric
-from .termination import MaxGenerations
 
 HISTORY_COLUMNS = ("generation", "best", "mean", "std")
 """Columns of :attr:`Run.history` (``std`` is the sample standard deviation, as MATLAB's)."""
@@ -97,8 +97,9 @@ def _keep_cost(child: np.ndarray, genes: np.ndarray, costs: np.ndarray,
 
 
 def run(evaluate: Callable[[np.ndarray], np.ndarray], lower: np.ndarray, upper: np.ndarray,
-        size: int, schedule: Schedule, selection: NormalizedGeometric,
-        termination: MaxGenerations, rng: np.random.Generator) -> Run:
+        size: int, schedule: Schedule,
+        selection: Callable[[np.random.Generator, np.ndarray], np.ndarray], generations: int,
+        rng: np.random.Generator) -> Run:
     """Run GAOT's loop.
 
     Parameters
@@ -111,10 +112,12 @@ def run(evaluate: Callable[[np.ndarray], np.ndarray], lower: np.ndarray, upper: 
         Population size ``P``.
     schedule : Schedule
         Operators and counts per generation.
-    selection : NormalizedGeometric
-        Selection (any callable ``(rng, costs) -> indices (P,)``).
-    termination : MaxGenerations
-        When to stop; its ``generations`` is the ``G_max`` the operators see.
+    selection : callable
+        ``(rng, costs) -> indices (P,)``, e.g. :class:`ga.NormalizedGeometric`.
+    generations : int
+        ``G_max >= 1``: the run stops at generation ``G_max`` (the initial population is
+        generation 1), so it makes ``G_max − 1`` new populations and records ``G_max`` history
+        rows; the non-uniform mutations see it as their ``G_max`` (GAOT's ``maxGenTerm``).
     rng : numpy.random.Generator
         The only source of random numbers.
 
@@ -122,6 +125,7 @@ def run(evaluate: Callable[[np.ndarray], np.ndarray], lower: np.ndarray, upper: 
     -------
     Run
     """
+    generations = check_int("generations", generations, 1)
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     initial = lower + rng.random((size, lower.size)) * (upper - lower)   # GAOT initializega
     population = _Population(initial, evaluate)
@@ -134,7 +138,7 @@ def run(evaluate: Callable[[np.ndarray], np.ndarray], lower: np.ndarray, upper: 
         elite_genes, elite_cost = population.genes[best].copy(), costs[best]
         history.append((generation, elite_cost, np.mean(costs),
                         np.std(costs, ddof=1) if costs.size > 1 else 0.0))
-        if termination.done(generation):
+        if generation >= generations:
             break
         chosen = selection(rng, costs)
         population.genes = population.genes[chosen].copy()
@@ -146,7 +150,7 @@ def run(evaluate: Callable[[np.ndarray], np.ndarray], lower: np.ndarray, upper: 
                 if operator.reads_costs and np.any(np.isnan(population.costs[list(picks)])):
                     population.flush()
                 context = Context(lower, upper, population.costs[list(picks)], generation,
-                                  termination.generations)
+                                  generations)
                 children = np.asarray(operator(rng, population.genes[list(picks)], context),
                                       dtype=float)
                 kept = [_keep_cost(child, population.genes, population.costs, picks)

@@ -231,8 +231,3 @@ class MultiNonUniform:
             child[0, gene] = _non_uniform_move(rng, context, gene, child[0, gene], up[gene],
                                                self.shape)
         return child
-
-
-OPERATORS = {cls.name: cls for cls in (Arithmetic, Heuristic, Simple, Boundary, MultiNonUniform,
-                                       NonUniform, Uniform)}
-"""GAOT's operators by name."""

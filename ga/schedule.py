@@ -97,7 +97,3 @@ class Schedule:
             Application(operator if operator is not None else a.operator,
                         count if count is not None else a.count)
             if a.operator.name == name else a for a in self.applications))
-
-    def append(self, operator: Operator, count: int) -> "Schedule":
-        """A copy with one more operator run after the others."""
-        return Schedule(self.applications + (Application(operator, count),))

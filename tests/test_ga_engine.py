@@ -8,9 +8,9 @@ import pytest
 import ga
 import ocp
 from ga.engine import run
+from ga.operators import Uniform
 from ga.schedule import Schedule
 from ga.selection import NormalizedGeometric
-from ga.termination import MaxGenerations
 
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
 
@@ -29,7 +29,7 @@ class Counting:
 def sphere_run(seed, generations=30, schedule=None):
     cost = Counting()
     record = run(cost, np.zeros(4), np.ones(4), 20, schedule or Schedule.gaot(),
-                 NormalizedGeometric(0.08), MaxGenerations(generations),
+                 NormalizedGeometric(0.08), generations,
                  np.random.default_rng(seed))
     return record, cost
 
@@ -63,7 +63,7 @@ def test_operators_can_be_switched_off_or_reweighted():
         mutation_only = mutation_only.replace(name, count=0)
     record, cost = sphere_run(2, schedule=mutation_only)
     assert record.evaluations <= 20 + 29 * 18
-    more = schedule.replace("uniform", operator=ga.Uniform(), count=10)
+    more = schedule.replace("uniform", operator=Uniform(), count=10)
     assert more.counts["uniform"] == 10
     with pytest.raises(ValueError, match="name"):
         schedule.replace("gaussian", count=1)

@@ -39,7 +39,7 @@ ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
-class Refinement:
+class GeneRefinement:
     """A local optimum near a GA result.
 
     Attributes
@@ -199,7 +199,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
 
 
 def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
-           preset: str = "paper") -> Refinement:
+           preset: str = "paper") -> GeneRefinement:
     """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
 
     Parameters
@@ -216,7 +216,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
 
     Returns
     -------
-    Refinement
+    GeneRefinement
         Refined genes, ``J`` before and after (the GA's quadrature), Ipopt status.
 
     Raises
@@ -292,7 +292,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             structure = new_structure
     values = fitness(genes[None, :])
     constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]))[0]
-    return Refinement(
+    return GeneRefinement(
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
@@ -302,4 +302,4 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         solve_time=solve_time)
 
 
-__all__ = ["Refinement", "refine"]
+__all__ = ["GeneRefinement", "refine"]

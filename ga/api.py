@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import Executor
 from typing import Any
 
 import numpy as np
 
+from ocp.checks import check_flag, check_int
 from ocp.parameters import Robot, Step, check_problem, load_preset
 
 from .engine import run
@@ -19,10 +19,6 @@ from .quadrature import QuadratureRule
 from .result import Result
 from .schedule import Schedule
 from .selection import NormalizedGeometric
-
-
-def _is_int(value: Any) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def check_bounds_fit_step(bounds: GeneBounds, step: Step) -> None:
@@ -49,22 +45,19 @@ def check_bounds_fit_step(bounds: GeneBounds, step: Step) -> None:
 
 def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
            seed: Any, executor: Any, exact_sign: Any, schedule: Any, selection: Any,
-           bounds: Any, quadrature: Any, penalty: Any) -> None:
-    """Raise ``ValueError`` naming the parameter, its value and what is allowed."""
+           bounds: Any, quadrature: Any) -> None:
+    """Raise ``ValueError`` naming the parameter, its value and what is allowed.
+
+    The penalty is checked by :class:`ga.Fitness`, also before the run.
+    """
     check_problem(step, robot, cost, height)
-    if not _is_int(population) or not 2 <= population <= 10**7:
-        raise ValueError(f"population = {population!r} is out of range: allowed integers "
-                         f"in [2, 10000000]")
-    if not _is_int(generations) or not 1 <= generations <= 10**6:
-        raise ValueError(f"generations = {generations!r} is out of range: allowed integers "
-                         f"in [1, 1000000]")
-    if not _is_int(seed) or seed < 0:
-        raise ValueError(f"seed = {seed!r} is out of range: allowed integers >= 0")
+    check_int("population", population, 2, 10**7)
+    check_int("generations", generations, 1, 10**6)
+    check_int("seed", seed, 0)
     if executor is not None and not isinstance(executor, Executor):
         raise ValueError(f"executor = {executor!r} is not allowed: pass a "
                          f"concurrent.futures.Executor or None")
-    if not isinstance(exact_sign, (bool, np.bool_)):
-        raise ValueError(f"exact_sign = {exact_sign!r} is not allowed: use True or False")
+    check_flag("exact_sign", exact_sign)
     if schedule is not None and not isinstance(schedule, Schedule):
         raise ValueError(f"schedule = {schedule!r} is not allowed: pass a ga.Schedule or None")
     if selection is not None and not callable(selection):
@@ -77,9 +70,6 @@ def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, gener
     if quadrature is not None and not isinstance(quadrature, QuadratureRule):
         raise ValueError(f"quadrature = {quadrature!r} is not allowed: pass a "
                          f"ga.QuadratureRule or None")
-    if penalty is not None and not (isinstance(penalty, (int, float))
-                                    and not isinstance(penalty, bool) and 0 <= penalty < math.inf):
-        raise ValueError(f"penalty = {penalty!r} is out of range: allowed [0, inf) or None")
     free = GENE_NAMES if height is None else [n for n in GENE_NAMES if n not in ("y0", "k1", "k2")]
     if "simple" in (schedule.names if schedule is not None else ("simple",)) and len(free) < 2:
         raise ValueError("the simple crossover needs at least 2 free genes")
@@ -157,15 +147,15 @@ def optimize(
     population = int(config["population"]) if population is None else population
     generations = int(config["generations"]) if generations is None else generations
     _check(step, robot, cost, height, population, generations, seed, executor, exact_sign,
-           schedule, selection, bounds, quadrature, penalty)
+           schedule, selection, bounds, quadrature)
     if bounds is None:
         bounds = GeneBounds.from_preset(step, None if height is None else float(height), preset)
     fitness = Fitness(step, robot, cost,
                       quadrature if quadrature is not None else QuadratureRule.from_config(config),
-                      float(config["penalty"]) if penalty is None else float(penalty),
+                      float(config["penalty"]) if penalty is None else penalty,
                       bool(exact_sign))
     problem = Problem(bounds, fitness, executor)
-    schedule = Schedule.gaot(config) if schedule is None else schedule
+    schedule = Schedule.gaot(preset) if schedule is None else schedule
     selection = NormalizedGeometric(float(config["selection_q"])) if selection is None \
         else selection
     rng = np.random.default_rng(seed)
@@ -187,4 +177,5 @@ def optimize(
         constraint_max=constraint_max, height=None if height is None else float(height),
         robot=robot, step=step, seed=int(seed), exact_sign=bool(exact_sign), bounds=bounds,
         population=bounds.expand(record.population), population_costs=record.costs,
+        preset=preset,
     )

@@ -18,9 +18,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ocp.checks import check_real
 from ocp.interrupts import stop_on_interrupt
 from ocp.model import CONSTRAINTS, JERK, STATE, Model, model
-from ocp.parameters import COSTS, Robot, Step
+from ocp.parameters import COSTS, Robot, Step, check_problem
 
 from .genes import GENE_NAMES, Polynomials, polynomials
 from .quadrature import QuadratureRule, grid
@@ -143,10 +144,9 @@ class Fitness:
                                      repr=False)
 
     def __post_init__(self) -> None:
-        if self.cost not in COSTS:
-            raise ValueError(f"cost = {self.cost!r} is not allowed: use one of {COSTS}")
-        if not (isinstance(self.penalty, (int, float)) and 0 <= self.penalty < np.inf):
-            raise ValueError(f"penalty = {self.penalty!r} is out of range: allowed [0, inf)")
+        check_problem(self.step, self.robot, self.cost, None)
+        object.__setattr__(self, "penalty",
+                           check_real("penalty", self.penalty, 0.0, np.inf, high_open=True))
 
     @classmethod
     def from_config(cls, step: Step, robot: Robot, cost: str, config: Mapping[str, Any],
@@ -177,21 +177,16 @@ class Fitness:
         poly = polynomials(genes, self.step)
         t, w = self.grid(poly)
         state, jerk = poly.states(t)
-        smooth = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
-                                self.outputs)
-        torque_change = np.sum(smooth["torque_change_rate"] * w, axis=1)
+        rates = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
+                               self.outputs)
         if self.exact_sign:
-            exact = evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
-                                   ("energy_rate",))
-            energy = np.sum(exact["energy_rate"] * w, axis=1)
-        else:
-            energy = np.sum(smooth["energy_rate"] * w, axis=1)
-        constraints = smooth["constraints"]                                 # (P, 5, K)
+            rates.update(evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
+                                        ("energy_rate",)))
+        integrals = {name: np.sum(rates[f"{name}_rate"] * w, axis=1) for name in COSTS}
+        constraints = rates["constraints"]                                  # (P, 5, K)
         violated = np.sum(constraints > 0, axis=1)                          # (P, K)
         penalty = 0.5 * self.penalty * np.sum(violated * w, axis=1)
-        objective = energy if self.cost == "energy" else torque_change
-        return FitnessValues(cost=objective + penalty, energy=energy,
-                             torque_change=torque_change, penalty=penalty,
+        return FitnessValues(cost=integrals[self.cost] + penalty, **integrals, penalty=penalty,
                              violation=constraints.max(axis=(1, 2)))
 
 

@@ -26,12 +26,12 @@ import numpy as np
 
 from ocp import ipopt
 from ocp.model import model
-from ocp.parameters import ROBOT_PARAMETERS, Step, load_preset
+from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, interpolation_conditions, polynomials
-from .quadrature import (SWITCH_SLOTS, QuadratureRule, friction_argument, gauss_legendre,
-                         spare_slots, switches)
+from .quadrature import (SWITCH_SLOTS, QuadratureRule, break_points, friction_argument,
+                         gauss_legendre, switches)
 from .result import Result
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
@@ -111,12 +111,8 @@ def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing
     """Used switch slots, the order of the break points, and the switch times at a point."""
     times, rates, _ = switches(poly, friction, rule)
     used = ~np.isnan(times[0])
-    duration = poly.duration
-    spare, spare_half = spare_slots(duration, times.shape[1])
-    half = np.where(used, np.minimum(rule.switch_width * smoothing / np.where(used, rates[0], 1.0),
-                                     rule.max_window * duration), spare_half)
-    centre = np.where(used, times[0], spare)
-    interior = np.concatenate([centre - half, centre, centre + half])
+    interior = np.ravel(break_points(list(times.T), list(rates.T), smoothing, rule,
+                                     poly.duration))
     order = np.argsort(interior, kind="stable")
     return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
 
@@ -144,27 +140,25 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
         rows, jerks = _symbolic_states(coefficients_x, coefficients_y, t, duration)
         return ca.vertcat(*rows), ca.vertcat(*jerks)
 
-    # Break points as functions of the switch variables (same formula as ga.quadrature.grid).
-    slots = len(used)
-    spare, spare_half = spare_slots(duration, slots)
-    centres, halves, switch_equations = [], [], []
+    # Break points as functions of the switch variables (ga.quadrature.break_points, as the grid).
+    switch_times: list[Any] = []
+    switch_rates: list[Any] = []
+    switch_equations = []
     j = 0
-    for slot in range(slots):
-        if used[slot]:
+    for slot_used in used:
+        if slot_used:
             t_switch = w[free_count + j]
             j += 1
             state, _ = states(t_switch)
             q, _, rate = friction_argument(*[state[i] for i in range(6)], friction)
             switch_equations.append(q)
-            centres.append(t_switch)
-            halves.append(ca.fmin(rule.switch_width * smoothing / ca.fabs(rate),
-                                  rule.max_window * duration))
+            switch_times.append(t_switch)
+            switch_rates.append(ca.fabs(rate))
         else:
-            centres.append(ca.SX(spare[slot]))
-            halves.append(ca.SX(spare_half))
+            switch_times.append(None)
+            switch_rates.append(None)
     # Interior break points in the start's order; clipping to [0, T] keeps them ordered.
-    raw = [c - h for c, h in zip(centres, halves)] + centres \
-        + [c + h for c, h in zip(centres, halves)]
+    raw = break_points(switch_times, switch_rates, smoothing, rule, duration)
     raw = [raw[i] for i in order]
     ordering = ca.vertcat(*[b - a for a, b in zip(raw[:-1], raw[1:])])       # >= 0
     breaks = [ca.SX(0.0)] + [ca.fmin(ca.fmax(b, 0.0), duration) for b in raw] + [ca.SX(duration)]
@@ -178,7 +172,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     state, jerk = states(t_quad)
     values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
     names = list(model(friction, False).point.name_out())
-    rate = values[names.index("energy_rate" if cost == "energy" else "torque_change_rate")]
+    rate = values[names.index(f"{cost}_rate")]
     objective = ca.dot(rate.T, ca.vertcat(*quadrature))
 
     t_check = np.linspace(0.0, duration, constraint_points)
@@ -199,7 +193,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
 
 
 def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
-           preset: str = "paper") -> GeneRefinement:
+           preset: str | None = None) -> GeneRefinement:
     """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
 
     Parameters
@@ -211,8 +205,9 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
         Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations.
-    preset : str
-        Preset for the quadrature rule and the refine settings.
+    preset : str, optional
+        Preset file in ``data/`` for the quadrature rule, the penalty and the refine settings;
+        default ``start.preset``, the one the GA ran with.
 
     Returns
     -------
@@ -222,15 +217,16 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     Raises
     ------
     ValueError
-        If ``start`` is not a :class:`ga.Result` or ``cost`` is unknown.
+        ``start`` is not a :class:`ga.Result`, ``cost`` is unknown, or Ipopt rejects an option.
+    FileNotFoundError
+        No preset file of that name in ``data/``.
     """
     if not isinstance(start, Result):
         raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
     cost = start.cost if cost is None else cost
-    if cost not in ("energy", "torque_change"):
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of ('energy', 'torque_change')")
+    check_problem(start.step, start.robot, cost, start.height)
     ipopt_options = ipopt.check_options(ipopt_options)
-    config = load_preset(preset)["ga"]
+    config = load_preset(start.preset if preset is None else preset)["ga"]
     step, robot, bounds = start.step, start.robot, start.bounds
     rule = QuadratureRule.from_config(config)
     fitness = Fitness(step, robot, cost, rule, float(config["penalty"]))
@@ -246,8 +242,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     fixed = tuple(float(v) for v in bounds.lower)
 
     def objective_of(genes: np.ndarray) -> float:
-        values = fitness(genes[None, :])
-        return float((values.energy if cost == "energy" else values.torque_change)[0])
+        return float(getattr(fitness(genes[None, :]), cost)[0])
 
     genes = start.genes.copy()
     start_objective = objective_of(genes)

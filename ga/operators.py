@@ -14,10 +14,13 @@ give the two end genes half the probability of the others, are kept as they are.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 import numpy as np
+
+from ocp.checks import check_int, check_real
 
 
 @dataclass(frozen=True)
@@ -93,10 +96,7 @@ class Heuristic:
     reads_costs: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        if isinstance(self.retries, bool) or not isinstance(self.retries, (int, np.integer)) \
-                or self.retries < 1:
-            raise ValueError(f"Heuristic.retries = {self.retries!r} is out of range: allowed "
-                             f"integers >= 1")
+        check_int("Heuristic.retries", self.retries, 1)
 
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
@@ -196,8 +196,7 @@ class NonUniform:
     reads_costs: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.shape, (int, float)) and 0 < self.shape < np.inf):
-            raise ValueError(f"NonUniform.shape = {self.shape!r} is out of range: allowed (0, inf)")
+        check_real("NonUniform.shape", self.shape, 0.0, math.inf, low_open=True)
 
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
@@ -219,9 +218,7 @@ class MultiNonUniform:
     reads_costs: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.shape, (int, float)) and 0 < self.shape < np.inf):
-            raise ValueError(f"MultiNonUniform.shape = {self.shape!r} is out of range: allowed "
-                             f"(0, inf)")
+        check_real("MultiNonUniform.shape", self.shape, 0.0, math.inf, low_open=True)
 
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:

@@ -5,9 +5,10 @@ changes sign: there ``F_c tanh(v / ε)`` switches within ``|t − t_s| ≲ ε / 
 millisecond for ``ε = 1e-3`` m/s), and ``τ̇_f`` has a spike of height ``∝ 1/ε`` that carries most
 of ``J_TC``. A uniform grid would need thousands of points; instead each individual gets a fixed
 number of Gauss-Legendre intervals whose break points are ``0, T`` and, for each switch ``t_s``,
-``t_s − Δ, t_s, t_s + Δ`` with ``Δ = κ ε / |v̇(t_s)|`` (``Δ = 0`` for the exact ``sgn``: the
-intervals then end exactly at the jumps). The integrand is smooth inside every interval, so
-Gauss-Legendre converges fast; the shape ``(P, K)`` is the same for every individual, so the model
+``t_s − Δ, t_s, t_s + Δ`` with ``Δ = min(κ ε / |v̇(t_s)|, max_window T)`` (:func:`break_points`,
+also used by the gene refinement's NLP). The integrand is smooth inside every interval, so
+Gauss-Legendre converges fast (the exact ``sgn`` of ``J_CE`` jumps at ``t_s`` itself, which is a
+break point); the shape ``(P, K)`` is the same for every individual, so the model
 is evaluated for the whole population in one mapped call.
 
 The switches are the sign changes of the friction argument of docs/model.md §2, found from the
@@ -17,11 +18,15 @@ polynomials: ``"paper"`` ``v = ẏ cos θ`` (sign of ``ẏ``, as ``cos θ = y / 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 from typing import Any, Mapping
 
+import casadi as ca
 import numpy as np
+
+from ocp.checks import check_int, check_real
 
 from .genes import Polynomials
 
@@ -52,17 +57,10 @@ class QuadratureRule:
     detect: int
 
     def __post_init__(self) -> None:
-        for name, low in (("points", 1), ("detect", 2)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ValueError(f"QuadratureRule.{name} = {value!r} is out of range: allowed "
-                                 f"integers >= {low}")
-        if not (0 < self.switch_width < np.inf):
-            raise ValueError(f"QuadratureRule.switch_width = {self.switch_width!r} is out of "
-                             f"range: allowed (0, inf)")
-        if not (0 < self.max_window <= 0.5):
-            raise ValueError(f"QuadratureRule.max_window = {self.max_window!r} is out of range: "
-                             f"allowed (0, 0.5]")
+        check_int("QuadratureRule.points", self.points, 1)
+        check_int("QuadratureRule.detect", self.detect, 2)
+        check_real("QuadratureRule.switch_width", self.switch_width, 0.0, np.inf, low_open=True)
+        check_real("QuadratureRule.max_window", self.max_window, 0.0, 0.5, low_open=True)
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> "QuadratureRule":
@@ -167,11 +165,73 @@ def spare_slots(duration: float, slots: int) -> tuple[np.ndarray, float]:
 
     An individual with fewer switches than slots gets these break points instead, so the points
     of its unused slots refine the step rather than go to waste.
+
+    Parameters
+    ----------
+    duration : float
+        Step time ``T`` [s].
+    slots : int
+        Switch slots ``R``.
+
+    Returns
+    -------
+    centres : ndarray, shape (R,)
+        ``T (i + 1) / (R + 1)`` [s].
+    half : float
+        ``T / (4 (R + 1))`` [s].
     """
     return duration * (np.arange(slots) + 1) / (slots + 1), duration / (4 * (slots + 1))
 
 
-def grid(poly: Polynomials, friction: str, smoothing: float | None, rule: QuadratureRule,
+def break_points(times: Sequence[Any], rates: Sequence[Any], smoothing: Any, rule: QuadratureRule,
+                 duration: float) -> list[Any]:
+    """Interior break points ``t_s − Δ, t_s, t_s + Δ`` of every switch slot, unsorted.
+
+    ``Δ = min(κ ε / |v̇(t_s)|, max_window T)`` (``κ = rule.switch_width``); a slot without a
+    switch takes the centre and half-width of :func:`spare_slots`. Written once for the fitness
+    grid (numpy: one array of individuals per slot) and the gene refinement's NLP (CasADi: the
+    switch times are variables).
+
+    Parameters
+    ----------
+    times : sequence of R
+        Switch time of each slot [s]: an ndarray ``(P,)`` (``nan`` for individuals without a
+        switch in the slot), a CasADi expression, or ``None`` (no switch in the slot).
+    rates : sequence of R
+        ``|v̇(t_s)|`` of each slot [m/s²], of the same kind (not read where there is no switch).
+    smoothing : float or casadi.SX
+        ``ε`` of ``tanh(v / ε)`` [m/s].
+    rule : QuadratureRule
+        ``switch_width`` and ``max_window``.
+    duration : float
+        Step time ``T`` [s].
+
+    Returns
+    -------
+    list of 3R
+        ``t_s − Δ`` of every slot, then ``t_s``, then ``t_s + Δ`` [s]: ndarrays ``(P,)`` or
+        CasADi expressions (constants for the slots without a switch).
+    """
+    spare, spare_half = spare_slots(duration, len(times))
+    limit = rule.max_window * duration
+    centres, halves = [], []
+    for slot, (time, rate) in enumerate(zip(times, rates)):
+        if time is None:
+            centre, half = ca.SX(spare[slot]), ca.SX(spare_half)
+        elif isinstance(time, np.ndarray):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                half = np.minimum(rule.switch_width * smoothing / rate, limit)
+            unused = np.isnan(time)
+            centre, half = np.where(unused, spare[slot], time), np.where(unused, spare_half, half)
+        else:
+            centre, half = time, ca.fmin(rule.switch_width * smoothing / rate, limit)
+        centres.append(centre)
+        halves.append(half)
+    return ([c - h for c, h in zip(centres, halves)] + centres
+            + [c + h for c, h in zip(centres, halves)])
+
+
+def grid(poly: Polynomials, friction: str, smoothing: float, rule: QuadratureRule,
          ) -> tuple[np.ndarray, np.ndarray]:
     """Quadrature nodes and weights over ``[0, T]``, one row per individual.
 
@@ -181,8 +241,8 @@ def grid(poly: Polynomials, friction: str, smoothing: float | None, rule: Quadra
         ``P`` trajectories.
     friction : {"paper", "joint", "none"}
         Friction argument (where the switches are).
-    smoothing : float or None
-        ``ε`` of ``tanh(v / ε)`` [m/s]; ``None`` for the exact ``sgn`` (zero-width windows).
+    smoothing : float
+        ``ε`` of ``tanh(v / ε)`` [m/s], which sets the windows (also for the exact ``sgn``).
     rule : QuadratureRule
         Points per interval and the window size.
 
@@ -193,22 +253,11 @@ def grid(poly: Polynomials, friction: str, smoothing: float | None, rule: Quadra
     w : ndarray, shape (P, K)
         Weights [s]; ``Σ w = T`` for every individual.
     """
-    duration = poly.duration
-    slots = SWITCH_SLOTS[friction]
+    duration, count = poly.duration, poly.size
     times, rates, _ = switches(poly, friction, rule)
-    limit = rule.max_window * duration
-    if smoothing is None:
-        half = np.zeros_like(times)
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            half = np.minimum(rule.switch_width * smoothing / rates, limit)
-    spare, spare_half = spare_slots(duration, slots)
-    unused = np.isnan(times)
-    times = np.where(unused, spare, times)
-    half = np.where(unused, spare_half, half)
-    count = poly.size
+    interior = np.array(break_points(list(times.T), list(rates.T), smoothing, rule, duration))
     breaks = np.concatenate([np.zeros((count, 1)), np.full((count, 1), duration),
-                             times - half, times, times + half], axis=1)
+                             interior.reshape(-1, count).T], axis=1)
     breaks = np.sort(np.clip(breaks, 0.0, duration), axis=1)              # (P, 2 + 3R)
     nodes, weights = gauss_legendre(rule.points)
     start, width = breaks[:, :-1, None], np.diff(breaks, axis=1)[:, :, None]

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from ocp.checks import check_int
 from ocp.parameters import Robot, Step
 from ocp.solution import sample_trajectory
 
@@ -53,6 +54,8 @@ class Result:
     bounds : GeneBounds
     population, population_costs : ndarray
         Last population ``(P, 8)`` and its costs ``(P,)``.
+    preset : str
+        The preset file the run took its defaults from; :func:`ga.refine` uses it by default.
     """
 
     genes: np.ndarray
@@ -75,13 +78,14 @@ class Result:
     bounds: GeneBounds = field(repr=False)
     population: np.ndarray = field(repr=False)
     population_costs: np.ndarray = field(repr=False)
+    preset: str = "paper"
 
     history_columns = HISTORY_COLUMNS
 
     @property
     def objective(self) -> float:
         """``J`` of the minimized cost (without the penalty)."""
-        return self.energy if self.cost == "energy" else self.torque_change
+        return getattr(self, self.cost)
 
     def genes_by_name(self) -> dict[str, float]:
         """``{gene name: value}`` [SI]."""
@@ -148,7 +152,5 @@ class Result:
             The fields of :data:`ocp.SAMPLE_FIELDS`: ``t`` [s], ``x, y`` [m], ``xd, yd`` [m/s],
             ``xdd, ydd`` [m/s²], ``ankle_torque``, ``prismatic_torque`` [N m], ``zmp`` [m].
         """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
-        t = np.linspace(0.0, self.step.duration, int(n))
+        t = np.linspace(0.0, self.step.duration, check_int("n", n, 2))
         return sample_trajectory(t, *self.states_at(t), self.robot)

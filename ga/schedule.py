@@ -5,8 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-import numpy as np
-
+from ocp.checks import check_int
 from ocp.parameters import load_preset
 
 from .operators import (Arithmetic, Boundary, Heuristic, MultiNonUniform, NonUniform, Operator,
@@ -31,10 +30,7 @@ class Application:
 
     def __post_init__(self) -> None:
         name = getattr(self.operator, "name", repr(self.operator))
-        if isinstance(self.count, bool) or not isinstance(self.count, (int, np.integer)) \
-                or self.count < 0:
-            raise ValueError(f"count of operator {name} = {self.count!r} is out of range: "
-                             f"allowed integers >= 0")
+        check_int(f"count of operator {name}", self.count, 0)
         if getattr(self.operator, "arity", None) not in (1, 2) or not callable(self.operator):
             raise ValueError(f"operator {name} is not allowed: it needs arity 1 or 2, name, "
                              f"reads_costs and __call__(rng, parents, context)")
@@ -50,13 +46,24 @@ class Schedule:
     applications: tuple[Application, ...]
 
     @classmethod
-    def gaot(cls, config: Mapping[str, Any] | None = None) -> "Schedule":
-        """The paper's Table 1 from the ``[ga]`` section of ``data/paper.toml``.
+    def gaot(cls, preset: str = "paper", section: Mapping[str, Any] | None = None) -> "Schedule":
+        """GAOT's operators with the counts of the ``[ga]`` section of a preset.
 
-        Arithmetic ×2, heuristic ×2 (3 retries), simple ×2; boundary ×4, multi-non-uniform ×6,
-        non-uniform ×4 (both ``b = 3``), uniform ×4.
+        The paper's preset gives its Table 1: arithmetic ×2, heuristic ×2 (3 retries), simple ×2;
+        boundary ×4, multi-non-uniform ×6, non-uniform ×4 (both ``b = 3``), uniform ×4.
+
+        Parameters
+        ----------
+        preset : str
+            Preset file stem in ``data/``.
+        section : mapping, optional
+            A ``[ga]`` section to use instead of the file's (same keys).
+
+        Returns
+        -------
+        Schedule
         """
-        c = dict(load_preset("paper")["ga"] if config is None else config)
+        c = dict(load_preset(preset)["ga"] if section is None else section)
         shape = float(c["non_uniform_shape"])
         return cls((
             Application(Arithmetic(), int(c["arithmetic_crossover"])),

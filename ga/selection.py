@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ocp.checks import check_real
+
 
 @dataclass(frozen=True)
 class NormalizedGeometric:
@@ -21,8 +23,7 @@ class NormalizedGeometric:
     q: float
 
     def __post_init__(self) -> None:
-        if isinstance(self.q, bool) or not isinstance(self.q, (int, float)) or not 0 < self.q < 1:
-            raise ValueError(f"NormalizedGeometric.q = {self.q!r} is out of range: allowed (0, 1)")
+        check_real("NormalizedGeometric.q", self.q, 0.0, 1.0, low_open=True, high_open=True)
 
     def ranks(self, costs: np.ndarray) -> np.ndarray:
         """Rank of each individual, 1 = lowest cost, shape ``(P,)``.

@@ -1,5 +1,7 @@
 """``ga.optimize`` input checks, constant height, torque change and ``ga.refine``."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,9 +17,10 @@ STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
     ({"cost": "speed"}, r"cost = 'speed' is not allowed: use one of \('energy', 'torque_change'\)"),
     ({"height": 0.05}, r"height = 0.05 is out of range: allowed \[0.1, 0.3985\]"),
     ({"height": 0.5}, "height = 0.5 is out of range"),
-    ({"population": 1}, r"population = 1 is out of range: allowed integers in \[2,"),
+    ({"population": 1}, r"population = 1 is out of range: allowed integers 2 to 10000000"),
+    ({"population": True}, "population = True is out of range"),
     ({"population": 80.0}, "population = 80.0"),
-    ({"generations": 0}, r"generations = 0 is out of range: allowed integers in \[1,"),
+    ({"generations": 0}, r"generations = 0 is out of range: allowed integers 1 to 1000000"),
     ({"seed": -1}, r"seed = -1 is out of range: allowed integers >= 0"),
     ({"seed": 1.5}, "seed = 1.5"),
     ({"executor": "threads"}, "executor = 'threads' is not allowed"),
@@ -27,6 +30,8 @@ STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
     ({"bounds": {}}, "bounds = "),
     ({"quadrature": 10}, "quadrature = 10"),
     ({"penalty": -1.0}, r"penalty = -1.0 is out of range: allowed \[0, inf\)"),
+    ({"penalty": np.inf}, "penalty = inf is out of range"),
+    ({"penalty": True}, "penalty = True is out of range"),
 ])
 def test_bad_input_raises_before_running(changes, match):
     arguments = {"step": STEP, "robot": ROBOT, **changes}
@@ -100,6 +105,18 @@ def test_sample_rejects_bad_n():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
     with pytest.raises(ValueError, match="n = 1 is out of range"):
         result.sample(1)
+
+
+def test_the_preset_goes_from_optimize_through_the_result_to_refine():
+    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10, preset="paper")
+    assert result.preset == "paper"
+    elsewhere = dataclasses.replace(result, preset="no_such_preset")
+    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+        ga.refine(elsewhere)                                     # the result's preset by default
+    with pytest.raises(FileNotFoundError, match="other_preset"):
+        ga.refine(result, preset="other_preset")                 # unless told otherwise
+    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+        ga.optimize(STEP, ROBOT, generations=2, preset="no_such_preset")
 
 
 def test_refine_rejects_unknown_ipopt_options():

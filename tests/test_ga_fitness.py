@@ -1,12 +1,13 @@
 """The fitness quadrature against a fine reference, and the penalty."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
 import ocp
 from ga.fitness import Fitness, dense_constraints, evaluate_model
 from ga.genes import GeneBounds, Polynomials, polynomials
-from ga.quadrature import QuadratureRule, switches
+from ga.quadrature import SWITCH_SLOTS, QuadratureRule, break_points, switches
 from ocp.model import model
 
 STEP = ocp.Step.paper()
@@ -93,6 +94,25 @@ def test_switches_are_where_the_model_friction_changes_sign():
                     np.array([t_s - 1e-3, t_s + 1e-3]))
                 force = model("paper", True).evaluate(state[0], jerk[0], robot)["friction_force"]
                 assert force[0] * force[1] < 0
+
+
+def test_break_points_are_the_same_for_the_grid_and_the_refinement_nlp():
+    rule = QuadratureRule.from_config(CONFIG)
+    genes = sample_genes(6, seed=3)
+    times, rates, _ = switches(polynomials(genes, STEP), "joint", rule)
+    numeric = np.array(break_points(list(times.T), list(rates.T), 1e-3, rule, STEP.duration))
+    assert numeric.shape == (3 * SWITCH_SLOTS["joint"], len(genes))
+    assert np.any(np.isnan(times)) and not np.any(np.isnan(numeric))  # spare slots filled
+    slots = SWITCH_SLOTS["joint"]
+    t, r, eps = ca.SX.sym("t", slots), ca.SX.sym("r", slots), ca.SX.sym("eps")
+    for i in range(len(genes)):
+        used = ~np.isnan(times[i])
+        symbolic = break_points([t[k] if used[k] else None for k in range(slots)],
+                                [r[k] if used[k] else None for k in range(slots)], eps, rule,
+                                STEP.duration)
+        value = ca.Function("breaks", [t, r, eps], [ca.vertcat(*symbolic)])(
+            np.nan_to_num(times[i]), np.nan_to_num(rates[i], nan=1.0), 1e-3)
+        assert np.array_equal(np.asarray(value).ravel(), numeric[:, i])
 
 
 def test_penalty_is_zero_when_feasible_and_counts_violations():

@@ -7,8 +7,11 @@ import pytest
 
 import ga
 import ocp
+from ga.gene_refinement import ACCEPTED
+from ocp.ipopt import SUCCESS
 
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
+CONFIG = ocp.load_preset()["ga"]
 
 
 @pytest.mark.parametrize("changes, match", [
@@ -56,9 +59,15 @@ def test_torque_change_run_reports_both_costs():
     result = ga.optimize(STEP, ROBOT, cost="torque_change", seed=0, generations=10,
                          population=30)
     assert result.cost == "torque_change" and result.objective == result.torque_change
-    assert result.energy > 0 and result.history.shape == (10, 4)
+    assert result.value == pytest.approx(result.torque_change + result.penalty)  # ranked by J_TC
+    assert result.history.shape == (10, 4) and result.history[-1, 1] == result.value
+    both = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(result.genes)
+    assert (result.energy, result.torque_change) == (both.energy[0], both.torque_change[0])
     exact = ga.optimize(STEP, ROBOT, seed=0, generations=5, population=20, exact_sign=True)
-    assert exact.exact_sign and exact.energy > 0
+    sign = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG, exact_sign=True)(exact.genes)
+    smooth = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(exact.genes)
+    assert exact.energy == sign.energy[0] != smooth.energy[0]       # J_CE with sgn, not tanh
+    assert exact.torque_change == smooth.torque_change[0]           # J_TC always with tanh
 
 
 def test_refine_starts_from_the_ga_and_does_not_get_worse():
@@ -69,7 +78,9 @@ def test_refine_starts_from_the_ga_and_does_not_get_worse():
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     assert np.all(local.constraint_max <= 1e-5)
     assert result.bounds.contains(local.genes)
-    assert isinstance(local.status, str) and local.iterations > 0
+    assert local.status in ACCEPTED and local.iterations > 0 and local.rounds >= 1
+    assert local.success == (local.status == SUCCESS
+                             and bool(np.all(local.constraint_max <= CONFIG["refine_tolerance"])))
     with pytest.raises(ValueError, match="start = "):
         ga.refine(result.genes)
     with pytest.raises(ValueError, match="cost = "):

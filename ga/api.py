@@ -27,6 +27,18 @@ def check_bounds_fit_step(bounds: GeneBounds, step: Step) -> None:
     The passing times must satisfy ``0 < t1 < t2 < T`` for every individual (else the
     interpolation conditions coincide and the polynomial systems are singular), and the waypoints
     must lie within ``[-L/2, L/2]``: bounds built for another step fail here, before the run.
+
+    Parameters
+    ----------
+    bounds : GeneBounds
+        The gene box [SI].
+    step : Step
+        Step length ``L`` [m] and time ``T`` [s].
+
+    Raises
+    ------
+    ValueError
+        Naming the genes, their bounds and what the step allows.
     """
     index = {name: i for i, name in enumerate(GENE_NAMES)}
     low, high = bounds.lower, bounds.upper
@@ -134,8 +146,9 @@ def optimize(
     Returns
     -------
     Result
-        Best genes, ``energy``, ``torque_change``, ``history`` (``G`` rows), ``evaluations``,
-        ``wall_time``, ``success`` (every constraint met on ``[ga] dense_check`` samples) and
+        Best genes, ``energy`` [N² m² s], ``torque_change`` [N² m²/s], ``history`` (``G``
+        rows), ``evaluations``, ``wall_time`` [s], ``success`` (every constraint met on ``[ga]
+        dense_check`` samples), ``preset``, and the trajectory by ``states_at(t)`` and
         ``sample(n)``.
 
     Raises

@@ -74,6 +74,7 @@ class _Population:
         self.batches = 0
 
     def flush(self) -> None:
+        """Evaluate the pending individuals in one batch, identical ones once; NaN becomes +inf."""
         pending = np.flatnonzero(np.isnan(self.costs))
         if pending.size == 0:
             return

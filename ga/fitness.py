@@ -13,14 +13,14 @@ grid, so an infeasible individual pays ``½ c`` per second of violation and per 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 import numpy as np
 
 from ocp.checks import check_real
 from ocp.interrupts import stop_on_interrupt
-from ocp.model import CONSTRAINTS, JERK, STATE, Model, model
+from ocp.model import JERK, STATE, Model, model
 from ocp.parameters import COSTS, Robot, Step, check_problem
 
 from .genes import GENE_NAMES, Polynomials, polynomials
@@ -30,10 +30,17 @@ CHUNK = 64
 """Individuals per mapped model call; smaller batches are padded to a power of two, so only a few
 mapped functions are ever built (each is cached by :meth:`ocp.Model.mapped`)."""
 
+OUTPUTS = ("energy_rate", "torque_change_rate", "constraints")
+"""The model outputs the fitness integrates: ``f"{cost}_rate"`` for each of :data:`ocp.COSTS`
+and the path constraints."""
+
 
 @dataclass(frozen=True)
 class FitnessValues:
     """Fitness of ``P`` individuals (shape ``(P,)`` each).
+
+    ``energy`` and ``torque_change`` are named after :data:`ocp.COSTS`, so ``getattr(values,
+    cost)`` is ``J`` of ``cost``.
 
     Attributes
     ----------
@@ -57,9 +64,20 @@ class FitnessValues:
 
     @classmethod
     def concatenate(cls, parts: list["FitnessValues"]) -> "FitnessValues":
-        """Join the values of consecutive batches."""
-        return cls(**{name: np.concatenate([getattr(p, name) for p in parts])
-                      for name in ("cost", "energy", "torque_change", "penalty", "violation")})
+        """Join the values of consecutive batches.
+
+        Parameters
+        ----------
+        parts : list of FitnessValues
+            Values of consecutive batches of individuals.
+
+        Returns
+        -------
+        FitnessValues
+            One entry per individual of all the batches, in order.
+        """
+        return cls(**{spec.name: np.concatenate([getattr(p, spec.name) for p in parts])
+                      for spec in fields(cls)})
 
 
 def _padded(count: int) -> int:
@@ -76,8 +94,11 @@ def evaluate_model(model_: Model, state: np.ndarray, jerk: np.ndarray, robot: Ro
     model_ : ocp.Model
         The model (friction argument and sign).
     state : ndarray, shape (P, 6, K)
+        ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²] of ``P`` individuals at ``K`` points.
     jerk : ndarray, shape (P, 2, K)
+        ``xddd, yddd`` [m/s³].
     robot : Robot
+        The robot's numbers.
     outputs : tuple of str
         Names of :data:`ocp.OUTPUTS` to return.
 
@@ -140,8 +161,6 @@ class Fitness:
     rule: QuadratureRule
     penalty: float
     exact_sign: bool = False
-    outputs: tuple[str, ...] = field(default=("energy_rate", "torque_change_rate", "constraints"),
-                                     repr=False)
 
     def __post_init__(self) -> None:
         check_problem(self.step, self.robot, self.cost, None)
@@ -151,12 +170,39 @@ class Fitness:
     @classmethod
     def from_config(cls, step: Step, robot: Robot, cost: str, config: Mapping[str, Any],
                     exact_sign: bool = False) -> "Fitness":
-        """From the ``[ga]`` section of the preset (``penalty`` and the quadrature keys)."""
+        """From the ``[ga]`` section of a preset (``penalty`` and the quadrature keys).
+
+        Parameters
+        ----------
+        step, robot : Step, Robot
+            The problem.
+        cost : {"energy", "torque_change"}
+            Minimize ``J_CE`` or ``J_TC``.
+        config : mapping
+            The ``[ga]`` section (``load_preset(preset)["ga"]``).
+        exact_sign : bool
+            ``sgn`` in ``J_CE``.
+
+        Returns
+        -------
+        Fitness
+        """
         return cls(step, robot, cost, QuadratureRule.from_config(config),
                    float(config["penalty"]), bool(exact_sign))
 
     def grid(self, poly: Polynomials) -> tuple[np.ndarray, np.ndarray]:
-        """Fitness grid ``t, w`` of shape ``(P, K)`` (:func:`ga.quadrature.grid`)."""
+        """Fitness grid of the trajectories (:func:`ga.quadrature.grid`).
+
+        Parameters
+        ----------
+        poly : Polynomials
+            ``P`` trajectories.
+
+        Returns
+        -------
+        t, w : ndarray, shape (P, K)
+            Nodes and weights [s].
+        """
         return grid(poly, self.robot.friction, self.robot.friction_smoothing, self.rule)
 
     def __call__(self, genes: np.ndarray) -> FitnessValues:
@@ -178,7 +224,7 @@ class Fitness:
         t, w = self.grid(poly)
         state, jerk = poly.states(t)
         rates = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
-                               self.outputs)
+                               OUTPUTS)
         if self.exact_sign:
             rates.update(evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
                                         ("energy_rate",)))
@@ -197,14 +243,17 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
     Parameters
     ----------
     genes : ndarray, shape (8,) or (P, 8)
+        Full gene vectors, order :data:`ga.GENE_NAMES` [SI].
     step, robot : Step, Robot
+        The problem.
     samples : int
-        Number of times from 0 to ``T``.
+        Number of times from 0 to ``T`` [s], ends included.
 
     Returns
     -------
     ndarray, shape (P, 5)
-        ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`; all ``<= 0`` means feasible.
+        ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s²,
+        m/s², m: docs/model.md §3); all ``<= 0`` means feasible.
     """
     poly = polynomials(np.atleast_2d(genes), step)
     t = np.linspace(0.0, step.duration, samples)
@@ -213,5 +262,4 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
     return values["constraints"].max(axis=2)
 
 
-__all__ = ["CONSTRAINTS", "COSTS", "Fitness", "FitnessValues", "dense_constraints",
-           "evaluate_model"]
+__all__ = ["Fitness", "FitnessValues", "dense_constraints", "evaluate_model"]

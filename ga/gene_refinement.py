@@ -49,7 +49,8 @@ class GeneRefinement:
     cost : str
         ``"energy"`` or ``"torque_change"``.
     objective : float
-        ``J`` of ``cost`` at :attr:`genes`, by the GA's fitness quadrature.
+        ``J`` of ``cost`` at :attr:`genes` (N² m² s for ``J_CE``, N² m²/s for ``J_TC``), by the
+        GA's fitness quadrature with the smooth ``tanh(v / ε)``.
     start_objective : float
         ``J`` of ``cost`` at the start genes, same quadrature.
     energy, torque_change : float
@@ -64,9 +65,11 @@ class GeneRefinement:
     iterations : int
         Ipopt iterations over all rounds.
     rounds : int
-        NLPs solved (1 unless the switch structure changed).
+        NLPs solved over the ``ε`` continuation: one per stage, more where the switch structure
+        changed.
     constraint_max : ndarray, shape (5,)
-        ``max_t g_i`` on ``[ga] dense_check`` equally spaced times.
+        ``max_t g_i`` on ``[ga] dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``
+        (m²/s², m/s², m).
     solve_time : float
         Wall time of the Ipopt solves [s].
     """

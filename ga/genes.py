@@ -88,6 +88,16 @@ class GeneBounds:
             Preset file stem in ``data/``.
         section : mapping, optional
             A ``[genes]`` section to use instead of the file's (same keys and units).
+
+        Returns
+        -------
+        GeneBounds
+            In SI units (:data:`GENE_UNITS`).
+
+        Raises
+        ------
+        ValueError
+            A gene missing from the section, or a bound that is not a ``[low, high]`` pair.
         """
         genes = dict(load_preset(preset)["genes"] if section is None else section)
         missing = [name for name in GENE_NAMES if name not in genes]
@@ -121,6 +131,7 @@ class GeneBounds:
 
     @property
     def free_names(self) -> tuple[str, ...]:
+        """Names of the free genes, in :data:`GENE_NAMES` order."""
         return tuple(name for name, f in zip(GENE_NAMES, self.free) if f)
 
     def expand(self, free_genes: np.ndarray) -> np.ndarray:
@@ -129,6 +140,7 @@ class GeneBounds:
         Parameters
         ----------
         free_genes : ndarray, shape (P, n_free) or (n_free,)
+            Values of the free genes [SI], in :attr:`free_names` order.
 
         Returns
         -------
@@ -141,7 +153,17 @@ class GeneBounds:
         return full
 
     def contains(self, genes: np.ndarray) -> np.ndarray:
-        """Whether full gene vectors ``(..., 8)`` lie inside the box."""
+        """Whether full gene vectors lie inside the box (bounds included).
+
+        Parameters
+        ----------
+        genes : ndarray, shape (..., 8)
+            Gene vectors [SI].
+
+        Returns
+        -------
+        ndarray of bool, shape (...)
+        """
         genes = np.asarray(genes, dtype=float)
         return np.all((genes >= self.lower) & (genes <= self.upper), axis=-1)
 
@@ -201,7 +223,22 @@ class Polynomials:
 
 
 def power_row(s: Any, degree: int, derivative: int = 0) -> list[Any]:
-    """``d^k/ds^k [1, s, ..., s^degree]`` as a list (``s`` a float, an array or a CasADi symbol)."""
+    """A row of the interpolation conditions: ``d^k/ds^k [1, s, ..., s^degree]``.
+
+    Parameters
+    ----------
+    s : float, ndarray or casadi.SX
+        Normalized time ``t / T`` [-].
+    degree : int
+        Degree of the polynomial.
+    derivative : int
+        ``k``, the order of the derivative.
+
+    Returns
+    -------
+    list
+        ``degree + 1`` entries of the type of ``s`` (zeros below the derivative's order).
+    """
     row: list[Any] = []
     for k in range(degree + 1):
         factor = math.prod(range(k - derivative + 1, k + 1)) if k >= derivative else 0
@@ -217,8 +254,9 @@ def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, 
     Parameters
     ----------
     genes : sequence of 8
-        ``y0, xd0, x1, k1, t1, x2, k2, t2`` (floats, arrays ``(P,)`` or CasADi expressions).
+        ``y0, xd0, x1, k1, t1, x2, k2, t2`` [SI] (floats, arrays ``(P,)`` or CasADi expressions).
     step : Step
+        Step length ``L`` [m] and time ``T`` [s].
 
     Returns
     -------

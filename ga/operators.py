@@ -47,23 +47,73 @@ class Context:
 
 
 class Operator(Protocol):
-    """What the engine needs of an operator."""
+    """What the engine needs of an operator.
+
+    Attributes
+    ----------
+    name : str
+        The name :class:`ga.Schedule` knows it by.
+    arity : int
+        Parents in, children out: 2 for a crossover, 1 for a mutation.
+    reads_costs : bool
+        Whether it reads ``context.costs`` (the engine then evaluates the parents first).
+    """
 
     name: str
     arity: int
     reads_costs: bool
 
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
-                 ) -> np.ndarray: ...
+                 ) -> np.ndarray:
+        """Children of the parents (every operator below has this signature).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The run's generator; the draws follow GAOT's ``.m`` file.
+        parents : ndarray, shape (arity, n)
+            Evolved genes [SI]; not modified.
+        context : Context
+            Bounds, the parents' costs and the generation.
+
+        Returns
+        -------
+        ndarray, shape (arity, n)
+            The children, inside the bounds.
+        """
 
 
 def matlab_round(value: np.ndarray | float) -> np.ndarray:
-    """MATLAB's ``round``: halves away from zero."""
+    """MATLAB's ``round``: halves away from zero (numpy's ``round`` goes to even).
+
+    Parameters
+    ----------
+    value : float or ndarray
+        Numbers to round.
+
+    Returns
+    -------
+    ndarray
+        Whole numbers, as floats.
+    """
     return np.sign(value) * np.floor(np.abs(value) + 0.5)
 
 
 def pick_index(rng: np.random.Generator, count: int) -> int:
-    """GAOT's ``round(rand * (count - 1) + 1)`` as a 0-based index in ``[0, count)``."""
+    """GAOT's ``round(rand * (count - 1) + 1)`` as a 0-based index.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        One uniform draw.
+    count : int
+        Number of items.
+
+    Returns
+    -------
+    int
+        In ``[0, count)``; the two ends are drawn half as often as the others.
+    """
     return int(matlab_round(rng.random() * (count - 1)))
 
 
@@ -167,7 +217,24 @@ class Uniform:
 
 def delta(rng: np.random.Generator, generation: int, generations: int, span: np.ndarray | float,
           shape: float) -> np.ndarray | float:
-    """GAOT's ``delta.m``: ``span (U (1 − r))^b``, ``r = G / G_max`` (0.99 when above 1)."""
+    """GAOT's ``delta.m``: ``span (U (1 − r))^b``, ``r = G / G_max`` (0.99 when above 1).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        One uniform draw per entry of ``span``.
+    generation, generations : int
+        ``G`` and ``G_max``.
+    span : float or ndarray
+        Distance to the bound the move goes toward [unit of the gene].
+    shape : float
+        ``b`` [-].
+
+    Returns
+    -------
+    float or ndarray
+        The move, in ``[0, span]``.
+    """
     ratio = generation / generations
     if ratio > 1:
         ratio = 0.99

@@ -42,7 +42,18 @@ class Problem:
         return self.bounds.free_upper
 
     def evaluate(self, genes: np.ndarray) -> FitnessValues:
-        """Fitness of full gene vectors ``(k, 8)``, through the executor when there is one."""
+        """Fitness of full gene vectors, through the executor when there is one.
+
+        Parameters
+        ----------
+        genes : ndarray, shape (k, 8)
+            Full gene vectors [SI].
+
+        Returns
+        -------
+        FitnessValues
+            In the order of ``genes``, the same as a serial evaluation.
+        """
         genes = np.atleast_2d(genes)
         if self.executor is None or genes.shape[0] <= 1:
             return self.fitness(genes)
@@ -53,5 +64,16 @@ class Problem:
         return FitnessValues.concatenate(list(self.executor.map(self.fitness, parts)))
 
     def costs(self, free_genes: np.ndarray) -> np.ndarray:
-        """Costs of evolved-gene vectors ``(k, n_free)``, shape ``(k,)``: the engine's callable."""
+        """The engine's batch cost: ``J`` plus the penalty of evolved-gene vectors.
+
+        Parameters
+        ----------
+        free_genes : ndarray, shape (k, n_free)
+            The free genes [SI]; the fixed ones are filled in.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            The fitness cost (units of the minimized ``J``).
+        """
         return self.evaluate(self.bounds.expand(free_genes)).cost

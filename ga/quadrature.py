@@ -64,8 +64,18 @@ class QuadratureRule:
 
     @classmethod
     def from_config(cls, config: Mapping[str, Any]) -> "QuadratureRule":
-        """From the ``[ga]`` section (keys ``quadrature_points``, ``switch_width``,
-        ``switch_max_window``, ``switch_detect``)."""
+        """From the ``[ga]`` section of a preset.
+
+        Parameters
+        ----------
+        config : mapping
+            Keys ``quadrature_points``, ``switch_width``, ``switch_max_window``,
+            ``switch_detect``.
+
+        Returns
+        -------
+        QuadratureRule
+        """
         return cls(points=int(config["quadrature_points"]),
                    switch_width=float(config["switch_width"]),
                    max_window=float(config["switch_max_window"]),
@@ -74,7 +84,18 @@ class QuadratureRule:
 
 @cache
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes and weights on ``[0, 1]`` (``n`` points, exact to degree ``2n − 1``)."""
+    """Gauss-Legendre nodes and weights on ``[0, 1]`` (exact to degree ``2n − 1``).
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+
+    Returns
+    -------
+    nodes, weights : ndarray, shape (n,)
+        On ``[0, 1]``; the weights sum to 1.
+    """
     nodes, weights = np.polynomial.legendre.leggauss(n)
     return (nodes + 1) / 2, weights / 2
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from ocp.checks import check_int
+from ocp.checks import check_int, check_real
 from ocp.parameters import Robot, Step
 from ocp.solution import sample_trajectory
 
@@ -34,7 +34,8 @@ class Result:
     torque_change : float
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` of the best [N² m² / s], smooth friction.
     penalty : float
-        ``½ ∫ C dt`` of the best on the fitness grid (0 when feasible there).
+        ``½ ∫ C dt`` of the best on the fitness grid, in the units of ``cost``'s ``J`` (0 when
+        feasible there).
     history : ndarray, shape (G, 4)
         One row per generation: generation, best, mean, std of the cost (penalty included).
     evaluations : int
@@ -44,16 +45,20 @@ class Result:
     success : bool
         Every constraint met (``g <= 0``) on the dense check of :attr:`constraint_max`.
     constraint_max : ndarray, shape (5,)
-        ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``.
+        ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``,
+        each in its own unit (m²/s², m/s², m: docs/model.md §3).
     height : float or None
         Fixed height [m] of a constant-height run, else ``None``.
     robot, step : Robot, Step
+        The problem solved.
     seed : int
+        The seed of the run's generator.
     exact_sign : bool
         Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)``.
     bounds : GeneBounds
+        The gene box [SI]; its fixed genes stay fixed in :func:`ga.refine`.
     population, population_costs : ndarray
-        Last population ``(P, 8)`` and its costs ``(P,)``.
+        Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
     preset : str
         The preset file the run took its defaults from; :func:`ga.refine` uses it by default.
     """
@@ -84,7 +89,8 @@ class Result:
 
     @property
     def objective(self) -> float:
-        """``J`` of the minimized cost (without the penalty)."""
+        """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s] or
+        :attr:`torque_change` [N² m²/s]."""
         return getattr(self, self.cost)
 
     def genes_by_name(self) -> dict[str, float]:
@@ -96,7 +102,19 @@ class Result:
         return polynomials(self.genes, self.step)
 
     def converged_generation(self, tolerance: float = 0.01) -> int:
-        """First generation whose best cost is within ``tolerance`` (relative) of the final best."""
+        """First generation whose best cost is within ``tolerance`` of the final best.
+
+        Parameters
+        ----------
+        tolerance : float
+            Relative distance to the final best cost, ``>= 0``.
+
+        Returns
+        -------
+        int
+            The generation (1 is the initial population).
+        """
+        check_real("tolerance", tolerance, 0.0)
         best = self.history[:, 1]
         final = best[-1]
         close = np.abs(best - final) <= tolerance * abs(final)

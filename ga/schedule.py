@@ -77,6 +77,7 @@ class Schedule:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Operator names, in the order they run."""
         return tuple(a.operator.name for a in self.applications)
 
     @property
@@ -96,6 +97,16 @@ class Schedule:
             The new operator (same place in the order).
         count : int, optional
             The new number of applications per generation (0 switches it off).
+
+        Returns
+        -------
+        Schedule
+            The copy; this one is unchanged.
+
+        Raises
+        ------
+        ValueError
+            ``name`` is not in the schedule, or a bad count or operator.
         """
         if name not in self.names:
             raise ValueError(f"operator name = {name!r} is not in this schedule: use one of "

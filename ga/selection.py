@@ -26,10 +26,20 @@ class NormalizedGeometric:
         check_real("NormalizedGeometric.q", self.q, 0.0, 1.0, low_open=True, high_open=True)
 
     def ranks(self, costs: np.ndarray) -> np.ndarray:
-        """Rank of each individual, 1 = lowest cost, shape ``(P,)``.
+        """Rank of each individual, 1 = lowest cost.
 
         Ties keep GAOT's order: a stable ascending sort of the fitness ``−cost``, ranks counted
         from its end, so of two equal costs the later individual ranks better.
+
+        Parameters
+        ----------
+        costs : ndarray, shape (P,)
+            Costs, lower is better.
+
+        Returns
+        -------
+        ndarray of int, shape (P,)
+            Ranks ``1 .. P``.
         """
         costs = np.asarray(costs, dtype=float)
         order = np.argsort(-costs, kind="stable")
@@ -38,7 +48,18 @@ class NormalizedGeometric:
         return ranks
 
     def probabilities(self, costs: np.ndarray) -> np.ndarray:
-        """Selection probability of each individual (in the population's order), shape ``(P,)``."""
+        """Selection probability of each individual.
+
+        Parameters
+        ----------
+        costs : ndarray, shape (P,)
+            Costs, lower is better.
+
+        Returns
+        -------
+        ndarray, shape (P,)
+            In the population's order; they sum to 1.
+        """
         count = np.size(costs)
         scale = self.q / (1 - (1 - self.q) ** count)
         return scale * (1 - self.q) ** (self.ranks(costs) - 1)

@@ -116,6 +116,8 @@ def test_sample_rejects_bad_n():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
     with pytest.raises(ValueError, match="n = 1 is out of range"):
         result.sample(1)
+    with pytest.raises(ValueError, match="tolerance = -0.1 is out of range"):
+        result.converged_generation(-0.1)
 
 
 def test_the_preset_goes_from_optimize_through_the_result_to_refine():

@@ -129,30 +129,29 @@ class Result:
         Parameters
         ----------
         t : array_like, shape (K,)
-            Times in ``[0, T]`` [s].
+            Times [s] within the step, ``0 <= t <= T`` (up to a relative 1e-12 at the ends).
 
         Returns
         -------
         state : ndarray, shape (6, K)
-            ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²].
+            Rows ``x, y`` [m], ``xd, yd`` [m/s] and ``xdd, ydd`` [m/s²].
         jerk : ndarray, shape (2, K)
-            ``xddd, yddd`` [m/s³] (``yddd`` is constant: ``y`` is a cubic).
+            Rows ``xddd, yddd`` [m/s³]; ``yddd`` is constant, ``y`` being a cubic.
 
         Raises
         ------
         ValueError
-            A time that is not finite or lies outside ``[0, T]``, or ``t`` of more than one
-            dimension.
+            A time that is not finite or lies outside ``[0, T]`` (the first such time is
+            named), or ``t`` of more than one dimension.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        duration = self.step.duration
         if t.ndim != 1:
             raise ValueError(f"t has shape {t.shape}: pass times of shape (K,)")
-        if not np.all(np.isfinite(t)):
-            raise ValueError(f"t = {t!r} is not allowed: times must be finite, in [0, "
-                             f"{duration:g}] s")
-        if np.any(t < -1e-12) or np.any(t > duration * (1 + 1e-12)):
-            raise ValueError(f"t must lie in [0, {duration:g}] s: got [{t.min():g}, {t.max():g}]")
+        duration = self.step.duration
+        slack = 1e-12 * duration
+        outside = ~((t >= -slack) & (t <= duration + slack))                 # nan included
+        if np.any(outside):
+            check_real("t", float(t[np.argmax(outside)]), 0.0, duration, unit="s")
         state, jerk = self.polynomials().states(t)
         return state[0], jerk[0]
 

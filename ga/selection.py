@@ -48,12 +48,12 @@ class NormalizedGeometric:
         return ranks
 
     def probabilities(self, costs: np.ndarray) -> np.ndarray:
-        """Selection probability of each individual.
+        """Selection probability ``q' (1 − q)^(r − 1)`` of each individual, ``r`` its rank.
 
         Parameters
         ----------
         costs : ndarray, shape (P,)
-            Costs, lower is better.
+            As for :meth:`ranks`.
 
         Returns
         -------

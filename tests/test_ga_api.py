@@ -101,12 +101,15 @@ def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
     one_state, one_jerk = result.states_at([genes["t1"]])
     assert one_state[:2, 0] == pytest.approx([genes["x1"], genes["k1"] * genes["y0"]], abs=1e-14)
     assert np.allclose(jerk[1], one_jerk[1, 0])                  # y is a cubic
+    edges, _ = result.states_at([-1e-13, STEP.duration * (1 + 1e-13)])  # round-off at the ends
+    assert np.allclose(edges, state[:, [0, -1]], rtol=1e-9, atol=1e-12)
     samples = result.sample(9)
     for i, name in enumerate(ocp.STATE):
         assert np.array_equal(samples[name], state[i])
-    for bad, match in (([np.nan], "t = .* is not allowed: times must be finite"),
-                       ([-0.01, 0.2], r"t must lie in \[0, 0.8\] s: got \[-0.01, 0.2\]"),
-                       ([0.81], r"t must lie in \[0, 0.8\] s"),
+    for bad, match in (([0.1, np.nan], r"t = nan is out of range: allowed \[0, 0.8\] s"),
+                       ([0.2, -0.01], r"t = -0.01 is out of range: allowed \[0, 0.8\] s"),
+                       ([0.81], r"t = 0.81 is out of range"),
+                       ([np.inf], r"t = inf is out of range"),
                        (np.zeros((2, 2)), r"t has shape \(2, 2\)")):
         with pytest.raises(ValueError, match=match):
             result.states_at(bad)

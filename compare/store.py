@@ -567,7 +567,7 @@ def _read_crossval(group: h5py.Group) -> CrossValidation:
     genes, constraint_max = _array(r, "genes"), _array(r, "constraint_max")
     with _reading(r.name):
         ra = r.attrs
-        refinement = ga.Refinement(
+        refinement = ga.GeneRefinement(
             genes=genes, cost=_text(ra["cost"]), objective=float(ra["objective"]),
             start_objective=float(ra["start_objective"]), energy=float(ra["energy"]),
             torque_change=float(ra["torque_change"]), nlp_objective=float(ra["nlp_objective"]),

@@ -5,7 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import numpy.typing as npt
 
+from ocp.checks import check_int, check_real
 from ocp.parameters import Robot, Step
 from ocp.solution import sample_trajectory
 
@@ -32,7 +34,8 @@ class Result:
     torque_change : float
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` of the best [N² m² / s], smooth friction.
     penalty : float
-        ``½ ∫ C dt`` of the best on the fitness grid (0 when feasible there).
+        ``½ ∫ C dt`` of the best on the fitness grid, in the units of ``cost``'s ``J`` (0 when
+        feasible there).
     history : ndarray, shape (G, 4)
         One row per generation: generation, best, mean, std of the cost (penalty included).
     evaluations : int
@@ -42,16 +45,22 @@ class Result:
     success : bool
         Every constraint met (``g <= 0``) on the dense check of :attr:`constraint_max`.
     constraint_max : ndarray, shape (5,)
-        ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``.
+        ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``,
+        each in its own unit (m²/s², m/s², m: docs/model.md §3).
     height : float or None
         Fixed height [m] of a constant-height run, else ``None``.
     robot, step : Robot, Step
+        The problem solved.
     seed : int
+        The seed of the run's generator.
     exact_sign : bool
         Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)``.
     bounds : GeneBounds
+        The gene box [SI]; its fixed genes stay fixed in :func:`ga.refine`.
     population, population_costs : ndarray
-        Last population ``(P, 8)`` and its costs ``(P,)``.
+        Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
+    preset : str
+        The preset file the run took its defaults from; :func:`ga.refine` uses it by default.
     """
 
     genes: np.ndarray
@@ -74,13 +83,15 @@ class Result:
     bounds: GeneBounds = field(repr=False)
     population: np.ndarray = field(repr=False)
     population_costs: np.ndarray = field(repr=False)
+    preset: str = "paper"
 
     history_columns = HISTORY_COLUMNS
 
     @property
     def objective(self) -> float:
-        """``J`` of the minimized cost (without the penalty)."""
-        return self.energy if self.cost == "energy" else self.torque_change
+        """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s] or
+        :attr:`torque_change` [N² m²/s]."""
+        return getattr(self, self.cost)
 
     def genes_by_name(self) -> dict[str, float]:
         """``{gene name: value}`` [SI]."""
@@ -91,14 +102,61 @@ class Result:
         return polynomials(self.genes, self.step)
 
     def converged_generation(self, tolerance: float = 0.01) -> int:
-        """First generation whose best cost is within ``tolerance`` (relative) of the final best."""
+        """First generation whose best cost is within ``tolerance`` of the final best.
+
+        Parameters
+        ----------
+        tolerance : float
+            Relative distance to the final best cost, ``>= 0``.
+
+        Returns
+        -------
+        int
+            The generation (1 is the initial population).
+        """
+        check_real("tolerance", tolerance, 0.0)
         best = self.history[:, 1]
         final = best[-1]
         close = np.abs(best - final) <= tolerance * abs(final)
         return int(self.history[np.argmax(close), 0])
 
+    def states_at(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """State and jerk of the best trajectory at times ``t``, from its exact polynomials.
+
+        The same interface as :meth:`ocp.Solution.states_at`: the quintic ``x(t)`` and the cubic
+        ``y(t)`` of :attr:`genes` and their derivatives, evaluated exactly.
+
+        Parameters
+        ----------
+        t : array_like, shape (K,)
+            Times [s] within the step, ``0 <= t <= T`` (up to a relative 1e-12 at the ends).
+
+        Returns
+        -------
+        state : ndarray, shape (6, K)
+            Rows ``x, y`` [m], ``xd, yd`` [m/s] and ``xdd, ydd`` [m/s²].
+        jerk : ndarray, shape (2, K)
+            Rows ``xddd, yddd`` [m/s³]; ``yddd`` is constant, ``y`` being a cubic.
+
+        Raises
+        ------
+        ValueError
+            A time that is not finite or lies outside ``[0, T]`` (the first such time is
+            named), or ``t`` of more than one dimension.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.ndim != 1:
+            raise ValueError(f"t has shape {t.shape}: pass times of shape (K,)")
+        duration = self.step.duration
+        slack = 1e-12 * duration
+        outside = ~((t >= -slack) & (t <= duration + slack))                 # nan included
+        if np.any(outside):
+            check_real("t", float(t[np.argmax(outside)]), 0.0, duration, unit="s")
+        state, jerk = self.polynomials().states(t)
+        return state[0], jerk[0]
+
     def sample(self, n: int = 2001) -> dict[str, np.ndarray]:
-        """Equally spaced samples of the best trajectory, from its exact polynomials.
+        """Equally spaced samples of the best trajectory, from :meth:`states_at`.
 
         Parameters
         ----------
@@ -111,8 +169,5 @@ class Result:
             The fields of :data:`ocp.SAMPLE_FIELDS`: ``t`` [s], ``x, y`` [m], ``xd, yd`` [m/s],
             ``xdd, ydd`` [m/s²], ``ankle_torque``, ``prismatic_torque`` [N m], ``zmp`` [m].
         """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
-        t = np.linspace(0.0, self.step.duration, int(n))
-        state, jerk = self.polynomials().states(t)
-        return sample_trajectory(t, state[0], jerk[0], self.robot)
+        t = np.linspace(0.0, self.step.duration, check_int("n", n, 2))
+        return sample_trajectory(t, *self.states_at(t), self.robot)

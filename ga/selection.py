@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ocp.checks import check_real
+
 
 @dataclass(frozen=True)
 class NormalizedGeometric:
@@ -21,14 +23,23 @@ class NormalizedGeometric:
     q: float
 
     def __post_init__(self) -> None:
-        if isinstance(self.q, bool) or not isinstance(self.q, (int, float)) or not 0 < self.q < 1:
-            raise ValueError(f"NormalizedGeometric.q = {self.q!r} is out of range: allowed (0, 1)")
+        check_real("NormalizedGeometric.q", self.q, 0.0, 1.0, low_open=True, high_open=True)
 
     def ranks(self, costs: np.ndarray) -> np.ndarray:
-        """Rank of each individual, 1 = lowest cost, shape ``(P,)``.
+        """Rank of each individual, 1 = lowest cost.
 
         Ties keep GAOT's order: a stable ascending sort of the fitness ``−cost``, ranks counted
         from its end, so of two equal costs the later individual ranks better.
+
+        Parameters
+        ----------
+        costs : ndarray, shape (P,)
+            Costs, lower is better.
+
+        Returns
+        -------
+        ndarray of int, shape (P,)
+            Ranks ``1 .. P``.
         """
         costs = np.asarray(costs, dtype=float)
         order = np.argsort(-costs, kind="stable")
@@ -37,7 +48,18 @@ class NormalizedGeometric:
         return ranks
 
     def probabilities(self, costs: np.ndarray) -> np.ndarray:
-        """Selection probability of each individual (in the population's order), shape ``(P,)``."""
+        """Selection probability ``q' (1 − q)^(r − 1)`` of each individual, ``r`` its rank.
+
+        Parameters
+        ----------
+        costs : ndarray, shape (P,)
+            As for :meth:`ranks`.
+
+        Returns
+        -------
+        ndarray, shape (P,)
+            In the population's order; they sum to 1.
+        """
         count = np.size(costs)
         scale = self.q / (1 - (1 - self.q) ** count)
         return scale * (1 - self.q) ** (self.ranks(costs) - 1)

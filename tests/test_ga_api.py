@@ -1,12 +1,17 @@
 """``ga.optimize`` input checks, constant height, torque change and ``ga.refine``."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 import ga
 import ocp
+from ga.gene_refinement import ACCEPTED
+from ocp.ipopt import SUCCESS
 
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
+CONFIG = ocp.load_preset()["ga"]
 
 
 @pytest.mark.parametrize("changes, match", [
@@ -15,9 +20,10 @@ STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
     ({"cost": "speed"}, r"cost = 'speed' is not allowed: use one of \('energy', 'torque_change'\)"),
     ({"height": 0.05}, r"height = 0.05 is out of range: allowed \[0.1, 0.3985\]"),
     ({"height": 0.5}, "height = 0.5 is out of range"),
-    ({"population": 1}, r"population = 1 is out of range: allowed integers in \[2,"),
+    ({"population": 1}, r"population = 1 is out of range: allowed integers 2 to 10000000"),
+    ({"population": True}, "population = True is out of range"),
     ({"population": 80.0}, "population = 80.0"),
-    ({"generations": 0}, r"generations = 0 is out of range: allowed integers in \[1,"),
+    ({"generations": 0}, r"generations = 0 is out of range: allowed integers 1 to 1000000"),
     ({"seed": -1}, r"seed = -1 is out of range: allowed integers >= 0"),
     ({"seed": 1.5}, "seed = 1.5"),
     ({"executor": "threads"}, "executor = 'threads' is not allowed"),
@@ -27,6 +33,8 @@ STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
     ({"bounds": {}}, "bounds = "),
     ({"quadrature": 10}, "quadrature = 10"),
     ({"penalty": -1.0}, r"penalty = -1.0 is out of range: allowed \[0, inf\)"),
+    ({"penalty": np.inf}, "penalty = inf is out of range"),
+    ({"penalty": True}, "penalty = True is out of range"),
 ])
 def test_bad_input_raises_before_running(changes, match):
     arguments = {"step": STEP, "robot": ROBOT, **changes}
@@ -51,9 +59,15 @@ def test_torque_change_run_reports_both_costs():
     result = ga.optimize(STEP, ROBOT, cost="torque_change", seed=0, generations=10,
                          population=30)
     assert result.cost == "torque_change" and result.objective == result.torque_change
-    assert result.energy > 0 and result.history.shape == (10, 4)
+    assert result.value == pytest.approx(result.torque_change + result.penalty)  # ranked by J_TC
+    assert result.history.shape == (10, 4) and result.history[-1, 1] == result.value
+    both = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(result.genes)
+    assert (result.energy, result.torque_change) == (both.energy[0], both.torque_change[0])
     exact = ga.optimize(STEP, ROBOT, seed=0, generations=5, population=20, exact_sign=True)
-    assert exact.exact_sign and exact.energy > 0
+    sign = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG, exact_sign=True)(exact.genes)
+    smooth = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(exact.genes)
+    assert exact.energy == sign.energy[0] != smooth.energy[0]       # J_CE with sgn, not tanh
+    assert exact.torque_change == smooth.torque_change[0]           # J_TC always with tanh
 
 
 def test_refine_starts_from_the_ga_and_does_not_get_worse():
@@ -64,17 +78,61 @@ def test_refine_starts_from_the_ga_and_does_not_get_worse():
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     assert np.all(local.constraint_max <= 1e-5)
     assert result.bounds.contains(local.genes)
-    assert isinstance(local.status, str) and local.iterations > 0
+    assert local.status in ACCEPTED and local.iterations > 0 and local.rounds >= 1
+    assert local.success == (local.status == SUCCESS
+                             and bool(np.all(local.constraint_max <= CONFIG["refine_tolerance"])))
     with pytest.raises(ValueError, match="start = "):
         ga.refine(result.genes)
     with pytest.raises(ValueError, match="cost = "):
         ga.refine(result, cost="speed")
 
 
+def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
+    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
+    t = np.linspace(0.0, STEP.duration, 9)
+    state, jerk = result.states_at(t)
+    assert state.shape == (6, 9) and jerk.shape == (2, 9)
+    exact_state, exact_jerk = ga.polynomials(result.genes, STEP).states(t)
+    assert np.array_equal(state, exact_state[0]) and np.array_equal(jerk, exact_jerk[0])
+    genes = result.genes_by_name()
+    assert state[0, [0, -1]] == pytest.approx([-STEP.length / 2, STEP.length / 2], abs=1e-14)
+    assert state[1, [0, -1]] == pytest.approx([genes["y0"]] * 2, abs=1e-14)
+    assert state[2, [0, -1]] == pytest.approx([genes["xd0"]] * 2, abs=1e-13)
+    one_state, one_jerk = result.states_at([genes["t1"]])
+    assert one_state[:2, 0] == pytest.approx([genes["x1"], genes["k1"] * genes["y0"]], abs=1e-14)
+    assert np.allclose(jerk[1], one_jerk[1, 0])                  # y is a cubic
+    edges, _ = result.states_at([-1e-13, STEP.duration * (1 + 1e-13)])  # round-off at the ends
+    assert np.allclose(edges, state[:, [0, -1]], rtol=1e-9, atol=1e-12)
+    samples = result.sample(9)
+    for i, name in enumerate(ocp.STATE):
+        assert np.array_equal(samples[name], state[i])
+    for bad, match in (([0.1, np.nan], r"t = nan is out of range: allowed \[0, 0.8\] s"),
+                       ([0.2, -0.01], r"t = -0.01 is out of range: allowed \[0, 0.8\] s"),
+                       ([0.81], r"t = 0.81 is out of range"),
+                       ([np.inf], r"t = inf is out of range"),
+                       (np.zeros((2, 2)), r"t has shape \(2, 2\)")):
+        with pytest.raises(ValueError, match=match):
+            result.states_at(bad)
+
+
 def test_sample_rejects_bad_n():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
     with pytest.raises(ValueError, match="n = 1 is out of range"):
         result.sample(1)
+    with pytest.raises(ValueError, match="tolerance = -0.1 is out of range"):
+        result.converged_generation(-0.1)
+
+
+def test_the_preset_goes_from_optimize_through_the_result_to_refine():
+    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10, preset="paper")
+    assert result.preset == "paper"
+    elsewhere = dataclasses.replace(result, preset="no_such_preset")
+    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+        ga.refine(elsewhere)                                     # the result's preset by default
+    with pytest.raises(FileNotFoundError, match="other_preset"):
+        ga.refine(result, preset="other_preset")                 # unless told otherwise
+    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+        ga.optimize(STEP, ROBOT, generations=2, preset="no_such_preset")
 
 
 def test_refine_rejects_unknown_ipopt_options():

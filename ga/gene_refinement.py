@@ -26,12 +26,12 @@ import numpy as np
 
 from ocp import ipopt
 from ocp.model import model
-from ocp.parameters import ROBOT_PARAMETERS, Step, load_preset
+from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, interpolation_conditions, polynomials
-from .quadrature import (SWITCH_SLOTS, QuadratureRule, friction_argument, gauss_legendre,
-                         spare_slots, switches)
+from .quadrature import (SWITCH_SLOTS, QuadratureRule, break_points, friction_argument,
+                         gauss_legendre, switches)
 from .result import Result
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
@@ -39,7 +39,7 @@ ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
-class Refinement:
+class GeneRefinement:
     """A local optimum near a GA result.
 
     Attributes
@@ -49,7 +49,8 @@ class Refinement:
     cost : str
         ``"energy"`` or ``"torque_change"``.
     objective : float
-        ``J`` of ``cost`` at :attr:`genes`, by the GA's fitness quadrature.
+        ``J`` of ``cost`` at :attr:`genes` (N² m² s for ``J_CE``, N² m²/s for ``J_TC``), by the
+        GA's fitness quadrature with the smooth ``tanh(v / ε)``.
     start_objective : float
         ``J`` of ``cost`` at the start genes, same quadrature.
     energy, torque_change : float
@@ -64,9 +65,11 @@ class Refinement:
     iterations : int
         Ipopt iterations over all rounds.
     rounds : int
-        NLPs solved (1 unless the switch structure changed).
+        NLPs solved over the ``ε`` continuation: one per stage, more where the switch structure
+        changed.
     constraint_max : ndarray, shape (5,)
-        ``max_t g_i`` on ``[ga] dense_check`` equally spaced times.
+        ``max_t g_i`` on ``[ga] dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``
+        (m²/s², m/s², m).
     solve_time : float
         Wall time of the Ipopt solves [s].
     """
@@ -99,10 +102,8 @@ def _symbolic_states(coefficients_x: ca.SX, coefficients_y: ca.SX, t: Any, durat
     for index, coefficients in enumerate((coefficients_x, coefficients_y)):
         current = [coefficients[k] for k in range(coefficients.numel())]
         for derivative in range(4):
-            value = 0 * s + current[-1]
-            for c in reversed(current[:-1]):
-                value = value * s + c
-            rows[index].append(value / duration**derivative)
+            descending = ca.vertcat(*reversed(current))
+            rows[index].append(ca.polyval(descending, s) / duration**derivative)
             current = [k * current[k] for k in range(1, len(current))]
     (x, xd, xdd, xddd), (y, yd, ydd, yddd) = rows
     return [x, y, xd, yd, xdd, ydd], [xddd, yddd]
@@ -113,12 +114,8 @@ def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing
     """Used switch slots, the order of the break points, and the switch times at a point."""
     times, rates, _ = switches(poly, friction, rule)
     used = ~np.isnan(times[0])
-    duration = poly.duration
-    spare, spare_half = spare_slots(duration, times.shape[1])
-    half = np.where(used, np.minimum(rule.switch_width * smoothing / np.where(used, rates[0], 1.0),
-                                     rule.max_window * duration), spare_half)
-    centre = np.where(used, times[0], spare)
-    interior = np.concatenate([centre - half, centre, centre + half])
+    interior = np.ravel(break_points(list(times.T), list(rates.T), smoothing, rule,
+                                     poly.duration))
     order = np.argsort(interior, kind="stable")
     return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
 
@@ -146,27 +143,25 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
         rows, jerks = _symbolic_states(coefficients_x, coefficients_y, t, duration)
         return ca.vertcat(*rows), ca.vertcat(*jerks)
 
-    # Break points as functions of the switch variables (same formula as ga.quadrature.grid).
-    slots = len(used)
-    spare, spare_half = spare_slots(duration, slots)
-    centres, halves, switch_equations = [], [], []
+    # Break points as functions of the switch variables (ga.quadrature.break_points, as the grid).
+    switch_times: list[Any] = []
+    switch_rates: list[Any] = []
+    switch_equations = []
     j = 0
-    for slot in range(slots):
-        if used[slot]:
+    for slot_used in used:
+        if slot_used:
             t_switch = w[free_count + j]
             j += 1
             state, _ = states(t_switch)
             q, _, rate = friction_argument(*[state[i] for i in range(6)], friction)
             switch_equations.append(q)
-            centres.append(t_switch)
-            halves.append(ca.fmin(rule.switch_width * smoothing / ca.fabs(rate),
-                                  rule.max_window * duration))
+            switch_times.append(t_switch)
+            switch_rates.append(ca.fabs(rate))
         else:
-            centres.append(ca.SX(spare[slot]))
-            halves.append(ca.SX(spare_half))
+            switch_times.append(None)
+            switch_rates.append(None)
     # Interior break points in the start's order; clipping to [0, T] keeps them ordered.
-    raw = [c - h for c, h in zip(centres, halves)] + centres \
-        + [c + h for c, h in zip(centres, halves)]
+    raw = break_points(switch_times, switch_rates, smoothing, rule, duration)
     raw = [raw[i] for i in order]
     ordering = ca.vertcat(*[b - a for a, b in zip(raw[:-1], raw[1:])])       # >= 0
     breaks = [ca.SX(0.0)] + [ca.fmin(ca.fmax(b, 0.0), duration) for b in raw] + [ca.SX(duration)]
@@ -180,7 +175,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     state, jerk = states(t_quad)
     values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
     names = list(model(friction, False).point.name_out())
-    rate = values[names.index("energy_rate" if cost == "energy" else "torque_change_rate")]
+    rate = values[names.index(f"{cost}_rate")]
     objective = ca.dot(rate.T, ca.vertcat(*quadrature))
 
     t_check = np.linspace(0.0, duration, constraint_points)
@@ -201,7 +196,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
 
 
 def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
-           preset: str = "paper") -> Refinement:
+           preset: str | None = None) -> GeneRefinement:
     """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
 
     Parameters
@@ -213,26 +208,28 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
         Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations.
-    preset : str
-        Preset for the quadrature rule and the refine settings.
+    preset : str, optional
+        Preset file in ``data/`` for the quadrature rule, the penalty and the refine settings;
+        default ``start.preset``, the one the GA ran with.
 
     Returns
     -------
-    Refinement
+    GeneRefinement
         Refined genes, ``J`` before and after (the GA's quadrature), Ipopt status.
 
     Raises
     ------
     ValueError
-        If ``start`` is not a :class:`ga.Result` or ``cost`` is unknown.
+        ``start`` is not a :class:`ga.Result`, ``cost`` is unknown, or Ipopt rejects an option.
+    FileNotFoundError
+        No preset file of that name in ``data/``.
     """
     if not isinstance(start, Result):
         raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
     cost = start.cost if cost is None else cost
-    if cost not in ("energy", "torque_change"):
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of ('energy', 'torque_change')")
+    check_problem(start.step, start.robot, cost, start.height)
     ipopt_options = ipopt.check_options(ipopt_options)
-    config = load_preset(preset)["ga"]
+    config = load_preset(start.preset if preset is None else preset)["ga"]
     step, robot, bounds = start.step, start.robot, start.bounds
     rule = QuadratureRule.from_config(config)
     fitness = Fitness(step, robot, cost, rule, float(config["penalty"]))
@@ -248,8 +245,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     fixed = tuple(float(v) for v in bounds.lower)
 
     def objective_of(genes: np.ndarray) -> float:
-        values = fitness(genes[None, :])
-        return float((values.energy if cost == "energy" else values.torque_change)[0])
+        return float(getattr(fitness(genes[None, :]), cost)[0])
 
     genes = start.genes.copy()
     start_objective = objective_of(genes)
@@ -294,7 +290,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             structure = new_structure
     values = fitness(genes[None, :])
     constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]))[0]
-    return Refinement(
+    return GeneRefinement(
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
@@ -304,4 +300,4 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         solve_time=solve_time)
 
 
-__all__ = ["Refinement", "refine"]
+__all__ = ["GeneRefinement", "refine"]

@@ -472,11 +472,19 @@ def _height(value: Any) -> float | None:
     return None if np.isnan(value) else value
 
 
+ROBOT_BEFORE_LIMITS = {"contact_margin": 0.0, "ankle_torque_max": float("inf"),
+                       "prismatic_torque_max": float("inf")}
+"""Robot fields that files of earlier versions do not store, as those versions solved them."""
+
+
 def _read_parameters(group: h5py.Group) -> tuple[ocp.Robot, ocp.Step]:
     robot_group, step_group = _group(group, "robot"), _group(group, "step")
     with _reading(robot_group.name):
-        robot = ocp.Robot(**{k: (_text(v) if k == "friction" else float(v))
-                             for k, v in robot_group.attrs.items()})
+        fields = {k: (_text(v) if k == "friction" else float(v))
+                  for k, v in robot_group.attrs.items()}
+        # files written before the ground-force margin and the actuator limits: the paper's
+        # problem, which has neither
+        robot = ocp.Robot(**{**ROBOT_BEFORE_LIMITS, **fields})
     with _reading(step_group.name):
         step = ocp.Step(**{k: float(v) for k, v in step_group.attrs.items()})
     return robot, step
@@ -496,7 +504,8 @@ def _read_solution(group: h5py.Group) -> ocp.Solution:
         a = group.attrs
         problem = ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
                                     int(a["constraint_points"]),
-                                    json.loads(_text(a["ipopt_options"])))
+                                    json.loads(_text(a["ipopt_options"])),
+                                    ocp.model.imposed_constraints(robot))
         return ocp.Solution(
             success=bool(a["success"]), status=_text(a["status"]),
             # files written before ``converged`` was stored: it is Ipopt's success status

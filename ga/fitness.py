@@ -105,7 +105,7 @@ def evaluate_model(model_: Model, state: np.ndarray, jerk: np.ndarray, robot: Ro
     Returns
     -------
     dict of str to ndarray
-        Each output as ``(P, K)``; ``constraints`` as ``(P, 5, K)``.
+        Each output as ``(P, K)``; ``constraints`` as ``(P, 9, K)``.
     """
     count, _, points = state.shape
     vector = robot.vector()
@@ -229,7 +229,7 @@ class Fitness:
             rates.update(evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
                                         ("energy_rate",)))
         integrals = {name: np.sum(rates[f"{name}_rate"] * w, axis=1) for name in COSTS}
-        constraints = rates["constraints"]                                  # (P, 5, K)
+        constraints = rates["constraints"]                                  # (P, 9, K)
         violated = np.sum(constraints > 0, axis=1)                          # (P, K)
         penalty = 0.5 * self.penalty * np.sum(violated * w, axis=1)
         return FitnessValues(cost=integrals[self.cost] + penalty, **integrals, penalty=penalty,
@@ -251,7 +251,7 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
 
     Returns
     -------
-    ndarray, shape (P, 5)
+    ndarray, shape (P, 9)
         ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s²,
         m/s², m: docs/model.md §3); all ``<= 0`` means feasible.
     """

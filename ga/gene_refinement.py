@@ -67,7 +67,7 @@ class GeneRefinement:
     rounds : int
         NLPs solved over the ``ε`` continuation: one per stage, more where the switch structure
         changed.
-    constraint_max : ndarray, shape (5,)
+    constraint_max : ndarray, shape (9,)
         ``max_t g_i`` on ``[ga] dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``
         (m²/s², m/s², m).
     solve_time : float

@@ -44,7 +44,7 @@ class Result:
         Wall time of the run [s] (validation and result excluded).
     success : bool
         Every constraint met (``g <= 0``) on the dense check of :attr:`constraint_max`.
-    constraint_max : ndarray, shape (5,)
+    constraint_max : ndarray, shape (9,)
         ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``,
         each in its own unit (m²/s², m/s², m: docs/model.md §3).
     height : float or None

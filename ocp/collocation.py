@@ -21,7 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .model import JERK, STATE, model
+from .model import CONSTRAINTS, JERK, STATE, model
 from .parameters import ROBOT_PARAMETERS, Robot
 
 SCHEMES = ("legendre", "radau")
@@ -233,8 +233,10 @@ class Transcription:
     """
 
     def __init__(self, mesh: np.ndarray, scheme: str, degree: int, friction: str,
-                 constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...]) -> None:
+                 constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
+                 constraints: tuple[str, ...] = CONSTRAINTS) -> None:
         self.mesh = np.asarray(mesh, dtype=float)
+        self.constraints = tuple(constraints)
         self.collocation = collocation_coefficients(scheme, degree)
         self.friction = friction
         self.constraint_points = int(constraint_points)
@@ -289,6 +291,7 @@ class Transcription:
         at_nodes = self.model.mapped(count)(  # the constraints do not depend on the jerk
             state=node_states, jerk=ca.DM.zeros(nu, count), robot=robot)
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
+        path = path[[CONSTRAINTS.index(name) for name in self.constraints], :]
         self.path_points = path.shape[1]
 
         x0, xT = start_states[:, 0], end
@@ -394,15 +397,25 @@ class Transcription:
 
 @lru_cache(maxsize=64)
 def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
-            constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...]) -> Transcription:
+            constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
+            constraints: tuple[str, ...]) -> Transcription:
     return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,
-                         ipopt_options)
+                         ipopt_options, constraints)
 
 
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
-                  constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None
-                  ) -> Transcription:
-    """The cached :class:`Transcription` of a problem shape (built on first use)."""
+                  constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None,
+                  constraints: tuple[str, ...] = CONSTRAINTS) -> Transcription:
+    """The cached :class:`Transcription` of a problem shape (built on first use).
+
+    ``constraints`` names the path constraints of :data:`ocp.CONSTRAINTS` the NLP imposes
+    (:func:`ocp.model.imposed_constraints` of the robot: a torque limit of ``inf`` adds no rows,
+    so the paper's problem is the NLP it always was).
+    """
+    unknown = [name for name in constraints if name not in CONSTRAINTS]
+    if unknown or not constraints:
+        raise ValueError(f"constraints = {constraints!r} is not allowed: name some of "
+                         f"{CONSTRAINTS}")
     collocation_coefficients(scheme, degree)  # validates
     if (isinstance(constraint_points, bool) or not isinstance(constraint_points, (int, np.integer))
             or not 0 <= constraint_points <= 50):
@@ -410,4 +423,4 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                          f"integers 0 to 50")
     options = tuple(sorted((ipopt_options or {}).items()))
     return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
-                   int(constraint_points), options)
+                   int(constraint_points), options, tuple(constraints))

@@ -7,7 +7,7 @@ Inputs of every function, per time point:
 
 - ``state`` (6): ``x, y, xd, yd, xdd, ydd`` [m, m, m/s, m/s, m/s², m/s²];
 - ``jerk`` (2): ``xddd, yddd`` [m/s³] (only the torque-change rate depends on it);
-- ``robot`` (8): the numeric robot fields in the order of :data:`ocp.parameters.ROBOT_PARAMETERS`.
+- ``robot`` (11): the numeric robot fields in the order of :data:`ocp.parameters.ROBOT_PARAMETERS`.
 
 The friction argument (``"paper"``, ``"joint"``, ``"none"``) and the sign (smooth ``tanh(v/ε)`` or
 exact ``sgn``) change the expression graph, so they select one of a few cached :class:`Model`
@@ -31,14 +31,19 @@ STATE = ("x", "y", "xd", "yd", "xdd", "ydd")
 JERK = ("xddd", "yddd")
 """Names of the jerk entries, in order."""
 
-CONSTRAINTS = ("zmp_front", "zmp_back", "contact", "leg_length", "height")
-"""Path constraints ``g(t) <= 0``, in order (docs/model.md §3):
+CONSTRAINTS = ("zmp_front", "zmp_back", "contact", "leg_length", "height", "ankle_torque_upper",
+               "ankle_torque_lower", "prismatic_torque_upper", "prismatic_torque_lower")
+"""Path constraints ``g(t) <= 0``, in order (docs/model.md §3, §9):
 
 - ``zmp_front``: ``x (ÿ+g) − y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP ahead of the toe when positive;
 - ``zmp_back``: ``−x (ÿ+g) + y ẍ − zmp_limit (ÿ+g)`` [m²/s²], ZMP behind the heel when positive;
-- ``contact``: ``−(ÿ + g)`` [m/s²], the normal force is negative when positive;
+- ``contact``: ``δ g − (ÿ + g)`` [m/s²], the normal force is below ``δ m g`` when positive
+  (``δ = contact_margin``; 0 in the paper's problem: only a negative force is forbidden);
 - ``leg_length``: ``l − l_max`` [m];
-- ``height``: ``y_min − y`` [m].
+- ``height``: ``y_min − y`` [m];
+- ``ankle_torque_upper`` / ``_lower``: ``±τ / τ_max − 1`` [1], the ankle torque beyond its limit;
+- ``prismatic_torque_upper`` / ``_lower``: ``±τ_f / τ_f,max − 1`` [1], the prismatic motor torque
+  beyond its limit. With a limit of ``inf`` (the paper's problem) both are ``−1``: never active.
 """
 
 OUTPUTS = (
@@ -70,8 +75,8 @@ class Model:
     exact_sign : bool
         ``True``: ``sgn(v)``; ``False``: ``tanh(v / ε)`` with ``ε = friction_smoothing``.
     point : casadi.Function
-        ``(state[6], jerk[2], robot[8]) -> OUTPUTS``, named inputs ``state, jerk, robot`` and
-        outputs as in :data:`OUTPUTS`; ``constraints`` is a 5-vector (:data:`CONSTRAINTS`).
+        ``(state[6], jerk[2], robot[11]) -> OUTPUTS``, named inputs ``state, jerk, robot`` and
+        outputs as in :data:`OUTPUTS`; ``constraints`` is a 9-vector (:data:`CONSTRAINTS`).
     """
 
     friction: str
@@ -96,7 +101,7 @@ class Model:
         jerk : ndarray, shape (2, K), or None
             ``xddd, yddd`` per column [m/s³]; ``None`` means zero (only the torque-change rate
             depends on it).
-        robot : Robot or ndarray, shape (8,)
+        robot : Robot or ndarray, shape (11,)
             The robot, or its :meth:`Robot.vector`.
 
         Returns
@@ -188,12 +193,18 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
 
     moment = x * normal_acceleration - y * xdd                 # = x_zmp (ÿ + g)
     limit = s["zmp_limit"] * normal_acceleration
+    ankle_fraction = ankle_torque / s["ankle_torque_max"]              # 0 for an unlimited ankle
+    prismatic_fraction = prismatic_torque / s["prismatic_torque_max"]
     constraints = ca.vertcat(
         moment - limit,
         -moment - limit,
-        -normal_acceleration,
+        s["contact_margin"] * g - normal_acceleration,
         leg_length - s["leg_length_max"],
         s["height_min"] - y,
+        ankle_fraction - 1,
+        -ankle_fraction - 1,
+        prismatic_fraction - 1,
+        -prismatic_fraction - 1,
     )
     outputs = [ankle_torque, prismatic_force, prismatic_torque, friction_force, joint_velocity,
                leg_length, zmp, normal_acceleration, energy_rate, torque_change_rate, constraints]
@@ -205,6 +216,17 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
         list(OUTPUTS),
     )
     return Model(friction=friction, exact_sign=exact_sign, point=point)
+
+
+def imposed_constraints(robot: Robot) -> tuple[str, ...]:
+    """The path constraints that can bind for ``robot``: all of :data:`CONSTRAINTS` but the
+    torque limits that are ``inf`` (always ``−1``). The collocation imposes these rows only, so
+    a robot without limits (the paper's) gives the same NLP as before the limits existed."""
+    unlimited = {"ankle_torque": robot.ankle_torque_max, "prismatic_torque":
+                 robot.prismatic_torque_max}
+    return tuple(name for name in CONSTRAINTS
+                 if not any(name.startswith(key) and np.isinf(limit)
+                            for key, limit in unlimited.items()))
 
 
 def for_robot(robot: Robot, exact_sign: bool = False) -> Model:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_real
+from .checks import check_real, is_real
 
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
@@ -34,6 +34,9 @@ ROBOT_PARAMETERS = (
     "friction_force",
     "pinion_radius",
     "friction_smoothing",
+    "contact_margin",
+    "ankle_torque_max",
+    "prismatic_torque_max",
 )
 """Order of the numeric robot fields in :meth:`Robot.vector` (the model's parameter input)."""
 
@@ -51,7 +54,20 @@ def _preset_path(name: str) -> Path:
 @cache
 def _load_preset_cached(name: str) -> dict[str, Any]:
     with open(_preset_path(name), "rb") as handle:
-        return tomllib.load(handle)
+        own = tomllib.load(handle)
+    base = own.pop("base", None)
+    if base is None:
+        return own
+    if base == name:
+        raise ValueError(f"preset {name!r} names itself as its base")
+    merged = {section: dict(values) if isinstance(values, dict) else values
+              for section, values in _load_preset_cached(base).items()}
+    for section, values in own.items():  # a section of the preset overrides the base's keys
+        if isinstance(values, dict):
+            merged.setdefault(section, {}).update(values)
+        else:
+            merged[section] = values
+    return merged
 
 
 def load_preset(name: str = "paper") -> dict[str, Any]:
@@ -60,12 +76,14 @@ def load_preset(name: str = "paper") -> dict[str, Any]:
     Parameters
     ----------
     name : str
-        File stem in ``data/``; ``"paper"`` is the paper's preset.
+        File stem in ``data/``: ``"paper"`` is the paper's problem, ``"consistent"`` the
+        physically consistent one (docs/model.md §9). A file with ``base = "other"`` takes every
+        section of ``other`` and overrides the keys it sets.
 
     Returns
     -------
     dict
-        A fresh copy of the sections (``robot``, ``step``, ``genes``, ``ga`` ...).
+        A fresh copy of the sections (``robot``, ``step``, ``genes``, ``ga``, ``problem`` ...).
     """
     return {section: dict(values) if isinstance(values, dict) else values
             for section, values in _load_preset_cached(name).items()}
@@ -84,15 +102,21 @@ def _validate(instance: Any) -> None:
         low, high = (getattr(instance, bound) if isinstance(bound, str) else bound
                      for bound in spec.metadata["range"])
         low_open, high_open = spec.metadata.get("open", (True, False))
-        value = check_real(f"{owner}.{spec.name}", getattr(instance, spec.name), low, high,
+        value = getattr(instance, spec.name)
+        if spec.metadata.get("unlimited") and is_real(value) and value == math.inf:
+            object.__setattr__(instance, spec.name, math.inf)  # no limit
+            continue
+        value = check_real(f"{owner}.{spec.name}", value, low, high,
                            low_open=low_open, high_open=high_open, unit=spec.metadata["unit"])
         object.__setattr__(instance, spec.name, value)
 
 
 def _quantity(unit: str, low: float | str, high: float | str,
-              open_ends: tuple[bool, bool] = (True, False)) -> Any:
-    """A dataclass field with its SI unit and physically sensible range."""
-    return dataclasses.field(metadata={"unit": unit, "range": (low, high), "open": open_ends})
+              open_ends: tuple[bool, bool] = (True, False), unlimited: bool = False) -> Any:
+    """A dataclass field with its SI unit and physically sensible range; ``unlimited``: ``inf``
+    is allowed too and means "no limit"."""
+    return dataclasses.field(metadata={"unit": unit, "range": (low, high), "open": open_ends,
+                                       "unlimited": unlimited})
 
 
 @dataclass(frozen=True)
@@ -120,6 +144,13 @@ class Robot:
         ``"none"``.
     friction_smoothing : float
         ``ε`` of the smooth sign ``tanh(v / ε)`` [m/s].
+    contact_margin : float
+        ``δ``: the normal force must stay at least ``δ m g`` (``ÿ + g ≥ δ g``), in [0, 1); 0 is
+        the paper's problem (the foot may unload completely, a ballistic flight).
+    ankle_torque_max : float
+        ``|τ| ≤ τ_max`` [N m]; ``inf``: no limit (the paper's problem).
+    prismatic_torque_max : float
+        ``|τ_f| ≤ τ_f,max`` [N m], the prismatic drive's motor torque; ``inf``: no limit.
     """
 
     mass: float = _quantity("kg", 0.0, 1000.0)
@@ -131,6 +162,9 @@ class Robot:
     pinion_radius: float = _quantity("m", 0.0, 1.0)
     friction: str
     friction_smoothing: float = _quantity("m/s", 0.0, 10.0)
+    contact_margin: float = _quantity("1", 0.0, 1.0, (False, True))
+    ankle_torque_max: float = _quantity("N m", 0.0, 1000.0, unlimited=True)
+    prismatic_torque_max: float = _quantity("N m", 0.0, 1000.0, unlimited=True)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -142,7 +176,18 @@ class Robot:
     @classmethod
     def paper(cls, **changes: Any) -> "Robot":
         """The paper's robot from ``data/paper.toml``; keyword arguments override fields."""
-        return cls(**{**load_preset("paper")["robot"], **changes})
+        return cls.preset("paper", **changes)
+
+    @classmethod
+    def consistent(cls, **changes: Any) -> "Robot":
+        """The robot of the physically consistent problem (``data/consistent.toml``: joint
+        friction, a ground-force margin, actuator limits; docs/model.md §9)."""
+        return cls.preset("consistent", **changes)
+
+    @classmethod
+    def preset(cls, name: str, **changes: Any) -> "Robot":
+        """The robot of ``data/<name>.toml``; keyword arguments override fields."""
+        return cls(**{**load_preset(name)["robot"], **changes})
 
     def replace(self, **changes: Any) -> "Robot":
         """A copy with some fields changed (validated again)."""
@@ -178,7 +223,12 @@ class Step:
     @classmethod
     def paper(cls, **changes: Any) -> "Step":
         """The paper's step from ``data/paper.toml``; keyword arguments override fields."""
-        return cls(**{**load_preset("paper")["step"], **changes})
+        return cls.preset("paper", **changes)
+
+    @classmethod
+    def preset(cls, name: str, **changes: Any) -> "Step":
+        """The step of ``data/<name>.toml``; keyword arguments override fields."""
+        return cls(**{**load_preset(name)["step"], **changes})
 
     def replace(self, **changes: Any) -> "Step":
         """A copy with some fields changed (validated again)."""

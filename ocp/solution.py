@@ -93,7 +93,7 @@ class Solution:
     interval_error : ndarray, shape (N,), or None
         Estimated relative state error per mesh interval, set by :func:`ocp.refine` (``None``
         until estimated; see :mod:`ocp.accuracy`).
-    constraint_max : ndarray, shape (5,)
+    constraint_max : ndarray, shape (9,)
         Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
         dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
         entry is a violation between the points where the NLP imposed the constraint, which
@@ -165,7 +165,7 @@ class Solution:
         return mesh[:-1, None] + np.diff(mesh)[:, None] * fractions[None, :]
 
     def interval_constraints(self, points: int = DENSE_CHECK_POINTS) -> np.ndarray:
-        """Largest value of each path constraint per mesh interval on ``points`` times, (5, N)."""
+        """Largest value of each path constraint per mesh interval on ``points`` times, (9, N)."""
         times = self.interval_times(points)
         state, jerk = self.states_at(times.ravel())
         values = self.transcription.model.evaluate(state, jerk, self.robot)["constraints"]

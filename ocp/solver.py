@@ -11,7 +11,7 @@ import numpy as np
 
 from . import ipopt
 from .collocation import MAX_INTERVALS, Transcription, check_mesh, transcription
-from .model import STATE
+from .model import STATE, imposed_constraints
 from .parameters import Robot, Step, check_problem, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
 
@@ -222,7 +222,8 @@ def solve(
                        "intervals" if mesh is None else "mesh")
     options = ipopt.check_options(ipopt_options)
     built = time.perf_counter()
-    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options)
+    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options,
+                            imposed_constraints(robot))
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
                                      (cost, bool(periodic_vertical_velocity)))
     solver = problem.solver(warm=lam_w is not None)

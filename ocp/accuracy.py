@@ -148,7 +148,7 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
 
 
 @dataclass(frozen=True, eq=False)
-class Refinement:
+class MeshRefinement:
     """Result of :func:`refine`.
 
     Attributes
@@ -172,7 +172,7 @@ class Refinement:
 
 
 def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
-           max_intervals: int = 2000) -> Refinement:
+           max_intervals: int = 2000) -> MeshRefinement:
     """Refine the mesh until the estimated relative state error is below ``tolerance``.
 
     Each round estimates the error per interval (:func:`estimate_error`), splits every interval
@@ -206,11 +206,11 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         if not (current.converged and estimate.reference.converged):
             break  # an estimate from a failed solve proves nothing
         if estimate.max_error <= tolerance:
-            return Refinement(current, True, tolerance, tuple(history))
+            return MeshRefinement(current, True, tolerance, tuple(history))
         mesh = current.transcription.mesh
         split = estimate.interval_error > tolerance
         new_mesh = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[split]]))
         if new_mesh.size - 1 > max_intervals:
             break
         current = resolve_on_mesh(current, new_mesh, guess=estimate.reference)
-    return Refinement(current, False, tolerance, tuple(history))
+    return MeshRefinement(current, False, tolerance, tuple(history))

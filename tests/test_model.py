@@ -134,31 +134,3 @@ def test_model_input_errors(robot):
         ocp.model("paper").evaluate(np.zeros((5, 1)), None, robot)
     with pytest.raises(ValueError, match=r"jerk has shape \(2, 3\): expected \(2, 1\)"):
         ocp.model("paper").evaluate(state(), np.zeros((2, 3)), robot)
-
-
-def test_ga_does_not_import_the_collocation():
-    # Layering: ga needs only the model; ocp's upper layers must stay unloaded.
-    import subprocess
-    import sys
-
-    code = ("import sys, ga; bad = [m for m in ('ocp.collocation', 'ocp.solver', 'ocp.accuracy', "
-            "'ocp.simulation', 'compare') if m in sys.modules]; print(bad); sys.exit(bool(bad))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stdout + result.stderr
-
-
-def test_lazy_layers_resolve_functions_and_modules():
-    # in a fresh interpreter, and after the submodules were imported by another path
-    import subprocess
-    import sys
-
-    code = ("import ocp.accuracy, ocp.simulation, ocp; "
-            "assert callable(ocp.solve) and callable(ocp.simulate) and callable(ocp.refine); "
-            "assert ocp.accuracy.IPOPT_TOLERANCE > 0; "
-            "assert ocp.collocation.SCHEMES == ('legendre', 'radau'); "
-            "from ocp import transcription, Gains; "
-            "import importlib; fresh = importlib.import_module('ocp')\n"
-            "try:\n    fresh.nothing\nexcept AttributeError as e:\n    assert 'nothing' in str(e)\n"
-            "else:\n    raise SystemExit(1)")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr

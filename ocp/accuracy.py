@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .checks import check_int, check_real
 from .model import STATE
 from .solution import Solution
 from .solver import solve
@@ -70,11 +71,6 @@ def _check_solution(solution: object) -> None:
         raise ValueError(f"solution = {type(solution).__name__}: pass an ocp.Solution")
 
 
-def _check_integer(name: str, value: object, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
-
-
 @dataclass(frozen=True, eq=False)
 class ErrorEstimate:
     """Estimated error of a solution, per mesh interval.
@@ -112,7 +108,7 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
         Comparison points per interval (ends included), at least 2.
     """
     _check_solution(solution)
-    _check_integer("points_per_interval", points_per_interval, 2)
+    check_int("points_per_interval", points_per_interval, 2)
     mesh = solution.transcription.mesh
     bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
     reference = resolve_on_mesh(solution, bisected)
@@ -143,7 +139,7 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
         points where the NLP imposed the constraint (units of each constraint).
     """
     _check_solution(solution)
-    _check_integer("points_per_interval", points_per_interval, 2)
+    check_int("points_per_interval", points_per_interval, 2)
     return solution.interval_constraints(points_per_interval)
 
 
@@ -191,11 +187,9 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         Stop before a mesh would exceed this many intervals.
     """
     _check_solution(solution)
-    if (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
-            or not 0 < tolerance < 1):
-        raise ValueError(f"tolerance = {tolerance!r} is out of range: allowed (0, 1)")
-    _check_integer("max_rounds", max_rounds, 1)
-    _check_integer("max_intervals", max_intervals, 1)
+    tolerance = check_real("tolerance", tolerance, 0.0, 1.0, low_open=True, high_open=True)
+    check_int("max_rounds", max_rounds, 1)
+    check_int("max_intervals", max_intervals, 1)
     history = []
     # the estimate compares two optima: solve this one as tightly as its reference will be
     current = resolve_on_mesh(solution, solution.transcription.mesh)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -56,7 +57,19 @@ def check_real(name: str, value: Any, low: float = -math.inf, high: float = math
 
 
 def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
-    """An integer (Python or NumPy, not a bool) in ``[low, high]``, as ``int``."""
+    """An integer (Python or NumPy, not a bool) in ``[low, high]``, as ``int``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name as the user wrote it.
+    value : object
+        The value given.
+    low : int
+        Smallest allowed value.
+    high : int or None
+        Largest allowed value; ``None``: no upper bound.
+    """
     ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
     if ok:
         ok = low <= value and (high is None or value <= high)
@@ -64,6 +77,23 @@ def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
         allowed = f"integers >= {low}" if high is None else f"integers {low} to {high}"
         raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
     return int(value)
+
+
+def check_choice(name: str, value: Any, choices: Sequence[Any]) -> Any:
+    """One of ``choices`` (compared with ``==``), returned as given.
+
+    Raises
+    ------
+    ValueError
+        ``"<name> = <value> is not allowed: use one of <choices>"``.
+    """
+    try:
+        allowed = value in choices
+    except (TypeError, ValueError):   # an array, or a value that does not compare
+        allowed = False
+    if not allowed:
+        raise ValueError(f"{name} = {value!r} is not allowed: use one of {tuple(choices)}")
+    return value
 
 
 def check_flag(name: str, value: Any) -> bool:

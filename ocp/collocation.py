@@ -21,6 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .checks import check_choice, check_int
 from .model import JERK, STATE, model
 from .parameters import ROBOT_PARAMETERS, Robot
 
@@ -107,11 +108,8 @@ def collocation_coefficients(scheme: str = "legendre", degree: int = 3) -> Collo
     degree : int
         Number of collocation points, 1 to 9.
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme = {scheme!r} is not allowed: use one of {SCHEMES}")
-    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 9:
-        raise ValueError(f"degree = {degree!r} is out of range: allowed integers 1 to 9")
-    degree = int(degree)
+    check_choice("scheme", scheme, SCHEMES)
+    degree = check_int("degree", degree, 1, 9)
     tau = np.array([0.0] + list(ca.collocation_points(degree, scheme)))
     derivative = np.zeros((degree + 1, degree))
     end = np.zeros(degree + 1)
@@ -139,6 +137,9 @@ def _lagrange(nodes: np.ndarray, r: int) -> np.poly1d:
 MAX_INTERVALS = 2000
 """Most mesh intervals of one NLP."""
 
+MAX_CONSTRAINT_POINTS = 50
+"""Most extra constraint points per interval."""
+
 
 def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     """Validate a mesh of normalized nodes ``0 = s_0 < s_1 < ... < s_N = 1``.
@@ -155,10 +156,7 @@ def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     ndarray, shape (N + 1,)
     """
     if isinstance(mesh, (int, np.integer)) and not isinstance(mesh, bool):
-        if not 1 <= mesh <= MAX_INTERVALS:
-            raise ValueError(f"{name} = {mesh!r} is out of range: allowed integers 1 to "
-                             f"{MAX_INTERVALS}")
-        return np.linspace(0.0, 1.0, int(mesh) + 1)
+        return np.linspace(0.0, 1.0, check_int(name, mesh, 1, MAX_INTERVALS) + 1)
     if name == "intervals":
         raise ValueError(f"intervals = {mesh!r} is not allowed: pass an integer from 1 to "
                          f"{MAX_INTERVALS}")
@@ -404,10 +402,7 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                   ) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use)."""
     collocation_coefficients(scheme, degree)  # validates
-    if (isinstance(constraint_points, bool) or not isinstance(constraint_points, (int, np.integer))
-            or not 0 <= constraint_points <= 50):
-        raise ValueError(f"constraint_points = {constraint_points!r} is out of range: allowed "
-                         f"integers 0 to 50")
+    constraint_points = check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
     options = tuple(sorted((ipopt_options or {}).items()))
     return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
-                   int(constraint_points), options)
+                   constraint_points, options)

@@ -22,6 +22,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from .checks import check_choice
 from .interrupts import stop_on_interrupt
 from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot
 
@@ -152,8 +153,7 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
     -------
     Model
     """
-    if friction not in FRICTION_MODELS:
-        raise ValueError(f"friction = {friction!r} is not allowed: use one of {FRICTION_MODELS}")
+    check_choice("friction", friction, FRICTION_MODELS)
     state, jerk, robot, s = _symbols()
     x, y, xd, yd, xdd, ydd = (s[name] for name in STATE)
     m, g = s["mass"], s["gravity"]

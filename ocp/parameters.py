@@ -17,13 +17,31 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_real
+from .checks import check_choice, check_real
 
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
 
 COSTS = ("energy", "torque_change")
 """The two costs: ``J_CE = ½ ∫ (τ² + τ_f²) dt`` and ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` (docs/model.md §3)."""
+
+_COST_WEIGHTS = {"energy": (1.0, 0.0), "torque_change": (0.0, 1.0)}
+
+
+def cost_weights(cost: str) -> tuple[float, float]:
+    """``(w_CE, w_TC)``: the objective ``w_CE J_CE + w_TC J_TC`` that minimizes ``cost``.
+
+    Parameters
+    ----------
+    cost : {"energy", "torque_change"}
+        One of :data:`COSTS`.
+
+    Returns
+    -------
+    tuple of float
+        ``(1, 0)`` for ``"energy"``, ``(0, 1)`` for ``"torque_change"``.
+    """
+    return _COST_WEIGHTS[check_choice("cost", cost, COSTS)]
 
 ROBOT_PARAMETERS = (
     "mass",
@@ -134,10 +152,7 @@ class Robot:
 
     def __post_init__(self) -> None:
         _validate(self)
-        if self.friction not in FRICTION_MODELS:
-            raise ValueError(
-                f"Robot.friction = {self.friction!r} is not allowed: use one of {FRICTION_MODELS}"
-            )
+        check_choice("Robot.friction", self.friction, FRICTION_MODELS)
 
     @classmethod
     def paper(cls, **changes: Any) -> "Robot":
@@ -227,8 +242,7 @@ def check_problem(step: Any, robot: Any, cost: Any, height: Any) -> None:
         raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
     if not isinstance(robot, Robot):
         raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
-    if cost not in COSTS:
-        raise ValueError(f"cost = {cost!r} is not allowed: use one of {COSTS}")
+    check_choice("cost", cost, COSTS)
     check_reachable(step, robot)
     if height is not None:
         top = leg_reach(step, robot)

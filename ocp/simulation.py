@@ -47,6 +47,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .checks import check_choice, check_flag, check_int, check_real
 from .interrupts import stop_on_interrupt
 from .parameters import Robot
 from .solution import Solution
@@ -69,14 +70,6 @@ DEFAULT_FREQUENCY = 25.0
 
 DEFAULT_DAMPING = 1.0
 """Default damping ratio of both closed loops (critical damping)."""
-
-
-def _positive(name: str, value: Any, unit: str) -> float:
-    ok = (isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-          and math.isfinite(value) and value > 0)
-    if not ok:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed (0, inf) {unit}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -111,7 +104,8 @@ class Gains:
     def __post_init__(self) -> None:
         for name, unit in (("k_px", "N/m"), ("k_vx", "N s/m"), ("k_py", "N/m"),
                            ("k_vy", "N s/m")):
-            object.__setattr__(self, name, _positive(f"Gains.{name}", getattr(self, name), unit))
+            object.__setattr__(self, name, check_real(f"Gains.{name}", getattr(self, name), 0.0,
+                                                      low_open=True, unit=unit))
 
     @classmethod
     def tuned(cls, robot: Robot, frequency: float = DEFAULT_FREQUENCY,
@@ -134,8 +128,8 @@ class Gains:
         """
         if not isinstance(robot, Robot):
             raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
-        omega = _positive("frequency", frequency, "rad/s")
-        zeta = _positive("damping", damping, "")
+        omega = check_real("frequency", frequency, 0.0, low_open=True, unit="rad/s")
+        zeta = check_real("damping", damping, 0.0, low_open=True)
         k_p = robot.mass * omega**2
         k_v = 2.0 * zeta * robot.mass * omega
         return cls(k_px=k_p, k_vx=k_v, k_py=k_p, k_vy=k_v)
@@ -341,18 +335,6 @@ def _first_crossing(t: np.ndarray, excess: np.ndarray) -> float | None:
     return float(t[k - 1] + fraction * (t[k] - t[k - 1]))
 
 
-def _check_flag(name: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} = {value!r} is not allowed: use True or False")
-    return bool(value)
-
-
-def _check_count(name: str, value: Any, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
-    return int(value)
-
-
 def simulate(
     trajectory: Any,
     robot: Robot | None = None,
@@ -441,7 +423,7 @@ def simulate(
         gains = Gains.tuned(robot)
     if not isinstance(gains, Gains):
         raise ValueError(f"gains = {gains!r} is not allowed: pass an ocp.Gains or None")
-    feed_forward = _check_flag("feed_forward", feed_forward)
+    feed_forward = check_flag("feed_forward", feed_forward)
     if initial_offset is None:
         offset = np.zeros(len(SIMULATED_STATE))
     else:
@@ -457,18 +439,13 @@ def simulate(
             raise ValueError(f"initial_offset = {initial_offset!r} is out of range: allowed "
                              f"|dx|, |dy| <= leg_length_max = {reach:g} m and |dxd|, |dyd| <= "
                              f"{MAX_OFFSET_SPEED:g} m/s")
-    samples = _check_count("samples", samples, 2)
-    reference_samples = _check_count("reference_samples", reference_samples, 4)
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator = {integrator!r} is not allowed: use one of {INTEGRATORS}")
-    for name, value in (("rtol", rtol), ("atol", atol)):
-        if not (_positive(name, value, "") < 1):
-            raise ValueError(f"{name} = {value!r} is out of range: allowed (0, 1)")
-    for name, value, unit in (("zmp_tolerance", zmp_tolerance, "m"),
-                              ("force_tolerance", force_tolerance, "N")):
-        if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-                and math.isfinite(value) and value >= 0):
-            raise ValueError(f"{name} = {value!r} is out of range: allowed [0, inf) {unit}")
+    samples = check_int("samples", samples, 2)
+    reference_samples = check_int("reference_samples", reference_samples, 4)
+    check_choice("integrator", integrator, INTEGRATORS)
+    rtol = check_real("rtol", rtol, 0.0, 1.0, low_open=True, high_open=True)
+    atol = check_real("atol", atol, 0.0, 1.0, low_open=True, high_open=True)
+    zmp_tolerance = check_real("zmp_tolerance", zmp_tolerance, 0.0, unit="m")
+    force_tolerance = check_real("force_tolerance", force_tolerance, 0.0, unit="N")
     if integrator_options is not None and not isinstance(integrator_options, Mapping):
         raise ValueError(f"integrator_options = {integrator_options!r}: pass a mapping of "
                          f"casadi.integrator options")

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
 from .parameters import Robot, Step, load_preset
 
@@ -221,9 +222,7 @@ class Solution:
             ``t`` [s], ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²], ``ankle_torque``,
             ``prismatic_torque`` [N m], ``zmp`` [m] (see :data:`SAMPLE_FIELDS`).
         """
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ValueError(f"n = {n!r} is out of range: allowed integers >= 2")
-        t = np.linspace(0.0, self.step.duration, int(n))
+        t = np.linspace(0.0, self.step.duration, check_int("n", n, 2))
         return sample_trajectory(t, *self.states_at(t), self.robot)
 
 

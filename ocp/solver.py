@@ -12,8 +12,13 @@ import numpy as np
 from . import ipopt
 from .collocation import MAX_INTERVALS, Transcription, check_mesh, transcription
 from .model import STATE
-from .parameters import Robot, Step, check_problem, load_preset
+from .checks import check_flag, check_int, check_real
+from .parameters import Robot, Step, check_problem, cost_weights, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
+
+
+MAX_DENSE_REPAIRS = 10
+"""Most bisections of the intervals that fail the dense check (``dense_repair``)."""
 
 
 def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
@@ -42,10 +47,10 @@ def default_continuation(robot: Robot, start: float | None = None, factor: float
     A single stage when friction is off or ``ε >= start``.
     """
     settings = load_preset(preset)["collocation"]
-    start = float(settings["continuation_start"] if start is None else start)
-    factor = float(settings["continuation_factor"] if factor is None else factor)
-    if not (start > 0 and factor > 1):
-        raise ValueError(f"start = {start!r}, factor = {factor!r}: need start > 0 and factor > 1")
+    start = check_real("start", settings["continuation_start"] if start is None else start, 0.0,
+                       low_open=True, unit="m/s")
+    factor = check_real("factor", settings["continuation_factor"] if factor is None else factor,
+                        1.0, low_open=True)
     target = robot.friction_smoothing
     if robot.friction == "none" or robot.friction_force == 0 or target >= start:
         return [target]
@@ -211,26 +216,23 @@ def solve(
         Ctrl-C during a solve stops the whole call (no half-solved stage is continued).
     """
     _check_inputs(step, robot, cost, height, continuation)
-    if isinstance(periodic_vertical_velocity, (bool, np.bool_)) is False:
-        raise ValueError(f"periodic_vertical_velocity = {periodic_vertical_velocity!r}: "
-                         f"use True or False")
-    if isinstance(dense_repair, bool) or not isinstance(dense_repair, (int, np.integer)) \
-            or not 0 <= dense_repair <= 10:
-        raise ValueError(f"dense_repair = {dense_repair!r} is out of range: allowed integers "
-                         f"0 to 10")
+    periodic_vertical_velocity = check_flag("periodic_vertical_velocity",
+                                            periodic_vertical_velocity)
+    dense_repair = check_int("dense_repair", dense_repair, 0, MAX_DENSE_REPAIRS)
+    raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
     nodes = check_mesh(intervals if mesh is None else mesh,
                        "intervals" if mesh is None else "mesh")
     options = ipopt.check_options(ipopt_options)
     built = time.perf_counter()
     problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options)
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
-                                     (cost, bool(periodic_vertical_velocity)))
+                                     (cost, periodic_vertical_velocity))
     solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(None if height is None else float(height))
     w = np.clip(w, lbx, ubx)
-    lbg, ubg = problem.constraint_bounds(bool(periodic_vertical_velocity))
-    weights = {"energy": (1.0, 0.0), "torque_change": (0.0, 1.0)}[cost]
+    lbg, ubg = problem.constraint_bounds(periodic_vertical_velocity)
+    weights = cost_weights(cost)
     smoothings = list(continuation) if continuation is not None else default_continuation(robot)
 
     stages: list[Stage] = []
@@ -259,7 +261,7 @@ def solve(
         torque_change=torque_change,
         cost=cost,
         height=None if height is None else float(height),
-        periodic_vertical_velocity=bool(periodic_vertical_velocity),
+        periodic_vertical_velocity=periodic_vertical_velocity,
         iterations=sum(stage.iterations for stage in stages),
         solve_time=sum(stage.solve_time for stage in stages),
         build_time=build_time,

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import ocp
-from ocp.parameters import check_reachable, load_preset
+from ocp.checks import check_choice, check_flag, check_int, check_real
+from ocp.parameters import check_reachable, cost_weights, load_preset
 
 
 def test_paper_preset_matches_model_md(robot, step):
@@ -79,6 +80,38 @@ def test_numpy_numbers_are_numbers(value):
 def test_robot_rejects_unknown_friction(robot):
     with pytest.raises(ValueError, match=r"Robot.friction = 'viscous'.*'paper', 'joint', 'none'"):
         robot.replace(friction="viscous")
+    with pytest.raises(ValueError, match=r"Robot.friction = \['paper'\] is not allowed"):
+        robot.replace(friction=["paper"])
+
+
+def test_cost_weights_select_one_cost():
+    assert cost_weights("energy") == (1.0, 0.0)
+    assert cost_weights("torque_change") == (0.0, 1.0)
+    assert set(ocp.COSTS) == {"energy", "torque_change"}
+    with pytest.raises(ValueError, match=r"cost = 'time' is not allowed: use one of"):
+        cost_weights("time")
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: check_real("a", 0.0, 0.0, 1.0, low_open=True, unit="m"),
+     r"a = 0.0 is out of range: allowed \(0, 1\] m$"),
+    (lambda: check_real("a", np.nan), r"allowed \(-inf, inf\)"),
+    (lambda: check_int("n", 2.0, 2), r"n = 2.0 is out of range: allowed integers >= 2"),
+    (lambda: check_int("n", True, 0, 3), r"allowed integers 0 to 3"),
+    (lambda: check_flag("f", 1), r"f = 1 is not allowed: use True or False"),
+    (lambda: check_choice("c", "x", ("a", "b")), r"c = 'x' is not allowed: use one of \('a', 'b'\)"),
+    (lambda: check_choice("c", np.zeros(2), ("a",)), r"c = array"),
+])
+def test_checks_name_the_value_and_the_allowed_range(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_checks_return_plain_python_values():
+    assert type(check_real("a", np.float32(0.5))) is float
+    assert type(check_int("n", np.int64(3), 0)) is int
+    assert check_flag("f", np.True_) is True
+    assert check_choice("c", "a", ("a",)) == "a"
 
 
 @pytest.mark.parametrize("field, value", [("length", 0.0), ("length", 3.0), ("duration", -0.8),

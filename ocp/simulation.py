@@ -35,19 +35,28 @@ have to pull (``u ≤ 0``). There the foot has lost contact and the ZMP does not
 simulation continues as if the ground could pull and reports the first time it happened
 (:attr:`Simulation.lost_contact_at`). The ZMP is not saturated to the sole either: leaving the sole
 is reported (:attr:`Simulation.left_sole_at`), not prevented.
+
+The reference is the trajectory itself, not a fit: a :class:`Solution`'s collocation polynomials
+are written into the ODE (the interval chosen with ``casadi.pw_const``, the basis of
+:meth:`Collocation.lagrange`), and any other object's ``states_at`` is called where the integrator
+asks. The integrator runs in the time normalized to the step and takes the reference's data, the
+gains and the robot as parameters, so it is built once per shape and reused.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import threading
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cache, lru_cache
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from .checks import check_choice, check_flag, check_int, check_real
+from .collocation import collocation_coefficients
 from .interrupts import stop_on_interrupt
 from .parameters import Robot
 from .solution import Solution
@@ -225,63 +234,88 @@ class Simulation:
     robot: Robot
 
 
-# -- the reference as a CasADi expression of time ---------------------------------------------
+# -- the reference: exact, as a CasADi function of time -----------------------------------------
+
+LAW_PARAMETERS = ("k_px", "k_vx", "k_py", "k_vy", "mass", "gravity")
+"""Numeric inputs of the control law, in order (gains [N/m, N s/m], ``m`` [kg], ``g`` [m/s²])."""
 
 
-def _step_select(t: ca.SX, breaks: np.ndarray, values: np.ndarray) -> ca.SX:
-    """``values[k]`` for ``breaks[k − 1] <= t < breaks[k]``: a piecewise constant of ``t``.
+@dataclass(frozen=True, eq=False)
+class _Reference:
+    """A trajectory as the simulator reads it.
 
-    ``breaks`` (K − 1,) are the interior interval boundaries, ``values`` (K, ...) one row per
-    interval; the result is the first row plus the jumps at the boundaries already passed.
+    ``kind`` selects the cached integrator: ``("collocation", N, scheme, degree)`` builds the
+    solution's polynomials into the ODE (``data`` is their mesh [s] and node values), ``("call",)``
+    calls ``point(t)`` from the ODE through a ``casadi.Callback``. ``values(t)`` gives the
+    reference ``(6, K)`` at the output times: the same polynomials (:meth:`Solution.states_at`),
+    or the same function.
     """
-    result = ca.SX(ca.DM(values[0]))
-    for boundary, jump in zip(breaks, np.diff(values, axis=0)):
-        if np.any(jump != 0):
-            result = result + ca.if_else(t >= boundary, 1, 0) * ca.DM(jump)
-    return result
+
+    start: float
+    end: float
+    kind: tuple[Any, ...]
+    data: np.ndarray
+    values: Callable[[np.ndarray], np.ndarray]
+    point: Callable[[float], np.ndarray] | None = None
 
 
-def _polynomial_reference(solution: Solution, t: ca.SX) -> ca.SX:
-    """The solution's collocation polynomials, exactly, as a 6-vector expression of ``t``.
+@lru_cache(maxsize=32)
+def _collocation_polynomials(intervals: int, scheme: str, degree: int) -> ca.Function:
+    """``(t, mesh[N + 1], nodes[6 (d + 1), N]) -> reference[6]``: collocation polynomials, exactly.
 
-    Each mesh interval's state is a polynomial of degree ``solution.degree``; its monomial
-    coefficients (in the normalized time ``s = (t − t_k) / h_k``) are fitted through ``d + 1``
-    Chebyshev points inside the interval from :meth:`Solution.states_at`, which reproduces the
-    polynomial up to round-off.
+    The interval is picked by ``casadi.pw_const`` (its index, a sum of unit steps, is exact) and
+    a one-hot product that copies its mesh nodes and node values unchanged; the state is then
+    ``Σ_r X_r ℓ_r(s)`` with the basis of :meth:`Collocation.lagrange`, the arithmetic of
+    :meth:`Solution.states_at`. Outside ``[0, T]`` the end intervals' polynomials continue.
     """
+    coefficients = collocation_coefficients(scheme, degree)
+    t = ca.SX.sym("t")
+    mesh = ca.SX.sym("mesh", intervals + 1)
+    nodes = ca.SX.sym("nodes", len(REFERENCE_FIELDS) * (degree + 1), intervals)
+    index = ca.pw_const(t, mesh[1:-1], ca.DM(np.arange(intervals, dtype=float)))
+    one_hot = ca.vertcat(*(index == k for k in range(intervals)))
+    start, stop = ca.dot(mesh[:-1], one_hot), ca.dot(mesh[1:], one_hot)
+    basis = ca.vertcat(*coefficients.lagrange((t - start) / (stop - start)))
+    values = ca.reshape(ca.mtimes(nodes, one_hot), len(REFERENCE_FIELDS), degree + 1)
+    return ca.Function("collocation_reference", [t, mesh, nodes], [ca.mtimes(values, basis)],
+                       ["t", "mesh", "nodes"], ["reference"])
+
+
+def _solution_reference(solution: Solution) -> _Reference:
+    problem = solution.transcription
+    nodes, _, _ = problem.layout.unpack(solution.w)                         # (6, N, d + 1)
+    table = nodes.transpose(0, 2, 1).reshape(-1, problem.intervals, order="F")
     mesh = solution.mesh_times
-    start, width = mesh[:-1], np.diff(mesh)
-    order = solution.degree + 1
-    nodes = 0.5 * (1.0 - np.cos(np.pi * (np.arange(order) + 0.5) / order))   # in (0, 1)
-    times = (start[:, None] + width[:, None] * nodes[None, :]).ravel()
-    states, _ = solution.states_at(times)                                     # (6, N·order)
-    states = states.reshape(len(REFERENCE_FIELDS), len(start), order)
-    vandermonde = np.vander(nodes, order, increasing=True)                    # (order, order)
-    coefficients = np.linalg.solve(vandermonde, states.transpose(2, 1, 0).reshape(order, -1))
-    coefficients = coefficients.reshape(order, len(start), len(REFERENCE_FIELDS))  # (p, N, 6)
-    rows = np.concatenate([start[:, None], width[:, None],
-                           coefficients.transpose(1, 2, 0).reshape(len(start), -1)], axis=1)
-    selected = _step_select(t, mesh[1:-1], rows)
-    s = (t - selected[0]) / selected[1]
-    table = ca.reshape(selected[2:], order, len(REFERENCE_FIELDS))            # column per field
-    value = table[order - 1, :]
-    for power in range(order - 2, -1, -1):                                    # Horner
-        value = value * s + table[power, :]
-    return value.T
+    return _Reference(0.0, float(mesh[-1]),
+                      ("collocation", problem.intervals, solution.scheme, solution.degree),
+                      np.concatenate([mesh, table.ravel(order="F")]),
+                      lambda t: solution.states_at(t)[0])
 
 
-def _spline_reference(samples: Mapping[str, np.ndarray], t: ca.SX) -> ca.SX:
-    """A cubic B-spline through dense samples of every reference entry, as an expression of ``t``."""
-    grid = np.asarray(samples["t"], dtype=float)
-    values = np.stack([np.asarray(samples[name], dtype=float) for name in REFERENCE_FIELDS])
-    spline = ca.interpolant("reference", "bspline", [grid], values.ravel(order="F"))
-    return spline(t)
+def _states_at_reference(trajectory: Any) -> _Reference:
+    """Any object with ``states_at(t)`` and ``.step``: called exactly where the ODE asks."""
+    duration = check_real("trajectory.step.duration",
+                          getattr(getattr(trajectory, "step", None), "duration", None),
+                          0.0, low_open=True, unit="s")
+
+    def values(t: np.ndarray) -> np.ndarray:
+        state = np.asarray(trajectory.states_at(t)[0], dtype=float)
+        if state.shape != (len(REFERENCE_FIELDS), t.size) or not np.all(np.isfinite(state)):
+            raise ValueError(f"trajectory.states_at(t) returned a state of shape {state.shape} "
+                             f"with non-finite values or the wrong shape: expected finite "
+                             f"({len(REFERENCE_FIELDS)}, {t.size}) for {t.size} times")
+        return state
+
+    values(np.array([0.0, duration]))   # a malformed trajectory fails before the integrator
+    return _Reference(0.0, duration, ("call",), np.zeros(0), values,
+                      lambda t: values(np.array([t]))[:, 0])
 
 
-def _reference_samples(trajectory: Any, count: int) -> dict[str, np.ndarray]:
-    if not (hasattr(trajectory, "sample") and callable(trajectory.sample)):
-        raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an ocp.Solution or a "
-                         f"result with sample(n) returning t, {', '.join(REFERENCE_FIELDS)}")
+def _sampled_reference(trajectory: Any, count: int) -> _Reference:
+    """A trajectory with ``sample(n)`` only: a cubic B-spline through ``count`` samples.
+
+    The one reference that is not exact; it serves objects that predate ``states_at``.
+    """
     samples = trajectory.sample(count)
     missing = [name for name in ("t",) + REFERENCE_FIELDS if name not in samples]
     if missing:
@@ -298,29 +332,150 @@ def _reference_samples(trajectory: Any, count: int) -> dict[str, np.ndarray]:
         raise ValueError("trajectory.sample(n) returned non-finite values")
     if np.any(np.diff(grid) <= 0):
         raise ValueError("trajectory.sample(n) returned times t that are not strictly increasing")
-    return arrays
+    table = np.stack([arrays[name] for name in REFERENCE_FIELDS])
+    spline = ca.interpolant("reference", "bspline", [grid], table.ravel(order="F"))
+
+    def values(t: np.ndarray) -> np.ndarray:
+        return np.asarray(spline.map(t.size)(t[None, :]))
+
+    return _Reference(float(grid[0]), float(grid[-1]), ("call",), np.zeros(0), values,
+                      lambda t: np.asarray(spline(t)).ravel())
+
+
+def _reference(trajectory: Any, count: int) -> _Reference:
+    if isinstance(trajectory, Solution):
+        return _solution_reference(trajectory)
+    if callable(getattr(trajectory, "states_at", None)):
+        return _states_at_reference(trajectory)
+    if callable(getattr(trajectory, "sample", None)):
+        return _sampled_reference(trajectory, count)
+    raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an ocp.Solution or an object "
+                     f"with states_at(t) and .step (or sample(n) returning t, "
+                     f"{', '.join(REFERENCE_FIELDS)})")
+
+
+class _Call(ca.Callback):
+    """``t -> reference[6]``: a Python function of time inside a CasADi graph.
+
+    One instance lives in each cached integrator of kind ``("call",)``; :func:`simulate` sets
+    :attr:`function` for one run (under :attr:`lock`) and clears it afterwards. An exception of
+    the function is kept in :attr:`error` so that :func:`simulate` raises it as it was.
+    """
+
+    def __init__(self) -> None:
+        ca.Callback.__init__(self)
+        self.function: Callable[[float], np.ndarray] | None = None
+        self.error: BaseException | None = None
+        self.lock = threading.Lock()
+        self.construct("reference", {})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(1, 1)
+
+    def get_sparsity_out(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(len(REFERENCE_FIELDS), 1)
+
+    def eval(self, arguments: list[ca.DM]) -> list[ca.DM]:
+        try:
+            return [ca.DM(self.function(float(arguments[0])))]
+        except Exception as error:
+            self.error = error
+            raise
 
 
 # -- the closed loop -------------------------------------------------------------------------
 
 
-def _closed_loop(reference: ca.SX, t: ca.SX, robot: Robot, gains: Gains,
-                 feed_forward: bool) -> ca.Function:
-    """``(t, state[4]) -> (rate[4], normal_force, horizontal_force, reference[6])``."""
+@cache
+def _law(feed_forward: bool) -> ca.Function:
+    """``(state[4], reference[6], law[6]) -> (rate[4], normal_force, horizontal_force)``."""
     state = ca.SX.sym("state", len(SIMULATED_STATE))
-    x, y, xd, yd = (state[i] for i in range(len(SIMULATED_STATE)))
-    x_ref, y_ref, xd_ref, yd_ref, xdd_ref, ydd_ref = (reference[i]
-                                                      for i in range(len(REFERENCE_FIELDS)))
-    m, g = robot.mass, robot.gravity
+    reference = ca.SX.sym("reference", len(REFERENCE_FIELDS))
+    law = ca.SX.sym("law", len(LAW_PARAMETERS))
+    x, y, xd, yd = ca.vertsplit(state)
+    x_ref, y_ref, xd_ref, yd_ref, xdd_ref, ydd_ref = ca.vertsplit(reference)
+    k_px, k_vx, k_py, k_vy, m, g = ca.vertsplit(law)
     if feed_forward:
-        normal = m * (g + ydd_ref) - gains.k_py * (y - y_ref) - gains.k_vy * (yd - yd_ref)
-        horizontal = m * xdd_ref - gains.k_px * (x - x_ref) - gains.k_vx * (xd - xd_ref)
+        normal = m * (g + ydd_ref) - k_py * (y - y_ref) - k_vy * (yd - yd_ref)
+        horizontal = m * xdd_ref - k_px * (x - x_ref) - k_vx * (xd - xd_ref)
     else:   # the paper's law: y u and (x − ξ) u of eqs. 8-9
-        normal = m * g - gains.k_py * (y - y_ref) - gains.k_vy * yd
-        horizontal = -(gains.k_px * (x - x_ref) + gains.k_vx * xd)
+        normal = m * g - k_py * (y - y_ref) - k_vy * yd
+        horizontal = -(k_px * (x - x_ref) + k_vx * xd)
     rate = ca.vertcat(xd, yd, horizontal / m, (normal - m * g) / m)
-    return ca.Function("closed_loop", [t, state], [rate, normal, horizontal, reference],
-                       ["t", "state"], ["rate", "normal_force", "horizontal_force", "reference"])
+    return ca.Function("closed_loop", [state, reference, law], [rate, normal, horizontal],
+                       ["state", "reference", "law"], ["rate", "normal_force", "horizontal_force"])
+
+
+@lru_cache(maxsize=32)
+def _law_map(feed_forward: bool, samples: int) -> ca.Function:
+    """:func:`_law` over ``samples`` output times, the law's parameters shared."""
+    return _law(feed_forward).map(f"closed_loop_map{samples}", "serial", samples, [2], [])
+
+
+@lru_cache(maxsize=32)
+def _integrator(kind: tuple[Any, ...], feed_forward: bool, integrator: str, samples: int,
+                options: tuple[tuple[str, Any], ...]) -> tuple[ca.Function, _Call | None]:
+    """The closed loop's integrator for one shape, built once.
+
+    It runs in the normalized time ``σ = (t − start) / duration`` from 0 to 1 on ``samples``
+    equally spaced outputs, with parameters ``[start, duration, law, data]``, so that one
+    integrator serves every step, gain and trajectory of the shape.
+    """
+    call = _Call() if kind[0] == "call" else None
+    symbol = ca.MX if call else ca.SX
+    sigma = symbol.sym("sigma")
+    state = symbol.sym("state", len(SIMULATED_STATE))
+    data_size = 0 if call else (kind[1] + 1) + len(REFERENCE_FIELDS) * (kind[3] + 1) * kind[1]
+    parameters = symbol.sym("p", 2 + len(LAW_PARAMETERS) + data_size)
+    start, duration = parameters[0], parameters[1]
+    law = parameters[2:2 + len(LAW_PARAMETERS)]
+    t = start + sigma * duration
+    if call:
+        reference = call(t)
+    else:
+        intervals, scheme, degree = kind[1:]
+        data = parameters[2 + len(LAW_PARAMETERS):]
+        mesh = data[:intervals + 1]
+        nodes = ca.reshape(data[intervals + 1:], len(REFERENCE_FIELDS) * (degree + 1), intervals)
+        reference = _collocation_polynomials(intervals, scheme, degree)(t, mesh, nodes)
+    rate = _law(feed_forward)(state, reference, law)[0]
+    dae = {"x": state, "t": sigma, "p": parameters, "ode": duration * rate}
+    function = ca.integrator(f"closed_loop_{integrator}", integrator, dae, 0.0,
+                             np.linspace(0.0, 1.0, samples), dict(options))
+    return function, call
+
+
+def _integrate(reference: _Reference, law: np.ndarray, initial: np.ndarray, feed_forward: bool,
+               integrator: str, samples: int, options: dict[str, Any]) -> np.ndarray:
+    """States ``(4, samples)`` at the output times; raises ``RuntimeError`` if SUNDIALS fails."""
+    key = tuple(sorted(options.items()))
+    try:
+        hash(key)
+    except TypeError:   # an option value that is a list, say: build this one uncached
+        function, call = _integrator.__wrapped__(reference.kind, feed_forward, integrator,
+                                                 samples, key)
+    else:
+        function, call = _integrator(reference.kind, feed_forward, integrator, samples, key)
+    parameters = np.concatenate([[reference.start, reference.end - reference.start], law,
+                                 reference.data])
+    if call is None:
+        return np.asarray(function(x0=initial, p=parameters)["xf"])
+    with call.lock:
+        call.function, call.error = reference.point, None
+        try:
+            return np.asarray(function(x0=initial, p=parameters)["xf"])
+        except RuntimeError:
+            if call.error is not None:
+                raise call.error from None
+            raise
+        finally:
+            call.function = None
 
 
 def _first_crossing(t: np.ndarray, excess: np.ndarray) -> float | None:
@@ -355,11 +510,15 @@ def simulate(
 
     Parameters
     ----------
-    trajectory : Solution or object with ``sample(n)``
-        The reference. An :class:`ocp.Solution` is tracked through its exact collocation
-        polynomials (:meth:`Solution.states_at`). Any other object (a GA result, say) must have
-        ``sample(n)`` returning arrays ``t, x, y, xd, yd, xdd, ydd`` (SI); a cubic B-spline through
-        ``reference_samples`` of them is the reference.
+    trajectory : Solution, or object with ``states_at(t)`` and ``.step``
+        The reference over ``[0, step.duration]``, read exactly. An :class:`ocp.Solution` is
+        tracked through its collocation polynomials, built into the ODE (the integrator is
+        cached per mesh size, scheme and degree). Any other object with ``states_at(t) ->
+        (state (6, K), jerk (2, K))`` (a GA result, say) is called by the integrator at the
+        times it needs, through a ``casadi.Callback``: exact, but a Python call per right-hand
+        side. An object with only ``sample(n)`` returning arrays ``t, x, y, xd, yd, xdd, ydd``
+        (SI) is followed through a cubic B-spline of ``reference_samples`` of them, the one
+        reference that is not exact.
     robot : Robot, optional
         The simulated robot: ``mass`` [kg] and ``gravity`` [m/s²] in the plant and the law,
         ``zmp_limit`` [m] for the sole check. Default: ``trajectory.robot``.
@@ -383,7 +542,7 @@ def simulate(
     rtol, atol : float
         Relative and absolute integrator tolerances, in (0, 1).
     reference_samples : int
-        Samples of a non-``Solution`` trajectory for its spline (at least 4).
+        Samples of a trajectory that has only ``sample(n)``, for its spline (at least 4).
     zmp_tolerance : float
         ``|ξ|`` may exceed ``zmp_limit`` by this much [m] before :attr:`Simulation.left_sole_at`
         is set (a plan that rides on the sole's edge is not a violation), >= 0.
@@ -450,36 +609,28 @@ def simulate(
         raise ValueError(f"integrator_options = {integrator_options!r}: pass a mapping of "
                          f"casadi.integrator options")
 
-    time_symbol = ca.SX.sym("t")
-    if isinstance(trajectory, Solution):
-        start, end = 0.0, float(trajectory.step.duration)
-        reference = _polynomial_reference(trajectory, time_symbol)
-    else:
-        dense = _reference_samples(trajectory, reference_samples)
-        start, end = float(dense["t"][0]), float(dense["t"][-1])
-        reference = _spline_reference(dense, time_symbol)
-    loop = _closed_loop(reference, time_symbol, robot, gains, feed_forward)
-    initial = np.asarray(loop(start, np.zeros(4))[3]).ravel()[:4] + offset
+    source = _reference(trajectory, reference_samples)
+    grid = np.linspace(source.start, source.end, samples)
+    reference_values = source.values(grid)                                  # (6, samples)
+    initial = reference_values[:len(SIMULATED_STATE), 0] + offset
     if initial[1] <= 0:
         raise ValueError(f"initial_offset = {initial_offset!r} is out of range: the start height "
                          f"y = {initial[1]:g} m must be > 0 (u = N / y)")
 
-    grid = np.linspace(start, end, samples)
-    state = ca.SX.sym("state", len(SIMULATED_STATE))
-    options = {"abstol": float(atol), "reltol": float(rtol), **dict(integrator_options or {})}
-    dae = {"x": state, "t": time_symbol, "ode": loop(time_symbol, state)[0]}
-    solver = ca.integrator("closed_loop", integrator, dae, start, grid, options)
+    law = np.concatenate([gains.vector(), [robot.mass, robot.gravity]])
+    options = {"abstol": atol, "reltol": rtol, **dict(integrator_options or {})}
     with stop_on_interrupt():  # SUNDIALS turns Ctrl-C into a RuntimeError: raise it as such
         try:
-            trajectory_states = np.asarray(solver(x0=initial)["xf"])          # (4, samples)
+            trajectory_states = _integrate(source, law, initial, feed_forward, integrator,
+                                           samples, options)
             success, status = True, "success"
         except RuntimeError as error:
             trajectory_states = np.full((len(SIMULATED_STATE), samples), np.nan)
             success, status = False, str(error).strip().splitlines()[-1]
     trajectory_states[:, 0] = initial
 
-    rate, normal, horizontal, reference_values = (
-        np.asarray(value) for value in loop.map(samples)(grid, trajectory_states))
+    rate, normal, horizontal = (np.asarray(value) for value in _law_map(feed_forward, samples)(
+        trajectory_states, reference_values, law))
     normal, horizontal = normal.ravel(), horizontal.ravel()
     x, y, xd, yd = trajectory_states
     with np.errstate(divide="ignore", invalid="ignore"):

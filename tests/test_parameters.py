@@ -99,7 +99,8 @@ def test_cost_weights_select_one_cost():
     (lambda: check_int("n", 2.0, 2), r"n = 2.0 is out of range: allowed integers >= 2"),
     (lambda: check_int("n", True, 0, 3), r"allowed integers 0 to 3"),
     (lambda: check_flag("f", 1), r"f = 1 is not allowed: use True or False"),
-    (lambda: check_choice("c", "x", ("a", "b")), r"c = 'x' is not allowed: use one of \('a', 'b'\)"),
+    (lambda: check_choice("c", "x", ("a", "b")),
+     r"c = 'x' is not allowed: use one of \('a', 'b'\)"),
     (lambda: check_choice("c", np.zeros(2), ("a",)), r"c = array"),
 ])
 def test_checks_name_the_value_and_the_allowed_range(call, message):

@@ -14,16 +14,44 @@ OFFSET = (0.005, 0.005, 0.05, 0.05)   # dx, dy [m], dxd, dyd [m/s]
 TIGHT = 1e-8                          # m, tracking error the integrator tolerances allow
 
 
-class Samples:
-    """A trajectory given only by ``sample(n)``: x(t), y(t) and their first two derivatives."""
+class Exact:
+    """A trajectory by ``states_at(t)`` (the interface it shares with ga.Result): x(t), y(t) and
+    their first two derivatives as functions; the jerk, which the simulator does not read, is 0."""
 
     def __init__(self, duration, x, xd, xdd, y, yd, ydd):
-        self.duration = duration
+        self.step = ocp.Step(length=0.07, duration=duration)
         self.functions = {"x": x, "xd": xd, "xdd": xdd, "y": y, "yd": yd, "ydd": ydd}
+        self.calls = 0
+
+    def states_at(self, t):
+        self.calls += 1
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        state = np.stack([self.functions[name](t) + 0.0 * t for name in ocp.STATE])
+        return state, np.zeros((2, t.size))
+
+    def sample(self, n):   # for the tests' own comparisons
+        t = np.linspace(0.0, self.step.duration, n)
+        return dict(zip(("t",) + ocp.STATE, (t, *self.states_at(t)[0])))
+
+
+class SampledOnly:
+    """A trajectory with ``sample(n)`` only, as results were before ``states_at``."""
+
+    def __init__(self, trajectory):
+        self.trajectory = trajectory
 
     def sample(self, n):
-        t = np.linspace(0.0, self.duration, n)
-        return {"t": t, **{name: f(t) + 0.0 * t for name, f in self.functions.items()}}
+        return self.trajectory.sample(n)
+
+
+class Wrapped:
+    """Any object with ``states_at`` and ``.step``: here a Solution's, seen from outside ocp."""
+
+    def __init__(self, solution):
+        self.solution, self.step, self.robot = solution, solution.step, solution.robot
+
+    def states_at(self, t):
+        return self.solution.states_at(t)
 
 
 def constant(value):
@@ -32,7 +60,7 @@ def constant(value):
 
 def still(height):
     zero = constant(0.0)
-    return Samples(0.8, zero, zero, zero, constant(height), zero, zero)
+    return Exact(0.8, zero, zero, zero, constant(height), zero, zero)
 
 
 def lipm(robot, step, height):
@@ -41,7 +69,7 @@ def lipm(robot, step, height):
     half = step.duration / 2
     amplitude = (step.length / 2) / math.sinh(omega * half)
     zero = constant(0.0)
-    return Samples(
+    return Exact(
         step.duration,
         lambda t: amplitude * np.sinh(omega * (t - half)),
         lambda t: amplitude * omega * np.cosh(omega * (t - half)),
@@ -155,7 +183,7 @@ def test_paper_law_lags_a_ramp_by_kv_v_over_kp(robot):
     # law damps the velocity itself, so it pushes back against the reference's own speed.
     speed, height, omega = 0.1, 0.1, 25.0
     zero = constant(0.0)
-    ramp = Samples(0.8, lambda t: speed * t, constant(speed), zero, constant(height), zero, zero)
+    ramp = Exact(0.8, lambda t: speed * t, constant(speed), zero, constant(height), zero, zero)
     sim = simulate(ramp, robot)
     steady = -2 * speed / omega
     np.testing.assert_allclose(sim.x - sim.x_ref,
@@ -175,7 +203,7 @@ def test_zmp_leaves_the_sole_at_the_known_time(robot):
     # Constant speed at constant height, tracked exactly: ξ = x = v t leaves at zmp_limit / v.
     speed, height = 0.1, 0.1
     zero = constant(0.0)
-    ramp = Samples(0.8, lambda t: speed * t, constant(speed), zero, constant(height), zero, zero)
+    ramp = Exact(0.8, lambda t: speed * t, constant(speed), zero, constant(height), zero, zero)
     sim = simulate(ramp, robot, feed_forward=True, zmp_tolerance=0.0)
     assert sim.left_sole_at == pytest.approx(robot.zmp_limit / speed, abs=1e-9)
     assert sim.zmp_margin == pytest.approx(robot.zmp_limit - 0.8 * speed)
@@ -187,7 +215,7 @@ def test_contact_is_lost_at_the_known_time(robot):
     # sin(Ω t) = g / (a Ω²). The ZMP is undefined (nan) where N <= 0.
     height, amplitude, rate = 0.15, 0.01, 40.0
     zero = constant(0.0)
-    bounce = Samples(0.1, zero, zero, zero,
+    bounce = Exact(0.1, zero, zero, zero,
                      lambda t: height + amplitude * np.sin(rate * t),
                      lambda t: amplitude * rate * np.cos(rate * t),
                      lambda t: -amplitude * rate**2 * np.sin(rate * t))
@@ -201,14 +229,72 @@ def test_contact_is_lost_at_the_known_time(robot):
 # -- collocation solutions ------------------------------------------------------------------
 
 
-def test_solution_reference_is_the_collocation_polynomial(paper_solutions, robot):
+def test_the_integrators_reference_is_the_solution_polynomial(paper_solutions):
+    # the ODE's reference is the collocation polynomial itself, to round-off, on the mesh nodes
+    # (where the interval changes) and between them; beyond them it is not clipped
+    from ocp.simulation import _collocation_polynomials, _solution_reference
+
     solution = paper_solutions["energy"]
-    sim = simulate(solution, robot, samples=1201)
-    reference, _ = solution.states_at(sim.t)
-    np.testing.assert_allclose(sim.x_ref, reference[0], atol=1e-13)
-    np.testing.assert_allclose(sim.y_ref, reference[1], atol=1e-13)
-    np.testing.assert_allclose(sim.xd_ref, reference[2], atol=1e-12)
-    np.testing.assert_allclose(sim.yd_ref, reference[3], atol=1e-12)
+    n, d = solution.intervals, solution.degree
+    data = _solution_reference(solution).data
+    mesh, nodes = data[:n + 1], data[n + 1:].reshape(len(ocp.STATE) * (d + 1), n, order="F")
+    function = _collocation_polynomials(n, solution.scheme, d).map(1000)
+    t = np.concatenate([solution.mesh_times, solution.interval_times(9)[:, 1:-1].ravel(),
+                        np.random.default_rng(0).uniform(0.0, solution.step.duration, 1000)])
+    t = np.resize(t, 1000 * (t.size // 1000 + 1))
+    values = np.hstack([np.asarray(function(chunk[None, :], mesh, nodes))
+                        for chunk in t.reshape(-1, 1000)])
+    expected, _ = solution.states_at(t)
+    scale = np.abs(expected).max(axis=1, keepdims=True)
+    np.testing.assert_allclose(values, expected, rtol=0, atol=1e-15 * scale.max())
+    sim = simulate(solution, samples=1201)
+    np.testing.assert_array_equal(sim.x_ref, solution.states_at(sim.t)[0][0])
+
+
+def test_any_states_at_object_is_tracked_exactly(paper_solutions, robot):
+    solution = paper_solutions["torque_change"]
+    for feed_forward in (False, True):
+        own = simulate(solution, feed_forward=feed_forward, initial_offset=OFFSET)
+        other = simulate(Wrapped(solution), feed_forward=feed_forward, initial_offset=OFFSET)
+        np.testing.assert_array_equal(other.x_ref, own.x_ref)
+        for name in ("x", "y", "xd", "yd"):
+            np.testing.assert_allclose(getattr(other, name), getattr(own, name), atol=1e-9)
+    tracked = simulate(Wrapped(solution), feed_forward=True)
+    assert tracked.max_tracking_error < TIGHT
+
+
+def test_the_integrator_is_built_once_per_shape(paper_solutions, robot, step):
+    from ocp.simulation import _integrator
+
+    simulate(paper_solutions["height_100mm"], samples=301)
+    before = _integrator.cache_info()
+    # another solution on the same mesh, other gains, another offset: the same integrator
+    simulate(paper_solutions["torque_change"], samples=301, initial_offset=OFFSET,
+             gains=Gains.tuned(robot, frequency=10.0))
+    simulate(lipm(robot, step, 0.1), robot, samples=301)
+    simulate(lipm(robot, step.replace(duration=0.6), 0.12), robot, samples=301,
+             gains=Gains.tuned(robot, 9.0))
+    after = _integrator.cache_info()
+    # one new shape (the first call of a states_at trajectory), every other call a hit
+    assert after.misses - before.misses <= 1 and after.hits - before.hits >= 2
+
+
+def test_an_error_in_states_at_reaches_the_caller(robot):
+    def failing(t):
+        if np.any(t > 0.4):
+            raise ArithmeticError("no reference after 0.4 s")
+        return 0.1 + 0.0 * t
+
+    zero = constant(0.0)
+    with pytest.raises(ArithmeticError, match="after 0.4 s"):
+        simulate(Exact(0.8, zero, zero, zero, failing, zero, zero), robot)
+
+
+def test_the_sampled_reference_is_close_to_the_exact_one(robot, step):
+    exact = simulate(lipm(robot, step, 0.1), robot, initial_offset=OFFSET)
+    sampled = simulate(SampledOnly(lipm(robot, step, 0.1)), robot, initial_offset=OFFSET)
+    np.testing.assert_allclose(sampled.x, exact.x, atol=1e-9)
+    np.testing.assert_allclose(sampled.x_ref, exact.x_ref, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["height_100mm", "torque_change"])
@@ -298,6 +384,24 @@ def test_bad_inputs_raise_value_error_naming_the_parameter(robot, arguments, mes
     arguments = {"trajectory": still(0.1), "robot": robot, **arguments}
     with pytest.raises(ValueError, match=message):
         simulate(arguments.pop("trajectory"), arguments.pop("robot"), **arguments)
+
+
+class BadStatesAt:
+    def __init__(self, shape=(6, 2), value=0.1, step=ocp.Step(0.07, 0.8)):
+        self.shape, self.value, self.step = shape, value, step
+
+    def states_at(self, t):
+        return np.full(self.shape, self.value), np.zeros((2, np.size(t)))
+
+
+@pytest.mark.parametrize("trajectory, message", [
+    (BadStatesAt(shape=(4, 2)), r"states_at\(t\) returned a state of shape \(4, 2\)"),
+    (BadStatesAt(value=np.nan), "non-finite"),
+    (BadStatesAt(step=None), "trajectory.step.duration = None"),
+])
+def test_bad_states_at_objects_raise_before_integrating(robot, trajectory, message):
+    with pytest.raises(ValueError, match=message):
+        simulate(trajectory, robot)
 
 
 def test_missing_sample_fields_and_robot_raise(robot):

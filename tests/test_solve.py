@@ -1,5 +1,6 @@
 """``ocp.solve`` on the paper's step: convergence, constraints between knots, accuracy, errors."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -213,6 +214,26 @@ def test_collocation_quadrature_is_exact_to_its_order(scheme, degree):
         values = coefficients.tau**k
         expected = k * roots ** max(k - 1, 0) if k else np.zeros(degree)
         assert np.allclose(values @ coefficients.derivative, expected, atol=1e-10)
+
+
+@pytest.mark.parametrize("scheme", ocp.SCHEMES)
+@pytest.mark.parametrize("degree", [1, 2, 3, 6])
+def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
+    coefficients = ocp.collocation_coefficients(scheme, degree)
+    C, D, B = (np.asarray(m) for m in ca.collocation_coeff(list(coefficients.tau[1:])))
+    scale = np.abs(C).max()
+    np.testing.assert_allclose(coefficients.derivative, C, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(coefficients.end, D.ravel(), rtol=0, atol=1e-12 * scale)
+    if (scheme, degree) == ("radau", 1):   # CasADi's B puts half the weight on τ_0 = 0
+        assert coefficients.weights.tolist() == [1.0] and B.ravel().tolist() == [0.5]
+    else:
+        np.testing.assert_allclose(coefficients.weights, B.ravel(), rtol=0, atol=1e-12)
+    # the basis in CasADi is the same arithmetic as in NumPy
+    s = ca.SX.sym("s")
+    symbolic = ca.Function("basis", [s], [ca.vertcat(*coefficients.lagrange(s))])
+    points = np.linspace(0.0, 1.0, 7)
+    values = np.hstack([np.asarray(symbolic(point)) for point in points]).T
+    np.testing.assert_allclose(values, coefficients.basis(points), rtol=0, atol=1e-15)
 
 
 def test_radau_degree_one_energy_matches_the_samples(step, robot):

@@ -17,6 +17,9 @@ from .parameters import Robot, Step, check_problem, cost_weights, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
 
 
+GUESS_SAMPLES = 4001
+"""Samples taken of an initial guess that has ``sample(n)`` but no ``states_at``."""
+
 MAX_DENSE_REPAIRS = 10
 """Most bisections of the intervals that fail the dense check (``dense_repair``)."""
 
@@ -99,6 +102,33 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     return problem.layout.pack(states, end, jerks)
 
 
+def _initial_from_states(problem: Transcription, step: Step, guess: Any) -> np.ndarray:
+    """A decision vector from ``guess.states_at``, evaluated at the NLP's own times.
+
+    The state at every interval start and collocation point and at the end, with nothing
+    sampled in between; the jerk of interval ``k`` is its mean, ``(ẍ(t_{k+1}) − ẍ(t_k)) / h_k``
+    from the exact accelerations (the interval's constant jerk when the guess has one, and no
+    pick of a side where a midpoint falls on a node of the guess's mesh). A guess for another
+    step time ``T_g`` is read at the same fractions of its own step; its values are taken as they
+    are, the jerk per second of this step, as the sampled path does.
+    """
+    duration = check_real("initial_guess.step.duration",
+                          getattr(getattr(guess, "step", None), "duration", None), 0.0,
+                          low_open=True, unit="s")
+    times = problem.node_times(duration)                                     # (N, d + 1)
+    query = np.minimum(np.append(times.ravel(), duration), duration)
+    state = np.asarray(guess.states_at(query)[0], dtype=float)
+    if state.shape != (len(STATE), query.size) or not np.all(np.isfinite(state)):
+        raise ValueError(f"initial_guess.states_at(t) returned a state of shape {state.shape}: "
+                         f"expected finite values, ({len(STATE)}, {query.size}) for {query.size} "
+                         f"times")
+    states = state[:, :-1].reshape(len(STATE), *times.shape)
+    accelerations = np.column_stack([states[[STATE.index("xdd"), STATE.index("ydd")], :, 0],
+                                     state[[STATE.index("xdd"), STATE.index("ydd")], -1]])
+    jerks = np.diff(accelerations, axis=1) / (np.diff(problem.mesh) * step.duration)
+    return problem.layout.pack(states, state[:, -1], jerks)
+
+
 def _default_samples(step: Step, robot: Robot, height: float | None) -> dict[str, np.ndarray]:
     """Uniform walk at a constant height (``height`` or 1.25 ``height_min``)."""
     t = np.linspace(0.0, step.duration, 3)
@@ -118,12 +148,15 @@ def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: flo
         if (guess.cost, guess.periodic_vertical_velocity) == same_problem and guess.height == height:
             return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
         return guess.w.copy(), None, None
-    if hasattr(guess, "sample") and callable(guess.sample):
-        return _initial_from_samples(problem, step, guess.sample(4001)), None, None
+    if callable(getattr(guess, "states_at", None)):
+        return _initial_from_states(problem, step, guess), None, None
+    if callable(getattr(guess, "sample", None)):   # results that predate states_at
+        return _initial_from_samples(problem, step, guess.sample(GUESS_SAMPLES)), None, None
     if isinstance(guess, Mapping):
         return _initial_from_samples(problem, step, guess), None, None
-    raise ValueError(f"initial_guess = {type(guess).__name__}: pass a Solution, a result with "
-                     f"sample(n), or a mapping of arrays t, {', '.join(STATE)}")
+    raise ValueError(f"initial_guess = {type(guess).__name__}: pass a Solution, an object with "
+                     f"states_at(t) and .step, a result with sample(n), or a mapping of arrays "
+                     f"t, {', '.join(STATE)}")
 
 
 def solve(
@@ -174,10 +207,14 @@ def solve(
         Equally spaced interior points per interval where the path constraints are imposed as
         well (0 to 50): the state is a polynomial, so the ZMP can leave the sole between
         collocation points unless it is checked there too.
-    initial_guess : Solution, result with ``sample(n)``, mapping, or None
-        Another solution (its multipliers too when it has the same NLP shape), any result with a
-        ``sample(n)`` method (the GA's, say), or a mapping of arrays ``t, x, y, xd, yd, xdd, ydd``
-        (interpolated; time rescaled to this step). ``None``: a uniform walk at constant height.
+    initial_guess : Solution, object with ``states_at(t)``, mapping, or None
+        A solution of the same NLP shape: its decision vector (and its multipliers for the same
+        cost, height and periodicity). Any other object with ``states_at(t) -> (state (6, K),
+        jerk (2, K))`` and ``.step`` (another Solution, the GA's result): evaluated exactly at
+        this NLP's nodes and collocation points, the jerk each interval's mean. An object with
+        only ``sample(n)``: :data:`GUESS_SAMPLES` samples, interpolated. A mapping of arrays
+        ``t, x, y, xd, yd, xdd, ydd``: interpolated. A guess for another step time is read at the
+        same fractions of its step. ``None``: a uniform walk at constant height.
     periodic_vertical_velocity : bool
         Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; docs/model.md §8).
     continuation : sequence of float, optional

@@ -135,6 +135,81 @@ def test_guess_from_arrays_and_from_other_mesh(paper_solutions, step, robot):
     assert from_arrays.energy == pytest.approx(tc.energy, rel=1e-2)
 
 
+class Recorder:
+    """An object with ``states_at`` and ``.step`` (the GA's interface), remembering its times."""
+
+    def __init__(self, solution):
+        self.solution, self.step, self.robot = solution, solution.step, solution.robot
+        self.times = []
+
+    def states_at(self, t):
+        self.times.append(np.array(t, dtype=float))
+        return self.solution.states_at(t)
+
+
+def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, step, robot):
+    tc = paper_solutions["torque_change"]
+    guess = Recorder(tc)
+    again = ocp.solve(step, robot, cost="torque_change", initial_guess=guess, intervals=30)
+    assert again.success
+    times = again.transcription.node_times(step.duration)
+    np.testing.assert_array_equal(guess.times[0], np.append(times.ravel(), step.duration))
+    # a Solution of another NLP shape is read the same way
+    direct = ocp.solve(step, robot, cost="torque_change", initial_guess=tc, intervals=30)
+    assert direct.energy == again.energy and direct.iterations == again.iterations
+
+
+def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, step, robot):
+    from ocp.solver import _initial_from_states
+
+    solution = paper_solutions["height_100mm"]
+    other = ocp.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
+                              constraint_points=5)   # another NLP, the same polynomials
+    states, end, jerks = other.layout.unpack(_initial_from_states(other, step, Recorder(solution)))
+    nodes, own_end, own_jerks = solution.transcription.layout.unpack(solution.w)
+    np.testing.assert_allclose(states, nodes, rtol=0, atol=1e-14)
+    # the collocation's own jerk, to the continuity Ipopt reached
+    np.testing.assert_allclose(jerks, own_jerks, rtol=0, atol=1e-9 * np.abs(own_jerks).max())
+    np.testing.assert_array_equal(end, solution.states_at([step.duration])[0][:, 0])
+    np.testing.assert_allclose(end, own_end, atol=1e-8)      # X_end is continuous to Ipopt's tol
+
+
+def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutions, step, robot):
+    from ocp.solver import _initial_from_states
+
+    solution = paper_solutions["height_100mm"]
+    shorter = step.replace(duration=0.6)
+    problem = ocp.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
+    guess = Recorder(solution)
+    w = _initial_from_states(problem, shorter, guess)
+    np.testing.assert_allclose(guess.times[0][:problem.intervals * 4],
+                               problem.node_times(0.8).ravel(), rtol=0, atol=1e-15)
+    states, end, jerks = problem.layout.unpack(w)
+    reference, _ = solution.states_at(problem.node_times(0.8).ravel())
+    np.testing.assert_allclose(states.reshape(6, -1), reference, rtol=0, atol=1e-15)
+    # the mean jerk of two intervals of the guess, per second of the shorter step
+    _, _, own_jerks = solution.transcription.layout.unpack(solution.w)
+    np.testing.assert_allclose(jerks, own_jerks.reshape(2, -1, 2).mean(axis=2) * 0.8 / 0.6,
+                               rtol=1e-9, atol=1e-9 * np.abs(own_jerks).max())
+
+
+class BadGuess:
+    def __init__(self, step=ocp.Step.paper(), rows=6):
+        self.step, self.rows = step, rows
+
+    def states_at(self, t):
+        return np.zeros((self.rows, np.size(t))), np.zeros((2, np.size(t)))
+
+
+@pytest.mark.parametrize("guess, message", [
+    (BadGuess(rows=4), r"initial_guess.states_at\(t\) returned a state of shape \(4, "),
+    (BadGuess(step=None), r"initial_guess.step.duration = None is out of range"),
+])
+def test_bad_states_at_guesses_fail_before_the_solve(step, robot, guess, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.solve(step, robot, initial_guess=guess)
+
+
 def test_periodic_vertical_velocity(step, robot):
     solution = ocp.solve(step, robot, periodic_vertical_velocity=True)
     s = solution.sample(3)

@@ -34,11 +34,6 @@ def _robot_and_options(robot: ocp.Robot, options: dict) -> tuple[ocp.Robot, dict
     return (robot.replace(friction=friction) if friction else robot), options
 
 
-def independent_energy(solution: ocp.Solution, n: int = 20001) -> float:
-    s = solution.sample(n)
-    return float(np.trapezoid(0.5 * (s["ankle_torque"] ** 2 + s["prismatic_torque"] ** 2), s["t"]))
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--refine", action="store_true", help="also refine to 1e-6 (~2 min)")
@@ -55,7 +50,7 @@ def main() -> None:
         pushing = normal > 0.01 * robot.gravity
         print(f"{name:<34} {coarse.status[:16]:<16} {1e3 * np.abs(s['zmp'][pushing]).max():11.3f} "
               f"{normal.min():11.2e} {1 - pushing.mean():7.1%} {coarse.energy:12.6f} "
-              f"{coarse.energy / independent_energy(coarse) - 1:+9.3%} {fine.energy:12.6f} "
+              f"{coarse.energy / ocp.independent_quadrature(coarse)[0] - 1:+9.3%} {fine.energy:12.6f} "
               f"{fine.energy / coarse.energy - 1:+8.3%}")
     print("(max|zmp| where the ground pushes, ydd + g > 0.01 g; 'flight' is the rest of the step)")
     print()

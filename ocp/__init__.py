@@ -11,7 +11,8 @@ reads the imports and keeps it so.
 """
 
 from . import accuracy, collocation, simulation, solver
-from .accuracy import ErrorEstimate, MeshRefinement, constraint_violation, estimate_error, refine
+from .accuracy import (ErrorEstimate, MeshRefinement, constraint_violation, estimate_error,
+                       independent_quadrature, refine)
 from .collocation import (SCHEMES, Collocation, Transcription, collocation_coefficients,
                           transcription)
 from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, model
@@ -26,6 +27,6 @@ __all__ = [
     "ErrorEstimate", "Gains", "MeshRefinement", "Model", "Robot", "Simulation", "Solution",
     "SolveError", "Stage", "Step", "Transcription", "accuracy", "collocation",
     "collocation_coefficients", "constraint_violation", "default_continuation", "estimate_error",
-    "for_robot", "load_preset", "model", "refine", "sample_trajectory",
+    "for_robot", "independent_quadrature", "load_preset", "model", "refine", "sample_trajectory",
     "simulate", "simulation", "solve", "solver", "transcription",
 ]

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .checks import check_int, check_real
-from .model import STATE
+from .model import STATE, for_robot
+from .parameters import Robot
 from .solution import Solution
 from .solver import solve
 
@@ -55,6 +57,52 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
         initial_guess=solution if guess is None else guess,
         dense_repair=0,  # the error estimate needs exactly this mesh
     )
+
+
+def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None = None
+                           ) -> tuple[float, float]:
+    """``J_CE`` and ``J_TC`` of any trajectory by the trapezoidal rule on ``n`` equally spaced times.
+
+    Independent of the collocation quadrature (and of the GA's), it checks either: the rates
+    ``½ (τ² + τ_f²)`` and ``½ (τ̇² + τ̇_f²)`` of the model (smooth friction sign) on dense samples.
+
+    Parameters
+    ----------
+    trajectory : Solution, or object with ``states_at(t)`` and ``.step``, or with ``sample(n)``
+        An object with ``states_at`` gives the state and the jerk exactly at the ``n`` times of
+        ``[0, step.duration]``. One with only ``sample(n)`` gives the state at its sample times;
+        the jerk is then the numerical derivative (``numpy.gradient``) of the accelerations.
+    n : int
+        Number of times, ends included (at least 2).
+    robot : Robot, optional
+        Default ``trajectory.robot``.
+
+    Returns
+    -------
+    energy : float
+        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [N² m² s].
+    torque_change : float
+        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s].
+    """
+    n = check_int("n", n, 2)
+    robot = getattr(trajectory, "robot", None) if robot is None else robot
+    if not isinstance(robot, Robot):
+        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot (or a trajectory "
+                         f"with a .robot)")
+    if callable(getattr(trajectory, "states_at", None)):
+        t = np.linspace(0.0, trajectory.step.duration, n)
+        state, jerk = (np.asarray(value, dtype=float) for value in trajectory.states_at(t))
+    elif callable(getattr(trajectory, "sample", None)):
+        samples = trajectory.sample(n)
+        t = np.asarray(samples["t"], dtype=float)
+        state = np.stack([np.asarray(samples[name], dtype=float) for name in STATE])
+        jerk = np.gradient(state[[STATE.index("xdd"), STATE.index("ydd")]], t, axis=1)
+    else:
+        raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an object with "
+                         f"states_at(t) and .step, or with sample(n)")
+    rates = for_robot(robot).evaluate(state, jerk, robot)
+    return (float(np.trapezoid(rates["energy_rate"], t)),
+            float(np.trapezoid(rates["torque_change_rate"], t)))
 
 
 def state_scale(solution: Solution) -> np.ndarray:

@@ -1,7 +1,5 @@
 """Shared fixtures: the paper's preset and solves reused across tests."""
 
-
-import numpy as np
 import pytest
 
 import ocp
@@ -25,10 +23,3 @@ def paper_solutions(step, robot) -> dict[str, ocp.Solution]:
         "torque_change": ocp.solve(step, robot, cost="torque_change"),
         "height_100mm": ocp.solve(step, robot, cost="energy", height=0.100),
     }
-
-
-def independent_energy(solution, n: int = 20001) -> float:
-    """½ ∫ (τ² + τ_f²) dt by the trapezoidal rule on dense samples of the solution."""
-    samples = solution.sample(n)
-    rate = 0.5 * (samples["ankle_torque"] ** 2 + samples["prismatic_torque"] ** 2)
-    return float(np.trapezoid(rate, samples["t"]))

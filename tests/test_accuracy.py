@@ -80,3 +80,43 @@ def test_dense_constraint_check(paper_solutions, robot):
 def test_accuracy_errors(paper_solutions, call, message):
     with pytest.raises(ValueError, match=message):
         call(paper_solutions["height_100mm"])
+
+
+class Still:
+    """At rest at height ``h`` over the ankle: τ = 0, τ_f = m g r, all rates constant."""
+
+    def __init__(self, robot, step, height):
+        self.robot, self.step, self.height = robot, step, height
+
+    def states_at(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        state = np.zeros((6, t.size))
+        state[1] = self.height
+        return state, np.zeros((2, t.size))
+
+
+def test_independent_quadrature_of_a_known_trajectory(robot, step):
+    energy, torque_change = ocp.independent_quadrature(Still(robot, step, 0.2), n=11)
+    weight_torque = robot.mass * robot.gravity * robot.pinion_radius
+    assert energy == pytest.approx(0.5 * weight_torque**2 * step.duration, rel=1e-14)
+    assert torque_change == 0.0
+
+
+def test_independent_quadrature_of_samples_agrees_with_states_at(paper_solutions):
+    class Sampled:
+        def __init__(self, solution):
+            self.solution, self.robot = solution, solution.robot
+
+        def sample(self, n):
+            return self.solution.sample(n)
+
+    solution = paper_solutions["torque_change"]
+    exact = ocp.independent_quadrature(solution)
+    sampled = ocp.independent_quadrature(Sampled(solution))
+    assert sampled[0] == exact[0]                      # the same states at the same times
+    assert sampled[1] == pytest.approx(exact[1], rel=1e-2)   # jerk: differentiated, smeared at nodes
+    assert exact == pytest.approx((solution.energy, solution.torque_change), rel=5e-3)
+    with pytest.raises(ValueError, match="robot"):
+        ocp.independent_quadrature(Still(None, solution.step, 0.2))
+    with pytest.raises(ValueError, match="trajectory = float"):
+        ocp.independent_quadrature(3.0, robot=solution.robot)

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import ocp
-from conftest import independent_energy
 
 ZMP_TOLERANCE = 1e-6   # m, on samples between collocation points
 CONTACT_TOLERANCE = 1e-6  # m/s², idem
@@ -64,7 +63,7 @@ def test_both_costs_are_reported_and_each_minimum_wins_its_own_cost(paper_soluti
 @pytest.mark.parametrize("name", ["torque_change", "height_100mm"])
 def test_energy_agrees_with_independent_quadrature(paper_solutions, name):
     solution = paper_solutions[name]
-    assert solution.energy == pytest.approx(independent_energy(solution), rel=5e-3)
+    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=5e-3)
 
 
 def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
@@ -75,7 +74,7 @@ def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
     fine = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=80)
     assert coarse.success and fine.success
     assert fine.energy == pytest.approx(coarse.energy, rel=1e-2)
-    assert coarse.energy == pytest.approx(independent_energy(coarse), rel=5e-3)
+    assert coarse.energy == pytest.approx(ocp.independent_quadrature(coarse)[0], rel=5e-3)
     s = coarse.sample(2001)
     assert s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
 
@@ -314,7 +313,7 @@ def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
 def test_radau_degree_one_energy_matches_the_samples(step, robot):
     solution = ocp.solve(step, robot, height=0.100, scheme="radau", degree=1, intervals=80)
     assert solution.success
-    assert solution.energy == pytest.approx(independent_energy(solution), rel=2e-2)
+    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=2e-2)
 
 
 def test_continuation_must_end_at_the_robot_smoothing(step, robot):

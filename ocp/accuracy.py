@@ -36,13 +36,28 @@ IPOPT_TOLERANCE = 1e-10
 """Ipopt ``tol`` of the re-solves: below the error being estimated."""
 
 
-def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
+def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
                     ipopt_tolerance: float | None = IPOPT_TOLERANCE) -> Solution:
     """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
 
     Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
     options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
     smoothing is solved (no continuation), and the mesh is kept as given (no dense repair).
+
+    Parameters
+    ----------
+    solution : Solution
+        The problem to solve again.
+    mesh : ndarray, shape (M + 1,)
+        Normalized nodes from 0 to 1.
+    guess : Solution or object with ``states_at``, optional
+        The initial guess (:func:`ocp.solve`'s ``initial_guess``); default ``solution``.
+    ipopt_tolerance : float or None
+        Ipopt's ``tol`` of the re-solve; ``None`` keeps the solution's options.
+
+    Returns
+    -------
+    Solution
     """
     problem = solution.transcription
     options = dict(problem.ipopt_options)
@@ -106,7 +121,13 @@ def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None 
 
 
 def state_scale(solution: Solution) -> np.ndarray:
-    """Scale of each mechanical state: ``max(|s|)`` over the step, at least ``L`` or ``L / T``."""
+    """Scale of each mechanical state: ``max(|s|)`` over the step, at least ``L`` or ``L / T``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        Scales of ``x, y`` [m] and ``ẋ, ẏ`` [m/s] (:data:`MECHANICAL_STATE`).
+    """
     samples = solution.sample(2001)
     length, duration = solution.step.length, solution.step.duration
     floors = {"x": length, "y": length, "xd": length / duration, "yd": length / duration}
@@ -140,6 +161,7 @@ class ErrorEstimate:
 
     @property
     def max_error(self) -> float:
+        """Largest :attr:`interval_error` (relative, dimensionless)."""
         return float(np.max(self.interval_error))
 
 
@@ -154,6 +176,11 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
         estimate would count as discretization error.
     points_per_interval : int
         Comparison points per interval (ends included), at least 2.
+
+    Returns
+    -------
+    ErrorEstimate
+        The relative error per interval, the scales and the bisected re-solve.
     """
     _check_solution(solution)
     check_int("points_per_interval", points_per_interval, 2)
@@ -177,8 +204,9 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
     Parameters
     ----------
     solution : Solution
+        The solution to check.
     points_per_interval : int
-        Equally spaced check points per interval, ends included.
+        Equally spaced check points per interval, ends included (at least 2).
 
     Returns
     -------
@@ -193,7 +221,9 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
 
 @dataclass(frozen=True, eq=False)
 class MeshRefinement:
-    """Result of :func:`refine`.
+    """Result of :func:`refine`, the mesh refinement of a collocation solution.
+
+    (Not the GA's polish of its genes, ``ga.refine``.)
 
     Attributes
     ----------
@@ -206,7 +236,7 @@ class MeshRefinement:
     tolerance : float
         The relative state tolerance.
     history : tuple of (int, float, float)
-        ``(intervals, max estimated error, J_CE)`` per round.
+        ``(intervals, max estimated relative error, J_CE [N² m² s])`` per round.
     """
 
     solution: Solution
@@ -233,6 +263,11 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         Most refinement rounds.
     max_intervals : int
         Stop before a mesh would exceed this many intervals.
+
+    Returns
+    -------
+    MeshRefinement
+        The last solution (``interval_error`` set), whether the tolerance was met, the history.
     """
     _check_solution(solution)
     tolerance = check_real("tolerance", tolerance, 0.0, 1.0, low_open=True, high_open=True)

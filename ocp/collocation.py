@@ -212,10 +212,12 @@ class Layout:
 
     @property
     def points(self) -> int:
+        """Columns of ``S``: ``N (d + 1)``."""
         return self.intervals * (self.degree + 1)
 
     @property
     def size(self) -> int:
+        """Length of ``w``: ``6 (N (d + 1) + 1) + 2 N``."""
         return len(STATE) * (self.points + 1) + len(JERK) * self.intervals
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -357,10 +359,11 @@ class Transcription:
 
     @property
     def intervals(self) -> int:
+        """Number of mesh intervals ``N``."""
         return self.layout.intervals
 
     def node_times(self, duration: float) -> np.ndarray:
-        """Times of every column of ``S``, shape ``(N, d + 1)`` [s]."""
+        """Times of every column of ``S``, shape ``(N, d + 1)`` [s], for a step of ``duration`` [s]."""
         starts = self.mesh[:-1, None] * duration
         steps = np.diff(self.mesh)[:, None] * duration
         return starts + steps * self.collocation.tau[None, :]
@@ -381,7 +384,8 @@ class Transcription:
         Returns
         -------
         energy, torque_change : float
-            The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``.
+            The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``: ``J_CE``
+            [N² m² s] and ``J_TC`` [N² m² / s].
         """
         times = self.node_times(duration)[:, 1:]                             # (N, d)
         state, jerk = states_at(times.ravel())
@@ -391,7 +395,13 @@ class Transcription:
                 float(rates["torque_change_rate"] @ weights.ravel()))
 
     def constraint_bounds(self, periodic_vertical_velocity: bool) -> tuple[np.ndarray, np.ndarray]:
-        """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints."""
+        """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints.
+
+        Parameters
+        ----------
+        periodic_vertical_velocity : bool
+            Keep ``ẏ(0) = ẏ(T)`` as an equality (else it is free).
+        """
         lower = np.zeros(self.n_constraints)
         upper = np.zeros(self.n_constraints)
         periodic = self.n_equalities + BOUNDARY.index("yd_periodic")
@@ -401,7 +411,13 @@ class Transcription:
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """``lbx, ubx``: free, or ``y ≡ height``."""
+        """``lbx, ubx``: free, or ``y ≡ height``.
+
+        Parameters
+        ----------
+        height : float or None
+            The constant height [m], or ``None`` for a free height.
+        """
         bounds = []
         for value in (-np.inf, np.inf):
             states, end, jerks = self.layout.unpack(np.full(self.layout.size, value))
@@ -426,7 +442,26 @@ def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                   constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None
                   ) -> Transcription:
-    """The cached :class:`Transcription` of a problem shape (built on first use)."""
+    """The cached :class:`Transcription` of a problem shape (built on first use).
+
+    Parameters
+    ----------
+    mesh : ndarray, shape (N + 1,)
+        Normalized nodes from 0 to 1 (:func:`check_mesh`).
+    scheme, degree : str, int
+        Collocation family (:data:`SCHEMES`) and points per interval (1 to 9).
+    friction : str
+        Friction argument of the model.
+    constraint_points : int
+        Extra equally spaced interior points per interval for the path constraints (0 to
+        :data:`MAX_CONSTRAINT_POINTS`).
+    ipopt_options : dict, optional
+        Ipopt options of the built solver.
+
+    Returns
+    -------
+    Transcription
+    """
     collocation_coefficients(scheme, degree)  # validates
     constraint_points = check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
     options = tuple(sorted((ipopt_options or {}).items()))

@@ -144,7 +144,7 @@ class Gains:
         return cls(k_px=k_p, k_vx=k_v, k_py=k_p, k_vy=k_v)
 
     def vector(self) -> np.ndarray:
-        """``[k_px, k_vx, k_py, k_vy]``."""
+        """``[k_px, k_vx, k_py, k_vy]`` [N/m, N s/m, N/m, N s/m]."""
         return np.array([self.k_px, self.k_vx, self.k_py, self.k_vy])
 
 

@@ -48,7 +48,19 @@ class SolveError(RuntimeError):
 
 @dataclass(frozen=True)
 class Stage:
-    """One Ipopt solve of the friction-smoothing continuation."""
+    """One Ipopt solve of the friction-smoothing continuation.
+
+    Attributes
+    ----------
+    friction_smoothing : float
+        ``ε`` of this stage [m/s].
+    status : str
+        Ipopt's return status.
+    iterations : int
+        Ipopt iterations.
+    solve_time : float
+        Wall time of the solve [s].
+    """
 
     friction_smoothing: float
     status: str
@@ -144,14 +156,17 @@ class Solution:
 
     @property
     def scheme(self) -> str:
+        """Collocation family, ``"legendre"`` or ``"radau"``."""
         return self.transcription.collocation.scheme
 
     @property
     def degree(self) -> int:
+        """Collocation points per interval."""
         return self.transcription.collocation.degree
 
     @property
     def intervals(self) -> int:
+        """Number of mesh intervals (after any dense repair)."""
         return self.transcription.intervals
 
     @property
@@ -160,13 +175,16 @@ class Solution:
         return self.transcription.mesh * self.step.duration
 
     def interval_times(self, points: int) -> np.ndarray:
-        """``points`` equally spaced times in each mesh interval (ends included), shape (N, points)."""
+        """``points`` equally spaced times [s] in each interval (ends included), shape (N, points)."""
         mesh = self.mesh_times
         fractions = np.linspace(0.0, 1.0, points)
         return mesh[:-1, None] + np.diff(mesh)[:, None] * fractions[None, :]
 
     def interval_constraints(self, points: int = DENSE_CHECK_POINTS) -> np.ndarray:
-        """Largest value of each path constraint per mesh interval on ``points`` times, (5, N)."""
+        """Largest value of each path constraint per mesh interval on ``points`` times, (5, N).
+
+        Rows in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s², m/s², m).
+        """
         times = self.interval_times(points)
         state, jerk = self.states_at(times.ravel())
         values = self.transcription.model.evaluate(state, jerk, self.robot)["constraints"]

@@ -44,10 +44,24 @@ def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
 
 def default_continuation(robot: Robot, start: float | None = None, factor: float | None = None,
                          *, preset: str = "paper") -> list[float]:
-    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s],
-    geometric by ``factor``; both default to ``[collocation]`` of the preset (0.1 m/s, 10).
+    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s].
 
-    A single stage when friction is off or ``ε >= start``.
+    Parameters
+    ----------
+    robot : Robot
+        Its ``friction_smoothing`` [m/s] is the last stage.
+    start : float, optional
+        First smoothing [m/s], > 0; default ``[collocation] continuation_start`` (0.1 m/s).
+    factor : float, optional
+        Ratio of consecutive stages, > 1; default ``[collocation] continuation_factor`` (10).
+    preset : str
+        Preset file for the defaults.
+
+    Returns
+    -------
+    list of float
+        Geometric from ``start`` down to the robot's ``ε``; a single stage when friction is off
+        or ``ε >= start``.
     """
     settings = load_preset(preset)["collocation"]
     start = check_real("start", settings["continuation_start"] if start is None else start, 0.0,
@@ -320,8 +334,19 @@ def solve(
 
 
 def checked(solution: Solution) -> Solution:
-    """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in
-    and ``success`` set from it: Ipopt converged and no constraint is violated on the check."""
+    """``solution`` with its dense constraint check filled in and ``success`` set from it.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solve's result; its :attr:`Solution.constraint_max` is (re)computed on
+        :data:`DENSE_CHECK_POINTS` times per interval.
+
+    Returns
+    -------
+    Solution
+        A copy: ``success`` means Ipopt converged and no constraint is violated on the check.
+    """
     solution = dataclasses.replace(
         solution, constraint_max=solution.interval_constraints(DENSE_CHECK_POINTS).max(axis=1))
     return dataclasses.replace(solution, success=solution.converged and not solution.violations)

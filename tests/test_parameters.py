@@ -95,7 +95,7 @@ def test_cost_weights_select_one_cost():
 @pytest.mark.parametrize("call, message", [
     (lambda: check_real("a", 0.0, 0.0, 1.0, low_open=True, unit="m"),
      r"a = 0.0 is out of range: allowed \(0, 1\] m$"),
-    (lambda: check_real("a", np.nan), r"allowed \(-inf, inf\)"),
+    (lambda: check_real("a", np.nan, 0.0), r"a = nan is out of range: allowed \[0, inf\)"),
     (lambda: check_int("n", 2.0, 2), r"n = 2.0 is out of range: allowed integers >= 2"),
     (lambda: check_int("n", True, 0, 3), r"allowed integers 0 to 3"),
     (lambda: check_flag("f", 1), r"f = 1 is not allowed: use True or False"),

@@ -10,7 +10,7 @@ imports the collocation, the solver, the accuracy tools or the simulator; ``test
 reads the imports and keeps it so.
 """
 
-from . import accuracy, collocation, simulation, solver
+from . import accuracy, collocation, simulation, solver, trajectory
 from .accuracy import (ErrorEstimate, MeshRefinement, constraint_violation, estimate_error,
                        independent_quadrature, refine)
 from .collocation import (SCHEMES, Collocation, Transcription, collocation_coefficients,
@@ -20,13 +20,14 @@ from .parameters import COSTS, FRICTION_MODELS, ROBOT_PARAMETERS, Robot, Step, l
 from .simulation import INTEGRATORS, Gains, Simulation, simulate
 from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError, Stage, sample_trajectory
 from .solver import default_continuation, solve
+from .trajectory import Trajectory
 
 __all__ = [
     "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
     "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE", "Collocation",
     "ErrorEstimate", "Gains", "MeshRefinement", "Model", "Robot", "Simulation", "Solution",
-    "SolveError", "Stage", "Step", "Transcription", "accuracy", "collocation",
+    "SolveError", "Stage", "Step", "Trajectory", "Transcription", "accuracy", "collocation",
     "collocation_coefficients", "constraint_violation", "default_continuation", "estimate_error",
     "for_robot", "independent_quadrature", "load_preset", "model", "refine", "sample_trajectory",
-    "simulate", "simulation", "solve", "solver", "transcription",
+    "simulate", "simulation", "solve", "solver", "trajectory", "transcription",
 ]

@@ -22,6 +22,7 @@ from .checks import check_int, check_real
 from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
+from .trajectory import has_states, robot_of
 from .solver import solve
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
@@ -100,11 +101,8 @@ def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None 
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s].
     """
     n = check_int("n", n, 2)
-    robot = getattr(trajectory, "robot", None) if robot is None else robot
-    if not isinstance(robot, Robot):
-        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot (or a trajectory "
-                         f"with a .robot)")
-    if callable(getattr(trajectory, "states_at", None)):
+    robot = robot_of(trajectory, robot)
+    if has_states(trajectory):
         t = np.linspace(0.0, trajectory.step.duration, n)
         state, jerk = (np.asarray(value, dtype=float) for value in trajectory.states_at(t))
     elif callable(getattr(trajectory, "sample", None)):

@@ -60,6 +60,7 @@ from .collocation import collocation_coefficients
 from .interrupts import stop_on_interrupt
 from .parameters import Robot
 from .solution import Solution
+from .trajectory import Trajectory, duration_of, has_states, robot_of, states_of
 
 INTEGRATORS = ("cvodes", "idas")
 """SUNDIALS integrators of CasADi that :func:`simulate` accepts."""
@@ -292,19 +293,12 @@ def _solution_reference(solution: Solution) -> _Reference:
                       lambda t: solution.states_at(t)[0])
 
 
-def _states_at_reference(trajectory: Any) -> _Reference:
+def _states_at_reference(source: Trajectory) -> _Reference:
     """Any object with ``states_at(t)`` and ``.step``: called exactly where the ODE asks."""
-    duration = check_real("trajectory.step.duration",
-                          getattr(getattr(trajectory, "step", None), "duration", None),
-                          0.0, low_open=True, unit="s")
+    duration = duration_of(source, "trajectory")
 
     def values(t: np.ndarray) -> np.ndarray:
-        state = np.asarray(trajectory.states_at(t)[0], dtype=float)
-        if state.shape != (len(REFERENCE_FIELDS), t.size) or not np.all(np.isfinite(state)):
-            raise ValueError(f"trajectory.states_at(t) returned a state of shape {state.shape} "
-                             f"with non-finite values or the wrong shape: expected finite "
-                             f"({len(REFERENCE_FIELDS)}, {t.size}) for {t.size} times")
-        return state
+        return states_of(source, t, "trajectory")
 
     values(np.array([0.0, duration]))   # a malformed trajectory fails before the integrator
     return _Reference(0.0, duration, ("call",), np.zeros(0), values,
@@ -345,7 +339,7 @@ def _sampled_reference(trajectory: Any, count: int) -> _Reference:
 def _reference(trajectory: Any, count: int) -> _Reference:
     if isinstance(trajectory, Solution):
         return _solution_reference(trajectory)
-    if callable(getattr(trajectory, "states_at", None)):
+    if has_states(trajectory):
         return _states_at_reference(trajectory)
     if callable(getattr(trajectory, "sample", None)):
         return _sampled_reference(trajectory, count)
@@ -573,11 +567,7 @@ def simulate(
     are evaluated at the output times. The simulation continues through a loss of contact as
     if the ground could pull; the ZMP is not saturated to the sole.
     """
-    if robot is None:
-        robot = getattr(trajectory, "robot", None)
-    if not isinstance(robot, Robot):
-        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot (or a trajectory "
-                         f"with a .robot)")
+    robot = robot_of(trajectory, robot)
     if gains is None:
         gains = Gains.tuned(robot)
     if not isinstance(gains, Gains):

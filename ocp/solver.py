@@ -15,6 +15,7 @@ from .model import STATE
 from .checks import check_flag, check_int, check_real
 from .parameters import Robot, Step, check_problem, cost_weights, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
+from .trajectory import Trajectory, duration_of, has_states, states_of
 
 
 GUESS_SAMPLES = 4001
@@ -116,7 +117,7 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     return problem.layout.pack(states, end, jerks)
 
 
-def _initial_from_states(problem: Transcription, step: Step, guess: Any) -> np.ndarray:
+def _initial_from_states(problem: Transcription, step: Step, guess: Trajectory) -> np.ndarray:
     """A decision vector from ``guess.states_at``, evaluated at the NLP's own times.
 
     The state at every interval start and collocation point and at the end, with nothing
@@ -126,16 +127,10 @@ def _initial_from_states(problem: Transcription, step: Step, guess: Any) -> np.n
     step time ``T_g`` is read at the same fractions of its own step; its values are taken as they
     are, the jerk per second of this step, as the sampled path does.
     """
-    duration = check_real("initial_guess.step.duration",
-                          getattr(getattr(guess, "step", None), "duration", None), 0.0,
-                          low_open=True, unit="s")
-    times = problem.node_times(duration)                                     # (N, d + 1)
-    query = np.minimum(np.append(times.ravel(), duration), duration)
-    state = np.asarray(guess.states_at(query)[0], dtype=float)
-    if state.shape != (len(STATE), query.size) or not np.all(np.isfinite(state)):
-        raise ValueError(f"initial_guess.states_at(t) returned a state of shape {state.shape}: "
-                         f"expected finite values, ({len(STATE)}, {query.size}) for {query.size} "
-                         f"times")
+    guess_duration = duration_of(guess, "initial_guess")
+    times = problem.node_times(guess_duration)                               # (N, d + 1)
+    query = np.minimum(np.append(times.ravel(), guess_duration), guess_duration)
+    state = states_of(guess, query, "initial_guess")
     states = state[:, :-1].reshape(len(STATE), *times.shape)
     accelerations = np.column_stack([states[[STATE.index("xdd"), STATE.index("ydd")], :, 0],
                                      state[[STATE.index("xdd"), STATE.index("ydd")], -1]])
@@ -162,7 +157,7 @@ def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: flo
         if (guess.cost, guess.periodic_vertical_velocity) == same_problem and guess.height == height:
             return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
         return guess.w.copy(), None, None
-    if callable(getattr(guess, "states_at", None)):
+    if has_states(guess):
         return _initial_from_states(problem, step, guess), None, None
     if callable(getattr(guess, "sample", None)):   # results that predate states_at
         return _initial_from_samples(problem, step, guess.sample(GUESS_SAMPLES)), None, None

@@ -1,8 +1,22 @@
 """Shared fixtures: the paper's preset and solves reused across tests."""
 
+import numpy as np
 import pytest
 
 import ocp
+
+
+class StatesAt:
+    """The trajectory interface (``states_at``, ``.step``, ``.robot``) of a Solution, seen from
+    outside ocp as the GA's result is; it records the times it was asked for."""
+
+    def __init__(self, solution: ocp.Solution) -> None:
+        self.solution, self.step, self.robot = solution, solution.step, solution.robot
+        self.times: list[np.ndarray] = []
+
+    def states_at(self, t):
+        self.times.append(np.array(t, dtype=float))
+        return self.solution.states_at(t)
 
 
 @pytest.fixture(scope="session")

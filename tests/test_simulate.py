@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import ocp
+from conftest import StatesAt
 from ocp.simulation import Gains, Simulation, simulate
 
 OFFSET = (0.005, 0.005, 0.05, 0.05)   # dx, dy [m], dxd, dyd [m/s]
@@ -42,16 +43,6 @@ class SampledOnly:
 
     def sample(self, n):
         return self.trajectory.sample(n)
-
-
-class Wrapped:
-    """Any object with ``states_at`` and ``.step``: here a Solution's, seen from outside ocp."""
-
-    def __init__(self, solution):
-        self.solution, self.step, self.robot = solution, solution.step, solution.robot
-
-    def states_at(self, t):
-        return self.solution.states_at(t)
 
 
 def constant(value):
@@ -255,11 +246,11 @@ def test_any_states_at_object_is_tracked_exactly(paper_solutions, robot):
     solution = paper_solutions["torque_change"]
     for feed_forward in (False, True):
         own = simulate(solution, feed_forward=feed_forward, initial_offset=OFFSET)
-        other = simulate(Wrapped(solution), feed_forward=feed_forward, initial_offset=OFFSET)
+        other = simulate(StatesAt(solution), feed_forward=feed_forward, initial_offset=OFFSET)
         np.testing.assert_array_equal(other.x_ref, own.x_ref)
         for name in ("x", "y", "xd", "yd"):
             np.testing.assert_allclose(getattr(other, name), getattr(own, name), atol=1e-9)
-    tracked = simulate(Wrapped(solution), feed_forward=True)
+    tracked = simulate(StatesAt(solution), feed_forward=True)
     assert tracked.max_tracking_error < TIGHT
 
 
@@ -396,7 +387,7 @@ class BadStatesAt:
 
 @pytest.mark.parametrize("trajectory, message", [
     (BadStatesAt(shape=(4, 2)), r"states_at\(t\) returned a state of shape \(4, 2\)"),
-    (BadStatesAt(value=np.nan), "non-finite"),
+    (BadStatesAt(value=np.nan), r"shape \(6, 2\): expected finite values"),
     (BadStatesAt(step=None), "trajectory.step.duration = None"),
 ])
 def test_bad_states_at_objects_raise_before_integrating(robot, trajectory, message):

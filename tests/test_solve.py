@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import ocp
+from conftest import StatesAt
 
 ZMP_TOLERANCE = 1e-6   # m, on samples between collocation points
 CONTACT_TOLERANCE = 1e-6  # m/s², idem
@@ -134,21 +135,10 @@ def test_guess_from_arrays_and_from_other_mesh(paper_solutions, step, robot):
     assert from_arrays.energy == pytest.approx(tc.energy, rel=1e-2)
 
 
-class Recorder:
-    """An object with ``states_at`` and ``.step`` (the GA's interface), remembering its times."""
-
-    def __init__(self, solution):
-        self.solution, self.step, self.robot = solution, solution.step, solution.robot
-        self.times = []
-
-    def states_at(self, t):
-        self.times.append(np.array(t, dtype=float))
-        return self.solution.states_at(t)
-
-
 def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, step, robot):
     tc = paper_solutions["torque_change"]
-    guess = Recorder(tc)
+    guess = StatesAt(tc)
+    assert isinstance(tc, ocp.Trajectory) and isinstance(guess, ocp.Trajectory)
     again = ocp.solve(step, robot, cost="torque_change", initial_guess=guess, intervals=30)
     assert again.success
     times = again.transcription.node_times(step.duration)
@@ -164,7 +154,7 @@ def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, 
     solution = paper_solutions["height_100mm"]
     other = ocp.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
                               constraint_points=5)   # another NLP, the same polynomials
-    states, end, jerks = other.layout.unpack(_initial_from_states(other, step, Recorder(solution)))
+    states, end, jerks = other.layout.unpack(_initial_from_states(other, step, StatesAt(solution)))
     nodes, own_end, own_jerks = solution.transcription.layout.unpack(solution.w)
     np.testing.assert_allclose(states, nodes, rtol=0, atol=1e-14)
     # the collocation's own jerk, to the continuity Ipopt reached
@@ -179,7 +169,7 @@ def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutio
     solution = paper_solutions["height_100mm"]
     shorter = step.replace(duration=0.6)
     problem = ocp.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
-    guess = Recorder(solution)
+    guess = StatesAt(solution)
     w = _initial_from_states(problem, shorter, guess)
     np.testing.assert_allclose(guess.times[0][:problem.intervals * 4],
                                problem.node_times(0.8).ravel(), rtol=0, atol=1e-15)

@@ -1,10 +1,11 @@
 """``ocp.solve`` on the paper's step: convergence, constraints between knots, accuracy, errors."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
 import ocp
-from conftest import independent_energy
+from conftest import StatesAt
 
 ZMP_TOLERANCE = 1e-6   # m, on samples between collocation points
 CONTACT_TOLERANCE = 1e-6  # m/s², idem
@@ -63,7 +64,7 @@ def test_both_costs_are_reported_and_each_minimum_wins_its_own_cost(paper_soluti
 @pytest.mark.parametrize("name", ["torque_change", "height_100mm"])
 def test_energy_agrees_with_independent_quadrature(paper_solutions, name):
     solution = paper_solutions[name]
-    assert solution.energy == pytest.approx(independent_energy(solution), rel=5e-3)
+    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=5e-3)
 
 
 def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
@@ -74,7 +75,7 @@ def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
     fine = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=80)
     assert coarse.success and fine.success
     assert fine.energy == pytest.approx(coarse.energy, rel=1e-2)
-    assert coarse.energy == pytest.approx(independent_energy(coarse), rel=5e-3)
+    assert coarse.energy == pytest.approx(ocp.independent_quadrature(coarse)[0], rel=5e-3)
     s = coarse.sample(2001)
     assert s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
 
@@ -132,6 +133,70 @@ def test_guess_from_arrays_and_from_other_mesh(paper_solutions, step, robot):
                             intervals=30)
     assert from_arrays.success
     assert from_arrays.energy == pytest.approx(tc.energy, rel=1e-2)
+
+
+def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, step, robot):
+    tc = paper_solutions["torque_change"]
+    guess = StatesAt(tc)
+    assert isinstance(tc, ocp.Trajectory) and isinstance(guess, ocp.Trajectory)
+    again = ocp.solve(step, robot, cost="torque_change", initial_guess=guess, intervals=30)
+    assert again.success
+    times = again.transcription.node_times(step.duration)
+    np.testing.assert_array_equal(guess.times[0], np.append(times.ravel(), step.duration))
+    # a Solution of another NLP shape is read the same way
+    direct = ocp.solve(step, robot, cost="torque_change", initial_guess=tc, intervals=30)
+    assert direct.energy == again.energy and direct.iterations == again.iterations
+
+
+def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, step, robot):
+    from ocp.solver import _initial_from_states
+
+    solution = paper_solutions["height_100mm"]
+    other = ocp.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
+                              constraint_points=5)   # another NLP, the same polynomials
+    states, end, jerks = other.layout.unpack(_initial_from_states(other, step, StatesAt(solution)))
+    nodes, own_end, own_jerks = solution.transcription.layout.unpack(solution.w)
+    np.testing.assert_allclose(states, nodes, rtol=0, atol=1e-14)
+    # the collocation's own jerk, to the continuity Ipopt reached
+    np.testing.assert_allclose(jerks, own_jerks, rtol=0, atol=1e-9 * np.abs(own_jerks).max())
+    np.testing.assert_array_equal(end, solution.states_at([step.duration])[0][:, 0])
+    np.testing.assert_allclose(end, own_end, atol=1e-8)      # X_end is continuous to Ipopt's tol
+
+
+def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutions, step, robot):
+    from ocp.solver import _initial_from_states
+
+    solution = paper_solutions["height_100mm"]
+    shorter = step.replace(duration=0.6)
+    problem = ocp.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
+    guess = StatesAt(solution)
+    w = _initial_from_states(problem, shorter, guess)
+    np.testing.assert_allclose(guess.times[0][:problem.intervals * 4],
+                               problem.node_times(0.8).ravel(), rtol=0, atol=1e-15)
+    states, end, jerks = problem.layout.unpack(w)
+    reference, _ = solution.states_at(problem.node_times(0.8).ravel())
+    np.testing.assert_allclose(states.reshape(6, -1), reference, rtol=0, atol=1e-15)
+    # the mean jerk of two intervals of the guess, per second of the shorter step
+    _, _, own_jerks = solution.transcription.layout.unpack(solution.w)
+    np.testing.assert_allclose(jerks, own_jerks.reshape(2, -1, 2).mean(axis=2) * 0.8 / 0.6,
+                               rtol=1e-9, atol=1e-9 * np.abs(own_jerks).max())
+
+
+class BadGuess:
+    def __init__(self, step=ocp.Step.paper(), rows=6):
+        self.step, self.rows = step, rows
+
+    def states_at(self, t):
+        return np.zeros((self.rows, np.size(t))), np.zeros((2, np.size(t)))
+
+
+@pytest.mark.parametrize("guess, message", [
+    (BadGuess(rows=4), r"initial_guess.states_at\(t\) returned a state of shape \(4, "),
+    (BadGuess(step=None), r"initial_guess.step.duration = None is out of range"),
+])
+def test_bad_states_at_guesses_fail_before_the_solve(step, robot, guess, message):
+    with pytest.raises(ValueError, match=message):
+        ocp.solve(step, robot, initial_guess=guess)
 
 
 def test_periodic_vertical_velocity(step, robot):
@@ -215,10 +280,30 @@ def test_collocation_quadrature_is_exact_to_its_order(scheme, degree):
         assert np.allclose(values @ coefficients.derivative, expected, atol=1e-10)
 
 
+@pytest.mark.parametrize("scheme", ocp.SCHEMES)
+@pytest.mark.parametrize("degree", [1, 2, 3, 6])
+def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
+    coefficients = ocp.collocation_coefficients(scheme, degree)
+    C, D, B = (np.asarray(m) for m in ca.collocation_coeff(list(coefficients.tau[1:])))
+    scale = np.abs(C).max()
+    np.testing.assert_allclose(coefficients.derivative, C, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(coefficients.end, D.ravel(), rtol=0, atol=1e-12 * scale)
+    if (scheme, degree) == ("radau", 1):   # CasADi's B puts half the weight on τ_0 = 0
+        assert coefficients.weights.tolist() == [1.0] and B.ravel().tolist() == [0.5]
+    else:
+        np.testing.assert_allclose(coefficients.weights, B.ravel(), rtol=0, atol=1e-12)
+    # the basis in CasADi is the same arithmetic as in NumPy
+    s = ca.SX.sym("s")
+    symbolic = ca.Function("basis", [s], [ca.vertcat(*coefficients.lagrange(s))])
+    points = np.linspace(0.0, 1.0, 7)
+    values = np.hstack([np.asarray(symbolic(point)) for point in points]).T
+    np.testing.assert_allclose(values, coefficients.basis(points), rtol=0, atol=1e-15)
+
+
 def test_radau_degree_one_energy_matches_the_samples(step, robot):
     solution = ocp.solve(step, robot, height=0.100, scheme="radau", degree=1, intervals=80)
     assert solution.success
-    assert solution.energy == pytest.approx(independent_energy(solution), rel=2e-2)
+    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=2e-2)
 
 
 def test_continuation_must_end_at_the_robot_smoothing(step, robot):

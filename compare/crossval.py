@@ -109,6 +109,11 @@ def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) 
     return True, f"order holds: free {free:.5g} <= refined {refined:.5g} <= GA {best:.5g}"
 
 
+REFERENCE_DENSE_REPAIR = 10
+"""Dense-check repairs of the free collocation reference (the most ``ocp.solve`` allows): the
+paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
+
+
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int = 8,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None
@@ -129,7 +134,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Collocation mesh of (a) and (c).
     constraint_points : int
         Interior points per interval where (c) imposes the path constraints as well: the margins
-        are compared on a dense sampling, so (c) is held to the constraints densely too.
+        are compared on a dense sampling, so (c) is held to the constraints densely too; (c) also
+        repairs its mesh up to :data:`REFERENCE_DENSE_REPAIR` times (``ocp.solve``'s
+        ``dense_repair``), as a reference should.
     samples : int
         Dense sampling of the margins.
     solve_options : dict, optional
@@ -142,11 +149,13 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     refinement = ga.refine(best)
     options = {"intervals": intervals, "constraint_points": constraint_points,
-               **(solve_options or {})}
+               "dense_repair": REFERENCE_DENSE_REPAIR, **(solve_options or {})}
     free = ocp.solve(step, robot, cost=cost, initial_guess=best,
                      continuation=[robot.friction_smoothing], **options)
-    if not free.converged:  # from the GA's trajectory at the final ε directly failed: continue in ε
-        free = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
+    if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
+        again = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
+        if again.success or not free.converged:
+            free = again
 
     polynomial = best.polynomials()
     on_quadrature = free.transcription.quadrature(

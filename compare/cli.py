@@ -87,6 +87,10 @@ def _problem_arguments(parser: argparse.ArgumentParser) -> None:
     preset = load_preset("paper")
     robot, step = preset["robot"], preset["step"]
     group = parser.add_argument_group("step and robot (default: the paper's preset)")
+    group.add_argument("--consistent", action="store_true",
+                       help="the physically consistent problem (data/consistent.toml: joint "
+                            "friction, normal force >= 0.1 m g, actuator limits, ẏ(0) = ẏ(T) "
+                            "in the collocation) instead of the paper's")
     group.add_argument("--length", type=float, help=f"step length L [m] (preset {step['length']})")
     group.add_argument("--duration", type=float,
                        help=f"step time T [s] (preset {step['duration']})")
@@ -104,6 +108,19 @@ _FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
 """The parameter behind each problem flag, to name the flag in an error."""
 
 
+def _preset(args: argparse.Namespace) -> str:
+    """The preset file of ``data/`` the command's problem starts from."""
+    return "consistent" if getattr(args, "consistent", False) else "paper"
+
+
+def _periodic(args: argparse.Namespace) -> bool:
+    """``ẏ(0) = ẏ(T)``: asked for with ``--periodic``, or part of the preset's problem."""
+    from ocp.parameters import load_preset
+
+    preset = load_preset(_preset(args)).get("problem", {})
+    return bool(args.periodic or preset.get("periodic_vertical_velocity", False))
+
+
 def _problem(args: argparse.Namespace):
     import ocp
 
@@ -112,8 +129,9 @@ def _problem(args: argparse.Namespace):
     robot_changes = {k: v for k, v in (("friction", args.friction),
                                        ("pinion_radius", args.pinion_radius),
                                        ("friction_smoothing", args.smoothing)) if v is not None}
+    preset = _preset(args)
     try:
-        return ocp.Step.paper(**step_changes), ocp.Robot.paper(**robot_changes)
+        return ocp.Step.preset(preset, **step_changes), ocp.Robot.preset(preset, **robot_changes)
     except ValueError as error:
         text = str(error)
         flag = next((f for name, f in _FIELD_FLAGS.items() if text.startswith(name)), None)
@@ -188,7 +206,7 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     step, robot = _problem(args)
     solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
                          intervals=args.intervals, degree=args.degree, scheme=args.scheme,
-                         periodic_vertical_velocity=args.periodic)
+                         periodic_vertical_velocity=_periodic(args))
     if args.tol is not None:
         refinement = ocp.refine(solution, tolerance=args.tol, max_rounds=args.max_rounds)
         for intervals, error, energy in refinement.history:

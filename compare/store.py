@@ -42,6 +42,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.model import imposed_constraints
 
 from .atomic import atomic_write_bytes
 from .crossval import CrossValidation
@@ -505,7 +506,7 @@ def _read_solution(group: h5py.Group) -> ocp.Solution:
         problem = ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
                                     int(a["constraint_points"]),
                                     json.loads(_text(a["ipopt_options"])),
-                                    ocp.model.imposed_constraints(robot))
+                                    imposed_constraints(robot))
         return ocp.Solution(
             success=bool(a["success"]), status=_text(a["status"]),
             # files written before ``converged`` was stored: it is Ipopt's success status

@@ -14,11 +14,15 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from .model import STATE
+from .checks import check_int, check_real
+from .model import STATE, for_robot
+from .parameters import Robot
 from .solution import Solution
+from .trajectory import has_states, robot_of
 from .solver import solve
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
@@ -33,13 +37,28 @@ IPOPT_TOLERANCE = 1e-10
 """Ipopt ``tol`` of the re-solves: below the error being estimated."""
 
 
-def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
+def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
                     ipopt_tolerance: float | None = IPOPT_TOLERANCE) -> Solution:
     """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
 
     Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
     options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
     smoothing is solved (no continuation), and the mesh is kept as given (no dense repair).
+
+    Parameters
+    ----------
+    solution : Solution
+        The problem to solve again.
+    mesh : ndarray, shape (M + 1,)
+        Normalized nodes from 0 to 1.
+    guess : Solution or object with ``states_at``, optional
+        The initial guess (:func:`ocp.solve`'s ``initial_guess``); default ``solution``.
+    ipopt_tolerance : float or None
+        Ipopt's ``tol`` of the re-solve; ``None`` keeps the solution's options.
+
+    Returns
+    -------
+    Solution
     """
     problem = solution.transcription
     options = dict(problem.ipopt_options)
@@ -56,8 +75,57 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess=None,
     )
 
 
+def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None = None
+                           ) -> tuple[float, float]:
+    """``J_CE`` and ``J_TC`` of any trajectory by the trapezoidal rule on ``n`` equally spaced times.
+
+    Independent of the collocation quadrature (and of the GA's), it checks either: the rates
+    ``½ (τ² + τ_f²)`` and ``½ (τ̇² + τ̇_f²)`` of the model (smooth friction sign) on dense samples.
+
+    Parameters
+    ----------
+    trajectory : Solution, or object with ``states_at(t)`` and ``.step``, or with ``sample(n)``
+        An object with ``states_at`` gives the state and the jerk exactly at the ``n`` times of
+        ``[0, step.duration]``. One with only ``sample(n)`` gives the state at its sample times;
+        the jerk is then the numerical derivative (``numpy.gradient``) of the accelerations.
+    n : int
+        Number of times, ends included (at least 2).
+    robot : Robot, optional
+        Default ``trajectory.robot``.
+
+    Returns
+    -------
+    energy : float
+        ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [N² m² s].
+    torque_change : float
+        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s].
+    """
+    n = check_int("n", n, 2)
+    robot = robot_of(trajectory, robot)
+    if has_states(trajectory):
+        t = np.linspace(0.0, trajectory.step.duration, n)
+        state, jerk = (np.asarray(value, dtype=float) for value in trajectory.states_at(t))
+    elif callable(getattr(trajectory, "sample", None)):
+        samples = trajectory.sample(n)
+        t = np.asarray(samples["t"], dtype=float)
+        state = np.stack([np.asarray(samples[name], dtype=float) for name in STATE])
+        jerk = np.gradient(state[[STATE.index("xdd"), STATE.index("ydd")]], t, axis=1)
+    else:
+        raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an object with "
+                         f"states_at(t) and .step, or with sample(n)")
+    rates = for_robot(robot).evaluate(state, jerk, robot)
+    return (float(np.trapezoid(rates["energy_rate"], t)),
+            float(np.trapezoid(rates["torque_change_rate"], t)))
+
+
 def state_scale(solution: Solution) -> np.ndarray:
-    """Scale of each mechanical state: ``max(|s|)`` over the step, at least ``L`` or ``L / T``."""
+    """Scale of each mechanical state: ``max(|s|)`` over the step, at least ``L`` or ``L / T``.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        Scales of ``x, y`` [m] and ``ẋ, ẏ`` [m/s] (:data:`MECHANICAL_STATE`).
+    """
     samples = solution.sample(2001)
     length, duration = solution.step.length, solution.step.duration
     floors = {"x": length, "y": length, "xd": length / duration, "yd": length / duration}
@@ -68,11 +136,6 @@ def state_scale(solution: Solution) -> np.ndarray:
 def _check_solution(solution: object) -> None:
     if not isinstance(solution, Solution):
         raise ValueError(f"solution = {type(solution).__name__}: pass an ocp.Solution")
-
-
-def _check_integer(name: str, value: object, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed integers >= {low}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,6 +159,7 @@ class ErrorEstimate:
 
     @property
     def max_error(self) -> float:
+        """Largest :attr:`interval_error` (relative, dimensionless)."""
         return float(np.max(self.interval_error))
 
 
@@ -110,9 +174,14 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
         estimate would count as discretization error.
     points_per_interval : int
         Comparison points per interval (ends included), at least 2.
+
+    Returns
+    -------
+    ErrorEstimate
+        The relative error per interval, the scales and the bisected re-solve.
     """
     _check_solution(solution)
-    _check_integer("points_per_interval", points_per_interval, 2)
+    check_int("points_per_interval", points_per_interval, 2)
     mesh = solution.transcription.mesh
     bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
     reference = resolve_on_mesh(solution, bisected)
@@ -133,8 +202,9 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
     Parameters
     ----------
     solution : Solution
+        The solution to check.
     points_per_interval : int
-        Equally spaced check points per interval, ends included.
+        Equally spaced check points per interval, ends included (at least 2).
 
     Returns
     -------
@@ -143,13 +213,15 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
         points where the NLP imposed the constraint (units of each constraint).
     """
     _check_solution(solution)
-    _check_integer("points_per_interval", points_per_interval, 2)
+    check_int("points_per_interval", points_per_interval, 2)
     return solution.interval_constraints(points_per_interval)
 
 
 @dataclass(frozen=True, eq=False)
-class Refinement:
-    """Result of :func:`refine`.
+class MeshRefinement:
+    """Result of :func:`refine`, the mesh refinement of a collocation solution.
+
+    (Not the GA's polish of its genes, ``ga.refine``.)
 
     Attributes
     ----------
@@ -162,7 +234,7 @@ class Refinement:
     tolerance : float
         The relative state tolerance.
     history : tuple of (int, float, float)
-        ``(intervals, max estimated error, J_CE)`` per round.
+        ``(intervals, max estimated relative error, J_CE [N² m² s])`` per round.
     """
 
     solution: Solution
@@ -172,7 +244,7 @@ class Refinement:
 
 
 def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
-           max_intervals: int = 2000) -> Refinement:
+           max_intervals: int = 2000) -> MeshRefinement:
     """Refine the mesh until the estimated relative state error is below ``tolerance``.
 
     Each round estimates the error per interval (:func:`estimate_error`), splits every interval
@@ -189,13 +261,16 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         Most refinement rounds.
     max_intervals : int
         Stop before a mesh would exceed this many intervals.
+
+    Returns
+    -------
+    MeshRefinement
+        The last solution (``interval_error`` set), whether the tolerance was met, the history.
     """
     _check_solution(solution)
-    if (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float, np.floating))
-            or not 0 < tolerance < 1):
-        raise ValueError(f"tolerance = {tolerance!r} is out of range: allowed (0, 1)")
-    _check_integer("max_rounds", max_rounds, 1)
-    _check_integer("max_intervals", max_intervals, 1)
+    tolerance = check_real("tolerance", tolerance, 0.0, 1.0, low_open=True, high_open=True)
+    check_int("max_rounds", max_rounds, 1)
+    check_int("max_intervals", max_intervals, 1)
     history = []
     # the estimate compares two optima: solve this one as tightly as its reference will be
     current = resolve_on_mesh(solution, solution.transcription.mesh)
@@ -206,11 +281,11 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         if not (current.converged and estimate.reference.converged):
             break  # an estimate from a failed solve proves nothing
         if estimate.max_error <= tolerance:
-            return Refinement(current, True, tolerance, tuple(history))
+            return MeshRefinement(current, True, tolerance, tuple(history))
         mesh = current.transcription.mesh
         split = estimate.interval_error > tolerance
         new_mesh = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[split]]))
         if new_mesh.size - 1 > max_intervals:
             break
         current = resolve_on_mesh(current, new_mesh, guess=estimate.reference)
-    return Refinement(current, False, tolerance, tuple(history))
+    return MeshRefinement(current, False, tolerance, tuple(history))

@@ -21,6 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .checks import check_choice, check_int
 from .model import CONSTRAINTS, JERK, STATE, model
 from .parameters import ROBOT_PARAMETERS, Robot
 
@@ -55,9 +56,9 @@ class Collocation:
     degree : int
         Number of collocation points ``d`` (polynomial degree of the state).
     tau : ndarray, shape (d + 1,)
-        ``0`` followed by the collocation roots.
+        ``0`` followed by the collocation roots (dimensionless, in ``[0, 1]``).
     derivative : ndarray, shape (d + 1, d)
-        ``derivative[r, j] = ℓ_r'(τ_{j+1})``.
+        ``derivative[r, j] = ℓ_r'(τ_{j+1})``: the slope at the roots is ``X derivative / h``.
     end : ndarray, shape (d + 1,)
         ``ℓ_r(1)``: the interval's end state is ``Σ_r end[r] X_r``.
     weights : ndarray, shape (d,)
@@ -72,18 +73,35 @@ class Collocation:
     end: np.ndarray = field(repr=False)
     weights: np.ndarray = field(repr=False)
 
-    def basis(self, s: np.ndarray) -> np.ndarray:
-        """Lagrange basis values ``ℓ_r(s)``, shape ``(len(s), d + 1)``, for ``s`` in [0, 1]."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        values = np.ones((s.size, self.degree + 1))
-        for r in range(self.degree + 1):
-            for q in range(self.degree + 1):
+    def lagrange(self, s: Any) -> list[Any]:
+        """``[ℓ_0(s), ..., ℓ_d(s)]`` in the product form ``Π_{q≠r} (s − τ_q) / (τ_r − τ_q)``.
+
+        Parameters
+        ----------
+        s : ndarray or casadi.SX or casadi.MX
+            Normalized time in the interval (dimensionless, ``[0, 1]`` inside it).
+
+        Returns
+        -------
+        list
+            ``d + 1`` values of the type of ``s``: the same arithmetic for NumPy and CasADi, so
+            that the simulator's reference is the polynomial :meth:`Solution.states_at` evaluates.
+        """
+        values = []
+        for r, node in enumerate(self.tau):
+            value = 1.0
+            for q, other in enumerate(self.tau):
                 if q != r:
-                    values[:, r] *= (s - self.tau[q]) / (self.tau[r] - self.tau[q])
+                    value = value * ((s - other) / (node - other))
+            values.append(value)
         return values
 
+    def basis(self, s: np.ndarray) -> np.ndarray:
+        """Lagrange basis values ``ℓ_r(s)``, shape ``(len(s), d + 1)``, for ``s`` in [0, 1]."""
+        return np.stack(self.lagrange(np.atleast_1d(np.asarray(s, dtype=float))), axis=1)
+
     def basis_derivative(self, s: np.ndarray) -> np.ndarray:
-        """Derivatives ``ℓ_r'(s)`` of the basis, shape ``(len(s), d + 1)``."""
+        """Derivatives ``ℓ_r'(s)`` of the basis (per unit of ``s``), shape ``(len(s), d + 1)``."""
         s = np.atleast_1d(np.asarray(s, dtype=float))
         values = np.zeros((s.size, self.degree + 1))
         for r in range(self.degree + 1):
@@ -106,12 +124,18 @@ def collocation_coefficients(scheme: str = "legendre", degree: int = 3) -> Collo
         ``"legendre"`` or ``"radau"``.
     degree : int
         Number of collocation points, 1 to 9.
+
+    Returns
+    -------
+    Collocation
+        Roots from ``casadi.collocation_points``; ``derivative`` and ``end`` agree with
+        ``casadi.collocation_coeff``'s ``C`` and ``D`` to round-off, and so do the weights with
+        its ``B`` except for Radau with ``d = 1`` (tests/test_solve.py). They are computed here
+        because the round-off differs: with CasADi's matrices Ipopt stops elsewhere inside its
+        tolerance (``J_CE`` of the 100 mm constant-height step moves by 4e-7 at ``tol = 1e-8``).
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme = {scheme!r} is not allowed: use one of {SCHEMES}")
-    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 9:
-        raise ValueError(f"degree = {degree!r} is out of range: allowed integers 1 to 9")
-    degree = int(degree)
+    check_choice("scheme", scheme, SCHEMES)
+    degree = check_int("degree", degree, 1, 9)
     tau = np.array([0.0] + list(ca.collocation_points(degree, scheme)))
     derivative = np.zeros((degree + 1, degree))
     end = np.zeros(degree + 1)
@@ -121,7 +145,7 @@ def collocation_coefficients(scheme: str = "legendre", degree: int = 3) -> Collo
         end[r] = polynomial(1.0)
         derivative[r, :] = np.polyder(polynomial)(tau[1:])
     # Quadrature on the collocation roots alone: the Lagrange basis through τ_1..τ_d (the
-    # basis with τ_0 would put weight on τ_0 for Radau with d = 1).
+    # basis with τ_0, as in casadi.collocation_coeff, would put weight on τ_0 for Radau, d = 1).
     for j in range(degree):
         weights[j] = np.polyint(_lagrange(tau[1:], j))(1.0)
     return Collocation(scheme, degree, tau, derivative, end, weights)
@@ -139,6 +163,9 @@ def _lagrange(nodes: np.ndarray, r: int) -> np.poly1d:
 MAX_INTERVALS = 2000
 """Most mesh intervals of one NLP."""
 
+MAX_CONSTRAINT_POINTS = 50
+"""Most extra constraint points per interval."""
+
 
 def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     """Validate a mesh of normalized nodes ``0 = s_0 < s_1 < ... < s_N = 1``.
@@ -155,10 +182,7 @@ def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     ndarray, shape (N + 1,)
     """
     if isinstance(mesh, (int, np.integer)) and not isinstance(mesh, bool):
-        if not 1 <= mesh <= MAX_INTERVALS:
-            raise ValueError(f"{name} = {mesh!r} is out of range: allowed integers 1 to "
-                             f"{MAX_INTERVALS}")
-        return np.linspace(0.0, 1.0, int(mesh) + 1)
+        return np.linspace(0.0, 1.0, check_int(name, mesh, 1, MAX_INTERVALS) + 1)
     if name == "intervals":
         raise ValueError(f"intervals = {mesh!r} is not allowed: pass an integer from 1 to "
                          f"{MAX_INTERVALS}")
@@ -188,10 +212,12 @@ class Layout:
 
     @property
     def points(self) -> int:
+        """Columns of ``S``: ``N (d + 1)``."""
         return self.intervals * (self.degree + 1)
 
     @property
     def size(self) -> int:
+        """Length of ``w``: ``6 (N (d + 1) + 1) + 2 N``."""
         return len(STATE) * (self.points + 1) + len(JERK) * self.intervals
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -336,10 +362,11 @@ class Transcription:
 
     @property
     def intervals(self) -> int:
+        """Number of mesh intervals ``N``."""
         return self.layout.intervals
 
     def node_times(self, duration: float) -> np.ndarray:
-        """Times of every column of ``S``, shape ``(N, d + 1)`` [s]."""
+        """Times of every column of ``S``, shape ``(N, d + 1)`` [s], for a step of ``duration`` [s]."""
         starts = self.mesh[:-1, None] * duration
         steps = np.diff(self.mesh)[:, None] * duration
         return starts + steps * self.collocation.tau[None, :]
@@ -360,7 +387,8 @@ class Transcription:
         Returns
         -------
         energy, torque_change : float
-            The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``.
+            The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``: ``J_CE``
+            [N² m² s] and ``J_TC`` [N² m² / s].
         """
         times = self.node_times(duration)[:, 1:]                             # (N, d)
         state, jerk = states_at(times.ravel())
@@ -370,7 +398,13 @@ class Transcription:
                 float(rates["torque_change_rate"] @ weights.ravel()))
 
     def constraint_bounds(self, periodic_vertical_velocity: bool) -> tuple[np.ndarray, np.ndarray]:
-        """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints."""
+        """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints.
+
+        Parameters
+        ----------
+        periodic_vertical_velocity : bool
+            Keep ``ẏ(0) = ẏ(T)`` as an equality (else it is free).
+        """
         lower = np.zeros(self.n_constraints)
         upper = np.zeros(self.n_constraints)
         periodic = self.n_equalities + BOUNDARY.index("yd_periodic")
@@ -380,7 +414,13 @@ class Transcription:
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """``lbx, ubx``: free, or ``y ≡ height``."""
+        """``lbx, ubx``: free, or ``y ≡ height``.
+
+        Parameters
+        ----------
+        height : float or None
+            The constant height [m], or ``None`` for a free height.
+        """
         bounds = []
         for value in (-np.inf, np.inf):
             states, end, jerks = self.layout.unpack(np.full(self.layout.size, value))
@@ -408,19 +448,34 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                   constraints: tuple[str, ...] = CONSTRAINTS) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use).
 
-    ``constraints`` names the path constraints of :data:`ocp.CONSTRAINTS` the NLP imposes
-    (:func:`ocp.model.imposed_constraints` of the robot: a torque limit of ``inf`` adds no rows,
-    so the paper's problem is the NLP it always was).
+    Parameters
+    ----------
+    mesh : ndarray, shape (N + 1,)
+        Normalized nodes from 0 to 1 (:func:`check_mesh`).
+    scheme, degree : str, int
+        Collocation family (:data:`SCHEMES`) and points per interval (1 to 9).
+    friction : str
+        Friction argument of the model.
+    constraint_points : int
+        Extra equally spaced interior points per interval for the path constraints (0 to
+        :data:`MAX_CONSTRAINT_POINTS`).
+    ipopt_options : dict, optional
+        Ipopt options of the built solver.
+    constraints : tuple of str
+        The path constraints of :data:`ocp.CONSTRAINTS` the NLP imposes
+        (:func:`ocp.model.imposed_constraints` of the robot: a torque limit of ``inf`` adds no
+        rows, so the paper's problem is the NLP it always was).
+
+    Returns
+    -------
+    Transcription
     """
+    collocation_coefficients(scheme, degree)  # validates
     unknown = [name for name in constraints if name not in CONSTRAINTS]
     if unknown or not constraints:
         raise ValueError(f"constraints = {constraints!r} is not allowed: name some of "
                          f"{CONSTRAINTS}")
-    collocation_coefficients(scheme, degree)  # validates
-    if (isinstance(constraint_points, bool) or not isinstance(constraint_points, (int, np.integer))
-            or not 0 <= constraint_points <= 50):
-        raise ValueError(f"constraint_points = {constraint_points!r} is out of range: allowed "
-                         f"integers 0 to 50")
+    constraint_points = check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
     options = tuple(sorted((ipopt_options or {}).items()))
     return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
-                   int(constraint_points), options, tuple(constraints))
+                   constraint_points, options, tuple(constraints))

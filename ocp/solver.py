@@ -12,8 +12,17 @@ import numpy as np
 from . import ipopt
 from .collocation import MAX_INTERVALS, Transcription, check_mesh, transcription
 from .model import STATE, imposed_constraints
-from .parameters import Robot, Step, check_problem, load_preset
+from .checks import check_flag, check_int, check_real
+from .parameters import Robot, Step, check_problem, cost_weights, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
+from .trajectory import Trajectory, duration_of, has_states, states_of
+
+
+GUESS_SAMPLES = 4001
+"""Samples taken of an initial guess that has ``sample(n)`` but no ``states_at``."""
+
+MAX_DENSE_REPAIRS = 10
+"""Most bisections of the intervals that fail the dense check (``dense_repair``)."""
 
 
 def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
@@ -36,16 +45,30 @@ def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
 
 def default_continuation(robot: Robot, start: float | None = None, factor: float | None = None,
                          *, preset: str = "paper") -> list[float]:
-    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s],
-    geometric by ``factor``; both default to ``[collocation]`` of the preset (0.1 m/s, 10).
+    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s].
 
-    A single stage when friction is off or ``ε >= start``.
+    Parameters
+    ----------
+    robot : Robot
+        Its ``friction_smoothing`` [m/s] is the last stage.
+    start : float, optional
+        First smoothing [m/s], > 0; default ``[collocation] continuation_start`` (0.1 m/s).
+    factor : float, optional
+        Ratio of consecutive stages, > 1; default ``[collocation] continuation_factor`` (10).
+    preset : str
+        Preset file for the defaults.
+
+    Returns
+    -------
+    list of float
+        Geometric from ``start`` down to the robot's ``ε``; a single stage when friction is off
+        or ``ε >= start``.
     """
     settings = load_preset(preset)["collocation"]
-    start = float(settings["continuation_start"] if start is None else start)
-    factor = float(settings["continuation_factor"] if factor is None else factor)
-    if not (start > 0 and factor > 1):
-        raise ValueError(f"start = {start!r}, factor = {factor!r}: need start > 0 and factor > 1")
+    start = check_real("start", settings["continuation_start"] if start is None else start, 0.0,
+                       low_open=True, unit="m/s")
+    factor = check_real("factor", settings["continuation_factor"] if factor is None else factor,
+                        1.0, low_open=True)
     target = robot.friction_smoothing
     if robot.friction == "none" or robot.friction_force == 0 or target >= start:
         return [target]
@@ -94,6 +117,27 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     return problem.layout.pack(states, end, jerks)
 
 
+def _initial_from_states(problem: Transcription, step: Step, guess: Trajectory) -> np.ndarray:
+    """A decision vector from ``guess.states_at``, evaluated at the NLP's own times.
+
+    The state at every interval start and collocation point and at the end, with nothing
+    sampled in between; the jerk of interval ``k`` is its mean, ``(ẍ(t_{k+1}) − ẍ(t_k)) / h_k``
+    from the exact accelerations (the interval's constant jerk when the guess has one, and no
+    pick of a side where a midpoint falls on a node of the guess's mesh). A guess for another
+    step time ``T_g`` is read at the same fractions of its own step; its values are taken as they
+    are, the jerk per second of this step, as the sampled path does.
+    """
+    guess_duration = duration_of(guess, "initial_guess")
+    times = problem.node_times(guess_duration)                               # (N, d + 1)
+    query = np.minimum(np.append(times.ravel(), guess_duration), guess_duration)
+    state = states_of(guess, query, "initial_guess")
+    states = state[:, :-1].reshape(len(STATE), *times.shape)
+    accelerations = np.column_stack([states[[STATE.index("xdd"), STATE.index("ydd")], :, 0],
+                                     state[[STATE.index("xdd"), STATE.index("ydd")], -1]])
+    jerks = np.diff(accelerations, axis=1) / (np.diff(problem.mesh) * step.duration)
+    return problem.layout.pack(states, state[:, -1], jerks)
+
+
 def _default_samples(step: Step, robot: Robot, height: float | None) -> dict[str, np.ndarray]:
     """Uniform walk at a constant height (``height`` or 1.25 ``height_min``)."""
     t = np.linspace(0.0, step.duration, 3)
@@ -113,12 +157,15 @@ def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: flo
         if (guess.cost, guess.periodic_vertical_velocity) == same_problem and guess.height == height:
             return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
         return guess.w.copy(), None, None
-    if hasattr(guess, "sample") and callable(guess.sample):
-        return _initial_from_samples(problem, step, guess.sample(4001)), None, None
+    if has_states(guess):
+        return _initial_from_states(problem, step, guess), None, None
+    if callable(getattr(guess, "sample", None)):   # results that predate states_at
+        return _initial_from_samples(problem, step, guess.sample(GUESS_SAMPLES)), None, None
     if isinstance(guess, Mapping):
         return _initial_from_samples(problem, step, guess), None, None
-    raise ValueError(f"initial_guess = {type(guess).__name__}: pass a Solution, a result with "
-                     f"sample(n), or a mapping of arrays t, {', '.join(STATE)}")
+    raise ValueError(f"initial_guess = {type(guess).__name__}: pass a Solution, an object with "
+                     f"states_at(t) and .step, a result with sample(n), or a mapping of arrays "
+                     f"t, {', '.join(STATE)}")
 
 
 def solve(
@@ -169,10 +216,14 @@ def solve(
         Equally spaced interior points per interval where the path constraints are imposed as
         well (0 to 50): the state is a polynomial, so the ZMP can leave the sole between
         collocation points unless it is checked there too.
-    initial_guess : Solution, result with ``sample(n)``, mapping, or None
-        Another solution (its multipliers too when it has the same NLP shape), any result with a
-        ``sample(n)`` method (the GA's, say), or a mapping of arrays ``t, x, y, xd, yd, xdd, ydd``
-        (interpolated; time rescaled to this step). ``None``: a uniform walk at constant height.
+    initial_guess : Solution, object with ``states_at(t)``, mapping, or None
+        A solution of the same NLP shape: its decision vector (and its multipliers for the same
+        cost, height and periodicity). Any other object with ``states_at(t) -> (state (6, K),
+        jerk (2, K))`` and ``.step`` (another Solution, the GA's result): evaluated exactly at
+        this NLP's nodes and collocation points, the jerk each interval's mean. An object with
+        only ``sample(n)``: :data:`GUESS_SAMPLES` samples, interpolated. A mapping of arrays
+        ``t, x, y, xd, yd, xdd, ydd``: interpolated. A guess for another step time is read at the
+        same fractions of its step. ``None``: a uniform walk at constant height.
     periodic_vertical_velocity : bool
         Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; docs/model.md §8).
     continuation : sequence of float, optional
@@ -211,13 +262,10 @@ def solve(
         Ctrl-C during a solve stops the whole call (no half-solved stage is continued).
     """
     _check_inputs(step, robot, cost, height, continuation)
-    if isinstance(periodic_vertical_velocity, (bool, np.bool_)) is False:
-        raise ValueError(f"periodic_vertical_velocity = {periodic_vertical_velocity!r}: "
-                         f"use True or False")
-    if isinstance(dense_repair, bool) or not isinstance(dense_repair, (int, np.integer)) \
-            or not 0 <= dense_repair <= 10:
-        raise ValueError(f"dense_repair = {dense_repair!r} is out of range: allowed integers "
-                         f"0 to 10")
+    periodic_vertical_velocity = check_flag("periodic_vertical_velocity",
+                                            periodic_vertical_velocity)
+    dense_repair = check_int("dense_repair", dense_repair, 0, MAX_DENSE_REPAIRS)
+    raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
     nodes = check_mesh(intervals if mesh is None else mesh,
                        "intervals" if mesh is None else "mesh")
     options = ipopt.check_options(ipopt_options)
@@ -225,13 +273,13 @@ def solve(
     problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options,
                             imposed_constraints(robot))
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
-                                     (cost, bool(periodic_vertical_velocity)))
+                                     (cost, periodic_vertical_velocity))
     solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(None if height is None else float(height))
     w = np.clip(w, lbx, ubx)
-    lbg, ubg = problem.constraint_bounds(bool(periodic_vertical_velocity))
-    weights = {"energy": (1.0, 0.0), "torque_change": (0.0, 1.0)}[cost]
+    lbg, ubg = problem.constraint_bounds(periodic_vertical_velocity)
+    weights = cost_weights(cost)
     smoothings = list(continuation) if continuation is not None else default_continuation(robot)
 
     stages: list[Stage] = []
@@ -260,7 +308,7 @@ def solve(
         torque_change=torque_change,
         cost=cost,
         height=None if height is None else float(height),
-        periodic_vertical_velocity=bool(periodic_vertical_velocity),
+        periodic_vertical_velocity=periodic_vertical_velocity,
         iterations=sum(stage.iterations for stage in stages),
         solve_time=sum(stage.solve_time for stage in stages),
         build_time=build_time,
@@ -282,8 +330,19 @@ def solve(
 
 
 def checked(solution: Solution) -> Solution:
-    """``solution`` with its dense constraint check (:attr:`Solution.constraint_max`) filled in
-    and ``success`` set from it: Ipopt converged and no constraint is violated on the check."""
+    """``solution`` with its dense constraint check filled in and ``success`` set from it.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solve's result; its :attr:`Solution.constraint_max` is (re)computed on
+        :data:`DENSE_CHECK_POINTS` times per interval.
+
+    Returns
+    -------
+    Solution
+        A copy: ``success`` means Ipopt converged and no constraint is violated on the check.
+    """
     solution = dataclasses.replace(
         solution, constraint_max=solution.interval_constraints(DENSE_CHECK_POINTS).max(axis=1))
     return dataclasses.replace(solution, success=solution.converged and not solution.violations)

@@ -1,10 +1,22 @@
 """Shared fixtures: the paper's preset and solves reused across tests."""
 
-
 import numpy as np
 import pytest
 
 import ocp
+
+
+class StatesAt:
+    """The trajectory interface (``states_at``, ``.step``, ``.robot``) of a Solution, seen from
+    outside ocp as the GA's result is; it records the times it was asked for."""
+
+    def __init__(self, solution: ocp.Solution) -> None:
+        self.solution, self.step, self.robot = solution, solution.step, solution.robot
+        self.times: list[np.ndarray] = []
+
+    def states_at(self, t):
+        self.times.append(np.array(t, dtype=float))
+        return self.solution.states_at(t)
 
 
 @pytest.fixture(scope="session")
@@ -25,10 +37,3 @@ def paper_solutions(step, robot) -> dict[str, ocp.Solution]:
         "torque_change": ocp.solve(step, robot, cost="torque_change"),
         "height_100mm": ocp.solve(step, robot, cost="energy", height=0.100),
     }
-
-
-def independent_energy(solution, n: int = 20001) -> float:
-    """½ ∫ (τ² + τ_f²) dt by the trapezoidal rule on dense samples of the solution."""
-    samples = solution.sample(n)
-    rate = 0.5 * (samples["ankle_torque"] ** 2 + samples["prismatic_torque"] ** 2)
-    return float(np.trapezoid(rate, samples["t"]))

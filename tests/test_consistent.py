@@ -1,0 +1,136 @@
+"""The physically consistent problem: ground-force margin and actuator limits in the one model,
+the preset that names the set, and what the collocation, the GA's fitness and ga.refine see."""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+import ga
+import ocp
+from ocp.parameters import load_preset
+from ocp.solution import dense_tolerance
+
+INDEX = {name: i for i, name in enumerate(ocp.CONSTRAINTS)}
+
+
+@pytest.fixture(scope="module")
+def consistent() -> ocp.Robot:
+    return ocp.Robot.consistent()
+
+
+@pytest.fixture(scope="module")
+def consistent_energy(step, consistent) -> ocp.Solution:
+    return ocp.solve(step, consistent, cost="energy", periodic_vertical_velocity=True)
+
+
+def _constraints(robot, state, jerk=None):
+    values = ocp.for_robot(robot).evaluate(np.asarray(state, float)[:, None],
+                                           None if jerk is None else np.asarray(jerk)[:, None],
+                                           robot)
+    return values["constraints"][:, 0], values
+
+
+def test_the_preset_is_the_paper_with_the_switches_set(robot, consistent):
+    assert consistent.friction == "joint"
+    assert consistent.contact_margin == 0.1
+    assert (consistent.ankle_torque_max, consistent.prismatic_torque_max) == (1.0, 1.2)
+    unchanged = ("mass", "gravity", "zmp_limit", "leg_length_max", "height_min",
+                 "friction_force", "pinion_radius", "friction_smoothing")
+    assert all(getattr(consistent, name) == getattr(robot, name) for name in unchanged)
+    assert load_preset("consistent")["problem"]["periodic_vertical_velocity"] is True
+    assert load_preset("paper")["problem"]["periodic_vertical_velocity"] is False
+    assert load_preset("consistent")["ga"] == load_preset("paper")["ga"]
+    assert ocp.Step.preset("consistent") == ocp.Step.paper()
+
+
+def test_the_paper_robot_has_no_margin_and_no_limits(robot):
+    assert robot.contact_margin == 0.0
+    assert math.isinf(robot.ankle_torque_max) and math.isinf(robot.prismatic_torque_max)
+    # so the collocation imposes exactly the paper's five path constraints
+    assert ocp.imposed_constraints(robot) == ("zmp_front", "zmp_back", "contact", "leg_length",
+                                              "height")
+    assert ocp.imposed_constraints(ocp.Robot.consistent()) == ocp.CONSTRAINTS
+
+
+def test_force_margin_by_hand(robot):
+    # mass over the ankle, falling at 0.95 g: normal force 0.05 m g
+    state = [0.0, 0.2, 0.0, 0.0, 0.0, -0.95 * robot.gravity]
+    paper, _ = _constraints(robot, state)
+    assert paper[INDEX["contact"]] == pytest.approx(-0.05 * robot.gravity)   # allowed: >= 0
+    margin, _ = _constraints(robot.replace(contact_margin=0.1), state)
+    assert margin[INDEX["contact"]] == pytest.approx(0.05 * robot.gravity)   # 0.05 < 0.1 m g
+
+
+def test_torque_limits_by_hand(robot):
+    limited = robot.replace(ankle_torque_max=0.5, prismatic_torque_max=1.0, friction="none")
+    # at rest at x = 0.03 m: tau = -m g x, f = m g cos(theta), tau_f = f r
+    x, y = 0.03, 0.2
+    values, outputs = _constraints(limited, [x, y, 0, 0, 0, 0])
+    tau = -limited.mass * limited.gravity * x
+    tau_f = limited.mass * limited.gravity * y / math.hypot(x, y) * limited.pinion_radius
+    assert outputs["ankle_torque"][0] == pytest.approx(tau)
+    assert values[INDEX["ankle_torque_upper"]] == pytest.approx(tau / 0.5 - 1)
+    assert values[INDEX["ankle_torque_lower"]] == pytest.approx(-tau / 0.5 - 1)
+    assert values[INDEX["prismatic_torque_upper"]] == pytest.approx(tau_f / 1.0 - 1)
+    unlimited, _ = _constraints(robot, [x, y, 0, 0, 0, 0])
+    assert np.all(unlimited[5:] == -1.0)   # inf: never active
+
+
+@pytest.mark.parametrize("field", ["ankle_torque_max", "prismatic_torque_max"])
+def test_limits_are_positive_or_inf(robot, field):
+    assert getattr(robot.replace(**{field: math.inf}), field) == math.inf
+    for bad in (0.0, -1.0, math.nan, -math.inf):
+        with pytest.raises(ValueError, match=f"Robot.{field}"):
+            robot.replace(**{field: bad})
+    with pytest.raises(ValueError, match="Robot.contact_margin"):
+        robot.replace(contact_margin=1.0)
+
+
+def test_consistent_minimum_energy_walks(consistent_energy, consistent):
+    solution = consistent_energy
+    assert solution.success, solution.failure
+    samples = solution.sample(4001)
+    state, jerk = solution.states_at(samples["t"])
+    constraints = ocp.for_robot(consistent).evaluate(state, jerk, consistent)["constraints"]
+    assert constraints.max() <= dense_tolerance()
+    g = consistent.gravity
+    assert np.all(samples["ydd"] + g >= consistent.contact_margin * g - 1e-6)   # no flight
+    assert np.max(np.abs(samples["ankle_torque"])) <= consistent.ankle_torque_max + 1e-6
+    assert np.max(np.abs(samples["prismatic_torque"])) <= consistent.prismatic_torque_max + 1e-6
+    assert np.max(np.abs(samples["zmp"])) <= consistent.zmp_limit + 1e-6
+    assert samples["yd"][0] == pytest.approx(samples["yd"][-1], abs=1e-9)        # ẏ continuous
+
+
+def test_consistent_energy_is_above_the_paper_loophole(consistent_energy, paper_solutions):
+    # closing the loopholes can only cost energy (different friction argument, so only roughly)
+    assert consistent_energy.energy > paper_solutions["energy"].energy
+
+
+def test_ga_fitness_penalizes_a_broken_force_margin(step, robot):
+    best = ga.optimize(step, robot, seed=0, generations=5)
+    assert best.penalty == 0
+    strict = robot.replace(contact_margin=0.9)       # only the contact row can change
+    fitness = ga.Fitness(step, strict, "energy", ga.QuadratureRule.from_config(
+        load_preset()["ga"]), float(load_preset()["ga"]["penalty"]))
+    values = fitness(best.genes[None, :])
+    assert values.penalty[0] > 0
+    assert values.energy[0] == pytest.approx(best.energy, rel=1e-12)        # same J, new penalty
+
+
+def test_gene_refinement_keeps_the_force_margin(step, robot):
+    margin = robot.replace(contact_margin=0.6)
+    start = ga.optimize(step, margin, seed=0, generations=10)
+    refined = ga.refine(start)
+    assert refined.constraint_max[INDEX["contact"]] <= float(load_preset()["ga"]["refine_tolerance"])
+
+
+def test_cli_solve_consistent(capsys):
+    from compare import cli
+
+    assert cli.main(["solve", "--consistent", "--intervals", "20"]) in (0, 1)
+    out = capsys.readouterr().out
+    assert "flight 0.0 %" in out
+    jump = float(re.search(r"yd\(0\) - yd\(T\) = ([-+][0-9.]+) m/s", out).group(1))
+    assert abs(jump) < 1e-4

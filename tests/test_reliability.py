@@ -174,3 +174,71 @@ def test_states_at_rejects_non_finite_times(paper_solutions, t):
 def test_simulation_offset_out_of_range(paper_solutions, offset, message):
     with pytest.raises(ValueError, match=message):
         ocp.simulate(paper_solutions["energy"], initial_offset=offset)
+
+
+# ------------------------------------------------------------------ two writers of one file
+
+
+def test_cli_warns_when_another_process_wrote_the_target(tmp_path, monkeypatch, capsys):
+    from compare import cli, store
+
+    out = tmp_path / "solve.h5"
+    real_solve = ocp.solve
+
+    def solve_while_another_writes(*args, **kwargs):
+        out.write_bytes(b"written by another process meanwhile")
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(ocp, "solve", solve_while_another_writes)
+    status = cli.main(["solve", "--intervals", "4", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert status in (0, 1)
+    assert "biped: warning:" in captured.err and "since this run began" in captured.err
+    assert store.load(out).runs  # ours won, and says so
+
+
+def test_cli_does_not_warn_for_an_untouched_target(tmp_path, capsys):
+    from compare import cli
+
+    out = tmp_path / "solve.h5"
+    out.write_bytes(b"an older file")
+    cli.main(["solve", "--intervals", "4", "--out", str(out)])
+    assert "warning" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["solve", "--tol", "0"], "--tol = 0.0"),
+    (["solve", "--tol", "-1"], "--tol = -1.0"),
+    (["solve", "--tol", "nan"], "--tol = nan"),
+    (["solve", "--max-rounds", "-1"], "--max-rounds = -1"),
+    (["solve", "--intervals", "0"], "--intervals = 0"),
+    (["solve", "--length", "5"], "--length: Step.length = 5.0"),
+    (["solve", "--smoothing", "0"], "--smoothing: Robot.friction_smoothing = 0.0"),
+    (["ga", "--population", "1"], "--population = 1"),
+    (["ga", "--seed", "-3"], "--seed = -3"),
+])
+def test_cli_flags_out_of_range_fail_before_any_work(argv, flag, capsys, monkeypatch):
+    from compare import cli
+
+    def no_solver(*args, **kwargs):
+        raise AssertionError("a solver ran")
+
+    monkeypatch.setattr(ocp, "solve", no_solver)
+    monkeypatch.setattr(ga, "optimize", no_solver)
+    assert cli.main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith(f"biped: error: {flag}")
+
+
+@pytest.mark.parametrize("offset, text", [(["nan", "0", "0", "0"], "finite"),
+                                          (["1e9", "0", "0", "0"], "out of range")])
+def test_cli_simulate_offset_fails_before_any_output(tmp_path, capsys, step, robot, offset, text):
+    import compare
+    from compare import cli
+
+    path = compare.save(tmp_path / "one.h5", ocp.solve(step, robot, intervals=8))
+    assert cli.main(["simulate", str(path), "--offset", *offset]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert "--offset" in captured.err and text in captured.err

@@ -5,15 +5,19 @@
 >>> everything = compare.reproduce()                              # doctest: +SKIP
 >>> compare.save("results.h5", everything)                        # doctest: +SKIP
 >>> compare.load("results.h5").comparison.reductions              # doctest: +SKIP
+
+The modules (``compare.crossval``, ``compare.reproduction``, ``compare.store``,
+``compare.figures``, ``compare.cli``) hold the rest; only what a user calls or reads is exported
+here.
 """
 
 from .crossval import CrossValidation, crossvalidate, margins, summary
-from .reproduce import (Comparison, Reductions, Reproduction, Sensitivity, comparison_of,
-                        reproduce, sensitivity, sensitivity_text, table_text)
+from .reproduction import (Comparison, Reductions, Reproduction, Sensitivity, reproduce,
+                           sensitivity, sensitivity_text, table_text)
 from .store import NotOurFile, Results, load, save
 
 __all__ = [
     "Comparison", "CrossValidation", "NotOurFile", "Reductions", "Reproduction", "Results",
-    "Sensitivity", "comparison_of", "crossvalidate", "load", "margins", "reproduce", "save",
-    "sensitivity", "sensitivity_text", "summary", "table_text",
+    "Sensitivity", "crossvalidate", "load", "margins", "reproduce", "save", "sensitivity",
+    "sensitivity_text", "summary", "table_text",
 ]

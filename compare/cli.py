@@ -239,7 +239,7 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .reproduce import reproduce, sensitivity_text, table_text
+    from .reproduction import reproduce, sensitivity_text, table_text
 
     out = _writable_file(args.out)
     figures = _writable_folder(args.figures)
@@ -269,7 +269,7 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .reproduce import sensitivity_text, table_text
+    from .reproduction import sensitivity_text, table_text
     from .store import load
 
     results = load(args.file)

@@ -30,7 +30,7 @@ from matplotlib.ticker import PercentFormatter  # noqa: E402
 
 from .atomic import atomic_write_bytes  # noqa: E402
 from .crossval import CONTACT_FRACTION  # noqa: E402
-from .reproduce import METHODS, comparison_preset, height_name  # noqa: E402
+from .reproduction import METHODS, comparison_preset, height_name  # noqa: E402
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""

@@ -45,7 +45,7 @@ import ocp
 
 from .atomic import atomic_write_bytes
 from .crossval import CrossValidation
-from .reproduce import METHODS, Comparison, Reductions, Reproduction, Sensitivity, height_name
+from .reproduction import METHODS, Comparison, Reductions, Reproduction, Sensitivity, height_name
 
 FORMAT = "prismatic-biped results"
 FORMAT_VERSION = 1

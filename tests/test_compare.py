@@ -11,7 +11,7 @@ import ga
 import ocp
 from compare import store
 from compare.cli import main
-from compare.reproduce import Reductions, run_names
+from compare.reproduction import Reductions, comparison_preset, run_names
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +46,7 @@ def test_reductions_by_hand():
 
 
 def test_comparison_has_every_run_by_both_methods(reproduction):
-    names = run_names(compare.reproduce.__globals__["comparison_preset"]()["heights"])
+    names = run_names(comparison_preset()["heights"])
     assert reproduction.comparison.names == tuple(names)
     for method in ("ga", "collocation"):
         assert np.all(reproduction.comparison.success[method])

@@ -9,7 +9,7 @@ import pytest
 
 import compare
 from compare import figures
-from compare.reproduce import comparison_of, run_both, run_names
+from compare.reproduction import comparison_of, run_both, run_names
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 ALL_FIGURES = ["convergence.png", "torques.png", "paths.png", "zmp.png", "energy_bars.png",

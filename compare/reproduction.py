@@ -70,7 +70,7 @@ class Comparison:
     names : tuple of str
         Run names, rows of the table.
     energy, torque_change : dict of str to ndarray, shape (len(names),)
-        ``J_CE`` [J] and ``J_TC`` per method (``"ga"``, ``"collocation"``).
+        ``J_CE`` [N² m² s] and ``J_TC`` [N² m²/s] per method (``"ga"``, ``"collocation"``).
     success : dict of str to ndarray of bool
     reductions : dict of str to Reductions
     paper_reduction_vs_torque_change, paper_reduction_vs_constant_height : float

@@ -9,6 +9,7 @@ trajectory. A polynomial is one point of the collocation's space, so the expecte
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -89,10 +90,12 @@ def _objective(result: Any, cost: str) -> float:
     return float(result.energy if cost == "energy" else result.torque_change)
 
 
-def _refined_samples(refinement: Any, start: Any, samples: int) -> dict[str, np.ndarray]:
-    t = np.linspace(0.0, start.step.duration, samples)
-    state, jerk = ga.polynomials(refinement.genes, start.step).states(t)
-    return ocp.sample_trajectory(t, state[0], jerk[0], start.robot)
+def _refined_trajectory(refinement: Any, start: Any) -> Any:
+    """The refined genes as a trajectory (``states_at``, ``sample``): ``start`` with their genes.
+
+    Only its trajectory is meant; its fitness fields, history and population are the GA's.
+    """
+    return dataclasses.replace(start, genes=refinement.genes)
 
 
 def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) -> tuple[bool, str]:
@@ -148,9 +151,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     if not free.converged:  # from the GA's trajectory at the final ε directly failed: continue in ε
         free = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
 
-    polynomial = best.polynomials()
-    on_quadrature = free.transcription.quadrature(
-        lambda t: tuple(array[0] for array in polynomial.states(t)), robot, step.duration)
+    on_quadrature = free.transcription.quadrature(best.states_at, robot, step.duration)
     values = {
         "ga": _objective(best, cost),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
@@ -165,7 +166,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     }
     metrics = {
         "ga": margins(best.sample(samples), robot),
-        "refined": margins(_refined_samples(refinement, best, samples), robot),
+        "refined": margins(_refined_trajectory(refinement, best).sample(samples), robot),
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)

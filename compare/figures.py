@@ -5,7 +5,11 @@ collocation dashed). The code reads only the attributes ``robot``, ``runs``, ``c
 ``crossval`` and ``sensitivity``, so it draws a :class:`compare.Reproduction` and a
 :class:`compare.Results` read back from a file alike; a figure whose data is absent is skipped.
 
->>> import compare
+The figures are :class:`matplotlib.figure.Figure` objects drawn with the object API: no pyplot
+state, no figure left open and the user's backend untouched (a notebook's stays as it was); the
+PNG bytes are rendered in memory and written by :func:`compare.atomic.atomic_write_bytes`.
+
+>>> import compare, compare.figures
 >>> compare.figures.make_figures(compare.load("results.h5"), "figures")   # doctest: +SKIP
 [PosixPath('figures/convergence.png'), PosixPath('figures/torques.png'), ...]
 """
@@ -18,19 +22,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from matplotlib.ticker import PercentFormatter
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import PercentFormatter  # noqa: E402
+from ocp.checks import check_int
 
-from .atomic import atomic_write_bytes  # noqa: E402
-from .crossval import CONTACT_FRACTION  # noqa: E402
-from .reproduction import METHODS, comparison_preset, height_name  # noqa: E402
+from .atomic import atomic_write_bytes
+from .crossval import CONTACT_FRACTION
+from .reproduction import METHODS, comparison_preset, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""
@@ -124,8 +126,8 @@ def _plot_pair(axes: Axes, sampled: Samples, name: str, x_key: str, y_key: str, 
 
 def _new_figure(columns: int = 1, width: float = 6.4, height: float = 4.4
                 ) -> tuple[Figure, list[Axes]]:
-    figure, axes = plt.subplots(1, columns, figsize=(width, height), layout="constrained",
-                                squeeze=False)
+    figure = Figure(figsize=(width, height), layout="constrained")
+    axes = figure.subplots(1, columns, squeeze=False)
     return figure, list(axes[0])
 
 
@@ -195,7 +197,6 @@ def torques_figure(results: Any, sampled: Samples) -> Figure | None:
     drawn = [_plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
              for axes, key in zip(panels, keys) for cost in COST_LABELS]
     if not any(drawn):
-        plt.close(figure)
         return None
     for axes, title in zip(panels, keys.values()):
         axes.axhline(0.0, color="black", linewidth=0.6)
@@ -215,7 +216,6 @@ def paths_figure(results: Any, sampled: Samples) -> Figure | None:
         drawn |= _plot_pair(axes, sampled, cost, "x", "y", color=COST_COLORS[cost],
                             x_scale=MM, y_scale=MM)
     if not drawn:
-        plt.close(figure)
         return None
     _plot_pair(axes, sampled, _reference_name(results), "x", "y", color=REFERENCE_COLOR,
                x_scale=MM, y_scale=MM)
@@ -267,7 +267,6 @@ def zmp_figure(results: Any, sampled: Samples) -> Figure | None:
     figure, (axes,) = _new_figure(width=7.5, height=4.6)
     if not _plot_pair(axes, sampled, "energy", "t", "zmp", color=COST_COLORS["energy"],
                       y_scale=MM, mask=lambda s: _no_contact(s, gravity)):
-        plt.close(figure)
         return None
     _shade_ballistic(axes, sampled, "energy", gravity)
     for sign in (1.0, -1.0):
@@ -435,8 +434,6 @@ def _save(figure: Figure, path: Path) -> None:
     except OSError as error:
         raise ValueError(f"folder = {str(path.parent)!r}: cannot write {path.name} ({error})"
                          ) from None
-    finally:
-        plt.close(figure)
 
 
 def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001) -> list[Path]:
@@ -463,11 +460,10 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     ValueError
         ``folder`` cannot be created or written, or ``samples`` is not an integer >= 2.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise ValueError(f"samples = {samples!r} is out of range: allowed integers >= 2")
+    samples = check_int("samples", samples, 2)
     target = _writable_folder(folder)
     names = (*COST_LABELS, _reference_name(results))
-    sampled = _sample_runs(results, names, int(samples))
+    sampled = _sample_runs(results, names, samples)
     written = []
     for stem, draw in FIGURES.items():
         figure = draw(results, sampled)

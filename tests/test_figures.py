@@ -1,6 +1,8 @@
 """compare.figures: the PNG files of the paper's figures, skipping what the data lacks."""
 
 import dataclasses
+import subprocess
+import sys
 import types
 
 import matplotlib.pyplot as plt
@@ -49,6 +51,19 @@ def test_writes_every_figure(reproduction, tmp_path):
     assert [p.name for p in written] == ALL_FIGURES
     assert all(p.is_file() and p.stat().st_size > 1000 and _is_png(p) for p in written)
     assert plt.get_fignums() == []  # every figure closed
+
+
+def test_the_users_backend_and_pyplot_are_left_alone(reproduction, tmp_path):
+    """No ``matplotlib.use`` at import, no pyplot: a notebook's backend stays its own."""
+    code = ("import sys, matplotlib\n"
+            "matplotlib.use('svg')\n"
+            "import compare.figures\n"
+            "assert matplotlib.get_backend() == 'svg', matplotlib.get_backend()\n"
+            "assert 'matplotlib.pyplot' not in sys.modules\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    figures.make_figures(reproduction, tmp_path, samples=SAMPLES)
+    assert plt.get_fignums() == []
 
 
 def test_missing_sensitivity_skips_its_figure(reproduction, tmp_path):

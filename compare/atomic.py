@@ -1,4 +1,5 @@
-"""Write a file all at once or not at all, and clear what killed writers left behind.
+"""Write a file all at once or not at all, clear what killed writers left behind, and check
+folders before any work (:func:`writable_folder`, :func:`can_write_in`).
 
 The bytes go to a temporary file in the target's folder, named ``.NAME.<pid>.<token>.tmp``, which
 is flushed, synced to disk and renamed onto the target (:func:`os.replace`, atomic on POSIX). Any
@@ -16,10 +17,12 @@ from __future__ import annotations
 import os
 import re
 import secrets
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "remove_stale_temporaries", "temporary_name"]
+__all__ = ["atomic_write_bytes", "can_write_in", "remove_stale_temporaries", "temporary_name",
+           "writable_folder"]
 
 _SUFFIX = ".tmp"
 
@@ -100,6 +103,47 @@ def remove_stale_temporaries(target: str | os.PathLike) -> list[Path]:
             continue
         removed.append(Path(entry.path))
     return removed
+
+
+def can_write_in(folder: str | os.PathLike) -> bool:
+    """Whether a file can be created in ``folder`` (tried, since permissions can mislead)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def writable_folder(folder: str | os.PathLike, name: str = "folder") -> Path:
+    """Create ``folder`` if needed and check that files can be written in it.
+
+    Parameters
+    ----------
+    folder : path-like
+        The folder.
+    name : str
+        How the user gave it (``"folder"``, ``"--figures"``), named in the error.
+
+    Returns
+    -------
+    Path
+        ``folder``.
+
+    Raises
+    ------
+    ValueError
+        It cannot be created, or no file can be created in it; the message names ``name`` and
+        the folder.
+    """
+    target = Path(folder)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"{name} {str(target)!r}: cannot create the folder "
+                         f"({error.strerror or error})") from None
+    if not can_write_in(target):
+        raise ValueError(f"{name} {str(target)!r}: not writable")
+    return target
 
 
 def _sync_folder(folder: Path) -> None:

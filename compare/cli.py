@@ -6,7 +6,6 @@ import argparse
 import os
 import shlex
 import sys
-import tempfile
 import time
 import warnings
 from collections.abc import Sequence
@@ -15,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .atomic import can_write_in, writable_folder
 
 PROGRAM = "biped"
 
@@ -54,31 +55,9 @@ def _writable_file(value: str | None) -> _OutFile | None:
         raise CommandError(f"--out {value!r} is a folder, not a file")
     if not folder.is_dir():
         raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
-    if not _can_write_in(folder) or (path.exists() and not os.access(path, os.W_OK)):
+    if not can_write_in(folder) or (path.exists() and not os.access(path, os.W_OK)):
         raise CommandError(f"--out {value!r}: not writable")
     return _OutFile(path, fingerprint(path))
-
-
-def _can_write_in(folder: Path) -> bool:
-    """Whether a file can be created in ``folder`` (tried, since permissions can mislead)."""
-    try:
-        with tempfile.TemporaryFile(dir=folder):
-            return True
-    except OSError:
-        return False
-
-
-def _writable_folder(value: str | None) -> Path | None:
-    if value is None:
-        return None
-    path = Path(value)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise CommandError(f"--figures {value!r}: cannot create the folder ({error.strerror})")
-    if not _can_write_in(path):
-        raise CommandError(f"--figures {value!r}: not writable")
-    return path
 
 
 def _problem_arguments(parser: argparse.ArgumentParser) -> None:
@@ -242,7 +221,7 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .reproduction import reproduce, sensitivity_text, table_text
 
     out = _writable_file(args.out)
-    figures = _writable_folder(args.figures)
+    figures = writable_folder(args.figures, "--figures")
     step, robot = _problem(args)
     started = time.perf_counter()
     result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
@@ -259,11 +238,10 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
               "constant height):")
         print(sensitivity_text(result.sensitivity))
     _save(out, result, argv=argv)
-    if figures is not None:
-        from .figures import make_figures
+    from .figures import make_figures
 
-        for path in make_figures(result, figures):
-            print(f"wrote {path}")
+    for path in make_figures(result, figures):
+        print(f"wrote {path}")
     print(f"done in {time.perf_counter() - started:.1f} s")
     return 0
 

@@ -30,7 +30,7 @@ from matplotlib.ticker import PercentFormatter
 
 from ocp.checks import check_int
 
-from .atomic import atomic_write_bytes
+from .atomic import atomic_write_bytes, writable_folder
 from .crossval import CONTACT_FRACTION
 from .reproduction import METHODS, comparison_preset, height_name
 
@@ -414,18 +414,6 @@ FIGURES: dict[str, Callable[[Any, Samples], Figure | None]] = {
 """File stem of each figure and the function drawing it (``None`` when its data is absent)."""
 
 
-def _writable_folder(folder: str | os.PathLike) -> Path:
-    """Create ``folder`` if needed; ``ValueError`` naming the parameter if it cannot be written."""
-    target = Path(folder)
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ValueError(f"folder = {str(target)!r} cannot be created: {error}") from None
-    if not os.access(target, os.W_OK | os.X_OK):
-        raise ValueError(f"folder = {str(target)!r} is not writable")
-    return target
-
-
 def _save(figure: Figure, path: Path) -> None:
     try:
         image = io.BytesIO()  # drawn in memory, then written whole: no partial PNG on failure
@@ -461,7 +449,7 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
         ``folder`` cannot be created or written, or ``samples`` is not an integer >= 2.
     """
     samples = check_int("samples", samples, 2)
-    target = _writable_folder(folder)
+    target = writable_folder(folder)
     names = (*COST_LABELS, _reference_name(results))
     sampled = _sample_runs(results, names, samples)
     written = []

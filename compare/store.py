@@ -10,7 +10,12 @@ anything; every non-scalar dataset also carries a Fletcher-32 checksum and the H
 damaged object. Text datasets are fixed-length UTF-8, so that they can be checksummed. Files
 written before these checksums load as before.
 
-Layout (documented in the README):
+What goes where is written once, as one :class:`Layout` per result class (``SOLUTION``,
+``GA_RESULT``, ``REFINEMENT``, ``CROSSVAL``, ``COMPARISON``, ``SENSITIVITY``, ``REPRODUCTION``,
+``RESULTS`` ...): for every field of the class (:func:`dataclasses.fields`), whether it is an
+attribute, a dataset, a nested object or stored by its own rule. :func:`save` and :func:`load`
+both walk these tables; scalars and arrays are converted by the field's annotation. The layout
+(documented in the README):
 
 - root attributes ``format``, ``format_version``, ``created`` (ISO 8601), ``package_version``,
   ``casadi_version``, ``command``;
@@ -21,6 +26,7 @@ Layout (documented in the README):
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import hashlib
 import io
@@ -29,7 +35,7 @@ import os
 import posixpath
 import sys
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -42,6 +48,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.checks import check_int
 
 from .atomic import atomic_write_bytes
 from .crossval import CrossValidation
@@ -69,9 +76,6 @@ Fingerprint = tuple[int, int, int, int]
 _IPOPT_SUCCESS = "Solve_Succeeded"
 """Ipopt's status of a converged solve (``Solution.converged`` of files that did not store it)."""
 
-STORABLE = (Reproduction, CrossValidation, ocp.Solution, ga.Result)
-"""The types :func:`save` stores."""
-
 
 class NotOurFile(ValueError):
     """The file is not a prismatic-biped results file (or not HDF5 at all), or it is damaged."""
@@ -87,6 +91,30 @@ class _NotGiven:
 
 
 _NOT_GIVEN = _NotGiven()
+
+
+@dataclass(frozen=True, eq=False)
+class Results:
+    """The contents of a results file, as the objects that were saved.
+
+    Attributes
+    ----------
+    attributes : dict
+        Root attributes (``created``, ``package_version``, ``casadi_version``, ``command`` ...).
+    robot, step : ocp.Robot, ocp.Step
+    runs : dict of (method, name) to ocp.Solution or ga.Result
+    comparison : Comparison or None
+    crossval : dict of str to CrossValidation
+    sensitivity : Sensitivity or None
+    """
+
+    attributes: dict[str, Any]
+    robot: ocp.Robot
+    step: ocp.Step
+    runs: dict[tuple[str, str], Any] = field(default_factory=dict)
+    comparison: Comparison | None = None
+    crossval: dict[str, CrossValidation] = field(default_factory=dict)
+    sensitivity: Sensitivity | None = None
 
 
 def fingerprint(path: str | os.PathLike) -> Fingerprint | None:
@@ -118,295 +146,7 @@ def _version() -> str:
         return "0+source"
 
 
-def run_name(result: Any) -> str:
-    """``energy``, ``torque_change`` or ``height_100mm`` ... from a result's cost and height."""
-    if result.height is not None:
-        return height_name(result.height)
-    return result.cost
-
-
-def method_of(result: Any) -> str:
-    if isinstance(result, ocp.Solution):
-        return "collocation"
-    if isinstance(result, ga.Result):
-        return "ga"
-    raise ValueError(f"cannot store {type(result).__name__}: pass ocp.Solution, ga.Result, "
-                     f"CrossValidation or Reproduction")
-
-
-# ---------------------------------------------------------------- writing
-
-
-def _dataset(group: h5py.Group, name: str, data: Any) -> h5py.Dataset:
-    """Create dataset ``name`` from ``data`` with a Fletcher-32 checksum (chunked storage).
-
-    Text becomes fixed-length UTF-8 strings (variable-length strings cannot be filtered, so
-    could not be checksummed); scalars cannot be chunked and are stored without a checksum.
-    """
-    values = np.asarray(data)
-    if values.dtype.kind == "U":
-        encoded = [text.encode("utf-8") for text in values.ravel().tolist()]
-        text_type = h5py.string_dtype("utf-8", max([1, *map(len, encoded)]))
-        values = np.array(encoded, dtype=text_type).reshape(values.shape)
-    if values.ndim == 0:
-        return group.create_dataset(name, data=values)
-    return group.create_dataset(name, data=values, fletcher32=True)
-
-
-def _attrs(group: h5py.Group, values: dict[str, Any]) -> None:
-    for key, value in values.items():
-        group.attrs[key] = np.nan if value is None else value
-
-
-def _write_parameters(group: h5py.Group, robot: ocp.Robot, step: ocp.Step) -> None:
-    _attrs(group.require_group("robot"), robot.as_dict())
-    _attrs(group.require_group("step"), step.as_dict())
-
-
-def _write_samples(group: h5py.Group, result: Any, samples: int) -> None:
-    for key, values in result.sample(samples).items():
-        dataset = _dataset(group, key, values)
-        dataset.attrs["units"] = ocp.SAMPLE_UNITS[key]
-
-
-def _write_solution(group: h5py.Group, solution: ocp.Solution, samples: int) -> None:
-    problem = solution.transcription
-    _attrs(group, {
-        "cost": solution.cost, "height": solution.height, "energy": solution.energy,
-        "torque_change": solution.torque_change, "success": solution.success,
-        "converged": solution.converged,
-        "status": solution.status, "wall_time_s": solution.solve_time + solution.build_time,
-        "solve_time_s": solution.solve_time, "build_time_s": solution.build_time,
-        "iterations": solution.iterations, "scheme": problem.collocation.scheme,
-        "degree": problem.collocation.degree, "intervals": problem.intervals,
-        "constraint_points": problem.constraint_points,
-        "ipopt_options": json.dumps(problem.ipopt_options),
-        "periodic_vertical_velocity": solution.periodic_vertical_velocity,
-    })
-    _write_parameters(group, solution.robot, solution.step)
-    _write_samples(group, solution, samples)
-    _dataset(group, "mesh", problem.mesh).attrs["units"] = "1 (fraction of T)"
-    for key in ("w", "lam_w", "lam_g"):
-        _dataset(group, key, getattr(solution, key))
-    if solution.interval_error is not None:
-        _dataset(group, "interval_error", solution.interval_error)
-    if solution.constraint_max is not None:
-        dense = _dataset(group, "constraint_max", solution.constraint_max)
-        dense.attrs["names"] = list(ocp.CONSTRAINTS)
-    stages = np.array([(s.friction_smoothing, s.iterations, s.solve_time) for s in solution.stages])
-    table = _dataset(group, "stages", stages)
-    table.attrs["columns"] = ["friction_smoothing", "iterations", "solve_time"]
-    table.attrs["status"] = [s.status for s in solution.stages]
-
-
-def _write_ga(group: h5py.Group, result: Any, samples: int) -> None:
-    _attrs(group, {
-        "cost": result.cost, "height": result.height, "energy": result.energy,
-        "torque_change": result.torque_change, "success": result.success,
-        "status": "feasible" if result.success else "constraints violated",
-        "wall_time_s": result.wall_time, "value": result.value, "penalty": result.penalty,
-        "evaluations": result.evaluations, "seed": result.seed, "exact_sign": result.exact_sign,
-        "population_size": result.population.shape[0], "generations": result.history.shape[0],
-    })
-    _write_parameters(group, result.robot, result.step)
-    _write_samples(group, result, samples)
-    genes = _dataset(group, "genes", result.genes)
-    genes.attrs["names"] = list(result.gene_names)
-    genes.attrs["units"] = [ga.GENE_UNITS[name] for name in result.gene_names]
-    history = _dataset(group, "history", result.history)
-    history.attrs["columns"] = list(result.history_columns)
-    _dataset(group, "constraint_max", result.constraint_max)
-    _dataset(group, "population", result.population)
-    _dataset(group, "population_costs", result.population_costs)
-    for key in ("lower", "upper", "free"):
-        _dataset(group, f"bounds_{key}", getattr(result.bounds, key))
-
-
-def _write_run(group: h5py.Group, result: Any, samples: int) -> None:
-    if method_of(result) == "collocation":
-        _write_solution(group, result, samples)
-    else:
-        _write_ga(group, result, samples)
-
-
-def _write_comparison(group: h5py.Group, comparison: Comparison) -> None:
-    _attrs(group, {"paper_reduction_vs_torque_change": comparison.paper_reduction_vs_torque_change,
-                   "paper_reduction_vs_constant_height":
-                       comparison.paper_reduction_vs_constant_height})
-    _dataset(group, "names", list(comparison.names))
-    for method in METHODS:
-        sub = group.create_group(method)
-        r = comparison.reductions[method]
-        _attrs(sub, {"reduction_vs_torque_change": r.vs_torque_change,
-                     "reduction_vs_constant_height": r.vs_constant_height,
-                     "best_height": r.best_height})
-        _dataset(sub, "energy", comparison.energy[method]).attrs["units"] = "N^2 m^2 s"
-        _dataset(sub, "torque_change", comparison.torque_change[method]
-                 ).attrs["units"] = "N^2 m^2/s"
-        _dataset(sub, "success", comparison.success[method])
-
-
-def _write_crossval(group: h5py.Group, report: CrossValidation, samples: int) -> None:
-    _attrs(group, {"cost": report.cost, "order_ok": report.order_ok, "message": report.message})
-    _attrs(group.create_group("values"), report.values)
-    _attrs(group.create_group("gaps"), report.gaps)
-    metrics = group.create_group("metrics")
-    for name, values in report.metrics.items():
-        _attrs(metrics.create_group(name), values)
-    refinement = group.create_group("refinement")
-    r = report.refinement
-    _attrs(refinement, {"cost": r.cost, "objective": r.objective,
-                        "start_objective": r.start_objective, "energy": r.energy,
-                        "torque_change": r.torque_change, "nlp_objective": r.nlp_objective,
-                        "status": r.status, "success": r.success, "iterations": r.iterations,
-                        "rounds": r.rounds, "solve_time_s": r.solve_time})
-    _dataset(refinement, "genes", r.genes).attrs["names"] = list(ga.GENE_NAMES)
-    _dataset(refinement, "constraint_max", r.constraint_max)
-    _write_run(group.create_group("ga"), report.ga_result, samples)
-    _write_run(group.create_group("free"), report.free, samples)
-
-
-def _write_sensitivity(group: h5py.Group, study: Sensitivity) -> None:
-    _dataset(group, "labels", list(study.labels))
-    _dataset(group, "friction", list(study.friction))
-    _dataset(group, "pinion_radius", np.array(study.pinion_radius)).attrs["units"] = "m"
-    _dataset(group, "gene_ranges", list(study.gene_ranges))
-    for method in METHODS:
-        sub = group.create_group(method)
-        _dataset(sub, "reduction_vs_torque_change", study.reduction_vs_torque_change[method])
-        _dataset(sub, "reduction_vs_constant_height",
-                 study.reduction_vs_constant_height[method])
-        _dataset(sub, "best_height", list(study.best_height[method]))
-
-
-def _check_items(items: tuple[Any, ...]) -> None:
-    """``ValueError`` naming the first item that :func:`save` cannot store (nothing written)."""
-    if not items:
-        raise ValueError("save needs at least one result to store")
-    for index, item in enumerate(items):
-        if not isinstance(item, STORABLE):
-            kind = type(item).__name__
-            raise ValueError(f"save: cannot store {kind} (argument {index + 2}, items[{index}]):"
-                             f" pass ocp.Solution, ga.Result, CrossValidation or Reproduction")
-
-
-def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> bytes:
-    """The complete HDF5 file of ``items``, built in memory (no disk is touched)."""
-    first = items[0]
-    buffer = io.BytesIO()
-    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
-        _attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
-                        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
-                        "package_version": _version(), "casadi_version": casadi.__version__,
-                        "command": command if command is not None else " ".join(sys.argv)})
-        robot = first.robot if not isinstance(first, CrossValidation) else first.free.robot
-        step = first.step if not isinstance(first, CrossValidation) else first.free.step
-        _write_parameters(handle, robot, step)
-        runs = handle.create_group("runs")
-        for item in items:
-            if isinstance(item, Reproduction):
-                for (method, name), result in item.runs.items():
-                    _write_run(runs.require_group(method).create_group(name), result, samples)
-                _write_comparison(handle.create_group("comparison"), item.comparison)
-                for cost, report in item.crossval.items():
-                    _write_crossval(handle.require_group("crossval").create_group(cost),
-                                    report, samples)
-                if item.sensitivity is not None:
-                    _write_sensitivity(handle.create_group("sensitivity"), item.sensitivity)
-                handle.attrs["wall_time_s"] = item.wall_time
-            elif isinstance(item, CrossValidation):
-                _write_crossval(handle.require_group("crossval").create_group(item.cost),
-                                item, samples)
-            else:
-                group = runs.require_group(method_of(item))
-                _write_run(group.create_group(run_name(item)), item, samples)
-    image = bytearray(buffer.getbuffer())
-    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
-    return bytes(image)
-
-
-def _checksum_header(body: bytes | memoryview) -> bytes:
-    """The user block: :data:`CHECKSUM_MAGIC`, the SHA-256 and the size of ``body``."""
-    text = CHECKSUM_MAGIC + (f"sha256 {hashlib.sha256(body).hexdigest()}\n"
-                             f"size {len(body)}\n").encode("ascii")
-    return text.ljust(USERBLOCK_SIZE, b"\0")
-
-
-def _change_check(target: Path, expected: Fingerprint | None) -> Callable[[], None]:
-    """A check, run just before the rename, that warns when ``target`` is not as it was."""
-    def check() -> None:
-        now = fingerprint(target)
-        if now == expected:
-            return
-        if expected is None:
-            what = "appeared"
-        elif now is None:
-            what = "was removed"
-        else:
-            what = "changed"
-        # stacklevel: check <- atomic_write_bytes <- save <- the caller of save
-        warnings.warn(ResultsFileChanged(
-            f"results file {str(target)!r} {what} since this run began (another process wrote "
-            f"it?): overwriting it with this run's results"), stacklevel=4)
-    return check
-
-
-def save(path: str | os.PathLike, *items: Any, command: str | None = None,
-         samples: int = 2001,
-         unchanged_since: Fingerprint | None | _NotGiven = _NOT_GIVEN) -> Path:
-    """Write results to one HDF5 file, atomically.
-
-    The file is built in memory, then written under a temporary name in the same folder, synced
-    and renamed onto ``path``: a failed or interrupted write leaves no file, no partial file and
-    no temporary file, and an older file at ``path`` as it was. Temporary files of writers that
-    were killed (``.NAME.<pid>...tmp``, their process gone) are removed.
-
-    Parameters
-    ----------
-    path : path-like
-        Target file (overwritten if it exists).
-    *items : Reproduction, CrossValidation, ocp.Solution or ga.Result
-        What to store; runs are named by method, cost and height.
-    command : str, optional
-        Stored as the ``command`` attribute; default the running command line.
-    samples : int
-        Number of samples of each trajectory's datasets.
-    unchanged_since : tuple or None, optional
-        ``fingerprint(path)`` taken when the run began (``None``: there was no file). If the
-        target's fingerprint differs just before the rename, the file is still written and a
-        :class:`ResultsFileChanged` warning says so. Default: no check.
-
-    Returns
-    -------
-    Path
-        The written file.
-
-    Raises
-    ------
-    ValueError
-        No item, an item of another type (naming its position and type), or no such folder;
-        nothing is written then.
-    OSError
-        The file cannot be written (full disk, permissions ...), the message naming it. No
-        temporary file is left and an older file at ``path`` is unchanged.
-
-    Warns
-    -----
-    ResultsFileChanged
-        ``unchanged_since`` is given and the target changed meanwhile. Where warnings are
-        errors (``-W error``), the warning is raised instead and nothing is written.
-    """
-    _check_items(items)
-    target = Path(path)
-    if not target.parent.exists():
-        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
-    image = _file_image(items, command, samples)
-    check = None if isinstance(unchanged_since, _NotGiven) else _change_check(target,
-                                                                               unchanged_since)
-    return atomic_write_bytes(target, image, before_replace=check)
-
-
-# ---------------------------------------------------------------- reading
+# ---------------------------------------------------------------- read errors name the object
 
 
 READ_ERRORS: tuple[type[BaseException], ...] = (OSError, KeyError, TypeError, ValueError,
@@ -463,6 +203,9 @@ def _members(group: h5py.Group) -> list[tuple[str, h5py.Group]]:
     return [(name, _group(group, name)) for name in names]
 
 
+# ---------------------------------------------------------------- the mapping
+
+
 def _text(value: Any) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -472,156 +215,601 @@ def _height(value: Any) -> float | None:
     return None if np.isnan(value) else value
 
 
-def _read_parameters(group: h5py.Group) -> tuple[ocp.Robot, ocp.Step]:
-    robot_group, step_group = _group(group, "robot"), _group(group, "step")
-    with _reading(robot_group.name):
-        robot = ocp.Robot(**{k: (_text(v) if k == "friction" else float(v))
-                             for k, v in robot_group.attrs.items()})
-    with _reading(step_group.name):
-        step = ocp.Step(**{k: float(v) for k, v in step_group.attrs.items()})
-    return robot, step
+SCALARS: dict[str, Callable[[Any], Any]] = {
+    "bool": bool, "int": int, "float": float, "str": _text, "float | None": _height}
+"""Field annotations stored as an attribute, and how a read value becomes one (``None`` is NaN)."""
+
+ARRAYS: dict[str, Callable[[Any], Any]] = {
+    "np.ndarray": lambda data: data, "np.ndarray | None": lambda data: data,
+    "tuple[str, ...]": lambda data: tuple(_text(v) for v in data),
+    "tuple[float, ...]": lambda data: tuple(float(v) for v in data)}
+"""Field annotations stored as a dataset, and how the read data become one."""
 
 
-def _read_solution(group: h5py.Group) -> ocp.Solution:
-    robot, step = _read_parameters(group)
-    mesh, w, lam_w, lam_g = (_array(group, key) for key in ("mesh", "w", "lam_w", "lam_g"))
-    rows = _array(group, "stages")
-    with _reading(group.name):
-        interval_error = _array(group, "interval_error") if "interval_error" in group else None
-        constraint_max = _array(group, "constraint_max") if "constraint_max" in group else None
-    with _reading(_path(group, "stages")):
-        stages = tuple(ocp.Stage(float(row[0]), _text(status), int(row[1]), float(row[2]))
-                       for row, status in zip(rows, group["stages"].attrs["status"], strict=True))
-    with _reading(group.name):
-        a = group.attrs
-        problem = ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
-                                    int(a["constraint_points"]),
-                                    json.loads(_text(a["ipopt_options"])))
-        return ocp.Solution(
-            success=bool(a["success"]), status=_text(a["status"]),
-            # files written before ``converged`` was stored: it is Ipopt's success status
-            converged=(bool(a["converged"]) if "converged" in a
-                       else _text(a["status"]) == _IPOPT_SUCCESS),
-            energy=float(a["energy"]),
-            torque_change=float(a["torque_change"]), cost=_text(a["cost"]),
-            height=_height(a["height"]),
-            periodic_vertical_velocity=bool(a["periodic_vertical_velocity"]),
-            iterations=int(a["iterations"]), solve_time=float(a["solve_time_s"]),
-            build_time=float(a["build_time_s"]), stages=stages, robot=robot, step=step,
-            transcription=problem, w=w, lam_w=lam_w, lam_g=lam_g,
-            interval_error=interval_error, constraint_max=constraint_max)
+def _convert(table: dict[str, Callable[[Any], Any]], annotation: str) -> Callable[[Any], Any]:
+    try:
+        return table[annotation]
+    except KeyError:
+        raise TypeError(f"no HDF5 conversion for a field annotated {annotation!r}: allowed "
+                        f"{sorted(table)}") from None
 
 
-def _read_ga(group: h5py.Group) -> Any:
-    robot, step = _read_parameters(group)
-    data = {key: _array(group, key) for key in (
-        "bounds_lower", "bounds_upper", "bounds_free", "genes", "history", "constraint_max",
-        "population", "population_costs")}
-    with _reading(_path(group, "genes")):
-        gene_names = tuple(_text(n) for n in group["genes"].attrs["names"])
-    with _reading(group.name):
-        a = group.attrs
-        bounds = ga.GeneBounds(data["bounds_lower"], data["bounds_upper"], data["bounds_free"])
-        return ga.Result(
-            genes=data["genes"], gene_names=gene_names, cost=_text(a["cost"]),
-            value=float(a["value"]), energy=float(a["energy"]),
-            torque_change=float(a["torque_change"]), penalty=float(a["penalty"]),
-            history=data["history"], evaluations=int(a["evaluations"]),
-            wall_time=float(a["wall_time_s"]), success=bool(a["success"]),
-            constraint_max=data["constraint_max"], height=_height(a["height"]), robot=robot,
-            step=step, seed=int(a["seed"]), exact_sign=bool(a["exact_sign"]), bounds=bounds,
-            population=data["population"], population_costs=data["population_costs"])
+def _element(annotation: str) -> str:
+    """``"dict[str, X]" -> "X"``."""
+    if not (annotation.startswith("dict[str, ") and annotation.endswith("]")):
+        raise TypeError(f"expected a field annotated dict[str, ...], not {annotation!r}")
+    return annotation[len("dict[str, "):-1]
 
 
-def _read_run(group: h5py.Group) -> Any:
-    with _reading(group.name):
-        collocation = "mesh" in group
-    return _read_solution(group) if collocation else _read_ga(group)
+class Spec:
+    """How one field is stored in a group under ``key`` (its HDF5 name)."""
+
+    name: str | None = None
+    """HDF5 name, when it is not the field's name."""
+
+    def check(self, annotation: str) -> None:
+        """``TypeError`` if a field with this annotation cannot be stored so."""
+
+    def present(self, group: h5py.Group, key: str) -> bool:
+        """Whether the file holds the field (a field with a default may be absent)."""
+        with _reading(group.name):
+            return key in group
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        raise NotImplementedError
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        raise NotImplementedError
 
 
-def _read_comparison(group: h5py.Group) -> Comparison:
-    names = tuple(_text(n) for n in _array(group, "names"))
-    energy, torque, success, reductions = {}, {}, {}, {}
-    for method in METHODS:
-        sub = _group(group, method)
-        energy[method] = _array(sub, "energy")
-        torque[method] = _array(sub, "torque_change")
-        success[method] = _array(sub, "success").astype(bool)
-        with _reading(sub.name):
-            reductions[method] = Reductions(float(sub.attrs["reduction_vs_torque_change"]),
-                                            float(sub.attrs["reduction_vs_constant_height"]),
-                                            _text(sub.attrs["best_height"]))
-    with _reading(group.name):
-        return Comparison(names, energy, torque, success, reductions,
-                          float(group.attrs["paper_reduction_vs_torque_change"]),
-                          float(group.attrs["paper_reduction_vs_constant_height"]))
-
-
-def _float_attrs(group: h5py.Group) -> dict[str, float]:
-    with _reading(group.name):
-        return {k: float(v) for k, v in group.attrs.items()}
-
-
-def _read_crossval(group: h5py.Group) -> CrossValidation:
-    r = _group(group, "refinement")
-    genes, constraint_max = _array(r, "genes"), _array(r, "constraint_max")
-    with _reading(r.name):
-        ra = r.attrs
-        refinement = ga.GeneRefinement(
-            genes=genes, cost=_text(ra["cost"]), objective=float(ra["objective"]),
-            start_objective=float(ra["start_objective"]), energy=float(ra["energy"]),
-            torque_change=float(ra["torque_change"]), nlp_objective=float(ra["nlp_objective"]),
-            status=_text(ra["status"]), success=bool(ra["success"]),
-            iterations=int(ra["iterations"]), rounds=int(ra["rounds"]),
-            constraint_max=constraint_max, solve_time=float(ra["solve_time_s"]))
-    values, gaps = _float_attrs(_group(group, "values")), _float_attrs(_group(group, "gaps"))
-    metrics = {name: _float_attrs(sub) for name, sub in _members(_group(group, "metrics"))}
-    ga_result, free = _read_ga(_group(group, "ga")), _read_solution(_group(group, "free"))
-    with _reading(group.name):
-        return CrossValidation(
-            cost=_text(group.attrs["cost"]), values=values, gaps=gaps, metrics=metrics,
-            order_ok=bool(group.attrs["order_ok"]), message=_text(group.attrs["message"]),
-            ga_result=ga_result, refinement=refinement, free=free)
-
-
-def _read_sensitivity(group: h5py.Group) -> Sensitivity:
-    by_method = {m: _group(group, m) for m in METHODS}
-    with _reading(group.name):
-        return Sensitivity(
-            labels=tuple(_text(v) for v in _array(group, "labels")),
-            friction=tuple(_text(v) for v in _array(group, "friction")),
-            pinion_radius=tuple(float(v) for v in _array(group, "pinion_radius")),
-            gene_ranges=tuple(_text(v) for v in _array(group, "gene_ranges")),
-            reduction_vs_torque_change={m: _array(sub, "reduction_vs_torque_change")
-                                        for m, sub in by_method.items()},
-            reduction_vs_constant_height={m: _array(sub, "reduction_vs_constant_height")
-                                          for m, sub in by_method.items()},
-            best_height={m: tuple(_text(v) for v in _array(sub, "best_height"))
-                         for m, sub in by_method.items()})
-
-
-@dataclass(frozen=True, eq=False)
-class Results:
-    """The contents of a results file, as the objects that were saved.
+@dataclass(frozen=True)
+class Layout:
+    """Where every field of one result class is stored in its group (see :func:`layout`).
 
     Attributes
     ----------
-    attributes : dict
-        Root attributes (``created``, ``package_version``, ``casadi_version``, ``command`` ...).
-    robot, step : ocp.Robot, ocp.Step
-    runs : dict of (method, name) to ocp.Solution or ga.Result
-    comparison : Comparison or None
-    crossval : dict of str to CrossValidation
-    sensitivity : Sensitivity or None
+    cls : type
+        The dataclass.
+    specs : dict of str to Spec
+        One per field, in field order.
+    derived : callable, optional
+        ``item -> {attribute: value}``: attributes for readers of the file (e.g. ``wall_time_s``),
+        never read back.
+    trajectory : bool
+        The item has ``sample(n)``: its samples are stored as datasets too (attribute ``units``).
     """
 
-    attributes: dict[str, Any]
-    robot: ocp.Robot
-    step: ocp.Step
-    runs: dict[tuple[str, str], Any] = field(default_factory=dict)
-    comparison: Comparison | None = None
-    crossval: dict[str, CrossValidation] = field(default_factory=dict)
-    sensitivity: Sensitivity | None = None
+    cls: type
+    specs: dict[str, Spec]
+    derived: Callable[[Any], dict[str, Any]] | None = None
+    trajectory: bool = False
+
+
+def layout(cls: type, *, rest: Spec | None = None, derived: Callable[[Any], dict[str, Any]] |
+           None = None, trajectory: bool = False, **specs: Spec) -> Layout:
+    """The :class:`Layout` of ``cls``: ``specs`` by field name, ``rest`` for the fields not named.
+
+    Annotations are read as written (``"float | None"``, ``"np.ndarray"``): the project's
+    modules use ``from __future__ import annotations``.
+
+    Raises
+    ------
+    TypeError
+        A field has no spec, a spec names no field, or a field's annotation cannot be stored as
+        its spec says (checked when the module is imported, so a new field cannot be forgotten).
+    """
+    fields = dataclasses.fields(cls)
+    unknown = set(specs) - {f.name for f in fields}
+    if unknown:
+        raise TypeError(f"{cls.__name__} has no field {sorted(unknown)}")
+    table = {f.name: specs.get(f.name, rest) for f in fields}
+    for f in fields:
+        spec = table[f.name]
+        if spec is None:
+            raise TypeError(f"{cls.__name__}.{f.name} has no place in the results file")
+        try:
+            spec.check(f.type)
+        except TypeError as error:
+            raise TypeError(f"{cls.__name__}.{f.name}: {error}") from None
+    return Layout(cls, table, derived, trajectory)
+
+
+def _write(group: h5py.Group, item: Any, table: Layout, samples: int) -> None:
+    """Store ``item`` in ``group`` by ``table`` (and its samples, for a trajectory)."""
+    for name, spec in table.specs.items():
+        spec.write(group, spec.name or name, getattr(item, name), samples)
+    if table.derived is not None:
+        _attrs(group, table.derived(item))
+    if table.trajectory:
+        for key, values in item.sample(samples).items():
+            _dataset(group, key, values).attrs["units"] = ocp.SAMPLE_UNITS[key]
+
+
+def _has_default(f: dataclasses.Field) -> bool:
+    return f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+
+
+def _read(group: h5py.Group, table: Layout) -> Any:
+    """The object stored in ``group`` by ``table``; a field with a default may be absent."""
+    values = {}
+    for f in dataclasses.fields(table.cls):
+        spec = table.specs[f.name]
+        key = spec.name or f.name
+        if _has_default(f) and not spec.present(group, key):
+            continue
+        values[f.name] = spec.read(group, key, f.type)
+    with _reading(group.name):
+        return table.cls(**values)
+
+
+def _attrs(group: h5py.Group, values: dict[str, Any]) -> None:
+    for key, value in values.items():
+        group.attrs[key] = np.nan if value is None else value
+
+
+def _dataset(group: h5py.Group, name: str, data: Any) -> h5py.Dataset:
+    """Create dataset ``name`` from ``data`` with a Fletcher-32 checksum (chunked storage).
+
+    Text becomes fixed-length UTF-8 strings (variable-length strings cannot be filtered, so
+    could not be checksummed); scalars cannot be chunked and are stored without a checksum.
+    """
+    values = np.asarray(data)
+    if values.dtype.kind == "U":
+        encoded = [text.encode("utf-8") for text in values.ravel().tolist()]
+        text_type = h5py.string_dtype("utf-8", max([1, *map(len, encoded)]))
+        values = np.array(encoded, dtype=text_type).reshape(values.shape)
+    if values.ndim == 0:
+        return group.create_dataset(name, data=values)
+    return group.create_dataset(name, data=values, fletcher32=True)
+
+
+@dataclass(frozen=True)
+class Attr(Spec):
+    """An attribute of the group (``None`` stored as NaN).
+
+    ``missing(group)`` gives the value for files written before the field was stored.
+    """
+
+    name: str | None = None
+    missing: Callable[[h5py.Group], Any] | None = None
+
+    def check(self, annotation: str) -> None:
+        _convert(SCALARS, annotation)
+
+    def present(self, group: h5py.Group, key: str) -> bool:
+        with _reading(group.name):
+            return key in group.attrs
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        _attrs(group, {key: value})
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        with _reading(group.name):
+            if self.missing is not None and key not in group.attrs:
+                return self.missing(group)
+            return _convert(SCALARS, annotation)(group.attrs[key])
+
+
+@dataclass(frozen=True)
+class Data(Spec):
+    """A dataset of the group, with constant attributes ``attrs`` (units, names); ``None`` is
+    not stored."""
+
+    name: str | None = None
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+    def check(self, annotation: str) -> None:
+        _convert(ARRAYS, annotation)
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        if value is not None:
+            _dataset(group, key, value).attrs.update(self.attrs)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        data = _array(group, key)
+        with _reading(_path(group, key)):
+            return _convert(ARRAYS, annotation)(data)
+
+
+@dataclass(frozen=True)
+class Group(Spec):
+    """A nested object in a subgroup, stored by its own layout (``None`` is not stored)."""
+
+    table: Layout
+    name: str | None = None
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        if value is not None:
+            _write(group.create_group(key), value, self.table, samples)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        return _read(_group(group, key), self.table)
+
+
+@dataclass(frozen=True)
+class Inline(Spec):
+    """A nested object whose fields are stored in this same group, by its own layout."""
+
+    table: Layout
+
+    def present(self, group: h5py.Group, key: str) -> bool:
+        return True
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        _write(group, value, self.table, samples)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        return _read(group, self.table)
+
+
+@dataclass(frozen=True)
+class ByMethod(Spec):
+    """A ``dict`` over :data:`METHODS`: each value stored by ``spec`` in the subgroup
+    ``<method>/``."""
+
+    spec: Spec
+
+    def check(self, annotation: str) -> None:
+        self.spec.check(_element(annotation))
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        for method in METHODS:
+            self.spec.write(group.require_group(method), key, value[method], samples)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        return {method: self.spec.read(_group(group, method), key, _element(annotation))
+                for method in METHODS}
+
+
+@dataclass(frozen=True)
+class Floats(Spec):
+    """A ``dict`` of str to float, as the attributes of a subgroup."""
+
+    name: str | None = None
+
+    def check(self, annotation: str) -> None:
+        if annotation != "dict[str, float]":
+            raise TypeError(f"expected dict[str, float], not {annotation!r}")
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        _attrs(group.create_group(key), value)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        sub = _group(group, key)
+        with _reading(sub.name):
+            return {k: float(v) for k, v in sub.attrs.items()}
+
+
+@dataclass(frozen=True)
+class Each(Spec):
+    """A ``dict`` of str to values stored by ``spec``, one entry per key, in a subgroup."""
+
+    spec: Spec
+
+    def check(self, annotation: str) -> None:
+        self.spec.check(_element(annotation))
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        sub = group.require_group(key)
+        for name, item in value.items():
+            self.spec.write(sub, name, item, samples)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        sub = _group(group, key)
+        with _reading(sub.name):
+            names = list(sub.keys())
+        return {name: self.spec.read(sub, name, _element(annotation)) for name in names}
+
+
+@dataclass(frozen=True)
+class Table(Spec):
+    """A tuple of one dataclass as one dataset: its numeric fields the columns (attribute
+    ``columns``), each text field an attribute with one entry per row."""
+
+    cls: type
+
+    def _columns(self) -> tuple[list[dataclasses.Field], list[dataclasses.Field]]:
+        fields = dataclasses.fields(self.cls)
+        return ([f for f in fields if f.type != "str"], [f for f in fields if f.type == "str"])
+
+    def check(self, annotation: str) -> None:
+        for f in dataclasses.fields(self.cls):
+            _convert(SCALARS, f.type)
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        numbers, texts = self._columns()
+        dataset = _dataset(group, key, np.array([[getattr(row, f.name) for f in numbers]
+                                                 for row in value]))
+        dataset.attrs["columns"] = [f.name for f in numbers]
+        for f in texts:
+            dataset.attrs[f.name] = [getattr(row, f.name) for row in value]
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        numbers, texts = self._columns()
+        data = _array(group, key)
+        with _reading(_path(group, key)):
+            rows = [{f.name: SCALARS[f.type](v) for f, v in zip(numbers, row, strict=True)}
+                    for row in data]
+            for f in texts:
+                for row, v in zip(rows, group[key].attrs[f.name], strict=True):
+                    row[f.name] = _text(v)
+            return tuple(self.cls(**row) for row in rows)
+
+
+class Skip(Spec):
+    """Not stored with the object (the file's ``robot/`` and ``step/`` are the first item's)."""
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        pass
+
+
+class Transcription(Spec):
+    """The NLP of a :class:`ocp.Solution`: attributes ``scheme``, ``degree``, ``intervals``,
+    ``constraint_points``, ``ipopt_options`` (JSON) and the dataset ``mesh``; read back as the
+    cached :func:`ocp.transcription` of that shape and the run's friction argument."""
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        _attrs(group, {"scheme": value.collocation.scheme, "degree": value.collocation.degree,
+                       "intervals": value.intervals, "constraint_points": value.constraint_points,
+                       "ipopt_options": json.dumps(value.ipopt_options)})
+        _dataset(group, "mesh", value.mesh).attrs["units"] = "1 (fraction of T)"
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        mesh = _array(group, "mesh")
+        friction = _read(_group(group, "robot"), ROBOT).friction
+        with _reading(group.name):
+            a = group.attrs
+            return ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), friction,
+                                     int(a["constraint_points"]),
+                                     json.loads(_text(a["ipopt_options"])))
+
+
+class GeneNames(Spec):
+    """``ga.Result.gene_names``: the attributes ``names`` and ``units`` of the dataset ``genes``."""
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        genes = group["genes"]
+        genes.attrs["names"] = list(value)
+        genes.attrs["units"] = [ga.GENE_UNITS[name] for name in value]
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        with _reading(_path(group, "genes")):
+            return tuple(_text(name) for name in group["genes"].attrs["names"])
+
+
+class Runs(Spec):
+    """``dict`` of ``(method, name)`` to result: ``runs/<method>/<name>/`` by the method's layout
+    (:data:`RUN_LAYOUTS`)."""
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        runs = group.require_group(key)
+        for (method, name), result in value.items():
+            Group(RUN_LAYOUTS[method_of(result)]).write(runs.require_group(method), name, result,
+                                                        samples)
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        runs = {}
+        for method, methods in _members(_group(group, key)):
+            with _reading(methods.name):
+                table = RUN_LAYOUTS[method]
+            for name, run in _members(methods):
+                runs[(method, name)] = _read(run, table)
+        return runs
+
+
+class RootAttributes(Spec):
+    """The root attributes of a file as read (written by :func:`save` itself)."""
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        with _reading("/"):
+            return {k: (_text(v) if isinstance(v, (bytes, str)) else v)
+                    for k, v in group.attrs.items()}
+
+
+# ---------------------------------------------------------------- the layout of every class
+
+
+ATTR, DATA = Attr(), Data()
+
+ROBOT = layout(ocp.Robot, rest=ATTR)
+STEP = layout(ocp.Step, rest=ATTR)
+
+SOLUTION = layout(
+    ocp.Solution, rest=ATTR, trajectory=True,
+    converged=Attr(missing=lambda group: _text(group.attrs["status"]) == _IPOPT_SUCCESS),
+    solve_time=Attr("solve_time_s"), build_time=Attr("build_time_s"), stages=Table(ocp.Stage),
+    robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(), w=DATA, lam_w=DATA,
+    lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
+    derived=lambda s: {"wall_time_s": s.solve_time + s.build_time})
+"""``runs/collocation/<name>/``; files without ``converged`` take Ipopt's success status."""
+
+GA_RESULT = layout(
+    ga.Result, rest=ATTR, trajectory=True, genes=DATA, gene_names=GeneNames(),
+    history=Data(attrs={"columns": list(ga.Result.history_columns)}), wall_time=Attr("wall_time_s"),
+    constraint_max=DATA, robot=Group(ROBOT), step=Group(STEP),
+    bounds=Inline(layout(ga.GeneBounds, lower=Data("bounds_lower"), upper=Data("bounds_upper"),
+                         free=Data("bounds_free"))),
+    population=DATA, population_costs=DATA,
+    derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
+                       "population_size": r.population.shape[0],
+                       "generations": r.history.shape[0]})
+"""``runs/ga/<name>/``; files without ``preset`` were written from the paper's."""
+
+RUN_LAYOUTS = {"ga": GA_RESULT, "collocation": SOLUTION}
+"""The layout of ``runs/<method>/``."""
+
+REFINEMENT = layout(ga.GeneRefinement, rest=ATTR, genes=Data(attrs={"names": list(ga.GENE_NAMES)}),
+                    constraint_max=DATA, solve_time=Attr("solve_time_s"))
+
+CROSSVAL = layout(CrossValidation, rest=ATTR, values=Floats(), gaps=Floats(),
+                  metrics=Each(Floats()), refinement=Group(REFINEMENT),
+                  ga_result=Group(GA_RESULT, "ga"), free=Group(SOLUTION))
+"""``crossval/<cost>/``."""
+
+COMPARISON = layout(
+    Comparison, rest=ATTR, names=DATA,
+    energy=ByMethod(Data(attrs={"units": "N^2 m^2 s"})),
+    torque_change=ByMethod(Data(attrs={"units": "N^2 m^2/s"})), success=ByMethod(DATA),
+    reductions=ByMethod(Inline(layout(
+        Reductions, vs_torque_change=Attr("reduction_vs_torque_change"),
+        vs_constant_height=Attr("reduction_vs_constant_height"), best_height=ATTR))))
+"""``comparison/``, one subgroup per method."""
+
+SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DATA,
+                     pinion_radius=Data(attrs={"units": "m"}), gene_ranges=DATA)
+"""``sensitivity/``, one subgroup per method."""
+
+REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(),
+                      comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
+                      sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"))
+"""The root of a file holding a reproduction."""
+
+RESULTS = layout(Results, attributes=RootAttributes(), robot=Group(ROBOT), step=Group(STEP),
+                 **{name: REPRODUCTION.specs[name]
+                    for name in ("runs", "comparison", "crossval", "sensitivity")})
+"""The root of any file, as :func:`load` reads it."""
+
+STORABLE = (Reproduction, CrossValidation, ocp.Solution, ga.Result)
+"""The types :func:`save` stores."""
+
+
+def run_name(result: Any) -> str:
+    """``energy``, ``torque_change`` or ``height_100mm`` ... from a result's cost and height."""
+    if result.height is not None:
+        return height_name(result.height)
+    return result.cost
+
+
+def method_of(result: Any) -> str:
+    """``"ga"`` or ``"collocation"``: the ``runs/`` subgroup of a trajectory result."""
+    for method, table in RUN_LAYOUTS.items():
+        if isinstance(result, table.cls):
+            return method
+    raise ValueError(f"cannot store {type(result).__name__}: pass ocp.Solution, ga.Result, "
+                     f"CrossValidation or Reproduction")
+
+
+# ---------------------------------------------------------------- writing
+
+
+def _check_items(items: tuple[Any, ...]) -> None:
+    """``ValueError`` naming the first item that :func:`save` cannot store (nothing written)."""
+    if not items:
+        raise ValueError("save needs at least one result to store")
+    for index, item in enumerate(items):
+        if not isinstance(item, STORABLE):
+            kind = type(item).__name__
+            raise ValueError(f"save: cannot store {kind} (argument {index + 2}, items[{index}]):"
+                             f" pass ocp.Solution, ga.Result, CrossValidation or Reproduction")
+
+
+def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> bytes:
+    """The complete HDF5 file of ``items``, built in memory (no disk is touched)."""
+    first = items[0].free if isinstance(items[0], CrossValidation) else items[0]
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
+        _attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
+                        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+                        "package_version": _version(), "casadi_version": casadi.__version__,
+                        "command": command if command is not None else " ".join(sys.argv)})
+        _write(handle.create_group("robot"), first.robot, ROBOT, samples)
+        _write(handle.create_group("step"), first.step, STEP, samples)
+        handle.create_group("runs")
+        for item in items:
+            if isinstance(item, Reproduction):
+                _write(handle, item, REPRODUCTION, samples)
+            elif isinstance(item, CrossValidation):
+                Group(CROSSVAL).write(handle.require_group("crossval"), item.cost, item, samples)
+            else:
+                Runs().write(handle, "runs", {(method_of(item), run_name(item)): item}, samples)
+    image = bytearray(buffer.getbuffer())
+    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
+    return bytes(image)
+
+
+def _checksum_header(body: bytes | memoryview) -> bytes:
+    """The user block: :data:`CHECKSUM_MAGIC`, the SHA-256 and the size of ``body``."""
+    text = CHECKSUM_MAGIC + (f"sha256 {hashlib.sha256(body).hexdigest()}\n"
+                             f"size {len(body)}\n").encode("ascii")
+    return text.ljust(USERBLOCK_SIZE, b"\0")
+
+
+def _change_check(target: Path, expected: Fingerprint | None) -> Callable[[], None]:
+    """A check, run just before the rename, that warns when ``target`` is not as it was."""
+    def check() -> None:
+        now = fingerprint(target)
+        if now == expected:
+            return
+        if expected is None:
+            what = "appeared"
+        elif now is None:
+            what = "was removed"
+        else:
+            what = "changed"
+        # stacklevel: check <- atomic_write_bytes <- save <- the caller of save
+        warnings.warn(ResultsFileChanged(
+            f"results file {str(target)!r} {what} since this run began (another process wrote "
+            f"it?): overwriting it with this run's results"), stacklevel=4)
+    return check
+
+
+def save(path: str | os.PathLike, *items: Any, command: str | None = None,
+         samples: int = 2001,
+         unchanged_since: Fingerprint | None | _NotGiven = _NOT_GIVEN) -> Path:
+    """Write results to one HDF5 file, atomically.
+
+    The file is built in memory, then written under a temporary name in the same folder, synced
+    and renamed onto ``path``: a failed or interrupted write leaves no file, no partial file and
+    no temporary file, and an older file at ``path`` as it was. Temporary files of writers that
+    were killed (``.NAME.<pid>...tmp``, their process gone) are removed.
+
+    Parameters
+    ----------
+    path : path-like
+        Target file (overwritten if it exists).
+    *items : Reproduction, CrossValidation, ocp.Solution or ga.Result
+        What to store; runs are named by method, cost and height.
+    command : str, optional
+        Stored as the ``command`` attribute; default the running command line.
+    samples : int
+        Number of samples of each trajectory's datasets (at least 2).
+    unchanged_since : tuple or None, optional
+        ``fingerprint(path)`` taken when the run began (``None``: there was no file). If the
+        target's fingerprint differs just before the rename, the file is still written and a
+        :class:`ResultsFileChanged` warning says so. Default: no check.
+
+    Returns
+    -------
+    Path
+        The written file.
+
+    Raises
+    ------
+    ValueError
+        No item, an item of another type (naming its position and type), ``samples`` out of
+        range, or no such folder; nothing is written then.
+    OSError
+        The file cannot be written (full disk, permissions ...), the message naming it. No
+        temporary file is left and an older file at ``path`` is unchanged.
+
+    Warns
+    -----
+    ResultsFileChanged
+        ``unchanged_since`` is given and the target changed meanwhile. Where warnings are
+        errors (``-W error``), the warning is raised instead and nothing is written.
+    """
+    _check_items(items)
+    samples = check_int("samples", samples, 2)
+    target = Path(path)
+    if not target.parent.exists():
+        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    image = _file_image(items, command, samples)
+    check = None if isinstance(unchanged_since, _NotGiven) else _change_check(target,
+                                                                               unchanged_since)
+    return atomic_write_bytes(target, image, before_replace=check)
+
+
+# ---------------------------------------------------------------- reading a file
 
 
 def _locate_damage(image: bytes) -> str | None:
@@ -702,21 +890,7 @@ def _read_file(source: Path, handle: h5py.File) -> Results:
     if version != FORMAT_VERSION:
         raise NotOurFile(f"{str(source)!r} has format_version {_text(version)}: this version of "
                          f"prismatic-biped reads {FORMAT_VERSION}")
-    with _reading("/"):
-        attributes = {k: (_text(v) if isinstance(v, (bytes, str)) else v)
-                      for k, v in handle.attrs.items()}
-    robot, step = _read_parameters(handle)
-    runs = {(method, name): _read_run(group) for method, methods in _members(_group(handle, "runs"))
-            for name, group in _members(methods)}
-    with _reading("/"):
-        present = {key for key in ("comparison", "crossval", "sensitivity") if key in handle}
-    comparison = _read_comparison(_group(handle, "comparison")) if "comparison" in present else None
-    crossval = ({cost: _read_crossval(group)
-                 for cost, group in _members(_group(handle, "crossval"))}
-                if "crossval" in present else {})
-    study = (_read_sensitivity(_group(handle, "sensitivity")) if "sensitivity" in present
-             else None)
-    return Results(attributes, robot, step, runs, comparison, crossval, study)
+    return _read(handle, RESULTS)
 
 
 def load(path: str | os.PathLike) -> Results:

@@ -1,6 +1,9 @@
 """Cross-validation, the comparison, the HDF5 file and the ``biped`` command."""
 
+import dataclasses
 import datetime as dt
+import numbers
+import shutil
 
 import h5py
 import numpy as np
@@ -128,6 +131,77 @@ def test_round_trip_of_every_result_type(saved):
     assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)
 
 
+def _assert_same(loaded, original, where):
+    """Every dataclass field of ``loaded`` equals ``original``'s, exactly (arrays, dicts, tuples
+    and nested objects walked)."""
+    if dataclasses.is_dataclass(original) and not isinstance(original, type):
+        assert type(loaded) is type(original), where
+        for f in dataclasses.fields(original):
+            _assert_same(getattr(loaded, f.name), getattr(original, f.name), f"{where}.{f.name}")
+    elif isinstance(original, dict):
+        assert set(loaded) == set(original), where
+        for key in original:
+            _assert_same(loaded[key], original[key], f"{where}[{key!r}]")
+    elif isinstance(original, (tuple, list)):
+        assert type(loaded) is type(original) and len(loaded) == len(original), where
+        for i, (a, b) in enumerate(zip(loaded, original)):
+            _assert_same(a, b, f"{where}[{i}]")
+    elif isinstance(original, np.ndarray):
+        assert loaded.dtype == original.dtype and np.array_equal(loaded, original), where
+    elif isinstance(original, ocp.collocation.Transcription):
+        assert loaded is original, where  # the cached NLP of the same shape
+    elif isinstance(original, (bool, np.bool_)):
+        assert isinstance(loaded, (bool, np.bool_)) and loaded == original, where
+    elif isinstance(original, numbers.Real):
+        assert isinstance(loaded, numbers.Real) and not isinstance(loaded, (bool, np.bool_)), where
+        assert loaded == original or (np.isnan(original) and np.isnan(loaded)), where
+    else:  # text, None
+        assert type(loaded) is type(original) and loaded == original, where
+
+
+def test_every_field_round_trips_exactly(saved):
+    """The layout tables cover every field, and load gives back what save was given."""
+    path, full = saved
+    back = compare.load(path)
+    for name in ("robot", "step", "runs", "comparison", "crossval", "sensitivity"):
+        _assert_same(getattr(back, name), getattr(full, name), name)
+    assert back.attributes["wall_time_s"] == full.wall_time
+
+
+def test_the_layout_places_every_field():
+    @dataclasses.dataclass
+    class Item:  # annotations as text, as under ``from __future__ import annotations``
+        value: "float"
+        values: "np.ndarray"
+
+    table = store.layout(Item, rest=store.ATTR, values=store.DATA)
+    assert list(table.specs) == ["value", "values"]
+    with pytest.raises(TypeError, match="Item.values: no HDF5 conversion .* 'np.ndarray'"):
+        store.layout(Item, rest=store.ATTR)  # an array is not an attribute
+    with pytest.raises(TypeError, match="Item.values has no place in the results file"):
+        store.layout(Item, value=store.ATTR)
+    with pytest.raises(TypeError, match="no field"):
+        store.layout(Item, rest=store.ATTR, values=store.DATA, other=store.DATA)
+
+
+def test_older_files_without_the_newer_fields(reproduction, tmp_path):
+    """A GA run's ``preset`` and a solution's ``converged`` were not always stored."""
+    best = dataclasses.replace(reproduction.runs[("ga", "energy")], preset="other")
+    solution = reproduction.runs[("collocation", "energy")]
+    path = compare.save(tmp_path / "new.h5", best, solution)
+    assert compare.load(path).runs[("ga", "energy")].preset == "other"
+    older = tmp_path / "older.h5"
+    shutil.copy(path, older)
+    with open(older, "r+b") as handle:  # no checksum header: edited files still load
+        handle.write(bytes(store.USERBLOCK_SIZE))
+    with h5py.File(older, "r+") as f:
+        del f["runs/ga/energy"].attrs["preset"]
+        del f["runs/collocation/energy"].attrs["converged"]
+    back = compare.load(older)
+    assert back.runs[("ga", "energy")].preset == "paper"
+    assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
+
+
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
     solution = reproduction.runs[("collocation", "height_125mm")]
     best = reproduction.runs[("ga", "torque_change")]
@@ -140,10 +214,14 @@ def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
 def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
 
-    def broken(*args, **kwargs):
-        raise KeyboardInterrupt
+    write = store._write
 
-    monkeypatch.setattr(store, "_write_comparison", broken)
+    def broken(group, item, table, samples):  # Ctrl-C while the comparison is being written
+        if isinstance(item, compare.Comparison):
+            raise KeyboardInterrupt
+        write(group, item, table, samples)
+
+    monkeypatch.setattr(store, "_write", broken)
     with pytest.raises(KeyboardInterrupt):
         compare.save(path, reproduction)
     assert list(tmp_path.iterdir()) == []

@@ -17,6 +17,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.checks import check_int, check_real
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
 from ocp.solution import dense_tolerance
@@ -99,7 +100,9 @@ def _refined_trajectory(refinement: Any, start: Any) -> Any:
 
 
 def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) -> tuple[bool, str]:
-    """Check ``free <= refined <= GA`` (with relative slack) and say so in one line."""
+    """Check ``free <= refined <= GA`` (with relative slack ``tolerance >= 0``) and say so in one
+    line."""
+    check_real("tolerance", tolerance, 0.0)
     free, refined, best = values["free"], values["refined"], values["ga"]
     problems = []
     if refined > best * (1 + tolerance):
@@ -114,8 +117,8 @@ def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) 
 
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int = 8,
-                  samples: int = 2001, solve_options: dict[str, Any] | None = None
-                  ) -> CrossValidation:
+                  samples: int = 2001, solve_options: dict[str, Any] | None = None,
+                  preset: str | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -134,16 +137,31 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Interior points per interval where (c) imposes the path constraints as well: the margins
         are compared on a dense sampling, so (c) is held to the constraints densely too.
     samples : int
-        Dense sampling of the margins.
+        Dense sampling of the margins (at least 2).
     solve_options : dict, optional
         More keyword arguments of :func:`ocp.solve` for (c).
+    preset : str, optional
+        Preset file in ``data/`` of the GA run and its refinement (``[ga]``, ``refine_tolerance``
+        included) and of the dense tolerance the free collocation is held to; default
+        ``ga_result.preset``, or ``"paper"`` without ``ga_result``.
+
+    Raises
+    ------
+    ValueError
+        Bad input (named), or ``ga_result`` of another cost or preset.
     """
     check_problem(step, robot, cost, None)
     check_mesh(intervals)
-    best = ga_result if ga_result is not None else ga.optimize(step, robot, cost=cost, seed=seed)
+    check_int("samples", samples, 2)
+    if preset is None:
+        preset = ga_result.preset if ga_result is not None else "paper"
+    best = (ga_result if ga_result is not None
+            else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
-    refinement = ga.refine(best)
+    if best.preset != preset:
+        raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
+    refinement = ga.refine(best, preset=preset)
     options = {"intervals": intervals, "constraint_points": constraint_points,
                **(solve_options or {})}
     free = ocp.solve(step, robot, cost=cost, initial_guess=best,
@@ -170,8 +188,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
-    tolerance = float(ocp.load_preset()["ga"]["refine_tolerance"])
-    if not np.all(free.constraint_max <= dense_tolerance()):
+    tolerance = float(ocp.load_preset(preset)["ga"]["refine_tolerance"])
+    if not np.all(free.constraint_max <= dense_tolerance(preset)):
         worst = int(np.argmax(free.constraint_max))
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {ocp.CONSTRAINTS[worst]} BETWEEN "
                                     f"ITS POINTS (g = {free.constraint_max[worst]:.3g}); " + message)

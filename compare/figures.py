@@ -32,7 +32,7 @@ from ocp.checks import check_int
 
 from .atomic import atomic_write_bytes, writable_folder
 from .crossval import CONTACT_FRACTION
-from .reproduction import METHODS, comparison_preset, height_name
+from .reproduction import METHODS, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""
@@ -292,7 +292,7 @@ def _reduction_text(comparison: Any) -> str:
     paper_tc = comparison.paper_reduction_vs_torque_change
     paper_height = comparison.paper_reduction_vs_constant_height
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
-                 f"{100 * paper_height:5.1f} % vs y = 100 mm")
+                 f"{100 * paper_height:5.1f} % vs {_paper_height(comparison)}")
     return "\n".join(lines)
 
 
@@ -334,27 +334,22 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
 # ---------------------------------------------------------------- sensitivity
 
 
-def _paper_reductions(results: Any) -> tuple[float, float]:
-    comparison = getattr(results, "comparison", None)
-    if comparison is not None:
-        return (comparison.paper_reduction_vs_torque_change,
-                comparison.paper_reduction_vs_constant_height)
-    settings = comparison_preset()
-    return (float(settings["paper_reduction_vs_torque_change"]),
-            float(settings["paper_reduction_vs_constant_height"]))
+def _paper_height(comparison: Any) -> str:
+    """The paper's cheapest constant height, ``"y = 100 mm"``."""
+    return _run_label(height_name(comparison.paper_best_height))
 
 
 FRICTION_LINES = ("-", "--", "-.", ":")
 VARIANT_MARKERS = ("s", "^", "D", "v", "P", "X")
 
 
-def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], paper: float,
-                       title: str, paper_label: str) -> None:
+def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray],
+                       paper: float | None, title: str, paper_label: str) -> None:
     """One reduction against the pinion radius.
 
     One line per method and friction model over the rows with the preset gene ranges; the
     gene-range variants as separate markers, for the GA only (collocation has no genes: its
-    rows of a variant repeat the preset one).
+    rows of a variant repeat the preset one); the paper's value dotted (``None``: not drawn).
     """
     radius = np.asarray(study.pinion_radius, dtype=float)
     variant = [str(v) for v in study.gene_ranges]
@@ -373,7 +368,8 @@ def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], pa
         axes.scatter(radius[rows], values["ga"][rows], color=METHOD_COLORS["ga"], marker=marker,
                      s=70, edgecolor="black", zorder=3,
                      label=f"GA, gene ranges '{name}' (friction '{friction[rows[0]]}')")
-    axes.axhline(paper, color="black", linestyle=":", label=paper_label)
+    if paper is not None:
+        axes.axhline(paper, color="black", linestyle=":", label=paper_label)
     axes.axhline(0.0, color="black", linewidth=0.6)
     axes.yaxis.set_major_formatter(PercentFormatter(1.0))
     axes.set_title(title)
@@ -383,12 +379,21 @@ def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], pa
 
 
 def sensitivity_figure(results: Any, sampled: Samples) -> Figure | None:
-    """The two reductions against the pinion radius, per friction model, method and gene range."""
+    """The two reductions against the pinion radius, per friction model, method and gene range.
+
+    The paper's reductions are drawn from the comparison's (absent without a comparison).
+    """
     study = getattr(results, "sensitivity", None)
     if study is None or not study.labels:
         return None
-    vs_tc, vs_height = _paper_reductions(results)
-    paper_label = f"paper: {100 * vs_tc:g} % vs TC, {100 * vs_height:g} % vs y = 100 mm"
+    comparison = getattr(results, "comparison", None)
+    vs_tc = vs_height = None
+    paper_label = ""
+    if comparison is not None:
+        vs_tc = comparison.paper_reduction_vs_torque_change
+        vs_height = comparison.paper_reduction_vs_constant_height
+        paper_label = (f"paper: {100 * vs_tc:g} % vs TC, {100 * vs_height:g} % vs "
+                       f"{_paper_height(comparison)}")
     figure, panels = _new_figure(2, width=12.0, height=5.6)
     _sensitivity_panel(panels[0], study, study.reduction_vs_torque_change, vs_tc,
                        "vs minimum TC", paper_label)

@@ -8,6 +8,7 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 
 from __future__ import annotations
 
+import itertools
 import os
 import time
 from collections.abc import Callable
@@ -18,6 +19,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.checks import check_flag, check_int
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
 
@@ -74,7 +76,9 @@ class Comparison:
     success : dict of str to ndarray of bool
     reductions : dict of str to Reductions
     paper_reduction_vs_torque_change, paper_reduction_vs_constant_height : float
-        The paper's 0.30 and 0.24.
+        The paper's 0.30 and 0.24 (``[comparison]`` of the preset).
+    paper_best_height : float
+        The paper's cheapest constant height [m], 0.1 (``[comparison]`` of the preset).
     """
 
     names: tuple[str, ...]
@@ -84,6 +88,7 @@ class Comparison:
     reductions: dict[str, Reductions]
     paper_reduction_vs_torque_change: float
     paper_reduction_vs_constant_height: float
+    paper_best_height: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,7 +161,8 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     for name, cost, height in cases:
         say(f"ga {name}")
         runs[("ga", name)] = ga.optimize(step, robot, cost=cost, height=height, seed=seed,
-                                         bounds=_gene_bounds(step, height, gene_ranges, preset))
+                                         bounds=_gene_bounds(step, height, gene_ranges, preset),
+                                         preset=preset)
         say(f"collocation {name}")
         runs[("collocation", name)] = ocp.solve(step, robot, cost=cost, height=height,
                                                 intervals=intervals)
@@ -175,7 +181,8 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: st
         reductions[method] = Reductions.of(dict(zip(names, energy[method])))
     return Comparison(tuple(names), energy, torque, success, reductions,
                       float(settings["paper_reduction_vs_torque_change"]),
-                      float(settings["paper_reduction_vs_constant_height"]))
+                      float(settings["paper_reduction_vs_constant_height"]),
+                      float(settings["paper_best_height"]))
 
 
 def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[float],
@@ -200,7 +207,7 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
     seed, intervals, preset
         As in :func:`reproduce`.
     workers : int, optional
-        Worker processes (default: one per core; 1 runs in this process).
+        Worker processes, at least 1 (default: one per core; 1 runs in this process).
     progress : callable, optional
         Called with a message as each configuration finishes.
     """
@@ -215,19 +222,14 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
     jobs = [(step, robot.replace(friction=f, pinion_radius=r), heights,
              None if v == "preset" else settings["gene_ranges"][v], seed, intervals, preset)
             for f, r, v in configurations]
-    workers = workers or os.cpu_count() or 1
+    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    outcomes = (itertools.starmap(_configuration_reductions, jobs) if workers == 1
+                else run_in_processes(_configuration_reductions, jobs, workers))
     results: list[dict[str, Reductions]] = []
-    if workers == 1:
-        for label, job in zip(labels, jobs):
-            results.append(_configuration_reductions(*job))
-            if progress:
-                progress(f"sensitivity: {label}")
-    else:
-        for label, reductions in zip(labels, run_in_processes(_configuration_reductions, jobs,
-                                                              workers)):
-            results.append(reductions)
-            if progress:
-                progress(f"sensitivity: {label}")
+    for label, reductions in zip(labels, outcomes):
+        results.append(reductions)
+        if progress:
+            progress(f"sensitivity: {label}")
     return Sensitivity(
         tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
         tuple(c[2] for c in configurations),
@@ -246,7 +248,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     Parameters
     ----------
     step, robot : ocp.Step, ocp.Robot, optional
-        Default: the paper's preset.
+        Default: ``[step]`` and ``[robot]`` of ``preset``.
     seed : int
         Seed of every GA run.
     intervals : int
@@ -254,17 +256,26 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     with_sensitivity, with_crossval : bool
         Include the sensitivity study and the cross-validation of both costs.
     preset : str
-        Preset file of the heights, gene ranges and sensitivity grid.
+        Preset file in ``data/``: the heights, gene ranges, sensitivity grid and the paper's
+        numbers of the table (``[comparison]``), the GA's settings (``[ga]``, also of the
+        cross-validation's refinement) and the default step and robot. The collocation runs take
+        :func:`ocp.solve`'s own defaults.
     workers : int, optional
-        Processes of the sensitivity study (default: one per core).
+        Processes of the sensitivity study, at least 1 (default: one per core).
     progress : callable, optional
         Called with a short message before each run.
     """
     started = time.perf_counter()
-    step = step or ocp.Step.paper()
-    robot = robot or ocp.Robot.paper()
+    settings = ocp.load_preset(preset)
+    step = step or ocp.Step(**settings["step"])
+    robot = robot or ocp.Robot(**settings["robot"])
     check_mesh(intervals)  # bad input fails before any run
     check_problem(step, robot, "energy", None)
+    check_int("seed", seed, 0)
+    check_flag("with_sensitivity", with_sensitivity)
+    check_flag("with_crossval", with_crossval)
+    if workers is not None:
+        check_int("workers", workers, 1)
     heights = list(comparison_preset(preset)["heights"])
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
@@ -276,7 +287,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
             if progress:
                 progress(f"cross-validation {cost}")
             crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
-                                           intervals=intervals)
+                                           intervals=intervals, preset=preset)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
                          workers=workers, progress=progress) if with_sensitivity else None)
     return Reproduction(robot, step, runs, table, crossval, study,
@@ -303,7 +314,7 @@ def table_text(comparison: Comparison) -> str:
     lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
-    paper_best = height_name(float(comparison_preset()["paper_best_height"]))
+    paper_best = height_name(comparison.paper_best_height)
     lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
                  f"{co_r.best_height.removeprefix('height_'):>8} "
                  f"{paper_best.removeprefix('height_'):>8}")

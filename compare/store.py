@@ -52,7 +52,8 @@ from ocp.checks import check_int
 
 from .atomic import atomic_write_bytes
 from .crossval import CrossValidation
-from .reproduction import METHODS, Comparison, Reductions, Reproduction, Sensitivity, height_name
+from .reproduction import (METHODS, Comparison, Reductions, Reproduction, Sensitivity,
+                           comparison_preset, height_name)
 
 FORMAT = "prismatic-biped results"
 FORMAT_VERSION = 1
@@ -648,12 +649,15 @@ CROSSVAL = layout(CrossValidation, rest=ATTR, values=Floats(), gaps=Floats(),
 
 COMPARISON = layout(
     Comparison, rest=ATTR, names=DATA,
+    paper_best_height=Attr(missing=lambda group: float(
+        comparison_preset("paper")["paper_best_height"])),
     energy=ByMethod(Data(attrs={"units": "N^2 m^2 s"})),
     torque_change=ByMethod(Data(attrs={"units": "N^2 m^2/s"})), success=ByMethod(DATA),
     reductions=ByMethod(Inline(layout(
         Reductions, vs_torque_change=Attr("reduction_vs_torque_change"),
         vs_constant_height=Attr("reduction_vs_constant_height"), best_height=ATTR))))
-"""``comparison/``, one subgroup per method."""
+"""``comparison/``, one subgroup per method; files without ``paper_best_height`` were shown
+with the paper preset's."""
 
 SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DATA,
                      pinion_radius=Data(attrs={"units": "m"}), gene_ranges=DATA)

@@ -185,11 +185,19 @@ def test_the_layout_places_every_field():
 
 
 def test_older_files_without_the_newer_fields(reproduction, tmp_path):
-    """A GA run's ``preset`` and a solution's ``converged`` were not always stored."""
+    """A GA run's ``preset``, a solution's ``converged`` and the comparison's
+    ``paper_best_height`` were not always stored."""
     best = dataclasses.replace(reproduction.runs[("ga", "energy")], preset="other")
     solution = reproduction.runs[("collocation", "energy")]
-    path = compare.save(tmp_path / "new.h5", best, solution)
-    assert compare.load(path).runs[("ga", "energy")].preset == "other"
+    table = dataclasses.replace(reproduction.comparison, paper_best_height=0.125)
+    newer = dataclasses.replace(reproduction, runs={("ga", "energy"): best,
+                                                    ("collocation", "energy"): solution},
+                                comparison=table, crossval={})
+    path = compare.save(tmp_path / "new.h5", newer)
+    back = compare.load(path)
+    assert back.runs[("ga", "energy")].preset == "other"
+    assert back.comparison.paper_best_height == 0.125
+    assert "125mm" in compare.table_text(back.comparison).splitlines()[-1]
     older = tmp_path / "older.h5"
     shutil.copy(path, older)
     with open(older, "r+b") as handle:  # no checksum header: edited files still load
@@ -197,9 +205,44 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     with h5py.File(older, "r+") as f:
         del f["runs/ga/energy"].attrs["preset"]
         del f["runs/collocation/energy"].attrs["converged"]
+        del f["comparison"].attrs["paper_best_height"]
     back = compare.load(older)
     assert back.runs[("ga", "energy")].preset == "paper"
     assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
+    assert back.comparison.paper_best_height == comparison_preset("paper")["paper_best_height"]
+
+
+@pytest.fixture
+def small_preset(monkeypatch, tmp_path):
+    """A preset ``small``: the paper's with a 10 x 3 GA, one height and another paper height."""
+    text = (ocp.parameters._preset_path("paper").read_text()
+            .replace("population = 80 ", "population = 10 ")
+            .replace("generations = 50 ", "generations = 3 ")
+            .replace("heights = [0.100, 0.125, 0.128, 0.140, 0.200, 0.250]", "heights = [0.1]")
+            .replace("paper_best_height = 0.100 ", "paper_best_height = 0.125 "))
+    path = tmp_path / "small.toml"
+    path.write_text(text)
+    original = ocp.parameters._preset_path
+    monkeypatch.setattr(ocp.parameters, "_preset_path",
+                        lambda name: path if name == "small" else original(name))
+    yield "small"
+    ocp.parameters._load_preset_cached.cache_clear()
+
+
+def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
+    result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
+                               preset=small_preset)
+    assert result.comparison.names == ("energy", "torque_change", "height_100mm")
+    for name in result.comparison.names:
+        run = result.runs[("ga", name)]
+        assert run.preset == "small" and run.population.shape[0] == 10 and len(run.history) == 3
+    for report in result.crossval.values():
+        assert report.ga_result.preset == "small"
+    assert result.comparison.paper_best_height == 0.125
+    assert compare.table_text(result.comparison).splitlines()[-1].split()[-1] == "125mm"
+    with pytest.raises(ValueError, match="ga_result.preset = 'small' does not match"):
+        compare.crossvalidate(step, robot, ga_result=result.runs[("ga", "energy")],
+                              preset="paper")
 
 
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):

@@ -45,7 +45,8 @@ def reproduction(solution) -> compare.Reproduction:
         torque_change={m: np.array([1.5, 2.5]) for m in methods},
         success={m: np.array([True, False]) for m in methods},
         reductions={m: compare.Reductions(0.3, 0.2, "height_100mm") for m in methods},
-        paper_reduction_vs_torque_change=0.30, paper_reduction_vs_constant_height=0.24)
+        paper_reduction_vs_torque_change=0.30, paper_reduction_vs_constant_height=0.24,
+        paper_best_height=0.1)
     study = compare.Sensitivity(
         labels=("preset", LABEL), friction=("paper", "joint"), pinion_radius=(0.01, 0.04),
         gene_ranges=("preset", "preset"),

@@ -179,21 +179,24 @@ def _path(group: h5py.Group, key: str) -> str:
     return posixpath.join(group.name or "/", key)
 
 
+def _member(parent: h5py.Group, key: str, kind: type) -> Any:
+    """``parent[key]``, which must be a ``kind`` (group or dataset), an error naming its path."""
+    with _reading(_path(parent, key)):
+        member = parent[key]
+        if not isinstance(member, kind):
+            raise TypeError(f"{member.name} is not a {kind.__name__.lower()}")
+        return member
+
+
 def _group(parent: h5py.Group, key: str) -> h5py.Group:
     """``parent[key]``, a group, an error naming its path."""
-    with _reading(_path(parent, key)):
-        group = parent[key]
-        if not isinstance(group, h5py.Group):
-            raise TypeError(f"{group.name} is not a group")
-        return group
+    return _member(parent, key, h5py.Group)
 
 
 def _array(group: h5py.Group, key: str) -> Any:
     """The whole dataset ``group[key]`` (checksum verified by HDF5), an error naming its path."""
-    with _reading(_path(group, key)):
-        dataset = group[key]
-        if not isinstance(dataset, h5py.Dataset):
-            raise TypeError(f"{dataset.name} is not a dataset")
+    dataset = _member(group, key, h5py.Dataset)
+    with _reading(dataset.name):
         return dataset[()]
 
 
@@ -444,14 +447,19 @@ class Inline(Spec):
 
 
 @dataclass(frozen=True)
-class ByMethod(Spec):
-    """A ``dict`` over :data:`METHODS`: each value stored by ``spec`` in the subgroup
-    ``<method>/``."""
+class _Values(Spec):
+    """A ``dict`` of str to values, each stored by ``spec``."""
 
     spec: Spec
 
     def check(self, annotation: str) -> None:
         self.spec.check(_element(annotation))
+
+
+@dataclass(frozen=True)
+class ByMethod(_Values):
+    """A ``dict`` over :data:`METHODS`: each value stored by ``spec`` in the subgroup
+    ``<method>/``."""
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         for method in METHODS:
@@ -465,8 +473,6 @@ class ByMethod(Spec):
 @dataclass(frozen=True)
 class Floats(Spec):
     """A ``dict`` of str to float, as the attributes of a subgroup."""
-
-    name: str | None = None
 
     def check(self, annotation: str) -> None:
         if annotation != "dict[str, float]":
@@ -482,13 +488,8 @@ class Floats(Spec):
 
 
 @dataclass(frozen=True)
-class Each(Spec):
+class Each(_Values):
     """A ``dict`` of str to values stored by ``spec``, one entry per key, in a subgroup."""
-
-    spec: Spec
-
-    def check(self, annotation: str) -> None:
-        self.spec.check(_element(annotation))
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         sub = group.require_group(key)

@@ -87,10 +87,6 @@ class CrossValidation:
     free: ocp.Solution = field(repr=False)
 
 
-def _objective(result: Any, cost: str) -> float:
-    return float(result.energy if cost == "energy" else result.torque_change)
-
-
 def _refined_trajectory(refinement: Any, start: Any) -> Any:
     """The refined genes as a trajectory (``states_at``, ``sample``): ``start`` with their genes.
 
@@ -171,10 +167,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
 
     on_quadrature = free.transcription.quadrature(best.states_at, robot, step.duration)
     values = {
-        "ga": _objective(best, cost),
+        "ga": float(getattr(best, cost)),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
         "refined": float(refinement.objective),
-        "free": _objective(free, cost),
+        "free": float(getattr(free, cost)),
     }
     gaps = {
         "refined_vs_ga": 1.0 - values["refined"] / values["ga"],

@@ -142,10 +142,6 @@ def _finish(axes: Axes, title: str, x_label: str, y_label: str) -> None:
 # ---------------------------------------------------------------- Figs. 6–7: convergence
 
 
-def _objective(result: Any, cost: str) -> float:
-    return float(result.energy if cost == "energy" else result.torque_change)
-
-
 def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
     runs = getattr(results, "runs", None) or {}
     best = runs.get(("ga", cost))
@@ -157,8 +153,9 @@ def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
     axes.plot(generation, mean, color=color, alpha=0.45, linewidth=1.0, label="GA mean")
     free = runs.get(("collocation", cost))
     if free is not None:
-        axes.axhline(_objective(free, cost), color="black", linestyle="--",
-                     label=f"collocation optimum {_objective(free, cost):.3g}")
+        optimum = float(getattr(free, cost))  # the run's J_CE or J_TC, by the cost's name
+        axes.axhline(optimum, color="black", linestyle="--",
+                     label=f"collocation optimum {optimum:.3g}")
     report = (getattr(results, "crossval", None) or {}).get(cost)
     if report is not None and "refined" in report.values:
         axes.axhline(report.values["refined"], color="black", linestyle=":",

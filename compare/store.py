@@ -586,8 +586,10 @@ class Runs(Spec):
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         runs = group.require_group(key)
         for (method, name), result in value.items():
-            Group(RUN_LAYOUTS[method_of(result)]).write(runs.require_group(method), name, result,
-                                                        samples)
+            if method_of(result) != method:
+                raise ValueError(f"runs[({method!r}, {name!r})] is a {type(result).__name__}: "
+                                 f"method {method_of(result)!r}")
+            Group(RUN_LAYOUTS[method]).write(runs.require_group(method), name, result, samples)
 
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         runs = {}

@@ -297,6 +297,11 @@ def test_save_errors(reproduction, tmp_path):
         compare.save(tmp_path / "no" / "x.h5", reproduction.runs[("ga", "energy")])
     with pytest.raises(ValueError, match="cannot store float"):
         compare.save(tmp_path / "x.h5", reproduction.runs[("ga", "energy")], 3.0)
+    swapped = dataclasses.replace(
+        reproduction, runs={("ga", "energy"): reproduction.runs[("collocation", "energy")]})
+    with pytest.raises(ValueError, match=r"runs\[\('ga', 'energy'\)\] is a Solution"):
+        compare.save(tmp_path / "x.h5", swapped)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_cli_show(saved, capsys):

@@ -147,7 +147,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Bad input (named), or ``ga_result`` of another cost or preset.
     """
     check_problem(step, robot, cost, None)
-    check_mesh(intervals)
+    check_mesh(intervals, "intervals")
     check_int("samples", samples, 2)
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"

@@ -269,7 +269,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     settings = ocp.load_preset(preset)
     step = step or ocp.Step(**settings["step"])
     robot = robot or ocp.Robot(**settings["robot"])
-    check_mesh(intervals)  # bad input fails before any run
+    check_mesh(intervals, "intervals")  # bad input fails before any run
     check_problem(step, robot, "energy", None)
     check_int("seed", seed, 0)
     check_flag("with_sensitivity", with_sensitivity)

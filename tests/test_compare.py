@@ -304,6 +304,19 @@ def test_save_errors(reproduction, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("call, message", [
+    (lambda step, robot: compare.crossvalidate(step, robot, intervals=0), "intervals = 0 is out"),
+    (lambda step, robot: compare.crossvalidate(step, robot, samples=1), "samples = 1 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, intervals=0), "intervals = 0 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, workers=0), "workers = 0 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, with_crossval=1), "with_crossval = 1"),
+    (lambda step, robot: compare.crossval.order_message({}, tolerance=-1), "tolerance = -1"),
+])
+def test_bad_input_is_named_before_any_run(step, robot, call, message):
+    with pytest.raises(ValueError, match=message):
+        call(step, robot)
+
+
 def test_cli_show(saved, capsys):
     path, _ = saved
     assert main(["show", str(path)]) == 0

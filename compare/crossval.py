@@ -9,6 +9,7 @@ trajectory. A polynomial is one point of the collocation's space, so the expecte
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.checks import check_int, check_real
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
 from ocp.solution import dense_tolerance
@@ -85,18 +87,18 @@ class CrossValidation:
     free: ocp.Solution = field(repr=False)
 
 
-def _objective(result: Any, cost: str) -> float:
-    return float(result.energy if cost == "energy" else result.torque_change)
+def _refined_trajectory(refinement: Any, start: Any) -> Any:
+    """The refined genes as a trajectory (``states_at``, ``sample``): ``start`` with their genes.
 
-
-def _refined_samples(refinement: Any, start: Any, samples: int) -> dict[str, np.ndarray]:
-    t = np.linspace(0.0, start.step.duration, samples)
-    state, jerk = ga.polynomials(refinement.genes, start.step).states(t)
-    return ocp.sample_trajectory(t, state[0], jerk[0], start.robot)
+    Only its trajectory is meant; its fitness fields, history and population are the GA's.
+    """
+    return dataclasses.replace(start, genes=refinement.genes)
 
 
 def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) -> tuple[bool, str]:
-    """Check ``free <= refined <= GA`` (with relative slack) and say so in one line."""
+    """Check ``free <= refined <= GA`` (with relative slack ``tolerance >= 0``) and say so in one
+    line."""
+    check_real("tolerance", tolerance, 0.0)
     free, refined, best = values["free"], values["refined"], values["ga"]
     problems = []
     if refined > best * (1 + tolerance):
@@ -116,8 +118,8 @@ paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's st
 
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int = 8,
-                  samples: int = 2001, solve_options: dict[str, Any] | None = None
-                  ) -> CrossValidation:
+                  samples: int = 2001, solve_options: dict[str, Any] | None = None,
+                  preset: str | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -138,16 +140,31 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         repairs its mesh up to :data:`REFERENCE_DENSE_REPAIR` times (``ocp.solve``'s
         ``dense_repair``), as a reference should.
     samples : int
-        Dense sampling of the margins.
+        Dense sampling of the margins (at least 2).
     solve_options : dict, optional
         More keyword arguments of :func:`ocp.solve` for (c).
+    preset : str, optional
+        Preset file in ``data/`` of the GA run and its refinement (``[ga]``, ``refine_tolerance``
+        included) and of the dense tolerance the free collocation is held to; default
+        ``ga_result.preset``, or ``"paper"`` without ``ga_result``.
+
+    Raises
+    ------
+    ValueError
+        Bad input (named), or ``ga_result`` of another cost or preset.
     """
     check_problem(step, robot, cost, None)
-    check_mesh(intervals)
-    best = ga_result if ga_result is not None else ga.optimize(step, robot, cost=cost, seed=seed)
+    check_mesh(intervals, "intervals")
+    check_int("samples", samples, 2)
+    if preset is None:
+        preset = ga_result.preset if ga_result is not None else "paper"
+    best = (ga_result if ga_result is not None
+            else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
-    refinement = ga.refine(best)
+    if best.preset != preset:
+        raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
+    refinement = ga.refine(best, preset=preset)
     options = {"intervals": intervals, "constraint_points": constraint_points,
                "dense_repair": REFERENCE_DENSE_REPAIR, **(solve_options or {})}
     free = ocp.solve(step, robot, cost=cost, initial_guess=best,
@@ -157,14 +174,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         if again.success or not free.converged:
             free = again
 
-    polynomial = best.polynomials()
-    on_quadrature = free.transcription.quadrature(
-        lambda t: tuple(array[0] for array in polynomial.states(t)), robot, step.duration)
+    on_quadrature = free.transcription.quadrature(best.states_at, robot, step.duration)
     values = {
-        "ga": _objective(best, cost),
+        "ga": float(getattr(best, cost)),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
         "refined": float(refinement.objective),
-        "free": _objective(free, cost),
+        "free": float(getattr(free, cost)),
     }
     gaps = {
         "refined_vs_ga": 1.0 - values["refined"] / values["ga"],
@@ -174,12 +189,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     }
     metrics = {
         "ga": margins(best.sample(samples), robot),
-        "refined": margins(_refined_samples(refinement, best, samples), robot),
+        "refined": margins(_refined_trajectory(refinement, best).sample(samples), robot),
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
-    tolerance = float(ocp.load_preset()["ga"]["refine_tolerance"])
-    if not np.all(free.constraint_max <= dense_tolerance()):
+    tolerance = float(ocp.load_preset(preset)["ga"]["refine_tolerance"])
+    if not np.all(free.constraint_max <= dense_tolerance(preset)):
         worst = int(np.argmax(free.constraint_max))
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {ocp.CONSTRAINTS[worst]} BETWEEN "
                                     f"ITS POINTS (g = {free.constraint_max[worst]:.3g}); " + message)

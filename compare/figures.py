@@ -5,7 +5,11 @@ collocation dashed). The code reads only the attributes ``robot``, ``runs``, ``c
 ``crossval`` and ``sensitivity``, so it draws a :class:`compare.Reproduction` and a
 :class:`compare.Results` read back from a file alike; a figure whose data is absent is skipped.
 
->>> import compare
+The figures are :class:`matplotlib.figure.Figure` objects drawn with the object API: no pyplot
+state, no figure left open and the user's backend untouched (a notebook's stays as it was); the
+PNG bytes are rendered in memory and written by :func:`compare.atomic.atomic_write_bytes`.
+
+>>> import compare, compare.figures
 >>> compare.figures.make_figures(compare.load("results.h5"), "figures")   # doctest: +SKIP
 [PosixPath('figures/convergence.png'), PosixPath('figures/torques.png'), ...]
 """
@@ -18,19 +22,17 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+from matplotlib.ticker import PercentFormatter
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
-from matplotlib.ticker import PercentFormatter  # noqa: E402
+from ocp.checks import check_int
 
-from .atomic import atomic_write_bytes  # noqa: E402
-from .crossval import CONTACT_FRACTION  # noqa: E402
-from .reproduce import METHODS, comparison_preset, height_name  # noqa: E402
+from .atomic import atomic_write_bytes, writable_folder
+from .crossval import CONTACT_FRACTION
+from .reproduction import METHODS, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""
@@ -124,8 +126,8 @@ def _plot_pair(axes: Axes, sampled: Samples, name: str, x_key: str, y_key: str, 
 
 def _new_figure(columns: int = 1, width: float = 6.4, height: float = 4.4
                 ) -> tuple[Figure, list[Axes]]:
-    figure, axes = plt.subplots(1, columns, figsize=(width, height), layout="constrained",
-                                squeeze=False)
+    figure = Figure(figsize=(width, height), layout="constrained")
+    axes = figure.subplots(1, columns, squeeze=False)
     return figure, list(axes[0])
 
 
@@ -140,10 +142,6 @@ def _finish(axes: Axes, title: str, x_label: str, y_label: str) -> None:
 # ---------------------------------------------------------------- Figs. 6–7: convergence
 
 
-def _objective(result: Any, cost: str) -> float:
-    return float(result.energy if cost == "energy" else result.torque_change)
-
-
 def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
     runs = getattr(results, "runs", None) or {}
     best = runs.get(("ga", cost))
@@ -155,8 +153,9 @@ def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
     axes.plot(generation, mean, color=color, alpha=0.45, linewidth=1.0, label="GA mean")
     free = runs.get(("collocation", cost))
     if free is not None:
-        axes.axhline(_objective(free, cost), color="black", linestyle="--",
-                     label=f"collocation optimum {_objective(free, cost):.3g}")
+        optimum = float(getattr(free, cost))  # the run's J_CE or J_TC, by the cost's name
+        axes.axhline(optimum, color="black", linestyle="--",
+                     label=f"collocation optimum {optimum:.3g}")
     report = (getattr(results, "crossval", None) or {}).get(cost)
     if report is not None and "refined" in report.values:
         axes.axhline(report.values["refined"], color="black", linestyle=":",
@@ -195,7 +194,6 @@ def torques_figure(results: Any, sampled: Samples) -> Figure | None:
     drawn = [_plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
              for axes, key in zip(panels, keys) for cost in COST_LABELS]
     if not any(drawn):
-        plt.close(figure)
         return None
     for axes, title in zip(panels, keys.values()):
         axes.axhline(0.0, color="black", linewidth=0.6)
@@ -215,7 +213,6 @@ def paths_figure(results: Any, sampled: Samples) -> Figure | None:
         drawn |= _plot_pair(axes, sampled, cost, "x", "y", color=COST_COLORS[cost],
                             x_scale=MM, y_scale=MM)
     if not drawn:
-        plt.close(figure)
         return None
     _plot_pair(axes, sampled, _reference_name(results), "x", "y", color=REFERENCE_COLOR,
                x_scale=MM, y_scale=MM)
@@ -267,7 +264,6 @@ def zmp_figure(results: Any, sampled: Samples) -> Figure | None:
     figure, (axes,) = _new_figure(width=7.5, height=4.6)
     if not _plot_pair(axes, sampled, "energy", "t", "zmp", color=COST_COLORS["energy"],
                       y_scale=MM, mask=lambda s: _no_contact(s, gravity)):
-        plt.close(figure)
         return None
     _shade_ballistic(axes, sampled, "energy", gravity)
     for sign in (1.0, -1.0):
@@ -293,7 +289,7 @@ def _reduction_text(comparison: Any) -> str:
     paper_tc = comparison.paper_reduction_vs_torque_change
     paper_height = comparison.paper_reduction_vs_constant_height
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
-                 f"{100 * paper_height:5.1f} % vs y = 100 mm")
+                 f"{100 * paper_height:5.1f} % vs {_paper_height(comparison)}")
     return "\n".join(lines)
 
 
@@ -335,27 +331,22 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
 # ---------------------------------------------------------------- sensitivity
 
 
-def _paper_reductions(results: Any) -> tuple[float, float]:
-    comparison = getattr(results, "comparison", None)
-    if comparison is not None:
-        return (comparison.paper_reduction_vs_torque_change,
-                comparison.paper_reduction_vs_constant_height)
-    settings = comparison_preset()
-    return (float(settings["paper_reduction_vs_torque_change"]),
-            float(settings["paper_reduction_vs_constant_height"]))
+def _paper_height(comparison: Any) -> str:
+    """The paper's cheapest constant height, ``"y = 100 mm"``."""
+    return _run_label(height_name(comparison.paper_best_height))
 
 
 FRICTION_LINES = ("-", "--", "-.", ":")
 VARIANT_MARKERS = ("s", "^", "D", "v", "P", "X")
 
 
-def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], paper: float,
-                       title: str, paper_label: str) -> None:
+def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray],
+                       paper: float | None, title: str, paper_label: str) -> None:
     """One reduction against the pinion radius.
 
     One line per method and friction model over the rows with the preset gene ranges; the
     gene-range variants as separate markers, for the GA only (collocation has no genes: its
-    rows of a variant repeat the preset one).
+    rows of a variant repeat the preset one); the paper's value dotted (``None``: not drawn).
     """
     radius = np.asarray(study.pinion_radius, dtype=float)
     variant = [str(v) for v in study.gene_ranges]
@@ -374,7 +365,8 @@ def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], pa
         axes.scatter(radius[rows], values["ga"][rows], color=METHOD_COLORS["ga"], marker=marker,
                      s=70, edgecolor="black", zorder=3,
                      label=f"GA, gene ranges '{name}' (friction '{friction[rows[0]]}')")
-    axes.axhline(paper, color="black", linestyle=":", label=paper_label)
+    if paper is not None:
+        axes.axhline(paper, color="black", linestyle=":", label=paper_label)
     axes.axhline(0.0, color="black", linewidth=0.6)
     axes.yaxis.set_major_formatter(PercentFormatter(1.0))
     axes.set_title(title)
@@ -384,12 +376,21 @@ def _sensitivity_panel(axes: Axes, study: Any, values: dict[str, np.ndarray], pa
 
 
 def sensitivity_figure(results: Any, sampled: Samples) -> Figure | None:
-    """The two reductions against the pinion radius, per friction model, method and gene range."""
+    """The two reductions against the pinion radius, per friction model, method and gene range.
+
+    The paper's reductions are drawn from the comparison's (absent without a comparison).
+    """
     study = getattr(results, "sensitivity", None)
     if study is None or not study.labels:
         return None
-    vs_tc, vs_height = _paper_reductions(results)
-    paper_label = f"paper: {100 * vs_tc:g} % vs TC, {100 * vs_height:g} % vs y = 100 mm"
+    comparison = getattr(results, "comparison", None)
+    vs_tc = vs_height = None
+    paper_label = ""
+    if comparison is not None:
+        vs_tc = comparison.paper_reduction_vs_torque_change
+        vs_height = comparison.paper_reduction_vs_constant_height
+        paper_label = (f"paper: {100 * vs_tc:g} % vs TC, {100 * vs_height:g} % vs "
+                       f"{_paper_height(comparison)}")
     figure, panels = _new_figure(2, width=12.0, height=5.6)
     _sensitivity_panel(panels[0], study, study.reduction_vs_torque_change, vs_tc,
                        "vs minimum TC", paper_label)
@@ -415,18 +416,6 @@ FIGURES: dict[str, Callable[[Any, Samples], Figure | None]] = {
 """File stem of each figure and the function drawing it (``None`` when its data is absent)."""
 
 
-def _writable_folder(folder: str | os.PathLike) -> Path:
-    """Create ``folder`` if needed; ``ValueError`` naming the parameter if it cannot be written."""
-    target = Path(folder)
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ValueError(f"folder = {str(target)!r} cannot be created: {error}") from None
-    if not os.access(target, os.W_OK | os.X_OK):
-        raise ValueError(f"folder = {str(target)!r} is not writable")
-    return target
-
-
 def _save(figure: Figure, path: Path) -> None:
     try:
         image = io.BytesIO()  # drawn in memory, then written whole: no partial PNG on failure
@@ -435,8 +424,6 @@ def _save(figure: Figure, path: Path) -> None:
     except OSError as error:
         raise ValueError(f"folder = {str(path.parent)!r}: cannot write {path.name} ({error})"
                          ) from None
-    finally:
-        plt.close(figure)
 
 
 def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001) -> list[Path]:
@@ -463,11 +450,10 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     ValueError
         ``folder`` cannot be created or written, or ``samples`` is not an integer >= 2.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise ValueError(f"samples = {samples!r} is out of range: allowed integers >= 2")
-    target = _writable_folder(folder)
+    samples = check_int("samples", samples, 2)
+    target = writable_folder(folder)
     names = (*COST_LABELS, _reference_name(results))
-    sampled = _sample_runs(results, names, int(samples))
+    sampled = _sample_runs(results, names, samples)
     written = []
     for stem, draw in FIGURES.items():
         figure = draw(results, sampled)

@@ -1,6 +1,9 @@
 """Cross-validation, the comparison, the HDF5 file and the ``biped`` command."""
 
+import dataclasses
 import datetime as dt
+import numbers
+import shutil
 
 import h5py
 import numpy as np
@@ -11,7 +14,7 @@ import ga
 import ocp
 from compare import store
 from compare.cli import main
-from compare.reproduce import Reductions, run_names
+from compare.reproduction import Reductions, comparison_preset, run_names
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +49,7 @@ def test_reductions_by_hand():
 
 
 def test_comparison_has_every_run_by_both_methods(reproduction):
-    names = run_names(compare.reproduce.__globals__["comparison_preset"]()["heights"])
+    names = run_names(comparison_preset()["heights"])
     assert reproduction.comparison.names == tuple(names)
     for method in ("ga", "collocation"):
         assert np.all(reproduction.comparison.success[method])
@@ -128,6 +131,120 @@ def test_round_trip_of_every_result_type(saved):
     assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)
 
 
+def _assert_same(loaded, original, where):
+    """Every dataclass field of ``loaded`` equals ``original``'s, exactly (arrays, dicts, tuples
+    and nested objects walked)."""
+    if dataclasses.is_dataclass(original) and not isinstance(original, type):
+        assert type(loaded) is type(original), where
+        for f in dataclasses.fields(original):
+            _assert_same(getattr(loaded, f.name), getattr(original, f.name), f"{where}.{f.name}")
+    elif isinstance(original, dict):
+        assert set(loaded) == set(original), where
+        for key in original:
+            _assert_same(loaded[key], original[key], f"{where}[{key!r}]")
+    elif isinstance(original, (tuple, list)):
+        assert type(loaded) is type(original) and len(loaded) == len(original), where
+        for i, (a, b) in enumerate(zip(loaded, original)):
+            _assert_same(a, b, f"{where}[{i}]")
+    elif isinstance(original, np.ndarray):
+        assert loaded.dtype == original.dtype and np.array_equal(loaded, original), where
+    elif isinstance(original, ocp.collocation.Transcription):
+        assert loaded is original, where  # the cached NLP of the same shape
+    elif isinstance(original, (bool, np.bool_)):
+        assert isinstance(loaded, (bool, np.bool_)) and loaded == original, where
+    elif isinstance(original, numbers.Real):
+        assert isinstance(loaded, numbers.Real) and not isinstance(loaded, (bool, np.bool_)), where
+        assert loaded == original or (np.isnan(original) and np.isnan(loaded)), where
+    else:  # text, None
+        assert type(loaded) is type(original) and loaded == original, where
+
+
+def test_every_field_round_trips_exactly(saved):
+    """The layout tables cover every field, and load gives back what save was given."""
+    path, full = saved
+    back = compare.load(path)
+    for name in ("robot", "step", "runs", "comparison", "crossval", "sensitivity"):
+        _assert_same(getattr(back, name), getattr(full, name), name)
+    assert back.attributes["wall_time_s"] == full.wall_time
+
+
+def test_the_layout_places_every_field():
+    @dataclasses.dataclass
+    class Item:  # annotations as text, as under ``from __future__ import annotations``
+        value: "float"
+        values: "np.ndarray"
+
+    table = store.layout(Item, rest=store.ATTR, values=store.DATA)
+    assert list(table.specs) == ["value", "values"]
+    with pytest.raises(TypeError, match="Item.values: no HDF5 conversion .* 'np.ndarray'"):
+        store.layout(Item, rest=store.ATTR)  # an array is not an attribute
+    with pytest.raises(TypeError, match="Item.values has no place in the results file"):
+        store.layout(Item, value=store.ATTR)
+    with pytest.raises(TypeError, match="no field"):
+        store.layout(Item, rest=store.ATTR, values=store.DATA, other=store.DATA)
+
+
+def test_older_files_without_the_newer_fields(reproduction, tmp_path):
+    """A GA run's ``preset``, a solution's ``converged`` and the comparison's
+    ``paper_best_height`` were not always stored."""
+    best = dataclasses.replace(reproduction.runs[("ga", "energy")], preset="other")
+    solution = reproduction.runs[("collocation", "energy")]
+    table = dataclasses.replace(reproduction.comparison, paper_best_height=0.125)
+    newer = dataclasses.replace(reproduction, runs={("ga", "energy"): best,
+                                                    ("collocation", "energy"): solution},
+                                comparison=table, crossval={})
+    path = compare.save(tmp_path / "new.h5", newer)
+    back = compare.load(path)
+    assert back.runs[("ga", "energy")].preset == "other"
+    assert back.comparison.paper_best_height == 0.125
+    assert "125mm" in compare.table_text(back.comparison).splitlines()[-1]
+    older = tmp_path / "older.h5"
+    shutil.copy(path, older)
+    with open(older, "r+b") as handle:  # no checksum header: edited files still load
+        handle.write(bytes(store.USERBLOCK_SIZE))
+    with h5py.File(older, "r+") as f:
+        del f["runs/ga/energy"].attrs["preset"]
+        del f["runs/collocation/energy"].attrs["converged"]
+        del f["comparison"].attrs["paper_best_height"]
+    back = compare.load(older)
+    assert back.runs[("ga", "energy")].preset == "paper"
+    assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
+    assert back.comparison.paper_best_height == comparison_preset("paper")["paper_best_height"]
+
+
+@pytest.fixture
+def small_preset(monkeypatch, tmp_path):
+    """A preset ``small``: the paper's with a 10 x 3 GA, one height and another paper height."""
+    text = (ocp.parameters._preset_path("paper").read_text()
+            .replace("population = 80 ", "population = 10 ")
+            .replace("generations = 50 ", "generations = 3 ")
+            .replace("heights = [0.100, 0.125, 0.128, 0.140, 0.200, 0.250]", "heights = [0.1]")
+            .replace("paper_best_height = 0.100 ", "paper_best_height = 0.125 "))
+    path = tmp_path / "small.toml"
+    path.write_text(text)
+    original = ocp.parameters._preset_path
+    monkeypatch.setattr(ocp.parameters, "_preset_path",
+                        lambda name: path if name == "small" else original(name))
+    yield "small"
+    ocp.parameters._load_preset_cached.cache_clear()
+
+
+def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
+    result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
+                               preset=small_preset)
+    assert result.comparison.names == ("energy", "torque_change", "height_100mm")
+    for name in result.comparison.names:
+        run = result.runs[("ga", name)]
+        assert run.preset == "small" and run.population.shape[0] == 10 and len(run.history) == 3
+    for report in result.crossval.values():
+        assert report.ga_result.preset == "small"
+    assert result.comparison.paper_best_height == 0.125
+    assert compare.table_text(result.comparison).splitlines()[-1].split()[-1] == "125mm"
+    with pytest.raises(ValueError, match="ga_result.preset = 'small' does not match"):
+        compare.crossvalidate(step, robot, ga_result=result.runs[("ga", "energy")],
+                              preset="paper")
+
+
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
     solution = reproduction.runs[("collocation", "height_125mm")]
     best = reproduction.runs[("ga", "torque_change")]
@@ -140,10 +257,14 @@ def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
 def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
 
-    def broken(*args, **kwargs):
-        raise KeyboardInterrupt
+    write = store._write
 
-    monkeypatch.setattr(store, "_write_comparison", broken)
+    def broken(group, item, table, samples):  # Ctrl-C while the comparison is being written
+        if isinstance(item, compare.Comparison):
+            raise KeyboardInterrupt
+        write(group, item, table, samples)
+
+    monkeypatch.setattr(store, "_write", broken)
     with pytest.raises(KeyboardInterrupt):
         compare.save(path, reproduction)
     assert list(tmp_path.iterdir()) == []
@@ -176,6 +297,24 @@ def test_save_errors(reproduction, tmp_path):
         compare.save(tmp_path / "no" / "x.h5", reproduction.runs[("ga", "energy")])
     with pytest.raises(ValueError, match="cannot store float"):
         compare.save(tmp_path / "x.h5", reproduction.runs[("ga", "energy")], 3.0)
+    swapped = dataclasses.replace(
+        reproduction, runs={("ga", "energy"): reproduction.runs[("collocation", "energy")]})
+    with pytest.raises(ValueError, match=r"runs\[\('ga', 'energy'\)\] is a Solution"):
+        compare.save(tmp_path / "x.h5", swapped)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda step, robot: compare.crossvalidate(step, robot, intervals=0), "intervals = 0 is out"),
+    (lambda step, robot: compare.crossvalidate(step, robot, samples=1), "samples = 1 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, intervals=0), "intervals = 0 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, workers=0), "workers = 0 is out"),
+    (lambda step, robot: compare.reproduce(step, robot, with_crossval=1), "with_crossval = 1"),
+    (lambda step, robot: compare.crossval.order_message({}, tolerance=-1), "tolerance = -1"),
+])
+def test_bad_input_is_named_before_any_run(step, robot, call, message):
+    with pytest.raises(ValueError, match=message):
+        call(step, robot)
 
 
 def test_cli_show(saved, capsys):

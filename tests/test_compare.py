@@ -206,7 +206,12 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
         del f["runs/ga/energy"].attrs["preset"]
         del f["runs/collocation/energy"].attrs["converged"]
         del f["comparison"].attrs["paper_best_height"]
+        for group in ("robot", "runs/collocation/energy/robot", "runs/ga/energy/robot"):
+            for key in ("contact_margin", "ankle_torque_max", "prismatic_torque_max"):
+                del f[group].attrs[key]  # written before the consistent problem's fields
     back = compare.load(older)
+    assert back.robot == solution.robot
+    assert back.runs[("collocation", "energy")].transcription is solution.transcription
     assert back.runs[("ga", "energy")].preset == "paper"
     assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
     assert back.comparison.paper_best_height == comparison_preset("paper")["paper_best_height"]

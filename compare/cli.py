@@ -97,7 +97,8 @@ def _periodic(args: argparse.Namespace) -> bool:
     from ocp.parameters import load_preset
 
     preset = load_preset(_preset(args)).get("problem", {})
-    return bool(args.periodic or preset.get("periodic_vertical_velocity", False))
+    asked = getattr(args, "periodic", False)
+    return bool(asked or preset.get("periodic_vertical_velocity", False))
 
 
 def _problem(args: argparse.Namespace):
@@ -220,13 +221,25 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))
     _print_trajectory("ga", result)
+    if _periodic(args):
+        print("note: the GA's cubic y(t) does not impose yd(0) = yd(T) of this problem (not yet "
+              "supported); its jump is the number above")
     _save(out, result, argv=argv)
     return 0 if result.success else 1
+
+
+def _not_consistent_yet(args: argparse.Namespace, command: str) -> None:
+    """The comparison and the cross-validation do not impose ẏ(0) = ẏ(T) yet."""
+    if args.consistent:
+        raise CommandError(f"--consistent is not supported by '{command}' yet: the comparison "
+                           f"does not impose the vertical-velocity continuity of the consistent "
+                           f"problem (use 'biped solve --consistent')")
 
 
 def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .crossval import crossvalidate, summary
 
+    _not_consistent_yet(args, "crossval")
     out = _writable_file(args.out)
     step, robot = _problem(args)
     report = crossvalidate(step, robot, cost=args.cost, seed=args.seed, intervals=args.intervals)
@@ -238,6 +251,7 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .reproduction import reproduce, sensitivity_text, table_text
 
+    _not_consistent_yet(args, "reproduce")
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures")
     step, robot = _problem(args)

@@ -134,3 +134,12 @@ def test_cli_solve_consistent(capsys):
     assert "flight 0.0 %" in out
     jump = float(re.search(r"yd\(0\) - yd\(T\) = ([-+][0-9.]+) m/s", out).group(1))
     assert abs(jump) < 1e-4
+
+
+@pytest.mark.parametrize("command", ["reproduce", "crossval"])
+def test_cli_says_the_comparison_is_not_consistent_yet(command, capsys, tmp_path):
+    from compare import cli
+
+    assert cli.main([command, "--consistent"]) == 2
+    assert "not supported" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from ocp import ipopt
-from ocp.model import model
+from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
@@ -123,8 +123,12 @@ def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing
 @lru_cache(maxsize=16)
 def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
          fixed: tuple[float, ...], used: tuple[bool, ...], order: tuple[int, ...],
-         constraint_points: int, options: tuple[tuple[str, Any], ...]) -> tuple[Any, int, int]:
-    """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints."""
+         constraint_points: int, options: tuple[tuple[str, Any], ...],
+         constraints: tuple[str, ...] = CONSTRAINTS) -> tuple[Any, int, int]:
+    """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints.
+
+    ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.imposed_constraints`` of
+    the robot: an unlimited torque adds none, so the paper's NLP is what it always was)."""
     duration = step.duration
     free_count, switch_count = sum(free), sum(used)
     w = ca.SX.sym("w", free_count + switch_count)
@@ -182,15 +186,11 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     check_state, check_jerk = states(ca.DM(t_check).T)
     path = model(friction, False).mapped(constraint_points)(check_state, check_jerk,
                                                               robot_vector)
-    path = ca.vec(path[names.index("constraints")])                          # <= 0
+    rows = [CONSTRAINTS.index(name) for name in constraints]
+    path = ca.vec(path[names.index("constraints")][rows, :])                 # <= 0
     g = ca.vertcat(path, -ordering, *switch_equations)
-    try:
-        solver = ca.nlpsol("refine", "ipopt", {"x": w, "p": ca.vertcat(scale, robot_vector),
-                                               "f": objective * scale, "g": g},
-                           dict(options))
-    except RuntimeError as error:
-        reason = str(error).strip().splitlines()[-1][:300]
-        raise ValueError(f"ipopt_options = {dict(options)!r}: rejected ({reason})") from None
+    solver = ipopt.build("refine", {"x": w, "p": ca.vertcat(scale, robot_vector),
+                                    "f": objective * scale, "g": g}, dict(options))
     inequalities = path.numel() + ordering.numel()
     return solver, inequalities, g.numel()
 
@@ -266,7 +266,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             used, order, switch_times = structure
             solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, fixed, used,
                                                order, int(config["refine_constraint_points"]),
-                                               frozen_options)
+                                               frozen_options, imposed_constraints(robot))
             lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), -margin)])
             ubx = np.concatenate([bounds.free_upper,
                                   np.full(len(switch_times), step.duration + margin)])

@@ -21,6 +21,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from . import ipopt
 from .checks import check_choice, check_int
 from .model import CONSTRAINTS, JERK, STATE, model
 from .parameters import ROBOT_PARAMETERS, Robot
@@ -349,15 +350,10 @@ class Transcription:
             if warm:
                 options.update(WARM_START_IPOPT)
             options.update(self.ipopt_options)
-            try:
-                self._solvers[warm] = ca.nlpsol(
-                    "biped_collocation_warm" if warm else "biped_collocation", "ipopt",
-                    self._nlp,
-                    {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}})
-            except RuntimeError as error:
-                reason = str(error).strip().splitlines()[-1][:300]
-                raise ValueError(f"ipopt_options = {self.ipopt_options!r}: rejected ({reason})"
-                                 ) from None
+            self._solvers[warm] = ipopt.build(
+                "biped_collocation_warm" if warm else "biped_collocation", self._nlp,
+                {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}},
+                shown=self.ipopt_options)
         return self._solvers[warm]
 
     @property

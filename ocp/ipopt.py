@@ -53,6 +53,31 @@ def check_options(options: Any, name: str = "ipopt_options") -> dict[str, Any]:
     return dict(options)
 
 
+def build(name: str, nlp: Mapping[str, Any], options: Mapping[str, Any],
+          shown: Mapping[str, Any] | None = None, parameter: str = "ipopt_options") -> ca.Function:
+    """``casadi.nlpsol(name, "ipopt", nlp, options)``; an option Ipopt refuses is a ``ValueError``.
+
+    Parameters
+    ----------
+    name : str
+        Name of the solver function.
+    nlp : mapping
+        ``x``, ``p``, ``f``, ``g`` as ``nlpsol`` takes them.
+    options : mapping
+        ``nlpsol`` options (``"ipopt.tol"`` ...).
+    shown : mapping, optional
+        The caller's own options, quoted in the error (default ``options``).
+    parameter : str
+        The caller's parameter name for them.
+    """
+    try:
+        return ca.nlpsol(name, "ipopt", dict(nlp), dict(options))
+    except RuntimeError as error:
+        reason = str(error).strip().splitlines()[-1][:300]
+        raise ValueError(f"{parameter} = {dict(options if shown is None else shown)!r}: "
+                         f"rejected ({reason})") from None
+
+
 def run(solver: ca.Function, options: Mapping[str, Any] | None = None, name: str = "ipopt_options",
         **arguments: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """One Ipopt solve: ``solver(**arguments)`` and its stats.

@@ -216,7 +216,8 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     out = _writable_file(args.out)
     step, robot = _problem(args)
     result = ga.optimize(step, robot, cost=args.cost, height=args.height,
-                         population=args.population, generations=args.generations, seed=args.seed)
+                         population=args.population, generations=args.generations, seed=args.seed,
+                         preset=_preset(args))
     print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))

@@ -46,6 +46,9 @@ def check_options(options: Any, name: str = "ipopt_options") -> dict[str, Any]:
     for key, value in options.items():
         if not isinstance(key, str):
             raise ValueError(f"{name} key {key!r} is not allowed: option names are strings")
+        if not isinstance(value, (str, numbers.Real)):
+            raise ValueError(f"{name}[{key!r}] = {value!r} is not allowed: Ipopt's options are "
+                             f"strings or numbers")
         if (isinstance(value, numbers.Real) and not isinstance(value, bool)
                 and not math.isfinite(float(value))):
             raise ValueError(f"{name}[{key!r}] = {value!r} is out of range: Ipopt's numeric "

@@ -108,7 +108,7 @@ class Model:
         Returns
         -------
         dict of str to ndarray
-            Each output of :data:`OUTPUTS` as shape ``(K,)``; ``constraints`` as ``(5, K)``.
+            Each output of :data:`OUTPUTS` as shape ``(K,)``; ``constraints`` as ``(9, K)``.
         """
         state = np.atleast_2d(np.asarray(state, dtype=float))
         if state.shape[0] != len(STATE):

@@ -247,7 +247,8 @@ def solve(
     -------
     Solution
         ``success`` is ``True`` only when Ipopt returned ``Solve_Succeeded`` (``converged``) and
-        the dense check holds (``constraint_max`` within the preset's ``dense_tolerance``);
+        the dense check holds (``constraint_max`` within ``[collocation] dense_tolerance`` of the
+        paper preset, one tolerance for every problem);
         otherwise ``status`` says what Ipopt said and ``failure`` why it is not a success, and
         the solution is never reported as optimal. To make a failure raise, pass
         ``raise_on_failure=True``.
@@ -323,7 +324,10 @@ def solve(
     for _ in range(dense_repair):
         if not solution.converged or not solution.violations:
             break
-        solution = _repaired(solution)
+        repaired = _repaired(solution)
+        if repaired is solution:  # the re-solve failed or the mesh is full: the same again fails
+            break
+        solution = repaired
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
     return solution

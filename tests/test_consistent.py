@@ -143,3 +143,14 @@ def test_cli_says_the_comparison_is_not_consistent_yet(command, capsys, tmp_path
     assert cli.main([command, "--consistent"]) == 2
     assert "not supported" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_ga_consistent_runs_from_the_consistent_preset(tmp_path, capsys):
+    import compare
+    from compare import cli
+
+    out = tmp_path / "ga.h5"
+    assert cli.main(["ga", "--consistent", "--generations", "3", "--out", str(out)]) in (0, 1)
+    assert "does not impose yd(0) = yd(T)" in capsys.readouterr().out
+    run = compare.load(out).runs[("ga", "energy")]
+    assert run.preset == "consistent" and run.robot == ocp.Robot.consistent()

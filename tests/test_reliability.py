@@ -140,6 +140,7 @@ def test_cli_interrupt_exits_130_and_writes_nothing(tmp_path):
     ({"intervals": "40"}, r"intervals = '40'"),
     ({"mesh": [0.0, "a", 1.0]}, r"mesh = "),
     ({"dense_repair": -1}, r"dense_repair = -1"),
+    ({"ipopt_options": {"tol": [1e-8]}}, r"ipopt_options\['tol'\] = \[1e-08\] is not allowed"),
 ])
 def test_bad_solve_options_name_the_parameter(step, robot, kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -49,8 +49,3 @@ def stop_on_interrupt() -> Iterator[None]:
     if arrived:
         raise KeyboardInterrupt
 
-
-def call(function: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-    """``function(*args, **kwargs)`` under :func:`stop_on_interrupt`."""
-    with stop_on_interrupt():
-        return function(*args, **kwargs)

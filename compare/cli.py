@@ -384,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--seed", type=int, default=0)
     reproduce.add_argument("--intervals", type=int, default=40)
     reproduce.add_argument("--no-sensitivity", action="store_true",
-                           help="skip the sensitivity study (about two thirds of the time)")
+                           help="skip the sensitivity study (about half the time)")
     _problem_arguments(reproduce)
     reproduce.set_defaults(handler=_command_reproduce)
 

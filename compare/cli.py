@@ -167,6 +167,8 @@ def _save(out: _OutFile | None, *items: Any, argv: Sequence[str]) -> None:
 
 
 def _print_trajectory(name: str, result: Any) -> None:
+    from ocp.trajectory import loopholes
+
     from .crossval import margins
 
     samples = result.sample(2001)
@@ -177,6 +179,10 @@ def _print_trajectory(name: str, result: Any) -> None:
           f"{1e3 * metric['zmp_margin']:.2f} mm where the ground pushes, flight "
           f"{100 * metric['flight_fraction']:.1f} % of the step, yd(0) - yd(T) = "
           f"{metric['velocity_jump']:+.4f} m/s")
+    words = loopholes(result)
+    if words:
+        print("  LOOPHOLES of the paper's problem: it " + "; it ".join(words)
+              + " (a walk the robot could not make; see 'biped solve --consistent')")
 
 
 def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:

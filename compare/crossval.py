@@ -17,6 +17,7 @@ import numpy as np
 
 import ga
 import ocp
+from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_int, check_real
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem
@@ -28,9 +29,9 @@ METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
 ORDER_TOLERANCE = 0.01
 """Relative slack of the order check ``free <= refined <= GA`` (the discretization error)."""
 
-CONTACT_FRACTION = 0.01
+CONTACT_FRACTION = FLIGHT_FRACTION
 """The ZMP margin is taken where the normal acceleration ``ÿ + g`` exceeds this fraction of g
-(the ZMP is undefined at zero normal force)."""
+(the ZMP is undefined at zero normal force); below it the walk flies (``ocp.trajectory``)."""
 
 
 def margins(samples: dict[str, np.ndarray], robot: ocp.Robot) -> dict[str, float]:

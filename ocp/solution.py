@@ -10,6 +10,7 @@ import numpy as np
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
 from .parameters import Robot, Step, load_preset
+from .trajectory import loopholes
 
 if TYPE_CHECKING:
     from .collocation import Transcription
@@ -142,6 +143,13 @@ class Solution:
         tolerance = dense_tolerance()
         return {name: float(value) for name, value in zip(CONSTRAINTS, self.constraint_max)
                 if not value <= tolerance}
+
+    @property
+    def loopholes(self) -> tuple[str, ...]:
+        """The loopholes of the paper's problem this walk uses, in words: flight, an unpriced
+        vertical-velocity jump at the step change (:func:`ocp.trajectory.loopholes`); empty for
+        a walk the robot could make in these two respects."""
+        return loopholes(self)
 
     @property
     def failure(self) -> str:

@@ -78,3 +78,40 @@ def robot_of(trajectory: Any, robot: Robot | None) -> Robot:
         raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot (or a trajectory "
                          f"with a .robot)")
     return robot
+
+
+FLIGHT_FRACTION = 0.01
+"""Below this fraction of the weight the normal force counts as flight (the foot unloaded)."""
+
+JUMP_TOLERANCE = 1e-3
+"""A vertical-velocity jump ``|ẏ(0) − ẏ(T)|`` above this [m/s] is an impact at the step change."""
+
+
+def loopholes(trajectory: Any, samples: int = 2001) -> tuple[str, ...]:
+    """The loopholes of the paper's problem a trajectory uses, in words (docs/model.md §8).
+
+    Parameters
+    ----------
+    trajectory : object with ``sample(n)`` and ``.robot``
+        An :class:`ocp.Solution` or a ``ga.Result``.
+    samples : int
+        Equally spaced samples of the check.
+
+    Returns
+    -------
+    tuple of str
+        Empty for a walk that neither flies (normal force below :data:`FLIGHT_FRACTION` of the
+        weight) nor jumps in vertical velocity at the step change (above
+        :data:`JUMP_TOLERANCE`); else one sentence per loophole, with its size.
+    """
+    values = trajectory.sample(samples)
+    gravity = trajectory.robot.gravity
+    flight = float(np.mean(values["ydd"] + gravity <= FLIGHT_FRACTION * gravity))
+    jump = float(values["yd"][0] - values["yd"][-1])
+    words = []
+    if flight > 0:
+        words.append(f"flies {100 * flight:.1f} % of the step (normal force below "
+                     f"{100 * FLIGHT_FRACTION:g} % of the weight)")
+    if abs(jump) > JUMP_TOLERANCE:
+        words.append(f"jumps {jump:+.3g} m/s in vertical velocity at the step change, unpriced")
+    return tuple(words)

@@ -154,3 +154,19 @@ def test_cli_ga_consistent_runs_from_the_consistent_preset(tmp_path, capsys):
     assert "does not impose yd(0) = yd(T)" in capsys.readouterr().out
     run = compare.load(out).runs[("ga", "energy")]
     assert run.preset == "consistent" and run.robot == ocp.Robot.consistent()
+
+
+def test_the_paper_loopholes_are_said_in_words(paper_solutions, consistent_energy):
+    free = paper_solutions["energy"].loopholes
+    assert any(w.startswith("flies") for w in free) and any(w.startswith("jumps") for w in free)
+    assert paper_solutions["height_100mm"].loopholes == ()       # walks on the ground, no jump
+    assert consistent_energy.loopholes == ()
+
+
+def test_cli_says_the_loopholes(capsys):
+    from compare import cli
+
+    cli.main(["solve", "--intervals", "20"])
+    assert "LOOPHOLES of the paper's problem: it flies" in capsys.readouterr().out
+    cli.main(["solve", "--intervals", "20", "--height", "0.1"])
+    assert "LOOPHOLES" not in capsys.readouterr().out

@@ -23,7 +23,7 @@ from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
 from .trajectory import has_states, robot_of
-from .solver import solve
+from .solver import resolve_on_mesh
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
 """The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""
@@ -35,44 +35,6 @@ difference to the bisected mesh times this factor bounds the error asymptoticall
 
 IPOPT_TOLERANCE = 1e-10
 """Ipopt ``tol`` of the re-solves: below the error being estimated."""
-
-
-def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
-                    ipopt_tolerance: float | None = IPOPT_TOLERANCE) -> Solution:
-    """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
-
-    Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
-    options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
-    smoothing is solved (no continuation), and the mesh is kept as given (no dense repair).
-
-    Parameters
-    ----------
-    solution : Solution
-        The problem to solve again.
-    mesh : ndarray, shape (M + 1,)
-        Normalized nodes from 0 to 1.
-    guess : Solution or object with ``states_at``, optional
-        The initial guess (:func:`ocp.solve`'s ``initial_guess``); default ``solution``.
-    ipopt_tolerance : float or None
-        Ipopt's ``tol`` of the re-solve; ``None`` keeps the solution's options.
-
-    Returns
-    -------
-    Solution
-    """
-    problem = solution.transcription
-    options = dict(problem.ipopt_options)
-    if ipopt_tolerance is not None:
-        options["tol"] = ipopt_tolerance
-    return solve(
-        solution.step, solution.robot, solution.cost, solution.height,
-        mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,
-        constraint_points=problem.constraint_points, ipopt_options=options,
-        periodic_vertical_velocity=solution.periodic_vertical_velocity,
-        continuation=[solution.robot.friction_smoothing],
-        initial_guess=solution if guess is None else guess,
-        dense_repair=0,  # the error estimate needs exactly this mesh
-    )
 
 
 def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None = None
@@ -184,7 +146,7 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     check_int("points_per_interval", points_per_interval, 2)
     mesh = solution.transcription.mesh
     bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
-    reference = resolve_on_mesh(solution, bisected)
+    reference = resolve_on_mesh(solution, bisected, ipopt_tolerance=IPOPT_TOLERANCE)
     times = solution.interval_times(points_per_interval)
     rows = [STATE.index(name) for name in MECHANICAL_STATE]
     coarse, _ = solution.states_at(times.ravel())
@@ -273,7 +235,8 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
     check_int("max_intervals", max_intervals, 1)
     history = []
     # the estimate compares two optima: solve this one as tightly as its reference will be
-    current = resolve_on_mesh(solution, solution.transcription.mesh)
+    current = resolve_on_mesh(solution, solution.transcription.mesh,
+                              ipopt_tolerance=IPOPT_TOLERANCE)
     for _ in range(max_rounds):
         estimate = estimate_error(current)
         history.append((current.intervals, estimate.max_error, current.energy))
@@ -287,5 +250,6 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
         new_mesh = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[split]]))
         if new_mesh.size - 1 > max_intervals:
             break
-        current = resolve_on_mesh(current, new_mesh, guess=estimate.reference)
+        current = resolve_on_mesh(current, new_mesh, guess=estimate.reference,
+                                  ipopt_tolerance=IPOPT_TOLERANCE)
     return MeshRefinement(current, False, tolerance, tuple(history))

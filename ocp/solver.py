@@ -365,13 +365,7 @@ def _repaired(solution: Solution) -> Solution:
     finer = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[failing]]))
     if finer.size - 1 > MAX_INTERVALS:
         return solution
-    again = solve(solution.step, solution.robot, solution.cost, solution.height, mesh=finer,
-                  degree=problem.collocation.degree, scheme=problem.collocation.scheme,
-                  constraint_points=problem.constraint_points,
-                  ipopt_options=problem.ipopt_options,
-                  periodic_vertical_velocity=solution.periodic_vertical_velocity,
-                  continuation=[solution.robot.friction_smoothing], initial_guess=solution,
-                  dense_repair=0)
+    again = resolve_on_mesh(solution, finer)
     if not again.converged:
         return solution
     return dataclasses.replace(
@@ -381,4 +375,42 @@ def _repaired(solution: Solution) -> Solution:
         build_time=solution.build_time + again.build_time)
 
 
-__all__ = ["SolveError", "default_continuation", "solve"]
+def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
+                    ipopt_tolerance: float | None = None) -> Solution:
+    """Solve ``solution``'s problem again on another mesh, warm-started from ``guess``.
+
+    Same robot, step, cost, height, periodicity, scheme, degree, constraint points and Ipopt
+    options (``tol`` set to ``ipopt_tolerance`` unless ``None``); only the final friction
+    smoothing is solved (no continuation), and the mesh is kept as given (no dense repair).
+
+    Parameters
+    ----------
+    solution : Solution
+        The problem to solve again.
+    mesh : ndarray, shape (M + 1,)
+        Normalized nodes from 0 to 1.
+    guess : Solution or object with ``states_at``, optional
+        The initial guess (:func:`ocp.solve`'s ``initial_guess``); default ``solution``.
+    ipopt_tolerance : float or None
+        Ipopt's ``tol`` of the re-solve; ``None`` keeps the solution's options.
+
+    Returns
+    -------
+    Solution
+    """
+    problem = solution.transcription
+    options = dict(problem.ipopt_options)
+    if ipopt_tolerance is not None:
+        options["tol"] = ipopt_tolerance
+    return solve(
+        solution.step, solution.robot, solution.cost, solution.height,
+        mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,
+        constraint_points=problem.constraint_points, ipopt_options=options,
+        periodic_vertical_velocity=solution.periodic_vertical_velocity,
+        continuation=[solution.robot.friction_smoothing],
+        initial_guess=solution if guess is None else guess,
+        dense_repair=0,  # exactly this mesh (the error estimate and the repair need it)
+    )
+
+
+__all__ = ["SolveError", "default_continuation", "resolve_on_mesh", "solve"]

@@ -556,16 +556,24 @@ class Transcription(Spec):
                        "intervals": value.intervals, "constraint_points": value.constraint_points,
                        "ipopt_options": json.dumps(value.ipopt_options)})
         _dataset(group, "mesh", value.mesh).attrs["units"] = "1 (fraction of T)"
+        if value.phases is not None:   # exact friction: the sign and the mesh nodes per phase
+            _dataset(group, "phase_signs", np.array(value.phases.signs, dtype=np.int64))
+            _dataset(group, "phase_nodes", np.array(value.phases.nodes, dtype=np.int64))
 
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         mesh = _array(group, "mesh")
         robot = _read(_group(group, "robot"), ROBOT)
+        phases = None
+        if "phase_signs" in group:
+            phases = ocp.collocation.Phases(
+                tuple(int(v) for v in _array(group, "phase_signs")),
+                tuple(int(v) for v in _array(group, "phase_nodes")))
         with _reading(group.name):
             a = group.attrs
             return ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
                                      int(a["constraint_points"]),
                                      json.loads(_text(a["ipopt_options"])),
-                                     ocp.imposed_constraints(robot))
+                                     ocp.imposed_constraints(robot), phases)
 
 
 class GeneNames(Spec):
@@ -630,6 +638,7 @@ SOLUTION = layout(
     solve_time=Attr("solve_time_s"), build_time=Attr("build_time_s"), stages=Table(ocp.Stage),
     robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
+    direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
     derived=lambda s: {"wall_time_s": s.solve_time + s.build_time})
 """``runs/collocation/<name>/``; files without ``converged`` take Ipopt's success status."""
 

@@ -42,7 +42,8 @@ def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None 
     """``J_CE`` and ``J_TC`` of any trajectory by the trapezoidal rule on ``n`` equally spaced times.
 
     Independent of the collocation quadrature (and of the GA's), it checks either: the rates
-    ``½ (τ² + τ_f²)`` and ``½ (τ̇² + τ̇_f²)`` of the model (smooth friction sign) on dense samples.
+    ``½ (τ² + τ_f²)`` and ``½ (τ̇² + τ̇_f²)`` of the model on dense samples, with the smooth
+    friction sign, or the trajectory's own (``friction_sign_at(t)``, exact friction).
 
     Parameters
     ----------
@@ -75,7 +76,9 @@ def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None 
     else:
         raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an object with "
                          f"states_at(t) and .step, or with sample(n)")
-    rates = for_robot(robot).evaluate(state, jerk, robot)
+    sign_at = getattr(trajectory, "friction_sign_at", None)
+    signs = sign_at(t) if callable(sign_at) else None
+    rates = for_robot(robot).evaluate(state, jerk, robot, signs)
     return (float(np.trapezoid(rates["energy_rate"], t)),
             float(np.trapezoid(rates["torque_change_rate"], t)))
 

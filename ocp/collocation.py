@@ -205,11 +205,13 @@ class Layout:
     """Where each named block sits in the decision vector ``w = [vec(S), X_end, vec(U)]``.
 
     ``S`` has shape ``(6, N (d + 1))``: per interval, the state at the interval start and at the
-    ``d`` collocation points (column-major); ``X_end`` the final state; ``U`` the jerks, ``(2, N)``.
+    ``d`` collocation points (column-major); ``X_end`` the final state; ``U`` the jerks, ``(2, N)``;
+    with exact friction (docs/model.md §10) the ``P`` phase durations ``D`` [s] follow.
     """
 
     intervals: int
     degree: int
+    phases: int = 0
 
     @property
     def points(self) -> int:
@@ -218,8 +220,8 @@ class Layout:
 
     @property
     def size(self) -> int:
-        """Length of ``w``: ``6 (N (d + 1) + 1) + 2 N``."""
-        return len(STATE) * (self.points + 1) + len(JERK) * self.intervals
+        """Length of ``w``: ``6 (N (d + 1) + 1) + 2 N + P``."""
+        return len(STATE) * (self.points + 1) + len(JERK) * self.intervals + self.phases
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Split ``w`` into ``S`` (6, N, d + 1), ``X_end`` (6,), ``U`` (2, N)."""
@@ -228,14 +230,56 @@ class Layout:
         states = w[:n_state].reshape((len(STATE), self.degree + 1, self.intervals),
                                      order="F").transpose(0, 2, 1)
         end = w[n_state:n_state + len(STATE)]
-        jerks = w[n_state + len(STATE):].reshape((len(JERK), self.intervals), order="F")
+        jerks = w[n_state + len(STATE):self.size - self.phases].reshape(
+            (len(JERK), self.intervals), order="F")
         return states, end, jerks
 
-    def pack(self, states: np.ndarray, end: np.ndarray, jerks: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`unpack`."""
+    def durations(self, w: np.ndarray) -> np.ndarray:
+        """The phase durations ``D`` [s] in ``w``, shape ``(P,)`` (empty with a smooth sign)."""
+        return np.asarray(w, dtype=float).ravel()[self.size - self.phases:]
+
+    def pack(self, states: np.ndarray, end: np.ndarray, jerks: np.ndarray,
+             durations: np.ndarray = ()) -> np.ndarray:
+        """Inverse of :meth:`unpack` (and :meth:`durations`)."""
         by_column = np.asarray(states).transpose(0, 2, 1)             # (6, d + 1, N)
+        durations = np.asarray(durations, dtype=float).ravel()
+        if durations.size != self.phases:
+            raise ValueError(f"durations has {durations.size} entries: expected {self.phases}")
         return np.concatenate([by_column.reshape(-1, order="F"), np.ravel(end),
-                               np.asarray(jerks).reshape(-1, order="F")])
+                               np.asarray(jerks).reshape(-1, order="F"), durations])
+
+
+@dataclass(frozen=True)
+class Phases:
+    """Phases of constant friction sign, for exact Coulomb friction (docs/model.md §10).
+
+    Attributes
+    ----------
+    signs : tuple of int
+        The sign of the friction velocity in each phase, ``+1`` or ``−1``, first to last.
+    nodes : tuple of int
+        Mesh-node indices where the phases start and end, ``0 = nodes[0] < ... < nodes[P] = N``.
+    """
+
+    signs: tuple[int, ...]
+    nodes: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        if not self.signs or any(sign not in (-1, 1) for sign in self.signs):
+            raise ValueError(f"phase signs = {self.signs!r}: expected one or more of +1, -1")
+        if (len(self.nodes) != len(self.signs) + 1 or self.nodes[0] != 0
+                or any(b <= a for a, b in zip(self.nodes, self.nodes[1:]))):
+            raise ValueError(f"phase nodes = {self.nodes!r}: expected {len(self.signs) + 1} "
+                             f"rising node indices from 0")
+
+    @property
+    def count(self) -> int:
+        """Number of phases ``P``."""
+        return len(self.signs)
+
+    def of_interval(self) -> np.ndarray:
+        """The phase of each mesh interval, shape ``(N,)``."""
+        return np.repeat(np.arange(self.count), np.diff(self.nodes))
 
 
 class Transcription:
@@ -257,12 +301,22 @@ class Transcription:
         besides the collocation points and the mesh nodes.
     ipopt_options : tuple of (str, value)
         Ipopt options (``"print_level"`` etc.), sorted.
+    constraints : tuple of str
+        The imposed rows of :data:`CONSTRAINTS`.
+    phases : Phases or None
+        ``None``: the smooth friction sign ``tanh(v / ε)``. Otherwise exact Coulomb friction
+        (docs/model.md §10): in phase ``p`` the friction is ``σ_p F_c`` and ``σ_p v ≥ 0`` is
+        imposed; the phase durations ``D_p`` are variables (``Σ D_p = T``, each at least
+        :data:`PHASE_MIN_FRACTION` ``T``), and interval ``k`` of phase ``p`` lasts
+        ``D_p (s_{k+1} − s_k) / (s_b − s_a)``, ``[s_a, s_b]`` the phase on the mesh.
     """
 
     def __init__(self, mesh: np.ndarray, scheme: str, degree: int, friction: str,
                  constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
-                 constraints: tuple[str, ...] = CONSTRAINTS) -> None:
+                 constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None
+                 ) -> None:
         self.mesh = np.asarray(mesh, dtype=float)
+        self.phases = phases
         self.constraints = tuple(constraints)
         self.collocation = collocation_coefficients(scheme, degree)
         self.friction = friction
@@ -271,7 +325,9 @@ class Transcription:
         self.model = model(friction, exact_sign=False)
         n = self.mesh.size - 1
         d = degree
-        self.layout = Layout(n, d)
+        if phases is not None and phases.nodes[-1] != n:
+            raise ValueError(f"phase nodes = {phases.nodes!r} must end at the mesh's last node {n}")
+        self.layout = Layout(n, d, 0 if phases is None else phases.count)
         nx, nu = len(STATE), len(JERK)
 
         states = ca.SX.sym("S", nx, n * (d + 1))
@@ -288,8 +344,26 @@ class Transcription:
         colloc_states = ca.mtimes(states, ca.kron(eye, select))          # (6, N d)
         start_states = ca.mtimes(states, ca.kron(eye, first))            # (6, N)
         colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
-        steps = named["step_duration"] * ca.DM(np.diff(self.mesh)).T     # (1, N) [s]
+        durations = ca.SX.sym("D", self.layout.phases)
+        if phases is None:
+            steps = named["step_duration"] * ca.DM(np.diff(self.mesh)).T  # (1, N) [s]
+            signs = None
+        else:
+            phase = phases.of_interval()
+            spans = np.diff(self.mesh[list(phases.nodes)])[phase]
+            steps = (durations[phase] * ca.DM(np.diff(self.mesh) / spans)).T
+            signs = np.array(phases.signs, dtype=float)[phase]              # (N,)
         colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
+
+        def evaluate(state_columns: ca.SX, jerk_columns: Any, point_signs: np.ndarray | None
+                     ) -> dict[str, ca.SX]:
+            count = state_columns.shape[1]
+            if point_signs is None:
+                return self.model.mapped(count)(state=state_columns, jerk=jerk_columns,
+                                                robot=robot)
+            return self.model.signed_mapped(count)(
+                state=state_columns, jerk=jerk_columns, robot=robot,
+                friction_sign=ca.DM(point_signs).T)
 
         rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
         collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
@@ -297,8 +371,8 @@ class Transcription:
         continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
                       - ca.horzcat(start_states[:, 1:], end))
 
-        mapped = self.model.mapped(n * d)
-        at_colloc = mapped(state=colloc_states, jerk=colloc_jerks, robot=robot)
+        at_colloc = evaluate(colloc_states, colloc_jerks,
+                             None if signs is None else np.repeat(signs, d))
         quadrature = colloc_steps * ca.repmat(ca.DM(coll.weights).T, 1, n)
         energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
         torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
@@ -307,27 +381,42 @@ class Transcription:
         # is the interval end already, so only the first node is added there).
         if scheme == "radau":
             node_states = start_states[:, 0]
+            node_signs = None if signs is None else signs[:1]
         else:
             node_states = ca.horzcat(start_states, end)
+            node_signs = None if signs is None else np.append(signs, signs[-1])
         if constraint_points:
             # Extra equally spaced interior points per interval, on the state polynomials.
             extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
             interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
             node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
+            if signs is not None:
+                node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
         count = node_states.shape[1]
-        at_nodes = self.model.mapped(count)(  # the constraints do not depend on the jerk
-            state=node_states, jerk=ca.DM.zeros(nu, count), robot=robot)
+        at_nodes = evaluate(node_states, ca.DM.zeros(nu, count), node_signs)  # no jerk needed
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
         path = path[[CONSTRAINTS.index(name) for name in self.constraints], :]
         self.path_points = path.shape[1]
+        extra_rows = []
+        if phases is not None:
+            # The friction velocity keeps the phase's sign at every point where g is imposed,
+            # and each phase lasts at least PHASE_MIN_FRACTION T.
+            point_signs = np.concatenate([np.repeat(signs, d), node_signs])
+            velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
+            extra_rows = [ca.vec(-velocity * ca.DM(point_signs).T),
+                          PHASE_MIN_FRACTION * named["step_duration"] - durations]
 
         x0, xT = start_states[:, 0], end
         half = named["step_length"] / 2
         boundary = ca.vertcat(x0[0] + half, xT[0] - half, x0[2] - xT[2], x0[1] - xT[1],
                               x0[3] - xT[3])
+        if phases is not None:
+            boundary = ca.vertcat(boundary, ca.sum1(durations) - named["step_duration"])
+        self.n_boundary = boundary.numel()
 
-        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks))
-        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), boundary, ca.vec(path))
+        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), durations)
+        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), boundary, ca.vec(path),
+                       *extra_rows)
         objective = named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
         self.n_equalities = collocation_eq.numel() + continuity.numel()
         self.n_constraints = g.numel()
@@ -361,11 +450,38 @@ class Transcription:
         """Number of mesh intervals ``N``."""
         return self.layout.intervals
 
-    def node_times(self, duration: float) -> np.ndarray:
-        """Times of every column of ``S``, shape ``(N, d + 1)`` [s], for a step of ``duration`` [s]."""
-        starts = self.mesh[:-1, None] * duration
-        steps = np.diff(self.mesh)[:, None] * duration
-        return starts + steps * self.collocation.tau[None, :]
+    def mesh_times(self, duration: float, durations: np.ndarray | None = None) -> np.ndarray:
+        """Mesh nodes [s], shape ``(N + 1,)``, of a step of ``duration`` [s].
+
+        With phases, the nodes of phase ``p`` are spread over its duration ``durations[p]`` [s]
+        as the mesh spreads them over the phase; ``None``: the mesh itself times ``duration``.
+        """
+        if self.phases is None or durations is None:
+            return self.mesh * duration
+        durations = np.asarray(durations, dtype=float).ravel()
+        phase = self.phases.of_interval()
+        spans = np.diff(self.mesh[list(self.phases.nodes)])[phase]
+        steps = durations[phase] * np.diff(self.mesh) / spans
+        times = np.concatenate([[0.0], np.cumsum(steps)])
+        return times * (duration / times[-1])   # Σ D = T to round-off: end exactly at T
+
+    def initial_durations(self, duration: float) -> np.ndarray:
+        """The phase durations [s] of the mesh itself (``mesh × duration``); empty without phases."""
+        if self.phases is None:
+            return np.zeros(0)
+        return np.diff(self.mesh[list(self.phases.nodes)]) * duration
+
+    def interval_signs(self) -> np.ndarray | None:
+        """The friction sign of each interval, shape ``(N,)``; ``None`` with a smooth sign."""
+        if self.phases is None:
+            return None
+        return np.array(self.phases.signs, dtype=float)[self.phases.of_interval()]
+
+    def node_times(self, duration: float, durations: np.ndarray | None = None) -> np.ndarray:
+        """Times of every column of ``S``, shape ``(N, d + 1)`` [s], for a step of ``duration`` [s]
+        (and, with phases, phase ``durations`` [s]; default :meth:`initial_durations`)."""
+        mesh = self.mesh_times(duration, durations)
+        return mesh[:-1, None] + np.diff(mesh)[:, None] * self.collocation.tau[None, :]
 
     def quadrature(self, states_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                    robot: Robot, duration: float) -> tuple[float, float]:
@@ -406,7 +522,7 @@ class Transcription:
         periodic = self.n_equalities + BOUNDARY.index("yd_periodic")
         if not periodic_vertical_velocity:
             lower[periodic], upper[periodic] = -np.inf, np.inf
-        lower[self.n_equalities + len(BOUNDARY):] = -np.inf
+        lower[self.n_equalities + self.n_boundary:] = -np.inf
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -419,29 +535,36 @@ class Transcription:
         """
         bounds = []
         for value in (-np.inf, np.inf):
-            states, end, jerks = self.layout.unpack(np.full(self.layout.size, value))
+            full = np.full(self.layout.size, value)
+            states, end, jerks = self.layout.unpack(full)
             if height is not None:
                 # y(0) = h, ẏ(0) = ÿ(0) = 0 and zero vertical jerk: the collocation equations then
                 # give y ≡ h exactly, with few fixed variables.
                 for name, fixed in (("y", height), ("yd", 0.0), ("ydd", 0.0)):
                     states[STATE.index(name), 0, 0] = fixed
                 jerks[JERK.index("yddd")] = 0.0
-            bounds.append(self.layout.pack(states, end, jerks))
+            bounds.append(self.layout.pack(states, end, jerks, self.layout.durations(full)))
         lower, upper = bounds
         return lower, upper
+
+
+PHASE_MIN_FRACTION = 1e-3
+"""Shortest phase of exact friction, as a fraction of the step time (a phase that the optimum
+shrinks to this is removed and the step solved again, :func:`ocp.solve`)."""
 
 
 @lru_cache(maxsize=64)
 def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
             constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
-            constraints: tuple[str, ...]) -> Transcription:
+            constraints: tuple[str, ...], phases: Phases | None) -> Transcription:
     return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,
-                         ipopt_options, constraints)
+                         ipopt_options, constraints, phases)
 
 
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                   constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None,
-                  constraints: tuple[str, ...] = CONSTRAINTS) -> Transcription:
+                  constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None
+                  ) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use).
 
     Parameters
@@ -461,6 +584,9 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
         The path constraints of :data:`ocp.CONSTRAINTS` the NLP imposes
         (:func:`ocp.model.imposed_constraints` of the robot: a torque limit of ``inf`` adds no
         rows, so the paper's problem is the NLP it always was).
+    phases : Phases, optional
+        Exact Coulomb friction in phases of constant sign (:class:`Transcription`); ``None``:
+        the smooth sign.
 
     Returns
     -------
@@ -473,5 +599,8 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                          f"{CONSTRAINTS}")
     constraint_points = check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
     options = tuple(sorted((ipopt_options or {}).items()))
+    if phases is not None and friction == "none":
+        raise ValueError("phases are not allowed with friction = 'none': there is no friction "
+                         "sign to fix")
     return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
-                   constraint_points, options, tuple(constraints))
+                   constraint_points, options, tuple(constraints), phases)

@@ -16,8 +16,9 @@ instances; all numbers are inputs, so one built function serves every robot.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import casadi as ca
 import numpy as np
@@ -59,6 +60,7 @@ OUTPUTS = (
     "energy_rate",
     "torque_change_rate",
     "constraints",
+    "friction_velocity",
 )
 """Outputs of :attr:`Model.point`, in order."""
 
@@ -78,11 +80,17 @@ class Model:
     point : casadi.Function
         ``(state[6], jerk[2], robot[11]) -> OUTPUTS``, named inputs ``state, jerk, robot`` and
         outputs as in :data:`OUTPUTS`; ``constraints`` is a 9-vector (:data:`CONSTRAINTS`).
+    signed_point : casadi.Function
+        The same outputs with the friction sign given: ``(state, jerk, robot, friction_sign)``,
+        ``f_f = F_c · friction_sign`` (a constant ±1 per phase of the exact-friction collocation,
+        docs/model.md §10). The torque-change rate then has no switch spike: ``friction_sign``
+        does not change inside a phase, and the jump of ``τ_f`` between phases is not a rate.
     """
 
     friction: str
     exact_sign: bool
     point: ca.Function
+    signed_point: ca.Function
 
     def mapped(self, n: int) -> ca.Function:
         """:attr:`point` mapped over ``n`` columns of ``state`` and ``jerk`` (cached per ``n``).
@@ -91,8 +99,13 @@ class Model:
         """
         return _mapped(self, n)
 
+    def signed_mapped(self, n: int) -> ca.Function:
+        """:attr:`signed_point` mapped over ``n`` columns of ``state``, ``jerk`` and
+        ``friction_sign`` (cached per ``n``); ``robot`` stays one column."""
+        return _signed_mapped(self, n)
+
     def evaluate(self, state: np.ndarray, jerk: np.ndarray | None, robot: Robot | np.ndarray,
-                 ) -> dict[str, np.ndarray]:
+                 friction_sign: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Evaluate every output at ``K`` time points.
 
         Parameters
@@ -104,6 +117,9 @@ class Model:
             depends on it).
         robot : Robot or ndarray, shape (11,)
             The robot, or its :meth:`Robot.vector`.
+        friction_sign : ndarray, shape (K,), optional
+            The sign of the friction per point (:attr:`signed_point`); ``None``: the model's own
+            sign of the friction velocity.
 
         Returns
         -------
@@ -119,15 +135,24 @@ class Model:
             raise ValueError(f"jerk has shape {jerk.shape}: expected (2, {count})")
         vector = robot.vector() if isinstance(robot, Robot) else np.asarray(robot, dtype=float)
         with stop_on_interrupt():  # CasADi can turn Ctrl-C into a SystemError
-            values = self.mapped(count)(state, jerk, vector)
+            if friction_sign is None:
+                values = self.mapped(count)(state, jerk, vector)
+            else:
+                signs = np.broadcast_to(np.asarray(friction_sign, dtype=float), (count,))
+                values = self.signed_mapped(count)(state, jerk, vector, signs[None, :])
             result = {name: np.asarray(value).ravel() for name, value in zip(OUTPUTS, values)}
             result["constraints"] = np.asarray(values[OUTPUTS.index("constraints")])
         return result
 
 
-@cache
+@lru_cache(maxsize=256)
 def _mapped(model_: Model, n: int) -> ca.Function:
     return model_.point.map(f"{model_.point.name()}_map{n}", "serial", n, [2], [])
+
+
+@lru_cache(maxsize=256)
+def _signed_mapped(model_: Model, n: int) -> ca.Function:
+    return model_.signed_point.map(f"{model_.signed_point.name()}_map{n}", "serial", n, [2], [])
 
 
 def _symbols() -> tuple[ca.SX, ca.SX, ca.SX, dict[str, ca.SX]]:
@@ -160,6 +185,31 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
     """
     check_choice("friction", friction, FRICTION_MODELS)
     state, jerk, robot, s = _symbols()
+    if friction == "none":
+        def smooth_or_exact(velocity: ca.SX) -> ca.SX:
+            return ca.SX(0)
+    elif exact_sign:
+        def smooth_or_exact(velocity: ca.SX) -> ca.SX:
+            return ca.sign(velocity)
+    else:
+        def smooth_or_exact(velocity: ca.SX) -> ca.SX:
+            return ca.tanh(velocity / s["friction_smoothing"])
+    name = f"biped_{friction}_{'sgn' if exact_sign else 'tanh'}"
+    point = ca.Function(name, [state, jerk, robot],
+                        _outputs(state, s, friction, smooth_or_exact),
+                        ["state", "jerk", "robot"], list(OUTPUTS))
+    given = ca.SX.sym("friction_sign")
+    signed = ca.Function(f"biped_{friction}_signed", [state, jerk, robot, given],
+                         _outputs(state, s, friction, lambda velocity: given),
+                         ["state", "jerk", "robot", "friction_sign"], list(OUTPUTS))
+    return Model(friction=friction, exact_sign=exact_sign, point=point, signed_point=signed)
+
+
+def _outputs(state: ca.SX, s: dict[str, ca.SX], friction: str,
+             sign_of: Callable[[ca.SX], ca.SX]) -> list[ca.SX]:
+    """The expressions of :data:`OUTPUTS`, the friction sign ``sign_of(v)`` of the friction
+    velocity ``v`` (``tanh``, ``sgn`` or a given symbol): the one place the equations of
+    docs/model.md §2-3 are written."""
     x, y, xd, yd, xdd, ydd = (s[name] for name in STATE)
     m, g = s["mass"], s["gravity"]
     normal_acceleration = ydd + g
@@ -174,10 +224,8 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
         friction_velocity = ca.SX(0)
     if friction == "none":
         friction_force = ca.SX(0)
-    elif exact_sign:
-        friction_force = s["friction_force"] * ca.sign(friction_velocity)
     else:
-        friction_force = s["friction_force"] * ca.tanh(friction_velocity / s["friction_smoothing"])
+        friction_force = s["friction_force"] * sign_of(friction_velocity)
 
     # Paper eq. (1), (2), (14); eq. (1) rewritten as m (y ẍ − x (ÿ + g)).
     ankle_torque = m * (y * xdd - x * normal_acceleration)
@@ -206,16 +254,9 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
         prismatic_fraction - 1,
         -prismatic_fraction - 1,
     )
-    outputs = [ankle_torque, prismatic_force, prismatic_torque, friction_force, joint_velocity,
-               leg_length, zmp, normal_acceleration, energy_rate, torque_change_rate, constraints]
-    point = ca.Function(
-        f"biped_{friction}_{'sgn' if exact_sign else 'tanh'}",
-        [state, jerk, robot],
-        outputs,
-        ["state", "jerk", "robot"],
-        list(OUTPUTS),
-    )
-    return Model(friction=friction, exact_sign=exact_sign, point=point)
+    return [ankle_torque, prismatic_force, prismatic_torque, friction_force, joint_velocity,
+            leg_length, zmp, normal_acceleration, energy_rate, torque_change_rate, constraints,
+            friction_velocity]
 
 
 def imposed_constraints(robot: Robot) -> tuple[str, ...]:

@@ -134,15 +134,56 @@ class Solution:
     lam_g: np.ndarray = field(repr=False)
     interval_error: np.ndarray | None = field(default=None, repr=False)
     constraint_max: np.ndarray | None = field(default=None, repr=False)
+    direction_max: float | None = field(default=None, repr=False)
+    local_optima: tuple["LocalOptimum", ...] = field(default=(), repr=False)
 
     @property
     def violations(self) -> dict[str, float]:
-        """Path constraints whose dense-check maximum exceeds :func:`dense_tolerance`, by name."""
+        """Path constraints whose dense-check maximum exceeds :func:`dense_tolerance`, by name.
+
+        With exact friction also ``friction_direction``: the largest ``−σ_p v`` [m/s], the
+        friction velocity against its phase's sign."""
         if self.constraint_max is None:
             return {}
         tolerance = dense_tolerance()
-        return {name: float(value) for name, value in zip(CONSTRAINTS, self.constraint_max)
-                if not value <= tolerance}
+        found = {name: float(value) for name, value in zip(CONSTRAINTS, self.constraint_max)
+                 if not value <= tolerance}
+        if self.direction_max is not None and not self.direction_max <= tolerance:
+            found["friction_direction"] = float(self.direction_max)
+        return found
+
+    @property
+    def friction_sign(self) -> str:
+        """``"smooth"`` (``tanh(v / ε)``) or ``"exact"`` (phases of constant sign, docs/model.md §10)."""
+        return "smooth" if self.transcription.phases is None else "exact"
+
+    @property
+    def phase_signs(self) -> tuple[int, ...]:
+        """The friction sign of each phase (exact friction), first to last; empty when smooth."""
+        phases = self.transcription.phases
+        return () if phases is None else phases.signs
+
+    @property
+    def switch_times(self) -> np.ndarray:
+        """Times [s] where the friction changes sign (exact friction; the free phase ends)."""
+        phases = self.transcription.phases
+        if phases is None:
+            return np.zeros(0)
+        return self.mesh_times[list(phases.nodes[1:-1])]
+
+    def friction_sign_at(self, t: np.ndarray) -> np.ndarray | None:
+        """The friction sign at times ``t`` [s] (``None`` with a smooth sign: the model's own).
+
+        At a switch time the later phase's sign.
+        """
+        signs = self.transcription.interval_signs()
+        if signs is None:
+            return None
+        return signs[self._interval_of(np.atleast_1d(np.asarray(t, dtype=float)))]
+
+    def _interval_of(self, t: np.ndarray) -> np.ndarray:
+        mesh = self.mesh_times
+        return np.clip(np.searchsorted(mesh, t, side="right") - 1, 0, self.intervals - 1)
 
     @property
     def loopholes(self) -> tuple[str, ...]:
@@ -179,8 +220,9 @@ class Solution:
 
     @property
     def mesh_times(self) -> np.ndarray:
-        """Mesh nodes [s], shape ``(N + 1,)``."""
-        return self.transcription.mesh * self.step.duration
+        """Mesh nodes [s], shape ``(N + 1,)`` (with exact friction, at the solved phase durations)."""
+        problem = self.transcription
+        return problem.mesh_times(self.step.duration, problem.layout.durations(self.w))
 
     def interval_times(self, points: int) -> np.ndarray:
         """``points`` equally spaced times [s] in each interval (ends included), shape (N, points)."""
@@ -193,10 +235,21 @@ class Solution:
 
         Rows in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s², m/s², m, and 1 for the torque limits).
         """
+        return self._interval_check(points)[0]
+
+    def _interval_check(self, points: int = DENSE_CHECK_POINTS) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`interval_constraints` and, per interval, the largest ``−σ v`` [m/s] (zeros
+        with a smooth sign). Each interval is evaluated with its own phase's sign, ends included."""
         times = self.interval_times(points)
         state, jerk = self.states_at(times.ravel())
-        values = self.transcription.model.evaluate(state, jerk, self.robot)["constraints"]
-        return values.reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
+        signs = self.transcription.interval_signs()
+        point_signs = None if signs is None else np.repeat(signs, points)
+        values = self.transcription.model.evaluate(state, jerk, self.robot, point_signs)
+        constraints = values["constraints"].reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
+        if signs is None:
+            return constraints, np.zeros(times.shape[0])
+        against = -(values["friction_velocity"] * point_signs).reshape(times.shape).max(axis=1)
+        return constraints, against
 
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t`` from the collocation polynomials.
@@ -221,8 +274,8 @@ class Solution:
                              f"{duration:g}] s")
         if np.any(t < -1e-12) or np.any(t > duration * (1 + 1e-12)):
             raise ValueError(f"t must lie in [0, {duration:g}] s: got [{t.min():g}, {t.max():g}]")
-        mesh = self.transcription.mesh * duration
-        interval = np.clip(np.searchsorted(mesh, t, side="right") - 1, 0, self.intervals - 1)
+        mesh = self.mesh_times
+        interval = self._interval_of(t)
         local = (t - mesh[interval]) / (mesh[interval + 1] - mesh[interval])
         local = np.clip(local, 0.0, 1.0)
         coefficients = self.transcription.collocation
@@ -249,11 +302,38 @@ class Solution:
             ``prismatic_torque`` [N m], ``zmp`` [m] (see :data:`SAMPLE_FIELDS`).
         """
         t = np.linspace(0.0, self.step.duration, check_int("n", n, 2))
-        return sample_trajectory(t, *self.states_at(t), self.robot)
+        return sample_trajectory(t, *self.states_at(t), self.robot, self.friction_sign_at(t))
+
+
+@dataclass(frozen=True)
+class LocalOptimum:
+    """One start of a multi-start solve (:func:`ocp.solve` with ``starts``) and where it ended.
+
+    Attributes
+    ----------
+    start : str
+        Where the start came from (``"default"``, ``"guess"``, ``"height 0.150 m"``, ``"GA #2"``).
+    objective : float
+        The minimized cost at the end [N² m² s for energy, N² m²/s for torque change].
+    energy, torque_change : float
+        ``J_CE`` [N² m² s] and ``J_TC`` [N² m²/s].
+    success : bool
+        Converged and the dense check holds.
+    status : str
+        Ipopt's status, or the failure in words.
+    """
+
+    start: str
+    objective: float
+    energy: float
+    torque_change: float
+    success: bool
+    status: str
 
 
 def sample_trajectory(t: np.ndarray, state: np.ndarray, jerk: np.ndarray | None,
-                      robot: Robot) -> dict[str, np.ndarray]:
+                      robot: Robot, friction_sign: np.ndarray | None = None
+                      ) -> dict[str, np.ndarray]:
     """The :data:`SAMPLE_FIELDS` of a trajectory given as states at times ``t``.
 
     Parameters
@@ -266,8 +346,10 @@ def sample_trajectory(t: np.ndarray, state: np.ndarray, jerk: np.ndarray | None,
         Jerks (not needed for the sampled fields).
     robot : Robot
         Parameters and friction argument (smooth sign).
+    friction_sign : ndarray, shape (K,), optional
+        The friction sign per time (exact friction); default the model's smooth sign.
     """
-    values = for_robot(robot).evaluate(state, jerk, robot)
+    values = for_robot(robot).evaluate(state, jerk, robot, friction_sign)
     samples = {"t": np.asarray(t, dtype=float)}
     samples.update({name: state[i].copy() for i, name in enumerate(STATE)})
     samples.update({name: values[name] for name in ("ankle_torque", "prismatic_torque", "zmp")})

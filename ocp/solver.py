@@ -10,8 +10,10 @@ from typing import Any
 import numpy as np
 
 from . import ipopt
-from .collocation import MAX_INTERVALS, Transcription, check_mesh, transcription
-from .model import STATE, imposed_constraints
+from .checks import check_choice
+from .collocation import (MAX_INTERVALS, PHASE_MIN_FRACTION, Phases, Transcription, check_mesh,
+                          transcription)
+from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
 from .parameters import Robot, Step, check_problem, cost_weights, load_preset
 from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
@@ -23,6 +25,31 @@ GUESS_SAMPLES = 4001
 
 MAX_DENSE_REPAIRS = 10
 """Most bisections of the intervals that fail the dense check (``dense_repair``)."""
+
+FRICTION_SIGNS = ("smooth", "exact")
+"""How :func:`solve` treats the sign of the Coulomb friction (docs/model.md §10): ``"smooth"``,
+``tanh(v / ε)`` with a continuation on ``ε``; ``"exact"``, phases of constant sign whose switch
+times are decision variables."""
+
+DETECTION_SAMPLES = 4001
+"""Samples of the friction velocity from which the phases of exact friction are read."""
+
+PHASE_INTERVALS = 4
+"""Fewest mesh intervals of one phase of exact friction."""
+
+PHASE_ROUNDS = 4
+"""Most solves of exact friction (the first and the re-solves after a phase is removed or split)."""
+
+JUMP_FRACTION = 0.05
+"""An acceleration change across one interval above this fraction of the largest acceleration
+(and :data:`JUMP_RATIO` times the median change) is a jump that the mesh does not resolve."""
+
+JUMP_RATIO = 20.0
+"""See :data:`JUMP_FRACTION`."""
+
+SHORTEST_DETECTED_PHASE = 0.02
+"""A run of one sign shorter than this fraction of the step (read from the smooth solution) is
+merged into its neighbours: the smooth optimum's creep at ``|v| ≈ ε`` flickers in sign."""
 
 
 def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
@@ -114,7 +141,7 @@ def _initial_from_samples(problem: Transcription, step: Step, samples: Mapping[s
     jerks = np.stack([np.interp(mid, source_t * scale,
                                 np.gradient(np.asarray(samples[acc], dtype=float), source_t * scale))
                       for acc in ("xdd", "ydd")])
-    return problem.layout.pack(states, end, jerks)
+    return problem.layout.pack(states, end, jerks, problem.initial_durations(step.duration))
 
 
 def _initial_from_states(problem: Transcription, step: Step, guess: Trajectory) -> np.ndarray:
@@ -135,7 +162,8 @@ def _initial_from_states(problem: Transcription, step: Step, guess: Trajectory) 
     accelerations = np.column_stack([states[[STATE.index("xdd"), STATE.index("ydd")], :, 0],
                                      state[[STATE.index("xdd"), STATE.index("ydd")], -1]])
     jerks = np.diff(accelerations, axis=1) / (np.diff(problem.mesh) * step.duration)
-    return problem.layout.pack(states, state[:, -1], jerks)
+    return problem.layout.pack(states, state[:, -1], jerks,
+                               problem.initial_durations(step.duration))
 
 
 def _default_samples(step: Step, robot: Robot, height: float | None) -> dict[str, np.ndarray]:
@@ -184,6 +212,7 @@ def solve(
     continuation: Sequence[float] | None = None,
     ipopt_options: Mapping[str, Any] | None = None,
     dense_repair: int = 2,
+    friction_sign: str = "smooth",
     raise_on_failure: bool = False,
 ) -> Solution:
     """Solve one step as an optimal-control problem by direct collocation and Ipopt.
@@ -239,6 +268,15 @@ def solve(
         fails, bisect the failing intervals and re-solve from the solution at the final ``ε``,
         up to this many times (0 to 10; 0 keeps the mesh as given). The returned mesh can
         therefore be finer than asked (``sol.intervals``).
+    friction_sign : {"smooth", "exact"}
+        ``"smooth"``: the Coulomb friction's sign is ``tanh(v / ε)`` (the continuation above).
+        ``"exact"``: after the smooth solve, the step is split into phases of constant friction
+        sign (:func:`detect_phases` on the smooth optimum), and solved again with ``f_f = ±F_c``
+        exactly, ``σ_p v ≥ 0`` in each phase and the switch times as decision variables
+        (docs/model.md §10): ``J`` then depends on neither ``ε`` nor where a switch falls in the
+        mesh. The ``intervals`` are shared among the phases. An exact-friction ``Solution`` as
+        ``initial_guess`` gives its phases, and no smooth solve is made. Without friction
+        (``"none"`` or ``F_c = 0``) both are the same.
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.
@@ -267,21 +305,64 @@ def solve(
                                             periodic_vertical_velocity)
     dense_repair = check_int("dense_repair", dense_repair, 0, MAX_DENSE_REPAIRS)
     raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
+    friction_sign = check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
     nodes = check_mesh(intervals if mesh is None else mesh,
                        "intervals" if mesh is None else "mesh")
     options = ipopt.check_options(ipopt_options)
+    shape = _Shape(step, robot, cost, None if height is None else float(height), scheme, degree,
+                   constraint_points, options, periodic_vertical_velocity)
+    exact = friction_sign == "exact" and robot.friction != "none" and robot.friction_force != 0
+    if exact and isinstance(initial_guess, Solution) and initial_guess.friction_sign == "exact":
+        solution = _solve_exact(shape, nodes.size - 1, initial_guess, ())
+    else:
+        smoothings = (list(continuation) if continuation is not None
+                      else default_continuation(robot))
+        solution = _solve_once(shape, nodes, None, initial_guess, smoothings)
+        if exact:
+            solution = _solve_exact(shape, nodes.size - 1, solution, solution.stages)
+    for _ in range(dense_repair):
+        if not solution.converged or not solution.violations:
+            break
+        repaired = _repaired(solution)
+        if repaired is solution:  # the re-solve failed or the mesh is full: the same again fails
+            break
+        solution = repaired
+    if raise_on_failure and not solution.success:
+        raise SolveError(solution)
+    return solution
+
+
+@dataclasses.dataclass(frozen=True)
+class _Shape:
+    """What one solve is about, besides its mesh and its start (checked by :func:`solve`)."""
+
+    step: Step
+    robot: Robot
+    cost: str
+    height: float | None
+    scheme: str
+    degree: int
+    constraint_points: int
+    options: dict
+    periodic_vertical_velocity: bool
+
+
+def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial_guess: Any,
+                smoothings: Sequence[float]) -> Solution:
+    """Ipopt on one mesh, through the smoothing stages (one stage with exact friction)."""
+    step, robot, height = shape.step, shape.robot, shape.height
     built = time.perf_counter()
-    problem = transcription(nodes, scheme, degree, robot.friction, constraint_points, options,
-                            imposed_constraints(robot))
+    problem = transcription(nodes, shape.scheme, shape.degree, robot.friction,
+                            shape.constraint_points, shape.options, imposed_constraints(robot),
+                            phases)
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
-                                     (cost, periodic_vertical_velocity))
+                                     (shape.cost, shape.periodic_vertical_velocity))
     solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
-    lbx, ubx = problem.variable_bounds(None if height is None else float(height))
+    lbx, ubx = problem.variable_bounds(height)
     w = np.clip(w, lbx, ubx)
-    lbg, ubg = problem.constraint_bounds(periodic_vertical_velocity)
-    weights = cost_weights(cost)
-    smoothings = list(continuation) if continuation is not None else default_continuation(robot)
+    lbg, ubg = problem.constraint_bounds(shape.periodic_vertical_velocity)
+    weights = cost_weights(shape.cost)
 
     stages: list[Stage] = []
     for epsilon in smoothings:
@@ -291,25 +372,25 @@ def solve(
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
         started = time.perf_counter()
-        result, stats = ipopt.run(solver, options, **arguments)
+        result, stats = ipopt.run(solver, shape.options, **arguments)
         elapsed = time.perf_counter() - started
-        stages.append(Stage(float(epsilon), str(stats["return_status"]),
-                            int(stats["iter_count"]), elapsed))
+        stages.append(Stage(0.0 if phases is not None else float(epsilon),
+                            str(stats["return_status"]), int(stats["iter_count"]), elapsed))
         w = np.asarray(result["x"]).ravel()
         lam_w = np.asarray(result["lam_x"]).ravel()
         lam_g = np.asarray(result["lam_g"]).ravel()
 
     p = np.concatenate([robot.vector(), step.vector(), weights])
     energy, torque_change = (float(v) for v in problem.costs(w, p))
-    solution = checked(Solution(
+    return checked(Solution(
         success=False,
         status=stages[-1].status,
         converged=stages[-1].status == ipopt.SUCCESS,
         energy=energy,
         torque_change=torque_change,
-        cost=cost,
-        height=None if height is None else float(height),
-        periodic_vertical_velocity=periodic_vertical_velocity,
+        cost=shape.cost,
+        height=height,
+        periodic_vertical_velocity=shape.periodic_vertical_velocity,
         iterations=sum(stage.iterations for stage in stages),
         solve_time=sum(stage.solve_time for stage in stages),
         build_time=build_time,
@@ -321,15 +402,150 @@ def solve(
         lam_w=lam_w,
         lam_g=lam_g,
     ))
-    for _ in range(dense_repair):
-        if not solution.converged or not solution.violations:
+
+
+def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
+                  shortest: float = SHORTEST_DETECTED_PHASE) -> tuple[tuple[int, ...], np.ndarray]:
+    """The phases of constant friction sign of a trajectory (docs/model.md §10).
+
+    Parameters
+    ----------
+    trajectory : Solution or object with ``states_at(t)`` and ``.step``
+        Usually the smooth-sign optimum that starts the exact-friction solve.
+    robot : Robot, optional
+        The friction argument; default ``trajectory.robot``.
+    shortest : float
+        Runs of one sign shorter than this fraction of the step are merged into their
+        neighbours (0 to 0.5).
+
+    Returns
+    -------
+    signs : tuple of int
+        ``+1`` / ``−1`` per phase, first to last.
+    bounds : ndarray, shape (P + 1,)
+        Phase boundaries as fractions of the step, from 0 to 1.
+    """
+    shortest = check_real("shortest", shortest, 0.0, 0.5)
+    robot = trajectory.robot if robot is None else robot
+    duration = duration_of(trajectory, "trajectory")
+    t = np.linspace(0.0, duration, DETECTION_SAMPLES)
+    state, jerk = trajectory.states_at(t)
+    velocity = for_robot(robot).evaluate(state, jerk, robot)["friction_velocity"]
+    sign = np.where(velocity >= 0, 1, -1)
+    change = np.flatnonzero(np.diff(sign)) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [sign.size - 1]])
+    runs = [[int(sign[a]), t[a] / duration, t[b] / duration] for a, b in zip(starts, stops)]
+    runs[-1][2] = 1.0
+    while len(runs) > 1:
+        lengths = [stop - begin for _, begin, stop in runs]
+        index = int(np.argmin(lengths))
+        if lengths[index] >= shortest:
             break
-        repaired = _repaired(solution)
-        if repaired is solution:  # the re-solve failed or the mesh is full: the same again fails
+        if index == 0:
+            runs[1][1] = 0.0
+        elif index == len(runs) - 1:
+            runs[-2][2] = 1.0
+        else:
+            runs[index - 1][2] = runs[index + 1][1] = (runs[index][1] + runs[index][2]) / 2
+        del runs[index]
+        merged = [runs[0]]
+        for run in runs[1:]:
+            if run[0] == merged[-1][0]:
+                merged[-1][2] = run[2]
+            else:
+                merged.append(run)
+        runs = merged
+    return tuple(run[0] for run in runs), np.array([0.0] + [run[2] for run in runs])
+
+
+def _phase_mesh(bounds: np.ndarray, intervals: int) -> tuple[np.ndarray, tuple[int, ...]]:
+    """``intervals`` shared among the phases by duration (at least :data:`PHASE_INTERVALS` each),
+    graded within each phase as Chebyshev nodes, ``(1 − cos(π u)) / 2``: the junctions and
+    torque-limit arcs of exact friction sit at the phase ends (docs/model.md §10)."""
+    spans = np.diff(bounds)
+    counts = np.maximum(PHASE_INTERVALS, np.floor(spans * intervals).astype(int))
+    while counts.sum() < intervals:
+        counts[np.argmax(spans * intervals - counts)] += 1
+    nodes = [0.0]
+    for begin, span, count in zip(bounds[:-1], spans, counts):
+        nodes.extend(begin + span * (1 - np.cos(np.pi * np.arange(1, count + 1) / count)) / 2)
+    nodes[-1] = 1.0
+    return np.array(nodes), tuple(int(v) for v in np.concatenate([[0], np.cumsum(counts)]))
+
+
+def acceleration_jumps(solution: Solution) -> np.ndarray:
+    """Times [s] where the accelerations of an exact-friction solution jump inside an interval.
+
+    A jump (the end of a torque-limit arc, a junction onto ``v = 0``) that falls inside a mesh
+    interval is spread over it by the constant jerk: the change of ``ẍ`` or ``ÿ`` across the
+    interval is then at least :data:`JUMP_FRACTION` of the largest acceleration and
+    :data:`JUMP_RATIO` times the median change. Each run of such intervals gives one time, its
+    middle.
+    """
+    _, _, jerks = solution.transcription.layout.unpack(solution.w)
+    mesh = solution.mesh_times
+    change = (np.abs(jerks) * np.diff(mesh)).max(axis=0)                 # (N,) [m/s²]
+    state, _ = solution.states_at(mesh)
+    scale = np.abs(state[[STATE.index("xdd"), STATE.index("ydd")]]).max()
+    flagged = (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
+    times = []
+    k = 0
+    while k < flagged.size:
+        if not flagged[k]:
+            k += 1
+            continue
+        stop = k
+        while stop + 1 < flagged.size and flagged[stop + 1]:
+            stop += 1
+        times.append((mesh[k] + mesh[stop + 1]) / 2)
+        k = stop + 1
+    return np.array(times)
+
+
+def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage, ...]
+                 ) -> Solution:
+    """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
+    smooth one), switch times free. A phase the optimum shrinks to its least duration is removed,
+    and an acceleration jump inside an interval becomes a phase boundary (of the same sign); the
+    step is then solved again from the last solution, up to :data:`PHASE_ROUNDS` times."""
+    duration = shape.step.duration
+    if isinstance(source, Solution) and source.friction_sign == "exact":
+        signs = source.phase_signs
+        bounds = source.mesh_times[list(source.transcription.phases.nodes)] / duration
+    else:
+        signs, bounds = detect_phases(source, shape.robot)
+    runs = [[sign, begin, end] for sign, begin, end in zip(signs, bounds[:-1], bounds[1:])]
+    solution = None
+    for _ in range(PHASE_ROUNDS):
+        signs = tuple(run[0] for run in runs)
+        mesh, nodes = _phase_mesh(np.array([0.0] + [run[2] for run in runs]), intervals)
+        solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
+                               [shape.robot.friction_smoothing])
+        solution = dataclasses.replace(
+            solution, stages=prior + solution.stages,
+            iterations=sum(stage.iterations for stage in prior) + solution.iterations,
+            solve_time=sum(stage.solve_time for stage in prior) + solution.solve_time)
+        if not solution.converged:
             break
-        solution = repaired
-    if raise_on_failure and not solution.success:
-        raise SolveError(solution)
+        durations = solution.transcription.layout.durations(solution.w)
+        times = np.concatenate([[0.0], np.cumsum(durations)]) / duration
+        runs = [[sign, begin, end] for sign, begin, end in zip(signs, times[:-1], times[1:])]
+        collapsed = durations <= 2 * PHASE_MIN_FRACTION * duration
+        jumps = acceleration_jumps(solution) / duration
+        if not (collapsed.any() and len(runs) > 1) and not jumps.size:
+            break
+        if collapsed.any() and len(runs) > 1:
+            kept = [run for run, short in zip(runs, collapsed) if not short] or [runs[0]]
+            for before, after in zip(kept, kept[1:]):  # a removed phase's time goes half each way
+                before[2] = after[1] = (before[2] + after[1]) / 2
+            kept[0][1], kept[-1][2] = 0.0, 1.0
+            runs = kept
+        for jump in jumps:
+            index = next(i for i, run in enumerate(runs) if run[1] < jump < run[2])
+            sign, begin, end = runs[index]
+            runs[index:index + 1] = [[sign, begin, jump], [sign, jump, end]]
+        source, prior = solution, solution.stages
     return solution
 
 
@@ -347,8 +563,10 @@ def checked(solution: Solution) -> Solution:
     Solution
         A copy: ``success`` means Ipopt converged and no constraint is violated on the check.
     """
+    constraints, against = solution._interval_check(DENSE_CHECK_POINTS)
     solution = dataclasses.replace(
-        solution, constraint_max=solution.interval_constraints(DENSE_CHECK_POINTS).max(axis=1))
+        solution, constraint_max=constraints.max(axis=1),
+        direction_max=None if solution.friction_sign == "smooth" else float(against.max()))
     return dataclasses.replace(solution, success=solution.converged and not solution.violations)
 
 
@@ -359,8 +577,8 @@ def _repaired(solution: Solution) -> Solution:
     A re-solve that does not converge returns ``solution`` unchanged.
     """
     problem = solution.transcription
-    failing = np.any(solution.interval_constraints(DENSE_CHECK_POINTS)
-                     > dense_tolerance(), axis=0)
+    constraints, against = solution._interval_check(DENSE_CHECK_POINTS)
+    failing = np.any(constraints > dense_tolerance(), axis=0) | (against > dense_tolerance())
     mesh = problem.mesh
     finer = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[failing]]))
     if finer.size - 1 > MAX_INTERVALS:
@@ -388,7 +606,9 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
     solution : Solution
         The problem to solve again.
     mesh : ndarray, shape (M + 1,)
-        Normalized nodes from 0 to 1.
+        Normalized nodes from 0 to 1, as ``solution.transcription.mesh`` (with exact friction
+        they are placed in each phase as that mesh is, at the solved phase durations; every
+        phase boundary of the solution is kept as a node).
     guess : Solution or object with ``states_at``, optional
         The initial guess (:func:`ocp.solve`'s ``initial_guess``); default ``solution``.
     ipopt_tolerance : float or None
@@ -402,6 +622,20 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
     options = dict(problem.ipopt_options)
     if ipopt_tolerance is not None:
         options["tol"] = ipopt_tolerance
+    if problem.phases is not None:
+        shape = _Shape(solution.step, solution.robot, solution.cost, solution.height,
+                       problem.collocation.scheme, problem.collocation.degree,
+                       problem.constraint_points, ipopt.check_options(options),
+                       solution.periodic_vertical_velocity)
+        reference = problem.mesh[list(problem.phases.nodes)]
+        mesh = np.union1d(np.asarray(mesh, dtype=float), reference)
+        solved = solution.mesh_times[list(problem.phases.nodes)] / solution.step.duration
+        nodes = np.interp(mesh, reference, solved)
+        nodes[0], nodes[-1] = 0.0, 1.0
+        phase_nodes = tuple(int(np.searchsorted(mesh, value)) for value in reference)
+        return _solve_once(shape, nodes, Phases(problem.phases.signs, phase_nodes),
+                           solution if guess is None else guess,
+                           [solution.robot.friction_smoothing])
     return solve(
         solution.step, solution.robot, solution.cost, solution.height,
         mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,

@@ -101,6 +101,14 @@ def _periodic(args: argparse.Namespace) -> bool:
     return bool(asked or preset.get("periodic_vertical_velocity", False))
 
 
+def _friction_sign(args: argparse.Namespace) -> str:
+    """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the preset's problem."""
+    from ocp.parameters import load_preset
+
+    asked = getattr(args, "friction_sign", None)
+    return asked or load_preset(_preset(args)).get("problem", {}).get("friction_sign", "smooth")
+
+
 def _problem(args: argparse.Namespace):
     import ocp
 
@@ -192,7 +200,8 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     step, robot = _problem(args)
     solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
                          intervals=args.intervals, degree=args.degree, scheme=args.scheme,
-                         periodic_vertical_velocity=_periodic(args))
+                         periodic_vertical_velocity=_periodic(args),
+                         friction_sign=_friction_sign(args), starts=args.starts)
     if args.tol is not None:
         refinement = ocp.refine(solution, tolerance=args.tol, max_rounds=args.max_rounds)
         for intervals, error, energy in refinement.history:
@@ -203,6 +212,13 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print(f"Ipopt: {solution.status} after {solution.iterations} iterations, "
           f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s), "
           f"{solution.intervals} intervals")
+    if solution.friction_sign == "exact":
+        print("exact friction: phases of sign " + " ".join(f"{v:+d}" for v in solution.phase_signs)
+              + ", switches at " + (", ".join(f"{t:.4f}" for t in solution.switch_times) or "none")
+              + " s")
+    for rank, optimum in enumerate(solution.local_optima, 1):
+        print(f"  start {rank}: {optimum.start:<16} J = {optimum.objective:.6g}  "
+              f"{'success' if optimum.success else optimum.status}")
     from ocp.solution import dense_tolerance
 
     print(f"dense constraint check between the imposed points (tolerance {dense_tolerance():g}): "
@@ -356,6 +372,12 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--degree", type=int, default=3, help="collocation points per interval")
     solve.add_argument("--scheme", choices=("legendre", "radau"), default="legendre")
     solve.add_argument("--periodic", action="store_true", help="impose ẏ(0) = ẏ(T)")
+    solve.add_argument("--friction-sign", choices=("smooth", "exact"),
+                       help="tanh(v/eps), or phases of exact sign with free switch times "
+                            "(default: the preset's; exact with --consistent)")
+    solve.add_argument("--starts", type=int, default=1,
+                       help="solve from this many starts (spread constant heights) and keep the "
+                            "best (default 1)")
     solve.add_argument("--tol", type=float,
                        help="refine the mesh until the estimated relative state error is below TOL")
     solve.add_argument("--max-rounds", type=int, default=6, help="refinement rounds (default 6)")

@@ -403,6 +403,13 @@ class Transcription:
             # and each phase lasts at least PHASE_MIN_FRACTION T.
             point_signs = np.concatenate([np.repeat(signs, d), node_signs])
             velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
+            switches = list(phases.nodes[1:-1])
+            if switches:  # a switch node ends the phase before it too: there v = 0
+                before = np.array(phases.signs[:-1], dtype=float)
+                at_switches = evaluate(start_states[:, switches],
+                                       ca.DM.zeros(nu, len(switches)), before)
+                velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
+                point_signs = np.concatenate([point_signs, before])
             extra_rows = [ca.vec(-velocity * ca.DM(point_signs).T),
                           PHASE_MIN_FRACTION * named["step_duration"] - durations]
 
@@ -549,8 +556,7 @@ class Transcription:
 
 
 PHASE_MIN_FRACTION = 1e-3
-"""Shortest phase of exact friction, as a fraction of the step time (a phase that the optimum
-shrinks to this is removed and the step solved again, :func:`ocp.solve`)."""
+"""Shortest phase of exact friction, as a fraction of the step time."""
 
 
 @lru_cache(maxsize=64)

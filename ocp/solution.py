@@ -248,7 +248,7 @@ class Solution:
         constraints = values["constraints"].reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
         if signs is None:
             return constraints, np.zeros(times.shape[0])
-        against = -(values["friction_velocity"] * point_signs).reshape(times.shape).max(axis=1)
+        against = (-values["friction_velocity"] * point_signs).reshape(times.shape).max(axis=1)
         return constraints, against
 
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

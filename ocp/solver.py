@@ -15,8 +15,9 @@ from .collocation import (MAX_INTERVALS, PHASE_MIN_FRACTION, Phases, Transcripti
                           transcription)
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
-from .parameters import Robot, Step, check_problem, cost_weights, load_preset
-from .solution import DENSE_CHECK_POINTS, SolveError, Solution, Stage, dense_tolerance
+from .parameters import Robot, Step, check_problem, cost_weights, leg_reach, load_preset
+from .solution import (DENSE_CHECK_POINTS, LocalOptimum, SolveError, Solution, Stage,
+                       dense_tolerance)
 from .trajectory import Trajectory, duration_of, has_states, states_of
 
 
@@ -37,14 +38,20 @@ DETECTION_SAMPLES = 4001
 PHASE_INTERVALS = 4
 """Fewest mesh intervals of one phase of exact friction."""
 
-PHASE_ROUNDS = 4
-"""Most solves of exact friction (the first and the re-solves after a phase is removed or split)."""
+JUMP_ROUNDS = 4
+"""Most rounds of splitting the intervals where the accelerations jump (exact friction)."""
 
-JUMP_FRACTION = 0.05
+JUMP_SPLIT = 8
+"""Parts an interval holding an acceleration jump is split into, per round."""
+
+JUMP_WIDTH = 1e-4
+"""Intervals holding a jump are split while longer than this fraction of the step."""
+
+JUMP_FRACTION = 0.01
 """An acceleration change across one interval above this fraction of the largest acceleration
 (and :data:`JUMP_RATIO` times the median change) is a jump that the mesh does not resolve."""
 
-JUMP_RATIO = 20.0
+JUMP_RATIO = 5.0
 """See :data:`JUMP_FRACTION`."""
 
 SHORTEST_DETECTED_PHASE = 0.02
@@ -213,6 +220,7 @@ def solve(
     ipopt_options: Mapping[str, Any] | None = None,
     dense_repair: int = 2,
     friction_sign: str = "smooth",
+    starts: int = 1,
     raise_on_failure: bool = False,
 ) -> Solution:
     """Solve one step as an optimal-control problem by direct collocation and Ipopt.
@@ -277,6 +285,14 @@ def solve(
         mesh. The ``intervals`` are shared among the phases. An exact-friction ``Solution`` as
         ``initial_guess`` gives its phases, and no smooth solve is made. Without friction
         (``"none"`` or ``F_c = 0``) both are the same.
+    starts : int
+        Solve from this many starts (1 to :data:`MAX_STARTS`) and return the best: the lowest
+        objective among the successes (else among the converged, else the first start). Start
+        1 is ``initial_guess`` (or the default walk); when ``initial_guess`` is a list or tuple,
+        its entries are the first starts (a GA run's best individuals, say); the rest are walks
+        at constant heights spread between ``height_min`` and the leg's reach
+        (:func:`spread_starts`). Every start's end is in :attr:`Solution.local_optima`, best
+        first.
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.
@@ -306,11 +322,79 @@ def solve(
     dense_repair = check_int("dense_repair", dense_repair, 0, MAX_DENSE_REPAIRS)
     raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
     friction_sign = check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
+    starts = check_int("starts", starts, 1, MAX_STARTS)
     nodes = check_mesh(intervals if mesh is None else mesh,
                        "intervals" if mesh is None else "mesh")
     options = ipopt.check_options(ipopt_options)
     shape = _Shape(step, robot, cost, None if height is None else float(height), scheme, degree,
                    constraint_points, options, periodic_vertical_velocity)
+    guesses = (list(initial_guess) if isinstance(initial_guess, (list, tuple))
+               else [initial_guess])
+    if not guesses:
+        raise ValueError("initial_guess = [] is not allowed: give at least one start, or None")
+    labels = ["guess" if guess is not None else "default" for guess in guesses]
+    if len(guesses) > 1:
+        labels = [f"guess {k + 1}" for k in range(len(guesses))]
+    for level in spread_starts(step, robot, height, max(starts - len(guesses), 0)):
+        guesses.append(_default_samples(step, robot, level))
+        labels.append(f"height {level:.3f} m")
+    smooth = transcription(nodes, scheme, degree, robot.friction, constraint_points, options,
+                           imposed_constraints(robot))
+    for guess in guesses[:starts]:  # a bad start fails here, before any solver runs
+        _initial_guess(smooth, step, robot, shape.height, guess,
+                       (cost, periodic_vertical_velocity))
+    ends = []
+    for label, guess in zip(labels[:starts], guesses[:starts]):
+        ends.append((label, _solve_start(shape, nodes, guess, continuation, friction_sign,
+                                         dense_repair)))
+    solution = _best(ends)
+    if raise_on_failure and not solution.success:
+        raise SolveError(solution)
+    return solution
+
+
+MAX_STARTS = 50
+"""Most starts of one multi-start solve."""
+
+
+def spread_starts(step: Step, robot: Robot, height: float | None, count: int) -> list[float | None]:
+    """Heights [m] of ``count`` constant-height starting walks spread over ``[height_min,
+    leg reach]`` (midpoints of equal slices). With a fixed ``height`` there is one such walk,
+    the default start, so none is added (only given guesses add starts there)."""
+    if count <= 0 or height is not None:
+        return []
+    top = leg_reach(step, robot)
+    return [float(v) for v in robot.height_min + (top - robot.height_min)
+            * (np.arange(count) + 0.5) / count]
+
+
+def _best(ends: list[tuple[str, Solution]]) -> Solution:
+    """The best of the starts' ends, with every end as a :class:`LocalOptimum` (best first)."""
+    def objective(solution: Solution) -> float:
+        return getattr(solution, solution.cost)
+
+    def rank(item: tuple[str, Solution]) -> tuple[int, float]:
+        solution = item[1]
+        tier = 0 if solution.success else 1 if solution.converged else 2
+        value = objective(solution)
+        return tier, value if np.isfinite(value) else np.inf
+
+    ordered = sorted(ends, key=rank)
+    if len(ends) == 1:
+        return ends[0][1]
+    optima = tuple(LocalOptimum(label, objective(end), end.energy, end.torque_change,
+                                end.success, end.status if not end.failure else end.failure)
+                   for label, end in ordered)
+    best = ordered[0][1] if rank(ordered[0])[0] < 2 else ends[0][1]
+    return dataclasses.replace(best, local_optima=optima)
+
+
+def _solve_start(shape: _Shape, nodes: np.ndarray, initial_guess: Any,
+                 continuation: Sequence[float] | None, friction_sign: str, dense_repair: int
+                 ) -> Solution:
+    """One start of :func:`solve`: the smooth solve (with its continuation), then exact friction
+    if asked, then the dense repair."""
+    robot = shape.robot
     exact = friction_sign == "exact" and robot.friction != "none" and robot.friction_force != 0
     if exact and isinstance(initial_guess, Solution) and initial_guess.friction_sign == "exact":
         solution = _solve_exact(shape, nodes.size - 1, initial_guess, ())
@@ -327,8 +411,6 @@ def solve(
         if repaired is solution:  # the re-solve failed or the mesh is full: the same again fails
             break
         solution = repaired
-    if raise_on_failure and not solution.success:
-        raise SolveError(solution)
     return solution
 
 
@@ -475,77 +557,66 @@ def _phase_mesh(bounds: np.ndarray, intervals: int) -> tuple[np.ndarray, tuple[i
 
 
 def acceleration_jumps(solution: Solution) -> np.ndarray:
-    """Times [s] where the accelerations of an exact-friction solution jump inside an interval.
+    """The mesh intervals inside which the accelerations of a solution jump, shape ``(N,)`` bool.
 
-    A jump (the end of a torque-limit arc, a junction onto ``v = 0``) that falls inside a mesh
-    interval is spread over it by the constant jerk: the change of ``ẍ`` or ``ÿ`` across the
+    A jump of ``ẍ`` or ``ÿ`` (the end of a torque-limit arc, a junction onto ``v = 0``) that
+    falls inside an interval is spread over it by the constant jerk: the change across the
     interval is then at least :data:`JUMP_FRACTION` of the largest acceleration and
-    :data:`JUMP_RATIO` times the median change. Each run of such intervals gives one time, its
-    middle.
+    :data:`JUMP_RATIO` times the median change, however short the interval.
     """
     _, _, jerks = solution.transcription.layout.unpack(solution.w)
     mesh = solution.mesh_times
     change = (np.abs(jerks) * np.diff(mesh)).max(axis=0)                 # (N,) [m/s²]
     state, _ = solution.states_at(mesh)
     scale = np.abs(state[[STATE.index("xdd"), STATE.index("ydd")]]).max()
-    flagged = (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
-    times = []
-    k = 0
-    while k < flagged.size:
-        if not flagged[k]:
-            k += 1
-            continue
-        stop = k
-        while stop + 1 < flagged.size and flagged[stop + 1]:
-            stop += 1
-        times.append((mesh[k] + mesh[stop + 1]) / 2)
-        k = stop + 1
-    return np.array(times)
+    return (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
 
 
 def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage, ...]
                  ) -> Solution:
     """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
-    smooth one), switch times free. A phase the optimum shrinks to its least duration is removed,
-    and an acceleration jump inside an interval becomes a phase boundary (of the same sign); the
-    step is then solved again from the last solution, up to :data:`PHASE_ROUNDS` times."""
+    smooth one), switch times free; then the intervals where the accelerations jump are split,
+    :func:`_resolve_jumps`."""
     duration = shape.step.duration
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
         bounds = source.mesh_times[list(source.transcription.phases.nodes)] / duration
     else:
         signs, bounds = detect_phases(source, shape.robot)
-    runs = [[sign, begin, end] for sign, begin, end in zip(signs, bounds[:-1], bounds[1:])]
-    solution = None
-    for _ in range(PHASE_ROUNDS):
-        signs = tuple(run[0] for run in runs)
-        mesh, nodes = _phase_mesh(np.array([0.0] + [run[2] for run in runs]), intervals)
-        solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
-                               [shape.robot.friction_smoothing])
-        solution = dataclasses.replace(
-            solution, stages=prior + solution.stages,
-            iterations=sum(stage.iterations for stage in prior) + solution.iterations,
-            solve_time=sum(stage.solve_time for stage in prior) + solution.solve_time)
+    mesh, nodes = _phase_mesh(bounds, intervals)
+    solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
+                           [shape.robot.friction_smoothing])
+    solution = dataclasses.replace(
+        solution, stages=prior + solution.stages,
+        iterations=sum(stage.iterations for stage in prior) + solution.iterations,
+        solve_time=sum(stage.solve_time for stage in prior) + solution.solve_time)
+    return _resolve_jumps(solution)
+
+
+def _resolve_jumps(solution: Solution) -> Solution:
+    """Split every interval inside which the accelerations jump (:func:`acceleration_jumps`)
+    into :data:`JUMP_SPLIT` equal parts and solve again, warm-started, until none is left
+    that is longer than :data:`JUMP_WIDTH` ``T``, or for :data:`JUMP_ROUNDS` rounds. Each round
+    divides the width of the interval holding a jump, and with it the ``O(h)`` error the jump
+    leaves in ``J``, by :data:`JUMP_SPLIT`. A re-solve that fails keeps the last solution."""
+    for _ in range(JUMP_ROUNDS):
         if not solution.converged:
             break
-        durations = solution.transcription.layout.durations(solution.w)
-        times = np.concatenate([[0.0], np.cumsum(durations)]) / duration
-        runs = [[sign, begin, end] for sign, begin, end in zip(signs, times[:-1], times[1:])]
-        collapsed = durations <= 2 * PHASE_MIN_FRACTION * duration
-        jumps = acceleration_jumps(solution) / duration
-        if not (collapsed.any() and len(runs) > 1) and not jumps.size:
+        mesh = solution.transcription.mesh
+        widths = np.diff(solution.mesh_times) / solution.step.duration
+        split = acceleration_jumps(solution) & (widths > JUMP_WIDTH)
+        if not split.any() or mesh.size - 1 + (JUMP_SPLIT - 1) * split.sum() > MAX_INTERVALS:
             break
-        if collapsed.any() and len(runs) > 1:
-            kept = [run for run, short in zip(runs, collapsed) if not short] or [runs[0]]
-            for before, after in zip(kept, kept[1:]):  # a removed phase's time goes half each way
-                before[2] = after[1] = (before[2] + after[1]) / 2
-            kept[0][1], kept[-1][2] = 0.0, 1.0
-            runs = kept
-        for jump in jumps:
-            index = next(i for i, run in enumerate(runs) if run[1] < jump < run[2])
-            sign, begin, end = runs[index]
-            runs[index:index + 1] = [[sign, begin, jump], [sign, jump, end]]
-        source, prior = solution, solution.stages
+        inner = np.arange(1, JUMP_SPLIT) / JUMP_SPLIT
+        added = (mesh[:-1, None] + np.diff(mesh)[:, None] * inner[None, :])[split].ravel()
+        again = resolve_on_mesh(solution, np.sort(np.concatenate([mesh, added])))
+        if not again.converged:
+            break
+        solution = dataclasses.replace(
+            again, stages=solution.stages + again.stages,
+            iterations=solution.iterations + again.iterations,
+            solve_time=solution.solve_time + again.solve_time,
+            build_time=solution.build_time + again.build_time)
     return solution
 
 
@@ -647,4 +718,5 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
     )
 
 
-__all__ = ["SolveError", "default_continuation", "resolve_on_mesh", "solve"]
+__all__ = ["FRICTION_SIGNS", "SolveError", "acceleration_jumps", "default_continuation",
+           "detect_phases", "resolve_on_mesh", "solve", "spread_starts"]

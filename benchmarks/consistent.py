@@ -1,13 +1,23 @@
 """The consistent problem (``data/consistent.toml``) by collocation: convergence in mesh and ε.
 
-Run: ``python benchmarks/consistent.py [--intervals 40 80 160] [--smoothing 1e-3 1e-4]`` from a
-checkout with ``PYTHONPATH=.`` (or after ``pip install .``). For minimum CE, minimum TC and
-y = 100 mm on the paper's step with ``Robot.consistent()`` and ``ẏ(0) = ẏ(T)``, it solves each
-mesh and friction smoothing from the default start (continuation down to ε) and prints J_CE,
-J_TC, ``success``, the mesh actually solved (dense repair), the gap between the reported J and an
-independent trapezoid quadrature of the sampled torques (``ocp.independent_quadrature``), the
-share of the step below the force margin, ``max |τ|``, ``max |τ_f|``, the ZMP margin and the wall
-time, and, per problem and ε, the spread of J over the meshes (the issue asks for < 0.1 %).
+Run: ``python benchmarks/consistent.py [--intervals 40 80 160] [--smoothing 1e-3 1e-4]
+[--starts 5]`` from a checkout with ``PYTHONPATH=.`` (or after ``pip install .``).
+
+For minimum CE, minimum TC and y = 100 mm on the paper's step with ``Robot.consistent()`` and
+``ẏ(0) = ẏ(T)`` it prints three tables:
+
+1. **Exact friction** (``friction_sign="exact"``, the preset's): the first mesh solved cold from
+   ``--starts`` starts, each finer mesh started from the first mesh's solution (the same local
+   optimum followed through the meshes), and the spread of J over the meshes.
+2. **The local optima** of the cold multi-start of table 1 (J and status per start).
+3. **Smooth friction** ``tanh(v/ε)`` for each ``--smoothing`` and mesh, cold, for comparison: how
+   J moves with ε and the mesh when the sign is smoothed.
+
+Columns: the J minimized, J_CE, ``success``, the mesh actually solved (jump splitting and dense
+repair add intervals), the gap between the reported J and an independent trapezoid quadrature
+(``ocp.independent_quadrature``, 40001 times, with the solution's own friction sign), the least
+normal force over m g on 8001 samples, ``max |τ|``, ``max |τ_f|``, the ZMP margin, ``ẏ(0) − ẏ(T)``,
+the switch times and the wall time.
 """
 
 from __future__ import annotations
@@ -25,53 +35,92 @@ PROBLEMS = {
     "y = 100 mm": {"cost": "energy", "height": 0.100},
 }
 
+HEADER = (f"{'problem':<11} {'sign':>6} {'N asked':>7} {'N':>4} {'success':>7} {'J':>11} "
+          f"{'J_CE':>9} {'quad gap':>9} {'N/mg min':>8} {'|tau|max':>8} {'|tau_f|max':>10} "
+          f"{'ZMP mm':>7} {'yd jump':>8} {'wall s':>7}  switches [s]")
 
-def measure(step: ocp.Step, robot: ocp.Robot, options: dict, intervals: int) -> dict:
-    """One solve of the consistent problem and its checks."""
-    started = time.perf_counter()
-    solution = ocp.solve(step, robot, intervals=intervals, periodic_vertical_velocity=True,
-                         **options)
-    wall = time.perf_counter() - started
-    samples = solution.sample(4001)
-    energy, torque_change = ocp.independent_quadrature(solution, 20001)
-    cost = getattr(solution, options["cost"])
-    independent = energy if options["cost"] == "energy" else torque_change
-    margin = robot.contact_margin * robot.gravity
+
+def measure(solution: ocp.Solution, cost: str, wall: float) -> dict:
+    """The checks of one solution."""
+    robot = solution.robot
+    samples = solution.sample(8001)
+    energy, torque_change = ocp.independent_quadrature(solution, 40001)
+    value = getattr(solution, cost)
+    independent = energy if cost == "energy" else torque_change
     return {
-        "J": cost, "J_CE": solution.energy, "J_TC": solution.torque_change,
-        "success": solution.success, "intervals": solution.intervals,
-        "quadrature_gap": independent / cost - 1.0,
-        "below_margin": float(np.mean(samples["ydd"] + robot.gravity < margin - 1e-6)),
+        "J": value, "J_CE": solution.energy, "success": solution.success,
+        "intervals": solution.intervals,
+        "quadrature_gap": independent / value - 1.0 if value else float("nan"),
+        "normal": float(np.min(samples["ydd"] + robot.gravity) / robot.gravity),
         "ankle": float(np.max(np.abs(samples["ankle_torque"]))),
         "prismatic": float(np.max(np.abs(samples["prismatic_torque"]))),
         "zmp_margin": float(robot.zmp_limit - np.max(np.abs(samples["zmp"]))),
-        "wall": wall,
+        "jump": float(samples["yd"][0] - samples["yd"][-1]),
+        "switches": solution.switch_times, "wall": wall,
     }
+
+
+def row(name: str, sign: str, asked: int, r: dict) -> str:
+    switches = " ".join(f"{t:.5f}" for t in r["switches"])
+    return (f"{name:<11} {sign:>6} {asked:7d} {r['intervals']:4d} {str(r['success']):>7} "
+            f"{r['J']:11.6g} {r['J_CE']:9.6f} {100 * r['quadrature_gap']:+8.3f}% "
+            f"{r['normal']:8.3f} {r['ankle']:8.3f} {r['prismatic']:10.3f} "
+            f"{1e3 * r['zmp_margin']:7.2f} {r['jump']:+8.1e} {r['wall']:7.2f}  {switches}")
+
+
+def spread(values: list[float]) -> str:
+    return f"{100 * (max(values) - min(values)) / min(values):.3f} %" if min(values) > 0 else "-"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--intervals", type=int, nargs="+", default=[40, 80, 160])
     parser.add_argument("--smoothing", type=float, nargs="+", default=[1e-3, 1e-4])
+    parser.add_argument("--starts", type=int, default=5)
+    parser.add_argument("--problems", nargs="+", default=list(PROBLEMS), choices=list(PROBLEMS))
     args = parser.parse_args()
     step = ocp.Step.preset("consistent")
-    print(f"{'problem':<11} {'eps':>7} {'N asked':>7} {'N':>4} {'success':>7} {'J':>11} "
-          f"{'J_CE':>9} {'quad gap':>9} {'<margin':>7} {'|tau|max':>8} {'|tau_f|max':>10} "
-          f"{'ZMP mm':>7} {'wall s':>7}")
-    for name, options in PROBLEMS.items():
+    robot = ocp.Robot.consistent()
+    common = {"periodic_vertical_velocity": True}
+
+    print("1. exact friction: first mesh cold from", args.starts, "starts, finer meshes from it")
+    print(HEADER)
+    optima = {}
+    for name in args.problems:
+        options = PROBLEMS[name]
+        first, values = None, []
+        for intervals in args.intervals:
+            started = time.perf_counter()
+            solution = ocp.solve(step, robot, intervals=intervals, friction_sign="exact",
+                                 starts=args.starts if first is None else 1,
+                                 initial_guess=first, **common, **options)
+            r = measure(solution, options["cost"], time.perf_counter() - started)
+            values.append(r["J"])
+            print(row(name, "exact", intervals, r), flush=True)
+            if first is None:
+                first, optima[name] = solution, solution.local_optima
+        print(f"{'':<11} spread of J over the meshes: {spread(values)}")
+
+    print("\n2. local optima of the cold multi-start (first mesh)")
+    for name, found in optima.items():
+        for optimum in found:
+            print(f"{name:<11} {optimum.start:<16} J = {optimum.objective:.6g}  J_CE = "
+                  f"{optimum.energy:.6f}  {'success' if optimum.success else optimum.status}")
+
+    print("\n3. smooth friction tanh(v/eps), every mesh cold")
+    print(HEADER)
+    for name in args.problems:
+        options = PROBLEMS[name]
         for epsilon in args.smoothing:
-            robot = ocp.Robot.consistent(friction_smoothing=epsilon)
+            smooth = robot.replace(friction_smoothing=epsilon)
             values = []
             for intervals in args.intervals:
-                r = measure(step, robot, options, intervals)
+                started = time.perf_counter()
+                solution = ocp.solve(step, smooth, intervals=intervals, **common, **options)
+                r = measure(solution, options["cost"], time.perf_counter() - started)
                 values.append(r["J"])
-                print(f"{name:<11} {epsilon:7.0e} {intervals:7d} {r['intervals']:4d} "
-                      f"{str(r['success']):>7} {r['J']:11.6g} {r['J_CE']:9.5f} "
-                      f"{100 * r['quadrature_gap']:+8.3f}% {100 * r['below_margin']:6.2f}% "
-                      f"{r['ankle']:8.3f} {r['prismatic']:10.3f} {1e3 * r['zmp_margin']:7.2f} "
-                      f"{r['wall']:7.2f}")
-            spread = (max(values) - min(values)) / min(values)
-            print(f"{'':<11} {epsilon:7.0e} spread of J over the meshes: {100 * spread:.3f} %")
+                print(row(name, f"{epsilon:.0e}", intervals, r), flush=True)
+            print(f"{'':<11} eps {epsilon:.0e}: spread of J over the meshes: {spread(values)}")
 
 
 if __name__ == "__main__":

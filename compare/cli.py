@@ -68,8 +68,8 @@ def _problem_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("step and robot (default: the paper's preset)")
     group.add_argument("--consistent", action="store_true",
                        help="the physically consistent problem (data/consistent.toml: joint "
-                            "friction, normal force >= 0.1 m g, actuator limits, ẏ(0) = ẏ(T) "
-                            "in the collocation) instead of the paper's")
+                            "friction with its exact sign, normal force >= 0.1 m g, actuator "
+                            "limits, ẏ(0) = ẏ(T)) instead of the paper's")
     group.add_argument("--length", type=float, help=f"step length L [m] (preset {step['length']})")
     group.add_argument("--duration", type=float,
                        help=f"step time T [s] (preset {step['duration']})")
@@ -251,21 +251,13 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0 if result.success else 1
 
 
-def _not_consistent_yet(args: argparse.Namespace, command: str) -> None:
-    """The comparison and the cross-validation do not impose ẏ(0) = ẏ(T) yet."""
-    if args.consistent:
-        raise CommandError(f"--consistent is not supported by '{command}' yet: the comparison "
-                           f"does not impose the vertical-velocity continuity of the consistent "
-                           f"problem (use 'biped solve --consistent')")
-
-
 def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .crossval import crossvalidate, summary
 
-    _not_consistent_yet(args, "crossval")
     out = _writable_file(args.out)
     step, robot = _problem(args)
-    report = crossvalidate(step, robot, cost=args.cost, seed=args.seed, intervals=args.intervals)
+    report = crossvalidate(step, robot, cost=args.cost, seed=args.seed, intervals=args.intervals,
+                           preset=_preset(args))
     print(summary(report))
     _save(out, report, argv=argv)
     return 0 if report.order_ok else 1
@@ -274,23 +266,31 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .reproduction import reproduce, sensitivity_text, table_text
 
-    _not_consistent_yet(args, "reproduce")
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures")
     step, robot = _problem(args)
     started = time.perf_counter()
     result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
-                       with_sensitivity=not args.no_sensitivity, progress=_progress(started))
+                       with_sensitivity=not args.no_sensitivity and not args.consistent,
+                       preset=_preset(args), progress=_progress(started),
+                       with_consistent=not args.no_consistent and not args.consistent)
     from .crossval import summary
 
-    print(table_text(result.comparison))
-    for report in result.crossval.values():
+    parts = [("the paper's problem" if not args.consistent else
+              "the physically consistent problem (data/consistent.toml)", result)]
+    if result.consistent is not None:
+        parts.append(("the physically consistent problem (data/consistent.toml)",
+                      result.consistent))
+    for title, part in parts:
+        print(f"==== {title}")
+        print(table_text(part.comparison))
+        for report in part.crossval.values():
+            print()
+            print(summary(report))
         print()
-        print(summary(report))
     if result.sensitivity is not None:
-        print()
         print("sensitivity of the two reductions (min CE against TC and against the best "
-              "constant height):")
+              "constant height), the paper's problem:")
         print(sensitivity_text(result.sensitivity))
     _save(out, result, argv=argv)
     from .figures import make_figures
@@ -324,6 +324,11 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(f"crossval {cost}: " + report.message)
     if results.sensitivity is not None:
         print(sensitivity_text(results.sensitivity))
+    if results.consistent is not None:
+        print("\nthe physically consistent problem (consistent/):")
+        print(table_text(results.consistent.comparison))
+        for cost, report in results.consistent.crossval.items():
+            print(f"crossval {cost}: " + report.message)
     return 0
 
 
@@ -412,7 +417,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce.add_argument("--seed", type=int, default=0)
     reproduce.add_argument("--intervals", type=int, default=40)
     reproduce.add_argument("--no-sensitivity", action="store_true",
-                           help="skip the sensitivity study (about half the time)")
+                           help="skip the sensitivity study")
+    reproduce.add_argument("--no-consistent", action="store_true",
+                           help="skip the comparison on the physically consistent problem")
     _problem_arguments(reproduce)
     reproduce.set_defaults(handler=_command_reproduce)
 

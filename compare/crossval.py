@@ -20,7 +20,7 @@ import ocp
 from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_int, check_real
 from ocp.collocation import check_mesh
-from ocp.parameters import check_problem
+from ocp.parameters import check_problem, problem_settings
 from ocp.solution import dense_tolerance
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
@@ -112,6 +112,31 @@ def order_message(values: dict[str, float], tolerance: float = ORDER_TOLERANCE) 
     return True, f"order holds: free {free:.5g} <= refined {refined:.5g} <= GA {best:.5g}"
 
 
+DISTINCT = 0.01
+"""Two GA individuals are distinct starts when some gene differs by more than this fraction of
+its box."""
+
+
+def distinct_individuals(result: Any, count: int) -> list[Any]:
+    """The ``count`` best individuals of a GA run's final population that differ from its best
+    and from each other (:data:`DISTINCT`), as trajectories (``result`` with their genes)."""
+    check_int("count", count, 0)
+    width = np.where(result.bounds.upper > result.bounds.lower,
+                     result.bounds.upper - result.bounds.lower, 1.0)
+    chosen = [np.asarray(result.genes, dtype=float)]
+    picked = []
+    for index in np.argsort(result.population_costs, kind="stable"):
+        if len(picked) == count:
+            break
+        genes = np.asarray(result.population[index], dtype=float)
+        if not np.isfinite(result.population_costs[index]):
+            continue
+        if all(np.max(np.abs(genes - other) / width) > DISTINCT for other in chosen):
+            chosen.append(genes)
+            picked.append(dataclasses.replace(result, genes=genes))
+    return picked
+
+
 REFERENCE_DENSE_REPAIR = 10
 """Dense-check repairs of the free collocation reference (the most ``ocp.solve`` allows): the
 paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
@@ -143,7 +168,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     samples : int
         Dense sampling of the margins (at least 2).
     solve_options : dict, optional
-        More keyword arguments of :func:`ocp.solve` for (c).
+        More keyword arguments of :func:`ocp.solve` for (c). The preset's ``[problem]``
+        (:func:`ocp.parameters.problem_settings`) is passed too, and with ``[comparison] starts
+        = K > 1`` (c) is the best of K starts: the GA's best, its next distinct individuals
+        (:func:`distinct_individuals`), then spread heights.
     preset : str, optional
         Preset file in ``data/`` of the GA run and its refinement (``[ga]``, ``refine_tolerance``
         included) and of the dense tolerance the free collocation is held to; default
@@ -166,12 +194,19 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     if best.preset != preset:
         raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
     refinement = ga.refine(best, preset=preset)
+    starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
     options = {"intervals": intervals, "constraint_points": constraint_points,
-               "dense_repair": REFERENCE_DENSE_REPAIR, **(solve_options or {})}
-    free = ocp.solve(step, robot, cost=cost, initial_guess=best,
+               "dense_repair": REFERENCE_DENSE_REPAIR, **problem_settings(preset),
+               **(solve_options or {})}
+    if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
+        guesses = [best] + distinct_individuals(best, starts - 1)
+        options = {"starts": starts, **options}
+    else:
+        guesses = best
+    free = ocp.solve(step, robot, cost=cost, initial_guess=guesses,
                      continuation=[robot.friction_smoothing], **options)
     if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
-        again = ocp.solve(step, robot, cost=cost, initial_guess=best, **options)
+        again = ocp.solve(step, robot, cost=cost, initial_guess=guesses, **options)
         if again.success or not free.converged:
             free = again
 

@@ -290,6 +290,8 @@ def _reduction_text(comparison: Any) -> str:
     paper_height = comparison.paper_reduction_vs_constant_height
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
                  f"{100 * paper_height:5.1f} % vs {_paper_height(comparison)}")
+    if getattr(comparison, "torque_change_baseline", "own") != "own":
+        lines.append("TC baseline of both: the GA's min-TC polynomial, refined")
     return "\n".join(lines)
 
 
@@ -322,7 +324,9 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
     axes.text(0.01, 0.98, _reduction_text(comparison), transform=axes.transAxes, va="top",
               ha="left", family="monospace", fontsize="small",
               bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9})
-    _finish(axes, "Consumed energy of each trajectory (paper Fig. 11)", "trajectory",
+    problem = ("" if getattr(comparison, "preset", "paper") == "paper"
+               else ", the physically consistent problem")
+    _finish(axes, f"Consumed energy of each trajectory (paper Fig. 11){problem}", "trajectory",
             f"J_CE [{COST_UNITS['energy']}]")
     axes.legend(fontsize="small", loc="upper right")
     return figure
@@ -415,6 +419,9 @@ FIGURES: dict[str, Callable[[Any, Samples], Figure | None]] = {
 }
 """File stem of each figure and the function drawing it (``None`` when its data is absent)."""
 
+CONSISTENT_FIGURES = ("torques", "paths", "zmp", "energy_bars")
+"""The figures drawn again, as ``consistent_<stem>.png``, for a reproduction's consistent part."""
+
 
 def _save(figure: Figure, path: Path) -> None:
     try:
@@ -443,7 +450,9 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     -------
     list of Path
         The files written, in the order of :data:`FIGURES`: ``convergence.png``,
-        ``torques.png``, ``paths.png``, ``zmp.png``, ``energy_bars.png``, ``sensitivity.png``.
+        ``torques.png``, ``paths.png``, ``zmp.png``, ``energy_bars.png``, ``sensitivity.png``;
+        then, for a reproduction with a consistent part, ``consistent_torques.png`` ...
+        (:data:`CONSISTENT_FIGURES`).
 
     Raises
     ------
@@ -452,14 +461,18 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     """
     samples = check_int("samples", samples, 2)
     target = writable_folder(folder)
-    names = (*COST_LABELS, _reference_name(results))
-    sampled = _sample_runs(results, names, samples)
+    parts = [("", results, tuple(FIGURES))]
+    if getattr(results, "consistent", None) is not None:
+        parts.append(("consistent_", results.consistent, CONSISTENT_FIGURES))
     written = []
-    for stem, draw in FIGURES.items():
-        figure = draw(results, sampled)
-        if figure is None:
-            continue
-        path = target / f"{stem}.png"
-        _save(figure, path)
-        written.append(path)
+    for prefix, part, stems in parts:
+        names = (*COST_LABELS, _reference_name(part))
+        sampled = _sample_runs(part, names, samples)
+        for stem in stems:
+            figure = FIGURES[stem](part, sampled)
+            if figure is None:
+                continue
+            path = target / f"{prefix}{stem}.png"
+            _save(figure, path)
+            written.append(path)
     return written

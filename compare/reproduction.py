@@ -8,6 +8,7 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import os
 import time
@@ -21,7 +22,7 @@ import ga
 import ocp
 from ocp.checks import check_flag, check_int
 from ocp.collocation import check_mesh
-from ocp.parameters import check_problem
+from ocp.parameters import check_problem, problem_settings
 
 from .crossval import CrossValidation, crossvalidate
 from .workers import run_in_processes
@@ -56,10 +57,14 @@ class Reductions:
     best_height: str
 
     @classmethod
-    def of(cls, energies: dict[str, float]) -> "Reductions":
+    def of(cls, energies: dict[str, float], torque_change_energy: float | None = None
+           ) -> "Reductions":
+        """From the ``J_CE`` of each run; ``torque_change_energy`` [N² m² s] replaces the
+        method's own minimum-TC run as the baseline (the refined polynomial, docs/model.md §10)."""
         heights = {name: value for name, value in energies.items() if name.startswith("height_")}
         best = min(heights, key=heights.get)
-        return cls(1.0 - energies["energy"] / energies["torque_change"],
+        baseline = energies["torque_change"] if torque_change_energy is None else torque_change_energy
+        return cls(1.0 - energies["energy"] / baseline,
                    1.0 - energies["energy"] / heights[best], best)
 
 
@@ -79,6 +84,14 @@ class Comparison:
         The paper's 0.30 and 0.24 (``[comparison]`` of the preset).
     paper_best_height : float
         The paper's cheapest constant height [m], 0.1 (``[comparison]`` of the preset).
+    torque_change_baseline : str
+        ``"own"``: each method's reduction against TC uses its own minimum-TC run;
+        ``"refined_polynomial"``: both use the GA's minimum-TC polynomial refined by
+        :func:`ga.refine` (the consistent problem, whose free minimum TC is degenerate).
+    torque_change_baseline_energy : float or None
+        ``J_CE`` [N² m² s] of that refined polynomial (``None`` with ``"own"``).
+    preset : str
+        The preset of the problem compared.
     """
 
     names: tuple[str, ...]
@@ -89,6 +102,9 @@ class Comparison:
     paper_reduction_vs_torque_change: float
     paper_reduction_vs_constant_height: float
     paper_best_height: float
+    torque_change_baseline: str = "own"
+    torque_change_baseline_energy: float | None = None
+    preset: str = "paper"
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +147,9 @@ class Reproduction:
     sensitivity : Sensitivity or None
     wall_time : float
         [s]
+    consistent : Reproduction or None
+        The same comparison and cross-validation on the physically consistent problem
+        (``data/consistent.toml``), beside the paper's; ``None`` when not run.
     """
 
     robot: ocp.Robot
@@ -140,6 +159,7 @@ class Reproduction:
     crossval: dict[str, CrossValidation] = field(default_factory=dict)
     sensitivity: Sensitivity | None = None
     wall_time: float = 0.0
+    consistent: "Reproduction | None" = None
 
 
 def _gene_bounds(step: ocp.Step, height: float | None, ranges: dict[str, Any] | None,
@@ -157,32 +177,59 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     say = progress or (lambda message: None)
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
+    problem = problem_settings(preset)
+    starts = int(comparison_preset(preset).get("starts", 1))
     runs: dict[tuple[str, str], Any] = {}
     for name, cost, height in cases:
         say(f"ga {name}")
-        runs[("ga", name)] = ga.optimize(step, robot, cost=cost, height=height, seed=seed,
-                                         bounds=_gene_bounds(step, height, gene_ranges, preset),
-                                         preset=preset)
+        best = runs[("ga", name)] = ga.optimize(
+            step, robot, cost=cost, height=height, seed=seed,
+            bounds=_gene_bounds(step, height, gene_ranges, preset), preset=preset)
         say(f"collocation {name}")
-        runs[("collocation", name)] = ocp.solve(step, robot, cost=cost, height=height,
-                                                intervals=intervals)
+        # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
+        several = starts > 1 and height is None
+        runs[("collocation", name)] = ocp.solve(
+            step, robot, cost=cost, height=height, intervals=intervals,
+            initial_guess=[None, best] if several else None, starts=starts if several else 1,
+            **problem)
     return runs
+
+
+def refined_torque_change(runs: dict[tuple[str, str], Any], preset: str) -> Any:
+    """The GA's minimum-TC polynomial polished by :func:`ga.refine`, as a ``ga.Result`` (its
+    genes, costs, success and dense check are the refinement's)."""
+    start = runs[("ga", "torque_change")]
+    refinement = ga.refine(start, preset=preset)
+    return dataclasses.replace(start, genes=refinement.genes, value=refinement.objective,
+                               energy=refinement.energy, torque_change=refinement.torque_change,
+                               penalty=0.0, success=bool(refinement.success),
+                               constraint_max=refinement.constraint_max)
 
 
 def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: str = "paper"
                   ) -> Comparison:
-    """The table and the reductions of a set of runs."""
+    """The table and the reductions of a set of runs.
+
+    With ``[comparison] torque_change_baseline = "refined_polynomial"`` (the consistent preset)
+    the reductions against TC use the run ``("ga", "torque_change_refined")``
+    (:func:`refined_torque_change`) for both methods."""
     settings = comparison_preset(preset)
+    baseline = str(settings.get("torque_change_baseline", "own"))
+    if baseline not in ("own", "refined_polynomial"):
+        raise ValueError(f"[comparison] torque_change_baseline = {baseline!r} is not allowed: "
+                         f"'own' or 'refined_polynomial'")
+    baseline_energy = (float(runs[("ga", "torque_change_refined")].energy)
+                       if baseline == "refined_polynomial" else None)
     energy, torque, success, reductions = {}, {}, {}, {}
     for method in METHODS:
         energy[method] = np.array([runs[(method, n)].energy for n in names])
         torque[method] = np.array([runs[(method, n)].torque_change for n in names])
         success[method] = np.array([bool(runs[(method, n)].success) for n in names])
-        reductions[method] = Reductions.of(dict(zip(names, energy[method])))
+        reductions[method] = Reductions.of(dict(zip(names, energy[method])), baseline_energy)
     return Comparison(tuple(names), energy, torque, success, reductions,
                       float(settings["paper_reduction_vs_torque_change"]),
                       float(settings["paper_reduction_vs_constant_height"]),
-                      float(settings["paper_best_height"]))
+                      float(settings["paper_best_height"]), baseline, baseline_energy, preset)
 
 
 def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[float],
@@ -191,6 +238,8 @@ def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[fl
     """Both methods' reductions for one configuration (run in a worker process)."""
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
                     preset=preset)
+    if comparison_preset(preset).get("torque_change_baseline", "own") != "own":
+        runs[("ga", "torque_change_refined")] = refined_torque_change(runs, preset)
     return comparison_of(runs, run_names(heights), preset).reductions
 
 
@@ -241,7 +290,7 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
 def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
               preset: str = "paper", workers: int | None = None,
-              progress: Progress | None = None) -> Reproduction:
+              progress: Progress | None = None, with_consistent: bool = False) -> Reproduction:
     """Run the paper's comparison by both methods (docs/model.md §7), with cross-validation and the
     sensitivity study.
 
@@ -264,8 +313,13 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         Processes of the sensitivity study, at least 1 (default: one per core).
     progress : callable, optional
         Called with a short message before each run.
+    with_consistent : bool
+        Also run the comparison and the cross-validation (not the sensitivity study) on the
+        physically consistent problem (``preset="consistent"``, its own step and robot), as
+        :attr:`Reproduction.consistent`.
     """
     started = time.perf_counter()
+    check_flag("with_consistent", with_consistent)
     settings = ocp.load_preset(preset)
     step = step or ocp.Step(**settings["step"])
     robot = robot or ocp.Robot(**settings["robot"])
@@ -280,6 +334,10 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)
+    if comparison_preset(preset).get("torque_change_baseline", "own") != "own":
+        if progress:
+            progress("ga torque_change refined")
+        runs[("ga", "torque_change_refined")] = refined_torque_change(runs, preset)
     table = comparison_of(runs, names, preset)
     crossval = {}
     if with_crossval:
@@ -290,8 +348,14 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
                                            intervals=intervals, preset=preset)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
                          workers=workers, progress=progress) if with_sensitivity else None)
+    consistent = None
+    if with_consistent:
+        say = progress or (lambda message: None)
+        consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
+                               with_crossval=with_crossval, preset="consistent",
+                               progress=lambda message: say(f"consistent: {message}"))
     return Reproduction(robot, step, runs, table, crossval, study,
-                        time.perf_counter() - started)
+                        time.perf_counter() - started, consistent)
 
 
 def table_text(comparison: Comparison) -> str:
@@ -314,6 +378,10 @@ def table_text(comparison: Comparison) -> str:
     lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
+    if comparison.torque_change_baseline != "own":
+        lines.append(f"  (TC baseline of both: the GA's minimum-TC polynomial refined, J_CE "
+                     f"{comparison.torque_change_baseline_energy:.5f}; the free minimum TC is "
+                     f"degenerate, docs/model.md §10)")
     paper_best = height_name(comparison.paper_best_height)
     lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
                  f"{co_r.best_height.removeprefix('height_'):>8} "

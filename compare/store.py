@@ -108,6 +108,8 @@ class Results:
     comparison : Comparison or None
     crossval : dict of str to CrossValidation
     sensitivity : Sensitivity or None
+    consistent : Reproduction or None
+        The reproduction on the consistent problem (``consistent/``), if the file has one.
     """
 
     attributes: dict[str, Any]
@@ -117,6 +119,7 @@ class Results:
     comparison: Comparison | None = None
     crossval: dict[str, CrossValidation] = field(default_factory=dict)
     sensitivity: Sensitivity | None = None
+    consistent: Reproduction | None = None
 
 
 def fingerprint(path: str | os.PathLike) -> Fingerprint | None:
@@ -681,14 +684,21 @@ SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DAT
                      pinion_radius=Data(attrs={"units": "m"}), gene_ranges=DATA)
 """``sensitivity/``, one subgroup per method."""
 
+CONSISTENT = layout(Reproduction, robot=Group(ROBOT), step=Group(STEP), runs=Runs(),
+                    comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
+                    sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
+                    consistent=Skip())
+"""``consistent/``: the reproduction on the consistent problem, with its own robot and step."""
+
 REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(),
                       comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
-                      sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"))
+                      sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
+                      consistent=Group(CONSISTENT))
 """The root of a file holding a reproduction."""
 
 RESULTS = layout(Results, attributes=RootAttributes(), robot=Group(ROBOT), step=Group(STEP),
                  **{name: REPRODUCTION.specs[name]
-                    for name in ("runs", "comparison", "crossval", "sensitivity")})
+                    for name in ("runs", "comparison", "crossval", "sensitivity", "consistent")})
 """The root of any file, as :func:`load` reads it."""
 
 STORABLE = (Reproduction, CrossValidation, ocp.Solution, ga.Result)

@@ -107,6 +107,20 @@ def load_preset(name: str = "paper") -> dict[str, Any]:
             for section, values in _load_preset_cached(name).items()}
 
 
+def problem_settings(preset: str = "paper") -> dict[str, Any]:
+    """The ``[problem]`` of a preset as keyword arguments of :func:`ocp.solve`.
+
+    Returns
+    -------
+    dict
+        ``periodic_vertical_velocity`` (bool) and ``friction_sign`` (``"smooth"`` or
+        ``"exact"``); the paper's problem: ``False`` and ``"smooth"``.
+    """
+    section = load_preset(preset).get("problem", {})
+    return {"periodic_vertical_velocity": bool(section.get("periodic_vertical_velocity", False)),
+            "friction_sign": str(section.get("friction_sign", "smooth"))}
+
+
 def _validate(instance: Any) -> None:
     """Check every numeric field against its ``metadata["range"]`` and store it as ``float``.
 

@@ -1,8 +1,11 @@
 """Wall time of ``ocp.solve``: cold (build + solve) and warm re-solve for a new step length.
 
-Run: ``python benchmarks/solve.py [--runs 5]``. Prints medians over the runs, Ipopt's iteration
-counts and where the time goes (NLP build, Ipopt's function evaluations, the rest of Ipopt).
-A cold run clears the NLP cache first, so it pays for building the CasADi NLP and Ipopt.
+Run: ``python benchmarks/solve.py [--runs 5] [--problem paper|consistent]``. Prints medians
+over the runs, Ipopt's iteration counts and where the time goes (NLP build, Ipopt's function
+evaluations, the rest of Ipopt). A cold run clears the NLP cache first, so it pays for building
+the CasADi NLP and Ipopt. ``--problem consistent`` solves ``data/consistent.toml``'s problem
+(exact friction: a cold solve is the smooth solve, the phase NLP and its jump splits; a warm
+one starts from the exact solution, keeps its phases and builds the phase NLP of the new step).
 """
 
 from __future__ import annotations
@@ -29,8 +32,10 @@ def _evaluation_time(solver) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--problem", choices=("paper", "consistent"), default="paper")
     args = parser.parse_args()
-    robot, step = ocp.Robot.paper(), ocp.Step.paper()
+    robot, step = ocp.Robot.preset(args.problem), ocp.Step.preset(args.problem)
+    problem = ocp.parameters.problem_settings(args.problem)
     print(f"{'case':<20} {'cold [s]':>9} {'build [s]':>9} {'iters':>6} "
           f"{'warm [ms]':>10} {'iters':>6} {'eval share':>10}")
     for name, options in CASES.items():
@@ -38,23 +43,24 @@ def main() -> None:
         for _ in range(args.runs):
             _cached.cache_clear()
             started = time.perf_counter()
-            solution = ocp.solve(step, robot, **options)
+            solution = ocp.solve(step, robot, **options, **problem)
             cold.append(time.perf_counter() - started)
             build.append(solution.build_time)
             cold_iterations.append(solution.iterations)
         # warm: a new step length from the converged neighbour, final smoothing only
         ocp.solve(step.replace(length=0.0705), robot, initial_guess=solution,
-                  continuation=[robot.friction_smoothing], **options)  # builds the warm variant
+                  continuation=[robot.friction_smoothing], **options, **problem)  # warm variant
         warm, warm_iterations, shares = [], [], []
         for k in range(args.runs):
             new_step = step.replace(length=step.length * (1.01 + 0.01 * k))
             started = time.perf_counter()
             again = ocp.solve(new_step, robot, initial_guess=solution,
-                              continuation=[robot.friction_smoothing], **options)
+                              continuation=[robot.friction_smoothing], **options, **problem)
             warm.append(time.perf_counter() - started)
             warm_iterations.append(again.iterations)
-            shares.append(_evaluation_time(again.transcription.solver(warm=True)) / again.solve_time)
-            assert again.success, again.status
+            warm_solver = again.transcription.solver(warm=again.friction_sign == "smooth")
+            shares.append(_evaluation_time(warm_solver) / again.solve_time)
+            assert again.success, again.failure
         print(f"{name:<20} {statistics.median(cold):9.3f} {statistics.median(build):9.3f} "
               f"{statistics.median(cold_iterations):6.0f} {1e3 * statistics.median(warm):10.1f} "
               f"{statistics.median(warm_iterations):6.0f} {statistics.median(shares):10.0%}")

@@ -291,7 +291,7 @@ def _reduction_text(comparison: Any) -> str:
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
                  f"{100 * paper_height:5.1f} % vs {_paper_height(comparison)}")
     if getattr(comparison, "torque_change_baseline", "own") != "own":
-        lines.append("TC baseline of both: the GA's min-TC polynomial, refined")
+        lines.append("TC baseline of both: the GA's min-TC polynomial")
     return "\n".join(lines)
 
 

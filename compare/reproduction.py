@@ -60,7 +60,7 @@ class Reductions:
     def of(cls, energies: dict[str, float], torque_change_energy: float | None = None
            ) -> "Reductions":
         """From the ``J_CE`` of each run; ``torque_change_energy`` [N² m² s] replaces the
-        method's own minimum-TC run as the baseline (the refined polynomial, docs/model.md §10)."""
+        method's own minimum-TC run as the baseline (the GA's polynomial, docs/model.md §10)."""
         heights = {name: value for name, value in energies.items() if name.startswith("height_")}
         best = min(heights, key=heights.get)
         baseline = energies["torque_change"] if torque_change_energy is None else torque_change_energy
@@ -86,10 +86,10 @@ class Comparison:
         The paper's cheapest constant height [m], 0.1 (``[comparison]`` of the preset).
     torque_change_baseline : str
         ``"own"``: each method's reduction against TC uses its own minimum-TC run;
-        ``"refined_polynomial"``: both use the GA's minimum-TC polynomial refined by
-        :func:`ga.refine` (the consistent problem, whose free minimum TC is degenerate).
+        ``"ga_polynomial"``: both use the GA's minimum-TC polynomial (the consistent problem,
+        whose free minimum TC is degenerate, docs/model.md §10).
     torque_change_baseline_energy : float or None
-        ``J_CE`` [N² m² s] of that refined polynomial (``None`` with ``"own"``).
+        ``J_CE`` [N² m² s] of that polynomial (``None`` with ``"own"``).
     preset : str
         The preset of the problem compared.
     """
@@ -195,31 +195,20 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     return runs
 
 
-def refined_torque_change(runs: dict[tuple[str, str], Any], preset: str) -> Any:
-    """The GA's minimum-TC polynomial polished by :func:`ga.refine`, as a ``ga.Result`` (its
-    genes, costs, success and dense check are the refinement's)."""
-    start = runs[("ga", "torque_change")]
-    refinement = ga.refine(start, preset=preset)
-    return dataclasses.replace(start, genes=refinement.genes, value=refinement.objective,
-                               energy=refinement.energy, torque_change=refinement.torque_change,
-                               penalty=0.0, success=bool(refinement.success),
-                               constraint_max=refinement.constraint_max)
-
-
 def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: str = "paper"
                   ) -> Comparison:
     """The table and the reductions of a set of runs.
 
-    With ``[comparison] torque_change_baseline = "refined_polynomial"`` (the consistent preset)
-    the reductions against TC use the run ``("ga", "torque_change_refined")``
-    (:func:`refined_torque_change`) for both methods."""
+    With ``[comparison] torque_change_baseline = "ga_polynomial"`` (the consistent preset) the
+    reductions against TC of both methods use the GA's minimum-TC polynomial, the paper's own
+    baseline (the free minimum TC is degenerate there, docs/model.md §10)."""
     settings = comparison_preset(preset)
     baseline = str(settings.get("torque_change_baseline", "own"))
-    if baseline not in ("own", "refined_polynomial"):
+    if baseline not in ("own", "ga_polynomial"):
         raise ValueError(f"[comparison] torque_change_baseline = {baseline!r} is not allowed: "
-                         f"'own' or 'refined_polynomial'")
-    baseline_energy = (float(runs[("ga", "torque_change_refined")].energy)
-                       if baseline == "refined_polynomial" else None)
+                         f"'own' or 'ga_polynomial'")
+    baseline_energy = (float(runs[("ga", "torque_change")].energy)
+                       if baseline == "ga_polynomial" else None)
     energy, torque, success, reductions = {}, {}, {}, {}
     for method in METHODS:
         energy[method] = np.array([runs[(method, n)].energy for n in names])
@@ -238,8 +227,6 @@ def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[fl
     """Both methods' reductions for one configuration (run in a worker process)."""
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
                     preset=preset)
-    if comparison_preset(preset).get("torque_change_baseline", "own") != "own":
-        runs[("ga", "torque_change_refined")] = refined_torque_change(runs, preset)
     return comparison_of(runs, run_names(heights), preset).reductions
 
 
@@ -314,9 +301,9 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     progress : callable, optional
         Called with a short message before each run.
     with_consistent : bool
-        Also run the comparison and the cross-validation (not the sensitivity study) on the
-        physically consistent problem (``preset="consistent"``, its own step and robot), as
-        :attr:`Reproduction.consistent`.
+        Also run the comparison (not the cross-validation, whose gene refinement takes minutes
+        there, nor the sensitivity study) on the physically consistent problem
+        (``preset="consistent"``, its own step and robot), as :attr:`Reproduction.consistent`.
     """
     started = time.perf_counter()
     check_flag("with_consistent", with_consistent)
@@ -334,10 +321,6 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)
-    if comparison_preset(preset).get("torque_change_baseline", "own") != "own":
-        if progress:
-            progress("ga torque_change refined")
-        runs[("ga", "torque_change_refined")] = refined_torque_change(runs, preset)
     table = comparison_of(runs, names, preset)
     crossval = {}
     if with_crossval:
@@ -352,7 +335,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if with_consistent:
         say = progress or (lambda message: None)
         consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                               with_crossval=with_crossval, preset="consistent",
+                               with_crossval=False, preset="consistent",
                                progress=lambda message: say(f"consistent: {message}"))
     return Reproduction(robot, step, runs, table, crossval, study,
                         time.perf_counter() - started, consistent)
@@ -379,7 +362,7 @@ def table_text(comparison: Comparison) -> str:
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
     if comparison.torque_change_baseline != "own":
-        lines.append(f"  (TC baseline of both: the GA's minimum-TC polynomial refined, J_CE "
+        lines.append(f"  (TC baseline of both: the GA's minimum-TC polynomial, J_CE "
                      f"{comparison.torque_change_baseline_energy:.5f}; the free minimum TC is "
                      f"degenerate, docs/model.md §10)")
     paper_best = height_name(comparison.paper_best_height)

@@ -1,6 +1,7 @@
 """The physically consistent problem: ground-force margin and actuator limits in the one model,
 the preset that names the set, and what the collocation, the GA's fitness and ga.refine see."""
 
+import dataclasses
 import math
 import re
 
@@ -136,13 +137,59 @@ def test_cli_solve_consistent(capsys):
     assert abs(jump) < 1e-4
 
 
-@pytest.mark.parametrize("command", ["reproduce", "crossval"])
-def test_cli_says_the_comparison_is_not_consistent_yet(command, capsys, tmp_path):
-    from compare import cli
+@pytest.fixture(scope="module")
+def consistent_comparison():
+    """The consistent comparison on a small grid: two heights, 20 intervals."""
+    from compare.reproduction import comparison_of, run_both, run_names
 
-    assert cli.main([command, "--consistent"]) == 2
-    assert "not supported" in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []
+    step, robot = ocp.Step.preset("consistent"), ocp.Robot.consistent()
+    heights = [0.100, 0.398]
+    runs = run_both(step, robot, heights, intervals=20, preset="consistent")
+    return runs, comparison_of(runs, run_names(heights), "consistent")
+
+
+def test_the_consistent_comparison_solves_the_consistent_problem(consistent_comparison):
+    runs, table = consistent_comparison
+    for name in ("energy", "torque_change", "height_100mm"):
+        solution = runs[("collocation", name)]
+        assert solution.periodic_vertical_velocity and solution.friction_sign == "exact"
+        assert solution.robot == ocp.Robot.consistent()
+    assert len(runs[("collocation", "energy")].local_optima) == 2      # [comparison] starts = 2
+    assert runs[("ga", "energy")].preset == "consistent"
+    # both methods' reductions against TC use the GA's minimum-TC polynomial
+    assert table.torque_change_baseline == "ga_polynomial"
+    baseline = runs[("ga", "torque_change")].energy
+    assert table.torque_change_baseline_energy == baseline
+    for method in ("ga", "collocation"):
+        energy = runs[(method, "energy")].energy
+        assert table.reductions[method].vs_torque_change == pytest.approx(1 - energy / baseline)
+
+
+def test_the_consistent_part_survives_the_results_file(consistent_comparison, tmp_path):
+    import compare
+
+    runs, table = consistent_comparison
+    paper = compare.Reproduction(ocp.Robot.paper(), ocp.Step.paper(), {}, table)
+    inner = compare.Reproduction(ocp.Robot.consistent(), ocp.Step.preset("consistent"), runs, table)
+    path = compare.save(tmp_path / "both.h5", dataclasses.replace(paper, consistent=inner))
+    back = compare.load(path).consistent
+    assert back.robot == ocp.Robot.consistent()
+    assert back.comparison.torque_change_baseline == "ga_polynomial"
+    assert back.comparison.preset == "consistent"
+    loaded = back.runs[("collocation", "energy")]
+    assert loaded.switch_times.tolist() == runs[("collocation", "energy")].switch_times.tolist()
+    assert loaded.local_optima == runs[("collocation", "energy")].local_optima
+
+
+def test_a_bad_torque_change_baseline_is_refused(consistent_comparison, monkeypatch):
+    from compare import reproduction
+    from compare.reproduction import comparison_of, run_names
+
+    runs, _ = consistent_comparison
+    settings = dict(reproduction.comparison_preset("consistent"), torque_change_baseline="best")
+    monkeypatch.setattr(reproduction, "comparison_preset", lambda preset="paper": settings)
+    with pytest.raises(ValueError, match="torque_change_baseline = 'best'"):
+        comparison_of(runs, run_names([0.100, 0.398]), "consistent")
 
 
 def test_cli_ga_consistent_runs_from_the_consistent_preset(tmp_path, capsys):

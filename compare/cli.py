@@ -239,7 +239,7 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     step, robot = _problem(args)
     result = ga.optimize(step, robot, cost=args.cost, height=args.height,
                          population=args.population, generations=args.generations, seed=args.seed,
-                         preset=_preset(args))
+                         preset=_preset(args), exact_sign=_friction_sign(args) == "exact")
     print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))
@@ -272,6 +272,7 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     started = time.perf_counter()
     result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
                        with_sensitivity=not args.no_sensitivity and not args.consistent,
+                       with_crossval=not args.consistent,  # its gene refinement takes minutes
                        preset=_preset(args), progress=_progress(started),
                        with_consistent=not args.no_consistent and not args.consistent)
     from .crossval import summary

@@ -187,8 +187,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     check_int("samples", samples, 2)
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"
+    exact = problem_settings(preset)["friction_sign"] == "exact"
     best = (ga_result if ga_result is not None
-            else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset))
+            else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset, exact_sign=exact))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     if best.preset != preset:
@@ -210,7 +211,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         if again.success or not free.converged:
             free = again
 
-    on_quadrature = free.transcription.quadrature(best.states_at, robot, step.duration)
+    on_quadrature = free.transcription.quadrature(
+        best.states_at, robot, step.duration, free.transcription.layout.durations(free.w))
     values = {
         "ga": float(getattr(best, cost)),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
@@ -230,10 +232,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     }
     order_ok, message = order_message(values)
     tolerance = float(ocp.load_preset(preset)["ga"]["refine_tolerance"])
-    if not np.all(free.constraint_max <= dense_tolerance(preset)):
-        worst = int(np.argmax(free.constraint_max))
-        order_ok, message = False, (f"FREE COLLOCATION VIOLATES {ocp.CONSTRAINTS[worst]} BETWEEN "
-                                    f"ITS POINTS (g = {free.constraint_max[worst]:.3g}); " + message)
+    if free.violations:
+        worst = max(free.violations, key=free.violations.get)
+        order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "
+                                    f"(g = {free.violations[worst]:.3g}); " + message)
     if not np.all(refinement.constraint_max <= tolerance):
         order_ok, message = False, (f"REFINED POLYNOMIAL INFEASIBLE (max g = "
                                     f"{np.max(refinement.constraint_max):.3g}); " + message)

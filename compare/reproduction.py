@@ -184,7 +184,8 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
         say(f"ga {name}")
         best = runs[("ga", name)] = ga.optimize(
             step, robot, cost=cost, height=height, seed=seed,
-            bounds=_gene_bounds(step, height, gene_ranges, preset), preset=preset)
+            bounds=_gene_bounds(step, height, gene_ranges, preset), preset=preset,
+            exact_sign=problem["friction_sign"] == "exact")
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
         several = starts > 1 and height is None
@@ -318,6 +319,10 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if workers is not None:
         check_int("workers", workers, 1)
     heights = list(comparison_preset(preset)["heights"])
+    baseline = comparison_preset(preset).get("torque_change_baseline", "own")
+    if baseline not in ("own", "ga_polynomial"):
+        raise ValueError(f"[comparison] torque_change_baseline = {baseline!r} is not allowed: "
+                         f"'own' or 'ga_polynomial'")
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)

@@ -404,12 +404,15 @@ class Transcription:
             point_signs = np.concatenate([np.repeat(signs, d), node_signs])
             velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
             switches = list(phases.nodes[1:-1])
-            if switches:  # a switch node ends the phase before it too: there v = 0
-                before = np.array(phases.signs[:-1], dtype=float)
+            if switches:  # a switch node belongs to both phases: there v = 0
+                # Legendre imposes the later phase's sign at the node (an interval start) and
+                # Radau the earlier one's (its last root is the interval end): add the other
+                other = np.array(phases.signs[1:] if scheme == "radau" else phases.signs[:-1],
+                                 dtype=float)
                 at_switches = evaluate(start_states[:, switches],
-                                       ca.DM.zeros(nu, len(switches)), before)
+                                       ca.DM.zeros(nu, len(switches)), other)
                 velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
-                point_signs = np.concatenate([point_signs, before])
+                point_signs = np.concatenate([point_signs, other])
             extra_rows = [ca.vec(-velocity * ca.DM(point_signs).T),
                           PHASE_MIN_FRACTION * named["step_duration"] - durations]
 
@@ -491,7 +494,8 @@ class Transcription:
         return mesh[:-1, None] + np.diff(mesh)[:, None] * self.collocation.tau[None, :]
 
     def quadrature(self, states_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-                   robot: Robot, duration: float) -> tuple[float, float]:
+                   robot: Robot, duration: float, durations: np.ndarray | None = None
+                   ) -> tuple[float, float]:
         """``J_CE`` and ``J_TC`` of any trajectory by this NLP's collocation quadrature.
 
         Parameters
@@ -502,6 +506,9 @@ class Transcription:
             Parameters (the smooth friction sign with ``robot.friction_smoothing``).
         duration : float
             Step time ``T`` [s].
+        durations : ndarray, optional
+            With phases (exact friction): the phase durations [s] to use, e.g. a solution's
+            (``layout.durations(sol.w)``), and each phase's friction sign; default the mesh's.
 
         Returns
         -------
@@ -509,10 +516,13 @@ class Transcription:
             The sums the NLP's objective uses, ``Σ_k h_k Σ_j B_j L(t_kj)``: ``J_CE``
             [N² m² s] and ``J_TC`` [N² m² / s].
         """
-        times = self.node_times(duration)[:, 1:]                             # (N, d)
+        times = self.node_times(duration, durations)[:, 1:]                  # (N, d)
         state, jerk = states_at(times.ravel())
-        rates = self.model.evaluate(state, jerk, robot)
-        weights = (np.diff(self.mesh) * duration)[:, None] * self.collocation.weights[None, :]
+        signs = self.interval_signs()
+        rates = self.model.evaluate(state, jerk, robot, None if signs is None
+                                    else np.repeat(signs, self.collocation.degree))
+        mesh = self.mesh_times(duration, durations)
+        weights = np.diff(mesh)[:, None] * self.collocation.weights[None, :]
         return (float(rates["energy_rate"] @ weights.ravel()),
                 float(rates["torque_change_rate"] @ weights.ravel()))
 

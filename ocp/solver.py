@@ -54,6 +54,10 @@ JUMP_FRACTION = 0.01
 JUMP_RATIO = 5.0
 """See :data:`JUMP_FRACTION`."""
 
+RESTING_VELOCITY = 1e-9
+"""``|v|`` [m/s] at or below which a sample of the friction velocity counts as at rest (its sign
+is round-off, e.g. ``ẏ cos θ`` of a constant-height walk)."""
+
 SHORTEST_DETECTED_PHASE = 0.02
 """A run of one sign shorter than this fraction of the step (read from the smooth solution) is
 merged into its neighbours: the smooth optimum's creep at ``|v| ≈ ε`` flickers in sign."""
@@ -282,7 +286,8 @@ def solve(
         sign (:func:`detect_phases` on the smooth optimum), and solved again with ``f_f = ±F_c``
         exactly, ``σ_p v ≥ 0`` in each phase and the switch times as decision variables
         (docs/model.md §10): ``J`` then depends on neither ``ε`` nor where a switch falls in the
-        mesh. The ``intervals`` are shared among the phases. An exact-friction ``Solution`` as
+        mesh. The number of intervals (of ``intervals`` or ``mesh``) is shared among the phases,
+        graded per phase; a given ``mesh``'s nodes are not kept. An exact-friction ``Solution`` as
         ``initial_guess`` gives its phases, and no smooth solve is made. Without friction
         (``"none"`` or ``F_c = 0``) both are the same.
     starts : int
@@ -332,6 +337,9 @@ def solve(
                else [initial_guess])
     if not guesses:
         raise ValueError("initial_guess = [] is not allowed: give at least one start, or None")
+    if len(guesses) > starts:
+        raise ValueError(f"initial_guess has {len(guesses)} starts but starts = {starts}: pass "
+                         f"starts >= {len(guesses)}")
     labels = ["guess" if guess is not None else "default" for guess in guesses]
     if len(guesses) > 1:
         labels = [f"guess {k + 1}" for k in range(len(guesses))]
@@ -503,7 +511,8 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     Returns
     -------
     signs : tuple of int
-        ``+1`` / ``−1`` per phase, first to last.
+        ``+1`` / ``−1`` per phase, first to last; empty when ``|v|`` never exceeds
+        :data:`RESTING_VELOCITY` (no friction acts: exact and smooth are the same).
     bounds : ndarray, shape (P + 1,)
         Phase boundaries as fractions of the step, from 0 to 1.
     """
@@ -513,7 +522,13 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     t = np.linspace(0.0, duration, DETECTION_SAMPLES)
     state, jerk = trajectory.states_at(t)
     velocity = for_robot(robot).evaluate(state, jerk, robot)["friction_velocity"]
-    sign = np.where(velocity >= 0, 1, -1)
+    moving = np.abs(velocity) > RESTING_VELOCITY
+    if not moving.any():
+        return (), np.array([0.0, 1.0])
+    # a sample at rest takes the sign of the last moving one (the first moving one at the start)
+    index = np.maximum.accumulate(np.where(moving, np.arange(velocity.size), -1))
+    index[index < 0] = np.flatnonzero(moving)[0]
+    sign = np.where(velocity[index] >= 0, 1, -1)
     change = np.flatnonzero(np.diff(sign)) + 1
     starts = np.concatenate([[0], change])
     stops = np.concatenate([change, [sign.size - 1]])
@@ -580,9 +595,12 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage,
     duration = shape.step.duration
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
-        bounds = source.mesh_times[list(source.transcription.phases.nodes)] / duration
+        bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
+                  / source.step.duration)
     else:
         signs, bounds = detect_phases(source, shape.robot)
+        if not signs:       # the joint never moves: no friction acts, the smooth solve is exact
+            return source
     mesh, nodes = _phase_mesh(bounds, intervals)
     solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
                            [shape.robot.friction_smoothing])
@@ -595,7 +613,8 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage,
 
 def _resolve_jumps(solution: Solution) -> Solution:
     """Split every interval inside which the accelerations jump (:func:`acceleration_jumps`)
-    into :data:`JUMP_SPLIT` equal parts and solve again, warm-started, until none is left
+    into :data:`JUMP_SPLIT` equal parts and solve again from the last solution (its states, not
+    its multipliers: the NLP is another), until none is left
     that is longer than :data:`JUMP_WIDTH` ``T``, or for :data:`JUMP_ROUNDS` rounds. Each round
     divides the width of the interval holding a jump, and with it the ``O(h)`` error the jump
     leaves in ``J``, by :data:`JUMP_SPLIT`. A re-solve that fails keeps the last solution."""

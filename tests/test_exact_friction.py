@@ -203,3 +203,39 @@ def test_exact_solution_survives_the_results_file(tmp_path, low_walk):
     compare.save(path, with_optima)
     (back,) = compare.load(path).runs.values()
     assert back.local_optima == with_optima.local_optima
+
+
+def test_a_joint_at_rest_has_no_phases_and_the_smooth_solution_is_exact():
+    """With the paper's friction argument a constant height has v = ẏ cos θ = 0: no friction acts,
+    and the exact solve returns the smooth one instead of fitting a sign to round-off."""
+    robot = ocp.Robot.paper()
+    exact = ocp.solve(ocp.Step.paper(), robot, height=0.1, intervals=20, friction_sign="exact")
+    smooth = ocp.solve(ocp.Step.paper(), robot, height=0.1, intervals=20)
+    assert exact.friction_sign == "smooth"
+    assert exact.energy == pytest.approx(smooth.energy, rel=1e-9)
+    assert detect_phases(smooth) == ((), pytest.approx(np.array([0.0, 1.0])))
+
+
+def test_more_guesses_than_starts_is_refused():
+    with pytest.raises(ValueError, match="initial_guess has 2 starts but starts = 1"):
+        ocp.solve(STEP, ROBOT, initial_guess=[None, None])
+
+
+def test_radau_imposes_rest_at_the_switch(low_walk):
+    radau = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=40, scheme="radau",
+                      periodic_vertical_velocity=True, friction_sign="exact",
+                      initial_guess=low_walk)
+    assert radau.success
+    assert radau.energy == pytest.approx(low_walk.energy, rel=2e-3)
+    for switch in radau.switch_times:
+        state, jerk = radau.states_at(np.array([switch]))
+        assert abs(ocp.model("joint").evaluate(state, jerk, ROBOT)["friction_velocity"][0]) < 1e-6
+
+
+def test_an_exact_guess_for_another_step_time(low_walk):
+    shorter = ocp.solve(STEP.replace(duration=0.6), ROBOT, "energy", 0.100, intervals=40,
+                        periodic_vertical_velocity=True, friction_sign="exact",
+                        initial_guess=low_walk)
+    assert shorter.success, shorter.failure
+    assert shorter.mesh_times[-1] == pytest.approx(0.6)
+    assert np.all(np.diff(shorter.mesh_times) > 0)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ocp.checks import check_flag, check_int
+from ocp.checks import check_choice, check_flag, check_int
 from ocp.parameters import Robot, Step, check_problem, load_preset
 
 from .engine import run
@@ -55,9 +55,40 @@ def check_bounds_fit_step(bounds: GeneBounds, step: Step) -> None:
                              f"allowed within [{-half:g}, {half:g}] m (the step's ends)")
 
 
+def problem_options(preset: str) -> tuple[bool, bool]:
+    """The GA's defaults from the ``[problem]`` section of a preset.
+
+    Parameters
+    ----------
+    preset : str
+        Preset file stem in ``data/``.
+
+    Returns
+    -------
+    periodic_vertical_velocity : bool
+        ``[problem] periodic_vertical_velocity`` (``False`` when absent, as in the paper's).
+    exact_sign : bool
+        ``[problem] friction_sign == "exact"`` (``"smooth"`` when absent).
+
+    Raises
+    ------
+    ValueError
+        ``friction_sign`` other than ``"smooth"`` or ``"exact"``, or a periodic flag that is not
+        a boolean, naming the preset.
+    FileNotFoundError
+        No preset file of that name in ``data/``.
+    """
+    problem = load_preset(preset).get("problem", {})
+    periodic = check_flag(f"[problem] periodic_vertical_velocity of preset {preset!r}",
+                          problem.get("periodic_vertical_velocity", False))
+    sign = check_choice(f"[problem] friction_sign of preset {preset!r}",
+                        problem.get("friction_sign", "smooth"), ("smooth", "exact"))
+    return periodic, sign == "exact"
+
+
 def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
-           seed: Any, executor: Any, exact_sign: Any, schedule: Any, selection: Any,
-           bounds: Any, quadrature: Any) -> None:
+           seed: Any, executor: Any, exact_sign: Any, periodic_vertical_velocity: Any,
+           schedule: Any, selection: Any, bounds: Any, quadrature: Any) -> None:
     """Raise ``ValueError`` naming the parameter, its value and what is allowed.
 
     The penalty is checked by :class:`ga.Fitness`, also before the run.
@@ -70,6 +101,7 @@ def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, gener
         raise ValueError(f"executor = {executor!r} is not allowed: pass a "
                          f"concurrent.futures.Executor or None")
     check_flag("exact_sign", exact_sign)
+    check_flag("periodic_vertical_velocity", periodic_vertical_velocity)
     if schedule is not None and not isinstance(schedule, Schedule):
         raise ValueError(f"schedule = {schedule!r} is not allowed: pass a ga.Schedule or None")
     if selection is not None and not callable(selection):
@@ -97,7 +129,8 @@ def optimize(
     seed: int = 0,
     executor: Executor | None = None,
     *,
-    exact_sign: bool = False,
+    exact_sign: bool | None = None,
+    periodic_vertical_velocity: bool | None = None,
     schedule: Schedule | None = None,
     selection: Any = None,
     bounds: GeneBounds | None = None,
@@ -126,8 +159,14 @@ def optimize(
     executor : concurrent.futures.Executor, optional
         Evaluates fitness batches in parallel (threads or processes); the run is identical to
         the serial one for the same seed.
-    exact_sign : bool
-        ``sgn`` instead of ``tanh(v / ε)`` in ``J_CE`` (``J_TC`` always uses ``tanh``).
+    exact_sign : bool, optional
+        ``sgn`` instead of ``tanh(v / ε)`` in ``J_CE`` (``J_TC`` always uses ``tanh``); default
+        ``[problem] friction_sign == "exact"`` of the preset (``False`` for the paper's).
+    periodic_vertical_velocity : bool, optional
+        ``ẏ(0) = ẏ(T)``: ``y(t)`` is the quartic through the same waypoints with a periodic
+        vertical velocity instead of the cubic (still 8 genes, docs/model.md §4); default
+        ``[problem] periodic_vertical_velocity`` of the preset (``False`` for the paper's,
+        ``True`` for ``"consistent"``).
     schedule : Schedule, optional
         Operators and counts; default :meth:`Schedule.gaot` (Table 1). Use
         ``Schedule.gaot().replace("uniform", count=8)`` to re-weight or swap an operator.
@@ -148,8 +187,8 @@ def optimize(
     Result
         Best genes, ``energy`` [N² m² s], ``torque_change`` [N² m²/s], ``history`` (``G``
         rows), ``evaluations``, ``wall_time`` [s], ``success`` (every constraint met on ``[ga]
-        dense_check`` samples), ``preset``, and the trajectory by ``states_at(t)`` and
-        ``sample(n)``.
+        dense_check`` samples), ``preset``, ``exact_sign``, ``periodic_vertical_velocity``, and
+        the trajectory by ``states_at(t)`` and ``sample(n)``.
 
     Raises
     ------
@@ -159,14 +198,19 @@ def optimize(
     config = load_preset(preset)["ga"]
     population = int(config["population"]) if population is None else population
     generations = int(config["generations"]) if generations is None else generations
+    preset_periodic, preset_exact = problem_options(preset)
+    exact_sign = preset_exact if exact_sign is None else exact_sign
+    periodic_vertical_velocity = (preset_periodic if periodic_vertical_velocity is None
+                                  else periodic_vertical_velocity)
     _check(step, robot, cost, height, population, generations, seed, executor, exact_sign,
-           schedule, selection, bounds, quadrature)
+           periodic_vertical_velocity, schedule, selection, bounds, quadrature)
+    periodic = bool(periodic_vertical_velocity)
     if bounds is None:
         bounds = GeneBounds.from_preset(step, None if height is None else float(height), preset)
     fitness = Fitness(step, robot, cost,
                       quadrature if quadrature is not None else QuadratureRule.from_config(config),
                       float(config["penalty"]) if penalty is None else penalty,
-                      bool(exact_sign))
+                      bool(exact_sign), periodic)
     problem = Problem(bounds, fitness, executor)
     schedule = Schedule.gaot(preset) if schedule is None else schedule
     selection = NormalizedGeometric(float(config["selection_q"])) if selection is None \
@@ -180,7 +224,7 @@ def optimize(
 
     best = bounds.expand(record.population[record.best])
     values = fitness(best[None, :])
-    constraint_max = dense_constraints(best, step, robot, int(config["dense_check"]))[0]
+    constraint_max = dense_constraints(best, step, robot, int(config["dense_check"]), periodic)[0]
     return Result(
         genes=best, gene_names=GENE_NAMES, cost=cost, value=float(record.costs[record.best]),
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
@@ -190,5 +234,5 @@ def optimize(
         constraint_max=constraint_max, height=None if height is None else float(height),
         robot=robot, step=step, seed=int(seed), exact_sign=bool(exact_sign), bounds=bounds,
         population=bounds.expand(record.population), population_costs=record.costs,
-        preset=preset,
+        preset=preset, periodic_vertical_velocity=periodic,
     )

@@ -18,7 +18,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ocp.checks import check_real
+from ocp.checks import check_flag, check_real
 from ocp.interrupts import stop_on_interrupt
 from ocp.model import JERK, STATE, Model, model
 from ocp.parameters import COSTS, Robot, Step, check_problem
@@ -153,6 +153,8 @@ class Fitness:
         ``c`` of ``C(t) = c × (violated constraints at t)`` [cost units per second].
     exact_sign : bool
         Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, docs/model.md §3).
+    periodic_vertical_velocity : bool
+        ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` instead of the cubic (docs/model.md §4).
     """
 
     step: Step
@@ -161,15 +163,21 @@ class Fitness:
     rule: QuadratureRule
     penalty: float
     exact_sign: bool = False
+    periodic_vertical_velocity: bool = False
 
     def __post_init__(self) -> None:
         check_problem(self.step, self.robot, self.cost, None)
         object.__setattr__(self, "penalty",
                            check_real("penalty", self.penalty, 0.0, np.inf, high_open=True))
+        object.__setattr__(self, "exact_sign", check_flag("exact_sign", self.exact_sign))
+        object.__setattr__(self, "periodic_vertical_velocity",
+                           check_flag("periodic_vertical_velocity",
+                                      self.periodic_vertical_velocity))
 
     @classmethod
     def from_config(cls, step: Step, robot: Robot, cost: str, config: Mapping[str, Any],
-                    exact_sign: bool = False) -> "Fitness":
+                    exact_sign: bool = False, periodic_vertical_velocity: bool = False,
+                    ) -> "Fitness":
         """From the ``[ga]`` section of a preset (``penalty`` and the quadrature keys).
 
         Parameters
@@ -182,13 +190,15 @@ class Fitness:
             The ``[ga]`` section (``load_preset(preset)["ga"]``).
         exact_sign : bool
             ``sgn`` in ``J_CE``.
+        periodic_vertical_velocity : bool
+            The quartic ``y(t)`` with ``ẏ(0) = ẏ(T)``.
 
         Returns
         -------
         Fitness
         """
         return cls(step, robot, cost, QuadratureRule.from_config(config),
-                   float(config["penalty"]), bool(exact_sign))
+                   float(config["penalty"]), exact_sign, periodic_vertical_velocity)
 
     def grid(self, poly: Polynomials) -> tuple[np.ndarray, np.ndarray]:
         """Fitness grid of the trajectories (:func:`ga.quadrature.grid`).
@@ -220,7 +230,7 @@ class Fitness:
         genes = np.atleast_2d(np.asarray(genes, dtype=float))
         if genes.shape[1] != len(GENE_NAMES):
             raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
-        poly = polynomials(genes, self.step)
+        poly = polynomials(genes, self.step, self.periodic_vertical_velocity)
         t, w = self.grid(poly)
         state, jerk = poly.states(t)
         rates = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
@@ -237,7 +247,7 @@ class Fitness:
 
 
 def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
-                      ) -> np.ndarray:
+                      periodic_vertical_velocity: bool = False) -> np.ndarray:
     """Largest value of each constraint on ``samples`` equally spaced times (ends included).
 
     Parameters
@@ -248,6 +258,8 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
         The problem.
     samples : int
         Number of times from 0 to ``T`` [s], ends included.
+    periodic_vertical_velocity : bool
+        ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (:func:`ga.genes.polynomials`).
 
     Returns
     -------
@@ -255,7 +267,7 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
         ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s²,
         m/s², m: docs/model.md §3); all ``<= 0`` means feasible.
     """
-    poly = polynomials(np.atleast_2d(genes), step)
+    poly = polynomials(np.atleast_2d(genes), step, periodic_vertical_velocity)
     t = np.linspace(0.0, step.duration, samples)
     state, jerk = poly.states(t)
     values = evaluate_model(model(robot.friction, False), state, jerk, robot, ("constraints",))

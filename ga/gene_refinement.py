@@ -2,7 +2,8 @@
 
 The NLP has the GA's parameterization and model: decision variables are the evolved genes (in the
 same box) and the times ``t_s`` of the friction switches found at the start point; the quintic and
-cubic are solved symbolically (``casadi.solve`` on the same conditions as
+the cubic (or, for a result with a periodic ``ẏ``, the quartic: the same polynomial class as the
+GA's) are solved symbolically (``casadi.solve`` on the same conditions as
 :func:`ga.genes.interpolation_conditions`), the cost is the GA's quadrature (same break points
 ``0, T, t_s ± Δ_s, t_s`` and Gauss-Legendre points, now functions of the variables, with
 ``q(t_s) = 0`` imposed and the break points kept in order), and the path constraints of
@@ -11,11 +12,35 @@ instead of penalized. Derivatives are exact (SX graph, Ipopt with the exact Hess
 
 If the switch structure at the optimum differs from the start's (a switch appeared, vanished or
 two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` times. The reported
-``J`` is always re-evaluated with the GA's :class:`ga.Fitness`, so the two numbers are comparable.
+``J`` is always re-evaluated with the GA's :class:`ga.Fitness` (same sign, same polynomials), so
+the two numbers are comparable.
+
+**Exact sign.** For a result with ``exact_sign`` the NLP still minimizes ``J_CE`` with
+``tanh(v / ε)`` over the ``ε`` continuation, and the refined genes are then re-evaluated with
+``sgn`` by the GA's exact-sign fitness: :attr:`GeneRefinement.objective`, ``energy`` and
+``start_objective`` are exact-sign ``J_CE`` values, comparable with the GA's. The NLP cannot use
+``sgn`` itself, though each switch time is a variable with ``q(t_s) = 0`` and a break point:
+
+- ``sgn`` is smooth per sub-interval only where ``q(t_s) = 0`` holds. Ipopt's iterates violate
+  that equation, so a root of ``q`` drifts into a Gauss interval and the cost jumps between
+  iterates: on the paper's preset (seed 0, 20 generations, exact sign) Ipopt ended in
+  ``Restoration_Failed`` without progress.
+- A fixed ``±1`` per sub-interval (the exact-friction collocation's ``ocp.Model.signed_point``)
+  removes the jumps but not the kink where a switch leaves the step: ``dJ/dt_s`` is the
+  integrand's jump while ``t_s < T`` and 0 after. The optima we saw put a switch right there
+  (``t_s`` = 0.7995 to 0.8001 s, ``T`` = 0.8 s). From the GA's best Ipopt then reported
+  ``Infeasible_Problem_Detected``; as a polish of the ``tanh`` optimum it gained 2e-8 relative in
+  one case and ran out of iterations in two others (seed 1; ``"joint"``).
+
+The smooth optimum re-evaluated with ``sgn`` is within 5e-5 relative of its ``tanh`` cost there
+(0.100781 against 0.100833 N² m² s). It is the optimum of the smooth problem, not exactly the one
+of the exact problem; :attr:`GeneRefinement.nlp_objective` stays the NLP's smooth value.
+``J_TC`` is always smooth (docs/model.md §3).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -29,13 +54,20 @@ from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
-from .genes import Polynomials, interpolation_conditions, polynomials
-from .quadrature import (SWITCH_SLOTS, QuadratureRule, break_points, friction_argument,
-                         gauss_legendre, switches)
+from .genes import Polynomials, interpolation_conditions, polynomials, y_degree
+from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
+                         switch_slots, switches)
 from .result import Result
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
+
+MAX_CPU_TIME = 60.0
+"""Ipopt's ``max_cpu_time`` per solve [s], a guard only: a solve of these NLPs takes a few
+seconds, but one that enters Ipopt's restoration phase can make MUMPS reallocate its workspace at
+every iteration, and then runs for hours (seen on the consistent problem with the quartic ``y``:
+over 10 minutes for one solve). That solve ends with ``Maximum_CpuTime_Exceeded`` and its round
+keeps the genes it started from. ``ipopt_options={"max_cpu_time": ...}`` overrides it."""
 
 
 @dataclass(frozen=True)
@@ -50,13 +82,15 @@ class GeneRefinement:
         ``"energy"`` or ``"torque_change"``.
     objective : float
         ``J`` of ``cost`` at :attr:`genes` (N² m² s for ``J_CE``, N² m²/s for ``J_TC``), by the
-        GA's fitness quadrature with the smooth ``tanh(v / ε)``.
+        GA's fitness quadrature: ``J_CE`` with ``sgn`` if :attr:`exact_sign`, else with the smooth
+        ``tanh(v / ε)``; ``J_TC`` always smooth.
     start_objective : float
         ``J`` of ``cost`` at the start genes, same quadrature.
     energy, torque_change : float
         ``J_CE`` [N² m² s] and ``J_TC`` [N² m² / s] at :attr:`genes` (fitness quadrature).
     nlp_objective : float
-        ``J`` as the NLP computed it (should equal :attr:`objective`).
+        ``J`` as the NLP computed it: equal to :attr:`objective` up to the quadrature's
+        round-off, except for an exact-sign ``J_CE``, where it is the smooth ``tanh`` value.
     status : str
         Ipopt's return status of the last round.
     success : bool
@@ -72,6 +106,11 @@ class GeneRefinement:
         (m²/s², m/s², m).
     solve_time : float
         Wall time of the Ipopt solves [s].
+    exact_sign : bool
+        The reported ``J_CE`` uses ``sgn`` (the start's :attr:`ga.Result.exact_sign`; the NLP
+        itself minimizes the smooth one, see the module's docstring).
+    periodic_vertical_velocity : bool
+        ``y`` is the quartic with ``ẏ(0) = ẏ(T)`` (the start's), in the NLP and the report.
     """
 
     genes: np.ndarray
@@ -87,6 +126,8 @@ class GeneRefinement:
     rounds: int
     constraint_max: np.ndarray
     solve_time: float
+    exact_sign: bool = False
+    periodic_vertical_velocity: bool = False
 
     @property
     def improvement(self) -> float:
@@ -124,11 +165,13 @@ def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing
 def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
          fixed: tuple[float, ...], used: tuple[bool, ...], order: tuple[int, ...],
          constraint_points: int, options: tuple[tuple[str, Any], ...],
-         constraints: tuple[str, ...] = CONSTRAINTS) -> tuple[Any, int, int]:
+         constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False,
+         ) -> tuple[Any, int, int]:
     """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints.
 
     ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.imposed_constraints`` of
-    the robot: an unlimited torque adds none, so the paper's NLP is what it always was)."""
+    the robot: an unlimited torque adds none, so the paper's NLP is what it always was).
+    ``periodic``: the quartic ``y`` with ``ẏ(0) = ẏ(T)`` (the start's polynomial class)."""
     duration = step.duration
     free_count, switch_count = sum(free), sum(used)
     w = ca.SX.sym("w", free_count + switch_count)
@@ -139,7 +182,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     for i, is_free in enumerate(free):
         genes.append(w[k] if is_free else ca.SX(fixed[i]))
         k += is_free
-    x_rows, x_values, y_rows, y_values = interpolation_conditions(genes, step)
+    x_rows, x_values, y_rows, y_values = interpolation_conditions(genes, step, periodic)
     coefficients_x = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in x_rows]), ca.vertcat(*x_values))
     coefficients_y = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in y_rows]), ca.vertcat(*y_values))
 
@@ -203,11 +246,14 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     ----------
     start : Result
         A :func:`ga.optimize` result: its best genes are the start point; its step, robot, gene
-        bounds (fixed genes stay fixed) and cost define the NLP.
+        bounds (fixed genes stay fixed), cost and polynomial class (the quartic ``y`` if
+        ``start.periodic_vertical_velocity``) define the NLP; ``J`` is reported with the
+        start's sign (``sgn`` in ``J_CE`` if ``start.exact_sign``, see the module's docstring).
     cost : {"energy", "torque_change"}, optional
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
-        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations.
+        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations
+        and :data:`MAX_CPU_TIME` seconds per solve.
     preset : str, optional
         Preset file in ``data/`` for the quadrature rule, the penalty and the refine settings;
         default ``start.preset``, the one the GA ran with.
@@ -215,7 +261,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     Returns
     -------
     GeneRefinement
-        Refined genes, ``J`` before and after (the GA's quadrature), Ipopt status.
+        Refined genes, ``J`` before and after (the GA's quadrature and sign), Ipopt status.
 
     Raises
     ------
@@ -231,13 +277,15 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     ipopt_options = ipopt.check_options(ipopt_options)
     config = load_preset(start.preset if preset is None else preset)["ga"]
     step, robot, bounds = start.step, start.robot, start.bounds
+    periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)
     rule = QuadratureRule.from_config(config)
-    fitness = Fitness(step, robot, cost, rule, float(config["penalty"]))
+    fitness = Fitness(step, robot, cost, rule, float(config["penalty"]), exact_sign, periodic)
     # The GA's best often sits on gene bounds: start the interior point method there, not pushed
     # inward, and with a small barrier (a warm start).
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                "ipopt.max_iter": int(config["refine_max_iter"]), "ipopt.mu_init": 1e-6,
-               "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9}
+               "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9,
+               "ipopt.max_cpu_time": MAX_CPU_TIME}
     options.update({(k if "." in k or k == "print_time" else f"ipopt.{k}"): v
                     for k, v in (ipopt_options or {}).items()})
     frozen_options = tuple(sorted(options.items()))
@@ -247,26 +295,34 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     def objective_of(genes: np.ndarray) -> float:
         return float(getattr(fitness(genes[None, :]), cost)[0])
 
+    def structure_at(genes: np.ndarray, epsilon: float) -> tuple[Any, ...]:
+        return _structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
+
     genes = start.genes.copy()
     start_objective = objective_of(genes)
-    scale = 1.0 / max(start_objective, 1e-12)
+    # The NLP's scale is its own (smooth) J at the start: an exact-sign result gets the same NLP,
+    # hence the same genes, as the smooth one, only its J is reported with sgn.
+    smooth_start = (float(getattr(dataclasses.replace(fitness, exact_sign=False)(genes[None, :]),
+                                  cost)[0]) if exact_sign else start_objective)
+    scale = 1.0 / max(smooth_start, 1e-12)
     target = robot.friction_smoothing
     stages = [float(e) for e in config["refine_continuation"] if e > target] + [target]
     if robot.friction == "none" or robot.friction_force == 0:
         stages = [target]
     iterations, rounds, solve_time = 0, 0, 0.0
     status, nlp_objective = "not run", float("nan")
-    slots = SWITCH_SLOTS[robot.friction]
+    slots = switch_slots(robot.friction, y_degree(periodic))
     margin = rule.max_window * step.duration
     for epsilon in stages:
         stage_robot = robot.replace(friction_smoothing=epsilon)
         parameters = np.concatenate([[scale], stage_robot.vector()])
-        structure = _structure(polynomials(genes, step), robot.friction, rule, epsilon)
+        structure = structure_at(genes, epsilon)
         for _ in range(int(config["refine_rounds"])):
             used, order, switch_times = structure
             solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, fixed, used,
                                                order, int(config["refine_constraint_points"]),
-                                               frozen_options, imposed_constraints(robot))
+                                               frozen_options, imposed_constraints(robot),
+                                               periodic)
             lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), -margin)])
             ubx = np.concatenate([bounds.free_upper,
                                   np.full(len(switch_times), step.duration + margin)])
@@ -284,12 +340,13 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             if status in ACCEPTED:
                 genes = candidate
                 nlp_objective = float(solution["f"]) / scale
-            new_structure = _structure(polynomials(genes, step), robot.friction, rule, epsilon)
+            new_structure = structure_at(genes, epsilon)
             if new_structure[:2] == structure[:2] or slots == 0:
                 break
             structure = new_structure
     values = fitness(genes[None, :])
-    constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]))[0]
+    constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]),
+                                       periodic)[0]
     return GeneRefinement(
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
@@ -297,7 +354,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         success=bool(status == ipopt.SUCCESS
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
-        solve_time=solve_time)
+        solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic)
 
 
 __all__ = ["GeneRefinement", "refine"]

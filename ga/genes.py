@@ -6,8 +6,10 @@ the two waypoints being ``P1 = (x1, k1 y0)`` passed at ``t1`` and ``P2 = (x2, k2
 
 ``x(t)`` is the quintic through ``x(0) = -L/2``, ``x(t1) = x1``, ``x(t2) = x2``, ``x(T) = L/2``,
 ``ẋ(0) = ẋ(T) = xd0``; ``y(t)`` the cubic through ``y(0) = y(T) = y0``, ``y(t1) = k1 y0``,
-``y(t2) = k2 y0``. Both are solved for a whole population at once (stacked linear systems).
-Polynomials are kept in the normalized time ``s = t / T`` for conditioning.
+``y(t2) = k2 y0``, or, when the vertical velocity is periodic (``ẏ(0) = ẏ(T)``, the consistent
+problem of docs/model.md §9), the quartic through the same four points with ``ẏ(0) = ẏ(T)`` as a
+fifth condition: the same 8 genes. Both are solved for a whole population at once (stacked linear
+systems). Polynomials are kept in the normalized time ``s = t / T`` for conditioning.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ocp.checks import check_flag
 from ocp.parameters import Step, load_preset
 
 GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
@@ -34,6 +37,15 @@ speed ``L/T``, of the step length ``L`` or of the step time ``T``."""
 
 X_DEGREE = 5
 Y_DEGREE = 3
+"""Degree of ``y(t)`` when ``ẏ`` need not be periodic (the paper's cubic)."""
+Y_DEGREE_PERIODIC = 4
+"""Degree of ``y(t)`` when ``ẏ(0) = ẏ(T)`` is imposed: the quartic (docs/model.md §4)."""
+
+
+def y_degree(periodic_vertical_velocity: bool) -> int:
+    """Degree of ``y(t)``: :data:`Y_DEGREE_PERIODIC` (4) if ``ẏ(0) = ẏ(T)``, else :data:`Y_DEGREE`
+    (3)."""
+    return Y_DEGREE_PERIODIC if periodic_vertical_velocity else Y_DEGREE
 
 
 def _scale(kind: str, step: Step) -> float:
@@ -181,8 +193,9 @@ class Polynomials:
     ----------
     x : ndarray, shape (P, 6)
         Coefficients of ``x(s) = Σ x[:, k] s^k`` [m], ascending powers.
-    y : ndarray, shape (P, 4)
-        Coefficients of ``y(s)`` [m], ascending powers.
+    y : ndarray, shape (P, 4) or (P, 5)
+        Coefficients of ``y(s)`` [m], ascending powers: the cubic, or the quartic when ``ẏ`` is
+        periodic (:func:`polynomials` with ``periodic_vertical_velocity=True``).
     duration : float
         Step time ``T`` [s].
     """
@@ -195,6 +208,11 @@ class Polynomials:
     def size(self) -> int:
         """Number of individuals ``P``."""
         return self.x.shape[0]
+
+    @property
+    def y_degree(self) -> int:
+        """Degree of ``y``: 3 (cubic) or 4 (quartic, periodic ``ẏ``)."""
+        return self.y.shape[1] - 1
 
     def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """States and jerks at times ``t``.
@@ -246,7 +264,8 @@ def power_row(s: Any, degree: int, derivative: int = 0) -> list[Any]:
     return row
 
 
-def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, list]:
+def interpolation_conditions(genes: Any, step: Step, periodic_vertical_velocity: bool = False,
+                             ) -> tuple[list, list, list, list]:
     """The waypoint conditions as rows and right-hand sides, in normalized time ``s = t / T``.
 
     Written once for both numpy (one column per individual) and CasADi (symbols).
@@ -257,6 +276,9 @@ def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, 
         ``y0, xd0, x1, k1, t1, x2, k2, t2`` [SI] (floats, arrays ``(P,)`` or CasADi expressions).
     step : Step
         Step length ``L`` [m] and time ``T`` [s].
+    periodic_vertical_velocity : bool
+        ``False``: ``y`` is the cubic through the four points. ``True``: the quartic through the
+        same points with ``y'(0) − y'(1) = 0`` (``ẏ(0) = ẏ(T)``) as a fifth row.
 
     Returns
     -------
@@ -264,7 +286,9 @@ def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, 
         Six rows of the quintic's conditions ``x(0), x(s1), x(s2), x(1), x'(0), x'(1)`` and their
         values ``-L/2, x1, x2, L/2, T xd0, T xd0``.
     y_rows, y_values : list
-        Four rows of the cubic's ``y(0), y(s1), y(s2), y(1)`` and ``y0, k1 y0, k2 y0, y0``.
+        Four rows of the cubic's ``y(0), y(s1), y(s2), y(1)`` and ``y0, k1 y0, k2 y0, y0``; with
+        ``periodic_vertical_velocity`` five rows of the quartic, the fifth ``y'(0) − y'(1)`` with
+        the value 0.
     """
     y0, xd0, x1, k1, t1, x2, k2, t2 = genes
     length, duration = step.length, step.duration
@@ -273,13 +297,19 @@ def interpolation_conditions(genes: Any, step: Step) -> tuple[list, list, list, 
     x_rows = [power_row(zero, X_DEGREE), power_row(s1, X_DEGREE), power_row(s2, X_DEGREE),
               power_row(one, X_DEGREE), power_row(zero, X_DEGREE, 1), power_row(one, X_DEGREE, 1)]
     x_values = [zero - length / 2, x1, x2, zero + length / 2, xd0 * duration, xd0 * duration]
-    y_rows = [power_row(zero, Y_DEGREE), power_row(s1, Y_DEGREE), power_row(s2, Y_DEGREE),
-              power_row(one, Y_DEGREE)]
+    degree = y_degree(periodic_vertical_velocity)
+    y_rows = [power_row(zero, degree), power_row(s1, degree), power_row(s2, degree),
+              power_row(one, degree)]
     y_values = [y0, k1 * y0, k2 * y0, y0]
+    if periodic_vertical_velocity:
+        y_rows.append([start - end for start, end in zip(power_row(zero, degree, 1),
+                                                          power_row(one, degree, 1))])
+        y_values.append(zero)
     return x_rows, x_values, y_rows, y_values
 
 
-def polynomials(genes: np.ndarray, step: Step) -> Polynomials:
+def polynomials(genes: np.ndarray, step: Step, periodic_vertical_velocity: bool = False,
+                ) -> Polynomials:
     """Solve the waypoint polynomials of a population (stacked linear systems, no loop).
 
     Parameters
@@ -288,29 +318,34 @@ def polynomials(genes: np.ndarray, step: Step) -> Polynomials:
         Full gene vectors in the order :data:`GENE_NAMES` [SI].
     step : Step
         Step length ``L`` [m] and time ``T`` [s].
+    periodic_vertical_velocity : bool
+        ``y`` is the quartic with ``ẏ(0) = ẏ(T)`` instead of the cubic
+        (:func:`interpolation_conditions`); the quintic ``x`` is the same either way.
 
     Returns
     -------
     Polynomials
-        ``P`` quintics ``x`` and cubics ``y``.
+        ``P`` quintics ``x`` and cubics (or quartics) ``y``.
 
     Raises
     ------
     ValueError
-        If a waypoint time is not strictly inside ``(0, T)`` or ``t1 >= t2`` (singular system).
+        If a waypoint time is not strictly inside ``(0, T)`` or ``t1 >= t2`` (singular system),
+        or ``periodic_vertical_velocity`` is not a bool.
     """
+    periodic = check_flag("periodic_vertical_velocity", periodic_vertical_velocity)
     genes = np.atleast_2d(np.asarray(genes, dtype=float))
     if genes.ndim != 2 or genes.shape[-1] != len(GENE_NAMES):
         raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
     t1, t2 = genes[:, 4], genes[:, 7]
     if not np.all((0 < t1) & (t1 < t2) & (t2 < step.duration)):
         raise ValueError(f"waypoint times must satisfy 0 < t1 < t2 < T = {step.duration:g} s")
-    x_rows, x_values, y_rows, y_values = interpolation_conditions(tuple(genes.T), step)
+    x_rows, x_values, y_rows, y_values = interpolation_conditions(tuple(genes.T), step, periodic)
 
     def stack(rows: list, values: list) -> tuple[np.ndarray, np.ndarray]:
         matrix = np.stack([np.stack(np.broadcast_arrays(*row), axis=-1) for row in rows], axis=1)
         return matrix, np.stack(np.broadcast_arrays(*values), axis=-1)[..., None]
 
     x = np.linalg.solve(*stack(x_rows, x_values))[..., 0]                    # (P, 6)
-    y = np.linalg.solve(*stack(y_rows, y_values))[..., 0]                    # (P, 4)
+    y = np.linalg.solve(*stack(y_rows, y_values))[..., 0]                    # (P, 4) or (P, 5)
     return Polynomials(x=x, y=y, duration=float(step.duration))

@@ -26,13 +26,48 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from ocp.checks import check_int, check_real
+from ocp.checks import check_choice, check_int, check_real
 
 from .genes import Polynomials
 
 SWITCH_SLOTS = {"paper": 2, "joint": 4, "none": 0}
-"""Switches resolved per individual: ``ẏ`` of a cubic has at most 2 roots; ``x ẋ + y ẏ`` (degree
-9) has rarely more than 2 in a step, 4 are kept (more are integrated as smooth, less exactly)."""
+"""Switches resolved per individual with the cubic ``y`` (:func:`switch_slots` for either
+degree): ``ẏ`` of a cubic has at most 2 roots; ``x ẋ + y ẏ`` (degree 9) has rarely more than 2
+in a step, 4 are kept (more are integrated as smooth, less exactly)."""
+
+
+def switch_slots(friction: str, y_degree: int = 3) -> int:
+    """Switch slots ``R`` per individual for a friction argument and the degree of ``y(t)``.
+
+    ``"paper"`` switches where ``ẏ`` changes sign: at most ``deg y − 1`` roots, 2 for the cubic,
+    3 for the quartic of a periodic ``ẏ`` (two roots inside the step, the third may fall in the
+    detection margins). ``"joint"`` switches where ``x ẋ + y ẏ`` does, degree 9 with either ``y``
+    (``x ẋ`` has degree 9, ``y ẏ`` 5 or 7); 4 slots are kept either way (0.4 % of random cubic,
+    0.2 % of random quartic gene vectors change its sign more often inside the step,
+    docs/model.md §4). ``"none"`` has no switch.
+
+    Parameters
+    ----------
+    friction : {"paper", "joint", "none"}
+        Friction argument (docs/model.md §2).
+    y_degree : int
+        Degree of ``y(t)``: 3 (cubic) or 4 (quartic) (:attr:`ga.genes.Polynomials.y_degree`).
+
+    Returns
+    -------
+    int
+        ``R``; with the cubic, :data:`SWITCH_SLOTS` ``[friction]``.
+
+    Raises
+    ------
+    ValueError
+        An unknown friction argument or a degree other than 3 or 4.
+    """
+    check_choice("friction", friction, tuple(SWITCH_SLOTS))
+    check_choice("y_degree", y_degree, (3, 4))
+    if friction == "paper":
+        return y_degree - 1
+    return SWITCH_SLOTS[friction]
 
 
 @dataclass(frozen=True)
@@ -127,12 +162,13 @@ def friction_argument(x: Any, y: Any, xd: Any, yd: Any, xdd: Any, ydd: Any, fric
 
 def switches(poly: Polynomials, friction: str, rule: QuadratureRule,
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sign changes of the friction argument near ``[0, T]``, up to :data:`SWITCH_SLOTS`.
+    """Sign changes of the friction argument near ``[0, T]``, up to :func:`switch_slots`.
 
     Parameters
     ----------
     poly : Polynomials
-        ``P`` trajectories.
+        ``P`` trajectories; the degree of their ``y`` sets ``R`` (:func:`switch_slots`): the
+        cubic's 2 slots for ``"paper"``, the quartic's 3.
     friction : {"paper", "joint", "none"}
         Friction argument.
     rule : QuadratureRule
@@ -148,7 +184,7 @@ def switches(poly: Polynomials, friction: str, rule: QuadratureRule,
     found : ndarray of int, shape (P,)
         Sign changes detected (may exceed ``R``).
     """
-    slots = SWITCH_SLOTS[friction]
+    slots = switch_slots(friction, poly.y_degree)
     count = poly.size
     if slots == 0:
         empty = np.empty((count, 0))
@@ -270,7 +306,7 @@ def grid(poly: Polynomials, friction: str, smoothing: float, rule: QuadratureRul
     Returns
     -------
     t : ndarray, shape (P, K)
-        Nodes [s], ``K = (1 + 3 R) × rule.points``, ``R = SWITCH_SLOTS[friction]``.
+        Nodes [s], ``K = (1 + 3 R) × rule.points``, ``R = switch_slots(friction, poly.y_degree)``.
     w : ndarray, shape (P, K)
         Weights [s]; ``Σ w = T`` for every individual.
     """

@@ -61,6 +61,9 @@ class Result:
         Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
     preset : str
         The preset file the run took its defaults from; :func:`ga.refine` uses it by default.
+    periodic_vertical_velocity : bool
+        ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md §4)
+        instead of the paper's cubic; ``False`` for results and files from before the option.
     """
 
     genes: np.ndarray
@@ -84,6 +87,7 @@ class Result:
     population: np.ndarray = field(repr=False)
     population_costs: np.ndarray = field(repr=False)
     preset: str = "paper"
+    periodic_vertical_velocity: bool = False
 
     history_columns = HISTORY_COLUMNS
 
@@ -98,8 +102,9 @@ class Result:
         return {name: float(value) for name, value in zip(GENE_NAMES, self.genes)}
 
     def polynomials(self) -> Polynomials:
-        """The best trajectory's quintic ``x`` and cubic ``y``."""
-        return polynomials(self.genes, self.step)
+        """The best trajectory's quintic ``x`` and cubic ``y`` (quartic if
+        :attr:`periodic_vertical_velocity`)."""
+        return polynomials(self.genes, self.step, self.periodic_vertical_velocity)
 
     def converged_generation(self, tolerance: float = 0.01) -> int:
         """First generation whose best cost is within ``tolerance`` of the final best.
@@ -124,7 +129,8 @@ class Result:
         """State and jerk of the best trajectory at times ``t``, from its exact polynomials.
 
         The same interface as :meth:`ocp.Solution.states_at`: the quintic ``x(t)`` and the cubic
-        ``y(t)`` of :attr:`genes` and their derivatives, evaluated exactly.
+        ``y(t)`` (the quartic if :attr:`periodic_vertical_velocity`) of :attr:`genes` and their
+        derivatives, evaluated exactly.
 
         Parameters
         ----------
@@ -136,7 +142,8 @@ class Result:
         state : ndarray, shape (6, K)
             Rows ``x, y`` [m], ``xd, yd`` [m/s] and ``xdd, ydd`` [m/s²].
         jerk : ndarray, shape (2, K)
-            Rows ``xddd, yddd`` [m/s³]; ``yddd`` is constant, ``y`` being a cubic.
+            Rows ``xddd, yddd`` [m/s³]; ``yddd`` is constant for the cubic ``y``, linear in
+            ``t`` for the quartic.
 
         Raises
         ------

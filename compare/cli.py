@@ -218,19 +218,25 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ga
+    from ga.api import problem_options
 
     out = _writable_file(args.out)
     step, robot = _problem(args)
+    preset = _preset(args)
+    _, exact_sign = problem_options(preset)        # [problem] friction_sign == "exact"
     result = ga.optimize(step, robot, cost=args.cost, height=args.height,
                          population=args.population, generations=args.generations, seed=args.seed,
-                         preset=_preset(args))
+                         exact_sign=exact_sign, periodic_vertical_velocity=_periodic(args),
+                         preset=preset)
     print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))
     _print_trajectory("ga", result)
-    if _periodic(args):
-        print("note: the GA's cubic y(t) does not impose yd(0) = yd(T) of this problem (not yet "
-              "supported); its jump is the number above")
+    if result.periodic_vertical_velocity:
+        print("note: yd(0) = yd(T) imposed: y(t) is the quartic through the waypoints with a "
+              "periodic vertical velocity (the same 8 genes)")
+    if result.exact_sign:
+        print("note: J_CE with the exact sign sgn(v) of the friction (J_TC with tanh(v / eps))")
     _save(out, result, argv=argv)
     return 0 if result.success else 1
 

@@ -649,16 +649,22 @@ GA_RESULT = layout(
     bounds=Inline(layout(ga.GeneBounds, lower=Data("bounds_lower"), upper=Data("bounds_upper"),
                          free=Data("bounds_free"))),
     population=DATA, population_costs=DATA,
+    periodic_vertical_velocity=Attr(missing=lambda group: False),
     derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
                        "population_size": r.population.shape[0],
                        "generations": r.history.shape[0]})
-"""``runs/ga/<name>/``; files without ``preset`` were written from the paper's."""
+"""``runs/ga/<name>/``; files without ``preset`` were written from the paper's, files without
+``periodic_vertical_velocity`` by the GA that had only the cubic ``y`` (``False``)."""
 
 RUN_LAYOUTS = {"ga": GA_RESULT, "collocation": SOLUTION}
 """The layout of ``runs/<method>/``."""
 
 REFINEMENT = layout(ga.GeneRefinement, rest=ATTR, genes=Data(attrs={"names": list(ga.GENE_NAMES)}),
-                    constraint_max=DATA, solve_time=Attr("solve_time_s"))
+                    constraint_max=DATA, solve_time=Attr("solve_time_s"),
+                    exact_sign=Attr(missing=lambda group: False),
+                    periodic_vertical_velocity=Attr(missing=lambda group: False))
+"""``refinement/`` of a cross-validation; files without ``exact_sign`` and
+``periodic_vertical_velocity`` come from the refinement that had neither (``False``)."""
 
 CROSSVAL = layout(CrossValidation, rest=ATTR, values=Floats(), gaps=Floats(),
                   metrics=Each(Floats()), refinement=Group(REFINEMENT),

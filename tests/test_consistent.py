@@ -151,9 +151,17 @@ def test_cli_ga_consistent_runs_from_the_consistent_preset(tmp_path, capsys):
 
     out = tmp_path / "ga.h5"
     assert cli.main(["ga", "--consistent", "--generations", "3", "--out", str(out)]) in (0, 1)
-    assert "does not impose yd(0) = yd(T)" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "yd(0) = yd(T) imposed: y(t) is the quartic" in printed
+    jump = float(re.search(r"yd\(0\) - yd\(T\) = ([-+][0-9.]+) m/s", printed).group(1))
+    assert jump == 0
     run = compare.load(out).runs[("ga", "energy")]
     assert run.preset == "consistent" and run.robot == ocp.Robot.consistent()
+    assert run.periodic_vertical_velocity is True
+    sign = load_preset("consistent")["problem"].get("friction_sign", "smooth")
+    assert run.exact_sign == (sign == "exact")
+    cli.main(["ga", "--generations", "3"])
+    assert "quartic" not in capsys.readouterr().out                # the paper's keeps the cubic
 
 
 def test_the_paper_loopholes_are_said_in_words(paper_solutions, consistent_energy):

@@ -1,0 +1,320 @@
+"""The GA on the consistent problem: the quartic ``y`` with ``ẏ(0) = ẏ(T)``, its switch slots,
+the ``[problem]`` defaults of ``ga.optimize``, the ground-force margin in the fitness, ``ga.refine``
+and the HDF5 field (docs/model.md §4, §9)."""
+
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+import compare
+import ga
+import ocp
+from compare import store
+from ga.api import problem_options
+from ga.fitness import dense_constraints, evaluate_model
+from ga.genes import GeneBounds, interpolation_conditions, polynomials
+from ga.quadrature import SWITCH_SLOTS, QuadratureRule, switch_slots, switches
+from ocp.model import model
+
+STEP = ocp.Step.paper()
+CONFIG = ocp.load_preset()["ga"]
+CONTACT = ocp.CONSTRAINTS.index("contact")
+
+
+def random_genes(count, seed):
+    bounds = GeneBounds.from_preset(STEP)
+    rng = np.random.default_rng(seed)
+    return bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
+
+
+def velocity_jump(poly):
+    """``ẏ(0) − ẏ(T)`` of each individual [m/s]."""
+    ends, _ = poly.states(np.array([0.0, STEP.duration]))
+    return ends[:, 3, 0] - ends[:, 3, 1]
+
+
+@pytest.fixture(scope="module")
+def consistent_result():
+    """A short GA run on the consistent problem, every option from its preset."""
+    return ga.optimize(ocp.Step.preset("consistent"), ocp.Robot.consistent(), seed=0,
+                       population=20, generations=5, preset="consistent")
+
+
+def test_the_quartic_meets_all_five_conditions():
+    genes = random_genes(500, seed=1)
+    poly = polynomials(genes, STEP, periodic_vertical_velocity=True)
+    assert poly.y.shape == (500, 5) and poly.y_degree == 4
+    ends, _ = poly.states(np.array([0.0, STEP.duration]))
+    assert np.max(np.abs(ends[:, 1] - genes[:, [0]])) < 1e-12                  # y(0) = y(T) = y0
+    waypoints, _ = poly.states(genes[:, [4, 7]])
+    assert np.max(np.abs(waypoints[:, 1] - genes[:, [0]] * genes[:, [3, 6]])) < 1e-12
+    assert np.max(np.abs(velocity_jump(poly))) < 1e-12                         # ẏ(0) = ẏ(T)
+    # the cubic of the same genes does jump, so the fifth condition is what changed
+    assert np.min(np.abs(velocity_jump(polynomials(genes, STEP)))) > 1e-6
+    # and the rows are the conditions: rows @ coefficients = values
+    _, _, rows, values = interpolation_conditions(tuple(genes.T), STEP, True)
+    matrix = np.stack([np.stack(np.broadcast_arrays(*row), axis=-1) for row in rows], axis=1)
+    assert len(rows) == 5 and np.allclose(np.einsum("pij,pj->pi", matrix, poly.y),
+                                          np.stack(np.broadcast_arrays(*values), axis=-1),
+                                          rtol=0, atol=1e-12)
+
+
+def test_x_is_the_same_and_the_cubic_is_unchanged():
+    genes = random_genes(50, seed=2)
+    cubic, quartic = polynomials(genes, STEP), polynomials(genes, STEP, True)
+    assert np.array_equal(cubic.x, quartic.x)
+    default = polynomials(genes, STEP, periodic_vertical_velocity=False)
+    assert np.array_equal(cubic.y, default.y) and cubic.y.shape == (50, 4)
+    assert len(interpolation_conditions(tuple(genes.T), STEP)[2]) == 4
+    with pytest.raises(ValueError, match="periodic_vertical_velocity = 1 is not allowed"):
+        polynomials(genes, STEP, 1)
+
+
+def test_the_quartic_is_the_cubic_plus_the_correction_of_the_docs():
+    # docs/model.md §4: quartic = cubic + c s (s - s1)(s - s2)(s - 1)
+    genes = random_genes(20, seed=3)
+    cubic, quartic = polynomials(genes, STEP), polynomials(genes, STEP, True)
+    s1, s2 = genes[:, 4] / STEP.duration, genes[:, 7] / STEP.duration
+    slope = np.polynomial.polynomial.polyder(cubic.y, axis=1)
+    c = (slope[:, 0] - slope.sum(axis=1)) / (s1 * s2 + (1 - s1) * (1 - s2))
+    s = np.linspace(0, 1, 11)
+    correction = c[:, None] * s * (s - s1[:, None]) * (s - s2[:, None]) * (s - 1)
+    values = np.polynomial.polynomial.polyval(s, quartic.y.T, tensor=True)
+    expected = np.polynomial.polynomial.polyval(s, cubic.y.T, tensor=True) + correction
+    assert np.allclose(values, expected, rtol=0, atol=1e-13)
+
+
+def test_constant_height_stays_constant_with_the_quartic():
+    genes = random_genes(10, seed=4)
+    genes[:, 3] = genes[:, 6] = 1.0
+    poly = polynomials(genes, STEP, True)
+    state, jerk = poly.states(np.linspace(0, STEP.duration, 101))
+    assert np.max(np.abs(state[:, 1] - genes[:, [0]])) < 1e-14
+    assert np.max(np.abs(state[:, [3, 5]])) < 1e-12 and np.max(np.abs(jerk[:, 1])) < 1e-11
+    result = ga.optimize(STEP, ocp.Robot.paper(), height=0.125, seed=1, generations=5,
+                         population=20, periodic_vertical_velocity=True)
+    assert result.periodic_vertical_velocity and np.allclose(result.sample(501)["y"], 0.125)
+
+
+def test_switch_slots_follow_the_degree_of_y():
+    assert switch_slots("paper", 3) == SWITCH_SLOTS["paper"] == 2
+    assert switch_slots("paper", 4) == 3
+    assert switch_slots("joint", 3) == switch_slots("joint", 4) == 4
+    assert switch_slots("none", 4) == 0
+    with pytest.raises(ValueError, match=r"y_degree = 5 is not allowed: use one of \(3, 4\)"):
+        switch_slots("paper", 5)
+    rule = QuadratureRule.from_config(CONFIG)
+    genes = random_genes(200, seed=5)
+    times, _, found = switches(polynomials(genes, STEP, True), "paper", rule)
+    assert times.shape == (200, 3)
+    inside = np.sum((times >= 0) & (times <= STEP.duration), axis=1)
+    assert np.all(inside == 2)                 # ẏ(0) = ẏ(T), ∫ ẏ = 0: two sign changes in [0, T]
+    assert np.any(found == 3)                  # the third slot catches one in the margins
+    fitness = ga.Fitness.from_config(STEP, ocp.Robot.paper(), "energy", CONFIG,
+                                     periodic_vertical_velocity=True)
+    t, w = fitness.grid(polynomials(genes, STEP, True))
+    assert t.shape[1] == (1 + 3 * 3) * rule.points and np.allclose(w.sum(axis=1), STEP.duration)
+
+
+@pytest.mark.parametrize("friction", ["paper", "joint"])
+def test_quadrature_of_the_quartic_matches_a_fine_reference(friction):
+    robot = ocp.Robot.paper(friction=friction)
+    genes = random_genes(5, seed=6)
+    values = ga.Fitness.from_config(STEP, robot, "energy", CONFIG,
+                                    periodic_vertical_velocity=True)(genes)
+    poly = polynomials(genes, STEP, True)
+    times, _, _ = switches(poly, friction, QuadratureRule.from_config(CONFIG))
+    nodes, weights = np.polynomial.legendre.leggauss(5)
+    for i in range(len(genes)):
+        # 12,000 panels, cut at the switches and 2 µs wide within 2 ms of them (the J_TC spike)
+        switch = times[i][~np.isnan(times[i])]
+        edges = np.unique(np.clip(np.concatenate(
+            [np.linspace(0, STEP.duration, 12001), switch,
+             *(t_s + np.linspace(-2e-3, 2e-3, 2001) for t_s in switch)]), 0, STEP.duration))
+        width = np.diff(edges)[:, None]
+        t = (edges[:-1, None] + width * (nodes + 1) / 2).ravel()
+        w = (width * weights / 2).ravel()
+        one = ga.genes.Polynomials(poly.x[i:i + 1], poly.y[i:i + 1], STEP.duration)
+        rates = evaluate_model(model(friction, False), *one.states(t), robot,
+                               ("energy_rate", "torque_change_rate"))
+        assert values.energy[i] == pytest.approx(np.sum(rates["energy_rate"] * w), rel=1e-6)
+        assert values.torque_change[i] == pytest.approx(
+            np.sum(rates["torque_change_rate"] * w), rel=1e-4)
+
+
+def test_the_consistent_ga_meets_the_continuity(consistent_result):
+    result = consistent_result
+    assert result.periodic_vertical_velocity is True and result.preset == "consistent"
+    assert result.polynomials().y.shape == (1, 5)
+    state, _ = result.states_at([0.0, STEP.duration])
+    assert abs(state[3, 0] - state[3, 1]) < 1e-12
+    samples = result.sample(2001)
+    assert abs(samples["yd"][0] - samples["yd"][-1]) < 1e-12
+    # the dense check of success is the quartic's too
+    checked = dense_constraints(result.genes, STEP, result.robot, 4001, True)[0]
+    assert np.array_equal(result.constraint_max, checked)
+    assert not np.array_equal(checked, dense_constraints(result.genes, STEP, result.robot, 4001)[0])
+    # the fitness it reports is the quartic's, not the cubic's
+    fitness = ga.Fitness.from_config(result.step, result.robot, "energy", CONFIG,
+                                     periodic_vertical_velocity=True)
+    assert fitness(result.genes).energy[0] == result.energy
+    cubic = ga.Fitness.from_config(result.step, result.robot, "energy", CONFIG)
+    assert cubic(result.genes).energy[0] != result.energy
+    # the paper's preset keeps the cubic, whose ẏ jumps
+    paper = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5)
+    assert paper.periodic_vertical_velocity is False and paper.polynomials().y.shape == (1, 4)
+    jump = paper.states_at([0.0, STEP.duration])[0][3]
+    assert abs(jump[0] - jump[1]) > 1e-3
+
+
+def test_the_cubic_ga_is_unchanged():
+    """Pinned before the quartic existed (commit 1d1b035): the paper's run, seed 0."""
+    for periodic in (None, False):
+        result = ga.optimize(STEP, ocp.Robot.paper(), seed=0, periodic_vertical_velocity=periodic)
+        assert result.energy == pytest.approx(0.1362427329380158, rel=1e-12)
+        assert result.genes == pytest.approx(
+            [0.2499801443045668, 0.19605268329063302, -0.006064291154057187, 1.4,
+             0.24608569455204785, 0.009716324818439516, 1.176241119137084, 0.5553720456396689],
+            rel=1e-12)
+        assert not result.periodic_vertical_velocity and not result.exact_sign
+
+
+# A y dip at the end of the step: ÿ + g falls to 0.087 g (>= 0, below the margin 0.1 g), and the
+# ZMP, leg length and height hold with room (found by sampling quartics; see the test below).
+DIP = np.array([0.2114, 0.2366, -0.01722, 0.7411, 0.08352, 0.00732, 1.1746, 0.6567])
+
+
+def test_the_fitness_penalizes_a_walk_that_breaks_only_the_force_margin():
+    """The consistent robot's torque limits are lifted here: with 1.2 N m and F_c = 12 N the leg
+    can accelerate the mass upward by only ~0.47 m/s² while it extends, and no quartic of the
+    gene box we sampled (131,676 of them) came near the margin without also breaking a torque
+    limit, the ZMP or the height. So the two robots differ in the margin (and the friction
+    argument, which no row left depends on) only."""
+    margin = ocp.Robot.consistent(ankle_torque_max=math.inf, prismatic_torque_max=math.inf)
+    paper = ocp.Robot.paper()
+    assert margin.contact_margin == 0.1 and paper.contact_margin == 0.0
+    genes = DIP[None, :]
+    strict, loose = (dense_constraints(genes, STEP, robot, 4001, True)[0]
+                     for robot in (margin, paper))
+    others = [i for i in range(len(ocp.CONSTRAINTS)) if i != CONTACT]
+    assert np.all(strict[others] < -1e-3) and np.array_equal(strict[others], loose[others])
+    g = paper.gravity
+    assert 0 < strict[CONTACT] < 0.1 * g                    # ÿ + g below 0.1 g somewhere ...
+    assert strict[CONTACT] - loose[CONTACT] == pytest.approx(0.1 * g, rel=1e-12)
+    assert loose[CONTACT] < 0                               # ... but never below 0
+    fitness = ga.Fitness.from_config(STEP, margin, "energy", CONFIG,
+                                     periodic_vertical_velocity=True)
+    values = fitness(genes)
+    assert values.penalty[0] > 0 and values.cost[0] == values.energy[0] + values.penalty[0]
+    # the penalty is the contact row's alone: ½ c × the time it is violated on the grid
+    t, w = fitness.grid(polynomials(genes, STEP, True))
+    state, jerk = polynomials(genes, STEP, True).states(t)
+    rows = evaluate_model(model("joint", False), state, jerk, margin, ("constraints",))
+    rows = rows["constraints"][0]
+    assert np.all(rows[others] <= 0)
+    assert values.penalty[0] == pytest.approx(
+        0.5 * fitness.penalty * np.sum(w[0] * (rows[CONTACT] > 0)), rel=1e-12)
+    same = ga.Fitness.from_config(STEP, paper, "energy", CONFIG,
+                                  periodic_vertical_velocity=True)(genes)
+    assert same.penalty[0] == 0 and same.violation[0] < 0
+
+
+def _check_refinement(start, local):
+    assert local.periodic_vertical_velocity is True and local.exact_sign is False
+    assert local.start_objective == start.energy                 # the quartic's J, same fitness
+    assert local.objective < start.energy
+    assert abs(velocity_jump(polynomials(local.genes, STEP, True))[0]) < 1e-12
+    tolerance = float(CONFIG["refine_tolerance"])
+    assert np.all(local.constraint_max <= tolerance)
+    assert np.all(dense_constraints(local.genes, STEP, start.robot, 4001, True) <= tolerance)
+    assert start.bounds.contains(local.genes)
+
+
+def test_refining_a_consistent_result_keeps_the_quartic(consistent_result):
+    """With the torque limits the last stage (ε = 1e-3) does not converge (the prismatic limit
+    is active and holds tanh(l̇ / ε)); the CPU cap ends it, the genes of the stage before stay."""
+    local = ga.refine(consistent_result, ipopt_options={"max_cpu_time": 4.0})
+    _check_refinement(consistent_result, local)
+
+
+def test_the_refinement_nlp_solves_the_quartic():
+    robot = ocp.Robot.consistent(ankle_torque_max=math.inf, prismatic_torque_max=math.inf)
+    start = ga.optimize(STEP, robot, seed=0, population=20, generations=5, preset="consistent")
+    local = ga.refine(start)
+    _check_refinement(start, local)
+    assert local.status == "Solve_Succeeded" and local.success
+    # the NLP's own J is the fitness's J of the quartic at the refined genes, not the cubic's
+    assert local.nlp_objective == pytest.approx(local.objective, rel=1e-7)
+    cubic = ga.Fitness.from_config(STEP, robot, "energy", CONFIG)(local.genes)
+    assert abs(cubic.energy[0] / local.objective - 1) > 1e-3
+
+
+@pytest.fixture
+def exact_preset(monkeypatch, tmp_path):
+    """Preset ``exact_consistent``: the consistent one with ``[problem] friction_sign``."""
+    def make(sign):
+        path = tmp_path / f"exact_{sign}.toml"
+        path.write_text(f'base = "consistent"\n[problem]\nfriction_sign = "{sign}"\n')
+        return path
+    paths = {f"exact_{sign}": make(sign) for sign in ("exact", "smooth", "fuzzy")}
+    original = ocp.parameters._preset_path
+    monkeypatch.setattr(ocp.parameters, "_preset_path",
+                        lambda name: paths[name] if name in paths else original(name))
+    yield
+    ocp.parameters._load_preset_cached.cache_clear()
+
+
+def test_exact_sign_and_periodicity_default_to_the_preset(exact_preset):
+    assert problem_options("paper") == (False, False)
+    sign = ocp.load_preset("consistent")["problem"].get("friction_sign", "smooth")
+    assert problem_options("consistent") == (True, sign == "exact")
+    assert problem_options("exact_exact") == (True, True)
+    assert problem_options("exact_smooth") == (True, False)
+    with pytest.raises(ValueError, match=r"friction_sign of preset 'exact_fuzzy' = 'fuzzy' is not "
+                                         r"allowed: use one of \('smooth', 'exact'\)"):
+        ga.optimize(STEP, ocp.Robot.consistent(), generations=2, preset="exact_fuzzy")
+    robot = ocp.Robot.consistent()
+    exact = ga.optimize(STEP, robot, seed=0, population=10, generations=2, preset="exact_exact")
+    assert exact.exact_sign is True and exact.periodic_vertical_velocity is True
+    sgn = ga.Fitness.from_config(STEP, robot, "energy", CONFIG, exact_sign=True,
+                                 periodic_vertical_velocity=True)(exact.genes)
+    tanh = ga.Fitness.from_config(STEP, robot, "energy", CONFIG,
+                                  periodic_vertical_velocity=True)(exact.genes)
+    assert exact.energy == sgn.energy[0] != tanh.energy[0]
+    told = ga.optimize(STEP, robot, seed=0, population=10, generations=2, preset="exact_exact",
+                       exact_sign=False, periodic_vertical_velocity=False)
+    assert told.exact_sign is False and told.periodic_vertical_velocity is False
+    with pytest.raises(ValueError, match="periodic_vertical_velocity = 'yes' is not allowed"):
+        ga.optimize(STEP, robot, periodic_vertical_velocity="yes")
+
+
+def test_refine_reports_the_exact_sign_of_its_start():
+    start = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5,
+                        exact_sign=True)
+    local = ga.refine(start)
+    assert local.exact_sign is True and local.start_objective == start.energy
+    sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
+    tanh = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG)
+    assert local.objective == sgn(local.genes).energy[0] != tanh(local.genes).energy[0]
+    assert local.energy == local.objective
+    # the NLP is the smooth one: the same genes as refining the same start without exact sign
+    import dataclasses
+    smooth = ga.refine(dataclasses.replace(start, exact_sign=False))
+    assert np.array_equal(smooth.genes, local.genes) and smooth.exact_sign is False
+    assert smooth.objective == tanh(local.genes).energy[0]
+
+
+def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_path):
+    path = compare.save(tmp_path / "ga.h5", consistent_result)
+    back = compare.load(path).runs[("ga", "energy")]
+    assert back.periodic_vertical_velocity is True
+    assert np.array_equal(back.states_at([0.0, 0.8])[0], consistent_result.states_at([0.0, 0.8])[0])
+    older = tmp_path / "older.h5"
+    older.write_bytes(path.read_bytes())
+    with open(older, "r+b") as handle:  # no checksum header: edited files still load
+        handle.write(bytes(store.USERBLOCK_SIZE))
+    with h5py.File(older, "r+") as f:
+        del f["runs/ga/energy"].attrs["periodic_vertical_velocity"]
+    assert compare.load(older).runs[("ga", "energy")].periodic_vertical_velocity is False

@@ -94,19 +94,17 @@ def _preset(args: argparse.Namespace) -> str:
 
 def _periodic(args: argparse.Namespace) -> bool:
     """``ẏ(0) = ẏ(T)``: asked for with ``--periodic``, or part of the preset's problem."""
-    from ocp.parameters import load_preset
+    from ocp.parameters import problem_settings
 
-    preset = load_preset(_preset(args)).get("problem", {})
     asked = getattr(args, "periodic", False)
-    return bool(asked or preset.get("periodic_vertical_velocity", False))
+    return bool(asked or problem_settings(_preset(args))["periodic_vertical_velocity"])
 
 
 def _friction_sign(args: argparse.Namespace) -> str:
     """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the preset's problem."""
-    from ocp.parameters import load_preset
+    from ocp.parameters import problem_settings
 
-    asked = getattr(args, "friction_sign", None)
-    return asked or load_preset(_preset(args)).get("problem", {}).get("friction_sign", "smooth")
+    return getattr(args, "friction_sign", None) or problem_settings(_preset(args))["friction_sign"]
 
 
 def _problem(args: argparse.Namespace):

@@ -38,6 +38,20 @@ def comparison_preset(preset: str = "paper") -> dict[str, Any]:
     return ocp.load_preset(preset)["comparison"]
 
 
+TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial")
+"""``[comparison] torque_change_baseline``: each method's own minimum-TC run, or the GA's
+minimum-TC polynomial for both (the consistent problem, docs/model.md §10)."""
+
+
+def torque_change_baseline(preset: str = "paper") -> str:
+    """The preset's ``[comparison] torque_change_baseline`` (``"own"`` when absent), checked."""
+    value = str(comparison_preset(preset).get("torque_change_baseline", "own"))
+    if value not in TORQUE_CHANGE_BASELINES:
+        raise ValueError(f"[comparison] torque_change_baseline = {value!r} is not allowed: "
+                         f"'own' or 'ga_polynomial'")
+    return value
+
+
 def height_name(height: float) -> str:
     """``0.1 -> "height_100mm"``."""
     return f"height_{round(height * 1000):d}mm"
@@ -204,10 +218,7 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: st
     reductions against TC of both methods use the GA's minimum-TC polynomial, the paper's own
     baseline (the free minimum TC is degenerate there, docs/model.md §10)."""
     settings = comparison_preset(preset)
-    baseline = str(settings.get("torque_change_baseline", "own"))
-    if baseline not in ("own", "ga_polynomial"):
-        raise ValueError(f"[comparison] torque_change_baseline = {baseline!r} is not allowed: "
-                         f"'own' or 'ga_polynomial'")
+    baseline = torque_change_baseline(preset)
     baseline_energy = (float(runs[("ga", "torque_change")].energy)
                        if baseline == "ga_polynomial" else None)
     energy, torque, success, reductions = {}, {}, {}, {}
@@ -319,10 +330,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if workers is not None:
         check_int("workers", workers, 1)
     heights = list(comparison_preset(preset)["heights"])
-    baseline = comparison_preset(preset).get("torque_change_baseline", "own")
-    if baseline not in ("own", "ga_polynomial"):
-        raise ValueError(f"[comparison] torque_change_baseline = {baseline!r} is not allowed: "
-                         f"'own' or 'ga_polynomial'")
+    torque_change_baseline(preset)   # a bad baseline fails before any run
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)

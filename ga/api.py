@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ocp.checks import check_choice, check_flag, check_int
-from ocp.parameters import Robot, Step, check_problem, load_preset
+from ocp.checks import check_flag, check_int
+from ocp.parameters import Robot, Step, check_problem, load_preset, problem_settings
 
 from .engine import run
 from .fitness import Fitness, dense_constraints
@@ -78,12 +78,8 @@ def problem_options(preset: str) -> tuple[bool, bool]:
     FileNotFoundError
         No preset file of that name in ``data/``.
     """
-    problem = load_preset(preset).get("problem", {})
-    periodic = check_flag(f"[problem] periodic_vertical_velocity of preset {preset!r}",
-                          problem.get("periodic_vertical_velocity", False))
-    sign = check_choice(f"[problem] friction_sign of preset {preset!r}",
-                        problem.get("friction_sign", "smooth"), ("smooth", "exact"))
-    return periodic, sign == "exact"
+    settings = problem_settings(preset)
+    return settings["periodic_vertical_velocity"], settings["friction_sign"] == "exact"
 
 
 def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,

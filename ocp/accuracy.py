@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from .checks import check_int, check_real
+from .collocation import split_intervals
 from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
@@ -147,8 +148,7 @@ def estimate_error(solution: Solution, points_per_interval: int = 21) -> ErrorEs
     """
     _check_solution(solution)
     check_int("points_per_interval", points_per_interval, 2)
-    mesh = solution.transcription.mesh
-    bisected = np.sort(np.concatenate([mesh, (mesh[:-1] + mesh[1:]) / 2]))
+    bisected = split_intervals(solution.transcription.mesh, np.ones(solution.intervals, bool))
     reference = resolve_on_mesh(solution, bisected, ipopt_tolerance=IPOPT_TOLERANCE)
     times = solution.interval_times(points_per_interval)
     rows = [STATE.index(name) for name in MECHANICAL_STATE]
@@ -248,9 +248,8 @@ def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
             break  # an estimate from a failed solve proves nothing
         if estimate.max_error <= tolerance:
             return MeshRefinement(current, True, tolerance, tuple(history))
-        mesh = current.transcription.mesh
-        split = estimate.interval_error > tolerance
-        new_mesh = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[split]]))
+        new_mesh = split_intervals(current.transcription.mesh,
+                                   estimate.interval_error > tolerance)
         if new_mesh.size - 1 > max_intervals:
             break
         current = resolve_on_mesh(current, new_mesh, guess=estimate.reference,

@@ -200,6 +200,28 @@ def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     return nodes
 
 
+def split_intervals(mesh: np.ndarray, which: np.ndarray, parts: int = 2) -> np.ndarray:
+    """``mesh`` with each interval where ``which`` is true split into ``parts`` equal ones.
+
+    Parameters
+    ----------
+    mesh : ndarray, shape (N + 1,)
+        Normalized nodes, rising.
+    which : ndarray of bool, shape (N,)
+        The intervals to split (all of them: ``np.ones(N, bool)``).
+    parts : int
+        Pieces per split interval, at least 2 (2 bisects).
+
+    Returns
+    -------
+    ndarray, shape (N + (parts − 1) · which.sum() + 1,)
+    """
+    parts = check_int("parts", parts, 2)
+    steps = np.arange(1, parts)[None, :]
+    added = (mesh[:-1, None] * (parts - steps) + mesh[1:, None] * steps) / parts
+    return np.sort(np.concatenate([mesh, added[np.asarray(which, dtype=bool)].ravel()]))
+
+
 @dataclass(frozen=True)
 class Layout:
     """Where each named block sits in the decision vector ``w = [vec(S), X_end, vec(U)]``.

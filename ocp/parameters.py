@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_choice, check_real, is_real
+from .checks import check_choice, check_flag, check_real, is_real
 
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
@@ -107,18 +107,34 @@ def load_preset(name: str = "paper") -> dict[str, Any]:
             for section, values in _load_preset_cached(name).items()}
 
 
+FRICTION_SIGNS = ("smooth", "exact")
+"""How the Coulomb friction's sign is treated (docs/model.md §10): ``"smooth"``, ``tanh(v / ε)``
+with a continuation on ``ε``; ``"exact"``, phases of constant sign whose switch times are
+decision variables of the collocation (``sgn`` in the GA's ``J_CE``)."""
+
+
 def problem_settings(preset: str = "paper") -> dict[str, Any]:
     """The ``[problem]`` of a preset as keyword arguments of :func:`ocp.solve`.
 
     Returns
     -------
     dict
-        ``periodic_vertical_velocity`` (bool) and ``friction_sign`` (``"smooth"`` or
-        ``"exact"``); the paper's problem: ``False`` and ``"smooth"``.
+        ``periodic_vertical_velocity`` (bool, ``False`` when absent) and ``friction_sign``
+        (one of :data:`FRICTION_SIGNS`, ``"smooth"`` when absent); the paper's problem:
+        ``False`` and ``"smooth"``.
+
+    Raises
+    ------
+    ValueError
+        A ``friction_sign`` not in :data:`FRICTION_SIGNS`, or a periodic flag that is not a
+        boolean, naming the preset.
     """
     section = load_preset(preset).get("problem", {})
-    return {"periodic_vertical_velocity": bool(section.get("periodic_vertical_velocity", False)),
-            "friction_sign": str(section.get("friction_sign", "smooth"))}
+    periodic = check_flag(f"[problem] periodic_vertical_velocity of preset {preset!r}",
+                          section.get("periodic_vertical_velocity", False))
+    sign = check_choice(f"[problem] friction_sign of preset {preset!r}",
+                        section.get("friction_sign", "smooth"), FRICTION_SIGNS)
+    return {"periodic_vertical_velocity": periodic, "friction_sign": sign}
 
 
 def _validate(instance: Any) -> None:

@@ -12,10 +12,11 @@ import numpy as np
 from . import ipopt
 from .checks import check_choice
 from .collocation import (MAX_INTERVALS, PHASE_MIN_FRACTION, Phases, Transcription, check_mesh,
-                          transcription)
+                          split_intervals, transcription)
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
-from .parameters import Robot, Step, check_problem, cost_weights, leg_reach, load_preset
+from .parameters import (FRICTION_SIGNS, Robot, Step, check_problem, cost_weights, leg_reach,
+                         load_preset)
 from .solution import (DENSE_CHECK_POINTS, LocalOptimum, SolveError, Solution, Stage,
                        dense_tolerance)
 from .trajectory import Trajectory, duration_of, has_states, states_of
@@ -26,11 +27,6 @@ GUESS_SAMPLES = 4001
 
 MAX_DENSE_REPAIRS = 10
 """Most bisections of the intervals that fail the dense check (``dense_repair``)."""
-
-FRICTION_SIGNS = ("smooth", "exact")
-"""How :func:`solve` treats the sign of the Coulomb friction (docs/model.md §10): ``"smooth"``,
-``tanh(v / ε)`` with a continuation on ``ε``; ``"exact"``, phases of constant sign whose switch
-times are decision variables."""
 
 DETECTION_SAMPLES = 4001
 """Samples of the friction velocity from which the phases of exact friction are read."""
@@ -405,13 +401,13 @@ def _solve_start(shape: _Shape, nodes: np.ndarray, initial_guess: Any,
     robot = shape.robot
     exact = friction_sign == "exact" and robot.friction != "none" and robot.friction_force != 0
     if exact and isinstance(initial_guess, Solution) and initial_guess.friction_sign == "exact":
-        solution = _solve_exact(shape, nodes.size - 1, initial_guess, ())
+        solution = _solve_exact(shape, nodes.size - 1, initial_guess, None)
     else:
         smoothings = (list(continuation) if continuation is not None
                       else default_continuation(robot))
         solution = _solve_once(shape, nodes, None, initial_guess, smoothings)
         if exact:
-            solution = _solve_exact(shape, nodes.size - 1, solution, solution.stages)
+            solution = _solve_exact(shape, nodes.size - 1, solution, solution)
     for _ in range(dense_repair):
         if not solution.converged or not solution.violations:
             break
@@ -587,12 +583,12 @@ def acceleration_jumps(solution: Solution) -> np.ndarray:
     return (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
 
 
-def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage, ...]
+def _solve_exact(shape: _Shape, intervals: int, source: Any, spent: Solution | None
                  ) -> Solution:
     """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
     smooth one), switch times free; then the intervals where the accelerations jump are split,
-    :func:`_resolve_jumps`."""
-    duration = shape.step.duration
+    :func:`_resolve_jumps`. ``spent``: the smooth solve of this call, whose stages, iterations
+    and times are added (``None`` for a start from an exact solution)."""
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
@@ -604,11 +600,7 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, prior: tuple[Stage,
     mesh, nodes = _phase_mesh(bounds, intervals)
     solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
                            [shape.robot.friction_smoothing])
-    solution = dataclasses.replace(
-        solution, stages=prior + solution.stages,
-        iterations=sum(stage.iterations for stage in prior) + solution.iterations,
-        solve_time=sum(stage.solve_time for stage in prior) + solution.solve_time)
-    return _resolve_jumps(solution)
+    return _resolve_jumps(solution if spent is None else _after(spent, solution))
 
 
 def _resolve_jumps(solution: Solution) -> Solution:
@@ -621,21 +613,12 @@ def _resolve_jumps(solution: Solution) -> Solution:
     for _ in range(JUMP_ROUNDS):
         if not solution.converged:
             break
-        mesh = solution.transcription.mesh
         widths = np.diff(solution.mesh_times) / solution.step.duration
         split = acceleration_jumps(solution) & (widths > JUMP_WIDTH)
-        if not split.any() or mesh.size - 1 + (JUMP_SPLIT - 1) * split.sum() > MAX_INTERVALS:
+        again = _split_and_resolve(solution, split, JUMP_SPLIT) if split.any() else None
+        if again is None:
             break
-        inner = np.arange(1, JUMP_SPLIT) / JUMP_SPLIT
-        added = (mesh[:-1, None] + np.diff(mesh)[:, None] * inner[None, :])[split].ravel()
-        again = resolve_on_mesh(solution, np.sort(np.concatenate([mesh, added])))
-        if not again.converged:
-            break
-        solution = dataclasses.replace(
-            again, stages=solution.stages + again.stages,
-            iterations=solution.iterations + again.iterations,
-            solve_time=solution.solve_time + again.solve_time,
-            build_time=solution.build_time + again.build_time)
+        solution = again
     return solution
 
 
@@ -666,21 +649,30 @@ def _repaired(solution: Solution) -> Solution:
     Warm-started from ``solution``; the stages, iterations and times of both solves add up.
     A re-solve that does not converge returns ``solution`` unchanged.
     """
-    problem = solution.transcription
     constraints, against = solution._interval_check(DENSE_CHECK_POINTS)
     failing = np.any(constraints > dense_tolerance(), axis=0) | (against > dense_tolerance())
-    mesh = problem.mesh
-    finer = np.sort(np.concatenate([mesh, ((mesh[:-1] + mesh[1:]) / 2)[failing]]))
+    again = _split_and_resolve(solution, failing, 2)
+    return solution if again is None else again
+
+
+def _split_and_resolve(solution: Solution, which: np.ndarray, parts: int) -> Solution | None:
+    """Split the intervals ``which`` into ``parts`` and solve again from ``solution``, with the
+    stages, iterations and times of both solves added up; ``None`` if the mesh would exceed
+    :data:`MAX_INTERVALS` or the re-solve does not converge."""
+    finer = split_intervals(solution.transcription.mesh, which, parts)
     if finer.size - 1 > MAX_INTERVALS:
-        return solution
+        return None
     again = resolve_on_mesh(solution, finer)
-    if not again.converged:
-        return solution
+    return _after(solution, again) if again.converged else None
+
+
+def _after(earlier: Solution, later: Solution) -> Solution:
+    """``later`` with the stages, iterations and times of ``earlier`` (the same call) added."""
     return dataclasses.replace(
-        again, stages=solution.stages + again.stages,
-        iterations=solution.iterations + again.iterations,
-        solve_time=solution.solve_time + again.solve_time,
-        build_time=solution.build_time + again.build_time)
+        later, stages=earlier.stages + later.stages,
+        iterations=earlier.iterations + later.iterations,
+        solve_time=earlier.solve_time + later.solve_time,
+        build_time=earlier.build_time + later.build_time)
 
 
 def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,

@@ -1,20 +1,150 @@
-"""Jobs in worker processes that stop when the user stops them.
+"""Where jobs run: in this process, in a local process pool, or on a Dask cluster.
+
+Every sweep of the project (the sensitivity study, the gait library, the calibration) takes an
+``executor``: any :class:`concurrent.futures.Executor`. :func:`open_executor` makes the three
+that the command line offers:
+
+- ``workers=1``: :class:`SerialExecutor`, each job run in this process when submitted (no
+  pickling, the same numbers as a plain loop, easy to debug);
+- ``workers=n > 1``: a local :class:`~concurrent.futures.ProcessPoolExecutor`;
+- ``scheduler="tcp://HOST:PORT"`` (or ``"local"`` for a :class:`distributed.LocalCluster` of
+  ``workers`` processes): a Dask ``Client``'s :meth:`~distributed.Client.get_executor`. Dask is
+  the optional extra ``pip install '.[distributed]'``; without it the call says so.
 
 ``ProcessPoolExecutor``'s own ``with`` block waits for every submitted job on the way out, even
-after Ctrl-C: an interrupted sweep would go on for minutes. :func:`run_in_processes` cancels the
+after Ctrl-C: an interrupted sweep would go on for minutes. :func:`open_executor` cancels the
 pending jobs and ends the running workers on any exception, ``KeyboardInterrupt`` included.
 """
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
+
+LOCAL_CLUSTER = "local"
+"""``scheduler`` value that starts a Dask ``LocalCluster`` on this machine."""
+
+
+class SerialExecutor(Executor):
+    """An executor that runs each job in the calling process, at :meth:`submit`.
+
+    The returned future is already done; an exception of the job is stored in it, except
+    ``KeyboardInterrupt`` and ``SystemExit``, which propagate at once.
+    """
+
+    def __init__(self) -> None:
+        self._shut = False
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        if self._shut:
+            raise RuntimeError("cannot submit to a SerialExecutor after shutdown")
+        future: Future = Future()
+        future.set_running_or_notify_cancel()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as error:  # noqa: BLE001 - stored in the future like any executor does
+            future.set_exception(error)
+        return future
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._shut = True
+
+
+def _stop_pool(pool: ProcessPoolExecutor) -> None:
+    workers_running = list((getattr(pool, "_processes", None) or {}).values())  # CPython's
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers_running:
+        process.terminate()
+
+
+def _dask():
+    try:
+        import distributed
+    except ImportError as error:
+        raise ImportError("a Dask scheduler needs the optional extra: "
+                          "pip install 'prismatic-biped[distributed]' "
+                          "(or pip install '.[distributed]' in a checkout)") from error
+    return distributed
+
+
+def check_workers(workers: int) -> int:
+    """``workers`` as a checked int (at least 1); ``ValueError`` naming it otherwise."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers
+
+
+def check_scheduler(scheduler: str | None) -> str | None:
+    """``scheduler`` as given when it is None, ``"local"`` or an address ``tcp://HOST:PORT``."""
+    if scheduler is None or scheduler == LOCAL_CLUSTER:
+        return scheduler
+    if not isinstance(scheduler, str) or "://" not in scheduler:
+        raise ValueError(f"scheduler must be {LOCAL_CLUSTER!r} or an address such as "
+                         f"'tcp://HOST:PORT', got {scheduler!r}")
+    return scheduler
+
+
+@contextlib.contextmanager
+def open_executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executor]:
+    """An executor for ``workers`` local processes or a Dask scheduler, closed on exit.
+
+    Parameters
+    ----------
+    workers : int
+        1 runs the jobs in this process (:class:`SerialExecutor`); more start a local process
+        pool; with ``scheduler="local"``, the number of Dask worker processes.
+    scheduler : str, optional
+        A Dask scheduler's address (``"tcp://HOST:PORT"``), or ``"local"`` for a
+        ``LocalCluster`` on this machine. Needs the ``distributed`` extra.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        On any exception, ``KeyboardInterrupt`` included, pending jobs are cancelled and a
+        local pool's workers are ended before the exception goes on.
+
+    Raises
+    ------
+    ValueError
+        ``workers`` < 1 or a ``scheduler`` that is not an address.
+    ImportError
+        A scheduler without the ``distributed`` extra installed.
+    """
+    check_workers(workers)
+    check_scheduler(scheduler)
+    if scheduler is not None:
+        distributed = _dask()
+        cluster = None
+        if scheduler == LOCAL_CLUSTER:
+            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                               processes=True, dashboard_address=None)
+            client = distributed.Client(cluster)
+        else:
+            client = distributed.Client(scheduler)
+        try:
+            yield client.get_executor()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        return
+    if workers == 1:
+        yield SerialExecutor()
+        return
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        yield pool
+    except BaseException:
+        _stop_pool(pool)
+        raise
+    pool.shutdown()
 
 
 def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
-                     workers: int) -> Iterator[Any]:
-    """``function(*job)`` for every job in ``workers`` processes, results in job order.
+                     workers: int, executor: Executor | None = None) -> Iterator[Any]:
+    """``function(*job)`` for every job, results in job order.
 
     Parameters
     ----------
@@ -23,7 +153,9 @@ def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...
     jobs : sequence of tuple
         Positional arguments of each call.
     workers : int
-        Worker processes (at least 1).
+        Worker processes (at least 1) of the local pool, when no ``executor`` is given.
+    executor : concurrent.futures.Executor, optional
+        Where to run the jobs instead (a Dask client's executor, say); not shut down here.
 
     Yields
     ------
@@ -33,17 +165,20 @@ def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...
     Raises
     ------
     KeyboardInterrupt, Exception
-        Whatever a job or the caller raised; pending jobs are cancelled and the workers ended.
+        Whatever a job or the caller raised; pending jobs are cancelled (and a local pool's
+        workers ended).
     """
-    pool = ProcessPoolExecutor(max_workers=workers)
-    try:
+    if executor is not None:
+        futures = [executor.submit(function, *job) for job in jobs]
+        try:
+            for future in futures:
+                yield future.result()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+        return
+    with open_executor(check_workers(workers)) as pool:
         futures = [pool.submit(function, *job) for job in jobs]
         for future in futures:
             yield future.result()
-    except BaseException:
-        workers_running = list((getattr(pool, "_processes", None) or {}).values())  # CPython's
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in workers_running:
-            process.terminate()
-        raise
-    pool.shutdown()

@@ -12,6 +12,9 @@ For minimum CE, minimum TC and y = 100 mm on the paper's step with ``Robot.consi
 2. **The local optima** of the cold multi-start of table 1 (J and status per start).
 3. **Smooth friction** ``tanh(v/ε)`` for each ``--smoothing`` and mesh, cold, for comparison: how
    J moves with ε and the mesh when the sign is smoothed.
+4. **The minimum-TC reference** (``ocp.constant_torque_walk``, docs/model.md §11), with
+   ``--problems reference``: J_CE for 100 to 800 RK4 steps and each ``--smoothing``, the quadrature
+   gap, the torques and the walk's shape.
 
 Columns: the J minimized, J_CE, ``success``, the mesh actually solved (jump splitting and dense
 repair add intervals), the gap between the reported J and an independent trapezoid quadrature
@@ -72,16 +75,49 @@ def spread(values: list[float]) -> str:
     return f"{100 * (max(values) - min(values)) / min(values):.3f} %" if min(values) > 0 else "-"
 
 
+def reference_table(step: ocp.Step, robot: ocp.Robot, smoothings: list[float]) -> None:
+    """Table 4: the cheapest walk of zero torque change, in RK4 steps and ε."""
+    print("4. the minimum-TC reference: the cheapest walk of zero torque change")
+    print(f"{'steps':>6} {'eps':>7} {'success':>7} {'J_CE':>11} {'smoothed J':>11} {'quad gap':>9} "
+          f"{'tau':>8} {'F N':>8} {'tau_f':>15} {'y0 mm':>7} {'l min mm':>8} {'xd0':>7} "
+          f"{'N/mg min':>8} {'wall s':>7}  switches [s]")
+    energies = []
+    for steps in (100, 200, 400, 800):
+        for epsilon in smoothings:
+            started = time.perf_counter()
+            walk = ocp.constant_torque_walk(step, robot, steps=steps, smoothing=epsilon)
+            wall = time.perf_counter() - started
+            samples = walk.sample(40001)
+            rate = 0.5 * (samples["ankle_torque"] ** 2 + samples["prismatic_torque"] ** 2)
+            gap = np.trapezoid(rate, samples["t"]) / walk.energy - 1.0
+            energies.append(walk.energy)
+            motor = f"{samples['prismatic_torque'].min():.3f}/{samples['prismatic_torque'].max():.3f}"
+            print(f"{steps:6d} {epsilon:7.0e} {str(walk.success):>7} {walk.energy:11.7f} "
+                  f"{walk.energy_smoothed:11.7f} {100 * gap:+8.4f}% {walk.ankle_torque:8.1e} "
+                  f"{walk.leg_force:8.4f} {motor:>15} {1e3 * walk.initial_state[1]:7.2f} "
+                  f"{1e3 * np.min(np.hypot(samples['x'], samples['y'])):8.2f} "
+                  f"{walk.initial_state[2]:7.4f} "
+                  f"{np.min(samples['ydd'] + robot.gravity) / robot.gravity:8.3f} {wall:7.2f}  "
+                  + " ".join(f"{t:.4f}" for t in walk.switch_times), flush=True)
+    print(f"{'':<6} spread of J_CE over steps and eps: {spread(energies)}\n")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--intervals", type=int, nargs="+", default=[40, 80, 160])
     parser.add_argument("--smoothing", type=float, nargs="+", default=[1e-3, 1e-4])
     parser.add_argument("--starts", type=int, default=5)
-    parser.add_argument("--problems", nargs="+", default=list(PROBLEMS), choices=list(PROBLEMS))
+    parser.add_argument("--problems", nargs="+", default=[*PROBLEMS, "reference"],
+                        choices=[*PROBLEMS, "reference"])
     args = parser.parse_args()
     step = ocp.Step.preset("consistent")
     robot = ocp.Robot.consistent()
     common = {"periodic_vertical_velocity": True}
+    if "reference" in args.problems:
+        reference_table(step, robot, args.smoothing)
+    args.problems = [name for name in args.problems if name != "reference"]
+    if not args.problems:
+        return
 
     print("1. exact friction: first mesh cold from", args.starts, "starts, finer meshes from it")
     print(HEADER)

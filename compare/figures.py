@@ -32,7 +32,7 @@ from ocp.checks import check_int
 
 from .atomic import atomic_write_bytes, writable_folder
 from .crossval import CONTACT_FRACTION
-from .reproduction import METHODS, height_name
+from .reproduction import BASELINE_TEXT, METHODS, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""
@@ -290,8 +290,9 @@ def _reduction_text(comparison: Any) -> str:
     paper_height = comparison.paper_reduction_vs_constant_height
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
                  f"{100 * paper_height:5.1f} % vs {_paper_height(comparison)}")
-    if getattr(comparison, "torque_change_baseline", "own") != "own":
-        lines.append("TC baseline of both: the GA's min-TC polynomial")
+    baseline = getattr(comparison, "torque_change_baseline", "own")
+    if baseline != "own":
+        lines.append(f"TC baseline of both: {BASELINE_TEXT[baseline]}")
     return "\n".join(lines)
 
 
@@ -318,6 +319,11 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
     if not all(np.all(comparison.success[m]) for m in METHODS):
         axes.add_patch(Rectangle((0, 0), 0, 0, facecolor="white", edgecolor="black",
                                  hatch="//", label="hatched: run failed or infeasible"))
+    baseline = getattr(comparison, "torque_change_baseline", "own")
+    if baseline != "own" and comparison.torque_change_baseline_energy is not None:
+        axes.axhline(comparison.torque_change_baseline_energy, color="0.3", linestyle="--",
+                     linewidth=1.0, label=f"TC baseline of both "
+                     f"({comparison.torque_change_baseline_energy:.3f})")
     axes.set_xticks(np.arange(len(comparison.names)),
                     [_run_label(n) for n in comparison.names], rotation=20)
     axes.set_ylim(0, 1.45 * max(float(np.max(comparison.energy[m])) for m in METHODS))

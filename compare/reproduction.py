@@ -38,9 +38,16 @@ def comparison_preset(preset: str = "paper") -> dict[str, Any]:
     return ocp.load_preset(preset)["comparison"]
 
 
-TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial")
-"""``[comparison] torque_change_baseline``: each method's own minimum-TC run, or the GA's
-minimum-TC polynomial for both (the consistent problem, docs/model.md §10)."""
+TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial", "constant_torque")
+"""``[comparison] torque_change_baseline``: each method's own minimum-TC run (the paper's
+problem); the GA's minimum-TC polynomial for both; or, for both, the cheapest walk of zero
+torque change (:func:`ocp.constant_torque.constant_torque_walk`, docs/model.md §11: the
+well-posed minimum-TC reference of the consistent problem, whose free minimum TC is a family)."""
+
+
+BASELINE_TEXT = {"ga_polynomial": "the GA's minimum-TC polynomial",
+                 "constant_torque": "the cheapest walk of zero torque change"}
+"""How the tables name a shared TC baseline."""
 
 
 def torque_change_baseline(preset: str = "paper") -> str:
@@ -48,7 +55,7 @@ def torque_change_baseline(preset: str = "paper") -> str:
     value = str(comparison_preset(preset).get("torque_change_baseline", "own"))
     if value not in TORQUE_CHANGE_BASELINES:
         raise ValueError(f"[comparison] torque_change_baseline = {value!r} is not allowed: "
-                         f"'own' or 'ga_polynomial'")
+                         f"one of {', '.join(map(repr, TORQUE_CHANGE_BASELINES))}")
     return value
 
 
@@ -100,12 +107,15 @@ class Comparison:
         The paper's cheapest constant height [m], 0.1 (``[comparison]`` of the preset).
     torque_change_baseline : str
         ``"own"``: each method's reduction against TC uses its own minimum-TC run;
-        ``"ga_polynomial"``: both use the GA's minimum-TC polynomial (the consistent problem,
-        whose free minimum TC is degenerate, docs/model.md §10).
+        ``"ga_polynomial"``: both use the GA's minimum-TC polynomial; ``"constant_torque"``:
+        both use the cheapest walk of zero torque change (the consistent problem, whose free
+        minimum TC is a family of walks, docs/model.md §11).
     torque_change_baseline_energy : float or None
-        ``J_CE`` [N² m² s] of that polynomial (``None`` with ``"own"``).
+        ``J_CE`` [N² m² s] of that baseline (``None`` with ``"own"``).
     preset : str
         The preset of the problem compared.
+    torque_change_baseline_success : bool
+        The baseline's run succeeded (``True`` with ``"own"``).
     """
 
     names: tuple[str, ...]
@@ -119,6 +129,7 @@ class Comparison:
     torque_change_baseline: str = "own"
     torque_change_baseline_energy: float | None = None
     preset: str = "paper"
+    torque_change_baseline_success: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,17 +221,32 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     return runs
 
 
+def torque_change_reference(step: ocp.Step, robot: ocp.Robot, preset: str = "paper"
+                            ) -> ocp.constant_torque.ConstantTorqueWalk:
+    """The minimum-TC reference of a preset's problem: the cheapest walk of zero ``J_TC``
+    (:func:`ocp.constant_torque.constant_torque_walk` with the preset's end conditions)."""
+    periodic = problem_settings(preset)["periodic_vertical_velocity"]
+    return ocp.constant_torque.constant_torque_walk(step, robot,
+                                                    periodic_vertical_velocity=periodic)
+
+
 def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: str = "paper"
                   ) -> Comparison:
     """The table and the reductions of a set of runs.
 
-    With ``[comparison] torque_change_baseline = "ga_polynomial"`` (the consistent preset) the
-    reductions against TC of both methods use the GA's minimum-TC polynomial, the paper's own
-    baseline (the free minimum TC is degenerate there, docs/model.md §10)."""
+    With ``[comparison] torque_change_baseline = "ga_polynomial"`` the reductions against TC of
+    both methods use the GA's minimum-TC polynomial; with ``"constant_torque"`` (the consistent
+    preset) the cheapest walk of zero torque change, solved here for the runs' step and robot
+    (docs/model.md §11); with ``"own"`` each method's minimum-TC run."""
     settings = comparison_preset(preset)
     baseline = torque_change_baseline(preset)
-    baseline_energy = (float(runs[("ga", "torque_change")].energy)
-                       if baseline == "ga_polynomial" else None)
+    baseline_energy, baseline_success = None, True
+    if baseline == "ga_polynomial":
+        baseline_energy = float(runs[("ga", "torque_change")].energy)
+    elif baseline == "constant_torque":
+        reference = torque_change_reference(runs[("collocation", "torque_change")].step,
+                                            runs[("collocation", "torque_change")].robot, preset)
+        baseline_energy, baseline_success = float(reference.energy), bool(reference.success)
     energy, torque, success, reductions = {}, {}, {}, {}
     for method in METHODS:
         energy[method] = np.array([runs[(method, n)].energy for n in names])
@@ -230,7 +256,8 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: st
     return Comparison(tuple(names), energy, torque, success, reductions,
                       float(settings["paper_reduction_vs_torque_change"]),
                       float(settings["paper_reduction_vs_constant_height"]),
-                      float(settings["paper_best_height"]), baseline, baseline_energy, preset)
+                      float(settings["paper_best_height"]), baseline, baseline_energy, preset,
+                      baseline_success)
 
 
 def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[float],
@@ -375,9 +402,11 @@ def table_text(comparison: Comparison) -> str:
                  f"{100 * co_r.vs_constant_height:7.1f}% "
                  f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
     if comparison.torque_change_baseline != "own":
-        lines.append(f"  (TC baseline of both: the GA's minimum-TC polynomial, J_CE "
-                     f"{comparison.torque_change_baseline_energy:.5f}; the free minimum TC is "
-                     f"degenerate, docs/model.md §10)")
+        what = BASELINE_TEXT[comparison.torque_change_baseline]
+        failed = "" if comparison.torque_change_baseline_success else " (FAILED)"
+        lines.append(f"  (TC baseline of both: {what}, J_CE "
+                     f"{comparison.torque_change_baseline_energy:.5f}{failed}; the free minimum "
+                     f"TC is a family, docs/model.md §11)")
     paper_best = height_name(comparison.paper_best_height)
     lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
                  f"{co_r.best_height.removeprefix('height_'):>8} "

@@ -10,9 +10,10 @@ imports the collocation, the solver, the accuracy tools or the simulator; ``test
 reads the imports and keeps it so.
 """
 
-from . import accuracy, collocation, simulation, solver, trajectory
+from . import accuracy, collocation, constant_torque, simulation, solver, trajectory
 from .accuracy import (ErrorEstimate, MeshRefinement, constraint_violation, estimate_error,
                        independent_quadrature, refine)
+from .constant_torque import ConstantTorqueWalk, constant_torque_walk
 from .collocation import (SCHEMES, Collocation, Transcription, collocation_coefficients,
                           transcription)
 from .model import CONSTRAINTS, JERK, OUTPUTS, STATE, Model, for_robot, imposed_constraints, model
@@ -23,7 +24,7 @@ from .solver import default_continuation, solve
 from .trajectory import Trajectory
 
 __all__ = [
-    "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
+    "CONSTRAINTS", "COSTS", "ConstantTorqueWalk", "constant_torque", "constant_torque_walk", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
     "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE", "Collocation",
     "ErrorEstimate", "Gains", "MeshRefinement", "Model", "Robot", "Simulation", "Solution",
     "SolveError", "Stage", "Step", "Trajectory", "Transcription", "accuracy", "collocation",

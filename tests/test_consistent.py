@@ -156,10 +156,14 @@ def test_the_consistent_comparison_solves_the_consistent_problem(consistent_comp
         assert solution.robot == ocp.Robot.consistent()
     assert len(runs[("collocation", "energy")].local_optima) == 2      # [comparison] starts = 2
     assert runs[("ga", "energy")].preset == "consistent"
-    # both methods' reductions against TC use the GA's minimum-TC polynomial
-    assert table.torque_change_baseline == "ga_polynomial"
-    baseline = runs[("ga", "torque_change")].energy
-    assert table.torque_change_baseline_energy == baseline
+    # both methods' reductions against TC use the cheapest walk of zero torque change
+    assert table.torque_change_baseline == "constant_torque"
+    reference = ocp.constant_torque_walk(ocp.Step.preset("consistent"), ocp.Robot.consistent())
+    assert table.torque_change_baseline_success and reference.success
+    baseline = reference.energy
+    assert table.torque_change_baseline_energy == pytest.approx(baseline, rel=1e-9)
+    # a global minimum of J_TC (0); the collocation's minimum TC on its coarse mesh is not
+    assert runs[("collocation", "torque_change")].torque_change > reference.torque_change == 0
     for method in ("ga", "collocation"):
         energy = runs[(method, "energy")].energy
         assert table.reductions[method].vs_torque_change == pytest.approx(1 - energy / baseline)
@@ -174,7 +178,9 @@ def test_the_consistent_part_survives_the_results_file(consistent_comparison, tm
     path = compare.save(tmp_path / "both.h5", dataclasses.replace(paper, consistent=inner))
     back = compare.load(path).consistent
     assert back.robot == ocp.Robot.consistent()
-    assert back.comparison.torque_change_baseline == "ga_polynomial"
+    assert back.comparison.torque_change_baseline == "constant_torque"
+    assert back.comparison.torque_change_baseline_energy == table.torque_change_baseline_energy
+    assert back.comparison.torque_change_baseline_success
     assert back.comparison.preset == "consistent"
     loaded = back.runs[("collocation", "energy")]
     assert loaded.switch_times.tolist() == runs[("collocation", "energy")].switch_times.tolist()

@@ -1,0 +1,715 @@
+"""Which unpublished values reproduce the paper? The calibration study.
+
+The paper's observables (``data/observables.toml``: the two reductions, 100 mm as the cheapest
+constant height, the order of the heights, the ranges of y in Fig. 9, the torque scale of
+Fig. 8, convergence within 40 generations) are matched by searching the values it does not
+publish (``data/calibration.toml``: pinion radius, ε, gene ranges, penalty, population,
+friction argument and sign, whether the plotted J holds the penalty).
+
+**Distance.** Each observable ``i`` has a residual ``r_i = (ours − paper) / tolerance`` (or
+``max(ours − paper, 0) / tolerance`` for a bound the paper states); the distance of a parameter
+set is ``D = sqrt(Σ w_i r_i² / Σ w_i)``: ``D = 1`` is one tolerance off on average
+(:func:`residuals`, :func:`distance`).
+
+**Search.** One *evaluation* is the GA runs of the comparison (minimum CE, minimum TC and each
+constant height) for every seed of ``[study] seeds``: 16 GA runs with two seeds. The budget is
+spent in two phases: a Latin hypercube over the continuous unknowns, the discrete combinations
+(friction argument × sign) dealt to its points in turn, then CMA-ES (pycma) from the best design
+point, over the continuous unknowns of its discrete combination. We chose the design first
+because the question is global (*does any* set match?): the design's points show the whole
+range of the two reductions (their Pareto front, :func:`pareto_front`), and the GA's noise
+between seeds would mislead a local search started blind; CMA-ES then refines the best corner
+with what is left. ``penalty_in_j`` changes only how the runs' J is reported, so both choices
+are scored on every evaluation.
+
+**Resume.** The points are a deterministic function of the settings and of the results before
+them (the design from ``seed``; CMA-ES from its seed and the told distances), so a run that
+finds its results file replays the stored evaluations instead of running them and goes on from
+the first missing one: the same result as an uninterrupted run. The file is written atomically
+after each batch of evaluations; an interrupted batch writes nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import ga
+import ocp
+from ocp.checks import check_int
+
+from .reproduction import comparison_preset, height_name
+from .workers import SerialExecutor, run_in_processes
+
+RUN_COSTS = ("energy", "torque_change")
+"""The free runs of an evaluation; the constant heights follow them."""
+
+RAW_FIELDS = ("energy", "torque_change", "penalty", "height_min", "height_max", "peak_torque",
+              "converged_generation", "success", "wall_time")
+"""What an evaluation returns per seed and run (shape ``(seeds, runs)`` each)."""
+
+PHASES = ("design", "local")
+
+
+# ---------------------------------------------------------------- the data files
+
+
+@dataclass(frozen=True)
+class Observable:
+    """One number the paper reports (``data/observables.toml``).
+
+    Attributes
+    ----------
+    name : str
+    paper : float
+        The paper's value [``unit``].
+    tolerance : float
+        The residual's unit [``unit``], > 0.
+    weight : float
+        Weight in the distance, > 0.
+    kind : {"equal", "at_most"}
+        ``"equal"``: ``r = (ours − paper) / tolerance``; ``"at_most"``: only an excess counts.
+    unit, description, source : str
+        Where in the paper it is read from (``source``).
+    """
+
+    name: str
+    paper: float
+    tolerance: float
+    weight: float
+    kind: str
+    unit: str
+    description: str
+    source: str
+
+
+KINDS = ("equal", "at_most")
+
+
+def _positive(where: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
+            or not math.isfinite(value):
+        raise ValueError(f"{where} = {value!r} is not allowed: a finite number > 0")
+    return float(value)
+
+
+def load_observables(name: str = "observables") -> tuple[Observable, ...]:
+    """The paper's observables from ``data/<name>.toml``, checked.
+
+    Raises
+    ------
+    ValueError
+        A tolerance or weight that is not a finite number > 0, or a kind not in :data:`KINDS`,
+        naming the observable.
+    """
+    table = ocp.load_preset(name)
+    observables = []
+    for key, entry in table.items():
+        kind = entry.get("kind", "equal")
+        if kind not in KINDS:
+            raise ValueError(f"[{key}] kind = {kind!r} is not allowed: one of {KINDS}")
+        observables.append(Observable(
+            key, float(entry["paper"]), _positive(f"[{key}] tolerance", entry["tolerance"]),
+            _positive(f"[{key}] weight", entry["weight"]), kind, str(entry.get("unit", "")),
+            str(entry.get("description", "")), str(entry["source"])))
+    return tuple(observables)
+
+
+@dataclass(frozen=True)
+class Unknown:
+    """One continuous unknown: a range in ``data/calibration.toml``."""
+
+    name: str
+    low: float
+    high: float
+    scale: str = "linear"
+    integer: bool = False
+    unit: str = ""
+    reason: str = ""
+
+    def value(self, unit: float) -> float:
+        """The value at ``unit`` in [0, 1] of the range (log or linear; rounded if integer)."""
+        unit = min(max(float(unit), 0.0), 1.0)
+        if self.scale == "log":
+            value = self.low * (self.high / self.low) ** unit
+        else:
+            value = self.low + unit * (self.high - self.low)
+        return float(round(value)) if self.integer else float(value)
+
+
+@dataclass(frozen=True)
+class Unknowns:
+    """The search space: continuous ranges, discrete choices and the study's settings."""
+
+    continuous: tuple[Unknown, ...]
+    discrete: dict[str, tuple[Any, ...]]
+    study: dict[str, Any]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of the continuous unknowns, in column order."""
+        return tuple(u.name for u in self.continuous)
+
+    def combinations(self) -> list[dict[str, Any]]:
+        """The discrete choices that change the GA runs (all but ``penalty_in_j``)."""
+        keys = [k for k in self.discrete if k != "penalty_in_j"]
+        combos: list[dict[str, Any]] = [{}]
+        for key in keys:
+            combos = [{**c, key: choice} for c in combos for choice in self.discrete[key]]
+        return combos
+
+    def decode(self, unit: Sequence[float], combination: int) -> dict[str, Any]:
+        """The parameter set at ``unit`` (one coordinate per continuous unknown)."""
+        values: dict[str, Any] = {u.name: u.value(x) for u, x in zip(self.continuous, unit)}
+        values.update(self.combinations()[combination])
+        return values
+
+
+_SCALES = ("linear", "log")
+
+
+def load_unknowns(name: str = "calibration") -> Unknowns:
+    """The unknowns and the study's settings from ``data/<name>.toml``, checked.
+
+    Raises
+    ------
+    ValueError
+        A range with ``low >= high``, a log range not above 0, an unknown scale, or a discrete
+        unknown without choices, naming it.
+    """
+    table = ocp.load_preset(name)
+    continuous = []
+    for key, entry in table["continuous"].items():
+        low, high = float(entry["low"]), float(entry["high"])
+        scale = entry.get("scale", "linear")
+        if scale not in _SCALES:
+            raise ValueError(f"[continuous.{key}] scale = {scale!r} is not allowed: {_SCALES}")
+        if not (math.isfinite(low) and math.isfinite(high) and low < high) or \
+                (scale == "log" and low <= 0):
+            raise ValueError(f"[continuous.{key}] range [{low!r}, {high!r}] is not allowed: "
+                             f"finite, low < high (and low > 0 on a log scale)")
+        continuous.append(Unknown(key, low, high, scale, bool(entry.get("integer", False)),
+                                  str(entry.get("unit", "")), str(entry.get("reason", ""))))
+    discrete = {}
+    for key, choices in table["discrete"].items():
+        if not isinstance(choices, list) or not choices:
+            raise ValueError(f"[discrete] {key} = {choices!r} is not allowed: a list of choices")
+        discrete[key] = tuple(choices)
+    return Unknowns(tuple(continuous), discrete, dict(table["study"]))
+
+
+# ---------------------------------------------------------------- one evaluation (a worker job)
+
+
+def _gene_section(values: dict[str, Any], preset: str) -> dict[str, Any]:
+    section = dict(ocp.load_preset(preset)["genes"])
+    section["y0"] = [section["y0"][0], values["y0_max"]]
+    section["xd0"] = [section["xd0"][0], values["xd0_max"]]
+    width = values["k_halfwidth"]
+    section["k1"] = section["k2"] = [1.0 - width, 1.0 + width]
+    return section
+
+
+def evaluate_set(values: dict[str, Any], seeds: tuple[int, ...], heights: tuple[float, ...],
+                 generations: int | None = None, preset: str = "paper") -> dict[str, np.ndarray]:
+    """The GA runs of the comparison for one parameter set (a picklable worker job).
+
+    Parameters
+    ----------
+    values : dict
+        A parameter set (:meth:`Unknowns.decode`): ``pinion_radius`` [m],
+        ``friction_smoothing`` [m/s], ``y0_max`` [m], ``xd0_max`` [L/T], ``k_halfwidth``,
+        ``penalty``, ``population``, ``friction``, ``friction_sign``.
+    seeds : tuple of int
+        GA seeds.
+    heights : tuple of float
+        Constant heights [m].
+    generations : int, optional
+        GA generations (default ``[ga] generations`` of the preset, the paper's 50).
+    preset : str
+        The problem the unknowns change.
+
+    Returns
+    -------
+    dict of str to ndarray, shape (len(seeds), 2 + len(heights))
+        :data:`RAW_FIELDS`, runs in the order minimum CE, minimum TC, the heights: ``energy``
+        [N² m² s] and ``torque_change`` [N² m²/s] of the best individual, its ``penalty``
+        (½∫C dt), ``height_min``/``height_max`` [m] and ``peak_torque`` [N m] on 401 samples,
+        ``converged_generation`` (1 % of the final best), ``success``, ``wall_time`` [s].
+    """
+    step = ocp.Step.preset(preset)
+    robot = ocp.Robot.preset(preset, pinion_radius=values["pinion_radius"],
+                             friction=values["friction"],
+                             friction_smoothing=values["friction_smoothing"])
+    section = _gene_section(values, preset)
+    cases = [(cost, None) for cost in RUN_COSTS] + [("energy", h) for h in heights]
+    raw = {name: np.zeros((len(seeds), len(cases))) for name in RAW_FIELDS}
+    for i, seed in enumerate(seeds):
+        for j, (cost, height) in enumerate(cases):
+            result = ga.optimize(
+                step, robot, cost=cost, height=height, seed=int(seed),
+                population=int(values["population"]), generations=generations,
+                bounds=ga.GeneBounds.from_preset(step, height, section=section),
+                penalty=float(values["penalty"]), preset=preset,
+                exact_sign=values["friction_sign"] == "exact")
+            samples = result.sample(401)
+            row = {"energy": result.energy, "torque_change": result.torque_change,
+                   "penalty": result.penalty, "height_min": samples["y"].min(),
+                   "height_max": samples["y"].max(),
+                   "peak_torque": max(np.abs(samples["ankle_torque"]).max(),
+                                      np.abs(samples["prismatic_torque"]).max()),
+                   "converged_generation": result.converged_generation(),
+                   "success": float(result.success), "wall_time": result.wall_time}
+            for name, value in row.items():
+                raw[name][i, j] = value
+    return raw
+
+
+def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool
+             ) -> dict[str, float]:
+    """The observables of one evaluation, the mean over its seeds.
+
+    Parameters
+    ----------
+    raw : dict of str to ndarray, shape (seeds, runs)
+        :func:`evaluate_set`'s result.
+    names : sequence of str
+        The run names (``energy``, ``torque_change``, ``height_100mm`` ...), columns of ``raw``.
+    penalty_in_j : bool
+        Add each run's ½∫C dt to its J_CE (the paper's J of eq. 10).
+
+    Returns
+    -------
+    dict of str to float
+        One value per observable of ``data/observables.toml``.
+    """
+    j = raw["energy"] + (raw["penalty"] if penalty_in_j else 0.0)
+    column = {name: k for k, name in enumerate(names)}
+    heights = [k for k, name in enumerate(names) if name.startswith("height_")]
+    ce, tc = column["energy"], column["torque_change"]
+    hundred = column[height_name(0.1)]
+    by_height = j[:, heights]
+    per_seed = {
+        "reduction_vs_torque_change": 1.0 - j[:, ce] / j[:, tc],
+        "reduction_vs_100mm": 1.0 - j[:, ce] / j[:, hundred],
+        "excess_of_100mm": j[:, hundred] / by_height.min(axis=1) - 1.0,
+        "height_order_discordance": np.mean(np.diff(by_height, axis=1) < 0, axis=1),
+        "ce_height_min": raw["height_min"][:, ce], "ce_height_max": raw["height_max"][:, ce],
+        "tc_height_min": raw["height_min"][:, tc], "tc_height_max": raw["height_max"][:, tc],
+        "peak_torque": np.maximum(raw["peak_torque"][:, ce], raw["peak_torque"][:, tc]),
+        "converged_generation": raw["converged_generation"][:, ce],
+    }
+    return {name: float(np.mean(value)) for name, value in per_seed.items()}
+
+
+def residuals(values: dict[str, float], observables: Sequence[Observable]) -> np.ndarray:
+    """``r_i`` of each observable: ``(ours − paper) / tolerance``, only the excess for
+    ``"at_most"``.
+
+    Raises
+    ------
+    ValueError
+        An observable missing from ``values``, naming it.
+    """
+    out = np.empty(len(observables))
+    for i, item in enumerate(observables):
+        if item.name not in values:
+            raise ValueError(f"values has no observable {item.name!r}: it needs every one of "
+                             f"{[o.name for o in observables]}")
+        gap = float(values[item.name]) - item.paper
+        out[i] = (max(gap, 0.0) if item.kind == "at_most" else gap) / item.tolerance
+    return out
+
+
+def distance(residual: Sequence[float], weights: Sequence[float]) -> float:
+    """``D = sqrt(Σ w_i r_i² / Σ w_i)``: the weighted root mean square of the residuals.
+
+    Raises
+    ------
+    ValueError
+        Residuals and weights of different lengths, or a weight not > 0.
+    """
+    r, w = np.asarray(residual, dtype=float), np.asarray(weights, dtype=float)
+    if r.shape != w.shape or r.ndim != 1:
+        raise ValueError(f"residual and weights must be 1-D of one length, got shapes "
+                         f"{r.shape} and {w.shape}")
+    if not np.all(w > 0):
+        raise ValueError(f"weights = {w.tolist()} are not allowed: every weight > 0")
+    return float(np.sqrt(np.sum(w * r**2) / np.sum(w)))
+
+
+# ---------------------------------------------------------------- the study
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """A calibration study, done or under way.
+
+    Attributes
+    ----------
+    settings : dict
+        What fixes the sequence of points: ``budget``, ``seed``, ``seeds``, ``heights`` [m],
+        ``generations`` (0: the preset's), ``design_size``, ``batch``, ``local_sigma``,
+        ``preset``.
+    unknown_names : tuple of str
+        The continuous unknowns, columns of ``unit``.
+    combinations : tuple of str
+        The discrete combinations, e.g. ``"friction=paper, friction_sign=smooth"``.
+    observable_names : tuple of str
+    run_names : tuple of str
+        Columns of the raw arrays.
+    unit : ndarray, shape (n, d)
+        Each evaluated point in the unit cube of the continuous unknowns.
+    combination : ndarray of int, shape (n,)
+    phase : ndarray of int, shape (n,)
+        0 design, 1 local (:data:`PHASES`).
+    raw : dict of str to ndarray, shape (n, seeds, runs)
+        :data:`RAW_FIELDS` of every evaluation.
+    observed : ndarray, shape (n, 2, observables)
+        The observables with ``penalty_in_j`` False (0) and True (1).
+    distance : ndarray, shape (n, 2)
+    wall_time : float
+        [s] spent evaluating, summed over the runs of the study (a resumed run adds its own).
+    """
+
+    settings: dict[str, Any]
+    unknown_names: tuple[str, ...]
+    combinations: tuple[str, ...]
+    observable_names: tuple[str, ...]
+    run_names: tuple[str, ...]
+    unit: np.ndarray
+    combination: np.ndarray
+    phase: np.ndarray
+    raw: dict[str, np.ndarray]
+    observed: np.ndarray
+    distance: np.ndarray
+    wall_time: float = 0.0
+
+    @property
+    def evaluations(self) -> int:
+        """Evaluations done."""
+        return len(self.combination)
+
+    @property
+    def complete(self) -> bool:
+        """Whether the whole budget is evaluated."""
+        return self.evaluations >= int(self.settings["budget"])
+
+    def best(self) -> tuple[int, int]:
+        """``(evaluation, penalty_in_j)`` of the smallest distance."""
+        flat = int(np.argmin(self.distance))
+        return divmod(flat, self.distance.shape[1])
+
+    def parameters(self, index: int, penalty_in_j: int = 0) -> dict[str, Any]:
+        """The parameter set of one evaluation, decoded."""
+        values = dict(_unknowns(self.settings).decode(self.unit[index],
+                                                      int(self.combination[index])))
+        values["penalty_in_j"] = bool(penalty_in_j)
+        return values
+
+
+def _unknowns(settings: dict[str, Any]) -> Unknowns:
+    return load_unknowns(settings.get("unknowns", "calibration"))
+
+
+def latin_hypercube(count: int, dimensions: int, rng: np.random.Generator) -> np.ndarray:
+    """``count`` points in ``[0, 1]^dimensions``, one in each of ``count`` equal slices of
+    every coordinate (McKay, Beckman, Conover 1979), at a random place inside its slice."""
+    slices = np.stack([rng.permutation(count) for _ in range(dimensions)], axis=1)
+    return (slices + rng.random((count, dimensions))) / count
+
+
+def pareto_front(points: np.ndarray) -> np.ndarray:
+    """Indices of the points no other point beats in every column (minimization), sorted by
+    the first column."""
+    points = np.asarray(points, dtype=float)
+    keep = [i for i, p in enumerate(points)
+            if not np.any(np.all(points <= p, axis=1) & np.any(points < p, axis=1))]
+    return np.array(sorted(keep, key=lambda i: tuple(points[i])), dtype=int)
+
+
+def _check_settings(budget: Any, seed: Any, seeds: Any, heights: Any, generations: Any,
+                    batch: Any) -> None:
+    check_int("budget", budget, 1, 100_000)
+    check_int("seed", seed, 0)
+    if not seeds or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0
+                        for s in seeds):
+        raise ValueError(f"seeds = {seeds!r} is not allowed: a non-empty list of integers >= 0")
+    if not any(abs(h - 0.1) < 1e-12 for h in heights):
+        raise ValueError(f"heights = {list(heights)!r} is not allowed: must hold 0.1 m, the "
+                         f"paper's comparison height")
+    if len(heights) < 2:
+        raise ValueError(f"heights = {list(heights)!r} is not allowed: at least 2 heights")
+    if generations is not None:
+        check_int("generations", generations, 1, 10**6)
+    check_int("batch", batch, 1, 10_000)
+
+
+def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
+                   heights: Sequence[float] | None = None, generations: int | None = None,
+                   batch: int | None = None, preset: str = "paper",
+                   unknowns: str = "calibration") -> dict[str, Any]:
+    """The settings of a study (defaults from ``[study]`` and the preset's heights), checked.
+
+    Raises
+    ------
+    ValueError
+        ``budget`` not in [1, 100000], a negative ``seed``, empty or negative ``seeds``,
+        ``heights`` without 0.1 m or with fewer than 2, ``generations`` or ``batch`` below 1;
+        the message names the parameter.
+    """
+    study = load_unknowns(unknowns).study
+    seeds = [int(s) for s in study["seeds"]] if seeds is None else list(seeds)
+    heights = (list(comparison_preset(preset)["heights"]) if heights is None
+               else [float(h) for h in heights])
+    batch = int(study["batch"]) if batch is None else batch
+    _check_settings(budget, seed, seeds, heights, generations, batch)
+    design = max(1, min(budget, round(float(study["design_fraction"]) * budget)))
+    return {"budget": int(budget), "seed": int(seed), "seeds": [int(s) for s in seeds],
+            "heights": heights, "generations": 0 if generations is None else int(generations),
+            "design_size": int(design), "batch": int(batch),
+            "local_sigma": float(study["local_sigma"]), "preset": preset, "unknowns": unknowns}
+
+
+class _Ledger:
+    """The evaluations of a study so far, and the file they are written to."""
+
+    def __init__(self, settings: dict[str, Any], unknowns: Unknowns,
+                 observables: tuple[Observable, ...], stored: Calibration | None,
+                 out: Path | None, progress: Callable[[int, float], None] | None) -> None:
+        self.settings, self.unknowns, self.observables = settings, unknowns, observables
+        self.names = ["energy", "torque_change"] + [height_name(h) for h in settings["heights"]]
+        self.rows: list[dict[str, Any]] = []
+        self.stored = stored
+        self.out, self.progress = out, progress
+        self.wall_time = stored.wall_time if stored is not None else 0.0
+        self.weights = np.array([o.weight for o in observables])
+
+    @property
+    def done(self) -> int:
+        return len(self.rows)
+
+    @property
+    def left(self) -> int:
+        return int(self.settings["budget"]) - self.done
+
+    def score(self, raw: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        values = np.empty((2, len(self.observables)))
+        dist = np.empty(2)
+        for k in (0, 1):
+            obs = observed(raw, self.names, bool(k))
+            values[k] = [obs[o.name] for o in self.observables]
+            dist[k] = distance(residuals(obs, self.observables), self.weights)
+        return values, dist
+
+    def evaluate(self, points: np.ndarray, combos: Sequence[int], phase: int,
+                 executor: Executor) -> np.ndarray:
+        """Distances (best ``penalty_in_j``) of a batch; stored rows are replayed, not run."""
+        start = self.done
+        fresh = []
+        for k, (point, combo) in enumerate(zip(points, combos)):
+            index = start + k
+            if self.stored is not None and index < self.stored.evaluations:
+                if not (np.array_equal(self.stored.unit[index], point)
+                        and int(self.stored.combination[index]) == int(combo)):
+                    raise ValueError(f"the results file's evaluation {index} is another point: "
+                                     f"it was written by a different study")
+                raw = {name: self.stored.raw[name][index] for name in RAW_FIELDS}
+                self._add(point, combo, phase, raw, replayed=True)
+            else:
+                fresh.append((point, combo))
+        if fresh:
+            jobs = [(self.unknowns.decode(point, combo), tuple(self.settings["seeds"]),
+                     tuple(self.settings["heights"]), self.settings["generations"] or None,
+                     self.settings["preset"]) for point, combo in fresh]
+            began = time.perf_counter()
+            for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
+                                                                   executor)):
+                self._add(point, combo, phase, raw, replayed=False)
+            self.wall_time += time.perf_counter() - began
+            self.write()   # one write per batch: an interrupted batch leaves the file as it was
+        return np.array([row["distance"].min() for row in self.rows[start:]])
+
+    def _add(self, point: np.ndarray, combo: int, phase: int, raw: dict[str, np.ndarray],
+             replayed: bool) -> None:
+        values, dist = self.score(raw)
+        self.rows.append({"unit": np.asarray(point, dtype=float), "combination": int(combo),
+                          "phase": phase, "raw": raw, "observed": values, "distance": dist})
+        if self.progress is not None and not replayed:
+            self.progress(self.done, float(dist.min()))
+
+    def result(self) -> Calibration:
+        n, d = self.done, len(self.unknowns.continuous)
+        shape = (len(self.settings["seeds"]), len(self.names))
+        combos = self.unknowns.combinations()
+        return Calibration(
+            dict(self.settings), self.unknowns.names,
+            tuple(", ".join(f"{k}={v}" for k, v in c.items()) for c in combos),
+            tuple(o.name for o in self.observables), tuple(self.names),
+            np.array([r["unit"] for r in self.rows]).reshape(n, d),
+            np.array([r["combination"] for r in self.rows], dtype=int),
+            np.array([r["phase"] for r in self.rows], dtype=int),
+            {name: np.array([r["raw"][name] for r in self.rows]).reshape((n, *shape))
+             for name in RAW_FIELDS},
+            np.array([r["observed"] for r in self.rows]).reshape(n, 2, len(self.observables)),
+            np.array([r["distance"] for r in self.rows]).reshape(n, 2), self.wall_time)
+
+    def write(self) -> None:
+        if self.out is not None:
+            from .calibration_store import save_calibration
+
+            save_calibration(self.out, self.result())
+
+
+def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
+    return {k: (list(v) if isinstance(v, (list, tuple, np.ndarray)) else v)
+            for k, v in settings.items()}
+
+
+def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
+              heights: Sequence[float] | None = None, generations: int | None = None,
+              batch: int | None = None, executor: Executor | None = None,
+              out: str | Path | None = None, preset: str = "paper",
+              progress: Callable[[int, float], None] | None = None) -> Calibration:
+    """Search the unpublished values for the set closest to the paper's observables.
+
+    Parameters
+    ----------
+    budget : int
+        Evaluations (each the GA runs of the comparison for every seed), 1 to 100000.
+    seed : int
+        Seed of the design and of CMA-ES: same seed and budget, same study.
+    seeds : sequence of int, optional
+        GA seeds of each evaluation (default ``[study] seeds``, two).
+    heights : sequence of float, optional
+        Constant heights [m], holding 0.1 (default the preset's ``[comparison] heights``).
+    generations : int, optional
+        GA generations (default the preset's 50; fewer only for tests).
+    batch : int, optional
+        Design evaluations between two writes of ``out`` (default ``[study] batch``); CMA-ES
+        writes after each of its generations. Does not change the result.
+    executor : concurrent.futures.Executor, optional
+        Where the evaluations run (:func:`compare.workers.open_executor`: a local pool or a
+        Dask cluster); default in this process.
+    out : path-like, optional
+        Results file (HDF5, ``calibration/`` group), written atomically after each batch. If it
+        holds a study with the same settings, the study resumes from it.
+    preset : str
+        The problem the unknowns change (``data/<preset>.toml``).
+    progress : callable, optional
+        ``progress(evaluations_done, distance)`` after each new evaluation.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    ValueError
+        Bad settings (naming the parameter), or ``out`` holding a study with other settings
+        (naming the first one that differs).
+    """
+    settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
+                              generations=generations, batch=batch, preset=preset)
+    if executor is not None and not isinstance(executor, Executor):
+        raise ValueError(f"executor = {executor!r} is not allowed: a "
+                         f"concurrent.futures.Executor or None")
+    unknowns, observables = load_unknowns(), load_observables()
+    stored = None
+    if out is not None and Path(out).exists():
+        from .calibration_store import load_calibration
+
+        stored = load_calibration(out)
+        mine, theirs = _comparable(settings), _comparable(stored.settings)
+        for key in mine:
+            if mine[key] != theirs.get(key):
+                raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
+                                 f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
+                                 f"or the same settings to resume it")
+    ledger = _Ledger(settings, unknowns, observables, stored,
+                     None if out is None else Path(out), progress)
+    executor = executor if executor is not None else SerialExecutor()
+    rng = np.random.default_rng(settings["seed"])
+    dims, combos = len(unknowns.continuous), len(unknowns.combinations())
+    design = latin_hypercube(settings["design_size"], dims, rng)
+    dealt = rng.permutation(np.arange(settings["design_size"]) % combos)
+    for begin in range(0, settings["design_size"], settings["batch"]):
+        end = min(begin + settings["batch"], settings["design_size"])
+        ledger.evaluate(design[begin:end], dealt[begin:end], 0, executor)
+    if ledger.left > 0:
+        _local_search(ledger, settings, dims, executor)
+    return ledger.result()
+
+
+def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
+                  executor: Executor) -> None:
+    """CMA-ES (pycma) from the best design point, in its discrete combination."""
+    import cma  # optional until the runtime dependency lands; imported only when needed
+
+    best = int(np.argmin([row["distance"].min() for row in ledger.rows]))
+    start, combo = ledger.rows[best]["unit"], ledger.rows[best]["combination"]
+    strategy = cma.CMAEvolutionStrategy(
+        np.clip(start, 0.01, 0.99), settings["local_sigma"],
+        {"bounds": [0.0, 1.0], "seed": settings["seed"] + 1, "verbose": -9,
+         "verb_log": 0, "verb_disp": 0})
+    while ledger.left > 0:
+        points = np.array(strategy.ask())
+        take = min(len(points), ledger.left)
+        scores = ledger.evaluate(points[:take], [combo] * take, 1, executor)
+        if take < len(points):
+            break
+        strategy.tell(list(points), scores.tolist())
+
+
+# ---------------------------------------------------------------- text
+
+
+def table_text(study: Calibration, preset_values: dict[str, float] | None = None) -> str:
+    """The observables table: paper, (optionally) our preset, and the best set found."""
+    observables = {o.name: o for o in load_observables()}
+    index, pen = study.best()
+    best = study.observed[index, pen]
+    header = f"{'observable':<28} {'paper':>9}" + (f" {'preset':>9}" if preset_values else "") \
+        + f" {'best set':>9} {'residual':>9}   source"
+    lines = [header]
+    for k, name in enumerate(study.observable_names):
+        item = observables[name]
+        r = residuals({name: best[k]}, [item])[0]
+        lines.append(f"{name:<28} {item.paper:9.4g}"
+                     + (f" {preset_values[name]:9.4g}" if preset_values else "")
+                     + f" {best[k]:9.4g} {r:+9.2f}   {item.source[:60]}")
+    lines.append(f"distance {study.distance[index, pen]:.3f} (evaluation {index} of "
+                 f"{study.evaluations}, {PHASES[study.phase[index]]} phase)")
+    lines.append("best set: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                           for k, v in study.parameters(index, pen).items()))
+    return "\n".join(lines)
+
+
+def preset_observables(seeds: Sequence[int] = (0, 1), preset: str = "paper",
+                       penalty_in_j: bool = False) -> dict[str, float]:
+    """The observables of the preset's own values (no search): the table's middle column."""
+    settings = ocp.load_preset(preset)
+    robot, genes, config = settings["robot"], settings["genes"], settings["ga"]
+    values = {"pinion_radius": robot["pinion_radius"],
+              "friction_smoothing": robot["friction_smoothing"], "friction": robot["friction"],
+              "friction_sign": settings.get("problem", {}).get("friction_sign", "smooth"),
+              "y0_max": genes["y0"][1], "xd0_max": genes["xd0"][1],
+              "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config["penalty"],
+              "population": config["population"]}
+    heights = tuple(comparison_preset(preset)["heights"])
+    raw = evaluate_set(values, tuple(seeds), heights, preset=preset)
+    return observed(raw, ["energy", "torque_change"] + [height_name(h) for h in heights],
+                    penalty_in_j)
+
+
+__all__ = ["Calibration", "Observable", "Unknown", "Unknowns", "calibrate", "distance",
+           "evaluate_set", "latin_hypercube", "load_observables", "load_unknowns", "observed",
+           "pareto_front", "preset_observables", "residuals", "study_settings", "table_text"]

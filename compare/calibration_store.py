@@ -1,0 +1,124 @@
+"""The ``calibration/`` group of a results file: write and read a :class:`Calibration`.
+
+The file is a prismatic-biped results file (the root attributes, the checksum user block and
+the atomic write of :mod:`compare.store`) holding one group::
+
+    /calibration/        attrs: settings (JSON), unknown_names, combinations, observable_names,
+                                run_names (JSON lists), wall_time_s, evaluations, complete
+        unit             (n, d)   each point in the unit cube of the continuous unknowns
+        combination      (n,)     index into combinations
+        phase            (n,)     0 design, 1 local (CMA-ES)
+        observed         (n, 2, o) the observables, penalty_in_j False / True
+        distance         (n, 2)
+        raw/<field>      (n, seeds, runs) compare.calibration.RAW_FIELDS
+
+Floats are stored as float64, so a resumed study replays exactly what was computed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import io
+import json
+import os
+import sys
+from pathlib import Path
+
+import casadi
+import h5py
+import numpy as np
+
+from .atomic import atomic_write_bytes
+from .calibration import RAW_FIELDS, Calibration
+from .store import (FORMAT, FORMAT_VERSION, LIBVER, USERBLOCK_SIZE, NotOurFile, _checksum_header,
+                    _open, _verify, _version)
+
+GROUP = "calibration"
+_LISTS = ("unknown_names", "combinations", "observable_names", "run_names")
+
+
+def _image(study: Calibration, command: str | None) -> bytes:
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
+        handle.attrs.update({"format": FORMAT, "format_version": FORMAT_VERSION,
+                             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+                             "package_version": _version(), "casadi_version": casadi.__version__,
+                             "command": command if command is not None else " ".join(sys.argv)})
+        group = handle.create_group(GROUP)
+        group.attrs["settings"] = json.dumps(study.settings)
+        for name in _LISTS:
+            group.attrs[name] = json.dumps(list(getattr(study, name)))
+        group.attrs["wall_time_s"] = float(study.wall_time)
+        group.attrs["evaluations"] = study.evaluations
+        group.attrs["complete"] = study.complete
+        for name in ("unit", "combination", "phase", "observed", "distance"):
+            group.create_dataset(name, data=getattr(study, name), fletcher32=True)
+        raw = group.create_group("raw")
+        for name in RAW_FIELDS:
+            raw.create_dataset(name, data=study.raw[name], fletcher32=True)
+    image = bytearray(buffer.getbuffer())
+    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
+    return bytes(image)
+
+
+def save_calibration(path: str | os.PathLike, study: Calibration,
+                     command: str | None = None) -> Path:
+    """Write ``study`` to ``path`` atomically (the whole file or the older one untouched).
+
+    Raises
+    ------
+    ValueError
+        The folder does not exist.
+    OSError
+        The file cannot be written; no temporary file is left.
+    """
+    target = Path(path)
+    if not target.parent.exists():
+        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    return atomic_write_bytes(target, _image(study, command))
+
+
+def is_calibration_file(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is an HDF5 file with a ``calibration/`` group (no checksum check)."""
+    try:
+        with h5py.File(path, "r") as handle:
+            return GROUP in handle
+    except (OSError, ValueError):
+        return False
+
+
+def load_calibration(path: str | os.PathLike) -> Calibration:
+    """Read a study written by :func:`save_calibration`.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    NotOurFile
+        Not a prismatic-biped file, damaged (checksum), or without a ``calibration/`` group.
+    """
+    source = Path(path)
+    if not source.is_file():
+        raise FileNotFoundError(f"no results file {str(source)!r}")
+    image = source.read_bytes()
+    _verify(source, image)
+    with _open(source, image) as handle:
+        if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:
+            raise NotOurFile(f"{str(source)!r} is not a calibration file (no {GROUP}/ group of "
+                             f"a {FORMAT!r} file)")
+        group = handle[GROUP]
+        try:
+            lists = {name: tuple(json.loads(group.attrs[name])) for name in _LISTS}
+            return Calibration(
+                json.loads(group.attrs["settings"]), **lists,
+                unit=group["unit"][()], combination=group["combination"][()].astype(int),
+                phase=group["phase"][()].astype(int),
+                raw={name: group["raw"][name][()] for name in RAW_FIELDS},
+                observed=group["observed"][()], distance=group["distance"][()],
+                wall_time=float(group.attrs["wall_time_s"]))
+        except (KeyError, OSError, ValueError) as error:
+            raise NotOurFile(f"{str(source)!r}: its {GROUP}/ group is incomplete or damaged "
+                             f"({type(error).__name__}: {error})") from None
+
+
+__all__ = ["is_calibration_file", "load_calibration", "save_calibration"]

@@ -1,4 +1,4 @@
-"""The ``biped`` command: solve, ga, crossval, reproduce, show, simulate."""
+"""The ``biped`` command: solve, ga, crossval, reproduce, calibrate, show, simulate."""
 
 from __future__ import annotations
 
@@ -304,9 +304,67 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped calibrate``: the calibration study of the unpublished values (issue 13)."""
+    from ocp.checks import check_int
+
+    from .calibration import calibrate, table_text
+    from .calibration_store import is_calibration_file, load_calibration
+    from .progress import progress_bar
+    from .workers import check_scheduler, open_executor
+
+    try:
+        check_int("--budget", args.budget, 1, 100_000)
+        check_int("--workers", args.workers, 1, 1024)
+        check_scheduler(args.scheduler)
+    except ValueError as error:
+        raise CommandError(str(error).replace("scheduler", "--scheduler", 1)) from None
+    out = _writable_file(args.out)
+    figures = writable_folder(args.figures, "--figures") if args.figures else None
+    done = (load_calibration(out.path).evaluations
+            if out.path.exists() and is_calibration_file(out.path) else 0)
+    if out.path.exists() and not done and not is_calibration_file(out.path):
+        raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
+                           f"give a new file or a study to resume")
+    started = time.perf_counter()
+    with progress_bar(args.budget, "calibrate", initial=min(done, args.budget)) as bar, \
+            open_executor(args.workers, args.scheduler) as executor:
+        def advance(evaluations: int, distance: float) -> None:
+            bar.update(evaluations - bar.n)
+            bar.set_postfix(distance=f"{distance:.3g}")
+        study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
+                          progress=advance)
+    print(table_text(study))
+    print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
+          f"this study, {time.perf_counter() - started:.1f} s this run")
+    print(f"wrote {out.path}")
+    if figures is not None:
+        from .calibration_figures import make_calibration_figures
+
+        for path in make_calibration_figures(study, figures):
+            print(f"wrote {path}")
+    return 0
+
+
+def _show_calibration(path: str) -> int:
+    """``biped show`` of a calibration file: the observables table of its best set."""
+    from .calibration import table_text
+    from .calibration_store import load_calibration
+
+    study = load_calibration(path)
+    print(f"{path}: calibration study, {study.evaluations} of {study.settings['budget']} "
+          f"evaluations, settings {study.settings}")
+    print(table_text(study))
+    return 0
+
+
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .calibration_store import is_calibration_file
     from .reproduction import sensitivity_text, table_text
     from .store import load
+
+    if is_calibration_file(args.file):
+        return _show_calibration(args.file)
 
     results = load(args.file)
     attributes = results.attributes
@@ -425,6 +483,20 @@ def build_parser() -> argparse.ArgumentParser:
                            help="skip the comparison on the physically consistent problem")
     _problem_arguments(reproduce)
     reproduce.set_defaults(handler=_command_reproduce)
+
+    calibration = sub.add_parser("calibrate", help="search the unpublished values for the set "
+                                 "closest to the paper's observables (data/calibration.toml)")
+    calibration.add_argument("--budget", type=int, default=160,
+                             help="evaluations, each 8 GA runs per seed (default 160)")
+    calibration.add_argument("--workers", type=int, default=1,
+                             help="worker processes (default 1: in this process)")
+    calibration.add_argument("--scheduler", help="a Dask scheduler's address tcp://HOST:PORT, or "
+                             "'local' for a LocalCluster of --workers processes")
+    calibration.add_argument("--seed", type=int, default=0, help="seed of the search")
+    calibration.add_argument("--out", required=True,
+                             help="HDF5 file; an unfinished study in it is resumed")
+    calibration.add_argument("--figures", help="write calibration.png into this folder")
+    calibration.set_defaults(handler=_command_calibrate)
 
     show = sub.add_parser("show", help="the summary table of a results file")
     show.add_argument("file")

@@ -1,0 +1,96 @@
+"""The calibration study's figure: the two reductions over every evaluated set, and the search.
+
+Left: each evaluated parameter set at its (reduction against TC, reduction against 100 mm),
+coloured by its discrete combination, the paper's point with its ±3-point box, and the sets no
+other set beats on both gaps to the paper (the Pareto front). Right: the distance of each
+evaluation in order, the design and the CMA-ES phase.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from .atomic import writable_folder
+from .calibration import Calibration, load_observables, pareto_front
+from .figures import _save
+
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+
+
+def reduction_columns(study: Calibration) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(vs TC, vs 100 mm, penalty_in_j)`` of every evaluation, with the best set's
+    ``penalty_in_j`` choice."""
+    _, pen = study.best()
+    names = list(study.observable_names)
+    return (study.observed[:, pen, names.index("reduction_vs_torque_change")],
+            study.observed[:, pen, names.index("reduction_vs_100mm")], pen)
+
+
+def calibration_figure(study: Calibration) -> Figure:
+    """The figure of a study (see the module's docstring)."""
+    observables = {o.name: o for o in load_observables()}
+    paper_tc = observables["reduction_vs_torque_change"].paper
+    paper_h = observables["reduction_vs_100mm"].paper
+    vs_tc, vs_h, pen = reduction_columns(study)
+    figure = Figure(figsize=(12.0, 4.8), layout="constrained")
+    left, right = figure.subplots(1, 2)
+    for k, label in enumerate(study.combinations):
+        mask = study.combination == k
+        if mask.any():
+            left.scatter(100 * vs_tc[mask], 100 * vs_h[mask], s=18, alpha=0.7,
+                         marker=MARKERS[k % len(MARKERS)], label=label)
+    gaps = np.column_stack([np.abs(vs_tc - paper_tc), np.abs(vs_h - paper_h)])
+    front = pareto_front(gaps)
+    left.plot(100 * vs_tc[front], 100 * vs_h[front], "k.-", lw=0.8,
+              label="Pareto front of the two gaps to the paper")
+    left.add_patch(Rectangle((100 * paper_tc - 3, 100 * paper_h - 3), 6, 6, fill=False,
+                             edgecolor="red", linestyle="--", label="paper ±3 points"))
+    left.plot([100 * paper_tc], [100 * paper_h], "r*", ms=14, label="paper (30 %, 24 %)")
+    index, _ = study.best()
+    left.plot([100 * vs_tc[index]], [100 * vs_h[index]], "kx", ms=12, mew=2,
+              label="smallest distance")
+    left.set_xlabel("reduction of J_CE by minimum CE against minimum TC [%]")
+    left.set_ylabel("reduction against y = 100 mm [%]")
+    left.set_title(f"{study.evaluations} parameter sets (GA, mean of seeds "
+                   f"{study.settings['seeds']}; penalty in J: {bool(pen)})")
+    left.grid(True, alpha=0.3)
+    left.legend(fontsize="x-small")
+    order = np.arange(study.evaluations)
+    best = study.distance.min(axis=1)
+    for phase, (name, colour) in enumerate((("design (Latin hypercube)", "tab:blue"),
+                                            ("CMA-ES", "tab:orange"))):
+        mask = study.phase == phase
+        if mask.any():
+            right.plot(order[mask], best[mask], ".", color=colour, label=name)
+    right.plot(order, np.minimum.accumulate(best), "k-", lw=1, label="best so far")
+    right.set_yscale("log")
+    right.set_xlabel("evaluation")
+    right.set_ylabel("distance D to the paper's observables")
+    right.set_title("the search (D = 1: one tolerance off on average)")
+    right.grid(True, alpha=0.3)
+    right.legend(fontsize="small")
+    return figure
+
+
+def make_calibration_figures(study: Calibration, folder: str | os.PathLike) -> list[Path]:
+    """Write ``calibration.png`` into ``folder`` (created if needed); the paths written.
+
+    Raises
+    ------
+    ValueError
+        ``folder`` cannot be created or written, or the study has no evaluation.
+    """
+    if study.evaluations == 0:
+        raise ValueError("study has no evaluation to draw")
+    target = writable_folder(folder)
+    path = target / "calibration.png"
+    _save(calibration_figure(study), path)
+    return [path]
+
+
+__all__ = ["calibration_figure", "make_calibration_figures", "reduction_columns"]

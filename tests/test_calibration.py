@@ -1,0 +1,222 @@
+"""The calibration study (compare.calibration): its data, distance, search, file and command."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ocp
+from compare import cli
+from compare.calibration import (Observable, Unknown, calibrate, distance, latin_hypercube,
+                                 load_observables, load_unknowns, observed, pareto_front,
+                                 residuals, study_settings, table_text)
+from compare.calibration_store import is_calibration_file, load_calibration, save_calibration
+from compare.store import NotOurFile
+from compare.workers import open_executor
+
+TINY = {"seeds": [0], "heights": [0.1, 0.25], "generations": 2, "batch": 2}
+"""A study of seconds: one seed, two heights, two GA generations, a write every 2 evaluations."""
+
+
+# ---------------------------------------------------------------- data files
+
+
+def test_observables_are_the_papers_numbers_with_their_sources():
+    items = {o.name: o for o in load_observables()}
+    assert items["reduction_vs_torque_change"].paper == 0.30
+    assert items["reduction_vs_100mm"].paper == 0.24
+    assert (items["ce_height_min"].paper, items["ce_height_max"].paper) == (0.100, 0.150)
+    assert (items["tc_height_min"].paper, items["tc_height_max"].paper) == (0.150, 0.180)
+    assert items["peak_torque"].paper == 1.2
+    assert items["converged_generation"].paper == 40
+    assert items["converged_generation"].kind == "at_most"
+    for item in items.values():
+        assert "Fig." in item.source or "§" in item.source, item.name
+
+
+def test_the_presets_own_values_lie_inside_the_honest_ranges():
+    unknowns = load_unknowns()
+    preset = ocp.load_preset("paper")
+    own = {"pinion_radius": preset["robot"]["pinion_radius"],
+           "friction_smoothing": preset["robot"]["friction_smoothing"],
+           "y0_max": preset["genes"]["y0"][1], "xd0_max": preset["genes"]["xd0"][1],
+           "k_halfwidth": preset["genes"]["k1"][1] - 1, "penalty": preset["ga"]["penalty"],
+           "population": preset["ga"]["population"]}
+    for unknown in unknowns.continuous:
+        assert unknown.low <= own[unknown.name] <= unknown.high, unknown.name
+        assert unknown.reason, unknown.name
+    assert preset["robot"]["friction"] in unknowns.discrete["friction"]
+    assert len(unknowns.combinations()) == 4   # friction x sign; penalty_in_j is scored free
+
+
+def test_unknown_values_on_log_linear_and_integer_scales():
+    assert Unknown("e", 1e-4, 1e-2, "log").value(0.5) == pytest.approx(1e-3)
+    assert Unknown("r", 0.01, 0.06).value(0.2) == pytest.approx(0.02)
+    assert Unknown("p", 40, 120, integer=True).value(0.33) == 66.0   # 66.4 rounded
+    assert Unknown("r", 0.01, 0.06).value(1.7) == pytest.approx(0.06)   # clipped to the range
+
+
+# ---------------------------------------------------------------- distance
+
+
+HAND = (Observable("a", 0.30, 0.03, 1.0, "equal", "1", "", "Fig. 11"),
+        Observable("b", 0.24, 0.03, 3.0, "at_most", "1", "", "Fig. 11"))
+
+
+def test_distance_of_hand_made_residuals():
+    # a is 2 tolerances above; b is below its bound, which costs nothing
+    r = residuals({"a": 0.36, "b": 0.21}, HAND)
+    assert r == pytest.approx([2.0, 0.0])
+    assert distance(r, [1.0, 3.0]) == pytest.approx(1.0)          # sqrt((1*4 + 3*0) / 4)
+    r = residuals({"a": 0.27, "b": 0.30}, HAND)
+    assert r == pytest.approx([-1.0, 2.0])
+    assert distance(r, [1.0, 3.0]) == pytest.approx(math.sqrt(13 / 4))  # (1*1 + 3*4) / 4
+    assert distance([0.0, 0.0], [1.0, 3.0]) == 0.0
+
+
+def test_distance_and_residuals_name_bad_input():
+    with pytest.raises(ValueError, match="observable 'b'"):
+        residuals({"a": 0.3}, HAND)
+    with pytest.raises(ValueError, match="one length"):
+        distance([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="weights"):
+        distance([1.0, 2.0], [1.0, 0.0])
+
+
+def test_observed_on_a_hand_made_table():
+    names = ["energy", "torque_change", "height_100mm", "height_125mm", "height_250mm"]
+    raw = {"energy": np.array([[0.07, 0.10, 0.10, 0.09, 0.12]]),
+           "penalty": np.array([[0.0, 0.0, 0.0, 0.0, 0.01]]),
+           "height_min": np.array([[0.10, 0.15, 0.1, 0.125, 0.25]]),
+           "height_max": np.array([[0.15, 0.18, 0.1, 0.125, 0.25]]),
+           "peak_torque": np.array([[1.0, 1.3, 0.5, 0.5, 0.5]]),
+           "converged_generation": np.array([[30.0, 45.0, 5, 5, 5]])}
+    values = observed(raw, names, penalty_in_j=False)
+    assert values["reduction_vs_torque_change"] == pytest.approx(0.3)
+    assert values["reduction_vs_100mm"] == pytest.approx(0.3)
+    assert values["excess_of_100mm"] == pytest.approx(0.10 / 0.09 - 1)   # 125 mm is cheaper
+    assert values["height_order_discordance"] == pytest.approx(0.5)   # 100 -> 125 falls
+    assert values["peak_torque"] == 1.3 and values["converged_generation"] == 30.0
+    assert values["tc_height_max"] == 0.18
+    with_penalty = observed(raw, names, penalty_in_j=True)
+    assert with_penalty["height_order_discordance"] == pytest.approx(0.5)
+    assert with_penalty["excess_of_100mm"] == pytest.approx(values["excess_of_100mm"])
+    all_values = {o.name: 0.0 for o in load_observables()} | values
+    assert np.isfinite(residuals(all_values, load_observables())).all()
+
+
+def test_latin_hypercube_fills_every_slice_and_the_pareto_front():
+    points = latin_hypercube(10, 3, np.random.default_rng(1))
+    assert points.shape == (10, 3)
+    for column in points.T:
+        assert sorted(np.floor(column * 10).astype(int)) == list(range(10))
+    front = pareto_front(np.array([[1.0, 3.0], [2.0, 2.0], [2.5, 2.5], [3.0, 1.0]]))
+    assert front.tolist() == [0, 1, 3]
+
+
+# ---------------------------------------------------------------- the study
+
+
+def test_tiny_calibration_runs_end_to_end_and_stores_its_result(tmp_path):
+    out = tmp_path / "cal.h5"
+    study = calibrate(2, out=out, **TINY)
+    assert study.evaluations == 2 and study.complete
+    assert study.raw["energy"].shape == (2, 1, 4)       # seeds x (CE, TC, 2 heights)
+    assert np.all(study.raw["energy"] > 0) and np.all(study.distance > 0)
+    index, pen = study.best()
+    assert study.distance[index, pen] == study.distance.min()
+    stored = load_calibration(out)
+    for name in ("unit", "combination", "phase", "observed", "distance"):
+        assert np.array_equal(getattr(stored, name), getattr(study, name)), name
+    assert stored.settings == study.settings
+    assert is_calibration_file(out)
+    assert "reduction_vs_torque_change" in table_text(stored)
+    # the distance in the file is that of its stored observables
+    weights = [o.weight for o in load_observables()]
+    values = dict(zip(stored.observable_names, stored.observed[index, pen]))
+    assert distance(residuals(values, load_observables()), weights) == pytest.approx(
+        stored.distance[index, pen])
+
+
+def test_calibration_through_a_process_pool_equals_the_serial_one():
+    serial = calibrate(2, **TINY)
+    with open_executor(2) as pool:
+        parallel = calibrate(2, executor=pool, **TINY)
+    assert np.array_equal(serial.distance, parallel.distance)
+    assert np.array_equal(serial.raw["energy"], parallel.raw["energy"])
+
+
+def test_resumed_study_continues_where_it_stopped_and_equals_the_uninterrupted(tmp_path):
+    pytest.importorskip("cma")
+    whole = calibrate(5, **TINY)             # design 3 (two batches), CMA-ES 2
+    assert set(whole.phase.tolist()) == {0, 1}
+    out = tmp_path / "cal.h5"
+
+    def stop_at_third(done: int, _distance: float) -> None:
+        if done == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(5, out=out, progress=stop_at_third, **TINY)
+    assert load_calibration(out).evaluations == 2   # the interrupted batch wrote nothing
+    fresh = []
+    resumed = calibrate(5, out=out, progress=lambda done, d: fresh.append(done), **TINY)
+    assert fresh == [3, 4, 5]                       # only the missing evaluations ran
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
+    assert np.array_equal(load_calibration(out).distance, whole.distance)
+    assert list(tmp_path.iterdir()) == [out]        # no temporary file left
+
+
+def test_bad_settings_are_named_before_any_run(tmp_path):
+    with pytest.raises(ValueError, match="budget"):
+        calibrate(0, **TINY)
+    with pytest.raises(ValueError, match="seeds"):
+        study_settings(3, seeds=[])
+    with pytest.raises(ValueError, match="heights"):
+        study_settings(3, heights=[0.125, 0.25])
+    with pytest.raises(ValueError, match="generations"):
+        study_settings(3, generations=0)
+    with pytest.raises(ValueError, match="executor"):
+        calibrate(2, executor="pool", **TINY)
+    out = tmp_path / "cal.h5"
+    calibrate(1, out=out, **TINY)
+    with pytest.raises(ValueError, match="seed = 0, not 7|seed"):
+        calibrate(1, out=out, seed=7, **TINY)
+    other = tmp_path / "other.h5"
+    other.write_bytes(b"not hdf5")
+    with pytest.raises(NotOurFile):
+        load_calibration(other)
+    with pytest.raises(ValueError, match="folder"):
+        save_calibration(tmp_path / "no" / "cal.h5", load_calibration(out))
+
+
+# ---------------------------------------------------------------- the command
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--budget", "0"], "--budget"),
+    (["--workers", "0"], "--workers"),
+    (["--scheduler", "nowhere"], "--scheduler"),
+    (["--seed", "-1"], "--seed"),
+])
+def test_calibrate_names_a_bad_flag_in_one_line(tmp_path, capsys, flags, named):
+    status = cli.main(["calibrate", "--out", str(tmp_path / "c.h5"), *flags])
+    error = capsys.readouterr().err
+    assert status == 2 and named in error and error.count("\n") == 1
+    assert not (tmp_path / "c.h5").exists()
+
+
+def test_calibrate_refuses_an_out_in_a_missing_folder(tmp_path, capsys):
+    assert cli.main(["calibrate", "--out", str(tmp_path / "no" / "c.h5")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_show_of_a_calibration_file(tmp_path, capsys):
+    out = tmp_path / "cal.h5"
+    save_calibration(out, calibrate(1, **TINY))
+    assert cli.main(["show", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "calibration study, 1 of 1 evaluations" in text and "reduction_vs_100mm" in text

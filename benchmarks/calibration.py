@@ -12,13 +12,18 @@ upper bounds.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
+# benchmarks/ga.py would shadow the ga package: drop this folder from the import path
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-from compare.calibration import calibrate, evaluate_set, load_unknowns
-from compare.reproduction import comparison_preset
-from compare.workers import open_executor
+import numpy as np  # noqa: E402
+
+from compare.calibration import calibrate, evaluate_set, load_unknowns  # noqa: E402
+from compare.reproduction import comparison_preset  # noqa: E402
+from compare.workers import open_executor  # noqa: E402
 
 
 def main() -> None:

@@ -31,12 +31,12 @@ after each batch of evaluations; an interrupted batch writes nothing.
 
 from __future__ import annotations
 
-import dataclasses
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -358,7 +358,8 @@ class Calibration:
     settings : dict
         What fixes the sequence of points: ``budget``, ``seed``, ``seeds``, ``heights`` [m],
         ``generations`` (0: the preset's), ``design_size``, ``batch``, ``local_sigma``,
-        ``preset``.
+        ``preset``, and the data files' ``ranges``, ``choices`` and ``observables`` (a study
+        resumes only on the same ones).
     unknown_names : tuple of str
         The continuous unknowns, columns of ``unit``.
     combinations : tuple of str
@@ -473,10 +474,16 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
     batch = int(study["batch"]) if batch is None else batch
     _check_settings(budget, seed, seeds, heights, generations, batch)
     design = max(1, min(budget, round(float(study["design_fraction"]) * budget)))
+    space = load_unknowns(unknowns)
     return {"budget": int(budget), "seed": int(seed), "seeds": [int(s) for s in seeds],
             "heights": heights, "generations": 0 if generations is None else int(generations),
             "design_size": int(design), "batch": int(batch),
-            "local_sigma": float(study["local_sigma"]), "preset": preset, "unknowns": unknowns}
+            "local_sigma": float(study["local_sigma"]), "preset": preset, "unknowns": unknowns,
+            # what the points and distances mean: a study resumes only on the same data files
+            "ranges": [[u.name, u.low, u.high, u.scale, u.integer] for u in space.continuous],
+            "choices": [[key, list(values)] for key, values in space.discrete.items()],
+            "observables": [[o.name, o.paper, o.tolerance, o.weight, o.kind]
+                            for o in load_observables()]}
 
 
 class _Ledger:
@@ -570,8 +577,8 @@ class _Ledger:
 
 
 def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
-    return {k: (list(v) if isinstance(v, (list, tuple, np.ndarray)) else v)
-            for k, v in settings.items()}
+    """Settings as JSON would give them back (lists, not tuples), to compare a stored study."""
+    return json.loads(json.dumps(settings))
 
 
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,

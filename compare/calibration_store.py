@@ -26,7 +26,6 @@ from pathlib import Path
 
 import casadi
 import h5py
-import numpy as np
 
 from .atomic import atomic_write_bytes
 from .calibration import RAW_FIELDS, Calibration

@@ -185,6 +185,11 @@ def test_bad_settings_are_named_before_any_run(tmp_path):
     calibrate(1, out=out, **TINY)
     with pytest.raises(ValueError, match="seed = 0, not 7|seed"):
         calibrate(1, out=out, seed=7, **TINY)
+    edited = load_calibration(out)          # the same settings on other data files
+    edited.settings["ranges"][0][2] = 0.5   # a wider pinion radius than data/calibration.toml's
+    save_calibration(out, edited)
+    with pytest.raises(ValueError, match="ranges"):
+        calibrate(1, out=out, **TINY)
     other = tmp_path / "other.h5"
     other.write_bytes(b"not hdf5")
     with pytest.raises(NotOurFile):

@@ -352,8 +352,10 @@ def _show_calibration(path: str) -> int:
     from .calibration_store import load_calibration
 
     study = load_calibration(path)
+    shown = {k: v for k, v in study.settings.items()
+             if k not in ("ranges", "choices", "observables")}   # the data files' content
     print(f"{path}: calibration study, {study.evaluations} of {study.settings['budget']} "
-          f"evaluations, settings {study.settings}")
+          f"evaluations, {study.wall_time:.1f} s evaluating; settings {shown}")
     print(table_text(study))
     return 0
 

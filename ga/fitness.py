@@ -1,8 +1,10 @@
 """The GA's fitness: ``J_CE`` or ``J_TC`` of the waypoint polynomials plus the penalty ``½ ∫ C dt``.
 
 Every physical quantity comes from the one CasADi model of :mod:`ocp.model` (``energy_rate``,
-``torque_change_rate`` and ``constraints`` outputs), mapped over the population and the
-quadrature grid of :mod:`ga.quadrature` in one call per chunk of individuals:
+``torque_change_rate`` and ``constraints`` outputs), evaluated on the quadrature grid of
+:mod:`ga.quadrature`; :mod:`ga.kernel` fuses the grid and the model of one individual into one
+CasADi function, mapped over the whole batch in one call (compiled by :mod:`ga.compiled` where a
+C compiler is found):
 
     J_CE = ½ ∫₀ᵀ (τ² + τ_f²) dt,    J_TC = ½ ∫₀ᵀ (τ̇² + τ̇_f²) dt    (docs/model.md §3)
 
@@ -24,15 +26,13 @@ from ocp.model import JERK, STATE, Model, model
 from ocp.parameters import COSTS, Robot, Step, check_problem
 
 from .genes import GENE_NAMES, Polynomials, polynomials
+from .kernel import batch_kernel, derivative_coefficients, settings_vector
 from .quadrature import QuadratureRule, grid
 
 CHUNK = 64
-"""Individuals per mapped model call; smaller batches are padded to a power of two, so only a few
-mapped functions are ever built (each is cached by :meth:`ocp.Model.mapped`)."""
-
-OUTPUTS = ("energy_rate", "torque_change_rate", "constraints")
-"""The model outputs the fitness integrates: ``f"{cost}_rate"`` for each of :data:`ocp.COSTS`
-and the path constraints."""
+"""Individuals per mapped model call of :func:`evaluate_model` (smaller batches are padded to a
+power of two, so only a few mapped functions are ever built, each cached by
+:meth:`ocp.Model.mapped`), and per task when :class:`ga.Problem` has an executor."""
 
 
 @dataclass(frozen=True)
@@ -173,6 +173,9 @@ class Fitness:
         object.__setattr__(self, "periodic_vertical_velocity",
                            check_flag("periodic_vertical_velocity",
                                       self.periodic_vertical_velocity))
+        object.__setattr__(self, "_robot_vector", self.robot.vector())
+        object.__setattr__(self, "_settings", settings_vector(
+            self.step.duration, self.rule.switch_width, self.rule.max_window))
 
     @classmethod
     def from_config(cls, step: Step, robot: Robot, cost: str, config: Mapping[str, Any],
@@ -227,23 +230,42 @@ class Fitness:
         -------
         FitnessValues
         """
+        return self.evaluate(genes)
+
+    def evaluate(self, genes: np.ndarray, compile_: bool = True) -> FitnessValues:
+        """Evaluate full gene vectors with the compiled or the interpreted kernel.
+
+        The polynomials are solved in numpy (:func:`ga.genes.polynomials`), everything else is
+        one call of :func:`ga.kernel.batch_kernel` for the whole batch.
+
+        Parameters
+        ----------
+        genes : ndarray, shape (P, 8)
+            Gene order :data:`ga.genes.GENE_NAMES` [SI].
+        compile_ : bool
+            ``True`` (what ``__call__`` does): compiled code where a C compiler is found
+            (:mod:`ga.compiled`); ``False``: CasADi's VM. Both give the same numbers to round-off.
+
+        Returns
+        -------
+        FitnessValues
+        """
         genes = np.atleast_2d(np.asarray(genes, dtype=float))
-        if genes.shape[1] != len(GENE_NAMES):
+        if genes.ndim != 2 or genes.shape[1] != len(GENE_NAMES):
             raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
         poly = polynomials(genes, self.step, self.periodic_vertical_velocity)
-        t, w = self.grid(poly)
-        state, jerk = poly.states(t)
-        rates = evaluate_model(model(self.robot.friction, False), state, jerk, self.robot,
-                               OUTPUTS)
-        if self.exact_sign:
-            rates.update(evaluate_model(model(self.robot.friction, True), state, jerk, self.robot,
-                                        ("energy_rate",)))
-        integrals = {name: np.sum(rates[f"{name}_rate"] * w, axis=1) for name in COSTS}
-        constraints = rates["constraints"]                                  # (P, 9, K)
-        violated = np.sum(constraints > 0, axis=1)                          # (P, K)
-        penalty = 0.5 * self.penalty * np.sum(violated * w, axis=1)
+        function = batch_kernel(self.robot.friction, self.exact_sign,
+                                self.periodic_vertical_velocity, self.rule.points,
+                                self.rule.detect, genes.shape[0], compile_)
+        with stop_on_interrupt():  # CasADi turns Ctrl-C into a SystemError: raise it as such
+            energy, torque_change, violated_time, violation = (
+                np.asarray(value).reshape(-1) for value in function(
+                    derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
+                    self._robot_vector, self._settings))
+        penalty = 0.5 * self.penalty * violated_time
+        integrals = dict(zip(COSTS, (energy, torque_change)))
         return FitnessValues(cost=integrals[self.cost] + penalty, **integrals, penalty=penalty,
-                             violation=constraints.max(axis=(1, 2)))
+                             violation=violation)
 
 
 def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,

@@ -1,0 +1,164 @@
+"""CasADi functions as machine code: generated C compiled once, cached on disk, else the VM.
+
+:func:`compiled` writes the C code of a :class:`casadi.Function` (``casadi.CodeGenerator``),
+compiles it with the C compiler into a shared library and loads it with ``casadi.external``.
+The library is cached in :func:`cache_directory` under a name made of the function's name and the
+SHA-256 of its C code, the compiler command and the CasADi version, so a changed function, flag or
+CasADi gets a new file and an unchanged one is compiled once per machine, not per process.
+
+A compile goes to a temporary file in the cache directory that ``os.replace`` renames into place
+when it is complete, so a killed compile never leaves a half-written library that a later run
+would load (the temporary files are removed on every exit, Ctrl-C included).
+
+Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
+cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
+virtual machine (the same numbers, ``tests/test_ga_speed.py``; about 3× slower).
+
+Environment:
+
+- ``PRISMATIC_BIPED_CACHE``: the cache directory; ``off`` (or ``0``, ``none``, empty) compiles
+  nothing and uses the VM. Default ``$XDG_CACHE_HOME/prismatic-biped``, else
+  ``~/.cache/prismatic-biped``.
+- ``CC``: the C compiler (default ``gcc``, else ``cc``, found on ``PATH``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+
+CACHE_VARIABLE = "PRISMATIC_BIPED_CACHE"
+"""Environment variable naming the cache directory, or ``off`` for no compilation."""
+
+OFF = ("", "0", "off", "none", "false", "no")
+"""Values of :data:`CACHE_VARIABLE` (case-insensitive) that switch compilation off."""
+
+FLAGS = ("-O1", "-shared", "-fPIC")
+"""Compiler flags: ``-O1`` compiles the GA's kernel in about 2 s (``-O2``: 4 s) and runs within
+10 % of ``-O2`` (benchmarks/ga.py)."""
+
+COMPILE_TIMEOUT = 600.0
+"""Longest compile [s]; a slower one is abandoned (the VM is used)."""
+
+
+def cache_directory() -> Path | None:
+    """Where compiled functions are kept, or ``None`` when compilation is switched off.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``$PRISMATIC_BIPED_CACHE``, else ``$XDG_CACHE_HOME/prismatic-biped``, else
+        ``~/.cache/prismatic-biped``; ``None`` if ``PRISMATIC_BIPED_CACHE`` is one of
+        :data:`OFF`.
+    """
+    value = os.environ.get(CACHE_VARIABLE)
+    if value is not None:
+        return None if value.strip().lower() in OFF else Path(value).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "prismatic-biped"
+
+
+def compiler() -> list[str] | None:
+    """The C compiler command (``$CC``, else ``gcc``, else ``cc``), or ``None`` if none is found."""
+    command = shlex.split(os.environ.get("CC", ""))
+    if command and shutil.which(command[0]):
+        return command
+    for name in ("gcc", "cc"):
+        if shutil.which(name):
+            return [name]
+    return None
+
+
+def library_path(function: ca.Function, directory: Path, command: list[str]) -> tuple[Path, str]:
+    """The cached library of ``function`` and its C code.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        The function to compile.
+    directory : pathlib.Path
+        The cache directory.
+    command : list of str
+        The compiler command (part of the key).
+
+    Returns
+    -------
+    path : pathlib.Path
+        ``<directory>/<name>-<key>.so``, ``key`` the first 20 hex digits of the SHA-256 of the C
+        code, the command, :data:`FLAGS` and the CasADi version.
+    code : str
+        The generated C code.
+    """
+    generator = ca.CodeGenerator(f"{function.name()}.c")
+    generator.add(function)
+    code = generator.dump()
+    key = hashlib.sha256("\n".join([code, *command, *FLAGS, ca.__version__]).encode()).hexdigest()
+    return directory / f"{function.name()}-{key[:20]}.so", code
+
+
+def _compile(code: str, target: Path, command: list[str]) -> None:
+    """Compile ``code`` into ``target`` through temporary files renamed into place."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary: list[str] = []
+    try:
+        handle, source = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".c")
+        temporary.append(source)
+        with os.fdopen(handle, "w") as stream:
+            stream.write(code)
+        handle, library = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".so")
+        os.close(handle)
+        temporary.append(library)
+        subprocess.run([*command, *FLAGS, "-o", library, source], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       timeout=COMPILE_TIMEOUT)
+        os.replace(library, target)
+        temporary.remove(library)
+    finally:
+        for path in temporary:
+            try:
+                os.unlink(path)
+            except FileNotFoundError:
+                pass
+
+
+@cache
+def _load(name: str, path: str) -> ca.Function:
+    return ca.external(name, path)
+
+
+def compiled(function: ca.Function) -> ca.Function:
+    """``function`` as compiled code from the cache (compiled on first use), else itself.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function with code generation (no external calls).
+
+    Returns
+    -------
+    casadi.Function
+        The same inputs and outputs: an ``external`` function of the cached library, or
+        ``function`` (CasADi's VM) when compilation is off, no compiler is found, or the compile
+        or the load fails.
+    """
+    directory, command = cache_directory(), compiler()
+    if directory is None or command is None:
+        return function
+    try:
+        path, code = library_path(function, directory, command)
+        if not path.exists():
+            _compile(code, path, command)
+        return _load(function.name(), str(path))
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return function
+
+
+__all__ = ["CACHE_VARIABLE", "cache_directory", "compiled", "compiler", "library_path"]

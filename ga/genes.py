@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cache
 from typing import Any, Mapping
 
 import numpy as np
@@ -340,12 +341,65 @@ def polynomials(genes: np.ndarray, step: Step, periodic_vertical_velocity: bool 
     t1, t2 = genes[:, 4], genes[:, 7]
     if not np.all((0 < t1) & (t1 < t2) & (t2 < step.duration)):
         raise ValueError(f"waypoint times must satisfy 0 < t1 < t2 < T = {step.duration:g} s")
-    x_rows, x_values, y_rows, y_values = interpolation_conditions(tuple(genes.T), step, periodic)
-
-    def stack(rows: list, values: list) -> tuple[np.ndarray, np.ndarray]:
-        matrix = np.stack([np.stack(np.broadcast_arrays(*row), axis=-1) for row in rows], axis=1)
-        return matrix, np.stack(np.broadcast_arrays(*values), axis=-1)[..., None]
-
-    x = np.linalg.solve(*stack(x_rows, x_values))[..., 0]                    # (P, 6)
-    y = np.linalg.solve(*stack(y_rows, y_values))[..., 0]                    # (P, 4) or (P, 5)
+    x = np.linalg.solve(*interpolation_systems(genes, step, periodic, "x"))[..., 0]  # (P, 6)
+    y = np.linalg.solve(*interpolation_systems(genes, step, periodic, "y"))[..., 0]  # (P, 4|5)
     return Polynomials(x=x, y=y, duration=float(step.duration))
+
+
+@cache
+def _constant_rows(degree: int, periodic_vertical_velocity: bool) -> tuple[np.ndarray, ...]:
+    """The rows of :func:`interpolation_conditions` at ``s = 0`` and ``s = 1`` (no gene in them)."""
+    zero, one = np.zeros(1), np.ones(1)
+    rows = [power_row(zero, degree), power_row(one, degree), power_row(zero, degree, 1),
+            power_row(one, degree, 1)]
+    if periodic_vertical_velocity:
+        rows.append([a - b for a, b in zip(rows[2], rows[3])])
+    return tuple(np.stack(np.broadcast_arrays(*row), axis=-1)[0] for row in rows)
+
+
+def interpolation_systems(genes: np.ndarray, step: Step, periodic_vertical_velocity: bool,
+                          coordinate: str) -> tuple[np.ndarray, np.ndarray]:
+    """The stacked linear systems of :func:`interpolation_conditions` for numpy genes.
+
+    The same numbers as stacking :func:`interpolation_conditions` (tested), with the rows at
+    ``s = 0`` and ``s = 1`` built once: the GA solves these for every batch.
+
+    Parameters
+    ----------
+    genes : ndarray, shape (P, 8)
+        Full gene vectors [SI].
+    step : Step
+        Step length and time.
+    periodic_vertical_velocity : bool
+        The quartic ``y`` with ``ẏ(0) = ẏ(T)``.
+    coordinate : {"x", "y"}
+        The quintic ``x`` or the cubic (quartic) ``y``.
+
+    Returns
+    -------
+    matrix : ndarray, shape (P, n, n)
+    values : ndarray, shape (P, n, 1)
+    """
+    y0, xd0, x1, k1, t1, x2, k2, t2 = genes.T
+    s1, s2 = t1 / step.duration, t2 / step.duration
+    count = genes.shape[0]
+    degree = X_DEGREE if coordinate == "x" else y_degree(periodic_vertical_velocity)
+    periodic = periodic_vertical_velocity and coordinate == "y"
+    at_zero, at_one, slope_zero, slope_one, *extra = _constant_rows(degree, periodic)
+    matrix = np.empty((count, degree + 1, degree + 1))
+    values = np.empty((count, degree + 1, 1))
+    matrix[:, 0], matrix[:, 3] = at_zero, at_one
+    for row, s in ((1, s1), (2, s2)):
+        for k, entry in enumerate(power_row(s, degree)):
+            matrix[:, row, k] = entry
+    if coordinate == "x":
+        matrix[:, 4], matrix[:, 5] = slope_zero, slope_one
+        for row, value in enumerate((0.0 - step.length / 2, x1, x2, 0.0 + step.length / 2,
+                                     xd0 * step.duration, xd0 * step.duration)):
+            values[:, row, 0] = value
+    else:
+        for row, constant in enumerate(extra):
+            matrix[:, 4 + row] = constant
+        for row, value in enumerate((y0, k1 * y0, k2 * y0, y0, *[0.0] * len(extra))):
+            values[:, row, 0] = value
+    return matrix, values

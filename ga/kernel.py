@@ -58,8 +58,10 @@ def derivative_coefficients(coefficients: np.ndarray) -> np.ndarray:
         The coefficients of the polynomial and of its derivatives of order 1, 2, 3 concatenated
         (``n``, ``n - 1``, ``n - 2``, ``n - 3`` columns).
     """
-    return np.concatenate([np.polynomial.polynomial.polyder(coefficients, order, axis=1)
-                           for order in range(4)], axis=1)
+    derived = [coefficients]
+    for _ in range(3):                           # polyder's products j c_j, one order at a time
+        derived.append(derived[-1][:, 1:] * np.arange(1, derived[-1].shape[1]))
+    return np.concatenate(derived, axis=1)
 
 
 def _split(derived: ca.SX, terms: int) -> list[list[ca.SX]]:

@@ -1,18 +1,24 @@
-"""Benchmark of the paper's GA: wall time, fitness throughput, spread over seeds, refinement, pymoo.
+"""Benchmark of the paper's GA: wall time, fitness throughput, spread over seeds, refinement, and
+the peers (pymoo's GA, CMA-ES) at equal evaluations on the same fitness.
 
 Run from the repository root::
 
     python benchmarks/ga.py                    # everything
-    python benchmarks/ga.py --site DIR         # DIR holds pymoo (a benchmark-only dependency)
+    python benchmarks/ga.py --site DIR         # DIR holds pymoo (a benchmark-only dependency:
+                                               # pip install --target DIR pymoo)
+    python benchmarks/ga.py --no-refine --seeds 10
 
-Prints plain text; nothing is written.
+Prints plain text; nothing is written (the compile-time figure compiles into a temporary cache).
+The machine may be shared: wall times are upper bounds.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -22,16 +28,52 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import ga  # noqa: E402
 import ocp  # noqa: E402
+from ga import compiled as compilation  # noqa: E402
+from ga.kernel import kernel  # noqa: E402
 
 
 def paper_run_time(step: ocp.Step, robot: ocp.Robot, repeats: int) -> None:
     started = time.perf_counter()
     first = ga.optimize(step, robot, cost="energy", seed=0)
     cold = time.perf_counter() - started
-    times = [ga.optimize(step, robot, cost="energy", seed=0).wall_time for _ in range(repeats)]
-    print(f"paper run (80 x 50, CE, seed 0): cold {cold:.3f} s (mapped functions built), "
-          f"warm median {statistics.median(times):.3f} s over {repeats} "
-          f"(min {min(times):.3f}); {first.evaluations} evaluations; J_CE = {first.energy:.5f}")
+    times, processor = [], []
+    for _ in range(repeats):
+        cpu = time.process_time()
+        times.append(ga.optimize(step, robot, cost="energy", seed=0).wall_time)
+        processor.append(time.process_time() - cpu)
+    print(f"paper run (80 x 50, CE, seed 0): first in this process {cold:.3f} s (kernel built, "
+          f"compiled library loaded), then median {statistics.median(times):.3f} s wall over "
+          f"{repeats} (min {min(times):.3f}), median {statistics.median(processor):.3f} s CPU of "
+          f"this process (ga.optimize whole, dense check included); {first.evaluations} "
+          f"evaluations; J_CE = {first.energy:.5f}")
+
+
+def compile_time(robot: ocp.Robot) -> None:
+    """Compile the paper's kernel into an empty temporary cache, then load it from there."""
+    function = kernel(robot.friction, False, False, 10, 64)
+    if compilation.compiler() is None:
+        print("compile: no C compiler found: the fitness runs in CasADi's VM")
+        return
+    saved = os.environ.get(compilation.CACHE_VARIABLE)
+    with tempfile.TemporaryDirectory() as directory:
+        os.environ[compilation.CACHE_VARIABLE] = directory
+        try:
+            started = time.perf_counter()
+            compiled = compilation.compiled(function)
+            cold = time.perf_counter() - started
+            compilation._load.cache_clear()
+            started = time.perf_counter()
+            compilation.compiled(function)
+            warm = time.perf_counter() - started
+        finally:
+            if saved is None:
+                del os.environ[compilation.CACHE_VARIABLE]
+            else:
+                os.environ[compilation.CACHE_VARIABLE] = saved
+            compilation._load.cache_clear()
+    print(f"compile of the paper's kernel ({function.n_instructions():,} instructions, "
+          f"{' '.join(compilation.FLAGS)}): {cold:.2f} s cold cache, {warm:.3f} s from the cache "
+          f"(C generation, hash, load); {'compiled' if compiled.is_a('External') else 'VM'}")
 
 
 def throughput(step: ocp.Step, robot: ocp.Robot, size: int) -> None:
@@ -39,14 +81,22 @@ def throughput(step: ocp.Step, robot: ocp.Robot, size: int) -> None:
     genes = bounds.lower + np.random.default_rng(0).random((size, 8)) * (bounds.upper - bounds.lower)
     config = ocp.load_preset()["ga"]
     fitness = ga.Fitness.from_config(step, robot, "energy", config)
-    fitness(genes[:64])
-    started = time.perf_counter()
-    fitness(genes)
-    elapsed = time.perf_counter() - started
     points = fitness.grid(ga.polynomials(genes[:1], step))[0].shape[1]
-    print(f"fitness throughput: {size} individuals in {elapsed:.3f} s = {size / elapsed:,.0f} "
-          f"individuals/s ({points} quadrature points each, "
-          f"{size * points / elapsed / 1e6:.2f} M model points/s)")
+    rates = {}
+    for label, compile_ in (("compiled", True), ("CasADi VM", False)):
+        for batch in (size, 20):
+            fitness.evaluate(genes[:batch], compile_)                   # build and map once
+            started = time.perf_counter()
+            for begin in range(0, size, batch):
+                fitness.evaluate(genes[begin:begin + batch], compile_)
+            elapsed = time.perf_counter() - started
+            rates[label, batch] = size / elapsed
+    print(f"fitness throughput ({points} quadrature points per individual), individuals/s:")
+    for label in ("compiled", "CasADi VM"):
+        print(f"  {label:<10} one batch of {size:,}: {rates[label, size]:>9,.0f}   batches of 20 "
+              f"(a GA generation's size): {rates[label, 20]:>9,.0f}")
+    print(f"  compiled / VM: {rates['compiled', size] / rates['CasADi VM', size]:.1f}x "
+          f"(one batch), {rates['compiled', 20] / rates['CasADi VM', 20]:.1f}x (batches of 20)")
 
 
 def seeds(step: ocp.Step, robot: ocp.Robot, count: int, refine: bool) -> None:
@@ -80,14 +130,14 @@ def seeds(step: ocp.Step, robot: ocp.Robot, count: int, refine: bool) -> None:
               f"{np.median(best / values[:, 2] - 1):.1%} (median)")
 
 
-def pymoo_comparison(step: ocp.Step, robot: ocp.Robot, count: int) -> None:
+def _pymoo(step: ocp.Step, robot: ocp.Robot):
+    """A function ``(seed, evaluations) -> (best cost, wall s)`` running pymoo's GA, or None."""
     try:
         from pymoo.algorithms.soo.nonconvex.ga import GA
         from pymoo.core.problem import Problem as PymooProblem
         from pymoo.optimize import minimize
     except ImportError:
-        print("pymoo: not installed (pip install pymoo, or --site DIR); comparison skipped")
-        return
+        return None, None
     import pymoo
 
     config = ocp.load_preset()["ga"]
@@ -101,22 +151,50 @@ def pymoo_comparison(step: ocp.Step, robot: ocp.Robot, count: int) -> None:
         def _evaluate(self, x, out, *args, **kwargs):
             out["F"] = problem.costs(x)
 
-    ours, theirs, our_time, their_time = [], [], [], []
+    def run(seed: int, evaluations: int) -> tuple[float, float]:
+        started = time.perf_counter()
+        result = minimize(Biped(), GA(pop_size=int(config["population"]),
+                                      eliminate_duplicates=True),
+                          ("n_evals", evaluations), seed=seed, verbose=False)
+        return float(result.F[0]), time.perf_counter() - started
+
+    return run, pymoo.__version__
+
+
+def peers(step: ocp.Step, robot: ocp.Robot, count: int) -> None:
+    """Ours, pymoo's GA and CMA-ES at the GA run's evaluations, one process after another."""
+    import cma
+
+    pymoo_run, pymoo_version = _pymoo(step, robot)
+    rows: dict[str, list[tuple[float, float]]] = {"ours": [], "pymoo": [], "cmaes": []}
+    budgets = []
     for seed in range(count):
         mine = ga.optimize(step, robot, cost="energy", seed=seed)
-        started = time.perf_counter()
-        result = minimize(Biped(), GA(pop_size=int(config["population"]), eliminate_duplicates=True),
-                          ("n_evals", mine.evaluations), seed=seed, verbose=False)
-        their_time.append(time.perf_counter() - started)
-        ours.append(mine.value)
-        our_time.append(mine.wall_time)
-        theirs.append(float(result.F[0]))
-    print(f"pymoo {pymoo.__version__} GA (pop 80, SBX + polynomial mutation, its defaults) on the "
-          f"same fitness and the same number of evaluations, {count} seeds:")
-    print(f"  GAOT (ours): best J median {np.median(ours):.5f} [min {min(ours):.5f}, max "
-          f"{max(ours):.5f}], wall {np.median(our_time):.3f} s")
-    print(f"  pymoo GA   : best J median {np.median(theirs):.5f} [min {min(theirs):.5f}, max "
-          f"{max(theirs):.5f}], wall {np.median(their_time):.3f} s")
+        budgets.append(mine.evaluations)
+        rows["ours"].append((mine.value, mine.wall_time))
+        if pymoo_run is not None:
+            rows["pymoo"].append(pymoo_run(seed, mine.evaluations))
+        peer = ga.optimize_cmaes(step, robot, "energy", evaluations=mine.evaluations, seed=seed,
+                                 population=16)
+        rows["cmaes"].append((peer.value, peer.wall_time))
+    names = {"ours": "ours (the paper's GA)",
+             "pymoo": f"pymoo {pymoo_version} GA (defaults, pop 80)",
+             "cmaes": f"CMA-ES (pycma {cma.__version__}, popsize 16)"}
+    unit = statistics.median(w for _, w in rows["pymoo"]) if rows["pymoo"] else None
+    print(f"peers on the same fitness (penalty included), {count} seeds, each at the GA run's "
+          f"evaluations (median {int(statistics.median(budgets))}, "
+          f"{min(budgets)}-{max(budgets)}), one run after another:")
+    print(f"  {'optimizer':<38} {'median best J_CE':>16} {'min':>8} {'max':>8} "
+          f"{'median wall s':>13} {'wall / pymoo':>12}")
+    for key, name in names.items():
+        if not rows[key]:
+            print(f"  {name:<38} not installed (pip install --target DIR pymoo; --site DIR)")
+            continue
+        values = [v for v, _ in rows[key]]
+        wall = statistics.median(w for _, w in rows[key])
+        ratio = f"{wall / unit:.2f}" if unit else "-"
+        print(f"  {name:<38} {statistics.median(values):>16.4f} {min(values):>8.4f} "
+              f"{max(values):>8.4f} {wall:>13.3f} {ratio:>12}")
 
 
 def main() -> None:
@@ -133,9 +211,10 @@ def main() -> None:
     print(f"robot: friction {robot.friction!r}, eps {robot.friction_smoothing} m/s; "
           f"step L = {step.length} m, T = {step.duration} s")
     paper_run_time(step, robot, arguments.repeats)
+    compile_time(robot)
     throughput(step, robot, arguments.population)
+    peers(step, robot, arguments.seeds)
     seeds(step, robot, arguments.seeds, not arguments.no_refine)
-    pymoo_comparison(step, robot, arguments.seeds)
 
 
 if __name__ == "__main__":

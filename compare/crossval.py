@@ -5,6 +5,11 @@ collocation's quadrature, (b) a gradient-based refinement over the same 8 genes 
 GA's best (:func:`ga.refine`), (c) the free collocation optimum warm-started from the GA's
 trajectory. A polynomial is one point of the collocation's space, so the expected order is
 ``free <= refined <= GA`` up to the discretization error; anything else is reported loudly.
+
+Beside them, an independent black-box search: CMA-ES (:func:`ga.optimize_cmaes`) on the same
+genes, box and fitness (penalty included) with the GA run's number of evaluations, seeded from
+the cross-validation's seed. It says how far the paper's GA is from what black-box search reaches
+at its budget; it is not part of the order check (either may be lower).
 """
 
 from __future__ import annotations
@@ -23,8 +28,9 @@ from ocp.collocation import check_mesh
 from ocp.parameters import check_problem, problem_settings
 from ocp.solution import dense_tolerance
 
-METHODS = ("ga", "ga_on_collocation_quadrature", "refined", "free")
-"""The J values a cross-validation reports, in order."""
+METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
+"""The J values a cross-validation reports, in order (``cmaes`` absent from files written before
+it was added)."""
 
 ORDER_TOLERANCE = 0.01
 """Relative slack of the order check ``free <= refined <= GA`` (the discretization error)."""
@@ -62,10 +68,12 @@ class CrossValidation:
     values : dict of str to float
         ``J`` of the cost for each of :data:`METHODS`.
     gaps : dict of str to float
-        ``refined_vs_ga``, ``free_vs_ga``, ``free_vs_refined``: ``1 − J_a / J_b``, and
-        ``quadrature`` = ``J_GA(collocation quadrature) / J_GA(GA quadrature) − 1``.
+        ``refined_vs_ga``, ``free_vs_ga``, ``free_vs_refined``, ``cmaes_vs_ga``:
+        ``1 − J_a / J_b``, and ``quadrature`` = ``J_GA(collocation quadrature) / J_GA(GA
+        quadrature) − 1``.
     metrics : dict of str to dict
-        Per method ``ga``, ``refined``, ``free``: :func:`margins` on a dense sampling.
+        Per method ``ga``, ``cmaes``, ``refined``, ``free``: :func:`margins` on a dense
+        sampling.
     order_ok : bool
         ``free <= refined <= GA`` within :data:`ORDER_TOLERANCE`, the refined polynomial feasible
         on the dense check and the free collocation solved (a refinement that is feasible but
@@ -75,6 +83,9 @@ class CrossValidation:
     ga_result : ga.Result
     refinement : ga.GeneRefinement
     free : ocp.Solution
+    cmaes : ga.Result or None
+        The CMA-ES run (``optimizer == "cmaes"``, ``evaluations`` its budget spent); ``None``
+        when read from a file written before it was added.
     """
 
     cost: str
@@ -86,6 +97,7 @@ class CrossValidation:
     ga_result: Any = field(repr=False)
     refinement: Any = field(repr=False)
     free: ocp.Solution = field(repr=False)
+    cmaes: Any = field(default=None, repr=False)
 
 
 def _refined_trajectory(refinement: Any, start: Any) -> Any:
@@ -157,7 +169,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     seed : int
         GA seed (ignored with ``ga_result``).
     ga_result : ga.Result, optional
-        A finished GA run of the same step, robot and cost.
+        A finished GA run of the same step, robot and cost. CMA-ES gets its box, its fitness
+        options and its number of evaluations, and ``seed``.
     intervals : int
         Collocation mesh of (a) and (c).
     constraint_points : int
@@ -194,6 +207,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     if best.preset != preset:
         raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
+    peer = ga.optimize_cmaes(step, robot, cost, evaluations=best.evaluations, seed=seed,
+                             exact_sign=best.exact_sign,
+                             periodic_vertical_velocity=best.periodic_vertical_velocity,
+                             bounds=best.bounds, preset=preset)
     refinement = ga.refine(best, preset=preset)
     starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
     options = {"intervals": intervals, "constraint_points": constraint_points,
@@ -216,6 +233,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     values = {
         "ga": float(getattr(best, cost)),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
+        "cmaes": float(getattr(peer, cost)),
         "refined": float(refinement.objective),
         "free": float(getattr(free, cost)),
     }
@@ -224,9 +242,11 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free_vs_ga": 1.0 - values["free"] / values["ga"],
         "free_vs_refined": 1.0 - values["free"] / values["refined"],
         "quadrature": values["ga_on_collocation_quadrature"] / values["ga"] - 1.0,
+        "cmaes_vs_ga": 1.0 - values["cmaes"] / values["ga"],
     }
     metrics = {
         "ga": margins(best.sample(samples), robot),
+        "cmaes": margins(peer.sample(samples), robot),
         "refined": margins(_refined_trajectory(refinement, best).sample(samples), robot),
         "free": margins(free.sample(samples), robot),
     }
@@ -243,15 +263,24 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
     if not free.converged:
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
-    return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free)
+    return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free,
+                           peer)
 
 
 def summary(report: CrossValidation) -> str:
-    """A few lines of text: the J values, the gaps and the margins."""
+    """A few lines of text: the J values (with the evaluations of the GA and CMA-ES), the gaps
+    and the margins."""
     unit = "N^2 m^2 s" if report.cost == "energy" else "N^2 m^2/s"
     lines = [f"cross-validation of minimum {report.cost} ({unit}):"]
+    runs = {"ga": report.ga_result, "cmaes": report.cmaes}
     for name in METHODS:
-        lines.append(f"  {name:<30} {report.values[name]:.6g}")
+        if name not in report.values:                   # cmaes, in files from before it
+            continue
+        line = f"  {name:<30} {report.values[name]:.6g}"
+        if runs.get(name) is not None:
+            line += (f"  ({runs[name].evaluations} evaluations"
+                     f"{', feasible' if runs[name].success else ', INFEASIBLE'})")
+        lines.append(line)
     lines.append("  gaps: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in report.gaps.items()))
     for name, metric in report.metrics.items():
         lines.append(f"  {name:<8} zmp margin {1e3 * metric['zmp_margin']:7.2f} mm, contact "

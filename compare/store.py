@@ -653,11 +653,13 @@ GA_RESULT = layout(
                          free=Data("bounds_free"))),
     population=DATA, population_costs=DATA,
     periodic_vertical_velocity=Attr(missing=lambda group: False),
+    optimizer=Attr(missing=lambda group: "ga"),
     derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
                        "population_size": r.population.shape[0],
                        "generations": r.history.shape[0]})
 """``runs/ga/<name>/``; files without ``preset`` were written from the paper's, files without
-``periodic_vertical_velocity`` by the GA that had only the cubic ``y`` (``False``)."""
+``periodic_vertical_velocity`` by the GA that had only the cubic ``y`` (``False``), files
+without ``optimizer`` hold the paper's GA (``"ga"``; ``"cmaes"`` is CMA-ES on the same genes)."""
 
 RUN_LAYOUTS = {"ga": GA_RESULT, "collocation": SOLUTION}
 """The layout of ``runs/<method>/``."""
@@ -671,8 +673,10 @@ REFINEMENT = layout(ga.GeneRefinement, rest=ATTR, genes=Data(attrs={"names": lis
 
 CROSSVAL = layout(CrossValidation, rest=ATTR, values=Floats(), gaps=Floats(),
                   metrics=Each(Floats()), refinement=Group(REFINEMENT),
-                  ga_result=Group(GA_RESULT, "ga"), free=Group(SOLUTION))
-"""``crossval/<cost>/``."""
+                  ga_result=Group(GA_RESULT, "ga"), free=Group(SOLUTION),
+                  cmaes=Group(GA_RESULT))
+"""``crossval/<cost>/``; files written before CMA-ES was added have no ``cmaes/`` (read as
+``None``, and no ``cmaes`` entry in ``values``, ``gaps``, ``metrics``)."""
 
 COMPARISON = layout(
     Comparison, rest=ATTR, names=DATA,

@@ -6,12 +6,14 @@
 >>> state, jerk = best.states_at([0.0, 0.4, 0.8])                    # (6, 3), (2, 3)
 >>> samples = best.sample(2001)                                      # t, x, y, ..., zmp
 >>> local = ga.refine(best)                                          # Ipopt from the GA's best
+>>> peer = ga.optimize_cmaes(best.step, best.robot, evaluations=best.evaluations)  # CMA-ES
 
 The engine, the operators and the fitness internals stay in their modules (``ga.engine``,
 ``ga.operators``, ``ga.fitness`` ...); only what a user calls is exported here.
 """
 
 from .api import optimize
+from .cmaes import optimize_cmaes
 from .fitness import Fitness
 from .gene_refinement import GeneRefinement, refine
 from .genes import GENE_NAMES, GENE_UNITS, GeneBounds, polynomials
@@ -23,5 +25,6 @@ from .selection import NormalizedGeometric
 
 __all__ = [
     "GENE_NAMES", "GENE_UNITS", "Fitness", "GeneBounds", "GeneRefinement", "NormalizedGeometric",
-    "Problem", "QuadratureRule", "Result", "Schedule", "optimize", "polynomials", "refine",
+    "Problem", "QuadratureRule", "Result", "Schedule", "optimize", "optimize_cmaes", "polynomials",
+    "refine",
 ]

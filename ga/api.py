@@ -194,20 +194,13 @@ def optimize(
     config = load_preset(preset)["ga"]
     population = int(config["population"]) if population is None else population
     generations = int(config["generations"]) if generations is None else generations
-    preset_periodic, preset_exact = problem_options(preset)
-    exact_sign = preset_exact if exact_sign is None else exact_sign
-    periodic_vertical_velocity = (preset_periodic if periodic_vertical_velocity is None
-                                  else periodic_vertical_velocity)
+    exact_sign, periodic_vertical_velocity = _preset_options(preset, exact_sign,
+                                                             periodic_vertical_velocity)
     _check(step, robot, cost, height, population, generations, seed, executor, exact_sign,
            periodic_vertical_velocity, schedule, selection, bounds, quadrature)
-    periodic = bool(periodic_vertical_velocity)
-    if bounds is None:
-        bounds = GeneBounds.from_preset(step, None if height is None else float(height), preset)
-    fitness = Fitness(step, robot, cost,
-                      quadrature if quadrature is not None else QuadratureRule.from_config(config),
-                      float(config["penalty"]) if penalty is None else penalty,
-                      bool(exact_sign), periodic)
-    problem = Problem(bounds, fitness, executor)
+    problem = make_problem(step, robot, cost, height, bool(exact_sign),
+                           bool(periodic_vertical_velocity), bounds, quadrature, penalty, preset,
+                           executor)
     schedule = Schedule.gaot(preset) if schedule is None else schedule
     selection = NormalizedGeometric(float(config["selection_q"])) if selection is None \
         else selection
@@ -217,18 +210,89 @@ def optimize(
     record = run(problem.costs, problem.lower, problem.upper, population, schedule, selection,
                  generations, rng)
     wall_time = time.perf_counter() - started
+    return make_result(problem, record.population, record.costs, record.history,
+                       record.evaluations, wall_time, height, seed, preset)
 
-    best = bounds.expand(record.population[record.best])
+
+def _preset_options(preset: str, exact_sign: Any, periodic_vertical_velocity: Any,
+                    ) -> tuple[Any, Any]:
+    """``exact_sign`` and ``periodic_vertical_velocity``, the preset's where ``None``."""
+    preset_periodic, preset_exact = problem_options(preset)
+    return (preset_exact if exact_sign is None else exact_sign,
+            preset_periodic if periodic_vertical_velocity is None else periodic_vertical_velocity)
+
+
+def make_problem(step: Step, robot: Robot, cost: str, height: float | None, exact_sign: bool,
+                 periodic_vertical_velocity: bool, bounds: GeneBounds | None,
+                 quadrature: QuadratureRule | None, penalty: float | None, preset: str,
+                 executor: Executor | None = None) -> Problem:
+    """The gene box and the fitness of a run, the preset's where an argument is ``None``.
+
+    The one place :func:`optimize` and :func:`ga.optimize_cmaes` set up what they search: the same
+    genes, box and fitness (penalty included). Arguments as :func:`optimize`'s, checked there.
+
+    Returns
+    -------
+    Problem
+    """
+    config = load_preset(preset)["ga"]
+    if bounds is None:
+        bounds = GeneBounds.from_preset(step, None if height is None else float(height), preset)
+    fitness = Fitness(step, robot, cost,
+                      quadrature if quadrature is not None else QuadratureRule.from_config(config),
+                      float(config["penalty"]) if penalty is None else penalty,
+                      exact_sign, periodic_vertical_velocity)
+    return Problem(bounds, fitness, executor)
+
+
+def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
+                history: np.ndarray, evaluations: int, wall_time: float, height: float | None,
+                seed: int, preset: str, optimizer: str = "ga") -> Result:
+    """The :class:`Result` of a search: its best individual re-evaluated, checked densely.
+
+    Parameters
+    ----------
+    problem : Problem
+        What was searched (:func:`make_problem`).
+    population : ndarray, shape (P, n_free)
+        The last population, evolved genes only [SI]; the best is the lowest of ``costs``.
+    costs : ndarray, shape (P,)
+        Its fitness costs.
+    history : ndarray, shape (G, 4)
+        Generation, best, mean, std of the cost.
+    evaluations : int
+        Fitness evaluations spent.
+    wall_time : float
+        Wall time of the search [s].
+    height : float or None
+        The fixed height of a constant-height run.
+    seed : int
+        The run's seed.
+    preset : str
+        The preset of the defaults.
+    optimizer : str
+        ``"ga"`` (the paper's) or ``"cmaes"``.
+
+    Returns
+    -------
+    Result
+    """
+    fitness, bounds = problem.fitness, problem.bounds
+    step, robot = fitness.step, fitness.robot
+    config = load_preset(preset)["ga"]
+    index = int(np.argmin(costs))
+    best = bounds.expand(population[index])
     values = fitness(best[None, :])
+    periodic = fitness.periodic_vertical_velocity
     constraint_max = dense_constraints(best, step, robot, int(config["dense_check"]), periodic)[0]
     return Result(
-        genes=best, gene_names=GENE_NAMES, cost=cost, value=float(record.costs[record.best]),
+        genes=best, gene_names=GENE_NAMES, cost=fitness.cost, value=float(costs[index]),
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
-        penalty=float(values.penalty[0]), history=record.history,
-        evaluations=record.evaluations, wall_time=wall_time,
+        penalty=float(values.penalty[0]), history=history,
+        evaluations=int(evaluations), wall_time=wall_time,
         success=bool(np.all(constraint_max <= 0) and values.penalty[0] == 0),
         constraint_max=constraint_max, height=None if height is None else float(height),
-        robot=robot, step=step, seed=int(seed), exact_sign=bool(exact_sign), bounds=bounds,
-        population=bounds.expand(record.population), population_costs=record.costs,
-        preset=preset, periodic_vertical_velocity=periodic,
+        robot=robot, step=step, seed=int(seed), exact_sign=fitness.exact_sign, bounds=bounds,
+        population=bounds.expand(population), population_costs=costs,
+        preset=preset, periodic_vertical_velocity=periodic, optimizer=optimizer,
     )

@@ -64,6 +64,10 @@ class Result:
     periodic_vertical_velocity : bool
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md §4)
         instead of the paper's cubic; ``False`` for results and files from before the option.
+    optimizer : str
+        ``"ga"``: the paper's GA (:func:`ga.optimize`); ``"cmaes"``: CMA-ES on the same genes
+        and fitness (:func:`ga.optimize_cmaes`), whose ``history`` rows are its iterations and whose
+        ``population`` is its last sample.
     """
 
     genes: np.ndarray
@@ -88,6 +92,7 @@ class Result:
     population_costs: np.ndarray = field(repr=False)
     preset: str = "paper"
     periodic_vertical_velocity: bool = False
+    optimizer: str = "ga"
 
     history_columns = HISTORY_COLUMNS
 

@@ -70,6 +70,20 @@ def test_crossvalidation_order_on_the_paper_step(reproduction):
     assert metrics["ga"]["zmp_margin"] > 0 and metrics["ga"]["contact_margin"] > 0
 
 
+def test_crossvalidation_runs_cmaes_on_the_ga_budget(reproduction):
+    for cost, report in reproduction.crossval.items():
+        peer, best = report.cmaes, report.ga_result
+        assert peer.optimizer == "cmaes" and best.optimizer == "ga"
+        assert peer.evaluations == best.evaluations                    # the same budget
+        assert np.array_equal(peer.bounds.lower, best.bounds.lower)   # the same box
+        assert report.values["cmaes"] == getattr(peer, cost)
+        assert report.gaps["cmaes_vs_ga"] == pytest.approx(1 - getattr(peer, cost)
+                                                           / getattr(best, cost))
+        # the refined polynomial is a local optimum of the genes: no black-box run beats it
+        assert report.values["refined"] <= report.values["cmaes"] * 1.01
+        assert "cmaes" in compare.crossval.summary(report)
+
+
 def test_order_check_reports_loudly():
     ok, message = compare.crossval.order_message({"ga": 1.0, "refined": 1.2, "free": 0.5})
     assert not ok and message.startswith("ORDER VIOLATED") and "ABOVE the GA" in message
@@ -117,6 +131,9 @@ def test_round_trip_of_every_result_type(saved):
         assert np.array_equal(back.comparison.energy[method], full.comparison.energy[method])
     report, original = back.crossval["energy"], full.crossval["energy"]
     assert report.values == original.values and report.message == original.message
+    assert "cmaes" in report.values and report.cmaes.optimizer == "cmaes"
+    assert np.array_equal(report.cmaes.genes, original.cmaes.genes)
+    assert report.cmaes.evaluations == original.cmaes.evaluations
     assert np.array_equal(report.refinement.genes, original.refinement.genes)
     assert report.free.energy == original.free.energy
     assert back.sensitivity.labels == full.sensitivity.labels
@@ -129,6 +146,25 @@ def test_round_trip_of_every_result_type(saved):
     assert warm.transcription is loaded.transcription  # the same cached NLP
     assert warm.success and warm.iterations <= 10
     assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)
+
+
+def test_a_crossvalidation_written_before_cmaes_still_loads(saved, tmp_path):
+    path, full = saved
+    older = tmp_path / "before_cmaes.h5"
+    shutil.copy(path, older)
+    with open(older, "r+b") as handle:  # no checksum header: edited files still load
+        handle.write(bytes(store.USERBLOCK_SIZE))
+    with h5py.File(older, "r+") as f:
+        for cost in f["crossval"]:
+            del f[f"crossval/{cost}/cmaes"]
+            del f[f"crossval/{cost}/metrics/cmaes"]
+            del f[f"crossval/{cost}/values"].attrs["cmaes"]
+            del f[f"crossval/{cost}/gaps"].attrs["cmaes_vs_ga"]
+    report = compare.load(older).crossval["energy"]
+    assert report.cmaes is None and "cmaes" not in report.values
+    assert report.values["ga"] == full.crossval["energy"].values["ga"]
+    text = compare.crossval.summary(report)
+    assert "cmaes" not in text and "refined" in text
 
 
 def _assert_same(loaded, original, where):
@@ -204,6 +240,7 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
         handle.write(bytes(store.USERBLOCK_SIZE))
     with h5py.File(older, "r+") as f:
         del f["runs/ga/energy"].attrs["preset"]
+        del f["runs/ga/energy"].attrs["optimizer"]
         del f["runs/collocation/energy"].attrs["converged"]
         del f["comparison"].attrs["paper_best_height"]
         for group in ("robot", "runs/collocation/energy/robot", "runs/ga/energy/robot"):
@@ -213,6 +250,7 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     assert back.robot == solution.robot
     assert back.runs[("collocation", "energy")].transcription is solution.transcription
     assert back.runs[("ga", "energy")].preset == "paper"
+    assert back.runs[("ga", "energy")].optimizer == "ga"
     assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
     assert back.comparison.paper_best_height == comparison_preset("paper")["paper_best_height"]
 

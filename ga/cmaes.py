@@ -1,0 +1,130 @@
+"""CMA-ES on the GA's genes and fitness: an independent black-box check of the paper's GA.
+
+CMA-ES (Hansen's covariance matrix adaptation evolution strategy) through pycma, the method's
+author's library, searches the same free genes in the same box with the same fitness, penalty
+included (:func:`ga.api.make_problem`), for a given number of evaluations. It is a peer of the
+GA, not a replacement: the paper's GA stays the paper's, and CMA-ES says how far it is from what
+a well-tuned black-box search reaches at the same budget (``compare.crossvalidate``).
+
+The search runs in the unit box ``u ∈ [0, 1]^n`` of the free genes (``genes = lower + u (upper -
+lower)``), so one step size ``sigma`` fits every gene; pycma's ``BoundTransform`` keeps every
+sample in the box. pycma draws from numpy's global generator seeded by its ``seed`` option (where
+``0`` would mean "from the clock"), so a run is seeded with ``seed + 1`` and numpy's global state
+is put back afterwards.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ocp.checks import check_int, check_real
+from ocp.parameters import Robot, Step
+
+from .api import _check, _preset_options, make_problem, make_result
+from .genes import GeneBounds
+from .quadrature import QuadratureRule
+from .result import Result
+
+POPULATION = 16
+"""Default samples per iteration (pycma's own default for 8 genes is 10; 16 as in issue 11)."""
+
+SIGMA = 0.3
+"""Default initial step size in the unit box (a third of each gene's range)."""
+
+
+def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float | None = None, *,
+          evaluations: int, seed: int = 0, population: int = POPULATION, sigma: float = SIGMA,
+          exact_sign: bool | None = None, periodic_vertical_velocity: bool | None = None,
+          bounds: GeneBounds | None = None, quadrature: QuadratureRule | None = None,
+          penalty: float | None = None, preset: str = "paper") -> Result:
+    """Minimize the GA's fitness with CMA-ES for ``evaluations`` fitness evaluations.
+
+    Parameters
+    ----------
+    step, robot : Step, Robot
+        The problem, as :func:`ga.optimize`.
+    cost : {"energy", "torque_change"}
+        Minimize ``J_CE`` or ``J_TC`` (plus the penalty).
+    height : float or None
+        Constant-height run: ``y0 = height`` [m], ``k1 = k2 = 1``, 5 genes searched.
+    evaluations : int
+        The budget: fitness evaluations (individuals), at least ``population``. The last
+        iteration evaluates only what is left, so the run spends exactly this many unless
+        pycma stops first (converged).
+    seed : int
+        Same seed, same run (pycma's ``seed = seed + 1``).
+    population : int
+        Samples per iteration (``popsize``), at least 2.
+    sigma : float
+        Initial step size in the unit box, in ``(0, 1]``; the start is the box's centre.
+    exact_sign, periodic_vertical_velocity, bounds, quadrature, penalty, preset
+        As :func:`ga.optimize`.
+
+    Returns
+    -------
+    Result
+        ``optimizer = "cmaes"``; ``history`` has one row per iteration (iteration, best so far,
+        mean and std of the iteration's costs), ``population`` the last iteration's samples and
+        ``genes`` the best sample of the run.
+
+    Raises
+    ------
+    ValueError
+        Bad input, before anything runs, naming the parameter, its value and the allowed range.
+    """
+    import cma  # a runtime dependency (pyproject.toml), imported where it is used
+
+    exact_sign, periodic_vertical_velocity = _preset_options(preset, exact_sign,
+                                                             periodic_vertical_velocity)
+    _check(step, robot, cost, height, 2, 1, seed, None, exact_sign, periodic_vertical_velocity,
+           None, None, bounds, quadrature)
+    population = check_int("population", population, 2, 10**6)
+    evaluations = check_int("evaluations", evaluations, population, 10**9)
+    sigma = check_real("sigma", sigma, 0.0, 1.0, low_open=True)
+    problem = make_problem(step, robot, cost, height, bool(exact_sign),
+                           bool(periodic_vertical_velocity), bounds, quadrature, penalty, preset)
+    lower, upper = problem.lower, problem.upper
+    width = upper - lower
+
+    def genes_of(unit: np.ndarray) -> np.ndarray:
+        return np.clip(lower + np.asarray(unit) * width, lower, upper)
+
+    options = {"bounds": [0.0, 1.0], "popsize": population, "seed": int(seed) + 1,
+               "maxfevals": evaluations, "verbose": -9, "verb_log": 0, "verb_disp": 0}
+    saved = np.random.get_state()
+    started = time.perf_counter()
+    try:
+        strategy = cma.CMAEvolutionStrategy(np.full(lower.size, 0.5), sigma, options)
+        spent, history = 0, []
+        best_genes, best_cost = None, np.inf
+        last_genes, last_costs = None, None
+        while spent < evaluations and not strategy.stop():
+            unit = strategy.ask()
+            count = min(len(unit), evaluations - spent)
+            genes = genes_of(np.array(unit[:count]))
+            costs = np.asarray(problem.costs(genes), dtype=float)
+            costs = np.where(np.isnan(costs), np.inf, costs)
+            spent += count
+            if count == len(unit):
+                strategy.tell(unit, costs.tolist())
+            if best_genes is None or costs.min() < best_cost:
+                best_genes, best_cost = genes[int(np.argmin(costs))].copy(), float(costs.min())
+            finite = costs[np.isfinite(costs)]
+            history.append((len(history) + 1, best_cost,
+                            float(np.mean(finite)) if finite.size else np.inf,
+                            float(np.std(finite, ddof=1)) if finite.size > 1 else 0.0))
+            last_genes, last_costs = genes, costs
+    finally:
+        np.random.set_state(saved)
+    wall_time = time.perf_counter() - started
+    # the best of the run first, then the last sample (the Result's best is the lowest cost)
+    population_genes = np.vstack([best_genes[None, :], last_genes])
+    population_costs = np.concatenate([[best_cost], last_costs])
+    return make_result(problem, population_genes, population_costs,
+                       np.array(history, dtype=float), spent, wall_time, height, seed, preset,
+                       optimizer="cmaes")
+
+
+__all__ = ["POPULATION", "SIGMA", "optimize_cmaes"]

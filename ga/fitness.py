@@ -258,10 +258,9 @@ class Fitness:
                                 self.periodic_vertical_velocity, self.rule.points,
                                 self.rule.detect, genes.shape[0], compile_)
         with stop_on_interrupt():  # CasADi turns Ctrl-C into a SystemError: raise it as such
-            energy, torque_change, violated_time, violation = (
-                np.asarray(value).reshape(-1) for value in function(
-                    derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
-                    self._robot_vector, self._settings))
+            energy, torque_change, violated_time, violation = np.asarray(function(
+                derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
+                self._robot_vector, self._settings))
         penalty = 0.5 * self.penalty * violated_time
         integrals = dict(zip(COSTS, (energy, torque_change)))
         return FitnessValues(cost=integrals[self.cost] + penalty, **integrals, penalty=penalty,

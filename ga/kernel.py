@@ -37,8 +37,9 @@ SETTINGS = ("duration", "switch_width", "max_window")
 """Entries of the kernel's ``settings`` input: ``T`` [s], ``κ`` [-], window limit [-]."""
 
 KERNEL_OUTPUTS = ("energy", "torque_change", "violated_time", "violation")
-"""Outputs of :func:`kernel`, one number per individual: ``J_CE`` [N² m² s], ``J_TC`` [N² m²/s],
-``∫ (number of violated constraints) dt`` [s] and ``max g`` on the grid (docs/model.md §3)."""
+"""Rows of the output ``values`` of :func:`kernel`, one column per individual: ``J_CE``
+[N² m² s], ``J_TC`` [N² m²/s], ``∫ (number of violated constraints) dt`` [s] and ``max g`` on
+the grid (docs/model.md §3)."""
 
 
 def derivative_coefficients(coefficients: np.ndarray) -> np.ndarray:
@@ -209,7 +210,7 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
     Returns
     -------
     casadi.Function
-        ``(x[18], y[10 or 14], robot[11], settings[3]) -> KERNEL_OUTPUTS`` (each a scalar):
+        ``(x[18], y[10 or 14], robot[11], settings[3]) -> values[4]`` (:data:`KERNEL_OUTPUTS`):
         ``x`` and ``y`` the :func:`derivative_coefficients` of the quintic and of the cubic (or
         quartic) of :class:`ga.genes.Polynomials`, ``robot`` :meth:`ocp.Robot.vector`,
         ``settings`` as :data:`SETTINGS`.
@@ -262,8 +263,8 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
     name = (f"ga_fitness_{friction}_{'sgn' if exact_sign else 'tanh'}_"
             f"{'quartic' if periodic_vertical_velocity else 'cubic'}_{points}x{detect}")
     return ca.Function(name, [x, y, robot, settings],
-                       [energy, torque_change, violated_time, violation],
-                       ["x", "y", "robot", "settings"], list(KERNEL_OUTPUTS))
+                       [ca.vertcat(energy, torque_change, violated_time, violation)],
+                       ["x", "y", "robot", "settings"], ["values"])
 
 
 def settings_vector(duration: float, switch_width: float, max_window: float) -> np.ndarray:
@@ -297,7 +298,7 @@ def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bo
     Returns
     -------
     casadi.Function
-        Outputs :data:`KERNEL_OUTPUTS`, each ``(1, count)``.
+        Output ``values`` of shape ``(4, count)``, rows :data:`KERNEL_OUTPUTS`.
     """
     single = _single(friction, exact_sign, periodic_vertical_velocity, points, detect, compile_)
     return single.map(f"{single.name()}_map{count}", "serial", count, [2, 3], [])

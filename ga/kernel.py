@@ -1,6 +1,6 @@
 """The whole fitness of one individual as one CasADi function, mapped over a batch in one call.
 
-:func:`kernel` builds, from the gene vector alone, what :class:`ga.Fitness` integrates:
+:func:`kernel` builds, from one individual's polynomials, what :class:`ga.Fitness` integrates:
 
 1. the waypoint polynomials' coefficients are its input (:func:`ga.genes.polynomials` solves
    them in numpy, with pivoting: CasADi's symbolic ``solve`` loses up to 1e-10 relative here);
@@ -13,10 +13,11 @@
 4. the model of :mod:`ocp.model` at every node (its ``point`` function called on symbols, so the
    equations are those of the one model) and the integrals.
 
-The numbers (coefficients, robot, ``T``, ``κ``, window limit) are inputs, so one function serves every problem
-of a friction argument, sign, degree of ``y`` and grid size; :func:`ga.compiled.compiled` turns it
-into machine code once. The numpy functions of :mod:`ga.quadrature` stay the reference the kernel
-is tested against (``tests/test_ga_speed.py``) and serve the gene refinement.
+The numbers (coefficients, robot, ``T``, ``κ``, window limit) are inputs, so one function serves
+every problem of a friction argument, sign, degree of ``y`` and grid size;
+:func:`ga.compiled.compiled` turns it into machine code once. The numpy functions of
+:mod:`ga.quadrature` stay the reference the kernel is tested against (``tests/test_ga_speed.py``)
+and serve the gene refinement.
 """
 
 from __future__ import annotations
@@ -148,7 +149,7 @@ def _switch_slots(trajectory: _Trajectory, friction: str, slots: int, detect: in
     inside_change = [ca.logic_and(change[i], ca.logic_not(outside[i])) for i in range(detect)]
     outside_change = [ca.logic_and(change[i], outside[i]) for i in range(detect)]
     # Rank of each cell in a stable sort by priority (inside change, outside change, no change).
-    inside_total, outside_total = ca.sum1(ca.vertcat(*inside_change)), 0
+    inside_total = ca.sum1(ca.vertcat(*inside_change))
     outside_total = ca.sum1(ca.vertcat(*outside_change))
     before = [ca.SX(0)] * 3
     selected = []

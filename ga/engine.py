@@ -92,7 +92,7 @@ def _keep_cost(child: np.ndarray, genes: np.ndarray, costs: np.ndarray,
                parents: tuple[int, ...]) -> float:
     """The cost of the first parent the child equals, else ``nan`` (to evaluate)."""
     for parent in parents:
-        if np.array_equal(child, genes[parent]):
+        if (child == genes[parent]).all():                    # np.array_equal, same shapes
             return costs[parent]
     return np.nan
 

@@ -114,7 +114,7 @@ def pick_index(rng: np.random.Generator, count: int) -> int:
     int
         In ``[0, count)``; the two ends are drawn half as often as the others.
     """
-    return int(matlab_round(rng.random() * (count - 1)))
+    return math.floor(rng.random() * (count - 1) + 0.5)   # matlab_round of a number >= 0
 
 
 @dataclass(frozen=True)
@@ -172,14 +172,14 @@ class Simple:
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:
         p1, p2 = parents
-        cut = int(matlab_round(rng.random() * (p1.size - 2))) + 1
+        cut = math.floor(rng.random() * (p1.size - 2) + 0.5) + 1
         return np.stack([np.concatenate([p1[:cut], p2[cut:]]),
                          np.concatenate([p2[:cut], p1[cut:]])])
 
 
 def _pick_gene(rng: np.random.Generator, child: np.ndarray) -> int:
     """GAOT's gene choice ``round(U (n − 1))`` (0-based)."""
-    return int(matlab_round(rng.random() * (child.shape[1] - 1)))
+    return math.floor(rng.random() * (child.shape[1] - 1) + 0.5)
 
 
 @dataclass(frozen=True)
@@ -269,7 +269,7 @@ class NonUniform:
                  ) -> np.ndarray:
         child = parents.copy()
         gene = _pick_gene(rng, child)
-        up = bool(matlab_round(rng.random()))
+        up = math.floor(rng.random() + 0.5) == 1                    # bool(matlab_round(rand))
         child[0, gene] = _non_uniform_move(rng, context, gene, child[0, gene], up, self.shape)
         return child
 

@@ -11,11 +11,14 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .atomic import can_write_in, writable_folder
+
+if TYPE_CHECKING:                     # imported lazily where used: the command starts fast
+    from .crossval import CrossValidation
 
 PROGRAM = "biped"
 
@@ -324,15 +327,23 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
             print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
                   f"{run.torque_change:10.4g}")
     for cost, report in results.crossval.items():
-        print(f"crossval {cost}: " + report.message)
+        print(f"crossval {cost}: " + report.message + _cmaes_note(report))
     if results.sensitivity is not None:
         print(sensitivity_text(results.sensitivity))
     if results.consistent is not None:
         print("\nthe physically consistent problem (consistent/):")
         print(table_text(results.consistent.comparison))
         for cost, report in results.consistent.crossval.items():
-            print(f"crossval {cost}: " + report.message)
+            print(f"crossval {cost}: " + report.message + _cmaes_note(report))
     return 0
+
+
+def _cmaes_note(report: CrossValidation) -> str:
+    """``; CMA-ES J ... (N evaluations)`` for a cross-validation that has its CMA-ES run."""
+    if report.cmaes is None:                           # files written before CMA-ES was added
+        return ""
+    return (f"; CMA-ES J {report.values['cmaes']:.5g} at the GA's budget "
+            f"({report.cmaes.evaluations} evaluations)")
 
 
 def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:

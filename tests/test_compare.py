@@ -365,6 +365,8 @@ def test_cli_show(saved, capsys):
     assert main(["show", str(path)]) == 0
     out = capsys.readouterr().out
     assert "reduction of J_CE by min CE" in out and "biped reproduce --out results.h5" in out
+    evaluations = compare.load(path).crossval["energy"].cmaes.evaluations
+    assert "CMA-ES J" in out and f"({evaluations} evaluations)" in out
 
 
 @pytest.mark.parametrize("argv, message", [

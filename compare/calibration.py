@@ -31,6 +31,7 @@ after each batch of evaluations; an interrupted batch writes nothing.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -209,11 +210,22 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
 # ---------------------------------------------------------------- one evaluation (a worker job)
 
 
+RISE_MAX = 0.1
+"""The paper's rule (§6): a waypoint lies at most 0.1 m above ``y0``, i.e. ``k <= 1 + 0.1 / y0``
+[m]; the half-width of the ``k`` box is clipped to ``RISE_MAX / y0_max``."""
+
+
+def k_halfwidth(values: dict[str, Any]) -> float:
+    """The half-width of the ``k1``, ``k2`` box of a set: its ``k_halfwidth``, at most what keeps
+    the waypoints within :data:`RISE_MAX` of the highest ``y0``."""
+    return min(float(values["k_halfwidth"]), RISE_MAX / float(values["y0_max"]))
+
+
 def _gene_section(values: dict[str, Any], preset: str) -> dict[str, Any]:
     section = dict(ocp.load_preset(preset)["genes"])
     section["y0"] = [section["y0"][0], values["y0_max"]]
     section["xd0"] = [section["xd0"][0], values["xd0_max"]]
-    width = values["k_halfwidth"]
+    width = k_halfwidth(values)
     section["k1"] = section["k2"] = [1.0 - width, 1.0 + width]
     return section
 
@@ -418,7 +430,38 @@ class Calibration:
 
 
 def _unknowns(settings: dict[str, Any]) -> Unknowns:
-    return load_unknowns(settings.get("unknowns", "calibration"))
+    """The search space a study was run on: its stored ranges and choices (so that a later edit
+    of ``data/calibration.toml`` does not change how an old file decodes)."""
+    if "ranges" not in settings:
+        return load_unknowns(settings.get("unknowns", "calibration"))
+    continuous = tuple(Unknown(str(name), float(low), float(high), str(scale), bool(integer))
+                       for name, low, high, scale, integer in settings["ranges"])
+    discrete = {str(key): tuple(values) for key, values in settings["choices"]}
+    return Unknowns(continuous, discrete, {})
+
+
+def stored_observables(settings: dict[str, Any]) -> tuple[Observable, ...]:
+    """The observables a study was scored on (its stored paper values, tolerances, weights and
+    kinds); units, descriptions and sources are taken from today's ``data/observables.toml``
+    by name, for display only."""
+    if "observables" not in settings:
+        return load_observables()
+    today = {o.name: o for o in load_observables()}
+    observables = []
+    for name, paper, tolerance, weight, kind in settings["observables"]:
+        text = today.get(name)
+        observables.append(Observable(str(name), float(paper), float(tolerance), float(weight),
+                                      str(kind), text.unit if text else "",
+                                      text.description if text else "",
+                                      text.source if text else ""))
+    return tuple(observables)
+
+
+def preset_digest(preset: str) -> str:
+    """SHA-256 of a preset's content (the problem the unknowns change): a study resumes only
+    on the same problem."""
+    text = json.dumps(ocp.load_preset(preset), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def latin_hypercube(count: int, dimensions: int, rng: np.random.Generator) -> np.ndarray:
@@ -479,6 +522,7 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
             "heights": heights, "generations": 0 if generations is None else int(generations),
             "design_size": int(design), "batch": int(batch),
             "local_sigma": float(study["local_sigma"]), "preset": preset, "unknowns": unknowns,
+            "preset_digest": preset_digest(preset),
             # what the points and distances mean: a study resumes only on the same data files
             "ranges": [[u.name, u.low, u.high, u.scale, u.integer] for u in space.continuous],
             "choices": [[key, list(values)] for key, values in space.discrete.items()],
@@ -681,7 +725,7 @@ def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
 
 def table_text(study: Calibration, preset_values: dict[str, float] | None = None) -> str:
     """The observables table: paper, (optionally) our preset, and the best set found."""
-    observables = {o.name: o for o in load_observables()}
+    observables = {o.name: o for o in stored_observables(study.settings)}
     index, pen = study.best()
     best = study.observed[index, pen]
     header = f"{'observable':<28} {'paper':>9}" + (f" {'preset':>9}" if preset_values else "") \

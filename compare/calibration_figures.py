@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from .atomic import writable_folder
-from .calibration import Calibration, load_observables, pareto_front
+from .calibration import Calibration, stored_observables, pareto_front
 from .figures import _save
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -33,7 +33,7 @@ def reduction_columns(study: Calibration) -> tuple[np.ndarray, np.ndarray, int]:
 
 def calibration_figure(study: Calibration) -> Figure:
     """The figure of a study (see the module's docstring)."""
-    observables = {o.name: o for o in load_observables()}
+    observables = {o.name: o for o in stored_observables(study.settings)}
     paper_tc = observables["reduction_vs_torque_change"].paper
     paper_h = observables["reduction_vs_100mm"].paper
     vs_tc, vs_h, pen = reduction_columns(study)

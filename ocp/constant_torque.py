@@ -26,6 +26,7 @@ within ``1e-6`` and every path constraint within ``1e-6`` on the re-integration.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from typing import Any, Mapping
@@ -34,17 +35,19 @@ import casadi as ca
 import numpy as np
 
 from . import ipopt
+from .accuracy import IPOPT_TOLERANCE
 from .checks import check_flag, check_int, check_real
 from .interrupts import stop_on_interrupt
 from .model import CONSTRAINTS, for_robot, model
 from .parameters import ROBOT_PARAMETERS, Robot, Step, check_reachable
-from .solution import sample_trajectory
+from .solution import dense_tolerance, sample_trajectory
 
 UNKNOWNS = ("ankle_torque", "leg_force", "y0", "xd0", "yd0")
 """The decision variables, in order: ``τ`` [N m], ``F`` [N], ``y(0)`` [m], ``ẋ(0)``, ``ẏ(0)`` [m/s]."""
 
-FEASIBILITY_TOLERANCE = 1e-6
-"""Largest end-condition residual [m, m/s] and path-constraint value allowed for ``success``."""
+FEASIBILITY_TOLERANCE = dense_tolerance()
+"""Largest end-condition residual [m, m/s] and path-constraint value allowed for ``success``:
+the collocation's ``[collocation] dense_tolerance`` (1e-6)."""
 
 REST_VELOCITY = 1e-9
 """Friction velocities [m/s] at most this small are round-off around rest, not a sign."""
@@ -58,7 +61,7 @@ COARSE_FACTOR = 8
 
 COARSE_STEPS_MIN = 24
 
-_DEFAULT_IPOPT = {"ipopt.tol": 1e-10, "ipopt.print_level": 0, "print_time": False,
+_DEFAULT_IPOPT = {"ipopt.tol": IPOPT_TOLERANCE, "ipopt.print_level": 0, "print_time": False,
                   "ipopt.max_iter": 500, "expand": True,
                   "ipopt.hessian_approximation": "limited-memory"}
 
@@ -85,6 +88,13 @@ def forward_dynamics(friction: str) -> ca.Function:
     return ca.Function(f"constant_torque_dynamics_{friction}",
                        [position_velocity, torques, robot], [solved],
                        ["position_velocity", "torques", "robot"], ["accelerations"])
+
+
+@lru_cache(maxsize=32)
+def _mapped_dynamics(friction: str, count: int) -> ca.Function:
+    """:func:`forward_dynamics` mapped over ``count`` states (torques and robot shared)."""
+    return forward_dynamics(friction).map(f"constant_torque_dynamics_map{count}", "serial",
+                                          count, [1, 2], [])
 
 
 @lru_cache(maxsize=32)
@@ -139,15 +149,14 @@ def _nlp(shape: _Shape) -> tuple[ca.Function, int]:
     h = duration / shape.steps
     path = _integrator(shape.friction, shape.steps)(z0, torques, robot, h)
     count = shape.steps + 1
-    accelerations = forward_dynamics(shape.friction).map(count)(path, torques, robot)
+    accelerations = _mapped_dynamics(shape.friction, count)(path, torques, robot)
     states = ca.vertcat(path, accelerations)
     point = model(shape.friction).signed_point.map(f"signed_map{count}", "serial", count, [2, 3], [])
     plus = point(state=states, jerk=ca.MX.zeros(2, count), robot=robot, friction_sign=1)
     minus = point(state=states, jerk=ca.MX.zeros(2, count), robot=robot, friction_sign=-1)
-    rows = [CONSTRAINTS.index(name) for name in CONSTRAINTS]
     lower_row = CONSTRAINTS.index("prismatic_torque_lower")
     constraints = ca.vertcat(*[(minus if row == lower_row else plus)["constraints"][row, :]
-                               for row in rows])
+                               for row in range(len(CONSTRAINTS))])
     # J_CE with tanh(v/ε) for Ipopt; Simpson's rule on the RK4 nodes (steps is even)
     velocity = plus["friction_velocity"]
     sign = ca.tanh(velocity / smoothing)
@@ -209,7 +218,10 @@ class ConstantTorqueWalk:
     periodic_vertical_velocity : bool
         ``ẏ(0) = ẏ(T)`` imposed.
     local_optima : tuple of (str, float, bool)
-        Each start: its label, exact ``J_CE`` and success.
+        Each start: its label, exact ``J_CE`` and success (the starts are solved on the coarse
+        shooting grid, whose end residual is often above the tolerance: they are starts only).
+    converged : bool
+        Ipopt returned ``Solve_Succeeded`` (an "acceptable" stop is not convergence).
     """
 
     step: Step
@@ -229,6 +241,7 @@ class ConstantTorqueWalk:
     periodic_vertical_velocity: bool
     local_optima: tuple[tuple[str, float, bool], ...] = field(default=())
     torque_change: float = 0.0
+    converged: bool = False
 
     @property
     def unknowns(self) -> np.ndarray:
@@ -246,7 +259,7 @@ class ConstantTorqueWalk:
         duration = self.step.duration
         path = np.asarray(_integrator(self.robot.friction, steps)(
             self.initial_state, self.torques, self.robot.vector(), duration / steps))
-        accelerations = np.asarray(forward_dynamics(self.robot.friction).map(steps + 1)(
+        accelerations = np.asarray(_mapped_dynamics(self.robot.friction, steps + 1)(
             path, self.torques, self.robot.vector()))
         return np.linspace(0.0, duration, steps + 1), np.vstack([path, accelerations])
 
@@ -297,7 +310,7 @@ def _starts(step: Step, robot: Robot, count: int) -> list[tuple[str, np.ndarray]
             for height in heights]
 
 
-def constant_torque_walk(step: Step, robot: Robot, *, steps: int = 400,
+def constant_torque_walk(step: Step, robot: Robot, *, steps: int = 200,
                          periodic_vertical_velocity: bool = True, smoothing: float | None = None,
                          starts: int = 3, ipopt_options: Mapping[str, Any] | None = None
                          ) -> ConstantTorqueWalk:
@@ -352,7 +365,7 @@ def constant_torque_walk(step: Step, robot: Robot, *, steps: int = 400,
         labels.append(label)
         found.append(_solve(step, robot, parameters, guess, min(coarse, steps), epsilon,
                             periodic_vertical_velocity, options, label))
-    best = min(found, key=lambda walk: (not walk.success, walk.energy))
+    best = min(found, key=lambda walk: (not walk.success, not walk.converged, walk.energy))
     if coarse < steps:
         labels.append(f"best start on {steps} steps")
         best = _solve(step, robot, parameters, best.unknowns, steps, epsilon,
@@ -377,15 +390,13 @@ def _solve(step: Step, robot: Robot, parameters: np.ndarray, guess: np.ndarray, 
 
 
 def _replace(walk: ConstantTorqueWalk, **changes: Any) -> ConstantTorqueWalk:
-    import dataclasses
-
     return dataclasses.replace(walk, **changes)
 
 
 def _checked(step: Step, robot: Robot, w: np.ndarray, smoothed: float, stats: Mapping[str, Any],
              steps: int, epsilon: float, periodic: bool, label: str) -> ConstantTorqueWalk:
     """The walk of a solved decision vector, re-integrated and checked."""
-    z0 = np.array([-step.length / 2, w[2], w[3], w[4]])
+    z0 = np.asarray(_unknowns(w, step.length)[0], dtype=float).ravel()
     walk = ConstantTorqueWalk(step, robot, float(w[0]), float(w[1]), z0, float("nan"), smoothed,
                               np.array([]), float("nan"), float("nan"), False,
                               str(stats["return_status"]), steps, epsilon, periodic)
@@ -402,7 +413,7 @@ def _checked(step: Step, robot: Robot, w: np.ndarray, smoothed: float, stats: Ma
     lower = CONSTRAINTS.index("prismatic_torque_lower")
     rows[lower] = signed.evaluate(state, None, robot, friction_sign=-1.0)["constraints"][lower]
     violation = float(np.max(rows))
-    converged = bool(stats["success"])
+    converged = stats["return_status"] == ipopt.SUCCESS     # not "Solved_To_Acceptable_Level"
     status = walk.status
     if converged and end_residual > FEASIBILITY_TOLERANCE:
         status = f"end conditions off by {end_residual:.1e} on the re-integration"
@@ -411,7 +422,8 @@ def _checked(step: Step, robot: Robot, w: np.ndarray, smoothed: float, stats: Ma
         status = f"{worst} violated by {violation:.1e} on the re-integration"
     success = converged and end_residual <= FEASIBILITY_TOLERANCE and \
         violation <= FEASIBILITY_TOLERANCE
-    return _replace(walk, energy=energy, switch_times=switches, end_residual=end_residual,
+    return _replace(walk, converged=converged, energy=energy, switch_times=switches,
+                    end_residual=end_residual,
                     violation=violation, success=success, status=status)
 
 

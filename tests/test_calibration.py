@@ -140,6 +140,47 @@ def test_tiny_calibration_runs_end_to_end_and_stores_its_result(tmp_path):
         stored.distance[index, pen])
 
 
+def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monkeypatch):
+    """An edit of data/calibration.toml or data/observables.toml after a study does not change
+    how its file decodes or shows; an edit of the problem's preset blocks a resume."""
+    import dataclasses
+
+    from compare import calibration
+
+    out = tmp_path / "cal.h5"
+    study = calibrate(2, out=out, **TINY)
+    before = load_calibration(out).parameters(0)
+    shown = table_text(load_calibration(out))
+    real_unknowns, real_observables = calibration.load_unknowns, calibration.load_observables
+
+    def wider(name="calibration"):
+        space = real_unknowns(name)
+        return dataclasses.replace(space, continuous=tuple(
+            dataclasses.replace(u, high=10 * u.high) for u in space.continuous))
+
+    def moved(name="observables"):
+        return tuple(dataclasses.replace(o, paper=o.paper + 1) for o in real_observables(name))
+
+    monkeypatch.setattr(calibration, "load_unknowns", wider)
+    monkeypatch.setattr(calibration, "load_observables", moved)
+    stored = load_calibration(out)
+    assert stored.parameters(0) == before
+    assert table_text(stored) == shown
+    assert stored.settings["preset_digest"] == calibration.preset_digest("paper")
+    monkeypatch.setattr(calibration, "preset_digest", lambda preset: "another problem")
+    with pytest.raises(ValueError, match="preset_digest"):
+        calibrate(2, out=out, **TINY)
+    assert study.evaluations == 2
+
+
+def test_the_k_box_keeps_the_papers_rise_of_0_1_m():
+    from compare.calibration import RISE_MAX, k_halfwidth
+
+    assert RISE_MAX == 0.1
+    assert k_halfwidth({"k_halfwidth": 0.5, "y0_max": 0.398}) == pytest.approx(0.1 / 0.398)
+    assert k_halfwidth({"k_halfwidth": 0.2, "y0_max": 0.25}) == 0.2        # within the rise
+
+
 def test_calibration_through_a_process_pool_equals_the_serial_one():
     serial = calibrate(2, **TINY)
     with open_executor(2) as pool:

@@ -207,8 +207,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     if best.preset != preset:
         raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
-    peer = ga.optimize_cmaes(step, robot, cost, evaluations=best.evaluations, seed=seed,
-                             exact_sign=best.exact_sign,
+    peer = ga.optimize_cmaes(step, robot, cost, best.height, evaluations=best.evaluations,
+                             seed=best.seed, exact_sign=best.exact_sign,
                              periodic_vertical_velocity=best.periodic_vertical_velocity,
                              bounds=best.bounds, preset=preset)
     refinement = ga.refine(best, preset=preset)

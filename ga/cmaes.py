@@ -9,7 +9,7 @@ a well-tuned black-box search reaches at the same budget (``compare.crossvalidat
 The search runs in the unit box ``u ∈ [0, 1]^n`` of the free genes (``genes = lower + u (upper -
 lower)``), so one step size ``sigma`` fits every gene; pycma's ``BoundTransform`` keeps every
 sample in the box. pycma draws from numpy's global generator seeded by its ``seed`` option (where
-``0`` would mean "from the clock"), so a run is seeded with ``seed + 1`` and numpy's global state
+``0`` would mean "from the clock"), so a run is seeded with ``pycma_seed(seed) = seed mod (2³² − 1) + 1`` and numpy's global state
 is put back afterwards.
 """
 
@@ -34,6 +34,12 @@ SIGMA = 0.3
 """Default initial step size in the unit box (a third of each gene's range)."""
 
 
+def pycma_seed(seed: int) -> int:
+    """pycma's ``seed`` option for our ``seed``: in ``[1, 2³² − 1]`` (numpy's range; pycma's
+    ``0`` would mean "from the clock"), so every seed ``ga.optimize`` accepts is accepted here."""
+    return int(seed) % (2**32 - 1) + 1
+
+
 def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float | None = None, *,
           evaluations: int, seed: int = 0, population: int = POPULATION, sigma: float = SIGMA,
           exact_sign: bool | None = None, periodic_vertical_velocity: bool | None = None,
@@ -54,7 +60,7 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
         iteration evaluates only what is left, so the run spends exactly this many unless
         pycma stops first (converged).
     seed : int
-        Same seed, same run (pycma's ``seed = seed + 1``).
+        Same seed, same run (pycma's ``seed`` is :func:`pycma_seed`).
     population : int
         Samples per iteration (``popsize``), at least 2.
     sigma : float
@@ -91,7 +97,7 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
     def genes_of(unit: np.ndarray) -> np.ndarray:
         return np.clip(lower + np.asarray(unit) * width, lower, upper)
 
-    options = {"bounds": [0.0, 1.0], "popsize": population, "seed": int(seed) + 1,
+    options = {"bounds": [0.0, 1.0], "popsize": population, "seed": pycma_seed(seed),
                "maxfevals": evaluations, "verbose": -9, "verb_log": 0, "verb_disp": 0}
     saved = np.random.get_state()
     started = time.perf_counter()

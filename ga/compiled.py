@@ -6,9 +6,12 @@ The library is cached in :func:`cache_directory` under a name made of the functi
 SHA-256 of its C code, the compiler command and the CasADi version, so a changed function, flag or
 CasADi gets a new file and an unchanged one is compiled once per machine, not per process.
 
-A compile goes to a temporary file in the cache directory that ``os.replace`` renames into place
-when it is complete, so a killed compile never leaves a half-written library that a later run
-would load (the temporary files are removed on every exit, Ctrl-C included).
+A compile goes to a temporary file in the cache directory that is synced and renamed into place
+(``os.replace``) when it is complete, beside a ``.sha256`` file of its bytes written the same
+way. A library is loaded only when its bytes match that digest: a killed compile, a crash of the
+machine or a damaged file is never handed to the dynamic loader (a truncated library would kill
+the process with SIGBUS); such a file is deleted and compiled again (the temporary files are
+removed on every exit, Ctrl-C included).
 
 Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
 cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
@@ -26,7 +29,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shlex
+import sys
 import shutil
 import subprocess
 import tempfile
@@ -41,9 +46,10 @@ CACHE_VARIABLE = "PRISMATIC_BIPED_CACHE"
 OFF = ("", "0", "off", "none", "false", "no")
 """Values of :data:`CACHE_VARIABLE` (case-insensitive) that switch compilation off."""
 
-FLAGS = ("-O1", "-shared", "-fPIC")
+FLAGS = ("-O1", "-ffp-contract=off", "-shared", "-fPIC")
 """Compiler flags: ``-O1`` compiles the GA's kernel in about 2 s (``-O2``: 4 s) and runs within
-10 % of ``-O2`` (benchmarks/ga.py)."""
+10 % of ``-O2`` (benchmarks/ga.py); ``-ffp-contract=off`` forbids fused multiply-adds, so the
+compiled kernel gives the VM's numbers bit for bit whatever optimisation ``$CC`` asks for."""
 
 COMPILE_TIMEOUT = 600.0
 """Longest compile [s]; a slower one is abandoned (the VM is used)."""
@@ -93,14 +99,17 @@ def library_path(function: ca.Function, directory: Path, command: list[str]) -> 
     -------
     path : pathlib.Path
         ``<directory>/<name>-<key>.so``, ``key`` the first 20 hex digits of the SHA-256 of the C
-        code, the command, :data:`FLAGS` and the CasADi version.
+        code, the command, :data:`FLAGS`, the CasADi version and the machine (architecture,
+        operating system, processor: a cache shared between hosts keeps one library per kind).
     code : str
         The generated C code.
     """
     generator = ca.CodeGenerator(f"{function.name()}.c")
     generator.add(function)
     code = generator.dump()
-    key = hashlib.sha256("\n".join([code, *command, *FLAGS, ca.__version__]).encode()).hexdigest()
+    host = [platform.machine(), sys.platform, platform.processor()]
+    key = hashlib.sha256("\n".join([code, *command, *FLAGS, ca.__version__, *host]).encode()
+                         ).hexdigest()
     return directory / f"{function.name()}-{key[:20]}.so", code
 
 
@@ -119,14 +128,46 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
         subprocess.run([*command, *FLAGS, "-o", library, source], check=True,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=COMPILE_TIMEOUT)
+        with open(library, "rb") as stream:
+            content = stream.read()
+            os.fsync(stream.fileno())
+        handle, digest = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".sha256")
+        temporary.append(digest)
+        with os.fdopen(handle, "w") as stream:
+            stream.write(hashlib.sha256(content).hexdigest())
+            stream.flush()
+            os.fsync(stream.fileno())
         os.replace(library, target)
         temporary.remove(library)
+        os.replace(digest, _digest_path(target))
+        temporary.remove(digest)
     finally:
         for path in temporary:
             try:
                 os.unlink(path)
             except FileNotFoundError:
                 pass
+
+
+def _digest_path(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def _intact(library: Path) -> bool:
+    """The library exists and its bytes match its ``.sha256`` file."""
+    try:
+        expected = _digest_path(library).read_text().strip()
+        return hashlib.sha256(library.read_bytes()).hexdigest() == expected
+    except OSError:
+        return False
+
+
+def _discard(library: Path) -> None:
+    for path in (library, _digest_path(library)):
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
 
 
 @cache
@@ -154,8 +195,11 @@ def compiled(function: ca.Function) -> ca.Function:
         return function
     try:
         path, code = library_path(function, directory, command)
-        if not path.exists():
+        if not _intact(path):                        # missing, half-written or damaged
+            _discard(path)
             _compile(code, path, command)
+            if not _intact(path):
+                return function
         return _load(function.name(), str(path))
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return function

@@ -41,8 +41,21 @@ def test_numpy_global_random_state_is_left_as_it_was():
     assert np.random.random() == expected
 
 
-def test_the_budget_is_spent_exactly_and_every_sample_is_in_the_box(evaluated):
+def test_the_budget_is_spent_exactly_and_every_sample_is_in_the_box(evaluated, monkeypatch):
+    import cma
+
+    asked = []
+    ask = cma.CMAEvolutionStrategy.ask
+
+    def recording(self, *args, **kwargs):
+        samples = ask(self, *args, **kwargs)
+        asked.append(np.array(samples))
+        return samples
+
+    monkeypatch.setattr(cma.CMAEvolutionStrategy, "ask", recording)
     result = ga.optimize_cmaes(STEP, ROBOT, evaluations=50, seed=1, population=16)
+    raw = np.vstack(asked)                 # pycma's own samples, before any clipping of ours
+    assert np.all(raw >= 0.0) and np.all(raw <= 1.0)
     sizes = [batch.shape[0] for batch in evaluated if batch.shape[0] > 1]
     assert sizes == [16, 16, 16, 2]                  # the last iteration takes what is left
     assert result.evaluations == 50
@@ -99,3 +112,11 @@ def test_bad_input_is_refused_before_the_run(keywords, message, evaluated):
     with pytest.raises(ValueError, match=message):
         ga.optimize_cmaes(STEP, ROBOT, **keywords)
     assert evaluated == []
+
+
+def test_every_seed_the_ga_accepts_is_accepted():
+    from ga.cmaes import pycma_seed
+
+    assert pycma_seed(0) == 1 and pycma_seed(2**32 - 2) == 2**32 - 1 and pycma_seed(2**32 - 1) == 1
+    result = ga.optimize_cmaes(STEP, ROBOT, evaluations=16, seed=2**40)
+    assert result.evaluations == 16 and result.seed == 2**40

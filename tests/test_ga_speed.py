@@ -4,6 +4,7 @@
 (commit 76e51c9): best genes, J, the final population and its costs, the evaluation count.
 """
 
+import os
 from pathlib import Path
 
 import casadi as ca
@@ -74,6 +75,12 @@ def test_compiled_and_interpreted_fitness_agree_to_1e_12(preset, exact, periodic
     fitness = Fitness.from_config(step, robot, "torque_change", ocp.load_preset(preset)["ga"],
                                   exact, periodic)
     genes = random_genes(preset, 40, seed=8)
+    if compiler() is not None and cache_directory() is not None:
+        from ga.kernel import _single
+
+        # the "compiled" side must be machine code, or the comparison is the VM with itself
+        assert _single(robot.friction, exact, periodic, fitness.rule.points, fitness.rule.detect,
+                       True).is_a("External")
     machine, virtual = fitness.evaluate(genes, compile_=True), fitness.evaluate(genes, False)
     for name in ("energy", "torque_change", "penalty", "cost"):
         a, b = getattr(machine, name), getattr(virtual, name)
@@ -149,13 +156,41 @@ def test_compiled_once_cached_and_reused(tmp_path, monkeypatch):
     first = compiled(function)
     assert first.is_a("External")
     files = sorted(tmp_path.iterdir())
-    assert len(files) == 1 and files[0].name.startswith("tiny_cache_test-")
+    assert len(files) == 2 and files[0].name.startswith("tiny_cache_test-")
     assert files[0].suffix == ".so"                                    # no temporary file left
+    assert files[1].name == files[0].name + ".sha256"                  # the library's digest
     stamp = files[0].stat().st_mtime_ns
     calls = []
     monkeypatch.setattr(compiled_module, "_compile", lambda *a: calls.append(a))
     again = compiled(function)
     assert calls == [] and files[0].stat().st_mtime_ns == stamp       # not compiled again
+    assert float(again([0.5, 2.0])) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "no digest"])
+def test_a_damaged_cached_library_is_compiled_again_not_loaded(tmp_path, monkeypatch, damage):
+    """A truncated library handed to the dynamic loader kills the process (SIGBUS): the digest
+    is checked first, and a damaged file is replaced by a new compile."""
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("PRISMATIC_BIPED_CACHE", str(tmp_path))
+    function = tiny()
+    compiled(function)
+    library = next(tmp_path.glob("*.so"))
+    good = library.read_bytes()
+    damaged = tmp_path / "damaged"              # a new file: the loaded library's pages stay
+    if damage == "truncate":
+        damaged.write_bytes(good[:4096])
+        os.replace(damaged, library)
+    elif damage == "garbage":
+        damaged.write_bytes(b"\x7fELF" + bytes(range(256)) * 8)
+        os.replace(damaged, library)
+    else:
+        library.with_name(library.name + ".sha256").unlink()
+    compiled_module._load.cache_clear()
+    again = compiled(function)
+    assert again.is_a("External")
+    assert compiled_module._intact(library) and len(library.read_bytes()) > 4096
     assert float(again([0.5, 2.0])) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
 
 

@@ -961,3 +961,192 @@ def load(path: str | os.PathLike) -> Results:
     except _Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "
                          f"({type(damage.error).__name__}: {damage.error})") from None
+
+
+# ---------------------------------------------------------------- the gait library (library/)
+#
+# A file written by save_library holds the root attributes, robot/ and step/ (the seed's) like
+# any results file, and the group library/ (layout in the README):
+#
+#   library/   attrs preset, intervals, degree, dense_repair, ipopt_options (JSON), costs,
+#                    wall_time_s; datasets lengths [m], durations [s]; robot/
+#   library/<cost>/  per point (shape (nL, nT)): status ("solved", "failed", "" not yet),
+#                    message, attempts, source (nL, nT, 2), wall_time_s, warm_iterations,
+#                    warm_solve_time_s and compare.library.METRICS (NaN where not solved);
+#                    points/<i>_<j>/ the optimum (runs/collocation layout, 101 samples);
+#                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it
+
+LIBRARY_SAMPLES = 101
+"""Samples stored with each optimum of a library (its trajectory is its ``w``)."""
+
+
+def _library_image(library: Any, command: str | None) -> bytes:
+    from .library import FAILED, METRICS, point_metrics
+
+    seed = next((p.solution for s in library.sweeps.values() for p in s.points.values()
+                 if p.solution is not None), None)
+    step = seed.step if seed is not None else ocp.Step.preset(library.settings.preset)
+    buffer = io.BytesIO()
+    shape = (library.lengths.size, library.durations.size)
+    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
+        _attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
+                        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+                        "package_version": _version(), "casadi_version": casadi.__version__,
+                        "command": command if command is not None else " ".join(sys.argv)})
+        _write(handle.create_group("robot"), library.robot, ROBOT, 2)
+        _write(handle.create_group("step"), step, STEP, 2)
+        handle.create_group("runs")
+        group = handle.create_group("library")
+        settings = library.settings
+        _attrs(group, {"preset": settings.preset, "intervals": settings.intervals,
+                       "degree": settings.degree, "dense_repair": settings.dense_repair,
+                       "ipopt_options": json.dumps(dict(settings.ipopt_options)),
+                       "costs": json.dumps(list(library.sweeps)),
+                       "wall_time_s": library.wall_time})
+        _dataset(group, "lengths", library.lengths).attrs["units"] = "m"
+        _dataset(group, "durations", library.durations).attrs["units"] = "s"
+        _write(group.create_group("robot"), library.robot, ROBOT, 2)
+        for cost, sweep in library.sweeps.items():
+            sub = group.create_group(cost)
+            status = np.full(shape, "", dtype=object)
+            message = np.full(shape, "", dtype=object)
+            attempts = np.zeros(shape, dtype=np.int64)
+            source = np.full(shape + (2,), -1, dtype=np.int64)
+            numbers = {name: np.full(shape, np.nan) for name in
+                       ("wall_time_s", "warm_iterations", "warm_solve_time_s", *METRICS)}
+            points, warm = sub.create_group("points"), sub.create_group("warm")
+            for (i, j), point in sorted(sweep.points.items()):
+                status[i, j], message[i, j] = point.status, point.message
+                attempts[i, j], source[i, j] = point.attempts, point.source
+                numbers["wall_time_s"][i, j] = point.wall_time
+                name = f"{i}_{j}"
+                if point.warm is not None:
+                    numbers["warm_iterations"][i, j] = point.warm.iterations
+                    numbers["warm_solve_time_s"][i, j] = point.warm.solve_time
+                if point.solution is not None:
+                    _write(points.create_group(name), point.solution, SOLUTION, LIBRARY_SAMPLES)
+                    if point.status != FAILED:
+                        for key, value in point_metrics(point.solution).items():
+                            numbers[key][i, j] = value
+                if point.warm is not None and point.warm is not point.solution:
+                    _write(warm.create_group(name), point.warm, SOLUTION, LIBRARY_SAMPLES)
+            _dataset(sub, "status", status.astype(str))
+            _dataset(sub, "message", message.astype(str))
+            _dataset(sub, "attempts", attempts)
+            _dataset(sub, "source", source)
+            for key, values in numbers.items():
+                _dataset(sub, key, values)
+    image = bytearray(buffer.getbuffer())
+    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
+    return bytes(image)
+
+
+def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
+    """Write a :class:`compare.library.Library` to one HDF5 file, atomically (as :func:`save`).
+
+    Raises
+    ------
+    ValueError
+        No such folder (nothing written).
+    OSError
+        The file cannot be written; an older file at ``path`` is unchanged.
+    """
+    target = Path(path)
+    if not target.parent.exists():
+        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    return atomic_write_bytes(target, _library_image(library, command))
+
+
+def is_library(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a results file holding a ``library/`` group (``False`` if not HDF5)."""
+    try:
+        with h5py.File(path, "r") as handle:
+            return "library" in handle
+    except (OSError, ValueError):
+        return False
+
+
+def load_library(path: str | os.PathLike) -> Any:
+    """Read a library written by :func:`save_library` (checksums verified as by :func:`load`).
+
+    Raises
+    ------
+    FileNotFoundError, PermissionError
+    NotOurFile
+        Not a results file, damaged, or without a ``library/`` group.
+    """
+    from .library import Library, Point, Settings, Sweep
+
+    source = Path(path)
+    if not source.is_file():
+        raise FileNotFoundError(f"no results file {str(source)!r}")
+    image = source.read_bytes()
+    _verify(source, image)
+    handle = _open(source, image)
+    try:
+        with handle:
+            _read_file(source, handle)  # the format checks
+            if "library" not in handle:
+                raise NotOurFile(f"{str(source)!r} holds no gait library (no library/ group)")
+            group = _group(handle, "library")
+            with _reading(group.name):
+                a = group.attrs
+                settings = Settings(_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
+                                    int(a["dense_repair"]), json.loads(_text(a["ipopt_options"])))
+                costs = json.loads(_text(a["costs"]))
+                wall_time = float(a["wall_time_s"])
+            lengths, durations = _array(group, "lengths"), _array(group, "durations")
+            robot = _read(_group(group, "robot"), ROBOT)
+            sweeps = {}
+            for cost in costs:
+                sub = _group(group, cost)
+                status, message = _array(sub, "status"), _array(sub, "message")
+                attempts, where, spent = (_array(sub, "attempts"), _array(sub, "source"),
+                                          _array(sub, "wall_time_s"))
+                points_group, warm_group = _group(sub, "points"), _group(sub, "warm")
+                points = {}
+                for i in range(lengths.size):
+                    for j in range(durations.size):
+                        state = _text(status[i, j])
+                        if not state:
+                            continue
+                        name = f"{i}_{j}"
+                        with _reading(points_group.name):
+                            has_solution, has_warm = name in points_group, name in warm_group
+                        solution = _read(_group(points_group, name), SOLUTION) \
+                            if has_solution else None
+                        warm = _read(_group(warm_group, name), SOLUTION) if has_warm \
+                            else solution
+                        points[(i, j)] = Point(state, _text(message[i, j]),
+                                               (int(where[i, j, 0]), int(where[i, j, 1])),
+                                               int(attempts[i, j]), solution, warm,
+                                               float(spent[i, j]))
+                sweeps[cost] = Sweep(cost, lengths, durations, points)
+            return Library(robot, settings, lengths, durations, sweeps, wall_time)
+    except _Damaged as damage:
+        raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "
+                         f"({type(damage.error).__name__}: {damage.error})") from None
+
+
+def resume_library(path: str | os.PathLike, library: Any) -> Any:
+    """``library`` (empty, as a sweep begins) with the finished points of the file at ``path``.
+
+    Raises
+    ------
+    ValueError
+        The file holds a library of another grid, robot, settings or costs (naming what differs).
+    NotOurFile
+        Not a library file, or damaged.
+    """
+    stored = load_library(path)
+    differences = [name for name, same in (
+        ("lengths", np.array_equal(stored.lengths, library.lengths)),
+        ("durations", np.array_equal(stored.durations, library.durations)),
+        ("robot", stored.robot == library.robot),
+        ("settings", stored.settings == library.settings),
+        ("costs", list(stored.sweeps) == list(library.sweeps))) if not same]
+    if differences:
+        raise ValueError(f"out = {str(path)!r} holds another library (its "
+                         f"{', '.join(differences)} differ): resume with the same arguments, "
+                         f"or write to another file")
+    return stored

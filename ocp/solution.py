@@ -137,6 +137,29 @@ class Solution:
     direction_max: float | None = field(default=None, repr=False)
     local_optima: tuple["LocalOptimum", ...] = field(default=(), repr=False)
 
+    def __getstate__(self) -> dict:
+        """Pickle by value: the NLP as the arguments that rebuild it (CasADi's symbols do not
+        pickle), so that a solution can go to a worker process and back."""
+        state = dict(self.__dict__)
+        problem = state.pop("transcription")
+        state["transcription_shape"] = (
+            tuple(problem.mesh), problem.collocation.scheme, problem.collocation.degree,
+            problem.friction, problem.constraint_points, dict(problem.ipopt_options),
+            problem.constraints, problem.phases)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        """The inverse of :meth:`__getstate__`: the NLP is the cached one of that shape
+        (:func:`ocp.transcription`), built on first use in this process."""
+        from .collocation import transcription   # the NLP stands above the solution
+
+        state = dict(state)
+        mesh, scheme, degree, friction, points, options, constraints, phases = state.pop(
+            "transcription_shape")
+        state["transcription"] = transcription(np.array(mesh), scheme, degree, friction, points,
+                                               options, constraints, phases)
+        self.__dict__.update(state)
+
     @property
     def violations(self) -> dict[str, float]:
         """Path constraints whose dense-check maximum exceeds :func:`dense_tolerance`, by name.

@@ -266,7 +266,11 @@ def solve(
     continuation : sequence of float, optional
         Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last. Default:
         :func:`default_continuation` (``[collocation]`` of the preset, down to
-        ``robot.friction_smoothing``).
+        ``robot.friction_smoothing``), **except** when ``initial_guess`` is a converged
+        :class:`Solution` at the robot's ``ε`` and friction argument (:func:`is_warm_start`, a
+        neighbouring step re-solved, say): then only the robot's ``ε`` is solved, the fast warm
+        re-solve. On the guess's own mesh (``mesh=guess.transcription.mesh``) its multipliers
+        are used too and the built NLP is reused: the step ``L``, ``T`` are parameters of the NLP.
     ipopt_options : mapping, optional
         Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``). A new set of
         options builds a new NLP (cached after that).
@@ -403,12 +407,60 @@ def _solve_start(shape: _Shape, nodes: np.ndarray, initial_guess: Any,
     if exact and isinstance(initial_guess, Solution) and initial_guess.friction_sign == "exact":
         solution = _solve_exact(shape, nodes.size - 1, initial_guess, None)
     else:
-        smoothings = (list(continuation) if continuation is not None
-                      else default_continuation(robot))
+        if continuation is not None:
+            smoothings = list(continuation)
+        elif is_warm_start(initial_guess, robot):
+            smoothings = [robot.friction_smoothing]
+        else:
+            smoothings = default_continuation(robot)
         solution = _solve_once(shape, nodes, None, initial_guess, smoothings)
         if exact:
             solution = _solve_exact(shape, nodes.size - 1, solution, solution)
-    for _ in range(dense_repair):
+    return repair_dense(solution, dense_repair)
+
+
+def is_warm_start(guess: Any, robot: Robot) -> bool:
+    """Whether ``guess`` lets :func:`solve` skip the friction-smoothing continuation.
+
+    Parameters
+    ----------
+    guess : object
+        An ``initial_guess`` of :func:`solve`.
+    robot : Robot
+        The robot of the new solve.
+
+    Returns
+    -------
+    bool
+        ``True`` for a :class:`Solution` that converged (Ipopt's ``Solve_Succeeded``) with the
+        same friction argument and the same ``friction_smoothing`` ``ε`` [m/s] as ``robot``:
+        it already sits on the stiff problem's path, so the stages at larger ``ε`` would only
+        lead it away and back.
+    """
+    return (isinstance(guess, Solution) and guess.converged
+            and guess.robot.friction == robot.friction
+            and guess.robot.friction_smoothing == robot.friction_smoothing)
+
+
+def repair_dense(solution: Solution, rounds: int = 2) -> Solution:
+    """The dense repair of :func:`solve` on a solution: bisect the intervals that fail the dense
+    check and re-solve from it at the final ``ε``, up to ``rounds`` times.
+
+    Parameters
+    ----------
+    solution : Solution
+        A solve's result (returned as it is when it did not converge or passes the check).
+    rounds : int
+        Most re-solves (0 to :data:`MAX_DENSE_REPAIRS`).
+
+    Returns
+    -------
+    Solution
+        On a finer mesh where a repair was made, with the stages, iterations and times of the
+        re-solves added to ``solution``'s.
+    """
+    rounds = check_int("rounds", rounds, 0, MAX_DENSE_REPAIRS)
+    for _ in range(rounds):
         if not solution.converged or not solution.violations:
             break
         repaired = _repaired(solution)
@@ -730,4 +782,5 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
 
 
 __all__ = ["FRICTION_SIGNS", "SolveError", "acceleration_jumps", "default_continuation",
-           "detect_phases", "resolve_on_mesh", "solve", "spread_starts"]
+           "detect_phases", "is_warm_start", "repair_dense", "resolve_on_mesh", "solve",
+           "spread_starts"]

@@ -1,0 +1,188 @@
+"""The gait library: warm re-solves, sweep wall times (1, 2 workers, Dask), lookup, scaling.
+
+Run: ``PYTHONPATH=. python benchmarks/library.py [--quick] [--no-dask] [--no-consistent]``
+(or after ``pip install '.[distributed]'``). The machine may be shared: wall times are upper
+bounds. Prints:
+
+1. the default grid (11 x 9, both costs, paper preset) with 1 worker (in this process), 2
+   local processes and a Dask LocalCluster of 2: wall time, points solved / failed, whether the
+   three libraries are the same point by point;
+2. the warm re-solve over that sweep (the solve on the library's mesh from a solved neighbour):
+   median time and Ipopt iterations, against the seed's cold solve; and the whole job (with the
+   dense repair) per point;
+3. the lookup on held-out (L, T) (the centres of the grid's cells, at least 20): time per
+   ``Library.trajectory`` call, the optimality gap ``J(lookup) / J(fresh ocp.solve) − 1`` (``J`` of
+   the lookup by ``ocp.independent_quadrature``), the largest path constraint on 20001 samples,
+   the ZMP margin and the boundary conditions;
+4. the scaling: measured time per point times 101 x 81 x 2 points, and with n workers;
+5. the consistent preset (exact friction), minimum CE, on a 3 x 3 grid: time per point.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
+    sys.path.pop(0)   # this folder's ga.py would shadow the ga package
+
+import numpy as np  # noqa: E402
+
+import ocp
+from compare import library as lib
+from compare.crossval import margins
+from compare.workers import open_executor
+
+
+def _sweep(lengths, durations, costs, workers, scheduler=None, settings=None):
+    started = time.perf_counter()
+    with open_executor(workers, scheduler) as executor:
+        result = lib.sweep(lengths, durations, costs, executor=executor, settings=settings)
+    return result, time.perf_counter() - started
+
+
+def _same(a: lib.Library, b: lib.Library) -> bool:
+    for cost in a.sweeps:
+        pa, pb = a.sweeps[cost].points, b.sweeps[cost].points
+        if pa.keys() != pb.keys():
+            return False
+        for key in pa:
+            if pa[key].status != pb[key].status:
+                return False
+            if pa[key].solution is not None and not np.array_equal(pa[key].solution.w,
+                                                                  pb[key].solution.w):
+                return False
+    return True
+
+
+def _counts(library: lib.Library) -> str:
+    return "; ".join(f"{cost}: {c['solved']} solved, {c['failed']} failed"
+                     for cost, c in library.counts().items())
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a 4 x 3 grid instead of 11 x 9")
+    parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--no-consistent", action="store_true")
+    args = parser.parse_args()
+    lengths = "0.05:0.09:4" if args.quick else "0.02:0.12:11"
+    durations = "0.7:0.9:3" if args.quick else "0.4:1.2:9"
+    costs = ("energy", "torque_change")
+    print(f"grid lengths {lengths} m x durations {durations} s, costs {costs}, paper preset "
+          f"(shared 2-core machine: wall times are upper bounds)")
+
+    print("\n1. sweep wall time")
+    runs = {}
+    for label, workers, scheduler in (("1 worker (serial)", 1, None), ("2 processes", 2, None),
+                                      ("Dask LocalCluster, 2", 2, "local")):
+        if scheduler and args.no_dask:
+            continue
+        result, wall = _sweep(lengths, durations, costs, workers, scheduler)
+        runs[label] = (result, wall)
+        print(f"  {label:<22} {wall:7.1f} s   {_counts(result)}", flush=True)
+    serial, serial_wall = runs["1 worker (serial)"]
+    for label, (result, wall) in runs.items():
+        print(f"  {label:<22} speed-up {serial_wall / wall:4.2f}, same library as serial: "
+              f"{_same(serial, result)}")
+
+    print("\n2. warm re-solve (on the library's mesh, from a solved neighbour) vs the cold seed")
+    total_points = 0
+    for cost, sweep in serial.sweeps.items():
+        warm = [p for p in sweep.points.values() if p.source != (-1, -1) and p.warm is not None]
+        seed = next(p for p in sweep.points.values() if p.source == (-1, -1) and p.attempts)
+        times = [p.warm.solve_time + p.warm.build_time for p in warm]
+        iterations = [p.warm.iterations for p in warm]
+        jobs = [p.wall_time for p in sweep.points.values()]
+        repaired = sum(p.solution is not p.warm for p in sweep.points.values())
+        total_points += len(sweep.points)
+        print(f"  {cost:<14} warm: median {1e3 * statistics.median(times):6.1f} ms "
+              f"(Ipopt {1e3 * statistics.median([p.warm.solve_time for p in warm]):.1f} ms), "
+              f"median {statistics.median(iterations):.0f} iterations over {len(warm)} points; "
+              f"cold seed {seed.warm.solve_time + seed.warm.build_time:.2f} s, "
+              f"{seed.warm.iterations} iterations")
+        print(f"  {'':<14} whole job per point (warm solve + dense repair): median "
+              f"{statistics.median(jobs):.3f} s, mean {statistics.mean(jobs):.3f} s; "
+              f"{repaired} points needed the repair")
+
+    print("\n3. lookup on held-out points (cell centres)")
+    for cost, sweep in serial.sweeps.items():
+        l_mid = (serial.lengths[:-1] + serial.lengths[1:]) / 2
+        t_mid = (serial.durations[:-1] + serial.durations[1:]) / 2
+        print(f"  {cost}: {'L [m]':>7} {'T [s]':>6} {'call [us]':>9} {'J lookup':>10} "
+              f"{'J fresh':>10} {'gap':>8} {'max g':>9} {'ZMP mrg mm':>10} {'bc err':>8} fresh")
+        gaps, calls, feasible, rows = [], [], 0, 0
+        stride_l = max(1, l_mid.size // 5)
+        stride_t = max(1, t_mid.size // 4)
+        for length in l_mid[::stride_l]:
+            for duration in t_mid[::stride_t]:
+                try:
+                    serial.trajectory(length, duration, cost)
+                except ValueError as error:
+                    print(f"    {length:7.3f} {duration:6.3f}  no lookup: {error}")
+                    continue
+                started = time.perf_counter()
+                repeats = 200
+                for _ in range(repeats):
+                    found = serial.trajectory(length, duration, cost)
+                call = (time.perf_counter() - started) / repeats
+                energy, torque_change = ocp.independent_quadrature(found, 20001)
+                j_lookup = energy if cost == "energy" else torque_change
+                fresh = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost)
+                j_fresh = getattr(fresh, cost)
+                t = np.linspace(0.0, duration, 20001)
+                state, jerk = found.states_at(t)
+                values = ocp.for_robot(serial.robot).evaluate(state, jerk, serial.robot)
+                worst = float(values["constraints"].max())
+                margin = margins(found.sample(2001), serial.robot)["zmp_margin"]
+                bc = max(abs(state[0, 0] + length / 2), abs(state[0, -1] - length / 2),
+                         abs(state[2, 0] - state[2, -1]), abs(state[1, 0] - state[1, -1]))
+                gap = j_lookup / j_fresh - 1
+                gaps.append(gap)
+                calls.append(call)
+                rows += 1
+                feasible += worst <= 1e-6
+                print(f"    {length:7.3f} {duration:6.3f} {1e6 * call:9.1f} {j_lookup:10.5g} "
+                      f"{j_fresh:10.5g} {100 * gap:7.2f}% {worst:9.2g} {1e3 * margin:10.2f} "
+                      f"{bc:8.1e} {'success' if fresh.success else 'FAILED'}", flush=True)
+        if rows:
+            print(f"  {cost}: {rows} points, lookup median {1e6 * statistics.median(calls):.0f} "
+                  f"us per call, gap median {100 * statistics.median(gaps):.2f} %, range "
+                  f"{100 * min(gaps):.2f} .. {100 * max(gaps):.2f} %, {feasible}/{rows} with every "
+                  f"path constraint <= 1e-6 on 20001 samples")
+
+    print("\n4. scaling")
+    points = sum(len(s.points) for s in serial.sweeps.values())
+    per_point = serial_wall / points
+    fine = 101 * 81 * 2
+    print(f"  measured {per_point:.3f} s per point serially ({points} points in "
+          f"{serial_wall:.1f} s); 101 x 81 x 2 = {fine} points: {fine * per_point / 3600:.2f} h "
+          f"serially")
+    for label, (result, wall) in runs.items():
+        if label.startswith("1 "):
+            continue
+        speedup = serial_wall / wall
+        print(f"  {label}: measured speed-up {speedup:.2f} on 2 workers -> "
+              f"{fine * per_point / speedup / 3600:.2f} h; with n workers of this speed and the "
+              f"same efficiency ({speedup / 2:.0%}), {fine * per_point / 3600:.2f} h / "
+              f"({speedup / 2:.2f} n)")
+
+    if not args.no_consistent:
+        print("\n5. consistent preset (exact friction), minimum CE, 3 x 3 grid around the paper's "
+              "step, 1 worker")
+        settings = lib.Settings(preset="consistent", dense_repair=2)
+        result, wall = _sweep("0.06:0.08:3", "0.7:0.9:3", ("energy",), 1, settings=settings)
+        sweep = result.sweeps["energy"]
+        jobs = [p.wall_time for p in sweep.points.values()]
+        print(f"  {wall:.1f} s for 9 points ({_counts(result)}); per point median "
+              f"{statistics.median(jobs):.2f} s, max {max(jobs):.2f} s (the exact-friction path "
+              f"builds a new NLP for each phase mesh)")
+        print("  J_CE:\n" + np.array2string(sweep.metric("energy"), precision=5))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,274 @@
+"""The gait library: fast warm re-solve, the sweep (serial, processes, Dask), resume, failures,
+storage and the lookup. Small grids of minimum TC (a warm point takes ~30 ms)."""
+
+from __future__ import annotations
+
+import importlib.util
+import pickle
+
+import numpy as np
+import pytest
+
+import ocp
+from compare import library as lib
+from compare import store
+from compare.lookup import Lookup
+from compare.workers import open_executor
+
+LENGTHS = [0.06, 0.07, 0.08]
+DURATIONS = [0.7, 0.8]
+TC = ("torque_change",)
+
+
+@pytest.fixture(scope="module")
+def paper_tc() -> ocp.Solution:
+    return ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="torque_change", dense_repair=0)
+
+
+@pytest.fixture(scope="module")
+def serial_library() -> lib.Library:
+    return lib.sweep(LENGTHS, DURATIONS, TC)
+
+
+def _same(a: lib.Library, b: lib.Library) -> None:
+    assert list(a.sweeps) == list(b.sweeps)
+    for cost in a.sweeps:
+        pa, pb = a.sweeps[cost].points, b.sweeps[cost].points
+        assert pa.keys() == pb.keys()
+        for key in pa:
+            assert (pa[key].status, pa[key].source, pa[key].attempts) == \
+                (pb[key].status, pb[key].source, pb[key].attempts), key
+            np.testing.assert_array_equal(pa[key].solution.w, pb[key].solution.w)
+            assert pa[key].solution.energy == pb[key].solution.energy
+
+
+# ---------------------------------------------------------------- item 1: warm re-solve
+
+
+def test_warm_resolve_skips_the_continuation_and_reaches_the_cold_optimum(paper_tc):
+    robot, step = ocp.Robot.paper(), ocp.Step(0.075, 0.8)
+    assert ocp.solver.is_warm_start(paper_tc, robot)
+    warm = ocp.solve(step, robot, cost="torque_change", initial_guess=paper_tc, dense_repair=0)
+    cold = ocp.solve(step, robot, cost="torque_change", dense_repair=0)
+    assert [stage.friction_smoothing for stage in warm.stages] == [robot.friction_smoothing]
+    assert len(cold.stages) == 3                       # 0.1, 0.01, 0.001 m/s
+    assert warm.transcription is paper_tc.transcription   # the built NLP is reused
+    assert warm.success and cold.success
+    assert warm.iterations < cold.iterations / 4
+    assert warm.torque_change == pytest.approx(cold.torque_change, rel=1e-6)
+    assert warm.energy == pytest.approx(cold.energy, rel=1e-6)
+
+
+def test_a_guess_that_did_not_converge_runs_the_whole_continuation(paper_tc):
+    robot = ocp.Robot.paper()
+    stopped = ocp.solve(ocp.Step.paper(), robot, cost="torque_change", dense_repair=0,
+                        ipopt_options={"max_iter": 1})
+    assert not stopped.converged and not ocp.solver.is_warm_start(stopped, robot)
+    again = ocp.solve(ocp.Step(0.075, 0.8), robot, cost="torque_change", initial_guess=stopped,
+                      dense_repair=0)
+    assert len(again.stages) == 3
+    other = robot.replace(friction_smoothing=1e-2)
+    assert not ocp.solver.is_warm_start(paper_tc, other)   # another ε: not a warm start
+
+
+def test_a_solution_pickles_by_value_onto_the_same_cached_nlp(paper_tc):
+    back = pickle.loads(pickle.dumps(paper_tc))
+    assert back.transcription is paper_tc.transcription
+    np.testing.assert_array_equal(back.w, paper_tc.w)
+    np.testing.assert_array_equal(back.lam_g, paper_tc.lam_g)
+    assert (back.energy, back.torque_change, back.success) == \
+        (paper_tc.energy, paper_tc.torque_change, paper_tc.success)
+
+
+# ---------------------------------------------------------------- item 2: the sweep
+
+
+def test_the_march_starts_at_the_paper_step_and_only_waits_on_points_closer_to_it():
+    lengths, durations = np.linspace(0.02, 0.12, 11), np.linspace(0.4, 1.2, 9)
+    seed = lib.seed_index(lengths, durations, ocp.Step.paper())
+    assert (lengths[seed[0]], durations[seed[1]]) == pytest.approx((0.07, 0.8))
+    order = lib.candidates((11, 9), seed)
+    assert order[seed] == ()
+    for index, options in order.items():
+        if index != seed:
+            assert options, index
+        for q in options:
+            assert max(abs(q[0] - index[0]), abs(q[1] - index[1])) == 1
+            assert (abs(q[0] - seed[0]) + abs(q[1] - seed[1])
+                    < abs(index[0] - seed[0]) + abs(index[1] - seed[1]))
+    assert order[(seed[0] + 1, seed[1] + 1)][-1] == seed          # the diagonal last
+
+
+def test_a_serial_sweep_solves_every_point_warm(serial_library):
+    sweep = serial_library.sweeps["torque_change"]
+    assert sweep.complete and serial_library.counts()["torque_change"] == \
+        {"solved": 6, "failed": 0, "missing": 0}
+    for (i, j), point in sweep.points.items():
+        solution = point.solution
+        assert solution.success and solution.step == ocp.Step(LENGTHS[i], DURATIONS[j])
+        if point.source != (-1, -1):
+            assert len(point.warm.stages) == 1 and point.warm.iterations <= 10
+    # J_TC of the full-reach walk grows with T (more time at the same torques), J_CE too
+    energy = sweep.metric("energy")
+    assert np.all(np.diff(energy, axis=1) > 0)
+    assert np.all(sweep.metric("zmp_margin") > 0)
+
+
+def test_two_processes_give_the_same_library_as_the_serial_sweep(serial_library):
+    with open_executor(2) as executor:
+        parallel = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)
+    _same(serial_library, parallel)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
+                    reason="Dask's distributed is not installed: pip install '.[distributed]'")
+def test_a_dask_local_cluster_gives_the_same_library(serial_library):
+    with open_executor(2, "local") as executor:
+        on_dask = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)
+    _same(serial_library, on_dask)
+
+
+def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path, serial_library):
+    path = tmp_path / "library.h5"
+    seen = []
+
+    def stop_after_three(done, failed, total):
+        seen.append(done)
+        if done >= 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0,
+                  progress=stop_after_three)
+    partial = store.load_library(path)               # the checkpoint is a whole, valid file
+    assert 1 <= partial.counts()["torque_change"]["solved"] < 6
+    assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]   # no temporary left
+    starts = []
+    resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path,
+                        progress=lambda done, failed, total: starts.append(done))
+    assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
+    _same(serial_library, resumed)
+    _same(serial_library, store.load_library(path))
+
+
+def test_a_file_of_another_library_is_refused_before_any_solve(tmp_path, serial_library):
+    path = tmp_path / "library.h5"
+    store.save_library(path, serial_library)
+    with pytest.raises(ValueError, match="durations"):
+        lib.sweep(LENGTHS, [0.7, 0.9], TC, out=path)
+
+
+def test_failed_points_are_reported_not_dropped():
+    settings = lib.Settings(ipopt_options={"max_iter": 1})
+    failed = lib.sweep(LENGTHS, DURATIONS, TC, settings=settings)
+    sweep = failed.sweeps["torque_change"]
+    assert failed.counts()["torque_change"] == {"solved": 0, "failed": 6, "missing": 0}
+    seed = lib.seed_index(np.array(LENGTHS), np.array(DURATIONS), ocp.Step.paper())
+    assert "Maximum_Iterations_Exceeded" in sweep.points[seed].message
+    assert sweep.points[seed].attempts == 1
+    others = [p for index, p in sweep.points.items() if index != seed]
+    assert all(p.status == lib.FAILED and "no neighbour" in p.message for p in others)
+    assert np.isnan(sweep.metric("energy")).all()
+
+
+def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, serial_library):
+    real = lib.solve_point
+    target = ocp.Step(0.08, 0.7)          # grid (2, 0): candidates (1, 0), (2, 1), (1, 1)
+    first = ocp.Step(0.07, 0.7)
+
+    def failing_from_the_first(step, robot, cost, settings, guess):
+        if step == target and guess is not None and guess.step == first:
+            settings = lib.Settings(ipopt_options={"max_iter": 0})
+        return real(step, robot, cost, settings, guess)
+
+    monkeypatch.setattr(lib, "solve_point", failing_from_the_first)
+    retried = lib.sweep(LENGTHS, DURATIONS, TC)
+    point = retried.sweeps["torque_change"].points[(2, 0)]
+    assert lib.candidates((3, 2), (1, 1))[(2, 0)] == ((1, 0), (2, 1), (1, 1))
+    assert point.status == lib.SOLVED and point.attempts == 2 and point.source == (2, 1)
+    reference = serial_library.sweeps["torque_change"].points[(2, 0)].solution
+    assert point.solution.torque_change == pytest.approx(reference.torque_change, rel=1e-6)
+
+
+@pytest.mark.parametrize("lengths, durations, message", [
+    ("0.12:0.02:3", "0.7:0.8:2", "lengths = '0.12:0.02:3': STOP must be above START"),
+    ("0.02:0.12:1", "0.7:0.8:2", "COUNT = 1 is not allowed"),
+    ("0.02:0.12", "0.7:0.8:2", "START:STOP:COUNT"),
+    ([0.06, 0.06], [0.7, 0.8], "lengths .* rise strictly"),
+    ([0.06, 0.07], [0.7, 11.0], "durations: Step.duration"),
+    ([0.06, 0.9], [0.7, 0.8], "lengths: Step.length"),
+])
+def test_a_bad_grid_is_refused_naming_it(lengths, durations, message):
+    with pytest.raises(ValueError, match=message):
+        lib.sweep(lengths, durations, TC)
+
+
+def test_bad_costs_and_settings_are_refused():
+    with pytest.raises(ValueError, match="costs"):
+        lib.sweep(LENGTHS, DURATIONS, ("speed",))
+    with pytest.raises(ValueError, match="settings.intervals"):
+        lib.sweep(LENGTHS, DURATIONS, TC, settings=lib.Settings(intervals=0))
+
+
+# ---------------------------------------------------------------- item 3: storage
+
+
+def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_library):
+    path = store.save_library(tmp_path / "library.h5", serial_library, command="test")
+    assert store.is_library(path)
+    back = store.load_library(path)
+    _same(serial_library, back)
+    for name in lib.METRICS:
+        np.testing.assert_array_equal(back.sweeps["torque_change"].metric(name),
+                                      serial_library.sweeps["torque_change"].metric(name))
+    assert store.load(path).robot == serial_library.robot     # a results file like the others
+
+
+def test_a_results_file_without_a_library_is_not_one(tmp_path, paper_tc):
+    path = store.save(tmp_path / "one.h5", paper_tc)
+    assert not store.is_library(path)
+    with pytest.raises(store.NotOurFile, match="no gait library"):
+        store.load_library(path)
+
+
+# ---------------------------------------------------------------- item 4: lookup
+
+
+def test_the_lookup_at_a_grid_point_is_that_point_s_optimum(serial_library):
+    times = np.random.default_rng(0).uniform(0.0, 0.7, 500)
+    for (i, j), point in serial_library.sweeps["torque_change"].points.items():
+        found = serial_library.trajectory(LENGTHS[i], DURATIONS[j])
+        t = times * DURATIONS[j] / 0.7
+        state, jerk = found.states_at(t)
+        expected, expected_jerk = point.solution.states_at(t)
+        np.testing.assert_allclose(state, expected, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(jerk, expected_jerk, rtol=1e-9, atol=1e-9)
+
+
+def test_the_lookup_between_grid_points_keeps_the_step_s_boundary_conditions(serial_library):
+    found = serial_library.trajectory(0.0734, 0.761)
+    assert isinstance(found, Lookup) and found.step == ocp.Step(0.0734, 0.761)
+    samples = found.sample(101)
+    assert set(samples) == set(ocp.SAMPLE_FIELDS) and samples["t"][-1] == pytest.approx(0.761)
+    assert samples["x"][0] == pytest.approx(-0.0367, abs=1e-12)
+    assert samples["x"][-1] == pytest.approx(0.0367, abs=1e-12)
+    assert samples["xd"][0] == pytest.approx(samples["xd"][-1], abs=1e-9)
+    assert samples["y"][0] == pytest.approx(samples["y"][-1], abs=1e-12)
+    # a chain of integrators: the velocity is the derivative of the position
+    t = np.linspace(0.01, 0.75, 50)
+    state, _ = found.states_at(t)
+    ahead, _ = found.states_at(t + 1e-6)
+    np.testing.assert_allclose((ahead[0] - state[0]) / 1e-6, state[2], rtol=1e-4, atol=1e-6)
+    energy, _ = ocp.independent_quadrature(found, 2001)
+    corners = [serial_library.sweeps["torque_change"].points[k].solution.energy
+               for k in ((1, 0), (1, 1), (2, 0), (2, 1))]
+    assert min(corners) * 0.99 < energy < max(corners) * 1.01
+
+
+def test_a_lookup_outside_the_grid_or_of_another_cost_is_refused(serial_library):
+    with pytest.raises(ValueError, match="length"):
+        serial_library.trajectory(0.09, 0.75)
+    with pytest.raises(ValueError, match="duration"):
+        serial_library.trajectory(0.07, 0.9)
+    with pytest.raises(ValueError, match="cost = 'energy' is not in this library"):
+        serial_library.trajectory(0.07, 0.75, cost="energy")

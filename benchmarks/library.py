@@ -67,11 +67,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a 4 x 3 grid instead of 11 x 9")
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--no-serial", action="store_true",
+                        help="skip the serial sweep (speed-ups then against 2 processes' own)")
     parser.add_argument("--no-consistent", action="store_true")
+    parser.add_argument("--no-lookup", action="store_true")
+    parser.add_argument("--cost", choices=("energy", "torque_change", "both"), default="both")
     args = parser.parse_args()
     lengths = "0.05:0.09:4" if args.quick else "0.02:0.12:11"
     durations = "0.7:0.9:3" if args.quick else "0.4:1.2:9"
-    costs = ("energy", "torque_change")
+    costs = ("energy", "torque_change") if args.cost == "both" else (args.cost,)
     print(f"grid lengths {lengths} m x durations {durations} s, costs {costs}, paper preset "
           f"(shared 2-core machine: wall times are upper bounds)")
 
@@ -79,15 +83,20 @@ def main() -> int:
     runs = {}
     for label, workers, scheduler in (("1 worker (serial)", 1, None), ("2 processes", 2, None),
                                       ("Dask LocalCluster, 2", 2, "local")):
-        if scheduler and args.no_dask:
+        if (scheduler and args.no_dask) or (workers == 1 and args.no_serial):
             continue
         result, wall = _sweep(lengths, durations, costs, workers, scheduler)
         runs[label] = (result, wall)
         print(f"  {label:<22} {wall:7.1f} s   {_counts(result)}", flush=True)
-    serial, serial_wall = runs["1 worker (serial)"]
+    first = next(iter(runs))
+    serial, serial_wall = runs[first]
     for label, (result, wall) in runs.items():
-        print(f"  {label:<22} speed-up {serial_wall / wall:4.2f}, same library as serial: "
+        print(f"  {label:<22} speed-up {serial_wall / wall:4.2f} against {first}, same library: "
               f"{_same(serial, result)}")
+    if first != "1 worker (serial)":   # the serial time per point from the workers' own times
+        serial_wall = sum(p.wall_time for s in serial.sweeps.values() for p in s.points.values())
+        print(f"  (no serial run: the jobs' own wall times add up to {serial_wall:.1f} s, used "
+              f"below as the serial time)")
 
     print("\n2. warm re-solve (on the library's mesh, from a solved neighbour) vs the cold seed")
     total_points = 0
@@ -109,7 +118,7 @@ def main() -> int:
               f"{repaired} points needed the repair")
 
     print("\n3. lookup on held-out points (cell centres)")
-    for cost, sweep in serial.sweeps.items():
+    for cost, sweep in ({} if args.no_lookup else serial.sweeps).items():
         l_mid = (serial.lengths[:-1] + serial.lengths[1:]) / 2
         t_mid = (serial.durations[:-1] + serial.durations[1:]) / 2
         print(f"  {cost}: {'L [m]':>7} {'T [s]':>6} {'call [us]':>9} {'J lookup':>10} "
@@ -165,6 +174,8 @@ def main() -> int:
         if label.startswith("1 "):
             continue
         speedup = serial_wall / wall
+        if speedup <= 0:
+            continue
         print(f"  {label}: measured speed-up {speedup:.2f} on 2 workers -> "
               f"{fine * per_point / speedup / 3600:.2f} h; with n workers of this speed and the "
               f"same efficiency ({speedup / 2:.0%}), {fine * per_point / 3600:.2f} h / "

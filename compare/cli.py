@@ -1,8 +1,9 @@
-"""The ``biped`` command: solve, ga, crossval, reproduce, show, simulate."""
+"""The ``biped`` command: solve, ga, crossval, reproduce, library, show, simulate."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shlex
 import sys
@@ -265,18 +266,44 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0 if report.order_ok else 1
 
 
+@contextlib.contextmanager
+def _job_bar(total: int, description: str, started: float):
+    """A progress callback of messages before each job: a tqdm bar on a terminal (the message
+    as its postfix), else one timed line per message on standard error."""
+    from .progress import progress_bar
+
+    lines = _progress(started)
+    with progress_bar(total, description) as bar:
+        count = 0
+
+        def say(message: str) -> None:
+            nonlocal count
+            if bar.disable:
+                lines(message)
+                return
+            if count:
+                bar.update(1)
+            count += 1
+            bar.set_postfix_str(message)
+
+        yield say
+        bar.update(max(total - bar.n, 0))
+
+
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .reproduction import reproduce, sensitivity_text, table_text
+    from .reproduction import progress_steps, reproduce, sensitivity_text, table_text
 
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures")
     step, robot = _problem(args)
     started = time.perf_counter()
-    result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
-                       with_sensitivity=not args.no_sensitivity and not args.consistent,
-                       with_crossval=not args.consistent,  # its gene refinement takes minutes
-                       preset=_preset(args), progress=_progress(started),
-                       with_consistent=not args.no_consistent and not args.consistent)
+    options = dict(with_sensitivity=not args.no_sensitivity and not args.consistent,
+                   with_crossval=not args.consistent,  # its gene refinement takes minutes
+                   with_consistent=not args.no_consistent and not args.consistent)
+    total = progress_steps(_preset(args), **options)
+    with _job_bar(total, "reproduce", started) as say:
+        result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
+                           preset=_preset(args), progress=say, **options)
     from .crossval import summary
 
     parts = [("the paper's problem" if not args.consistent else
@@ -306,8 +333,11 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .reproduction import sensitivity_text, table_text
-    from .store import load
+    from .store import is_library, load, load_library
 
+    if is_library(args.file):
+        _show_library(args.file, load_library(args.file))
+        return 0
     results = load(args.file)
     attributes = results.attributes
     print(f"{args.file}: created {attributes.get('created')}, prismatic-biped "
@@ -333,6 +363,92 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
         for cost, report in results.consistent.crossval.items():
             print(f"crossval {cost}: " + report.message)
     return 0
+
+
+def _show_library(path: str, library: Any) -> None:
+    from .library import FAILED, SOLVED
+
+    settings = library.settings
+    print(f"{path}: gait library, preset {settings.preset!r}, {settings.intervals} intervals "
+          f"(degree {settings.degree}), {library.lengths.size} lengths "
+          f"{library.lengths[0]:g}-{library.lengths[-1]:g} m x {library.durations.size} "
+          f"durations {library.durations[0]:g}-{library.durations[-1]:g} s, "
+          f"{library.wall_time:.1f} s of sweeping")
+    for cost, sweep in library.sweeps.items():
+        counts = library.counts()[cost]
+        print(f"\n{cost}: {counts[SOLVED]} solved, {counts[FAILED]} failed, {counts['missing']} "
+              f"not yet solved (resume with the same 'biped library' command)")
+        values = sweep.metric(cost)
+        status = sweep.status()
+        unit = "N^2 m^2 s" if cost == "energy" else "N^2 m^2/s"
+        print(f"J_{'CE' if cost == 'energy' else 'TC'} [{unit}], rows L [m], columns T [s]:")
+        corner = "L \\ T"
+        print(f"{corner:>7} " + " ".join(f"{t:>9.3g}" for t in library.durations))
+        for i, length in enumerate(library.lengths):
+            cells = [f"{values[i, j]:9.4g}" if status[i, j] == SOLVED else
+                     f"{'FAILED' if status[i, j] == FAILED else '-':>9}"
+                     for j in range(library.durations.size)]
+            print(f"{length:7.3g} " + " ".join(cells))
+        reasons = sorted({p.message for p in sweep.points.values() if p.status == FAILED})
+        for reason in reasons:
+            print(f"  failed: {reason}")
+
+
+def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from ocp.parameters import Robot
+
+    from .library import FAILED, SOLVED, Settings, check_grid, sweep
+    from .progress import progress_bar
+    from .workers import check_scheduler, check_workers, open_executor
+
+    out = _writable_file(args.out)
+    figures = writable_folder(args.figures, "--figures") if args.figures else None
+    preset = _preset(args)
+    robot = Robot.preset(preset)
+    try:
+        lengths, durations = check_grid(args.lengths, args.durations, robot,
+                                        ("--lengths", "--durations"))
+        check_workers(args.workers)
+    except ValueError as error:
+        text = str(error)
+        raise CommandError(text.replace("workers must", "--workers must", 1)) from None
+    try:
+        check_scheduler(args.scheduler)
+    except ValueError as error:
+        raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)) from None
+    costs = (("energy", "torque_change") if args.cost == "both" else (args.cost,)) \
+        if args.cost else (("energy",) if args.consistent else ("energy", "torque_change"))
+    settings = Settings(preset=preset, intervals=args.intervals)
+    total = lengths.size * durations.size * len(costs)
+    bar = None
+
+    def show(done: int, failed: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = progress_bar(total, "library", initial=done)
+        bar.update(done - bar.n)
+        bar.set_postfix(failed=failed)
+
+    started = time.perf_counter()
+    try:
+        with open_executor(args.workers, args.scheduler) as executor:
+            library = sweep(lengths, durations, costs, robot=robot, settings=settings,
+                            executor=executor, out=out.path, progress=show,
+                            command=shlex.join([PROGRAM, *argv]))
+    finally:
+        if bar is not None:
+            bar.close()
+    failed = 0
+    for cost, counts in library.counts().items():
+        failed += counts[FAILED]
+        print(f"{cost}: {counts[SOLVED]} solved, {counts[FAILED]} failed of {total // len(costs)}")
+    print(f"wrote {out.path} ({time.perf_counter() - started:.1f} s)")
+    if figures is not None:
+        from .figures import library_figures
+
+        for path in library_figures(library, figures):
+            print(f"wrote {path}")
+    return 1 if failed else 0
 
 
 def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -425,6 +541,27 @@ def build_parser() -> argparse.ArgumentParser:
                            help="skip the comparison on the physically consistent problem")
     _problem_arguments(reproduce)
     reproduce.set_defaults(handler=_command_reproduce)
+
+    library = sub.add_parser("library", help="optimal steps over a grid of step lengths and "
+                             "durations (warm-started sweep, resumable; the lookup's table)")
+    library.add_argument("--lengths", default="0.02:0.12:11", metavar="START:STOP:COUNT",
+                         help="step lengths L [m] (default 0.02:0.12:11)")
+    library.add_argument("--durations", default="0.4:1.2:9", metavar="START:STOP:COUNT",
+                         help="step durations T [s] (default 0.4:1.2:9)")
+    library.add_argument("--cost", choices=("energy", "torque_change", "both"),
+                         help="which optima (default both; energy with --consistent, where "
+                              "minimum TC is degenerate)")
+    library.add_argument("--intervals", type=int, default=40, help="mesh intervals (default 40)")
+    library.add_argument("--workers", type=int, default=1,
+                         help="local worker processes, or Dask workers with --scheduler local")
+    library.add_argument("--scheduler", help="a Dask scheduler tcp://HOST:PORT, or 'local' for "
+                         "a LocalCluster of --workers (needs the [distributed] extra)")
+    library.add_argument("--out", required=True,
+                         help="HDF5 file; an existing library of the same grid is resumed")
+    library.add_argument("--figures", help="also write the library's PNG figures here")
+    library.add_argument("--consistent", action="store_true",
+                         help="the physically consistent problem (exact friction; slower)")
+    library.set_defaults(handler=_command_library)
 
     show = sub.add_parser("show", help="the summary table of a results file")
     show.add_argument("file")

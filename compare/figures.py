@@ -476,3 +476,100 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
             _save(figure, path)
             written.append(path)
     return written
+
+
+# ---------------------------------------------------------------- the gait library
+
+
+def _library_axes(axes: Axes, library: Any, values: np.ndarray, label: str, cmap: str,
+                  contours: bool = True) -> None:
+    """A heat map of ``values`` (shape ``(nL, nT)``, NaN not drawn) over T (x) and L (y)."""
+    durations, lengths = library.durations, library.lengths
+    mesh = axes.pcolormesh(durations, lengths * MM, values, shading="nearest", cmap=cmap)
+    axes.figure.colorbar(mesh, ax=axes, label=label)
+    finite = np.isfinite(values)
+    if contours and finite.sum() >= 4 and np.ptp(values[finite]) > 0:
+        filled = np.where(finite, values, np.nanmean(values))
+        lines = axes.contour(durations, lengths * MM, filled, levels=6, colors="k",
+                             linewidths=0.7)
+        axes.clabel(lines, fontsize="x-small", fmt="%.3g")
+    axes.set_xlabel("step time T [s]")
+    axes.set_ylabel("step length L [mm]")
+
+
+def library_energy_figure(library: Any) -> Figure:
+    """``J_CE`` over ``(L, T)`` for each cost of a library: heat maps with contours."""
+    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
+    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
+        _library_axes(axes, library, sweep.metric("energy"), f"J_CE [{COST_UNITS['energy']}]",
+                      "viridis")
+        axes.set_title(f"J_CE of the {COST_LABELS[cost]} optima")
+    return figure
+
+
+def library_height_figure(library: Any) -> Figure:
+    """The optimal height range ``max y − min y`` over ``(L, T)``, per cost, with the lowest
+    height as contours."""
+    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
+    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
+        spread = (sweep.metric("height_max") - sweep.metric("height_min")) * MM
+        _library_axes(axes, library, spread, "height range max y − min y [mm]", "magma",
+                      contours=False)
+        low = sweep.metric("height_min") * MM
+        finite = np.isfinite(low)
+        if finite.sum() >= 4 and np.ptp(low[finite]) > 0:
+            lines = axes.contour(library.durations, library.lengths * MM,
+                                 np.where(finite, low, np.nanmean(low)), levels=5, colors="w",
+                                 linewidths=0.7)
+            axes.clabel(lines, fontsize="x-small", fmt="min y %.0f mm")
+        axes.set_title(f"height range of the {COST_LABELS[cost]} optima")
+    return figure
+
+
+def library_failures_figure(library: Any) -> Figure:
+    """Where each cost's sweep failed (red), solved (green) or has not yet solved (grey)."""
+    from matplotlib.colors import ListedColormap
+
+    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
+    codes = {"solved": 0.0, "failed": 1.0, "": 2.0}
+    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
+        status = sweep.status()
+        values = np.vectorize(codes.get)(status).astype(float)
+        axes.pcolormesh(library.durations, library.lengths * MM, values, shading="nearest",
+                        cmap=ListedColormap(["tab:green", "tab:red", "lightgray"]), vmin=-0.5,
+                        vmax=2.5, edgecolors="w", linewidth=0.5)
+        counts = library.counts()[cost]
+        axes.set_title(f"{COST_LABELS[cost]}: {counts['solved']} solved, {counts['failed']} "
+                       f"failed (red), {counts['missing']} not yet")
+        axes.set_xlabel("step time T [s]")
+        axes.set_ylabel("step length L [mm]")
+    return figure
+
+
+LIBRARY_FIGURES: dict[str, Callable[[Any], Figure]] = {
+    "library_energy": library_energy_figure, "library_height": library_height_figure,
+    "library_failures": library_failures_figure}
+"""File stem of each figure of a gait library and the function drawing it."""
+
+
+def library_figures(library: Any, folder: str | os.PathLike) -> list[Path]:
+    """Write the figures of a :class:`compare.library.Library` as PNG files.
+
+    Returns
+    -------
+    list of Path
+        ``library_energy.png`` (J_CE heat maps with contours), ``library_height.png`` (the
+        optimal height range), ``library_failures.png`` (where each cost failed).
+
+    Raises
+    ------
+    ValueError
+        ``folder`` cannot be created or written.
+    """
+    target = writable_folder(folder)
+    written = []
+    for stem, draw in LIBRARY_FIGURES.items():
+        path = target / f"{stem}.png"
+        _save(draw(library), path)
+        written.append(path)
+    return written

@@ -286,6 +286,22 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
         {m: tuple(r[m].best_height for r in results) for m in METHODS})
 
 
+def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
+                   with_sensitivity: bool = True, with_consistent: bool = False) -> int:
+    """How many messages :func:`reproduce` sends to its ``progress`` (its job list's length):
+    two runs per trajectory (GA, collocation), one per cross-validated cost and per
+    sensitivity configuration, and those of the consistent comparison."""
+    settings = comparison_preset(preset)
+    count = 2 * (2 + len(settings["heights"]))
+    count += len(ocp.COSTS) if with_crossval else 0
+    if with_sensitivity:
+        count += (len(settings["sensitivity_friction"]) * len(settings["sensitivity_pinion_radius"])
+                  + len(settings["gene_ranges"]))
+    if with_consistent:
+        count += progress_steps("consistent", with_crossval=False, with_sensitivity=False)
+    return count
+
+
 def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
               preset: str = "paper", workers: int | None = None,

@@ -272,3 +272,43 @@ def test_a_lookup_outside_the_grid_or_of_another_cost_is_refused(serial_library)
         serial_library.trajectory(0.07, 0.9)
     with pytest.raises(ValueError, match="cost = 'energy' is not in this library"):
         serial_library.trajectory(0.07, 0.75, cost="energy")
+
+
+# ---------------------------------------------------------------- item 5: the command
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--lengths", "0.12:0.02:3"], "--lengths"),
+    (["--lengths", "0.02:0.12:1"], "--lengths"),
+    (["--durations", "0.4:11:3"], "--durations"),
+    (["--workers", "0"], "--workers"),
+    (["--scheduler", "nowhere"], "--scheduler"),
+])
+def test_the_library_command_refuses_bad_flags_in_one_line_before_any_solve(tmp_path, capsys,
+                                                                             flags, named):
+    from compare.cli import main
+
+    out = tmp_path / "library.h5"
+    assert main(["library", *flags, "--out", str(out)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("biped: error: ") and named in error and "\n" not in error
+    assert not out.exists()
+
+
+def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path, capsys):
+    from compare.cli import main
+
+    out, figures = tmp_path / "library.h5", tmp_path / "figures"
+    assert main(["library", "--lengths", "0.06:0.07:2", "--durations", "0.7:0.8:2", "--cost",
+                 "torque_change", "--out", str(out), "--figures", str(figures)]) == 0
+    printed = capsys.readouterr().out
+    assert "torque_change: 4 solved, 0 failed of 4" in printed
+    assert sorted(p.name for p in figures.iterdir()) == [
+        "library_energy.png", "library_failures.png", "library_height.png"]
+    library = store.load_library(out)
+    assert library.counts()["torque_change"]["solved"] == 4
+    assert main(["show", str(out)]) == 0
+    shown = capsys.readouterr().out
+    assert "gait library" in shown and "torque_change: 4 solved, 0 failed, 0 not yet" in shown
+    j = library.sweeps["torque_change"].metric("torque_change")[0, 0]
+    assert f"{j:9.4g}".strip() in shown

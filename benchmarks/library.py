@@ -11,9 +11,11 @@ bounds. Prints:
    median time and Ipopt iterations, against the seed's cold solve; and the whole job (with the
    dense repair) per point;
 3. the lookup on held-out (L, T) (the centres of the grid's cells, at least 20): time per
-   ``Library.trajectory`` call, the optimality gap ``J(lookup) / J(fresh ocp.solve) − 1`` (``J`` of
-   the lookup by ``ocp.independent_quadrature``), the largest path constraint on 20001 samples,
-   the ZMP margin and the boundary conditions;
+   ``Library.trajectory`` call, the optimality gap ``J(lookup) / J(polish) − 1`` against a fresh
+   ``ocp.solve`` started from the lookup (the local optimum next to it; ``J`` of the lookup by
+   ``ocp.independent_quadrature``), and against a fresh cold ``ocp.solve`` (which may end in
+   another local optimum), the largest path constraint on 20001 samples (and which), the ZMP
+   margin and the boundary conditions;
 4. the scaling: measured time per point times 101 x 81 x 2 points, and with n workers;
 5. the consistent preset (exact friction), minimum CE, on a 3 x 3 grid: time per point.
 """
@@ -72,6 +74,7 @@ def main() -> int:
     parser.add_argument("--no-consistent", action="store_true")
     parser.add_argument("--no-lookup", action="store_true")
     parser.add_argument("--cost", choices=("energy", "torque_change", "both"), default="both")
+    parser.add_argument("--out", help="write the first sweep's library to this HDF5 file")
     args = parser.parse_args()
     lengths = "0.05:0.09:4" if args.quick else "0.02:0.12:11"
     durations = "0.7:0.9:3" if args.quick else "0.4:1.2:9"
@@ -90,6 +93,10 @@ def main() -> int:
         print(f"  {label:<22} {wall:7.1f} s   {_counts(result)}", flush=True)
     first = next(iter(runs))
     serial, serial_wall = runs[first]
+    if args.out:
+        from compare.store import save_library
+
+        print(f"  wrote {save_library(args.out, serial, command=' '.join(sys.argv))}")
     for label, (result, wall) in runs.items():
         print(f"  {label:<22} speed-up {serial_wall / wall:4.2f} against {first}, same library: "
               f"{_same(serial, result)}")
@@ -122,41 +129,53 @@ def main() -> int:
         l_mid = (serial.lengths[:-1] + serial.lengths[1:]) / 2
         t_mid = (serial.durations[:-1] + serial.durations[1:]) / 2
         print(f"  {cost}: {'L [m]':>7} {'T [s]':>6} {'call [us]':>9} {'J lookup':>10} "
-              f"{'J fresh':>10} {'gap':>8} {'max g':>9} {'ZMP mrg mm':>10} {'bc err':>8} fresh")
+              f"{'J polish':>10} {'gap':>8} {'J cold':>10} {'vs cold':>8} {'max g':>9} "
+              f"{'worst g':>13} {'ZMP mrg mm':>10} {'bc err':>8} polish / cold")
         gaps, calls, feasible, rows = [], [], 0, 0
-        stride_l = max(1, l_mid.size // 5)
-        stride_t = max(1, t_mid.size // 4)
-        for length in l_mid[::stride_l]:
-            for duration in t_mid[::stride_t]:
+        centres, holes = [], 0
+        for length in l_mid:
+            for duration in t_mid:
                 try:
                     serial.trajectory(length, duration, cost)
-                except ValueError as error:
-                    print(f"    {length:7.3f} {duration:6.3f}  no lookup: {error}")
-                    continue
-                started = time.perf_counter()
-                repeats = 200
-                for _ in range(repeats):
-                    found = serial.trajectory(length, duration, cost)
-                call = (time.perf_counter() - started) / repeats
-                energy, torque_change = ocp.independent_quadrature(found, 20001)
-                j_lookup = energy if cost == "energy" else torque_change
-                fresh = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost)
-                j_fresh = getattr(fresh, cost)
-                t = np.linspace(0.0, duration, 20001)
-                state, jerk = found.states_at(t)
-                values = ocp.for_robot(serial.robot).evaluate(state, jerk, serial.robot)
-                worst = float(values["constraints"].max())
-                margin = margins(found.sample(2001), serial.robot)["zmp_margin"]
-                bc = max(abs(state[0, 0] + length / 2), abs(state[0, -1] - length / 2),
-                         abs(state[2, 0] - state[2, -1]), abs(state[1, 0] - state[1, -1]))
-                gap = j_lookup / j_fresh - 1
-                gaps.append(gap)
-                calls.append(call)
-                rows += 1
-                feasible += worst <= 1e-6
-                print(f"    {length:7.3f} {duration:6.3f} {1e6 * call:9.1f} {j_lookup:10.5g} "
-                      f"{j_fresh:10.5g} {100 * gap:7.2f}% {worst:9.2g} {1e3 * margin:10.2f} "
-                      f"{bc:8.1e} {'success' if fresh.success else 'FAILED'}", flush=True)
+                    centres.append((length, duration))
+                except ValueError:       # a corner of the cell failed
+                    holes += 1
+        print(f"    {holes} of {l_mid.size * t_mid.size} cells have a failed corner (no lookup)")
+        chosen = [centres[k] for k in
+                  np.unique(np.linspace(0, len(centres) - 1, min(24, len(centres))).astype(int))]
+        for length, duration in chosen:
+            started = time.perf_counter()
+            repeats = 200
+            for _ in range(repeats):
+                found = serial.trajectory(length, duration, cost)
+            call = (time.perf_counter() - started) / repeats
+            energy, torque_change = ocp.independent_quadrature(found, 20001)
+            j_lookup = energy if cost == "energy" else torque_change
+            fresh = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost)
+            j_fresh = getattr(fresh, cost)
+            polished = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost,
+                                 initial_guess=found,
+                                 continuation=[serial.robot.friction_smoothing])
+            j_polished = getattr(polished, cost)
+            t = np.linspace(0.0, duration, 20001)
+            state, jerk = found.states_at(t)
+            values = ocp.for_robot(serial.robot).evaluate(state, jerk, serial.robot)
+            worst = float(values["constraints"].max())
+            margin = margins(found.sample(2001), serial.robot)["zmp_margin"]
+            bc = max(abs(state[0, 0] + length / 2), abs(state[0, -1] - length / 2),
+                     abs(state[2, 0] - state[2, -1]), abs(state[1, 0] - state[1, -1]))
+            gap = j_lookup / j_polished - 1
+            gaps.append(gap)
+            calls.append(call)
+            rows += 1
+            feasible += worst <= 1e-6
+            which = ocp.CONSTRAINTS[int(np.argmax(values["constraints"].max(axis=1)))]
+            print(f"    {length:7.3f} {duration:6.3f} {1e6 * call:9.1f} {j_lookup:10.5g} "
+                  f"{j_polished:10.5g} {100 * gap:7.2f}% {j_fresh:10.5g} "
+                  f"{100 * (j_lookup / j_fresh - 1):7.1f}% {worst:9.2g} {which:>13} "
+                  f"{1e3 * margin:10.2f} {bc:8.1e} "
+                  f"{'ok' if polished.success else 'FAILED'} / "
+                  f"{'ok' if fresh.success else 'FAILED'}", flush=True)
         if rows:
             print(f"  {cost}: {rows} points, lookup median {1e6 * statistics.median(calls):.0f} "
                   f"us per call, gap median {100 * statistics.median(gaps):.2f} %, range "

@@ -14,7 +14,9 @@ candidate is solved, warm-started from that candidate's solution (``ocp.solve``'
 re-solve on the library's one mesh: no friction-smoothing continuation, the neighbour's
 multipliers, the NLP built once per mesh and cost and reused; docs in :func:`ocp.solve`). A point
 that fails is tried again from its next candidate; when none is left it is reported failed, with
-Ipopt's words, never dropped. The candidates are fixed before the sweep, so the library does not
+Ipopt's words, never dropped. A point whose solve on the library's mesh converged but which
+failed the dense check after the repair is reported failed too, yet still starts its neighbours
+(it is an Ipopt optimum on that mesh): one marginal violation does not cut the march. The candidates are fixed before the sweep, so the library does not
 depend on which job finishes first: a serial sweep, a process pool and a Dask cluster give the
 same library, and so does a sweep resumed from its file (:func:`sweep` with ``out=`` an existing
 file re-solves only what is missing).
@@ -175,6 +177,13 @@ class Sweep:
             if point.status == SOLVED:
                 table[index] = point_metrics(point.solution)[name]
         return table
+
+
+def _starts_neighbours(point: Point) -> bool:
+    """Whether a finished point can warm-start its neighbours: its solve on the library's mesh
+    converged (a point that failed only the dense check after it is still an Ipopt optimum
+    there, and a good start; it stays reported as failed)."""
+    return point.warm is not None and point.warm.converged
 
 
 def point_metrics(solution: ocp.Solution) -> dict[str, float]:
@@ -533,12 +542,12 @@ class _March:
                         continue
                     k = self.attempt[(cost, index)]
                     while k < len(options) and options[k] in points \
-                            and points[options[k]].status == FAILED:
+                            and not _starts_neighbours(points[options[k]]):
                         k += 1
                     self.attempt[(cost, index)] = k
                     if k == len(options):
                         points[index] = self.last.get((cost, index)) or Point(
-                            FAILED, "no neighbour closer to the seed was solved", (-1, -1), 0,
+                            FAILED, "no neighbour closer to the seed converged (nothing to start from)", (-1, -1), 0,
                             None, None, 0.0)
                         changed = True
                     elif options[k] in points:       # solved: start from it

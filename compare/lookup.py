@@ -6,7 +6,13 @@ of their meshes (a point's dense repair only bisects the library's mesh), so tha
 *exactly* its polynomials there: the values at the ``d + 1`` nodes of each union interval, which
 lie inside one interval of the point's own mesh. Stored are the derivatives with respect to
 ``τ`` (``x, T ẋ, T² ẍ`` and the same for ``y``), which are linear in each other, and these are
-interpolated bilinearly over ``(L, T)``. Hence the lookup
+interpolated bilinearly over ``(L, T²)``. In normalized time the step's physics sees ``T`` only
+as ``T²`` (``m (Y Ẍ − X (Ÿ + g T²)) / T²`` is the ankle torque, and the Coulomb force enters the
+leg's force balance beside ``m g``, so as ``F_c T²`` too; only the friction smoothing's
+``tanh(Ẏ / (T ε))`` breaks this): linear in ``T²`` is the natural interpolation. On the minimum-TC
+library of the default grid it cut the optimality gap at five held-out points about 4.5-fold
+against linear in ``T`` (from 1–261 % to 0.4–58 %; ``T³``, ``1 / T`` and ``1 / T²`` were worse).
+Hence the lookup
 
 - returns a grid point's optimum exactly (to round-off);
 - is itself a chain of integrators: its ``ẋ`` is the derivative of its ``x``, on the same
@@ -125,7 +131,7 @@ class Table:
             self.solved[index] = True
 
     def trajectory(self, length: float, duration: float) -> Lookup:
-        """The bilinear interpolant at ``(length, duration)`` (see the module).
+        """The bilinear interpolant over ``(L, T²)`` at ``(length, duration)`` (see the module).
 
         Raises
         ------
@@ -137,7 +143,7 @@ class Table:
         duration = check_real("duration", duration, float(self.durations[0]),
                               float(self.durations[-1]), unit="s")
         i, u = _cell(self.lengths, length)
-        j, v = _cell(self.durations, duration)
+        j, v = _cell(self.durations ** 2, duration ** 2)     # linear in T² (see the module)
         corners = [(i, j, (1 - u) * (1 - v)), (i + 1, j, u * (1 - v)), (i, j + 1, (1 - u) * v),
                    (i + 1, j + 1, u * v)]
         corners = [(a, b, weight) for a, b, weight in corners if weight != 0.0]

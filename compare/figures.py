@@ -489,9 +489,8 @@ def _library_axes(axes: Axes, library: Any, values: np.ndarray, label: str, cmap
     axes.figure.colorbar(mesh, ax=axes, label=label)
     finite = np.isfinite(values)
     if contours and finite.sum() >= 4 and np.ptp(values[finite]) > 0:
-        filled = np.where(finite, values, np.nanmean(values))
-        lines = axes.contour(durations, lengths * MM, filled, levels=6, colors="k",
-                             linewidths=0.7)
+        lines = axes.contour(durations, lengths * MM, np.ma.masked_invalid(values), levels=6,
+                             colors="k", linewidths=0.7)
         axes.clabel(lines, fontsize="x-small", fmt="%.3g")
     axes.set_xlabel("step time T [s]")
     axes.set_ylabel("step length L [mm]")
@@ -519,8 +518,7 @@ def library_height_figure(library: Any) -> Figure:
         finite = np.isfinite(low)
         if finite.sum() >= 4 and np.ptp(low[finite]) > 0:
             lines = axes.contour(library.durations, library.lengths * MM,
-                                 np.where(finite, low, np.nanmean(low)), levels=5, colors="w",
-                                 linewidths=0.7)
+                                 np.ma.masked_invalid(low), levels=5, colors="w", linewidths=0.7)
             axes.clabel(lines, fontsize="x-small", fmt="min y %.0f mm")
         axes.set_title(f"height range of the {COST_LABELS[cost]} optima")
     return figure

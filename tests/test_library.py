@@ -312,3 +312,25 @@ def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path,
     assert "gait library" in shown and "torque_change: 4 solved, 0 failed, 0 not yet" in shown
     j = library.sweeps["torque_change"].metric("torque_change")[0, 0]
     assert f"{j:9.4g}".strip() in shown
+
+
+@pytest.mark.parametrize("options", [
+    {"with_crossval": True, "with_sensitivity": True, "with_consistent": True},
+    {"with_crossval": False, "with_sensitivity": False, "with_consistent": False},
+])
+def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, options):
+    from types import SimpleNamespace
+
+    from compare import reproduction
+
+    def run(*args, cost="energy", height=None, **kwargs):
+        return SimpleNamespace(energy=1.0 if height is None else 2.0 + (height or 0),
+                               torque_change=1.0, success=True)
+
+    monkeypatch.setattr(reproduction.ga, "optimize", run)
+    monkeypatch.setattr(reproduction.ocp, "solve", run)
+    monkeypatch.setattr(reproduction, "crossvalidate", lambda *a, **k: None)
+    messages = []
+    reproduction.reproduce(workers=1, progress=messages.append, **options)
+    assert len(messages) == reproduction.progress_steps("paper", **options)
+    assert len(messages) > 2 * len(reproduction.comparison_preset()["heights"])

@@ -141,24 +141,32 @@ class Solution:
         """Pickle by value: the NLP as the arguments that rebuild it (CasADi's symbols do not
         pickle), so that a solution can go to a worker process and back."""
         state = dict(self.__dict__)
-        problem = state.pop("transcription")
-        state["transcription_shape"] = (
-            tuple(problem.mesh), problem.collocation.scheme, problem.collocation.degree,
-            problem.friction, problem.constraint_points, dict(problem.ipopt_options),
-            problem.constraints, problem.phases)
+        problem = state.pop("transcription", None)
+        if problem is not None:
+            state["transcription_shape"] = (
+                tuple(problem.mesh), problem.collocation.scheme, problem.collocation.degree,
+                problem.friction, problem.constraint_points, dict(problem.ipopt_options),
+                problem.constraints, problem.phases)
         return state
 
     def __setstate__(self, state: dict) -> None:
-        """The inverse of :meth:`__getstate__`: the NLP is the cached one of that shape
-        (:func:`ocp.transcription`), built on first use in this process."""
+        """The inverse of :meth:`__getstate__`. The NLP is the cached one of that shape
+        (:func:`ocp.transcription`), built on first use in this process: a process that only
+        passes the solution on (a sweep's scheduler) never builds it."""
+        self.__dict__.update(state)
+
+    def __getattr__(self, name: str):
+        shape = self.__dict__.get("transcription_shape") if name == "transcription" else None
+        if shape is None:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
         from .collocation import transcription   # the NLP stands above the solution
 
-        state = dict(state)
-        mesh, scheme, degree, friction, points, options, constraints, phases = state.pop(
-            "transcription_shape")
-        state["transcription"] = transcription(np.array(mesh), scheme, degree, friction, points,
-                                               options, constraints, phases)
-        self.__dict__.update(state)
+        mesh, scheme, degree, friction, points, options, constraints, phases = shape
+        problem = transcription(np.array(mesh), scheme, degree, friction, points, options,
+                                constraints, phases)
+        self.__dict__["transcription"] = problem
+        del self.__dict__["transcription_shape"]
+        return problem
 
     @property
     def violations(self) -> dict[str, float]:

@@ -143,8 +143,10 @@ def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, ste
     assert again.success
     times = again.transcription.node_times(step.duration)
     np.testing.assert_array_equal(guess.times[0], np.append(times.ravel(), step.duration))
-    # a Solution of another NLP shape is read the same way
-    direct = ocp.solve(step, robot, cost="torque_change", initial_guess=tc, intervals=30)
+    # a Solution of another NLP shape is read the same way (with the same continuation: from
+    # a converged Solution ocp.solve would skip it by default, the fast warm re-solve)
+    direct = ocp.solve(step, robot, cost="torque_change", initial_guess=tc, intervals=30,
+                       continuation=ocp.default_continuation(robot))
     assert direct.energy == again.energy and direct.iterations == again.iterations
 
 

@@ -325,11 +325,13 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
 
     def run(*args, cost="energy", height=None, **kwargs):
         return SimpleNamespace(energy=1.0 if height is None else 2.0 + (height or 0),
-                               torque_change=1.0, success=True)
+                               torque_change=1.0, success=True, step=args[0], robot=args[1])
 
     monkeypatch.setattr(reproduction.ga, "optimize", run)
     monkeypatch.setattr(reproduction.ocp, "solve", run)
     monkeypatch.setattr(reproduction, "crossvalidate", lambda *a, **k: None)
+    monkeypatch.setattr(reproduction, "torque_change_reference",     # the consistent baseline
+                        lambda *a, **k: SimpleNamespace(energy=3.0, success=True))
     messages = []
     reproduction.reproduce(workers=1, progress=messages.append, **options)
     assert len(messages) == reproduction.progress_steps("paper", **options)

@@ -556,8 +556,19 @@ class _March:
 
     def _finish(self, future: Future) -> None:
         cost, index, source = self.running.pop(future)
-        warm, solution, wall = future.result()
         key = (cost, index)
+        try:
+            warm, solution, wall = future.result()
+        except Exception as error:     # a crashed or lost worker, an error inside the solve:
+            self.tries[key] = self.tries.get(key, 0) + 1          # a failed attempt, retried
+            point = Point(FAILED, f"the job raised {type(error).__name__}: {error}"[:300],
+                          source, self.tries[key], None, None, self.spent.get(key, 0.0))
+            if source == (-1, -1):
+                self.done[cost][index] = point
+            else:
+                self.last[key] = point
+                self.attempt[key] += 1
+            return
         self.spent[key] = self.spent.get(key, 0.0) + wall
         self.tries[key] = self.tries.get(key, 0) + 1
         point = Point(SOLVED if solution.success else FAILED, solution.failure, source,

@@ -432,14 +432,15 @@ def is_warm_start(guess: Any, robot: Robot) -> bool:
     Returns
     -------
     bool
-        ``True`` for a :class:`Solution` that converged (Ipopt's ``Solve_Succeeded``) with the
-        same friction argument and the same ``friction_smoothing`` ``ε`` [m/s] as ``robot``:
-        it already sits on the stiff problem's path, so the stages at larger ``ε`` would only
-        lead it away and back.
+        ``True`` for a :class:`Solution` that converged (Ipopt's ``Solve_Succeeded``) for the
+        same robot (every parameter, hence the same friction argument, Coulomb force and
+        ``friction_smoothing`` ``ε`` [m/s]): it already sits on the stiff problem's path, so the
+        stages at larger ``ε`` would only lead it away and back. A guess of another robot (a
+        frictionless one, say, which never went through the smoothing stages) is not. The fast
+        path is a warm start, not a promise of the same local optimum as the continuation: on a
+        marginal mesh the two can end at different optima.
     """
-    return (isinstance(guess, Solution) and guess.converged
-            and guess.robot.friction == robot.friction
-            and guess.robot.friction_smoothing == robot.friction_smoothing)
+    return (isinstance(guess, Solution) and guess.converged and guess.robot == robot)
 
 
 def repair_dense(solution: Solution, rounds: int = 2) -> Solution:

@@ -69,6 +69,9 @@ def test_a_guess_that_did_not_converge_runs_the_whole_continuation(paper_tc):
     assert len(again.stages) == 3
     other = robot.replace(friction_smoothing=1e-2)
     assert not ocp.solver.is_warm_start(paper_tc, other)   # another ε: not a warm start
+    # another robot: a frictionless solve never went through the smoothing stages
+    assert not ocp.solver.is_warm_start(paper_tc, robot.replace(friction_force=0.0))
+    assert not ocp.solver.is_warm_start(paper_tc, robot.replace(mass=2.0))
 
 
 def test_a_solution_pickles_by_value_onto_the_same_cached_nlp(paper_tc):
@@ -188,6 +191,32 @@ def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, 
     assert point.status == lib.SOLVED and point.attempts == 2 and point.source == (2, 1)
     reference = serial_library.sweeps["torque_change"].points[(2, 0)].solution
     assert point.solution.torque_change == pytest.approx(reference.torque_change, rel=1e-6)
+
+
+def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(monkeypatch):
+    real = lib.solve_point
+    target, first = ocp.Step(0.08, 0.7), ocp.Step(0.07, 0.7)
+
+    def crashing_from_the_first(step, robot, cost, settings, guess):
+        if step == target and guess is not None and guess.step == first:
+            raise RuntimeError("worker lost")          # a crashed worker, a CasADi error ...
+        return real(step, robot, cost, settings, guess)
+
+    monkeypatch.setattr(lib, "solve_point", crashing_from_the_first)
+    retried = lib.sweep(LENGTHS, DURATIONS, TC)
+    point = retried.sweeps["torque_change"].points[(2, 0)]
+    assert point.status == lib.SOLVED and point.attempts == 2 and point.source == (2, 1)
+    assert retried.counts()["torque_change"] == {"solved": 6, "failed": 0, "missing": 0}
+
+    def always_crashing(step, robot, cost, settings, guess):
+        if step == target:
+            raise RuntimeError("worker lost")
+        return real(step, robot, cost, settings, guess)
+
+    monkeypatch.setattr(lib, "solve_point", always_crashing)
+    failed = lib.sweep(LENGTHS, DURATIONS, TC).sweeps["torque_change"].points[(2, 0)]
+    assert failed.status == lib.FAILED and "RuntimeError: worker lost" in failed.message
+    assert failed.attempts == 3                        # every candidate tried, then reported
 
 
 @pytest.mark.parametrize("lengths, durations, message", [

@@ -17,32 +17,23 @@ Floats are stored as float64, so a resumed study replays exactly what was comput
 
 from __future__ import annotations
 
-import datetime as _dt
-import io
 import json
 import os
-import sys
 from pathlib import Path
 
-import casadi
 import h5py
 
 from .atomic import atomic_write_bytes
 from .calibration import RAW_FIELDS, Calibration
-from .store import (FORMAT, FORMAT_VERSION, LIBVER, USERBLOCK_SIZE, NotOurFile, _checksum_header,
-                    _open, _verify, _version)
+from .store import (FORMAT, NotOurFile, _open, _verify, has_group, new_image,
+                    target_in_existing_folder)
 
 GROUP = "calibration"
 _LISTS = ("unknown_names", "combinations", "observable_names", "run_names")
 
 
 def _image(study: Calibration, command: str | None) -> bytes:
-    buffer = io.BytesIO()
-    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
-        handle.attrs.update({"format": FORMAT, "format_version": FORMAT_VERSION,
-                             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
-                             "package_version": _version(), "casadi_version": casadi.__version__,
-                             "command": command if command is not None else " ".join(sys.argv)})
+    def build(handle: h5py.File) -> None:
         group = handle.create_group(GROUP)
         group.attrs["settings"] = json.dumps(study.settings)
         for name in _LISTS:
@@ -55,9 +46,8 @@ def _image(study: Calibration, command: str | None) -> bytes:
         raw = group.create_group("raw")
         for name in RAW_FIELDS:
             raw.create_dataset(name, data=study.raw[name], fletcher32=True)
-    image = bytearray(buffer.getbuffer())
-    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
-    return bytes(image)
+
+    return new_image(command, build)
 
 
 def save_calibration(path: str | os.PathLike, study: Calibration,
@@ -71,19 +61,12 @@ def save_calibration(path: str | os.PathLike, study: Calibration,
     OSError
         The file cannot be written; no temporary file is left.
     """
-    target = Path(path)
-    if not target.parent.exists():
-        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
-    return atomic_write_bytes(target, _image(study, command))
+    return atomic_write_bytes(target_in_existing_folder(path), _image(study, command))
 
 
 def is_calibration_file(path: str | os.PathLike) -> bool:
     """Whether ``path`` is an HDF5 file with a ``calibration/`` group (no checksum check)."""
-    try:
-        with h5py.File(path, "r") as handle:
-            return GROUP in handle
-    except (OSError, ValueError):
-        return False
+    return has_group(path, GROUP)
 
 
 def load_calibration(path: str | os.PathLike) -> Calibration:

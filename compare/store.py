@@ -745,15 +745,45 @@ def _check_items(items: tuple[Any, ...]) -> None:
                              f" pass ocp.Solution, ga.Result, CrossValidation or Reproduction")
 
 
-def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> bytes:
-    """The complete HDF5 file of ``items``, built in memory (no disk is touched)."""
-    first = items[0].free if isinstance(items[0], CrossValidation) else items[0]
+def new_image(command: str | None, build: Callable[[h5py.File], None]) -> bytes:
+    """A complete results file built in memory: the root attributes, ``build(handle)``, the
+    checksum user block (no disk is touched; every ``save*`` writes such an image atomically)."""
     buffer = io.BytesIO()
     with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
         _attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
                         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
                         "package_version": _version(), "casadi_version": casadi.__version__,
                         "command": command if command is not None else " ".join(sys.argv)})
+        build(handle)
+    image = bytearray(buffer.getbuffer())
+    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
+    return bytes(image)
+
+
+def target_in_existing_folder(path: str | os.PathLike) -> Path:
+    """``path`` as a ``Path``; ``ValueError`` naming it when its folder does not exist (nothing
+    is written)."""
+    target = Path(path)
+    if not target.parent.exists():
+        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    return target
+
+
+def has_group(path: str | os.PathLike, name: str) -> bool:
+    """Whether ``path`` is an HDF5 file with a top-level group ``name`` (``False`` if not HDF5;
+    no checksum check)."""
+    try:
+        with h5py.File(path, "r") as handle:
+            return name in handle
+    except (OSError, ValueError):
+        return False
+
+
+def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> bytes:
+    """The complete HDF5 file of ``items``, built in memory (no disk is touched)."""
+    first = items[0].free if isinstance(items[0], CrossValidation) else items[0]
+
+    def build(handle: h5py.File) -> None:
         _write(handle.create_group("robot"), first.robot, ROBOT, samples)
         _write(handle.create_group("step"), first.step, STEP, samples)
         handle.create_group("runs")
@@ -764,9 +794,8 @@ def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> by
                 Group(CROSSVAL).write(handle.require_group("crossval"), item.cost, item, samples)
             else:
                 Runs().write(handle, "runs", {(method_of(item), run_name(item)): item}, samples)
-    image = bytearray(buffer.getbuffer())
-    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
-    return bytes(image)
+
+    return new_image(command, build)
 
 
 def _checksum_header(body: bytes | memoryview) -> bytes:
@@ -842,9 +871,7 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
     """
     _check_items(items)
     samples = check_int("samples", samples, 2)
-    target = Path(path)
-    if not target.parent.exists():
-        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
+    target = target_in_existing_folder(path)
     image = _file_image(items, command, samples)
     check = None if isinstance(unchanged_since, _NotGiven) else _change_check(target,
                                                                                unchanged_since)
@@ -990,13 +1017,9 @@ def _library_image(library: Any, command: str | None) -> bytes:
     seed = next((p.solution for s in library.sweeps.values() for p in s.points.values()
                  if p.solution is not None), None)
     step = seed.step if seed is not None else ocp.Step.preset(library.settings.preset)
-    buffer = io.BytesIO()
     shape = (library.lengths.size, library.durations.size)
-    with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
-        _attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
-                        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
-                        "package_version": _version(), "casadi_version": casadi.__version__,
-                        "command": command if command is not None else " ".join(sys.argv)})
+
+    def build(handle: h5py.File) -> None:
         _write(handle.create_group("robot"), library.robot, ROBOT, 2)
         _write(handle.create_group("step"), step, STEP, 2)
         handle.create_group("runs")
@@ -1040,9 +1063,8 @@ def _library_image(library: Any, command: str | None) -> bytes:
             _dataset(sub, "source", source)
             for key, values in numbers.items():
                 _dataset(sub, key, values)
-    image = bytearray(buffer.getbuffer())
-    image[:USERBLOCK_SIZE] = _checksum_header(memoryview(image)[USERBLOCK_SIZE:])
-    return bytes(image)
+
+    return new_image(command, build)
 
 
 def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
@@ -1055,19 +1077,12 @@ def save_library(path: str | os.PathLike, library: Any, command: str | None = No
     OSError
         The file cannot be written; an older file at ``path`` is unchanged.
     """
-    target = Path(path)
-    if not target.parent.exists():
-        raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
-    return atomic_write_bytes(target, _library_image(library, command))
+    return atomic_write_bytes(target_in_existing_folder(path), _library_image(library, command))
 
 
 def is_library(path: str | os.PathLike) -> bool:
     """Whether ``path`` is a results file holding a ``library/`` group (``False`` if not HDF5)."""
-    try:
-        with h5py.File(path, "r") as handle:
-            return "library" in handle
-    except (OSError, ValueError):
-        return False
+    return has_group(path, "library")
 
 
 def load_library(path: str | os.PathLike) -> Any:

@@ -41,6 +41,7 @@ from .interrupts import stop_on_interrupt
 from .model import CONSTRAINTS, for_robot, model
 from .parameters import ROBOT_PARAMETERS, Robot, Step, check_reachable
 from .solution import dense_tolerance, sample_trajectory
+from .solver import RESTING_VELOCITY
 
 UNKNOWNS = ("ankle_torque", "leg_force", "y0", "xd0", "yd0")
 """The decision variables, in order: ``τ`` [N m], ``F`` [N], ``y(0)`` [m], ``ẋ(0)``, ``ẏ(0)`` [m/s]."""
@@ -48,9 +49,6 @@ UNKNOWNS = ("ankle_torque", "leg_force", "y0", "xd0", "yd0")
 FEASIBILITY_TOLERANCE = dense_tolerance()
 """Largest end-condition residual [m, m/s] and path-constraint value allowed for ``success``:
 the collocation's ``[collocation] dense_tolerance`` (1e-6)."""
-
-REST_VELOCITY = 1e-9
-"""Friction velocities [m/s] at most this small are round-off around rest, not a sign."""
 
 REFINE = 8
 """Re-integration steps per shooting step for the exact ``J_CE`` and the check."""
@@ -281,11 +279,11 @@ def _exact_energy(t: np.ndarray, state: np.ndarray, torques: np.ndarray, robot: 
 
     Between switches the motor torque is constant, so ``J_CE = ½ Σ (τ² + r² (F + σ F_c)²) Δt``
     over the sign runs. A switch is a sign change between two grid times where
-    ``|v| > REST_VELOCITY`` (round-off around ``v = 0`` is no switch); its time is the linear
+    ``|v| > RESTING_VELOCITY`` (round-off around ``v = 0`` is no switch); its time is the linear
     interpolation of the zero of ``v`` between them.
     """
     velocity = for_robot(robot, exact_sign=True).evaluate(state, None, robot)["friction_velocity"]
-    moving = np.flatnonzero(np.abs(velocity) > REST_VELOCITY)
+    moving = np.flatnonzero(np.abs(velocity) > RESTING_VELOCITY)
     signs = np.sign(velocity[moving])
     change = np.flatnonzero(signs[:-1] != signs[1:])
     before, after = moving[change], moving[change + 1]
@@ -364,20 +362,19 @@ def constant_torque_walk(step: Step, robot: Robot, *, steps: int = 200,
     for label, guess in _starts(step, robot, starts):
         labels.append(label)
         found.append(_solve(step, robot, parameters, guess, min(coarse, steps), epsilon,
-                            periodic_vertical_velocity, options, label))
+                            periodic_vertical_velocity, options))
     best = min(found, key=lambda walk: (not walk.success, not walk.converged, walk.energy))
     if coarse < steps:
         labels.append(f"best start on {steps} steps")
         best = _solve(step, robot, parameters, best.unknowns, steps, epsilon,
-                      periodic_vertical_velocity, options, labels[-1])
+                      periodic_vertical_velocity, options)
         found.append(best)
     optima = tuple((label, walk.energy, walk.success) for label, walk in zip(labels, found))
-    return _replace(best, local_optima=optima)
+    return dataclasses.replace(best, local_optima=optima)
 
 
 def _solve(step: Step, robot: Robot, parameters: np.ndarray, guess: np.ndarray, steps: int,
-           epsilon: float, periodic: bool, options: Mapping[str, Any], label: str
-           ) -> ConstantTorqueWalk:
+           epsilon: float, periodic: bool, options: Mapping[str, Any]) -> ConstantTorqueWalk:
     """One Ipopt solve of the shooting NLP from ``guess``, re-integrated and checked."""
     solver, end_count = _nlp(_Shape(robot.friction, steps, periodic,
                                     tuple(sorted(options.items()))))
@@ -386,15 +383,11 @@ def _solve(step: Step, robot: Robot, parameters: np.ndarray, guess: np.ndarray, 
     result, stats = ipopt.run(solver, options, x0=guess, p=parameters, lbg=g_lower,
                               ubg=np.zeros_like(g_lower))
     return _checked(step, robot, np.asarray(result["x"]).ravel(), float(result["f"]), stats,
-                    steps, epsilon, periodic, label)
-
-
-def _replace(walk: ConstantTorqueWalk, **changes: Any) -> ConstantTorqueWalk:
-    return dataclasses.replace(walk, **changes)
+                    steps, epsilon, periodic)
 
 
 def _checked(step: Step, robot: Robot, w: np.ndarray, smoothed: float, stats: Mapping[str, Any],
-             steps: int, epsilon: float, periodic: bool, label: str) -> ConstantTorqueWalk:
+             steps: int, epsilon: float, periodic: bool) -> ConstantTorqueWalk:
     """The walk of a solved decision vector, re-integrated and checked."""
     z0 = np.asarray(_unknowns(w, step.length)[0], dtype=float).ravel()
     walk = ConstantTorqueWalk(step, robot, float(w[0]), float(w[1]), z0, float("nan"), smoothed,
@@ -422,7 +415,7 @@ def _checked(step: Step, robot: Robot, w: np.ndarray, smoothed: float, stats: Ma
         status = f"{worst} violated by {violation:.1e} on the re-integration"
     success = converged and end_residual <= FEASIBILITY_TOLERANCE and \
         violation <= FEASIBILITY_TOLERANCE
-    return _replace(walk, converged=converged, energy=energy, switch_times=switches,
+    return dataclasses.replace(walk, converged=converged, energy=energy, switch_times=switches,
                     end_residual=end_residual,
                     violation=violation, success=success, status=status)
 

@@ -301,7 +301,7 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     step, robot = _problem(args)
     started = time.perf_counter()
     options = dict(with_sensitivity=not args.no_sensitivity and not args.consistent,
-                   with_crossval=not args.consistent,  # its gene refinement takes minutes
+                   with_crossval=True,
                    with_consistent=not args.no_consistent and not args.consistent)
     total = progress_steps(_preset(args), **options)
     with _job_bar(total, "reproduce", started) as say:

@@ -228,8 +228,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         if again.success or not free.converged:
             free = again
 
+    # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
     on_quadrature = free.transcription.quadrature(
-        best.states_at, robot, step.duration, free.transcription.layout.durations(free.w))
+        best.states_at, robot, step.duration, free.transcription.layout.durations(free.w),
+        own_sign=True)
     values = {
         "ga": float(getattr(best, cost)),
         "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],

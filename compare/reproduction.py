@@ -59,6 +59,16 @@ def torque_change_baseline(preset: str = "paper") -> str:
     return value
 
 
+def crossval_costs(preset: str = "paper") -> tuple[str, ...]:
+    """The preset's ``[comparison] crossval_costs`` (both costs when absent), checked."""
+    costs = tuple(str(c) for c in comparison_preset(preset).get("crossval_costs", ocp.COSTS))
+    for cost in costs:
+        if cost not in ocp.COSTS:
+            raise ValueError(f"[comparison] crossval_costs of preset {preset!r} has {cost!r}: "
+                             f"allowed are {', '.join(map(repr, ocp.COSTS))}")
+    return costs
+
+
 def height_name(height: float) -> str:
     """``0.1 -> "height_100mm"``."""
     return f"height_{round(height * 1000):d}mm"
@@ -320,12 +330,12 @@ def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
     sensitivity configuration, and those of the consistent comparison."""
     settings = comparison_preset(preset)
     count = 2 * (2 + len(settings["heights"]))
-    count += len(ocp.COSTS) if with_crossval else 0
+    count += len(crossval_costs(preset)) if with_crossval else 0
     if with_sensitivity:
         count += (len(settings["sensitivity_friction"]) * len(settings["sensitivity_pinion_radius"])
                   + len(settings["gene_ranges"]))
     if with_consistent:
-        count += progress_steps("consistent", with_crossval=False, with_sensitivity=False)
+        count += progress_steps("consistent", with_crossval=with_crossval, with_sensitivity=False)
     return count
 
 
@@ -345,7 +355,9 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     intervals : int
         Collocation mesh.
     with_sensitivity, with_crossval : bool
-        Include the sensitivity study and the cross-validation of both costs.
+        Include the sensitivity study and the cross-validation of the preset's
+        ``[comparison] crossval_costs`` (:func:`crossval_costs`; also on the consistent problem
+        with ``with_consistent``).
     preset : str
         Preset file in ``data/``: the heights, gene ranges, sensitivity grid and the paper's
         numbers of the table (``[comparison]``), the GA's settings (``[ga]``, also of the
@@ -356,9 +368,9 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     progress : callable, optional
         Called with a short message before each run.
     with_consistent : bool
-        Also run the comparison (not the cross-validation, whose gene refinement takes minutes
-        there, nor the sensitivity study) on the physically consistent problem
-        (``preset="consistent"``, its own step and robot), as :attr:`Reproduction.consistent`.
+        Also run the comparison and its cross-validation (minimum CE, ``crossval_costs``), not
+        the sensitivity study, on the physically consistent problem (``preset="consistent"``,
+        its own step and robot), as :attr:`Reproduction.consistent`.
     """
     started = time.perf_counter()
     check_flag("with_consistent", with_consistent)
@@ -374,13 +386,14 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         check_int("workers", workers, 1)
     heights = list(comparison_preset(preset)["heights"])
     torque_change_baseline(preset)   # a bad baseline fails before any run
+    crossval_costs(preset)
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)
     table = comparison_of(runs, names, preset)
     crossval = {}
     if with_crossval:
-        for cost in ocp.COSTS:
+        for cost in crossval_costs(preset):
             if progress:
                 progress(f"cross-validation {cost}")
             crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
@@ -391,7 +404,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if with_consistent:
         say = progress or (lambda message: None)
         consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                               with_crossval=False, preset="consistent",
+                               with_crossval=with_crossval, preset="consistent",
                                progress=lambda message: say(f"consistent: {message}"))
     return Reproduction(robot, step, runs, table, crossval, study,
                         time.perf_counter() - started, consistent)

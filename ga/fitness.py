@@ -268,7 +268,8 @@ class Fitness:
 
 
 def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
-                      periodic_vertical_velocity: bool = False) -> np.ndarray:
+                      periodic_vertical_velocity: bool = False, *, exact_sign: bool = False,
+                      ) -> np.ndarray:
     """Largest value of each constraint on ``samples`` equally spaced times (ends included).
 
     Parameters
@@ -281,6 +282,8 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
         Number of times from 0 to ``T`` [s], ends included.
     periodic_vertical_velocity : bool
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (:func:`ga.genes.polynomials`).
+    exact_sign : bool
+        The friction's sign in the motor-torque limits: ``sgn(v)``, else ``tanh(v / ε)``.
 
     Returns
     -------
@@ -291,7 +294,8 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
     poly = polynomials(np.atleast_2d(genes), step, periodic_vertical_velocity)
     t = np.linspace(0.0, step.duration, samples)
     state, jerk = poly.states(t)
-    values = evaluate_model(model(robot.friction, False), state, jerk, robot, ("constraints",))
+    values = evaluate_model(model(robot.friction, exact_sign), state, jerk, robot,
+                            ("constraints",))
     return values["constraints"].max(axis=2)
 
 

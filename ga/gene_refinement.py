@@ -15,27 +15,25 @@ two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` ti
 ``J`` is always re-evaluated with the GA's :class:`ga.Fitness` (same sign, same polynomials), so
 the two numbers are comparable.
 
-**Exact sign.** For a result with ``exact_sign`` the NLP still minimizes ``J_CE`` with
-``tanh(v / ε)`` over the ``ε`` continuation, and the refined genes are then re-evaluated with
-``sgn`` by the GA's exact-sign fitness: :attr:`GeneRefinement.objective`, ``energy`` and
-``start_objective`` are exact-sign ``J_CE`` values, comparable with the GA's. The NLP cannot use
-``sgn`` itself, though each switch time is a variable with ``q(t_s) = 0`` and a break point:
+**Exact sign.** For a result with ``exact_sign`` and the cost ``J_CE``, the NLP is not the
+smooth one: it minimizes the exact ``J_CE`` over phases of fixed friction sign whose switch
+times are variables, with ``σ q ≥ 0`` imposed inside each phase and the phases re-detected
+between rounds (:mod:`ga.phase_refinement`, docs/model.md §12); no ``ε`` continuation runs.
+``success`` then also requires that the refined genes' own phases (detected on a dense grid)
+are those the last round solved with. :attr:`GeneRefinement.objective` stays the GA's
+exact-sign fitness at the refined genes, comparable with the GA's; :attr:`nlp_objective` is the
+phase NLP's. They differ where the walk creeps (``|v| ≤`` ``ga.phase_refinement.CREEP_VELOCITY``):
+there the phase's sign counts, while the fitness takes ``sgn`` of dips of ~1e-8 m/s where its
+grid finds them (1 % on a short consistent run, ``tests/test_ga_periodic.py``).
 
-- ``sgn`` is smooth per sub-interval only where ``q(t_s) = 0`` holds. Ipopt's iterates violate
-  that equation, so a root of ``q`` drifts into a Gauss interval and the cost jumps between
-  iterates: on the paper's preset (seed 0, 20 generations, exact sign) Ipopt ended in
-  ``Restoration_Failed`` without progress.
-- A fixed ``±1`` per sub-interval (the exact-friction collocation's ``ocp.Model.signed_point``)
-  removes the jumps but not the kink where a switch leaves the step: ``dJ/dt_s`` is the
-  integrand's jump while ``t_s < T`` and 0 after. The optima we saw put a switch right there
-  (``t_s`` = 0.7995 to 0.8001 s, ``T`` = 0.8 s). From the GA's best Ipopt then reported
-  ``Infeasible_Problem_Detected``; as a polish of the ``tanh`` optimum it gained 2e-8 relative in
-  one case and ran out of iterations in two others (seed 1; ``"joint"``).
-
-The smooth optimum re-evaluated with ``sgn`` is within 5e-5 relative of its ``tanh`` cost there
-(0.100781 against 0.100833 N² m² s). It is the optimum of the smooth problem, not exactly the one
-of the exact problem; :attr:`GeneRefinement.nlp_objective` stays the NLP's smooth value.
-``J_TC`` is always smooth (docs/model.md §3).
+Why not the smooth NLP with the result re-evaluated by ``sgn``, as before: on the consistent
+problem its last stages (``tanh(v / 1e-3)`` while the optimum creeps at ``v ≈ 0``) made Ipopt
+fall into its restoration phase, at seconds per iteration, until the CPU cap (the GA's best,
+seed 0: 0.2235 → 0.2019 in 156 s, ``Maximum_CpuTime_Exceeded``); the phase NLP reaches 0.1211 in
+5 s, verified. It is a local method from the start's phase order: on the paper's preset with
+``exact_sign`` (a short run, seed 0) it ends at 0.1322 where the smooth NLP's genes score 0.1008
+by ``sgn`` (another local optimum, reached through the smoothing). ``J_TC`` keeps the smooth NLP
+and is always smooth (docs/model.md §3).
 """
 
 from __future__ import annotations
@@ -54,7 +52,8 @@ from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
-from .genes import Polynomials, interpolation_conditions, polynomials, y_degree
+from .genes import Polynomials, polynomials, y_degree
+from .phase_refinement import DETECT_SAMPLES, phase_nlp, phases, symbolic_polynomials
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
@@ -90,25 +89,28 @@ class GeneRefinement:
         ``J_CE`` [N² m² s] and ``J_TC`` [N² m² / s] at :attr:`genes` (fitness quadrature).
     nlp_objective : float
         ``J`` as the NLP computed it: equal to :attr:`objective` up to the quadrature's
-        round-off, except for an exact-sign ``J_CE``, where it is the smooth ``tanh`` value.
+        round-off, except for an exact-sign ``J_CE``, where it is the phase NLP's (the phase's
+        sign where the walk creeps, see the module's docstring).
     status : str
         Ipopt's return status of the last round.
     success : bool
-        Ipopt returned ``Solve_Succeeded`` and every constraint holds on the dense check to
-        ``[ga] refine_tolerance`` (the NLP imposes them on a coarser grid).
+        Ipopt returned ``Solve_Succeeded``, every constraint holds on the dense check to
+        ``[ga] refine_tolerance`` (the NLP imposes them on a coarser grid; with the exact sign,
+        the motor-torque limits take ``sgn``), and, for an exact-sign ``J_CE``, the refined
+        genes' own friction phases are the ones the last round solved with.
     iterations : int
         Ipopt iterations over all rounds.
     rounds : int
         NLPs solved over the ``ε`` continuation: one per stage, more where the switch structure
-        changed.
+        changed (exact sign: one per phase structure).
     constraint_max : ndarray, shape (9,)
         ``max_t g_i`` on ``[ga] dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``
         (m²/s², m/s², m).
     solve_time : float
         Wall time of the Ipopt solves [s].
     exact_sign : bool
-        The reported ``J_CE`` uses ``sgn`` (the start's :attr:`ga.Result.exact_sign`; the NLP
-        itself minimizes the smooth one, see the module's docstring).
+        The reported ``J_CE`` uses ``sgn`` (the start's :attr:`ga.Result.exact_sign`; its NLP
+        is the phase NLP, see the module's docstring).
     periodic_vertical_velocity : bool
         ``y`` is the quartic with ``ẏ(0) = ẏ(T)`` (the start's), in the NLP and the report.
     """
@@ -133,21 +135,6 @@ class GeneRefinement:
     def improvement(self) -> float:
         """``1 − J / J_start``: how far above the local optimum the start was (relative)."""
         return 1.0 - self.objective / self.start_objective
-
-
-def _symbolic_states(coefficients_x: ca.SX, coefficients_y: ca.SX, t: Any, duration: float,
-                     ) -> tuple[list[ca.SX], list[ca.SX]]:
-    """``x, y, ẋ, ẏ, ẍ, ÿ`` and ``x⃛, y⃛`` at times ``t`` (row), from ascending coefficients."""
-    s = t / duration
-    rows: list[list[ca.SX]] = [[], []]
-    for index, coefficients in enumerate((coefficients_x, coefficients_y)):
-        current = [coefficients[k] for k in range(coefficients.numel())]
-        for derivative in range(4):
-            descending = ca.vertcat(*reversed(current))
-            rows[index].append(ca.polyval(descending, s) / duration**derivative)
-            current = [k * current[k] for k in range(1, len(current))]
-    (x, xd, xdd, xddd), (y, yd, ydd, yddd) = rows
-    return [x, y, xd, yd, xdd, ydd], [xddd, yddd]
 
 
 def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing: float,
@@ -182,13 +169,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     for i, is_free in enumerate(free):
         genes.append(w[k] if is_free else ca.SX(fixed[i]))
         k += is_free
-    x_rows, x_values, y_rows, y_values = interpolation_conditions(genes, step, periodic)
-    coefficients_x = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in x_rows]), ca.vertcat(*x_values))
-    coefficients_y = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in y_rows]), ca.vertcat(*y_values))
-
-    def states(t: Any) -> tuple[ca.SX, ca.SX]:
-        rows, jerks = _symbolic_states(coefficients_x, coefficients_y, t, duration)
-        return ca.vertcat(*rows), ca.vertcat(*jerks)
+    states = symbolic_polynomials(genes, step, periodic)
 
     # Break points as functions of the switch variables (ga.quadrature.break_points, as the grid).
     switch_times: list[Any] = []
@@ -236,6 +217,75 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
                                     "f": objective * scale, "g": g}, dict(options))
     inequalities = path.numel() + ordering.numel()
     return solver, inequalities, g.numel()
+
+
+
+
+def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds: Any,
+           switch_times: np.ndarray, window: tuple[float, float], parameters: np.ndarray,
+           ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
+    """One Ipopt solve from ``genes`` and ``switch_times`` (each switch bounded to ``window``
+    [s]); rows ``g <= 0`` then ``g = 0``. Returns the solution, Ipopt's stats and the wall time."""
+    lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
+    ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
+    x0 = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
+    lbg = np.concatenate([np.full(inequalities, -np.inf), np.zeros(total - inequalities)])
+    began = time.perf_counter()
+    solution, stats = ipopt.run(solver, ipopt_options, x0=x0, p=parameters, lbx=lbx, ubx=ubx,
+                                lbg=lbg, ubg=np.zeros(total))
+    return solution, stats, time.perf_counter() - began
+
+
+@dataclass(frozen=True)
+class _PhaseRounds:
+    genes: np.ndarray
+    status: str
+    nlp_objective: float
+    iterations: int
+    rounds: int
+    solve_time: float
+    verified: bool
+
+
+def _phase_rounds(genes: np.ndarray, start: Result, rule: QuadratureRule,
+                  config: Mapping[str, Any], options: tuple[tuple[str, Any], ...],
+                  ipopt_options: Mapping[str, Any] | None, scale: float) -> _PhaseRounds:
+    """The exact-sign ``J_CE`` over phases of fixed friction sign from ``genes``, with switch
+    detection between rounds (ga/phase_refinement.py); ``verified``: the last solution's own
+    phases are the ones it was solved with."""
+    step, robot, bounds = start.step, start.robot, start.bounds
+    periodic = bool(start.periodic_vertical_velocity)
+    free = tuple(bool(f) for f in bounds.free)
+    fixed = tuple(float(v) for v in bounds.lower)
+    parameters = np.concatenate([[scale], robot.vector()])
+    free_count = int(bounds.free.sum())
+    status, nlp_objective, iterations, rounds, solve_time = "not run", float("nan"), 0, 0, 0.0
+    signs: tuple[int, ...] | None = None
+    for _ in range(int(config["refine_rounds"]) + 1):
+        # Switch detection: the phases of the current genes on a dense grid. When they are the
+        # ones just solved, the solution's fixed signs are its friction's own signs.
+        switch_times, detected = phases(polynomials(genes, step, periodic), robot.friction,
+                                        DETECT_SAMPLES)
+        if detected == signs or rounds == int(config["refine_rounds"]):
+            break
+        signs = detected
+        solver, inequalities, total = phase_nlp(
+            step, robot.friction, start.cost, rule.points, free, fixed, signs,
+            int(config["refine_constraint_points"]), options, imposed_constraints(robot),
+            periodic)
+        solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
+                                          switch_times, (0.0, step.duration), parameters,
+                                          ipopt_options)
+        solve_time += elapsed
+        status, rounds = stats["return_status"], rounds + 1
+        iterations += int(stats["iter_count"])
+        if status not in ACCEPTED:
+            break
+        genes = np.clip(bounds.expand(np.asarray(solution["x"]).ravel()[:free_count]),
+                        bounds.lower, bounds.upper)
+        nlp_objective = float(solution["f"]) / scale
+    return _PhaseRounds(genes, status, nlp_objective, iterations, rounds, solve_time,
+                        status in ACCEPTED and detected == signs)
 
 
 def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
@@ -313,6 +363,10 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     status, nlp_objective = "not run", float("nan")
     slots = switch_slots(robot.friction, y_degree(periodic))
     margin = rule.max_window * step.duration
+    phased = exact_sign and cost == "energy" and robot.friction != "none" \
+        and robot.friction_force > 0
+    if phased:  # the smooth stages above ε only; then the exact phases (ga/phase_refinement.py)
+        stages = []
     for epsilon in stages:
         stage_robot = robot.replace(friction_smoothing=epsilon)
         parameters = np.concatenate([[scale], stage_robot.vector()])
@@ -323,15 +377,10 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
                                                order, int(config["refine_constraint_points"]),
                                                frozen_options, imposed_constraints(robot),
                                                periodic)
-            lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), -margin)])
-            ubx = np.concatenate([bounds.free_upper,
-                                  np.full(len(switch_times), step.duration + margin)])
-            x0 = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
-            lbg = np.concatenate([np.full(inequalities, -np.inf), np.zeros(total - inequalities)])
-            began = time.perf_counter()
-            solution, stats = ipopt.run(solver, ipopt_options, x0=x0, p=parameters, lbx=lbx,
-                                        ubx=ubx, lbg=lbg, ubg=np.zeros(total))
-            solve_time += time.perf_counter() - began
+            solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
+                                              switch_times, (-margin, step.duration + margin),
+                                              parameters, ipopt_options)
+            solve_time += elapsed
             status, rounds = stats["return_status"], rounds + 1
             iterations += int(stats["iter_count"])
             # Ipopt relaxes bounds by ~1e-8: clip back into the gene box.
@@ -344,14 +393,20 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             if new_structure[:2] == structure[:2] or slots == 0:
                 break
             structure = new_structure
+    verified = True   # the smooth NLP's sign is its own
+    if phased and status in ACCEPTED + ("not run",):
+        phase = _phase_rounds(genes, start, rule, config, frozen_options, ipopt_options, scale)
+        genes, status, iterations = phase.genes, phase.status, iterations + phase.iterations
+        rounds, solve_time = rounds + phase.rounds, solve_time + phase.solve_time
+        nlp_objective, verified = phase.nlp_objective, phase.verified
     values = fitness(genes[None, :])
     constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]),
-                                       periodic)[0]
+                                       periodic, exact_sign=phased)[0]
     return GeneRefinement(
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
-        success=bool(status == ipopt.SUCCESS
+        success=bool(status == ipopt.SUCCESS and verified
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
         solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic)

@@ -516,8 +516,8 @@ class Transcription:
         return mesh[:-1, None] + np.diff(mesh)[:, None] * self.collocation.tau[None, :]
 
     def quadrature(self, states_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-                   robot: Robot, duration: float, durations: np.ndarray | None = None
-                   ) -> tuple[float, float]:
+                   robot: Robot, duration: float, durations: np.ndarray | None = None,
+                   own_sign: bool = False) -> tuple[float, float]:
         """``J_CE`` and ``J_TC`` of any trajectory by this NLP's collocation quadrature.
 
         Parameters
@@ -531,6 +531,10 @@ class Transcription:
         durations : ndarray, optional
             With phases (exact friction): the phase durations [s] to use, e.g. a solution's
             (``layout.durations(sol.w)``), and each phase's friction sign; default the mesh's.
+        own_sign : bool
+            With phases: the friction takes the trajectory's own ``sgn(v)`` at every node,
+            not the phase's sign (for a trajectory other than this NLP's solution, e.g. a GA
+            polynomial, whose switches are elsewhere).
 
         Returns
         -------
@@ -541,8 +545,11 @@ class Transcription:
         times = self.node_times(duration, durations)[:, 1:]                  # (N, d)
         state, jerk = states_at(times.ravel())
         signs = self.interval_signs()
-        rates = self.model.evaluate(state, jerk, robot, None if signs is None
-                                    else np.repeat(signs, self.collocation.degree))
+        if signs is not None and own_sign:
+            rates = model(self.model.friction, exact_sign=True).evaluate(state, jerk, robot)
+        else:
+            rates = self.model.evaluate(state, jerk, robot, None if signs is None
+                                        else np.repeat(signs, self.collocation.degree))
         mesh = self.mesh_times(duration, durations)
         weights = np.diff(mesh)[:, None] * self.collocation.weights[None, :]
         return (float(rates["energy_rate"] @ weights.ravel()),

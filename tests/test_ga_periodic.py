@@ -15,7 +15,8 @@ from compare import store
 from ga.api import problem_options
 from ga.fitness import dense_constraints, evaluate_model
 from ga.genes import GeneBounds, interpolation_conditions, polynomials
-from ga.quadrature import SWITCH_SLOTS, QuadratureRule, switch_slots, switches
+from ga.phase_refinement import CREEP_VELOCITY, DETECT_SAMPLES, merged, phases
+from ga.quadrature import SWITCH_SLOTS, QuadratureRule, friction_argument, switch_slots, switches
 from ocp.model import model
 
 STEP = ocp.Step.paper()
@@ -234,11 +235,80 @@ def _check_refinement(start, local):
     assert start.bounds.contains(local.genes)
 
 
-def test_refining_a_consistent_result_keeps_the_quartic(consistent_result):
-    """With the torque limits the last stage (ε = 1e-3) does not converge (the prismatic limit
-    is active and holds tanh(l̇ / ε)); the CPU cap ends it, the genes of the stage before stay."""
-    local = ga.refine(consistent_result, ipopt_options={"max_cpu_time": 4.0})
+@pytest.fixture(scope="module")
+def consistent_refinement(consistent_result):
+    return ga.refine(consistent_result)
+
+
+def test_refining_a_consistent_result_keeps_the_quartic(consistent_result, consistent_refinement):
+    """The exact-sign J_CE over friction phases (ga/phase_refinement.py) converges, verified."""
+    local = consistent_refinement
     _check_refinement(consistent_result, local)
+    assert local.status == "Solve_Succeeded" and local.success
+    assert local.objective < 0.5 * consistent_result.energy           # 0.322 -> 0.130
+
+
+def _signed_quadrature(genes, step, robot, switch_times, signs, intervals=40, points=20,
+                       periodic=True):
+    """``J_CE`` with a fixed sign per phase, by Gauss-Legendre on many sub-intervals."""
+    poly = polynomials(genes, step, periodic)
+    ends = np.concatenate([[0.0], switch_times, [step.duration]])
+    nodes, weights = np.polynomial.legendre.leggauss(points)
+    signed = model(robot.friction, False)
+    total = 0.0
+    for left, right, sign in zip(ends[:-1], ends[1:], signs):
+        edges = np.linspace(left, right, intervals + 1)
+        width = np.diff(edges)[:, None]
+        t = (edges[:-1, None] + width * (nodes + 1) / 2).ravel()
+        w = (width * weights / 2).ravel()
+        state, jerk = poly.states(t)
+        rate = signed.signed_mapped(t.size)(state[0], jerk[0], robot.vector(),
+                                            np.full((1, t.size), float(sign)))
+        total += float(np.asarray(rate[list(signed.signed_point.name_out()).index(
+            "energy_rate")]).ravel() @ w)
+    return total
+
+
+def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
+        consistent_result, consistent_refinement):
+    local, start = consistent_refinement, consistent_result
+    poly = polynomials(local.genes, start.step, True)
+    switch_times, signs = phases(poly, start.robot.friction, DETECT_SAMPLES)
+    assert len(signs) == len(switch_times) + 1 and all(a == -b for a, b in zip(signs, signs[1:]))
+    reference = _signed_quadrature(local.genes, start.step, start.robot, switch_times, signs)
+    assert local.nlp_objective == pytest.approx(reference, rel=1e-8)
+    # the GA's sgn fitness of the same genes also takes the creep's dips (docs/model.md §12)
+    assert local.objective == pytest.approx(local.nlp_objective, rel=0.02)
+    # every phase has its sign: sigma v >= -CREEP_VELOCITY on a dense grid, q = 0 at the switches
+    t = np.linspace(0.0, start.step.duration, 40001)
+    state = poly.states(t)[0][0]
+    q = friction_argument(*state, "joint")[0]
+    velocity = q / np.hypot(state[0], state[1])
+    phase = np.searchsorted(switch_times, t)
+    assert np.all(np.array(signs)[phase] * velocity >= -CREEP_VELOCITY)
+    at_switch = friction_argument(*poly.states(switch_times)[0][0], "joint")[0]
+    assert np.all(np.abs(at_switch) < 1e-12)
+
+
+def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consistent_result,
+                                                                          consistent_refinement):
+    local, robot = consistent_refinement, consistent_result.robot
+    exact = dense_constraints(local.genes, STEP, robot, 20001, True, exact_sign=True)[0]
+    assert np.all(exact <= float(CONFIG["refine_tolerance"]))
+    assert np.array_equal(local.constraint_max,
+                          dense_constraints(local.genes, STEP, robot, int(CONFIG["dense_check"]),
+                                            True, exact_sign=True)[0])
+
+
+def test_merged_drops_switches_at_the_ends_and_pairs_that_met():
+    duration = 0.8
+    times, signs = merged(np.array([0.0, 0.3, 0.5, 0.5 + 1e-9, 0.8]), (1, -1, 1, -1, 1, -1),
+                          duration)
+    assert np.array_equal(times, [0.3]) and signs == (-1, 1)
+    times, signs = merged(np.array([0.2, 0.6]), (1, -1, 1), duration)       # nothing to merge
+    assert np.array_equal(times, [0.2, 0.6]) and signs == (1, -1, 1)
+    times, signs = merged(np.array([0.8]), (1, -1), duration)
+    assert times.size == 0 and signs == (1,)
 
 
 def test_the_refinement_nlp_solves_the_quartic():
@@ -304,11 +374,17 @@ def test_refine_reports_the_exact_sign_of_its_start():
     tanh = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG)
     assert local.objective == sgn(local.genes).energy[0] != tanh(local.genes).energy[0]
     assert local.energy == local.objective
-    # the NLP is the smooth one: the same genes as refining the same start without exact sign
+    # the phase NLP, verified: its J is the exact J of its own phases, and the fitness's
+    assert local.success and local.objective < start.energy
+    assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
+    switch_times, signs = phases(polynomials(local.genes, STEP), "paper", DETECT_SAMPLES)
+    assert local.nlp_objective == pytest.approx(
+        _signed_quadrature(local.genes, STEP, start.robot, switch_times, signs, periodic=False),
+        rel=1e-6)   # the NLP's switch times hold q = 0 to Ipopt's tolerance
+    # a smooth result keeps the smooth NLP and the tanh J
     import dataclasses
     smooth = ga.refine(dataclasses.replace(start, exact_sign=False))
-    assert np.array_equal(smooth.genes, local.genes) and smooth.exact_sign is False
-    assert smooth.objective == tanh(local.genes).energy[0]
+    assert smooth.exact_sign is False and smooth.objective == tanh(smooth.genes).energy[0]
 
 
 def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_path):

@@ -1,0 +1,261 @@
+"""The exact-sign NLP of the gene refinement: phases of constant friction sign (docs/model.md §12).
+
+For a result whose ``J_CE`` uses ``sgn`` (:attr:`ga.Result.exact_sign`), :func:`ga.refine`
+minimizes that exact ``J_CE`` over the genes and the switch times, the collocation's finite
+elements with switch detection (docs/model.md §10) carried over to the gene space:
+
+- the step is cut into phases ``[0, t_1], [t_1, t_2], …, [t_S, T]`` at the sign changes of the
+  friction argument ``q`` found at the start genes; the switch times ``t_i`` are decision
+  variables with ``q(t_i) = 0`` and ``0 ≤ t_1 ≤ … ≤ t_S ≤ T``;
+- phase ``k`` has the fixed friction sign ``σ_k`` (alternating), and ``σ_k q ≥ 0`` is imposed at
+  :data:`SIGN_POINTS` points inside it, so the fixed sign is the friction's own sign there;
+- the cost is a Gauss-Legendre quadrature of the signed integrand (``ocp.Model.signed_point``)
+  on :data:`COST_INTERVALS` equal sub-intervals of every phase, whose ends move with the
+  ``t_i``: the integrand is smooth inside each sub-interval, and ``J`` is smooth in the
+  variables;
+- the path constraints (with the phase's sign in the motor torque) hold on points spread over
+  every phase, as many in all as ``[ga] refine_constraint_points``.
+
+No ``ε`` enters: there is no smoothing to continue from, and no stiffness. The smooth
+continuation's last stages (``tanh(v / 1e-3)``) made Ipopt's steps leave the switch equations
+and fall into its restoration phase, where 7220 inequality rows made every iteration cost
+seconds (the consistent minimum CE from the GA's best: 41 s for 77 iterations, then the CPU
+cap). A switch that reaches ``0`` or ``T``, or two that meet, leave the phase structure: the
+round is then solved again without them (:func:`merged`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ocp import ipopt
+from ocp.model import CONSTRAINTS, model
+from ocp.parameters import ROBOT_PARAMETERS, Step
+
+from .genes import Polynomials, interpolation_conditions
+from .quadrature import friction_argument, gauss_legendre
+
+DETECT_SAMPLES = 20000
+"""Cells of the grid on which the phases of a gene vector are detected (:func:`phases`)."""
+
+CREEP_VELOCITY = 1e-6
+"""``|v|`` [m/s] up to which a sign excursion of the friction velocity is a phase's creep, not a
+phase: the refined minimum CE rides at ``v ≈ 0`` for long stretches (friction carrying part of
+the weight), and Ipopt holds ``σ q ≥ 0`` to about 1e-8 m²/s, so ``v`` dips across zero by
+~3e-8 m/s there; ``sgn`` of such a dip is a matter of the solver's tolerance, not of the walk."""
+
+SIGN_POINTS = 400
+"""Points per phase where ``σ_k q ≥ 0`` is imposed (equally spaced inside the phase)."""
+
+COST_INTERVALS = 6
+"""Equal Gauss-Legendre sub-intervals of every phase in the NLP's cost."""
+
+MERGE_TOLERANCE = 1e-7
+"""A switch within this fraction of ``T`` of ``0``, ``T`` or the next switch leaves the phase
+structure (:func:`merged`)."""
+
+
+def symbolic_states(coefficients_x: ca.SX, coefficients_y: ca.SX, t: Any, duration: float,
+                    ) -> tuple[list[ca.SX], list[ca.SX]]:
+    """``x, y, ẋ, ẏ, ẍ, ÿ`` and ``x⃛, y⃛`` at times ``t`` (row), from ascending coefficients."""
+    s = t / duration
+    rows: list[list[ca.SX]] = [[], []]
+    for index, coefficients in enumerate((coefficients_x, coefficients_y)):
+        current = [coefficients[k] for k in range(coefficients.numel())]
+        for derivative in range(4):
+            descending = ca.vertcat(*reversed(current))
+            rows[index].append(ca.polyval(descending, s) / duration**derivative)
+            current = [k * current[k] for k in range(1, len(current))]
+    (x, xd, xdd, xddd), (y, yd, ydd, yddd) = rows
+    return [x, y, xd, yd, xdd, ydd], [xddd, yddd]
+
+
+def symbolic_polynomials(genes: list[Any], step: Step, periodic: bool) -> Any:
+    """``states(t) -> (state (6, n), jerk (2, n))`` of the gene polynomials, ``genes`` symbols."""
+    x_rows, x_values, y_rows, y_values = interpolation_conditions(genes, step, periodic)
+    coefficients_x = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in x_rows]), ca.vertcat(*x_values))
+    coefficients_y = ca.solve(ca.vertcat(*[ca.horzcat(*r) for r in y_rows]), ca.vertcat(*y_values))
+
+    def states(t: Any) -> tuple[ca.SX, ca.SX]:
+        rows, jerks = symbolic_states(coefficients_x, coefficients_y, t, step.duration)
+        return ca.vertcat(*rows), ca.vertcat(*jerks)
+
+    return states
+
+
+def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Sign changes of the friction velocity ``v`` inside ``(0, T)`` and the sign of every phase.
+
+    A sample with ``|v| <=`` :data:`CREEP_VELOCITY` takes the sign of the last sample before it
+    that moved (the first that moves, at the start), as the collocation's phase detection does
+    (``ocp.solver.detect_phases``): an excursion that never leaves that band is the creep of a
+    phase (``σ q ≥ 0`` held to the solver's tolerance), not a phase of its own.
+
+    Parameters
+    ----------
+    poly : Polynomials
+        One trajectory.
+    friction : {"paper", "joint"}
+        Friction argument.
+    samples : int
+        Cells of the uniform detection grid over ``[0, T]``.
+
+    Returns
+    -------
+    switch_times : ndarray, shape (S,)
+        Roots of ``q`` [s] (bisection between the two moving samples around each change), in
+        time order; none within :data:`MERGE_TOLERANCE` of ``0`` or ``T`` (:func:`merged`).
+    signs : tuple of S + 1 ints
+        ``±1``: the sign of ``v`` in each phase, alternating (one phase of the sign of ``v`` at
+        its largest ``|v|`` when ``v`` never leaves the band).
+    """
+    duration = poly.duration
+    grid = np.linspace(0.0, duration, samples + 1)
+
+    def q_at(t: np.ndarray) -> np.ndarray:
+        return friction_argument(*poly.states(np.atleast_1d(t))[0][0], friction)[0]
+
+    state = poly.states(grid)[0][0]
+    q = friction_argument(*state, friction)[0]
+    leg = np.hypot(state[0], state[1])
+    velocity = q / leg if friction == "joint" else q * state[1] / leg
+    moving = np.abs(velocity) > CREEP_VELOCITY
+    if not moving.any():
+        return np.empty(0), (1 if velocity[np.argmax(np.abs(velocity))] >= 0 else -1,)
+    index = np.maximum.accumulate(np.where(moving, np.arange(grid.size), -1))
+    index[index < 0] = np.flatnonzero(moving)[0]
+    positive = velocity[index] > 0
+    cells = np.flatnonzero(positive[:-1] != positive[1:])
+    times = []
+    for cell in cells:
+        low, high = grid[index[cell]], grid[cell + 1]      # the last moving sample before
+        for _ in range(60):
+            middle = 0.5 * (low + high)
+            if (q_at(middle)[0] > 0) == positive[cell]:
+                low = middle
+            else:
+                high = middle
+        times.append(0.5 * (low + high))
+    sign = 1 if positive[0] else -1
+    signs = tuple(sign * (-1) ** k for k in range(len(times) + 1))
+    return merged(np.asarray(times, dtype=float), signs, duration)
+
+
+def merged(switch_times: np.ndarray, signs: tuple[int, ...], duration: float,
+           ) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The phase structure without switches at ``0`` or ``T`` or that met another.
+
+    A switch at ``0`` (``T``) removes the first (last) phase; two switches that meet remove the
+    phase between them, and its neighbours (of the same sign) become one.
+
+    Parameters
+    ----------
+    switch_times : ndarray, shape (S,)
+        Switch times of a solution [s], ordered.
+    signs : tuple of S + 1 ints
+        The phases' signs.
+    duration : float
+        ``T`` [s].
+
+    Returns
+    -------
+    switch_times, signs
+        The same when nothing merged.
+    """
+    tolerance = MERGE_TOLERANCE * duration
+    times, signs_ = list(switch_times), list(signs)
+    changed = True
+    while changed and times:
+        changed = False
+        if times[0] <= tolerance:
+            times.pop(0), signs_.pop(0)
+            changed = True
+        elif times[-1] >= duration - tolerance:
+            times.pop(), signs_.pop()
+            changed = True
+        else:
+            for i in range(len(times) - 1):
+                if times[i + 1] - times[i] <= tolerance:
+                    del times[i:i + 2]
+                    del signs_[i + 1:i + 3]
+                    changed = True
+                    break
+    return np.asarray(times, dtype=float), tuple(signs_)
+
+
+def constraint_points_per_phase(total: int, phases_: int) -> int:
+    """Points of the path constraints in each phase (ends included), ``total`` in all."""
+    return max(int(np.ceil(total / phases_)) + 1, 3)
+
+
+@lru_cache(maxsize=16)
+def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+              fixed: tuple[float, ...], signs: tuple[int, ...], constraint_points: int,
+              options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
+              periodic: bool = False) -> tuple[Any, int, int]:
+    """Build (once per phase structure) the Ipopt solver, its count of inequalities and of rows.
+
+    Variables: the free genes, then the ``len(signs) − 1`` switch times. Rows: the path
+    constraints and the sign conditions (``<= 0``), the ordering (``<= 0``), then the switch
+    equations ``q(t_i) = 0``. Parameters: ``(scale, robot vector)``.
+    """
+    duration = step.duration
+    free_count, switch_count = sum(free), len(signs) - 1
+    w = ca.SX.sym("w", free_count + switch_count)
+    scale = ca.SX.sym("scale")
+    robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    genes, k = [], 0
+    for i, is_free in enumerate(free):
+        genes.append(w[k] if is_free else ca.SX(fixed[i]))
+        k += is_free
+    states = symbolic_polynomials(genes, step, periodic)
+    switch_times = [w[free_count + j] for j in range(switch_count)]
+    ends = [ca.SX(0.0)] + switch_times + [ca.SX(duration)]
+
+    signed = model(friction, False)
+    names = list(signed.signed_point.name_out())
+    nodes, weights = gauss_legendre(points)
+    pieces = np.linspace(0.0, 1.0, COST_INTERVALS + 1)
+    per_phase = constraint_points_per_phase(constraint_points, len(signs))
+    rows = [CONSTRAINTS.index(name) for name in constraints]
+    objective, path, sign_rows = 0, [], []
+    inner = (np.arange(SIGN_POINTS) + 0.5) / SIGN_POINTS
+    for k, (left, right, sign) in enumerate(zip(ends[:-1], ends[1:], signs)):
+        width = right - left
+        fractions = np.concatenate([a + (b - a) * nodes for a, b in zip(pieces[:-1], pieces[1:])])
+        quadrature = np.concatenate([(b - a) * weights for a, b in zip(pieces[:-1], pieces[1:])])
+        t_cost = left + width * ca.DM(fractions).T
+        state, jerk = states(t_cost)
+        values = signed.signed_mapped(fractions.size)(state, jerk, robot_vector,
+                                                     ca.DM.ones(1, fractions.size) * sign)
+        objective += width * ca.dot(values[names.index(f"{cost}_rate")].T, ca.DM(quadrature))
+        t_path = left + width * ca.DM(np.linspace(0.0, 1.0, per_phase)).T
+        state, jerk = states(t_path)
+        values = signed.signed_mapped(per_phase)(state, jerk, robot_vector,
+                                                 ca.DM.ones(1, per_phase) * sign)
+        path.append(ca.vec(values[names.index("constraints")][rows, :]))
+        # inside the phase, and at the step's ends (a switch end has q = 0 imposed already)
+        fractions = np.concatenate([[0.0] if k == 0 else [], inner,
+                                    [1.0] if k == len(signs) - 1 else []])
+        t_sign = left + width * ca.DM(fractions).T
+        state, _ = states(t_sign)
+        q = friction_argument(*[state[i, :] for i in range(6)], friction)[0]
+        sign_rows.append(ca.vec(-sign * q))
+    ordering = ca.vertcat(*[a - b for a, b in zip(switch_times[:-1], switch_times[1:])])
+    equations = []
+    for t_switch in switch_times:
+        state, _ = states(t_switch)
+        equations.append(friction_argument(*[state[i] for i in range(6)], friction)[0])
+    inequalities = ca.vertcat(*path, *sign_rows, ordering)
+    g = ca.vertcat(inequalities, *equations)
+    solver = ipopt.build("refine_phases", {"x": w, "p": ca.vertcat(scale, robot_vector),
+                                           "f": objective * scale, "g": g}, dict(options))
+    return solver, inequalities.numel(), g.numel()
+
+
+__all__ = ["COST_INTERVALS", "MERGE_TOLERANCE", "SIGN_POINTS", "merged", "phase_nlp", "phases",
+           "symbolic_polynomials"]

@@ -294,7 +294,8 @@ def _job_bar(total: int, description: str, started: float):
 
 
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .reproduction import progress_steps, reproduce, sensitivity_text, table_text
+    from .reproduction import (progress_steps, refined_text, reproduce, sensitivity_text,
+                               table_text)
 
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures")
@@ -320,6 +321,9 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
         for report in part.crossval.values():
             print()
             print(summary(report))
+        if part.refined is not None:
+            print()
+            print(refined_text(part.refined))
         print()
     if result.sensitivity is not None:
         print("sensitivity of the two reductions (min CE against TC and against the best "
@@ -392,7 +396,7 @@ def _show_calibration(path: str) -> int:
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .calibration_store import is_calibration_file
-    from .reproduction import sensitivity_text, table_text
+    from .reproduction import refined_text, sensitivity_text, table_text
     from .store import is_library, load, load_library
 
     if is_calibration_file(args.file):
@@ -418,6 +422,8 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
                   f"{run.torque_change:10.4g}")
     for cost, report in results.crossval.items():
         print(f"crossval {cost}: " + report.message + _cmaes_note(report))
+    if results.refined is not None:
+        print(refined_text(results.refined))
     if results.sensitivity is not None:
         print(sensitivity_text(results.sensitivity))
     if results.consistent is not None:
@@ -425,6 +431,8 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(table_text(results.consistent.comparison))
         for cost, report in results.consistent.crossval.items():
             print(f"crossval {cost}: " + report.message + _cmaes_note(report))
+        if results.consistent.refined is not None:
+            print(refined_text(results.consistent.refined))
     return 0
 
 

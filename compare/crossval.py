@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -155,9 +155,10 @@ paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's st
 
 
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
-                  ga_result: Any = None, intervals: int = 40, constraint_points: int = 8,
+                  ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None,
-                  preset: str | None = None) -> CrossValidation:
+                  preset: str | None = None, known_optima: Sequence[Any] = ()
+                  ) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -173,11 +174,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         options and its number of evaluations, and ``seed``.
     intervals : int
         Collocation mesh of (a) and (c).
-    constraint_points : int
+    constraint_points : int, optional
         Interior points per interval where (c) imposes the path constraints as well: the margins
         are compared on a dense sampling, so (c) is held to the constraints densely too; (c) also
         repairs its mesh up to :data:`REFERENCE_DENSE_REPAIR` times (``ocp.solve``'s
-        ``dense_repair``), as a reference should.
+        ``dense_repair``), as a reference should. Default: the preset's ``[comparison]
+        crossval_constraint_points`` (8 when absent).
     samples : int
         Dense sampling of the margins (at least 2).
     solve_options : dict, optional
@@ -189,6 +191,10 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Preset file in ``data/`` of the GA run and its refinement (``[ga]``, ``refine_tolerance``
         included) and of the dense tolerance the free collocation is held to; default
         ``ga_result.preset``, or ``"paper"`` without ``ga_result``.
+    known_optima : sequence of ocp.Solution
+        Other free optima of the same step, robot and cost (e.g. the comparison's collocation
+        run): (c) is the lowest ``J`` among its own solve and these, of those with ``success``
+        (the best known optimum, not the first found).
 
     Raises
     ------
@@ -198,6 +204,11 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     check_problem(step, robot, cost, None)
     check_mesh(intervals, "intervals")
     check_int("samples", samples, 2)
+    for known in known_optima:
+        if (not isinstance(known, ocp.Solution) or known.step != step or known.robot != robot
+                or known.cost != cost or known.height is not None):
+            raise ValueError(f"known_optima = {known!r:.80} is not allowed: pass free "
+                             f"ocp.Solution optima of this step, robot and cost {cost!r}")
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"
     exact = problem_settings(preset)["friction_sign"] == "exact"
@@ -213,6 +224,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                              bounds=best.bounds, preset=preset)
     refinement = ga.refine(best, preset=preset)
     starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
+    if constraint_points is None:
+        constraint_points = int(ocp.load_preset(preset)["comparison"].get(
+            "crossval_constraint_points", 8))
     options = {"intervals": intervals, "constraint_points": constraint_points,
                "dense_repair": REFERENCE_DENSE_REPAIR, **problem_settings(preset),
                **(solve_options or {})}
@@ -227,6 +241,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         again = ocp.solve(step, robot, cost=cost, initial_guess=guesses, **options)
         if again.success or not free.converged:
             free = again
+    for known in known_optima:
+        if known.success and (not free.success or getattr(known, cost) < getattr(free, cost)):
+            free = known
 
     # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
     on_quadrature = free.transcription.quadrature(

@@ -308,7 +308,9 @@ def _bars(axes: Axes, comparison: Any, method: str, offset: float, width: float)
 
 
 def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
-    """``J_CE`` of every trajectory, GA and collocation side by side (paper Fig. 11)."""
+    """``J_CE`` of every trajectory, GA and collocation side by side (paper Fig. 11); with a
+    cross-validation of min CE, its gradient refinement of the GA's polynomial as a black bar
+    over the GA's min-CE bar, and with :attr:`Reproduction.refined` every refined GA row."""
     comparison = getattr(results, "comparison", None)
     if comparison is None:
         return None
@@ -324,6 +326,25 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
         axes.axhline(comparison.torque_change_baseline_energy, color="0.3", linestyle="--",
                      linewidth=1.0, label=f"TC baseline of both "
                      f"({comparison.torque_change_baseline_energy:.3f})")
+    refined = getattr(results, "refined", None)
+    report = (getattr(results, "crossval", None) or {}).get("energy")
+    if refined is not None:          # every GA row refined: a black bar over each GA bar
+        marks = list(zip(refined.names, refined.energy, refined.success))
+        label = (f"GA run refined by gradient (min CE "
+                 f"{refined.energy[refined.names.index('energy')]:.3f})")
+    elif report is not None and "refined" in report.values:
+        marks = [("energy", report.values["refined"], report.refinement.success)]
+        label = f"GA min CE refined by gradient ({report.values['refined']:.3f})"
+    else:
+        marks = []
+    for name, value, success in marks:
+        if name in comparison.names:
+            where = comparison.names.index(name) - width / 2
+            axes.hlines(value, where - width / 2, where + width / 2, color="black",
+                        linewidth=2.0, linestyle="-" if success else ":", label=label)
+            label = None
+    if marks and not all(success for _, _, success in marks):
+        axes.plot([], [], color="black", linestyle=":", label="dotted: refinement failed")
     axes.set_xticks(np.arange(len(comparison.names)),
                     [_run_label(n) for n in comparison.names], rotation=20)
     axes.set_ylim(0, 1.45 * max(float(np.max(comparison.energy[m])) for m in METHODS))
@@ -425,7 +446,7 @@ FIGURES: dict[str, Callable[[Any, Samples], Figure | None]] = {
 }
 """File stem of each figure and the function drawing it (``None`` when its data is absent)."""
 
-CONSISTENT_FIGURES = ("torques", "paths", "zmp", "energy_bars")
+CONSISTENT_FIGURES = ("convergence", "torques", "paths", "zmp", "energy_bars")
 """The figures drawn again, as ``consistent_<stem>.png``, for a reproduction's consistent part."""
 
 

@@ -143,6 +143,33 @@ class Comparison:
 
 
 @dataclass(frozen=True, eq=False)
+class RefinedComparison:
+    """The GA's rows of the table after ``ga.refine`` (the local optimum of each run's genes).
+
+    Attributes
+    ----------
+    names : tuple of str
+        ``"energy"`` and the constant heights, as in :attr:`Comparison.names`.
+    energy : ndarray, shape (len(names),)
+        ``J_CE`` [N² m² s] of each refined run (``GeneRefinement.objective``: the GA's fitness).
+    success : ndarray of bool
+        ``GeneRefinement.success`` of each.
+    torque_change_energy : float
+        ``J_CE`` [N² m² s] of the TC baseline: the comparison's shared one, or, with
+        ``"own"``, the GA's minimum-TC polynomial refined.
+    reductions : Reductions
+        The two reductions of the refined minimum CE, against that baseline and against the
+        cheapest refined constant height.
+    """
+
+    names: tuple[str, ...]
+    energy: np.ndarray
+    success: np.ndarray
+    torque_change_energy: float
+    reductions: Reductions
+
+
+@dataclass(frozen=True, eq=False)
 class Sensitivity:
     """The two reductions over the unpublished parameters.
 
@@ -185,6 +212,9 @@ class Reproduction:
     consistent : Reproduction or None
         The same comparison and cross-validation on the physically consistent problem
         (``data/consistent.toml``), beside the paper's; ``None`` when not run.
+    refined : RefinedComparison or None
+        The GA's rows refined by ``ga.refine``, with the preset's ``[comparison]
+        refine_runs = true`` and the cross-validation; else ``None``.
     """
 
     robot: ocp.Robot
@@ -195,6 +225,42 @@ class Reproduction:
     sensitivity: Sensitivity | None = None
     wall_time: float = 0.0
     consistent: "Reproduction | None" = None
+    refined: RefinedComparison | None = None
+
+
+def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
+                       crossval: dict[str, CrossValidation], preset: str = "paper",
+                       progress: Progress | None = None) -> RefinedComparison:
+    """Refine the GA's minimum-CE and constant-height runs (``ga.refine``) and reduce again.
+
+    The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
+    only the constant heights (and, with ``torque_change_baseline = "own"`` and no
+    cross-validation of TC, the minimum TC) are refined here.
+    """
+    names = tuple(n for n in comparison.names if n != "torque_change")
+    refinements = {}
+    for name in names:
+        if name in crossval:
+            refinements[name] = crossval[name].refinement
+            continue
+        if progress:
+            progress(f"refine ga {name}")
+        refinements[name] = ga.refine(runs[("ga", name)], preset=preset)
+    baseline = comparison.torque_change_baseline_energy
+    if baseline is None:  # "own": the GA's own minimum-TC polynomial, refined
+        tc = (crossval["torque_change"].refinement if "torque_change" in crossval
+              else ga.refine(runs[("ga", "torque_change")], preset=preset))
+        baseline = float(tc.energy)
+    energy = np.array([float(refinements[n].objective) for n in names])
+    return RefinedComparison(names, energy, np.array([bool(refinements[n].success)
+                                                      for n in names]),
+                             float(baseline), Reductions.of(dict(zip(names, energy)), baseline))
+
+
+def refine_runs(preset: str = "paper") -> bool:
+    """The preset's ``[comparison] refine_runs`` (``False`` when absent), checked."""
+    return check_flag("[comparison] refine_runs", comparison_preset(preset).get("refine_runs",
+                                                                                 False))
 
 
 def _gene_bounds(step: ocp.Step, height: float | None, ranges: dict[str, Any] | None,
@@ -331,6 +397,8 @@ def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
     settings = comparison_preset(preset)
     count = 2 * (2 + len(settings["heights"]))
     count += len(crossval_costs(preset)) if with_crossval else 0
+    if with_crossval and refine_runs(preset):
+        count += len(settings["heights"]) + ("energy" not in crossval_costs(preset))
     if with_sensitivity:
         count += (len(settings["sensitivity_friction"]) * len(settings["sensitivity_pinion_radius"])
                   + len(settings["gene_ranges"]))
@@ -387,6 +455,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     heights = list(comparison_preset(preset)["heights"])
     torque_change_baseline(preset)   # a bad baseline fails before any run
     crossval_costs(preset)
+    refine_runs(preset)
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)
@@ -397,7 +466,10 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
             if progress:
                 progress(f"cross-validation {cost}")
             crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
-                                           intervals=intervals, preset=preset)
+                                           intervals=intervals, preset=preset,
+                                           known_optima=[runs[("collocation", cost)]])
+    refined = (refined_comparison(runs, table, crossval, preset, progress)
+               if with_crossval and refine_runs(preset) else None)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
                          workers=workers, progress=progress) if with_sensitivity else None)
     consistent = None
@@ -407,7 +479,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
                                with_crossval=with_crossval, preset="consistent",
                                progress=lambda message: say(f"consistent: {message}"))
     return Reproduction(robot, step, runs, table, crossval, study,
-                        time.perf_counter() - started, consistent)
+                        time.perf_counter() - started, consistent, refined)
 
 
 def table_text(comparison: Comparison) -> str:
@@ -440,6 +512,20 @@ def table_text(comparison: Comparison) -> str:
     lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
                  f"{co_r.best_height.removeprefix('height_'):>8} "
                  f"{paper_best.removeprefix('height_'):>8}")
+    return "\n".join(lines)
+
+
+def refined_text(refined: RefinedComparison) -> str:
+    """The refined GA rows and their reductions as plain text."""
+    lines = ["the GA's runs refined by gradient (ga.refine: the local optimum of each run's "
+             "8 genes), J_CE:"]
+    for name, value, success in zip(refined.names, refined.energy, refined.success):
+        label = "minimum CE" if name == "energy" else name.replace("height_", "y = ")
+        lines.append(f"  {label:<14} {value:.5f}{'' if success else ' (FAILED)'}")
+    r = refined.reductions
+    lines.append(f"  reduction by the refined min CE: {100 * r.vs_torque_change:.1f} % vs TC "
+                 f"(J_CE {refined.torque_change_energy:.5f}), {100 * r.vs_constant_height:.1f} % "
+                 f"vs the best refined constant height ({r.best_height.removeprefix('height_')})")
     return "\n".join(lines)
 
 

@@ -53,8 +53,8 @@ from ocp.checks import check_int
 
 from .atomic import atomic_write_bytes
 from .crossval import CrossValidation
-from .reproduction import (METHODS, Comparison, Reductions, Reproduction, Sensitivity,
-                           comparison_preset, height_name)
+from .reproduction import (METHODS, Comparison, Reductions, RefinedComparison, Reproduction,
+                           Sensitivity, comparison_preset, height_name)
 
 FORMAT = "prismatic-biped results"
 FORMAT_VERSION = 1
@@ -110,6 +110,8 @@ class Results:
     sensitivity : Sensitivity or None
     consistent : Reproduction or None
         The reproduction on the consistent problem (``consistent/``), if the file has one.
+    refined : RefinedComparison or None
+        The GA's runs refined (``refined/``), if the file has them.
     """
 
     attributes: dict[str, Any]
@@ -120,6 +122,7 @@ class Results:
     crossval: dict[str, CrossValidation] = field(default_factory=dict)
     sensitivity: Sensitivity | None = None
     consistent: Reproduction | None = None
+    refined: RefinedComparison | None = None
 
 
 def fingerprint(path: str | os.PathLike) -> Fingerprint | None:
@@ -690,6 +693,15 @@ COMPARISON = layout(
 """``comparison/``, one subgroup per method; files without ``paper_best_height`` were shown
 with the paper preset's."""
 
+REFINED = layout(RefinedComparison, rest=ATTR, names=DATA,
+                 energy=Data(attrs={"units": "N^2 m^2 s"}), success=DATA,
+                 torque_change_energy=Attr("torque_change_energy"),
+                 reductions=Inline(layout(
+                     Reductions, vs_torque_change=Attr("reduction_vs_torque_change"),
+                     vs_constant_height=Attr("reduction_vs_constant_height"), best_height=ATTR)))
+"""``refined/``: the GA's runs refined by ``ga.refine`` and their reductions (files without it
+read ``None``)."""
+
 SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DATA,
                      pinion_radius=Data(attrs={"units": "m"}), gene_ranges=DATA)
 """``sensitivity/``, one subgroup per method."""
@@ -697,18 +709,19 @@ SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DAT
 CONSISTENT = layout(Reproduction, robot=Group(ROBOT), step=Group(STEP), runs=Runs(),
                     comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
                     sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
-                    consistent=Skip())
+                    consistent=Skip(), refined=Group(REFINED))
 """``consistent/``: the reproduction on the consistent problem, with its own robot and step."""
 
 REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(),
                       comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
                       sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
-                      consistent=Group(CONSISTENT))
+                      consistent=Group(CONSISTENT), refined=Group(REFINED))
 """The root of a file holding a reproduction."""
 
 RESULTS = layout(Results, attributes=RootAttributes(), robot=Group(ROBOT), step=Group(STEP),
                  **{name: REPRODUCTION.specs[name]
-                    for name in ("runs", "comparison", "crossval", "sensitivity", "consistent")})
+                    for name in ("runs", "comparison", "crossval", "sensitivity", "consistent",
+                                 "refined")})
 """The root of any file, as :func:`load` reads it."""
 
 STORABLE = (Reproduction, CrossValidation, ocp.Solution, ga.Result)

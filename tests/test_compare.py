@@ -286,6 +286,51 @@ def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
     with pytest.raises(ValueError, match="ga_result.preset = 'small' does not match"):
         compare.crossvalidate(step, robot, ga_result=result.runs[("ga", "energy")],
                               preset="paper")
+    # the cross-validation's free optimum is the best known: never above the table's own run
+    for cost, report in result.crossval.items():
+        table_run = result.runs[("collocation", cost)]
+        if table_run.success:
+            assert report.free.success and getattr(report.free, cost) <= getattr(table_run, cost)
+    with pytest.raises(ValueError, match="known_optima = .* is not allowed: pass free"):
+        compare.crossvalidate(step, robot, "energy", ga_result=result.runs[("ga", "energy")],
+                              known_optima=[result.runs[("collocation", "torque_change")]])
+
+
+def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, small_preset,
+                                                                monkeypatch, tmp_path):
+    text = ocp.parameters._preset_path("small").read_text().replace(
+        "[comparison]\n", "[comparison]\nrefine_runs = true\n")
+    path = tmp_path / "small_refined.toml"
+    path.write_text(text)
+    original = ocp.parameters._preset_path
+    monkeypatch.setattr(ocp.parameters, "_preset_path",
+                        lambda name: path if name == "small_refined" else original(name))
+    assert compare.reproduction.refine_runs("small_refined") is True
+    assert compare.reproduction.refine_runs("paper") is False
+    said = []
+    result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
+                               preset="small_refined", progress=said.append)
+    assert len(said) == compare.reproduction.progress_steps("small_refined",
+                                                            with_sensitivity=False)
+    refined = result.refined
+    assert refined.names == ("energy", "height_100mm")
+    # the minimum CE is the cross-validation's refinement; the height is refined here
+    assert refined.energy[0] == result.crossval["energy"].refinement.objective
+    for name, value, success in zip(refined.names, refined.energy, refined.success):
+        assert not success or value <= result.runs[("ga", name)].energy
+    # "own" baseline: the GA's minimum-TC polynomial refined (the cross-validation's)
+    assert refined.torque_change_energy == result.crossval["torque_change"].refinement.energy
+    assert refined.reductions.vs_torque_change == pytest.approx(
+        1 - refined.energy[0] / refined.torque_change_energy, rel=1e-12)
+    assert refined.reductions.vs_constant_height == pytest.approx(
+        1 - refined.energy[0] / refined.energy[1], rel=1e-12)
+    assert "reduction by the refined min CE" in compare.reproduction.refined_text(refined)
+    back = compare.load(compare.save(tmp_path / "refined.h5", result)).refined
+    assert back.names == refined.names and np.array_equal(back.energy, refined.energy)
+    assert np.array_equal(back.success, refined.success)
+    assert back.reductions == refined.reductions
+    assert compare.load(compare.save(tmp_path / "plain.h5", result.runs[("ga", "energy")])
+                        ).refined is None
 
 
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):

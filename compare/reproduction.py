@@ -228,24 +228,32 @@ class Reproduction:
     refined: RefinedComparison | None = None
 
 
+def _refine(result: Any, preset: str) -> Any:
+    return ga.refine(result, preset=preset)
+
+
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                        crossval: dict[str, CrossValidation], preset: str = "paper",
-                       progress: Progress | None = None) -> RefinedComparison:
+                       progress: Progress | None = None, workers: int | None = None
+                       ) -> RefinedComparison:
     """Refine the GA's minimum-CE and constant-height runs (``ga.refine``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
-    cross-validation of TC, the minimum TC) are refined here.
+    cross-validation of TC, the minimum TC) are refined here, in ``workers`` processes
+    (default one per core; 1 runs in this process).
     """
     names = tuple(n for n in comparison.names if n != "torque_change")
-    refinements = {}
-    for name in names:
-        if name in crossval:
-            refinements[name] = crossval[name].refinement
-            continue
+    refinements = {name: crossval[name].refinement for name in names if name in crossval}
+    todo = [name for name in names if name not in refinements]
+    jobs = [(runs[("ga", name)], preset) for name in todo]
+    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    outcomes = (itertools.starmap(_refine, jobs) if workers == 1 or len(jobs) < 2
+                else run_in_processes(_refine, jobs, min(workers, len(jobs))))
+    for name, refinement in zip(todo, outcomes):
+        refinements[name] = refinement
         if progress:
-            progress(f"refine ga {name}")
-        refinements[name] = ga.refine(runs[("ga", name)], preset=preset)
+            progress(f"refined ga {name}")
     baseline = comparison.torque_change_baseline_energy
     if baseline is None:  # "own": the GA's own minimum-TC polynomial, refined
         tc = (crossval["torque_change"].refinement if "torque_change" in crossval
@@ -432,7 +440,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         cross-validation's refinement) and the default step and robot. The collocation runs take
         :func:`ocp.solve`'s own defaults.
     workers : int, optional
-        Processes of the sensitivity study, at least 1 (default: one per core).
+        Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
+        per core).
     progress : callable, optional
         Called with a short message before each run.
     with_consistent : bool
@@ -468,7 +477,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
             crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
                                            intervals=intervals, preset=preset,
                                            known_optima=[runs[("collocation", cost)]])
-    refined = (refined_comparison(runs, table, crossval, preset, progress)
+    refined = (refined_comparison(runs, table, crossval, preset, progress, workers)
                if with_crossval and refine_runs(preset) else None)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
                          workers=workers, progress=progress) if with_sensitivity else None)
@@ -477,6 +486,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         say = progress or (lambda message: None)
         consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
                                with_crossval=with_crossval, preset="consistent",
+                               workers=workers,
                                progress=lambda message: say(f"consistent: {message}"))
     return Reproduction(robot, step, runs, table, crossval, study,
                         time.perf_counter() - started, consistent, refined)

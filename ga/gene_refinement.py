@@ -269,16 +269,26 @@ def _phase_rounds(genes: np.ndarray, start: Result, rule: QuadratureRule,
         if detected == signs or rounds == int(config["refine_rounds"]):
             break
         signs = detected
-        solver, inequalities, total = phase_nlp(
-            step, robot.friction, start.cost, rule.points, free, fixed, signs,
-            int(config["refine_constraint_points"]), options, imposed_constraints(robot),
-            periodic)
-        solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
-                                          switch_times, (0.0, step.duration), parameters,
-                                          ipopt_options)
-        solve_time += elapsed
-        status, rounds = stats["return_status"], rounds + 1
-        iterations += int(stats["iter_count"])
+        # Ipopt's monotone barrier from the start's warm point; where its line search stalls
+        # at a touch of q = 0 (the creep, docs/model.md §12) the adaptive barrier once more.
+        attempts = [options]
+        if "ipopt.mu_strategy" not in dict(options):
+            attempts.append(tuple(sorted({**dict(options),
+                                          "ipopt.mu_strategy": "adaptive"}.items())))
+        for attempt in attempts:
+            solver, inequalities, total = phase_nlp(
+                step, robot.friction, start.cost, rule.points, free, fixed, signs,
+                int(config["refine_constraint_points"]), attempt, imposed_constraints(robot),
+                periodic)
+            solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
+                                              switch_times, (0.0, step.duration), parameters,
+                                              ipopt_options)
+            solve_time += elapsed
+            iterations += int(stats["iter_count"])
+            status = stats["return_status"]
+            if status in ACCEPTED:
+                break
+        rounds += 1
         if status not in ACCEPTED:
             break
         genes = np.clip(bounds.expand(np.asarray(solution["x"]).ravel()[:free_count]),

@@ -8,7 +8,8 @@ elements with switch detection (docs/model.md §10) carried over to the gene spa
   friction argument ``q`` found at the start genes; the switch times ``t_i`` are decision
   variables with ``q(t_i) = 0`` and ``0 ≤ t_1 ≤ … ≤ t_S ≤ T``;
 - phase ``k`` has the fixed friction sign ``σ_k`` (alternating), and ``σ_k q ≥ 0`` is imposed at
-  :data:`SIGN_POINTS` points inside it, so the fixed sign is the friction's own sign there;
+  :data:`SIGN_POINTS` points inside it (and at ``0`` and ``T``), so the fixed sign is the
+  friction's own sign there (up to the creep, :data:`CREEP_VELOCITY`);
 - the cost is a Gauss-Legendre quadrature of the signed integrand (``ocp.Model.signed_point``)
   on :data:`COST_INTERVALS` equal sub-intervals of every phase, whose ends move with the
   ``t_i``: the integrand is smooth inside each sub-interval, and ``J`` is smooth in the
@@ -48,7 +49,7 @@ phase: the refined minimum CE rides at ``v ≈ 0`` for long stretches (friction 
 the weight), and Ipopt holds ``σ q ≥ 0`` to about 1e-8 m²/s, so ``v`` dips across zero by
 ~3e-8 m/s there; ``sgn`` of such a dip is a matter of the solver's tolerance, not of the walk."""
 
-SIGN_POINTS = 400
+SIGN_POINTS = 1000
 """Points per phase where ``σ_k q ≥ 0`` is imposed (equally spaced inside the phase)."""
 
 COST_INTERVALS = 6

@@ -279,11 +279,13 @@ def zmp_figure(results: Any, sampled: Samples) -> Figure | None:
 # ---------------------------------------------------------------- Fig. 11: J_CE bars
 
 
-def _reduction_text(comparison: Any) -> str:
+def _reduction_text(comparison: Any, refined: Any = None) -> str:
     lines = ["reduction of J_CE by min CE:"]
-    for method in METHODS:
-        r = comparison.reductions[method]
-        lines.append(f"{METHOD_LABELS[method]:>11}: {100 * r.vs_torque_change:5.1f} % vs TC, "
+    rows = [(METHOD_LABELS[m], comparison.reductions[m]) for m in METHODS]
+    if refined is not None:
+        rows.insert(1, ("GA refined", refined.reductions))
+    for label, r in rows:
+        lines.append(f"{label:>11}: {100 * r.vs_torque_change:5.1f} % vs TC, "
                      f"{100 * r.vs_constant_height:5.1f} % vs best height "
                      f"({_run_label(r.best_height)})")
     paper_tc = comparison.paper_reduction_vs_torque_change
@@ -348,7 +350,8 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
     axes.set_xticks(np.arange(len(comparison.names)),
                     [_run_label(n) for n in comparison.names], rotation=20)
     axes.set_ylim(0, 1.45 * max(float(np.max(comparison.energy[m])) for m in METHODS))
-    axes.text(0.01, 0.98, _reduction_text(comparison), transform=axes.transAxes, va="top",
+    axes.text(0.01, 0.98, _reduction_text(comparison, refined), transform=axes.transAxes,
+              va="top",
               ha="left", family="monospace", fontsize="small",
               bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9})
     problem = ("" if getattr(comparison, "preset", "paper") == "paper"

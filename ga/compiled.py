@@ -11,7 +11,8 @@ A compile goes to a temporary file in the cache directory that is synced and ren
 way. A library is loaded only when its bytes match that digest: a killed compile, a crash of the
 machine or a damaged file is never handed to the dynamic loader (a truncated library would kill
 the process with SIGBUS); such a file is deleted and compiled again (the temporary files are
-removed on every exit, Ctrl-C included).
+removed on every exit, Ctrl-C included). Compiles are serialized by an advisory lock on the
+cache directory, so processes that start together on a cold cache compile each kernel once.
 
 Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
 cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
@@ -35,6 +36,8 @@ import sys
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -170,6 +173,27 @@ def _discard(library: Path) -> None:
             pass
 
 
+@contextmanager
+def _locked(library: Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock (``fcntl.flock``) on the cache directory of ``library``:
+    worker processes that start on a cold cache wait for one compile instead of compiling the
+    same kernel at once (and discarding each other's half-renamed files). The directory itself
+    is locked, so no lock file is left behind; without ``fcntl`` (Windows) nothing is locked,
+    and the renames keep every file whole either way."""
+    try:
+        import fcntl
+    except ImportError:                              # pragma: no cover - not POSIX
+        yield
+        return
+    library.parent.mkdir(parents=True, exist_ok=True)
+    handle = os.open(library.parent, os.O_RDONLY)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(handle)                             # closing releases the lock
+
+
 @cache
 def _load(name: str, path: str) -> ca.Function:
     return ca.external(name, path)
@@ -196,8 +220,10 @@ def compiled(function: ca.Function) -> ca.Function:
     try:
         path, code = library_path(function, directory, command)
         if not _intact(path):                        # missing, half-written or damaged
-            _discard(path)
-            _compile(code, path, command)
+            with _locked(path):                      # one compile per library at a time
+                if not _intact(path):                # (another process may have done it)
+                    _discard(path)
+                    _compile(code, path, command)
             if not _intact(path):
                 return function
         return _load(function.name(), str(path))

@@ -157,7 +157,7 @@ def test_compiled_once_cached_and_reused(tmp_path, monkeypatch):
     assert first.is_a("External")
     files = sorted(tmp_path.iterdir())
     assert len(files) == 2 and files[0].name.startswith("tiny_cache_test-")
-    assert files[0].suffix == ".so"                                    # no temporary file left
+    assert files[0].suffix == ".so"                              # no temporary or lock file left
     assert files[1].name == files[0].name + ".sha256"                  # the library's digest
     stamp = files[0].stat().st_mtime_ns
     calls = []
@@ -165,6 +165,37 @@ def test_compiled_once_cached_and_reused(tmp_path, monkeypatch):
     again = compiled(function)
     assert calls == [] and files[0].stat().st_mtime_ns == stamp       # not compiled again
     assert float(again([0.5, 2.0])) == pytest.approx(np.sin(0.5) * 2.0, rel=1e-15)
+
+
+@needs_compiler
+def test_a_compile_holds_the_library_lock(tmp_path, monkeypatch):
+    """Worker processes on a cold cache wait for one compile: while it runs, another process
+    (here another open file description of the cache directory) cannot take the lock; a waiter
+    then finds the library intact and does not compile it again."""
+    fcntl = pytest.importorskip("fcntl")
+    monkeypatch.setenv("PRISMATIC_BIPED_CACHE", str(tmp_path))
+    original, seen = compiled_module._compile, []
+
+    def compile_and_probe(code, target, command):
+        other = os.open(target.parent, os.O_RDONLY)
+        try:
+            fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            seen.append("free")
+        except BlockingIOError:
+            seen.append("held")
+        finally:
+            os.close(other)
+        original(code, target, command)
+
+    monkeypatch.setattr(compiled_module, "_compile", compile_and_probe)
+    assert compiled(tiny()).is_a("External") and seen == ["held"]
+    # a process that waited: the library is intact once it holds the lock, no second compile
+    library = next(tmp_path.glob("*.so"))
+    answers = iter([False, True, True])    # missing before the lock, intact once it is held
+    monkeypatch.setattr(compiled_module, "_intact", lambda path: next(answers))
+    compiled_module._load.cache_clear()
+    assert compiled(tiny()).is_a("External") and seen == ["held"]
+    assert library.exists()
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "no digest"])

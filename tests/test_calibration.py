@@ -174,7 +174,7 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
 
 
 def test_the_k_box_keeps_the_papers_rise_of_0_1_m():
-    from compare.calibration import RISE_MAX, k_halfwidth
+    from compare.calibration_problem import RISE_MAX, k_halfwidth
 
     assert RISE_MAX == 0.1
     assert k_halfwidth({"k_halfwidth": 0.5, "y0_max": 0.398}) == pytest.approx(0.1 / 0.398)

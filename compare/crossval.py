@@ -24,9 +24,8 @@ import ga
 import ocp
 from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_int, check_real
-from ocp.collocation import check_mesh
+from ocp.collocation import MAX_CONSTRAINT_POINTS, check_mesh
 from ocp.parameters import check_problem, problem_settings
-from ocp.solution import dense_tolerance
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
 """The J values a cross-validation reports, in order (``cmaes`` absent from files written before
@@ -154,6 +153,15 @@ REFERENCE_DENSE_REPAIR = 10
 paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
 
 
+def preset_constraint_points(preset: str = "paper") -> int:
+    """The preset's ``[comparison] crossval_constraint_points`` (8 when absent), checked: the
+    interior points per interval where the cross-validation's free collocation imposes the path
+    constraints."""
+    value = ocp.load_preset(preset)["comparison"].get("crossval_constraint_points", 8)
+    return check_int(f"[comparison] crossval_constraint_points of preset {preset!r}", value, 0,
+                     MAX_CONSTRAINT_POINTS)
+
+
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None,
@@ -204,14 +212,23 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     check_problem(step, robot, cost, None)
     check_mesh(intervals, "intervals")
     check_int("samples", samples, 2)
-    for known in known_optima:
-        if (not isinstance(known, ocp.Solution) or known.step != step or known.robot != robot
-                or known.cost != cost or known.height is not None):
-            raise ValueError(f"known_optima = {known!r:.80} is not allowed: pass free "
-                             f"ocp.Solution optima of this step, robot and cost {cost!r}")
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"
-    exact = problem_settings(preset)["friction_sign"] == "exact"
+    problem = problem_settings(preset)
+    exact = problem["friction_sign"] == "exact"
+    if constraint_points is None:
+        constraint_points = preset_constraint_points(preset)
+    check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
+    for known in known_optima:
+        if (not isinstance(known, ocp.Solution) or known.step != step or known.robot != robot
+                or known.cost != cost or known.height is not None
+                or known.periodic_vertical_velocity != problem["periodic_vertical_velocity"]
+                or (known.transcription.interval_signs() is not None) != exact):
+            raise ValueError(f"known_optima = {known!r:.80} is not allowed: pass free "
+                             f"ocp.Solution optima of this step, robot and cost {cost!r} and of "
+                             f"preset {preset!r}'s problem (periodic_vertical_velocity "
+                             f"{problem['periodic_vertical_velocity']}, friction_sign "
+                             f"{problem['friction_sign']!r})")
     best = (ga_result if ga_result is not None
             else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset, exact_sign=exact))
     if best.cost != cost:
@@ -224,9 +241,6 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                              bounds=best.bounds, preset=preset)
     refinement = ga.refine(best, preset=preset)
     starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
-    if constraint_points is None:
-        constraint_points = int(ocp.load_preset(preset)["comparison"].get(
-            "crossval_constraint_points", 8))
     options = {"intervals": intervals, "constraint_points": constraint_points,
                "dense_repair": REFERENCE_DENSE_REPAIR, **problem_settings(preset),
                **(solve_options or {})}

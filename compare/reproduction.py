@@ -8,7 +8,6 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import os
 import time
@@ -24,7 +23,7 @@ from ocp.checks import check_flag, check_int
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem, problem_settings
 
-from .crossval import CrossValidation, crossvalidate
+from .crossval import CrossValidation, crossvalidate, preset_constraint_points
 from .workers import run_in_processes
 
 METHODS = ("ga", "collocation")
@@ -465,6 +464,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     torque_change_baseline(preset)   # a bad baseline fails before any run
     crossval_costs(preset)
     refine_runs(preset)
+    preset_constraint_points(preset)
     names = run_names(heights)
     runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
                     progress=progress)
@@ -528,7 +528,7 @@ def table_text(comparison: Comparison) -> str:
 def refined_text(refined: RefinedComparison) -> str:
     """The refined GA rows and their reductions as plain text."""
     lines = ["the GA's runs refined by gradient (ga.refine: the local optimum of each run's "
-             "8 genes), J_CE:"]
+             "free genes), J_CE:"]
     for name, value, success in zip(refined.names, refined.energy, refined.success):
         label = "minimum CE" if name == "energy" else name.replace("height_", "y = ")
         lines.append(f"  {label:<14} {value:.5f}{'' if success else ' (FAILED)'}")

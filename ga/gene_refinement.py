@@ -20,11 +20,14 @@ smooth one: it minimizes the exact ``J_CE`` over phases of fixed friction sign w
 times are variables, with ``σ q ≥ 0`` imposed inside each phase and the phases re-detected
 between rounds (:mod:`ga.phase_refinement`, docs/model.md §12); no ``ε`` continuation runs.
 ``success`` then also requires that the refined genes' own phases (detected on a dense grid)
-are those the last round solved with. :attr:`GeneRefinement.objective` stays the GA's
-exact-sign fitness at the refined genes, comparable with the GA's; :attr:`nlp_objective` is the
-phase NLP's. They differ where the walk creeps (``|v| ≤`` ``ga.phase_refinement.CREEP_VELOCITY``):
-there the phase's sign counts, while the fitness takes ``sgn`` of dips of ~1e-8 m/s where its
-grid finds them (1 % on a short consistent run, ``tests/test_ga_periodic.py``).
+are those the last round solved with. :attr:`GeneRefinement.objective` (and
+``start_objective``) is then the exact-friction problem's ``J_CE``, the phase's sign also where
+the walk creeps (``|v| ≤`` ``ga.phase_refinement.CREEP_VELOCITY``), by an independent quadrature
+of the detected phases; :attr:`GeneRefinement.fitness_objective` is the GA's ``sgn`` fitness of
+the same genes, which takes ``sgn`` of the creep's dips of ~1e-8 m/s where its grid finds them
+(up to 1.2 % higher on the consistent comparison's runs). A trajectory at rest throughout
+(``|v|`` within the band everywhere, e.g. the paper's friction argument at a constant height)
+is one phase of sign 0: no friction acts.
 
 Why not the smooth NLP with the result re-evaluated by ``sgn``, as before: on the consistent
 problem its last stages (``tanh(v / 1e-3)`` while the optimum creeps at ``v ≈ 0``) made Ipopt
@@ -53,7 +56,8 @@ from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
-from .phase_refinement import DETECT_SAMPLES, phase_nlp, phases, symbolic_polynomials
+from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phases,
+                               symbolic_polynomials)
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
@@ -80,17 +84,19 @@ class GeneRefinement:
     cost : str
         ``"energy"`` or ``"torque_change"``.
     objective : float
-        ``J`` of ``cost`` at :attr:`genes` (N² m² s for ``J_CE``, N² m²/s for ``J_TC``), by the
-        GA's fitness quadrature: ``J_CE`` with ``sgn`` if :attr:`exact_sign`, else with the smooth
-        ``tanh(v / ε)``; ``J_TC`` always smooth.
+        ``J`` of ``cost`` at :attr:`genes` (N² m² s for ``J_CE``, N² m²/s for ``J_TC``): by the
+        GA's fitness quadrature (``tanh(v / ε)``; ``J_TC`` always smooth), except for an
+        exact-sign ``J_CE``, which is the exact-friction problem's own: the friction's sign
+        fixed per detected phase, also where the walk creeps
+        (:func:`ga.phase_refinement.phase_energy`, docs/model.md §12).
     start_objective : float
-        ``J`` of ``cost`` at the start genes, same quadrature.
+        ``J`` of ``cost`` at the start genes, the same way.
     energy, torque_change : float
-        ``J_CE`` [N² m² s] and ``J_TC`` [N² m² / s] at :attr:`genes` (fitness quadrature).
+        ``J_CE`` [N² m² s] (as :attr:`objective` for an exact-sign ``J_CE``) and ``J_TC``
+        [N² m² / s] at :attr:`genes`.
     nlp_objective : float
         ``J`` as the NLP computed it: equal to :attr:`objective` up to the quadrature's
-        round-off, except for an exact-sign ``J_CE``, where it is the phase NLP's (the phase's
-        sign where the walk creeps, see the module's docstring).
+        round-off (and, with exact sign, to Ipopt's tolerance on the switch times).
     status : str
         Ipopt's return status of the last round.
     success : bool
@@ -113,6 +119,12 @@ class GeneRefinement:
         is the phase NLP, see the module's docstring).
     periodic_vertical_velocity : bool
         ``y`` is the quartic with ``ẏ(0) = ẏ(T)`` (the start's), in the NLP and the report.
+    fitness_objective : float
+        ``J`` of ``cost`` at :attr:`genes` by the GA's fitness (with ``sgn`` if
+        :attr:`exact_sign`): the number the GA would give these genes. For an exact-sign
+        ``J_CE`` it exceeds :attr:`objective` where ``sgn`` of the creep's dips of ~1e-8 m/s
+        reverses the friction (up to 1.2 % on the consistent comparison's runs); ``nan`` in
+        files written before it.
     """
 
     genes: np.ndarray
@@ -130,6 +142,7 @@ class GeneRefinement:
     solve_time: float
     exact_sign: bool = False
     periodic_vertical_velocity: bool = False
+    fitness_objective: float = float("nan")
 
     @property
     def improvement(self) -> float:
@@ -247,7 +260,7 @@ class _PhaseRounds:
     verified: bool
 
 
-def _phase_rounds(genes: np.ndarray, start: Result, rule: QuadratureRule,
+def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureRule,
                   config: Mapping[str, Any], options: tuple[tuple[str, Any], ...],
                   ipopt_options: Mapping[str, Any] | None, scale: float) -> _PhaseRounds:
     """The exact-sign ``J_CE`` over phases of fixed friction sign from ``genes``, with switch
@@ -277,7 +290,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, rule: QuadratureRule,
                                           "ipopt.mu_strategy": "adaptive"}.items())))
         for attempt in attempts:
             solver, inequalities, total = phase_nlp(
-                step, robot.friction, start.cost, rule.points, free, fixed, signs,
+                step, robot.friction, cost, rule.points, free, fixed, signs,
                 int(config["refine_constraint_points"]), attempt, imposed_constraints(robot),
                 periodic)
             solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
@@ -352,16 +365,22 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     free = tuple(bool(f) for f in bounds.free)
     fixed = tuple(float(v) for v in bounds.lower)
 
-    def objective_of(genes: np.ndarray) -> float:
+    phased = exact_sign and cost == "energy" and robot.friction != "none" \
+        and robot.friction_force > 0
+
+    def fitness_of(genes: np.ndarray) -> float:
         return float(getattr(fitness(genes[None, :]), cost)[0])
+
+    def objective_of(genes: np.ndarray) -> float:
+        # the exact-friction problem's J_CE: the phase's sign also where the walk creeps
+        return phase_energy(genes, step, robot, periodic)[0] if phased else fitness_of(genes)
 
     def structure_at(genes: np.ndarray, epsilon: float) -> tuple[Any, ...]:
         return _structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
 
     genes = start.genes.copy()
     start_objective = objective_of(genes)
-    # The NLP's scale is its own (smooth) J at the start: an exact-sign result gets the same NLP,
-    # hence the same genes, as the smooth one, only its J is reported with sgn.
+    # The NLP's scale: the smooth J at the start (the phase NLP's too, for one scale per start).
     smooth_start = (float(getattr(dataclasses.replace(fitness, exact_sign=False)(genes[None, :]),
                                   cost)[0]) if exact_sign else start_objective)
     scale = 1.0 / max(smooth_start, 1e-12)
@@ -373,9 +392,7 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     status, nlp_objective = "not run", float("nan")
     slots = switch_slots(robot.friction, y_degree(periodic))
     margin = rule.max_window * step.duration
-    phased = exact_sign and cost == "energy" and robot.friction != "none" \
-        and robot.friction_force > 0
-    if phased:  # the smooth stages above ε only; then the exact phases (ga/phase_refinement.py)
+    if phased:  # no ε: the exact phases only (ga/phase_refinement.py)
         stages = []
     for epsilon in stages:
         stage_robot = robot.replace(friction_smoothing=epsilon)
@@ -405,7 +422,8 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
             structure = new_structure
     verified = True   # the smooth NLP's sign is its own
     if phased and status in ACCEPTED + ("not run",):
-        phase = _phase_rounds(genes, start, rule, config, frozen_options, ipopt_options, scale)
+        phase = _phase_rounds(genes, start, cost, rule, config, frozen_options, ipopt_options,
+                              scale)
         genes, status, iterations = phase.genes, phase.status, iterations + phase.iterations
         rounds, solve_time = rounds + phase.rounds, solve_time + phase.solve_time
         nlp_objective, verified = phase.nlp_objective, phase.verified
@@ -414,12 +432,14 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
                                        periodic, exact_sign=phased)[0]
     return GeneRefinement(
         genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
-        energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
+        energy=objective_of(genes) if phased else float(values.energy[0]),
+        torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
         success=bool(status == ipopt.SUCCESS and verified
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
-        solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic)
+        solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
+        fitness_objective=fitness_of(genes))
 
 
 __all__ = ["GeneRefinement", "refine"]

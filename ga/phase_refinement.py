@@ -37,7 +37,7 @@ from ocp import ipopt
 from ocp.model import CONSTRAINTS, model
 from ocp.parameters import ROBOT_PARAMETERS, Step
 
-from .genes import Polynomials, interpolation_conditions
+from .genes import Polynomials, interpolation_conditions, polynomials
 from .quadrature import friction_argument, gauss_legendre
 
 DETECT_SAMPLES = 20000
@@ -111,8 +111,8 @@ def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, 
         Roots of ``q`` [s] (bisection between the two moving samples around each change), in
         time order; none within :data:`MERGE_TOLERANCE` of ``0`` or ``T`` (:func:`merged`).
     signs : tuple of S + 1 ints
-        ``±1``: the sign of ``v`` in each phase, alternating (one phase of the sign of ``v`` at
-        its largest ``|v|`` when ``v`` never leaves the band).
+        ``±1``: the sign of ``v`` in each phase, alternating; ``(0,)`` when ``v`` never leaves
+        the band (no friction acts, as ``sgn(0) = 0`` and ``ocp.solver.detect_phases``).
     """
     duration = poly.duration
     grid = np.linspace(0.0, duration, samples + 1)
@@ -125,8 +125,8 @@ def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, 
     leg = np.hypot(state[0], state[1])
     velocity = q / leg if friction == "joint" else q * state[1] / leg
     moving = np.abs(velocity) > CREEP_VELOCITY
-    if not moving.any():
-        return np.empty(0), (1 if velocity[np.argmax(np.abs(velocity))] >= 0 else -1,)
+    if not moving.any():    # at rest throughout: no friction acts (sgn 0, detect_phases' "()")
+        return np.empty(0), (0,)
     index = np.maximum.accumulate(np.where(moving, np.arange(grid.size), -1))
     index[index < 0] = np.flatnonzero(moving)[0]
     positive = velocity[index] > 0
@@ -188,6 +188,39 @@ def merged(switch_times: np.ndarray, signs: tuple[int, ...], duration: float,
     return np.asarray(times, dtype=float), tuple(signs_)
 
 
+def phase_energy(genes: np.ndarray, step: Step, robot: Any, periodic: bool,
+                 intervals: int = 40, points: int = 10) -> tuple[float, tuple[int, ...]]:
+    """``J_CE`` [N² m² s] of a gene vector with the friction's sign fixed per detected phase.
+
+    The exact-friction problem's own cost (docs/model.md §10, §12): ``F_c`` with the phase's
+    sign, also where the walk creeps inside the band of :data:`CREEP_VELOCITY`. Gauss-Legendre
+    with ``points`` nodes on ``intervals`` equal sub-intervals of each phase of
+    :func:`phases` (:data:`DETECT_SAMPLES` cells), independent of the NLP's quadrature.
+
+    Returns
+    -------
+    energy : float
+    signs : tuple of int
+        The phases' signs.
+    """
+    poly = polynomials(genes, step, periodic)
+    switch_times, signs = phases(poly, robot.friction, DETECT_SAMPLES)
+    ends = np.concatenate([[0.0], switch_times, [step.duration]])
+    nodes, weights = gauss_legendre(points)
+    signed = model(robot.friction, False)
+    index = list(signed.signed_point.name_out()).index("energy_rate")
+    total = 0.0
+    for left, right, sign in zip(ends[:-1], ends[1:], signs):
+        edges = np.linspace(left, right, intervals + 1)
+        width = np.diff(edges)[:, None]
+        t = (edges[:-1, None] + width * nodes).ravel()
+        state, jerk = poly.states(t)
+        values = signed.signed_mapped(t.size)(state[0], jerk[0], robot.vector(),
+                                             np.full((1, t.size), float(sign)))
+        total += float(np.asarray(values[index]).ravel() @ (width * weights).ravel())
+    return total, signs
+
+
 def constraint_points_per_phase(total: int, phases_: int) -> int:
     """Points of the path constraints in each phase (ends included), ``total`` in all."""
     return max(int(np.ceil(total / phases_)) + 1, 3)
@@ -242,6 +275,8 @@ def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[boo
         # inside the phase, and at the step's ends (a switch end has q = 0 imposed already)
         fractions = np.concatenate([[0.0] if k == 0 else [], inner,
                                     [1.0] if k == len(signs) - 1 else []])
+        if sign == 0:       # at rest: no friction, no sign to keep (its v left the band
+            continue        # shows in the next round's detection)
         t_sign = left + width * ca.DM(fractions).T
         state, _ = states(t_sign)
         q = friction_argument(*[state[i, :] for i in range(6)], friction)[0]
@@ -258,5 +293,5 @@ def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[boo
     return solver, inequalities.numel(), g.numel()
 
 
-__all__ = ["COST_INTERVALS", "MERGE_TOLERANCE", "SIGN_POINTS", "merged", "phase_nlp", "phases",
-           "symbolic_polynomials"]
+__all__ = ["COST_INTERVALS", "CREEP_VELOCITY", "DETECT_SAMPLES", "MERGE_TOLERANCE", "SIGN_POINTS",
+           "merged", "phase_energy", "phase_nlp", "phases", "symbolic_polynomials"]

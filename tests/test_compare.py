@@ -333,6 +333,33 @@ def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, smal
                         ).refined is None
 
 
+def test_a_bad_crossval_setting_fails_before_any_run(step, robot, monkeypatch, tmp_path):
+    path = tmp_path / "bad_cp.toml"
+    path.write_text('base = "paper"\n[comparison]\ncrossval_constraint_points = -1\n')
+    original = ocp.parameters._preset_path
+    monkeypatch.setattr(ocp.parameters, "_preset_path",
+                        lambda name: path if name == "bad_cp" else original(name))
+    monkeypatch.setattr(compare.reproduction, "run_both",
+                        lambda *a, **k: pytest.fail("a run started before the check"))
+    message = r"crossval_constraint_points of preset 'bad_cp' = -1 is out of range"
+    with pytest.raises(ValueError, match=message):
+        compare.reproduce(step, robot, preset="bad_cp")
+    monkeypatch.setattr(compare.crossval.ga, "optimize",
+                        lambda *a, **k: pytest.fail("a run started before the check"))
+    with pytest.raises(ValueError, match=message):
+        compare.crossvalidate(step, robot, preset="bad_cp")
+    ocp.parameters._load_preset_cached.cache_clear()
+
+
+def test_known_optima_of_another_problem_class_are_refused(reproduction):
+    step, robot = reproduction.step, reproduction.robot
+    free = reproduction.runs[("collocation", "energy")]
+    periodic = dataclasses.replace(free, periodic_vertical_velocity=True)
+    with pytest.raises(ValueError, match="periodic_vertical_velocity False, friction_sign"):
+        compare.crossvalidate(step, robot, "energy", ga_result=reproduction.runs[("ga", "energy")],
+                              known_optima=[periodic])
+
+
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
     solution = reproduction.runs[("collocation", "height_125mm")]
     best = reproduction.runs[("ga", "torque_change")]

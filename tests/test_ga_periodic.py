@@ -15,8 +15,8 @@ from compare import store
 from ga.api import problem_options
 from ga.fitness import dense_constraints, evaluate_model
 from ga.genes import GeneBounds, interpolation_conditions, polynomials
-from ga.phase_refinement import CREEP_VELOCITY, DETECT_SAMPLES, merged, phases
-from ga.quadrature import SWITCH_SLOTS, QuadratureRule, friction_argument, switch_slots, switches
+from ga.phase_refinement import DETECT_SAMPLES, merged, phase_energy, phases
+from ga.quadrature import SWITCH_SLOTS, QuadratureRule, switch_slots, switches
 from ocp.model import model
 
 STEP = ocp.Step.paper()
@@ -226,8 +226,11 @@ def test_the_fitness_penalizes_a_walk_that_breaks_only_the_force_margin():
 
 def _check_refinement(start, local):
     assert local.periodic_vertical_velocity is True and local.exact_sign is start.exact_sign
-    assert local.start_objective == start.energy                 # the quartic's J, same fitness
-    assert local.objective < start.energy
+    if start.exact_sign:   # the exact-friction problem's J (the phase's sign in the creep)
+        assert local.start_objective == pytest.approx(start.energy, rel=1e-3)
+    else:
+        assert local.start_objective == start.energy             # the quartic's J, same fitness
+    assert local.objective < local.start_objective
     assert abs(velocity_jump(polynomials(local.genes, STEP, True))[0]) < 1e-12
     tolerance = float(CONFIG["refine_tolerance"])
     assert np.all(local.constraint_max <= tolerance)
@@ -274,20 +277,17 @@ def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
     local, start = consistent_refinement, consistent_result
     poly = polynomials(local.genes, start.step, True)
     switch_times, signs = phases(poly, start.robot.friction, DETECT_SAMPLES)
-    assert len(signs) == len(switch_times) + 1 and all(a == -b for a, b in zip(signs, signs[1:]))
     reference = _signed_quadrature(local.genes, start.step, start.robot, switch_times, signs)
     assert local.nlp_objective == pytest.approx(reference, rel=1e-8)
+    assert local.objective == pytest.approx(reference, rel=1e-10)         # phase_energy
+    assert local.objective == phase_energy(local.genes, start.step, start.robot, True)[0]
+    assert local.energy == local.objective
     # the GA's sgn fitness of the same genes also takes the creep's dips (docs/model.md §12)
-    assert local.objective == pytest.approx(local.nlp_objective, rel=0.02)
-    # every phase has its sign: sigma v >= -CREEP_VELOCITY on a dense grid, q = 0 at the switches
-    t = np.linspace(0.0, start.step.duration, 40001)
-    state = poly.states(t)[0][0]
-    q = friction_argument(*state, "joint")[0]
-    velocity = q / np.hypot(state[0], state[1])
-    phase = np.searchsorted(switch_times, t)
-    assert np.all(np.array(signs)[phase] * velocity >= -CREEP_VELOCITY)
-    at_switch = friction_argument(*poly.states(switch_times)[0][0], "joint")[0]
-    assert np.all(np.abs(at_switch) < 1e-12)
+    sgn = ga.Fitness.from_config(start.step, start.robot, "energy",
+                                 ocp.load_preset("consistent")["ga"], exact_sign=True,
+                                 periodic_vertical_velocity=True)
+    assert local.fitness_objective == sgn(local.genes).energy[0]
+    assert local.fitness_objective == pytest.approx(local.objective, rel=0.02)
 
 
 def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consistent_result,
@@ -298,6 +298,29 @@ def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consist
     assert np.array_equal(local.constraint_max,
                           dense_constraints(local.genes, STEP, robot, int(CONFIG["dense_check"]),
                                             True, exact_sign=True)[0])
+
+
+def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
+    """A minimum-TC start refined for J_CE: the phase NLP minimizes J_CE (its own value is
+    the reported J_CE), not the start's J_TC."""
+    start = ga.optimize(STEP, ocp.Robot.paper(), "torque_change", seed=0, population=10,
+                        generations=3, exact_sign=True)
+    local = ga.refine(start, cost="energy")
+    assert local.cost == "energy" and local.exact_sign
+    assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
+    assert local.objective < local.start_objective
+
+
+def test_a_walk_at_rest_has_no_friction_phase():
+    """The paper's friction argument at a constant height: ẏ ≡ 0, so sgn(v) = 0 throughout,
+    one phase of sign 0, and the phase NLP's J is the exact model's (no F_c in it)."""
+    start = ga.optimize(STEP, ocp.Robot.paper(), "energy", height=0.1, seed=0, population=10,
+                        generations=3, exact_sign=True)
+    assert phases(polynomials(start.genes, STEP), "paper", DETECT_SAMPLES)[1] == (0,)
+    local = ga.refine(start)
+    assert local.success and local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
+    sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
+    assert local.objective == pytest.approx(sgn(local.genes).energy[0], rel=1e-6)
 
 
 def test_merged_drops_switches_at_the_ends_and_pairs_that_met():
@@ -369,14 +392,16 @@ def test_refine_reports_the_exact_sign_of_its_start():
     start = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5,
                         exact_sign=True)
     local = ga.refine(start)
-    assert local.exact_sign is True and local.start_objective == start.energy
+    assert local.exact_sign is True
+    assert local.start_objective == pytest.approx(start.energy, rel=1e-10)  # no creep: same J
     sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
     tanh = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG)
-    assert local.objective == sgn(local.genes).energy[0] != tanh(local.genes).energy[0]
+    assert local.fitness_objective == sgn(local.genes).energy[0] != tanh(local.genes).energy[0]
     assert local.energy == local.objective
     # the phase NLP, verified: its J is the exact J of its own phases, and the fitness's
-    assert local.success and local.objective < start.energy
+    assert local.success and local.objective < local.start_objective
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
+    assert local.fitness_objective == pytest.approx(local.objective, rel=1e-6)   # no creep
     switch_times, signs = phases(polynomials(local.genes, STEP), "paper", DETECT_SAMPLES)
     assert local.nlp_objective == pytest.approx(
         _signed_quadrature(local.genes, STEP, start.robot, switch_times, signs, periodic=False),

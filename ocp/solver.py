@@ -288,7 +288,10 @@ def solve(
         (docs/model.md §10): ``J`` then depends on neither ``ε`` nor where a switch falls in the
         mesh. The number of intervals (of ``intervals`` or ``mesh``) is shared among the phases,
         graded per phase; a given ``mesh``'s nodes are not kept. An exact-friction ``Solution`` as
-        ``initial_guess`` gives its phases, and no smooth solve is made. Without friction
+        ``initial_guess`` gives its phases, and no smooth solve is made; when it converged for
+        the same robot and NLP options (a neighbouring step), it is re-solved on its own NLP
+        first (its mesh and phases as they are, possibly finer than ``intervals``: nothing is
+        built), and the phase mesh is rebuilt only if that does not converge. Without friction
         (``"none"`` or ``F_c = 0``) both are the same.
     starts : int
         Solve from this many starts (1 to :data:`MAX_STARTS`) and return the best: the lowest
@@ -443,8 +446,8 @@ def is_warm_start(guess: Any, robot: Robot) -> bool:
     return (isinstance(guess, Solution) and guess.converged and guess.robot == robot)
 
 
-def repair_dense(solution: Solution, rounds: int = 2) -> Solution:
-    """The dense repair of :func:`solve` on a solution: bisect the intervals that fail the dense
+def repair_dense(solution: Solution, rounds: int = 2, *, graded: bool = False) -> Solution:
+    """The dense repair of :func:`solve` on a solution: refine the intervals that fail the dense
     check and re-solve from it at the final ``ε``, up to ``rounds`` times.
 
     Parameters
@@ -453,6 +456,15 @@ def repair_dense(solution: Solution, rounds: int = 2) -> Solution:
         A solve's result (returned as it is when it did not converge or passes the check).
     rounds : int
         Most re-solves (0 to :data:`MAX_DENSE_REPAIRS`).
+    graded : bool
+        ``False`` (what :func:`solve` does): bisect each failing interval. ``True``: split each
+        failing interval into as many parts as its violation needs (:func:`graded_parts`).
+        Where the optimum touches a path constraint (the ZMP at the sole's edge in the paper's
+        minimum-CE steps), the touch falls between two imposed points and rises above the
+        bound by ``O(Δ²)``; a bisection divides that by 4 per round, and the re-solved optimum
+        often moves its touch into another coarse interval: six bisections left 28 of the 99
+        minimum-CE points of the default library grid failing by 1.2e-6 to 7.8e-6, where the
+        graded split passed all 28 within 9 rounds (measured in the README's gait library).
 
     Returns
     -------
@@ -461,14 +473,49 @@ def repair_dense(solution: Solution, rounds: int = 2) -> Solution:
         re-solves added to ``solution``'s.
     """
     rounds = check_int("rounds", rounds, 0, MAX_DENSE_REPAIRS)
+    graded = check_flag("graded", graded)
     for _ in range(rounds):
         if not solution.converged or not solution.violations:
             break
-        repaired = _repaired(solution)
+        repaired = _repaired(solution, graded)
         if repaired is solution:  # the re-solve failed or the mesh is full: the same again fails
             break
         solution = repaired
     return solution
+
+
+GRADED_MARGIN = 1.5
+"""Safety factor on the parts of :func:`graded_parts` (the re-solved optimum moves)."""
+
+GRADED_MOST_PARTS = 8
+"""Most parts one interval is split into by one round of the graded repair."""
+
+
+def graded_parts(excess: np.ndarray, tolerance: float) -> np.ndarray:
+    """Parts to split each mesh interval into, from its largest dense-check value ``g``.
+
+    Between two points a time ``Δ`` apart where ``g ≤ 0`` is imposed, a smooth ``g`` of
+    curvature ``c`` rises above 0 by at most ``c Δ² / 8``; splitting the interval into ``p``
+    parts divides ``Δ`` by ``p`` and that excess by ``p²``. So an interval whose ``g`` reaches
+    ``v > tolerance`` is split into ``⌈GRADED_MARGIN √(v / tolerance)⌉`` parts (2 to
+    :data:`GRADED_MOST_PARTS`), every other interval into 1.
+
+    Parameters
+    ----------
+    excess : ndarray, shape (N,)
+        Largest ``g`` per interval (in each row's own SI unit; the largest over the rows).
+    tolerance : float
+        The dense check's tolerance (:func:`ocp.solution.dense_tolerance`).
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+    """
+    excess = np.asarray(excess, dtype=float)
+    failing = excess > tolerance
+    ratio = np.where(failing, excess, tolerance) / tolerance
+    return np.where(failing, np.clip(np.ceil(GRADED_MARGIN * np.sqrt(ratio)), 2,
+                                     GRADED_MOST_PARTS), 1).astype(int)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -641,7 +688,19 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, spent: Solution | N
     """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
     smooth one), switch times free; then the intervals where the accelerations jump are split,
     :func:`_resolve_jumps`. ``spent``: the smooth solve of this call, whose stages, iterations
-    and times are added (``None`` for a start from an exact solution)."""
+    and times are added (``None`` for a start from an exact solution).
+
+    A converged exact ``source`` of the same robot and NLP options (:func:`_reusable_phases`, a
+    neighbouring step in a sweep) is first re-solved on its own NLP: the same phases (signs
+    and mesh nodes) on the same normalized mesh, with its multipliers; the phase durations are
+    variables, so the step's new ``T`` and switch times need no new mesh, and nothing is built.
+    Only when that does not converge is the phase mesh rebuilt from ``source``'s switch times."""
+    if _reusable_phases(shape, source):
+        problem = source.transcription
+        solution = _solve_once(shape, problem.mesh, problem.phases, source,
+                               [shape.robot.friction_smoothing])
+        if solution.converged:
+            return _resolve_jumps(solution)
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
@@ -654,6 +713,19 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, spent: Solution | N
     solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
                            [shape.robot.friction_smoothing])
     return _resolve_jumps(solution if spent is None else _after(spent, solution))
+
+
+def _reusable_phases(shape: _Shape, source: Any) -> bool:
+    """Whether ``source`` is a converged exact-friction :class:`Solution` of this robot whose NLP
+    (collocation, constraint points, Ipopt options) this solve can take as it is."""
+    if not (is_warm_start(source, shape.robot) and source.friction_sign == "exact"):
+        return False
+    problem = source.transcription
+    return (problem.collocation.scheme == shape.scheme
+            and problem.collocation.degree == shape.degree
+            and problem.constraint_points == shape.constraint_points
+            and problem.ipopt_options == dict(shape.options)
+            and problem.constraints == imposed_constraints(shape.robot))
 
 
 def _resolve_jumps(solution: Solution) -> Solution:
@@ -696,23 +768,36 @@ def checked(solution: Solution) -> Solution:
     return dataclasses.replace(solution, success=solution.converged and not solution.violations)
 
 
-def _repaired(solution: Solution) -> Solution:
-    """Re-solve with the intervals that fail the dense check bisected, at the final ``ε``.
+def _repaired(solution: Solution, graded: bool = False) -> Solution:
+    """Re-solve with the intervals that fail the dense check bisected (or split as
+    :func:`graded_parts` says), at the final ``ε``.
 
     Warm-started from ``solution``; the stages, iterations and times of both solves add up.
     A re-solve that does not converge returns ``solution`` unchanged.
     """
     constraints, against = solution._interval_check(DENSE_CHECK_POINTS)
-    failing = np.any(constraints > dense_tolerance(), axis=0) | (against > dense_tolerance())
-    again = _split_and_resolve(solution, failing, 2)
+    excess = np.maximum(constraints.max(axis=0), against)
+    if graded:
+        parts = graded_parts(excess, dense_tolerance())
+        mesh = solution.transcription.mesh
+        finer = np.unique(np.concatenate(
+            [mesh] + [split_intervals(mesh, parts == p, p) for p in np.unique(parts[parts > 1])]))
+    else:
+        finer = split_intervals(solution.transcription.mesh, excess > dense_tolerance(), 2)
+    again = _resolve_finer(solution, finer)
     return solution if again is None else again
 
 
 def _split_and_resolve(solution: Solution, which: np.ndarray, parts: int) -> Solution | None:
-    """Split the intervals ``which`` into ``parts`` and solve again from ``solution``, with the
-    stages, iterations and times of both solves added up; ``None`` if the mesh would exceed
+    """Split the intervals ``which`` into ``parts`` and solve again from ``solution``
+    (:func:`_resolve_finer`)."""
+    return _resolve_finer(solution, split_intervals(solution.transcription.mesh, which, parts))
+
+
+def _resolve_finer(solution: Solution, finer: np.ndarray) -> Solution | None:
+    """Solve again from ``solution`` on the normalized mesh ``finer``, with the stages,
+    iterations and times of both solves added up; ``None`` if the mesh would exceed
     :data:`MAX_INTERVALS` or the re-solve does not converge."""
-    finer = split_intervals(solution.transcription.mesh, which, parts)
     if finer.size - 1 > MAX_INTERVALS:
         return None
     again = resolve_on_mesh(solution, finer)
@@ -783,5 +868,5 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
 
 
 __all__ = ["FRICTION_SIGNS", "SolveError", "acceleration_jumps", "default_continuation",
-           "detect_phases", "is_warm_start", "repair_dense", "resolve_on_mesh", "solve",
-           "spread_starts"]
+           "detect_phases", "graded_parts", "is_warm_start", "repair_dense", "resolve_on_mesh",
+           "solve", "spread_starts"]

@@ -219,6 +219,49 @@ def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(
     assert failed.attempts == 3                        # every candidate tried, then reported
 
 
+def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess():
+    tolerance = 1e-6
+    excess = np.array([-1.0, 1e-6, 1.1e-6, 4e-6, 1e-4])
+    # c Δ² / 8 above the bound: p parts divide it by p²; 1.5 √(v / tol) parts, 2 to 8
+    np.testing.assert_array_equal(ocp.solver.graded_parts(excess, tolerance), [1, 1, 2, 3, 8])
+
+
+def test_the_graded_repair_passes_the_dense_check_of_the_paper_minimum_ce():
+    cold = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy", dense_repair=0)
+    assert cold.converged and cold.violations            # it touches a bound between points
+    repaired = ocp.solver.repair_dense(cold, 10, graded=True)
+    assert repaired.success, repaired.failure
+    assert set(cold.transcription.mesh) <= set(repaired.transcription.mesh)   # only refined
+    assert repaired.constraint_max.max() <= ocp.solution.dense_tolerance()
+
+
+@pytest.fixture(scope="module")
+def exact_seed() -> ocp.Solution:
+    return ocp.solve(ocp.Step.preset("consistent"), ocp.Robot.consistent(), "energy",
+                     intervals=20, periodic_vertical_velocity=True, friction_sign="exact",
+                     dense_repair=0)
+
+
+def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch, exact_seed):
+    """The consistent library's warm path: a converged exact-friction guess gives its NLP as it
+    is (phases, mesh), so no phase mesh is rebuilt and no smooth solve is made."""
+    robot, step = ocp.Robot.consistent(), ocp.Step(0.075, 0.85)
+    assert exact_seed.converged and exact_seed.phase_signs
+
+    def no_rebuild(*args, **kwargs):
+        raise AssertionError("the phase mesh was rebuilt")
+
+    monkeypatch.setattr(ocp.solver, "_phase_mesh", no_rebuild)
+    warm = ocp.solve(step, robot, "energy", intervals=20, periodic_vertical_velocity=True,
+                     friction_sign="exact", initial_guess=exact_seed, dense_repair=2)
+    assert warm.success, warm.failure        # v keeps each phase's sign between the points too
+    assert warm.phase_signs == exact_seed.phase_signs
+    assert all(stage.friction_smoothing == 0.0 for stage in warm.stages)   # no smooth solve
+    assert warm.mesh_times[-1] == pytest.approx(0.85)      # the phases fill the new step time
+    state, _ = warm.states_at(np.array([0.0, 0.85]))
+    assert state[0, 0] == pytest.approx(-0.0375) and state[0, 1] == pytest.approx(0.0375)
+
+
 @pytest.mark.parametrize("lengths, durations, message", [
     ("0.12:0.02:3", "0.7:0.8:2", "lengths = '0.12:0.02:3': STOP must be above START"),
     ("0.02:0.12:1", "0.7:0.8:2", "COUNT = 1 is not allowed"),

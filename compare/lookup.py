@@ -41,7 +41,7 @@ import ocp
 from ocp.checks import check_int, check_real
 from ocp.solution import sample_trajectory
 
-from .library import SOLVED, Library
+from .library_points import SOLVED, Library
 
 _SCALE_POWERS = np.array([0, 0, 1, 1, 2, 2])
 """``T`` to this power turns each state of :data:`ocp.STATE` into its ``τ``-derivative."""

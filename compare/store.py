@@ -999,20 +999,23 @@ def load(path: str | os.PathLike) -> Results:
 # A file written by save_library holds the root attributes, robot/ and step/ (the seed's) like
 # any results file, and the group library/ (layout in the README):
 #
-#   library/   attrs preset, intervals, degree, dense_repair, ipopt_options (JSON), costs,
-#                    wall_time_s; datasets lengths [m], durations [s]; robot/
+#   library/   attrs preset, intervals, degree, dense_repair, repair, ipopt_options (JSON),
+#                    costs, wall_time_s; datasets lengths [m], durations [s]; robot/
 #   library/<cost>/  per point (shape (nL, nT)): status ("solved", "failed", "" not yet),
 #                    message, attempts, source (nL, nT, 2), wall_time_s, warm_iterations,
 #                    warm_solve_time_s and compare.library.METRICS (NaN where not solved);
 #                    points/<i>_<j>/ the optimum (runs/collocation layout, 101 samples);
-#                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it
+#                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it;
+#                    retry/<i>_<j>/ an unfinished point that failed an attempt (attrs
+#                    candidate, tries, spent_s; last/ its last attempt: attrs status, message,
+#                    source, attempts, wall_time_s, and points/ and warm/ groups as above)
 
 LIBRARY_SAMPLES = 101
 """Samples stored with each optimum of a library (its trajectory is its ``w``)."""
 
 
 def _library_image(library: Any, command: str | None) -> bytes:
-    from .library import FAILED, METRICS, point_metrics
+    from .library_points import FAILED, METRICS, point_metrics
 
     seed = next((p.solution for s in library.sweeps.values() for p in s.points.values()
                  if p.solution is not None), None)
@@ -1027,6 +1030,7 @@ def _library_image(library: Any, command: str | None) -> bytes:
         settings = library.settings
         _attrs(group, {"preset": settings.preset, "intervals": settings.intervals,
                        "degree": settings.degree, "dense_repair": settings.dense_repair,
+                       "repair": settings.repair,
                        "ipopt_options": json.dumps(dict(settings.ipopt_options)),
                        "costs": json.dumps(list(library.sweeps)),
                        "wall_time_s": library.wall_time})
@@ -1057,6 +1061,13 @@ def _library_image(library: Any, command: str | None) -> bytes:
                             numbers[key][i, j] = value
                 if point.warm is not None and point.warm is not point.solution:
                     _write(warm.create_group(name), point.warm, SOLUTION, LIBRARY_SAMPLES)
+            retry = sub.create_group("retry")
+            for (i, j), waiting in sorted(sweep.pending.items()):
+                entry = retry.create_group(f"{i}_{j}")
+                _attrs(entry, {"candidate": waiting.candidate, "tries": waiting.tries,
+                               "spent_s": waiting.spent})
+                if waiting.last is not None:
+                    _write_point(entry.create_group("last"), waiting.last)
             _dataset(sub, "status", status.astype(str))
             _dataset(sub, "message", message.astype(str))
             _dataset(sub, "attempts", attempts)
@@ -1065,6 +1076,49 @@ def _library_image(library: Any, command: str | None) -> bytes:
                 _dataset(sub, key, values)
 
     return new_image(command, build)
+
+
+def _write_point(group: h5py.Group, point: Any) -> None:
+    """One :class:`compare.library.Point` in its own group (a retry's last attempt)."""
+    _attrs(group, {"status": point.status, "message": point.message,
+                   "source": np.asarray(point.source, dtype=np.int64),
+                   "attempts": point.attempts, "wall_time_s": point.wall_time})
+    if point.solution is not None:
+        _write(group.create_group("points"), point.solution, SOLUTION, LIBRARY_SAMPLES)
+    if point.warm is not None and point.warm is not point.solution:
+        _write(group.create_group("warm"), point.warm, SOLUTION, LIBRARY_SAMPLES)
+
+
+def _read_point(group: h5py.Group) -> Any:
+    from .library_points import Point
+
+    with _reading(group.name):
+        a = group.attrs
+        status, message = _text(a["status"]), _text(a["message"])
+        source = tuple(int(v) for v in np.asarray(a["source"]))
+        attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
+        has_solution, has_warm = "points" in group, "warm" in group
+    solution = _read(_group(group, "points"), SOLUTION) if has_solution else None
+    warm = _read(_group(group, "warm"), SOLUTION) if has_warm else solution
+    return Point(status, message, source, attempts, solution, warm, wall_time)
+
+
+def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
+    from .library_points import Retry
+
+    with _reading(sub.name):
+        if "retry" not in sub:        # written before the retry state was kept
+            return {}
+    pending = {}
+    for name, entry in _members(_group(sub, "retry")):
+        with _reading(entry.name):
+            i, j = (int(v) for v in name.split("_"))
+            a = entry.attrs
+            candidate, tries, spent = int(a["candidate"]), int(a["tries"]), float(a["spent_s"])
+            has_last = "last" in entry
+        last = _read_point(_group(entry, "last")) if has_last else None
+        pending[(i, j)] = Retry(candidate, tries, spent, last)
+    return pending
 
 
 def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
@@ -1094,7 +1148,7 @@ def load_library(path: str | os.PathLike) -> Any:
     NotOurFile
         Not a results file, damaged, or without a ``library/`` group.
     """
-    from .library import Library, Point, Settings, Sweep
+    from .library_points import Library, Point, Settings, Sweep
 
     source = Path(path)
     if not source.is_file():
@@ -1111,7 +1165,9 @@ def load_library(path: str | os.PathLike) -> Any:
             with _reading(group.name):
                 a = group.attrs
                 settings = Settings(_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
-                                    int(a["dense_repair"]), json.loads(_text(a["ipopt_options"])))
+                                    int(a["dense_repair"]), json.loads(_text(a["ipopt_options"])),
+                                    # files written before the graded repair bisected
+                                    _text(a["repair"]) if "repair" in a else "bisect")
                 costs = json.loads(_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = _array(group, "lengths"), _array(group, "durations")
@@ -1140,7 +1196,7 @@ def load_library(path: str | os.PathLike) -> Any:
                                                (int(where[i, j, 0]), int(where[i, j, 1])),
                                                int(attempts[i, j]), solution, warm,
                                                float(spent[i, j]))
-                sweeps[cost] = Sweep(cost, lengths, durations, points)
+                sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub))
             return Library(robot, settings, lengths, durations, sweeps, wall_time)
     except _Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "

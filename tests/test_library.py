@@ -11,6 +11,7 @@ import pytest
 
 import ocp
 from compare import library as lib
+from compare import library_solve
 from compare import store
 from compare.lookup import Lookup
 from compare.workers import open_executor
@@ -175,7 +176,7 @@ def test_failed_points_are_reported_not_dropped():
 
 
 def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, serial_library):
-    real = lib.solve_point
+    real = library_solve.solve_point
     target = ocp.Step(0.08, 0.7)          # grid (2, 0): candidates (1, 0), (2, 1), (1, 1)
     first = ocp.Step(0.07, 0.7)
 
@@ -184,7 +185,7 @@ def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, 
             settings = lib.Settings(ipopt_options={"max_iter": 0})
         return real(step, robot, cost, settings, guess)
 
-    monkeypatch.setattr(lib, "solve_point", failing_from_the_first)
+    monkeypatch.setattr(library_solve, "solve_point", failing_from_the_first)
     retried = lib.sweep(LENGTHS, DURATIONS, TC)
     point = retried.sweeps["torque_change"].points[(2, 0)]
     assert lib.candidates((3, 2), (1, 1))[(2, 0)] == ((1, 0), (2, 1), (1, 1))
@@ -194,7 +195,7 @@ def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, 
 
 
 def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(monkeypatch):
-    real = lib.solve_point
+    real = library_solve.solve_point
     target, first = ocp.Step(0.08, 0.7), ocp.Step(0.07, 0.7)
 
     def crashing_from_the_first(step, robot, cost, settings, guess):
@@ -202,7 +203,7 @@ def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(
             raise RuntimeError("worker lost")          # a crashed worker, a CasADi error ...
         return real(step, robot, cost, settings, guess)
 
-    monkeypatch.setattr(lib, "solve_point", crashing_from_the_first)
+    monkeypatch.setattr(library_solve, "solve_point", crashing_from_the_first)
     retried = lib.sweep(LENGTHS, DURATIONS, TC)
     point = retried.sweeps["torque_change"].points[(2, 0)]
     assert point.status == lib.SOLVED and point.attempts == 2 and point.source == (2, 1)
@@ -213,10 +214,52 @@ def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(
             raise RuntimeError("worker lost")
         return real(step, robot, cost, settings, guess)
 
-    monkeypatch.setattr(lib, "solve_point", always_crashing)
+    monkeypatch.setattr(library_solve, "solve_point", always_crashing)
     failed = lib.sweep(LENGTHS, DURATIONS, TC).sweeps["torque_change"].points[(2, 0)]
     assert failed.status == lib.FAILED and "RuntimeError: worker lost" in failed.message
     assert failed.attempts == 3                        # every candidate tried, then reported
+
+
+def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, tmp_path):
+    """A point that failed an attempt before the interruption is not tried again from the same
+    candidate: the file keeps which candidate is next, the tries and the last failure."""
+    real = library_solve.solve_point
+    target, first, second = ocp.Step(0.08, 0.7), ocp.Step(0.07, 0.7), ocp.Step(0.08, 0.8)
+    calls = []
+
+    def lost_once(step, robot, cost, settings, guess):     # a worker lost once, from (1, 0)
+        source = None if guess is None else guess.step
+        calls.append((step, source))
+        if step == target and source == first and calls.count((step, source)) == 1:
+            raise RuntimeError("worker lost")
+        return real(step, robot, cost, settings, guess)
+
+    monkeypatch.setattr(library_solve, "solve_point", lost_once)
+    uninterrupted = lib.sweep(LENGTHS, DURATIONS, TC)
+    assert uninterrupted.sweeps["torque_change"].points[(2, 0)].attempts == 2
+    calls.clear()
+
+    def interrupted(step, robot, cost, settings, guess):   # Ctrl-C during (2, 0)'s retry
+        if step == target and guess is not None and guess.step == second:
+            raise KeyboardInterrupt
+        return lost_once(step, robot, cost, settings, guess)
+
+    path = tmp_path / "library.h5"
+    monkeypatch.setattr(library_solve, "solve_point", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0)
+    pending = store.load_library(path).sweeps["torque_change"].pending
+    assert list(pending) == [(2, 0)]
+    retry = pending[(2, 0)]
+    assert (retry.candidate, retry.tries) == (1, 1)
+    assert retry.last.status == lib.FAILED and "RuntimeError: worker lost" in retry.last.message
+    monkeypatch.setattr(library_solve, "solve_point", lost_once)
+    calls.clear()
+    resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path)
+    assert (target, second) in calls and (target, first) not in calls    # not tried again
+    _same(uninterrupted, resumed)
+    _same(uninterrupted, store.load_library(path))
+    assert resumed.sweeps["torque_change"].pending == {}
 
 
 def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess():

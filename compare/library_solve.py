@@ -1,0 +1,49 @@
+"""One grid point of the gait library, as a picklable job: the warm re-solve from a solved
+neighbour on the library's mesh, then the dense repair (:func:`solve_point`)."""
+
+from __future__ import annotations
+
+import time
+
+import ocp
+from ocp.solver import repair_dense
+
+from .library_points import Settings
+
+
+def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,
+                guess: ocp.Solution | None) -> tuple[ocp.Solution, ocp.Solution, float]:
+    """One grid point (a picklable job): the warm re-solve from a neighbour, then the repair.
+
+    Parameters
+    ----------
+    step, robot, cost
+        The problem.
+    settings : Settings
+        The library's mesh and options.
+    guess : ocp.Solution or None
+        The neighbour's ``warm`` solution; ``None``: a cold solve (the seed).
+
+    Returns
+    -------
+    warm : ocp.Solution
+        What the neighbours start from. With the smooth sign, the solve on the library's mesh
+        before the dense repair (every point of the march then shares that mesh's NLP). With
+        exact friction, the repaired solution itself: its phases and mesh are reused as they are
+        by the neighbour's solve (:func:`ocp.solve`), so a refinement made here is not rebuilt
+        there.
+    solution : ocp.Solution
+        After the dense repair (``settings.dense_repair`` rounds of ``settings.repair``; ``warm``
+        itself when none was needed).
+    wall_time : float
+        [s]
+    """
+    started = time.perf_counter()
+    exact = settings.friction_sign == "exact"
+    warm = ocp.solve(step, robot, cost=cost, degree=settings.degree, initial_guess=guess,
+                     periodic_vertical_velocity=settings.periodic,
+                     ipopt_options=dict(settings.ipopt_options) or None,
+                     intervals=settings.intervals, friction_sign=settings.friction_sign,
+                     dense_repair=0)
+    solution = repair_dense(warm, settings.dense_repair, graded=settings.repair == "graded")
+    return (solution if exact else warm), solution, time.perf_counter() - started

@@ -469,7 +469,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.parameters import Robot
 
     from .library import FAILED, SOLVED, Settings, check_grid, sweep
-    from .progress import progress_bar
+    from .progress import progress
     from .workers import check_scheduler, check_workers, open_executor
 
     out = _writable_file(args.out)
@@ -495,10 +495,10 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     def show(done: int, failed: int, total: int) -> None:
         nonlocal bar
-        if bar is None:
-            bar = progress_bar(total, "library", initial=done)
-        bar.update(done - bar.n)
+        if bar is None:       # a tqdm bar on a terminal, plain lines in a log
+            bar = progress(total, "library", initial=done)
         bar.set_postfix(failed=failed)
+        bar.update(done - bar.n)
 
     started = time.perf_counter()
     try:

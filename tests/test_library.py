@@ -416,8 +416,10 @@ def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path,
     out, figures = tmp_path / "library.h5", tmp_path / "figures"
     assert main(["library", "--lengths", "0.06:0.07:2", "--durations", "0.7:0.8:2", "--cost",
                  "torque_change", "--out", str(out), "--figures", str(figures)]) == 0
-    printed = capsys.readouterr().out
+    printed, logged = capsys.readouterr()
     assert "torque_change: 4 solved, 0 failed of 4" in printed
+    # standard error is no terminal here: plain progress lines instead of a bar
+    assert "library: 100% 4/4" in logged.splitlines()[-1] and "failed=0" in logged
     assert sorted(p.name for p in figures.iterdir()) == [
         "library_energy.png", "library_failures.png", "library_height.png"]
     library = store.load_library(out)

@@ -1008,10 +1008,41 @@ def load(path: str | os.PathLike) -> Results:
 #                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it;
 #                    retry/<i>_<j>/ an unfinished point that failed an attempt (attrs
 #                    candidate, tries, spent_s; last/ its last attempt: attrs status, message,
-#                    source, attempts, wall_time_s, and points/ and warm/ groups as above)
+#                    source, attempts, wall_time_s; points/0/ and warm/0/ as above)
 
 LIBRARY_SAMPLES = 101
 """Samples stored with each optimum of a library (its trajectory is its ``w``)."""
+
+_POINT_IMAGES: Any = None
+"""Each library point's groups as once written (``weakref.WeakKeyDictionary`` of Point to an
+in-memory HDF5 file): a checkpoint copies them instead of sampling every optimum again."""
+
+
+def _point_image(point: Any) -> h5py.File:
+    """``point``'s ``solution`` and (if another) ``warm`` groups in an in-memory HDF5 file,
+    written on first use and kept while the point lives (a Point is immutable)."""
+    global _POINT_IMAGES
+    if _POINT_IMAGES is None:
+        import weakref
+
+        _POINT_IMAGES = weakref.WeakKeyDictionary()
+    image = _POINT_IMAGES.get(point)
+    if image is None:
+        image = h5py.File(io.BytesIO(), "w", libver=LIBVER)
+        if point.solution is not None:
+            _write(image.create_group("solution"), point.solution, SOLUTION, LIBRARY_SAMPLES)
+        if point.warm is not None and point.warm is not point.solution:
+            _write(image.create_group("warm"), point.warm, SOLUTION, LIBRARY_SAMPLES)
+        _POINT_IMAGES[point] = image
+    return image
+
+
+def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> None:
+    """Copy ``point``'s groups (:func:`_point_image`) to ``points/name`` and ``warm/name``."""
+    image = _point_image(point)
+    for key, target in (("solution", points), ("warm", warm)):
+        if key in image:
+            image.copy(image[key], target, name=name)
 
 
 def _library_image(library: Any, command: str | None) -> bytes:
@@ -1054,13 +1085,10 @@ def _library_image(library: Any, command: str | None) -> bytes:
                 if point.warm is not None:
                     numbers["warm_iterations"][i, j] = point.warm.iterations
                     numbers["warm_solve_time_s"][i, j] = point.warm.solve_time
-                if point.solution is not None:
-                    _write(points.create_group(name), point.solution, SOLUTION, LIBRARY_SAMPLES)
-                    if point.status != FAILED:
-                        for key, value in point_metrics(point.solution).items():
-                            numbers[key][i, j] = value
-                if point.warm is not None and point.warm is not point.solution:
-                    _write(warm.create_group(name), point.warm, SOLUTION, LIBRARY_SAMPLES)
+                _copy_point(point, points, warm, name)
+                if point.solution is not None and point.status != FAILED:
+                    for key, value in point_metrics(point.solution).items():
+                        numbers[key][i, j] = value
             retry = sub.create_group("retry")
             for (i, j), waiting in sorted(sweep.pending.items()):
                 entry = retry.create_group(f"{i}_{j}")
@@ -1083,10 +1111,7 @@ def _write_point(group: h5py.Group, point: Any) -> None:
     _attrs(group, {"status": point.status, "message": point.message,
                    "source": np.asarray(point.source, dtype=np.int64),
                    "attempts": point.attempts, "wall_time_s": point.wall_time})
-    if point.solution is not None:
-        _write(group.create_group("points"), point.solution, SOLUTION, LIBRARY_SAMPLES)
-    if point.warm is not None and point.warm is not point.solution:
-        _write(group.create_group("warm"), point.warm, SOLUTION, LIBRARY_SAMPLES)
+    _copy_point(point, group.create_group("points"), group.create_group("warm"), "0")
 
 
 def _read_point(group: h5py.Group) -> Any:
@@ -1097,9 +1122,9 @@ def _read_point(group: h5py.Group) -> Any:
         status, message = _text(a["status"]), _text(a["message"])
         source = tuple(int(v) for v in np.asarray(a["source"]))
         attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
-        has_solution, has_warm = "points" in group, "warm" in group
-    solution = _read(_group(group, "points"), SOLUTION) if has_solution else None
-    warm = _read(_group(group, "warm"), SOLUTION) if has_warm else solution
+        has_solution, has_warm = "0" in group["points"], "0" in group["warm"]
+    solution = _read(_group(_group(group, "points"), "0"), SOLUTION) if has_solution else None
+    warm = _read(_group(_group(group, "warm"), "0"), SOLUTION) if has_warm else solution
     return Point(status, message, source, attempts, solution, warm, wall_time)
 
 

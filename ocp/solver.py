@@ -189,9 +189,12 @@ def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: flo
     if guess is None:
         return _initial_from_samples(problem, step, _default_samples(step, robot, height)), None, None
     if isinstance(guess, Solution) and guess.transcription is problem:
+        w = guess.w.copy()
+        if problem.layout.phases:      # the phase durations fill this step's time, Σ D_p = T
+            w[problem.layout.size - problem.layout.phases:] *= step.duration / guess.step.duration
         if (guess.cost, guess.periodic_vertical_velocity) == same_problem and guess.height == height:
-            return guess.w.copy(), guess.lam_w.copy(), guess.lam_g.copy()
-        return guess.w.copy(), None, None
+            return w, guess.lam_w.copy(), guess.lam_g.copy()
+        return w, None, None
     if has_states(guess):
         return _initial_from_states(problem, step, guess), None, None
     if callable(getattr(guess, "sample", None)):   # results that predate states_at
@@ -694,13 +697,15 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, spent: Solution | N
     neighbouring step in a sweep) is first re-solved on its own NLP: the same phases (signs
     and mesh nodes) on the same normalized mesh, with its multipliers; the phase durations are
     variables, so the step's new ``T`` and switch times need no new mesh, and nothing is built.
-    Only when that does not converge is the phase mesh rebuilt from ``source``'s switch times."""
+    Only when that does not converge is the phase mesh rebuilt from ``source``'s switch times
+    (that solve's stages and times then count too)."""
     if _reusable_phases(shape, source):
         problem = source.transcription
         solution = _solve_once(shape, problem.mesh, problem.phases, source,
                                [shape.robot.friction_smoothing])
         if solution.converged:
             return _resolve_jumps(solution)
+        spent = solution            # its stages and times count, then the phase mesh is rebuilt
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]

@@ -17,7 +17,8 @@ bounds. Prints:
    another local optimum), the largest path constraint on 20001 samples (and which), the ZMP
    margin and the boundary conditions;
 4. the scaling: measured time per point times 101 x 81 x 2 points, and with n workers;
-5. the consistent preset (exact friction), minimum CE, on a 3 x 3 grid: time per point.
+5. the consistent preset (exact friction), minimum CE, on a 3 x 3 grid (``--consistent-grid``):
+   time per point.
 """
 
 from __future__ import annotations
@@ -75,6 +76,11 @@ def main() -> int:
     parser.add_argument("--no-lookup", action="store_true")
     parser.add_argument("--cost", choices=("energy", "torque_change", "both"), default="both")
     parser.add_argument("--out", help="write the first sweep's library to this HDF5 file")
+    parser.add_argument("--consistent-grid", nargs=2, default=("0.06:0.08:3", "0.7:0.9:3"),
+                        metavar=("LENGTHS", "DURATIONS"),
+                        help="grid of part 5 (default 0.06:0.08:3 0.7:0.9:3)")
+    parser.add_argument("--consistent-repair", type=int, default=2,
+                        help="dense_repair of part 5 (default 2)")
     args = parser.parse_args()
     lengths = "0.05:0.09:4" if args.quick else "0.02:0.12:11"
     durations = "0.7:0.9:3" if args.quick else "0.4:1.2:9"
@@ -114,6 +120,8 @@ def main() -> int:
         iterations = [p.warm.iterations for p in warm]
         jobs = [p.wall_time for p in sweep.points.values()]
         repaired = sum(p.solution is not p.warm for p in sweep.points.values())
+        rounds = [len(p.solution.stages) - len(p.warm.stages) for p in sweep.points.values()
+                  if p.solution is not None and p.solution is not p.warm]
         total_points += len(sweep.points)
         print(f"  {cost:<14} warm: median {1e3 * statistics.median(times):6.1f} ms "
               f"(Ipopt {1e3 * statistics.median([p.warm.solve_time for p in warm]):.1f} ms), "
@@ -122,7 +130,16 @@ def main() -> int:
               f"{seed.warm.iterations} iterations")
         print(f"  {'':<14} whole job per point (warm solve + dense repair): median "
               f"{statistics.median(jobs):.3f} s, mean {statistics.mean(jobs):.3f} s; "
-              f"{repaired} points needed the repair")
+              f"{repaired} points needed the repair"
+              + (f" ({serial.settings.repair}, rounds median {statistics.median(rounds):.0f}, "
+                 f"max {max(rounds)})" if rounds else ""))
+    from compare.store import _library_image
+
+    for label in ("first (samples every optimum)", "later (copies each point's groups)"):
+        started = time.perf_counter()
+        image = _library_image(serial, None)
+        print(f"  checkpoint image of {total_points} points, {label}: "
+              f"{time.perf_counter() - started:.2f} s, {len(image) / 1e6:.1f} MB")
 
     print("\n3. lookup on held-out points (cell centres)")
     for cost, sweep in ({} if args.no_lookup else serial.sweeps).items():
@@ -201,15 +218,18 @@ def main() -> int:
               f"({speedup / 2:.2f} n)")
 
     if not args.no_consistent:
-        print("\n5. consistent preset (exact friction), minimum CE, 3 x 3 grid around the paper's "
-              "step, 1 worker")
-        settings = lib.Settings(preset="consistent", dense_repair=2)
-        result, wall = _sweep("0.06:0.08:3", "0.7:0.9:3", ("energy",), 1, settings=settings)
+        grid = args.consistent_grid
+        print(f"\n5. consistent preset (exact friction), minimum CE, grid {grid[0]} m x {grid[1]} "
+              f"s, dense_repair {args.consistent_repair}, 1 worker")
+        settings = lib.Settings(preset="consistent", dense_repair=args.consistent_repair)
+        result, wall = _sweep(*grid, ("energy",), 1, settings=settings)
         sweep = result.sweeps["energy"]
         jobs = [p.wall_time for p in sweep.points.values()]
-        print(f"  {wall:.1f} s for 9 points ({_counts(result)}); per point median "
-              f"{statistics.median(jobs):.2f} s, max {max(jobs):.2f} s (the exact-friction path "
-              f"builds a new NLP for each phase mesh)")
+        warm = [p.wall_time for p in sweep.points.values() if p.source != (-1, -1)]
+        print(f"  {wall:.1f} s for {len(jobs)} points ({_counts(result)}); per point median "
+              f"{statistics.median(jobs):.2f} s, max {max(jobs):.2f} s; the warm points' median "
+              f"{statistics.median(warm):.2f} s (a converged exact neighbour is re-solved on its "
+              f"own NLP)")
         print("  J_CE:\n" + np.array2string(sweep.metric("energy"), precision=5))
     return 0
 

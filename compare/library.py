@@ -47,15 +47,15 @@ from ocp.solver import MAX_DENSE_REPAIRS
 from .library_grid import candidates, check_grid, grid_values, seed_index
 from .library_march import March
 from .library_points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED,
-                             METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library, Point, Retry,
-                             Settings, Sweep, point_metrics)
+                             LIBRARY_IPOPT, METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library,
+                             Point, Retry, Settings, Sweep, point_metrics)
 from .library_solve import solve_point
 from .workers import SerialExecutor
 
-__all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED", "METRICS",
-           "METRIC_SAMPLES", "REPAIRS", "SOLVED", "Library", "Point", "Retry", "Settings",
-           "Sweep", "candidates", "check_grid", "grid_values", "point_metrics", "seed_index",
-           "solve_point", "sweep"]
+__all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED",
+           "LIBRARY_IPOPT", "METRICS", "METRIC_SAMPLES", "REPAIRS", "SOLVED", "Library", "Point",
+           "Retry", "Settings", "Sweep", "candidates", "check_grid", "grid_values",
+           "point_metrics", "seed_index", "solve_point", "sweep"]
 
 
 def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,

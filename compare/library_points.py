@@ -37,6 +37,16 @@ METRICS = ("energy", "torque_change", "zmp_margin", "contact_margin", "velocity_
 margins of :func:`compare.crossval.margins` [m, m/s², m/s, 1], the lowest and highest ``y`` [m]."""
 
 
+LIBRARY_IPOPT = {"fast_step_computation": "yes", "mumps_scaling": 0}
+"""Ipopt options of a library's solves. A warm re-solve is about 10 Ipopt iterations, and three
+quarters of its time is the linear algebra of the KKT systems (Ipopt's timing statistics);
+these two skip the residual check of each step's linear solve and MUMPS's scaling of each
+factorization. Re-solving the 98 warm points of the default minimum-CE march from their stored
+neighbours (paper preset, quiet machine): median 50.5-53.8 ms with Ipopt's defaults, 43.4-46.3
+ms with these, the same median iterations (9.5); a point still succeeds only if Ipopt converged
+and the dense check holds."""
+
+
 @dataclass(frozen=True)
 class Settings:
     """How every point of a library is solved (one mesh for all: the lookup interpolates on it).
@@ -55,7 +65,8 @@ class Settings:
         where :func:`ocp.solve` makes 2: the paper's minimum-CE optima touch the ZMP bound and
         are not mesh-converged, and on the default grid the graded repair needed up to 9 rounds.
     ipopt_options : dict
-        Passed to :func:`ocp.solve` (``{"max_iter": 1}`` forces failures in tests).
+        Passed to :func:`ocp.solve`; default :data:`LIBRARY_IPOPT` (``{"max_iter": 1}`` forces
+        failures in tests).
     repair : str
         How a round refines the failing intervals: ``"graded"`` (split by the size of the
         violation, :func:`ocp.solver.graded_parts`) or ``"bisect"`` (what :func:`ocp.solve`
@@ -67,7 +78,7 @@ class Settings:
     intervals: int = 40
     degree: int = 3
     dense_repair: int = 10
-    ipopt_options: Mapping[str, Any] = field(default_factory=dict)
+    ipopt_options: Mapping[str, Any] = field(default_factory=lambda: dict(LIBRARY_IPOPT))
     repair: str = "graded"
 
     @property

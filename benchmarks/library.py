@@ -1,6 +1,7 @@
 """The gait library: warm re-solves, sweep wall times (1, 2 workers, Dask), lookup, scaling.
 
 Run: ``PYTHONPATH=. python benchmarks/library.py [--quick] [--no-dask] [--no-consistent]``
+(``--resolve FILE``: only the warm re-solves of a saved library, with three sets of Ipopt options)
 (or after ``pip install '.[distributed]'``). The machine may be shared: wall times are upper
 bounds. Prints:
 
@@ -66,6 +67,45 @@ def _counts(library: lib.Library) -> str:
                      for cost, c in library.counts().items())
 
 
+def _resolve(path: str, costs: tuple[str, ...]) -> int:
+    """Re-solve every warm point of a saved library from its stored neighbour's solution, on
+    the same mesh, with each set of Ipopt options (the warm re-solve of the sweep, repeated)."""
+    import dataclasses
+
+    from compare.store import load_library
+    from ocp.collocation import transcription
+
+    library = load_library(path)
+    print(f"{path}: settings {library.settings}")
+    variants = (("the library's own", dict(library.settings.ipopt_options)),
+                ("Ipopt's defaults", {}), ("LIBRARY_IPOPT", dict(lib.LIBRARY_IPOPT)))
+    for cost in costs:
+        sweep = library.sweeps[cost]
+        warm = [p for p in sweep.points.values() if p.source != (-1, -1) and p.warm is not None]
+        for label, options in variants * 2:
+            times, iterations = [], []
+            for point in warm:
+                source = sweep.points[point.source].warm
+                problem = source.transcription
+                if dict(problem.ipopt_options) != options:     # the same start on that NLP
+                    problem = transcription(problem.mesh, problem.collocation.scheme,
+                                            problem.collocation.degree, problem.friction,
+                                            problem.constraint_points, options,
+                                            problem.constraints)
+                    source = dataclasses.replace(source, transcription=problem)
+                again = ocp.solve(point.warm.step, library.robot, cost=cost,
+                                  degree=library.settings.degree, initial_guess=source,
+                                  periodic_vertical_velocity=library.settings.periodic,
+                                  ipopt_options=options or None, dense_repair=0)
+                times.append(again.solve_time + again.build_time)
+                iterations.append(again.iterations)
+            print(f"  {cost:<14} {label:<18} median {1e3 * statistics.median(times):6.1f} ms, "
+                  f"mean {1e3 * statistics.mean(times):6.1f} ms; iterations median "
+                  f"{statistics.median(iterations):.1f}, mean {statistics.mean(iterations):.2f} "
+                  f"({len(warm)} points)", flush=True)
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a 4 x 3 grid instead of 11 x 9")
@@ -76,12 +116,19 @@ def main() -> int:
     parser.add_argument("--no-lookup", action="store_true")
     parser.add_argument("--cost", choices=("energy", "torque_change", "both"), default="both")
     parser.add_argument("--out", help="write the first sweep's library to this HDF5 file")
+    parser.add_argument("--resolve", metavar="FILE",
+                        help="only re-solve the warm points of a saved library (biped library "
+                             "--out FILE) from their stored neighbours, with the library's Ipopt "
+                             "options, Ipopt's defaults and compare.library.LIBRARY_IPOPT, twice")
     parser.add_argument("--consistent-grid", nargs=2, default=("0.06:0.08:3", "0.7:0.9:3"),
                         metavar=("LENGTHS", "DURATIONS"),
                         help="grid of part 5 (default 0.06:0.08:3 0.7:0.9:3)")
     parser.add_argument("--consistent-repair", type=int, default=2,
                         help="dense_repair of part 5 (default 2)")
     args = parser.parse_args()
+    if args.resolve:
+        return _resolve(args.resolve, costs=("energy", "torque_change") if args.cost == "both"
+                        else (args.cost,))
     lengths = "0.05:0.09:4" if args.quick else "0.02:0.12:11"
     durations = "0.7:0.9:3" if args.quick else "0.4:1.2:9"
     costs = ("energy", "torque_change") if args.cost == "both" else (args.cost,)

@@ -84,11 +84,14 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     out : path, optional
         The library's HDF5 file, written atomically every ``checkpoint_seconds`` and at the end.
         If it exists and holds a library of the same grid, robot and settings, only the missing
-        points are solved (the result is the same as an uninterrupted sweep's).
+        points are solved, a point that had failed an attempt from its next candidate (the
+        file's :class:`Retry` state): the result is the same as an uninterrupted sweep's.
     checkpoint_seconds : float
-        Least time between two writes of ``out`` [s].
+        Least time between two writes of ``out`` [s]; a write comes after a batch of finished
+        jobs, before the next are submitted.
     progress : callable, optional
-        ``progress(done, failed, total)`` after every finished point (and once at the start).
+        ``progress(done, failed, total)`` after every finished batch of jobs (and once at the
+        start and the end).
     command : str, optional
         Stored in the file.
 

@@ -63,7 +63,8 @@ class Settings:
     dense_repair : int
         Most dense-repair rounds per point (:func:`ocp.solver.repair_dense`); 10 (the most),
         where :func:`ocp.solve` makes 2: the paper's minimum-CE optima touch the ZMP bound and
-        are not mesh-converged, and on the default grid the graded repair needed up to 9 rounds.
+        are not mesh-converged, and on the default grid the graded repair needed 3 rounds in
+        the median and all 10 at one point (so a harder grid may need more than the cap).
     ipopt_options : dict
         Passed to :func:`ocp.solve`; default :data:`LIBRARY_IPOPT` (``{"max_iter": 1}`` forces
         failures in tests).

@@ -2,7 +2,7 @@
 
 Why this interpolant. Every optimum is a piecewise polynomial in the normalized time
 ``τ = t / T`` (degree ``d`` per mesh interval). The table puts all of them on one mesh, the union
-of their meshes (a point's dense repair only bisects the library's mesh), so that each optimum is
+of their meshes (a point's dense repair only refines the library's mesh), so that each optimum is
 *exactly* its polynomials there: the values at the ``d + 1`` nodes of each union interval, which
 lie inside one interval of the point's own mesh. Stored are the derivatives with respect to
 ``τ`` (``x, T ẋ, T² ẍ`` and the same for ``y``), which are linear in each other, and these are

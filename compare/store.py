@@ -1012,20 +1012,54 @@ def load(path: str | os.PathLike) -> Results:
 # A file written by save_library holds the root attributes, robot/ and step/ (the seed's) like
 # any results file, and the group library/ (layout in the README):
 #
-#   library/   attrs preset, intervals, degree, dense_repair, ipopt_options (JSON), costs,
-#                    wall_time_s; datasets lengths [m], durations [s]; robot/
+#   library/   attrs preset, intervals, degree, dense_repair, repair, ipopt_options (JSON),
+#                    costs, wall_time_s; datasets lengths [m], durations [s]; robot/
 #   library/<cost>/  per point (shape (nL, nT)): status ("solved", "failed", "" not yet),
 #                    message, attempts, source (nL, nT, 2), wall_time_s, warm_iterations,
 #                    warm_solve_time_s and compare.library.METRICS (NaN where not solved);
 #                    points/<i>_<j>/ the optimum (runs/collocation layout, 101 samples);
-#                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it
+#                    warm/<i>_<j>/ the solve on the library's mesh where the repair refined it;
+#                    retry/<i>_<j>/ an unfinished point that failed an attempt (attrs
+#                    candidate, tries, spent_s; last/ its last attempt: attrs status, message,
+#                    source, attempts, wall_time_s; points/0/ and warm/0/ as above)
 
 LIBRARY_SAMPLES = 101
 """Samples stored with each optimum of a library (its trajectory is its ``w``)."""
 
+_POINT_IMAGES: Any = None
+"""Each library point's groups as once written (``weakref.WeakKeyDictionary`` of Point to an
+in-memory HDF5 file): a checkpoint copies them instead of sampling every optimum again."""
+
+
+def _point_image(point: Any) -> h5py.File:
+    """``point``'s ``solution`` and (if another) ``warm`` groups in an in-memory HDF5 file,
+    written on first use and kept while the point lives (a Point is immutable)."""
+    global _POINT_IMAGES
+    if _POINT_IMAGES is None:
+        import weakref
+
+        _POINT_IMAGES = weakref.WeakKeyDictionary()
+    image = _POINT_IMAGES.get(point)
+    if image is None:
+        image = h5py.File(io.BytesIO(), "w", libver=LIBVER)
+        if point.solution is not None:
+            _write(image.create_group("solution"), point.solution, SOLUTION, LIBRARY_SAMPLES)
+        if point.warm is not None and point.warm is not point.solution:
+            _write(image.create_group("warm"), point.warm, SOLUTION, LIBRARY_SAMPLES)
+        _POINT_IMAGES[point] = image
+    return image
+
+
+def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> None:
+    """Copy ``point``'s groups (:func:`_point_image`) to ``points/name`` and ``warm/name``."""
+    image = _point_image(point)
+    for key, target in (("solution", points), ("warm", warm)):
+        if key in image:
+            image.copy(image[key], target, name=name)
+
 
 def _library_image(library: Any, command: str | None) -> bytes:
-    from .library import FAILED, METRICS, point_metrics
+    from .library_points import FAILED, METRICS, point_metrics
 
     seed = next((p.solution for s in library.sweeps.values() for p in s.points.values()
                  if p.solution is not None), None)
@@ -1040,6 +1074,7 @@ def _library_image(library: Any, command: str | None) -> bytes:
         settings = library.settings
         _attrs(group, {"preset": settings.preset, "intervals": settings.intervals,
                        "degree": settings.degree, "dense_repair": settings.dense_repair,
+                       "repair": settings.repair,
                        "ipopt_options": json.dumps(dict(settings.ipopt_options)),
                        "costs": json.dumps(list(library.sweeps)),
                        "wall_time_s": library.wall_time})
@@ -1063,13 +1098,17 @@ def _library_image(library: Any, command: str | None) -> bytes:
                 if point.warm is not None:
                     numbers["warm_iterations"][i, j] = point.warm.iterations
                     numbers["warm_solve_time_s"][i, j] = point.warm.solve_time
-                if point.solution is not None:
-                    _write(points.create_group(name), point.solution, SOLUTION, LIBRARY_SAMPLES)
-                    if point.status != FAILED:
-                        for key, value in point_metrics(point.solution).items():
-                            numbers[key][i, j] = value
-                if point.warm is not None and point.warm is not point.solution:
-                    _write(warm.create_group(name), point.warm, SOLUTION, LIBRARY_SAMPLES)
+                _copy_point(point, points, warm, name)
+                if point.solution is not None and point.status != FAILED:
+                    for key, value in point_metrics(point.solution).items():
+                        numbers[key][i, j] = value
+            retry = sub.create_group("retry")
+            for (i, j), waiting in sorted(sweep.pending.items()):
+                entry = retry.create_group(f"{i}_{j}")
+                _attrs(entry, {"candidate": waiting.candidate, "tries": waiting.tries,
+                               "spent_s": waiting.spent})
+                if waiting.last is not None:
+                    _write_point(entry.create_group("last"), waiting.last)
             _dataset(sub, "status", status.astype(str))
             _dataset(sub, "message", message.astype(str))
             _dataset(sub, "attempts", attempts)
@@ -1078,6 +1117,46 @@ def _library_image(library: Any, command: str | None) -> bytes:
                 _dataset(sub, key, values)
 
     return new_image(command, build)
+
+
+def _write_point(group: h5py.Group, point: Any) -> None:
+    """One :class:`compare.library.Point` in its own group (a retry's last attempt)."""
+    _attrs(group, {"status": point.status, "message": point.message,
+                   "source": np.asarray(point.source, dtype=np.int64),
+                   "attempts": point.attempts, "wall_time_s": point.wall_time})
+    _copy_point(point, group.create_group("points"), group.create_group("warm"), "0")
+
+
+def _read_point(group: h5py.Group) -> Any:
+    from .library_points import Point
+
+    with _reading(group.name):
+        a = group.attrs
+        status, message = _text(a["status"]), _text(a["message"])
+        source = tuple(int(v) for v in np.asarray(a["source"]))
+        attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
+        has_solution, has_warm = "0" in group["points"], "0" in group["warm"]
+    solution = _read(_group(_group(group, "points"), "0"), SOLUTION) if has_solution else None
+    warm = _read(_group(_group(group, "warm"), "0"), SOLUTION) if has_warm else solution
+    return Point(status, message, source, attempts, solution, warm, wall_time)
+
+
+def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
+    from .library_points import Retry
+
+    with _reading(sub.name):
+        if "retry" not in sub:        # written before the retry state was kept
+            return {}
+    pending = {}
+    for name, entry in _members(_group(sub, "retry")):
+        with _reading(entry.name):
+            i, j = (int(v) for v in name.split("_"))
+            a = entry.attrs
+            candidate, tries, spent = int(a["candidate"]), int(a["tries"]), float(a["spent_s"])
+            has_last = "last" in entry
+        last = _read_point(_group(entry, "last")) if has_last else None
+        pending[(i, j)] = Retry(candidate, tries, spent, last)
+    return pending
 
 
 def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
@@ -1107,7 +1186,7 @@ def load_library(path: str | os.PathLike) -> Any:
     NotOurFile
         Not a results file, damaged, or without a ``library/`` group.
     """
-    from .library import Library, Point, Settings, Sweep
+    from .library_points import Library, Point, Settings, Sweep
 
     source = Path(path)
     if not source.is_file():
@@ -1124,7 +1203,9 @@ def load_library(path: str | os.PathLike) -> Any:
             with _reading(group.name):
                 a = group.attrs
                 settings = Settings(_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
-                                    int(a["dense_repair"]), json.loads(_text(a["ipopt_options"])))
+                                    int(a["dense_repair"]), json.loads(_text(a["ipopt_options"])),
+                                    # files written before the graded repair bisected
+                                    _text(a["repair"]) if "repair" in a else "bisect")
                 costs = json.loads(_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = _array(group, "lengths"), _array(group, "durations")
@@ -1153,7 +1234,7 @@ def load_library(path: str | os.PathLike) -> Any:
                                                (int(where[i, j, 0]), int(where[i, j, 1])),
                                                int(attempts[i, j]), solution, warm,
                                                float(spent[i, j]))
-                sweeps[cost] = Sweep(cost, lengths, durations, points)
+                sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub))
             return Library(robot, settings, lengths, durations, sweeps, wall_time)
     except _Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "

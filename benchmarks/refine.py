@@ -5,8 +5,10 @@ with ``PYTHONPATH=.`` (or after ``pip install .``).
 
 For each seed it runs the preset's GA (80 × 50, the exact sign in its ``J_CE`` on the consistent
 preset) and refines its best with ``ga.refine`` (the exact-sign phase NLP, docs/model.md §12),
-and prints: the GA's ``J_CE``, the refined one by the GA's fitness (``objective``) and by the
-phase NLP (``nlp_objective``), their difference (the creep's dips, §12), Ipopt's status,
+and prints: the GA's ``J_CE``, the refined one (``objective``: the exact-friction problem's, the
+phase's sign also in the creep), the phase NLP's own value (``nlp_objective``), the GA's ``sgn``
+fitness of the refined genes (``fitness_objective``) and how far it is above (the creep's dips,
+§12), Ipopt's status,
 ``success``, rounds, iterations, the phase structure of the refined genes, the largest
 constraint on the dense check, and the wall time of the GA and of the refinement. Then the
 median and range of the refined ``J`` and of the refinement's time.
@@ -40,7 +42,8 @@ def main() -> None:
     step, robot = ocp.Step(**settings["step"]), ocp.Robot(**settings["robot"])
     exact = problem_settings(args.preset)["friction_sign"] == "exact"
     print(f"preset {args.preset!r}, exact sign {exact}; J_CE in N^2 m^2 s")
-    print(f"{'seed':>4} {'GA':>9} {'refined':>9} {'phase NLP':>10} {'diff':>7} {'status':<26} "
+    print(f"{'seed':>4} {'GA':>9} {'refined':>9} {'phase NLP':>10} {'sgn fit':>9} {'diff':>7} "
+          f"{'status':<26} "
           f"{'ok':<5} {'rnd':>3} {'iter':>5} {'phases':<22} {'max g':>9} {'GA s':>6} "
           f"{'refine s':>8}")
     refined, times = [], []
@@ -56,9 +59,9 @@ def main() -> None:
                                      robot.friction, DETECT_SAMPLES)
         structure = "".join("+" if s > 0 else "-" for s in signs) + " " + ",".join(
             f"{t:.3f}" for t in switch_times)
-        diff = local.objective / local.nlp_objective - 1
+        diff = local.fitness_objective / local.objective - 1
         print(f"{seed:>4} {best.energy:9.5f} {local.objective:9.5f} {local.nlp_objective:10.5f} "
-              f"{100 * diff:+6.2f}% {local.status:<26} {local.success!s:<5} {local.rounds:>3} "
+              f"{local.fitness_objective:9.5f} {100 * diff:+6.2f}% {local.status:<26} {local.success!s:<5} {local.rounds:>3} "
               f"{local.iterations:>5} {structure:<22} {local.constraint_max.max():9.2e} "
               f"{ga_time:6.1f} {refine_time:8.1f}")
         refined.append(local.objective)

@@ -33,7 +33,7 @@ Why not the smooth NLP with the result re-evaluated by ``sgn``, as before: on th
 problem its last stages (``tanh(v / 1e-3)`` while the optimum creeps at ``v ≈ 0``) made Ipopt
 fall into its restoration phase, at seconds per iteration, until the CPU cap (the GA's best,
 seed 0: 0.2235 → 0.2019 in 156 s, ``Maximum_CpuTime_Exceeded``); the phase NLP reaches 0.1211 in
-5 s, verified. It is a local method from the start's phase order: on the paper's preset with
+13 s, verified. It is a local method from the start's phase order: on the paper's preset with
 ``exact_sign`` (a short run, seed 0) it ends at 0.1322 where the smooth NLP's genes score 0.1008
 by ``sgn`` (another local optimum, reached through the smoothing). ``J_TC`` keeps the smooth NLP
 and is always smooth (docs/model.md §3).

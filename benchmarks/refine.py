@@ -56,7 +56,7 @@ def main() -> None:
         refine_time = time.perf_counter() - began
         switch_times, signs = phases(polynomials(local.genes, step,
                                                  best.periodic_vertical_velocity),
-                                     robot.friction, DETECT_SAMPLES)
+                                     robot, DETECT_SAMPLES)
         structure = "".join("+" if s > 0 else "-" for s in signs) + " " + ",".join(
             f"{t:.3f}" for t in switch_times)
         diff = local.fitness_objective / local.objective - 1

@@ -396,7 +396,7 @@ def _show_calibration(path: str) -> int:
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .calibration_store import is_calibration_file
-    from .reproduction import refined_text, sensitivity_text, table_text
+    from .reproduction import sensitivity_text, table_text
     from .store import is_library, load, load_library
 
     if is_calibration_file(args.file):
@@ -420,20 +420,24 @@ def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
         for (method, name), run in sorted(results.runs.items()):
             print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
                   f"{run.torque_change:10.4g}")
-    for cost, report in results.crossval.items():
-        print(f"crossval {cost}: " + report.message + _cmaes_note(report))
-    if results.refined is not None:
-        print(refined_text(results.refined))
+    _show_checks(results)
     if results.sensitivity is not None:
         print(sensitivity_text(results.sensitivity))
     if results.consistent is not None:
         print("\nthe physically consistent problem (consistent/):")
         print(table_text(results.consistent.comparison))
-        for cost, report in results.consistent.crossval.items():
-            print(f"crossval {cost}: " + report.message + _cmaes_note(report))
-        if results.consistent.refined is not None:
-            print(refined_text(results.consistent.refined))
+        _show_checks(results.consistent)
     return 0
+
+
+def _show_checks(part: Any) -> None:
+    """The cross-validation lines and the refined GA rows of a results file or its part."""
+    from .reproduction import refined_text
+
+    for cost, report in part.crossval.items():
+        print(f"crossval {cost}: " + report.message + _cmaes_note(report))
+    if part.refined is not None:
+        print(refined_text(part.refined))
 
 
 def _cmaes_note(report: CrossValidation) -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import itertools
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -150,7 +150,8 @@ class RefinedComparison:
     names : tuple of str
         ``"energy"`` and the constant heights, as in :attr:`Comparison.names`.
     energy : ndarray, shape (len(names),)
-        ``J_CE`` [N² m² s] of each refined run (``GeneRefinement.objective``: the GA's fitness).
+        ``J_CE`` [N² m² s] of each refined run (``GeneRefinement.objective``: the GA's
+        fitness, or, for an exact-sign run, the exact-friction problem's ``J_CE``).
     success : ndarray of bool
         ``GeneRefinement.success`` of each.
     torque_change_energy : float
@@ -227,6 +228,16 @@ class Reproduction:
     refined: RefinedComparison | None = None
 
 
+def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]], workers: int | None
+              ) -> Iterator[Any]:
+    """``function(*job)`` of every job, in order: in ``workers`` processes (at least 1, default
+    one per core, never more than the jobs), in this process for one worker or one job."""
+    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    if workers == 1 or len(jobs) < 2:
+        return itertools.starmap(function, jobs)
+    return run_in_processes(function, jobs, min(workers, len(jobs)))
+
+
 def _refine(result: Any, preset: str) -> Any:
     return ga.refine(result, preset=preset)
 
@@ -245,10 +256,7 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
     names = tuple(n for n in comparison.names if n != "torque_change")
     refinements = {name: crossval[name].refinement for name in names if name in crossval}
     todo = [name for name in names if name not in refinements]
-    jobs = [(runs[("ga", name)], preset) for name in todo]
-    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
-    outcomes = (itertools.starmap(_refine, jobs) if workers == 1 or len(jobs) < 2
-                else run_in_processes(_refine, jobs, min(workers, len(jobs))))
+    outcomes = _outcomes(_refine, [(runs[("ga", name)], preset) for name in todo], workers)
     for name, refinement in zip(todo, outcomes):
         refinements[name] = refinement
         if progress:
@@ -380,9 +388,7 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
     jobs = [(step, robot.replace(friction=f, pinion_radius=r), heights,
              None if v == "preset" else settings["gene_ranges"][v], seed, intervals, preset)
             for f, r, v in configurations]
-    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
-    outcomes = (itertools.starmap(_configuration_reductions, jobs) if workers == 1
-                else run_in_processes(_configuration_reductions, jobs, workers))
+    outcomes = _outcomes(_configuration_reductions, jobs, workers)
     results: list[dict[str, Reductions]] = []
     for label, reductions in zip(labels, outcomes):
         results.append(reductions)

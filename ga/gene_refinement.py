@@ -232,8 +232,6 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     return solver, inequalities, g.numel()
 
 
-
-
 def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds: Any,
            switch_times: np.ndarray, window: tuple[float, float], parameters: np.ndarray,
            ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
@@ -277,7 +275,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
     for _ in range(int(config["refine_rounds"]) + 1):
         # Switch detection: the phases of the current genes on a dense grid. When they are the
         # ones just solved, the solution's fixed signs are its friction's own signs.
-        switch_times, detected = phases(polynomials(genes, step, periodic), robot.friction,
+        switch_times, detected = phases(polynomials(genes, step, periodic), robot,
                                         DETECT_SAMPLES)
         if detected == signs or rounds == int(config["refine_rounds"]):
             break
@@ -421,25 +419,26 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
                 break
             structure = new_structure
     verified = True   # the smooth NLP's sign is its own
-    if phased and status in ACCEPTED + ("not run",):
+    if phased:        # (no smooth stage ran)
         phase = _phase_rounds(genes, start, cost, rule, config, frozen_options, ipopt_options,
                               scale)
         genes, status, iterations = phase.genes, phase.status, iterations + phase.iterations
         rounds, solve_time = rounds + phase.rounds, solve_time + phase.solve_time
         nlp_objective, verified = phase.nlp_objective, phase.verified
     values = fitness(genes[None, :])
+    objective = objective_of(genes)
     constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]),
                                        periodic, exact_sign=phased)[0]
     return GeneRefinement(
-        genes=genes, cost=cost, objective=objective_of(genes), start_objective=start_objective,
-        energy=objective_of(genes) if phased else float(values.energy[0]),
+        genes=genes, cost=cost, objective=objective, start_objective=start_objective,
+        energy=objective if phased else float(values.energy[0]),
         torque_change=float(values.torque_change[0]),
         nlp_objective=nlp_objective, status=status,
         success=bool(status == ipopt.SUCCESS and verified
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
         solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
-        fitness_objective=fitness_of(genes))
+        fitness_objective=float(getattr(values, cost)[0]))
 
 
 __all__ = ["GeneRefinement", "refine"]

@@ -37,6 +37,7 @@ from ocp import ipopt
 from ocp.model import CONSTRAINTS, model
 from ocp.parameters import ROBOT_PARAMETERS, Step
 
+from .fitness import evaluate_model
 from .genes import Polynomials, interpolation_conditions, polynomials
 from .quadrature import friction_argument, gauss_legendre
 
@@ -88,7 +89,7 @@ def symbolic_polynomials(genes: list[Any], step: Step, periodic: bool) -> Any:
     return states
 
 
-def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, tuple[int, ...]]:
+def phases(poly: Polynomials, robot: Any, samples: int) -> tuple[np.ndarray, tuple[int, ...]]:
     """Sign changes of the friction velocity ``v`` inside ``(0, T)`` and the sign of every phase.
 
     A sample with ``|v| <=`` :data:`CREEP_VELOCITY` takes the sign of the last sample before it
@@ -100,8 +101,9 @@ def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, 
     ----------
     poly : Polynomials
         One trajectory.
-    friction : {"paper", "joint"}
-        Friction argument.
+    robot : Robot
+        Its friction argument (``"paper"`` or ``"joint"``) gives ``v``, the model's
+        ``friction_velocity``.
     samples : int
         Cells of the uniform detection grid over ``[0, T]``.
 
@@ -114,16 +116,15 @@ def phases(poly: Polynomials, friction: str, samples: int) -> tuple[np.ndarray, 
         ``±1``: the sign of ``v`` in each phase, alternating; ``(0,)`` when ``v`` never leaves
         the band (no friction acts, as ``sgn(0) = 0`` and ``ocp.solver.detect_phases``).
     """
-    duration = poly.duration
+    duration, friction = poly.duration, robot.friction
     grid = np.linspace(0.0, duration, samples + 1)
 
     def q_at(t: np.ndarray) -> np.ndarray:
         return friction_argument(*poly.states(np.atleast_1d(t))[0][0], friction)[0]
 
-    state = poly.states(grid)[0][0]
-    q = friction_argument(*state, friction)[0]
-    leg = np.hypot(state[0], state[1])
-    velocity = q / leg if friction == "joint" else q * state[1] / leg
+    state, jerk = poly.states(grid)
+    velocity = evaluate_model(model(friction, False), state, jerk, robot,
+                              ("friction_velocity",))["friction_velocity"][0]
     moving = np.abs(velocity) > CREEP_VELOCITY
     if not moving.any():    # at rest throughout: no friction acts (sgn 0, detect_phases' "()")
         return np.empty(0), (0,)
@@ -204,7 +205,7 @@ def phase_energy(genes: np.ndarray, step: Step, robot: Any, periodic: bool,
         The phases' signs.
     """
     poly = polynomials(genes, step, periodic)
-    switch_times, signs = phases(poly, robot.friction, DETECT_SAMPLES)
+    switch_times, signs = phases(poly, robot, DETECT_SAMPLES)
     ends = np.concatenate([[0.0], switch_times, [step.duration]])
     nodes, weights = gauss_legendre(points)
     signed = model(robot.friction, False)

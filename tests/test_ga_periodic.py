@@ -276,7 +276,7 @@ def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
         consistent_result, consistent_refinement):
     local, start = consistent_refinement, consistent_result
     poly = polynomials(local.genes, start.step, True)
-    switch_times, signs = phases(poly, start.robot.friction, DETECT_SAMPLES)
+    switch_times, signs = phases(poly, start.robot, DETECT_SAMPLES)
     reference = _signed_quadrature(local.genes, start.step, start.robot, switch_times, signs)
     assert local.nlp_objective == pytest.approx(reference, rel=1e-8)
     assert local.objective == pytest.approx(reference, rel=1e-10)         # phase_energy
@@ -316,7 +316,7 @@ def test_a_walk_at_rest_has_no_friction_phase():
     one phase of sign 0, and the phase NLP's J is the exact model's (no F_c in it)."""
     start = ga.optimize(STEP, ocp.Robot.paper(), "energy", height=0.1, seed=0, population=10,
                         generations=3, exact_sign=True)
-    assert phases(polynomials(start.genes, STEP), "paper", DETECT_SAMPLES)[1] == (0,)
+    assert phases(polynomials(start.genes, STEP), start.robot, DETECT_SAMPLES)[1] == (0,)
     local = ga.refine(start)
     assert local.success and local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
@@ -402,7 +402,7 @@ def test_refine_reports_the_exact_sign_of_its_start():
     assert local.success and local.objective < local.start_objective
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     assert local.fitness_objective == pytest.approx(local.objective, rel=1e-6)   # no creep
-    switch_times, signs = phases(polynomials(local.genes, STEP), "paper", DETECT_SAMPLES)
+    switch_times, signs = phases(polynomials(local.genes, STEP), start.robot, DETECT_SAMPLES)
     assert local.nlp_objective == pytest.approx(
         _signed_quadrature(local.genes, STEP, start.robot, switch_times, signs, periodic=False),
         rel=1e-6)   # the NLP's switch times hold q = 0 to Ipopt's tolerance

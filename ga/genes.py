@@ -9,7 +9,12 @@ the two waypoints being ``P1 = (x1, k1 y0)`` passed at ``t1`` and ``P2 = (x2, k2
 ``y(t2) = k2 y0``, or, when the vertical velocity is periodic (``ẏ(0) = ẏ(T)``, the consistent
 problem of docs/model.md §9), the quartic through the same four points with ``ẏ(0) = ẏ(T)`` as a
 fifth condition: the same 8 genes. Both are solved for a whole population at once (stacked linear
-systems). Polynomials are kept in the normalized time ``s = t / T`` for conditioning.
+systems, :func:`solve_stacked`). Polynomials are kept in the normalized time ``s = t / T`` for
+conditioning.
+
+No BLAS or LAPACK routine is on this path: the elimination is written with elementwise IEEE
+operations, which round the same on every CPU, so a seeded GA run does not depend on the linear
+algebra kernel numpy loads (docs/model.md §4, benchmarks/determinism.py).
 """
 
 from __future__ import annotations
@@ -341,9 +346,51 @@ def polynomials(genes: np.ndarray, step: Step, periodic_vertical_velocity: bool 
     t1, t2 = genes[:, 4], genes[:, 7]
     if not np.all((0 < t1) & (t1 < t2) & (t2 < step.duration)):
         raise ValueError(f"waypoint times must satisfy 0 < t1 < t2 < T = {step.duration:g} s")
-    x = np.linalg.solve(*interpolation_systems(genes, step, periodic, "x"))[..., 0]  # (P, 6)
-    y = np.linalg.solve(*interpolation_systems(genes, step, periodic, "y"))[..., 0]  # (P, 4|5)
+    x = solve_stacked(*interpolation_systems(genes, step, periodic, "x"))  # (P, 6)
+    y = solve_stacked(*interpolation_systems(genes, step, periodic, "y"))  # (P, 4|5)
     return Polynomials(x=x, y=y, duration=float(step.duration))
+
+
+def solve_stacked(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Solve stacked small linear systems by Gaussian elimination with partial pivoting.
+
+    Every operation is an elementwise IEEE ``+ − × ÷`` or a comparison over the stack, in a fixed
+    order, so the result is the same bit for bit on every CPU (``numpy.linalg.solve`` calls
+    LAPACK, whose kernels round differently per CPU). The pivot is the row of largest magnitude
+    in the column (the first such row on ties), as LAPACK's ``getrf`` chooses it.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (P, n, n)
+        Nonsingular matrices.
+    values : ndarray, shape (P, n, 1) or (P, n)
+        Right-hand sides.
+
+    Returns
+    -------
+    ndarray, shape (P, n)
+        The solutions.
+    """
+    a = np.array(matrix, dtype=float)
+    b = np.array(values, dtype=float).reshape(a.shape[:2])
+    count, size = b.shape
+    rows = np.arange(count)
+    for column in range(size):
+        pivot = column + np.argmax(np.abs(a[:, column:, column]), axis=1)
+        for array in (a, b):                     # swap the pivot row into place
+            held = array[rows, pivot].copy()
+            array[rows, pivot] = array[:, column]
+            array[:, column] = held
+        factor = a[:, column + 1:, column] / a[:, column, None, column]     # (P, n - column - 1)
+        a[:, column + 1:, column:] -= factor[:, :, None] * a[:, column, None, column:]
+        b[:, column + 1:] -= factor * b[:, column, None]
+    solution = np.empty_like(b)
+    for row in range(size - 1, -1, -1):          # back substitution, left to right in each row
+        total = b[:, row].copy()
+        for k in range(row + 1, size):
+            total -= a[:, row, k] * solution[:, k]
+        solution[:, row] = total / a[:, row, row]
+    return solution
 
 
 @cache

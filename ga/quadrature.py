@@ -18,6 +18,8 @@ polynomials: ``"paper"`` ``v = ẏ cos θ`` (sign of ``ẏ``, as ``cos θ = y / 
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -121,6 +123,9 @@ class QuadratureRule:
 def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[0, 1]`` (exact to degree ``2n − 1``).
 
+    Newton's method on the Legendre polynomial in Python floats (no eigenvalue solver, whose
+    LAPACK kernel rounds differently per CPU), symmetric about ``1/2`` by construction.
+
     Parameters
     ----------
     n : int
@@ -131,8 +136,34 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     nodes, weights : ndarray, shape (n,)
         On ``[0, 1]``; the weights sum to 1.
     """
-    nodes, weights = np.polynomial.legendre.leggauss(n)
+    if n < 1:
+        raise ValueError(f"Gauss-Legendre points n = {n!r} is not allowed: need n >= 1")
+    nodes, weights = np.empty(n), np.empty(n)
+    for i in range((n + 1) // 2):               # the roots of P_n on [-1, 1], largest first
+        root = math.cos(math.pi * (i + 0.75) / (n + 0.5))
+        for _ in range(100):                     # Newton on P_n; stops at a fixed point
+            value, slope = _legendre(n, root)
+            updated = root - value / slope
+            if updated == root:
+                break
+            root = updated
+        value, slope = _legendre(n, root)
+        weight = 2.0 / ((1.0 - root * root) * slope * slope)
+        nodes[i], nodes[n - 1 - i] = -root, root
+        weights[i] = weights[n - 1 - i] = weight
+    if n % 2:
+        nodes[n // 2] = 0.0
     return (nodes + 1) / 2, weights / 2
+
+
+def _legendre(n: int, x: float) -> tuple[float, float]:
+    """``P_n(x)`` and ``P_n'(x)`` by the three-term recurrence, in Python floats."""
+    previous, value = 1.0, x
+    for k in range(2, n + 1):
+        previous, value = value, ((2 * k - 1) * x * value - (k - 1) * previous) / k
+    if n == 0:
+        return 1.0, 0.0
+    return value, n * (x * value - previous) / (x * x - 1.0)
 
 
 def friction_argument(x: Any, y: Any, xd: Any, yd: Any, xdd: Any, ydd: Any, friction: str,

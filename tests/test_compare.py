@@ -79,8 +79,9 @@ def test_crossvalidation_runs_cmaes_on_the_ga_budget(reproduction):
         assert report.values["cmaes"] == getattr(peer, cost)
         assert report.gaps["cmaes_vs_ga"] == pytest.approx(1 - getattr(peer, cost)
                                                            / getattr(best, cost))
-        # the refined polynomial is a local optimum of the genes: no black-box run beats it
-        assert report.values["refined"] <= report.values["cmaes"] * 1.01
+        # a refinement starts at the GA's optimum and never ends above it (CMA-ES against the
+        # GA or the refinement is a figure of benchmarks/ga.py, not a property of the methods)
+        assert report.values["refined"] <= report.values["ga"] * (1 + compare.crossval.ORDER_TOLERANCE)
         assert "cmaes" in compare.crossval.summary(report)
 
 

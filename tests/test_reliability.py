@@ -68,14 +68,21 @@ def test_an_unconverged_solve_says_why(step, robot):
 # ------------------------------------------------------------------ Ctrl-C
 
 
-def test_interrupt_inside_ipopt_raises(step, robot):
+def test_interrupt_inside_ipopt_raises_and_no_further_solve_runs(step, robot, monkeypatch):
     ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION[-1:])  # build first
-    started = time.perf_counter()
-    timer = interrupt_after(0.15)
+    original, calls, timers = ocp.ipopt.run, [], []
+
+    def run_and_interrupt(solver, *args, **kwargs):
+        calls.append(solver)
+        if len(calls) == 1:  # Ctrl-C while the first of the seven solves runs
+            timers.append(interrupt_after(0.02))
+        return original(solver, *args, **kwargs)
+
+    monkeypatch.setattr(ocp.ipopt, "run", run_and_interrupt)
     with pytest.raises(KeyboardInterrupt):
         ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION)
-    timer.join()
-    assert time.perf_counter() - started < 5
+    timers[0].join()
+    assert len(calls) == 1  # the interrupted solve was the last: no stage ran after it
 
 
 def test_interrupt_inside_the_gene_refinement_raises(step, robot):
@@ -100,16 +107,50 @@ def _sleep(seconds: float) -> float:
     return seconds
 
 
-def test_interrupted_worker_pool_stops_at_once():
-    timer = interrupt_after(0.5)
-    started = time.perf_counter()
+def _interrupting_job(index: int, parent: int, folder: str) -> int:
+    """Job 0 returns its PID; job 1 waits until the parent holds that result, writes its own PID
+    and sends the parent SIGINT (Ctrl-C), then blocks; later jobs block."""
+    if index == 0:
+        return os.getpid()
+    if index == 1:
+        while not os.path.exists(os.path.join(folder, "received")):
+            time.sleep(0.005)
+        with open(os.path.join(folder, "pid"), "w") as file:
+            file.write(str(os.getpid()))
+        os.kill(parent, signal.SIGINT)
+    time.sleep(600)
+    return os.getpid()
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as file:
+            return file.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _gone(pid: int, patience: float = 60.0) -> bool:
+    """Whether process ``pid`` ends within ``patience`` seconds (an upper bound, not a timing)."""
+    deadline = time.monotonic() + patience
+    while _alive(pid):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads process states from /proc")
+def test_interrupted_worker_pool_yields_nothing_more_and_ends_its_workers(tmp_path):
     results = []
+    jobs = [(index, os.getpid(), str(tmp_path)) for index in range(9)]
     with pytest.raises(KeyboardInterrupt):
-        for value in run_in_processes(_sleep, [(0.1,)] + [(5.0,)] * 8, workers=2):
+        for value in run_in_processes(_interrupting_job, jobs, workers=2):
             results.append(value)
-    timer.join()
-    assert results == [0.1]
-    assert time.perf_counter() - started < 3  # not the 20 s the pending jobs would take
+            (tmp_path / "received").touch()
+    assert len(results) == 1               # the interrupted sweep yields nothing after Ctrl-C
+    assert _gone(results[0]) and _gone(int((tmp_path / "pid").read_text()))  # workers ended
 
 
 def test_worker_pool_keeps_job_order():
@@ -118,13 +159,16 @@ def test_worker_pool_keeps_job_order():
 
 def test_cli_interrupt_exits_130_and_writes_nothing(tmp_path):
     out = tmp_path / "solve.h5"
+    child = ("import sys, compare.cli as cli; print('imported', flush=True); "
+             "sys.exit(cli.main(sys.argv[1:]))")
     process = subprocess.Popen(
-        [sys.executable, "-m", "compare.cli", "solve", "--intervals", "160", "--out", str(out)],
+        [sys.executable, "-c", child, "solve", "--intervals", "160", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
         env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
-    time.sleep(4.0)  # imports and the NLP build, then inside Ipopt
+    assert process.stdout.readline() == "imported\n"   # the imports are done: Ctrl-C in the work
+    time.sleep(1.0)  # into the NLP build or Ipopt; either must stop the command
     process.send_signal(signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=60)
+    stdout, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, (stdout, stderr)
     assert stderr.strip().splitlines()[-1] == "biped: interrupted"
     assert "Traceback" not in stderr

@@ -5,7 +5,8 @@ import pytest
 
 import ga
 import ocp
-from ga.genes import GENE_NAMES, GeneBounds, polynomials
+from ga.genes import GENE_NAMES, GeneBounds, polynomials, solve_stacked
+from ga.quadrature import gauss_legendre
 
 STEP = ocp.Step.paper()
 
@@ -81,3 +82,44 @@ def test_bad_genes_raise():
     with pytest.raises(ValueError, match="missing"):
         GeneBounds.from_preset(STEP, section={"y0": [0.1, 0.2]})
     assert GENE_NAMES == ga.GENE_NAMES == ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
+
+
+def test_stacked_elimination_solves_and_pivots():
+    rng = np.random.default_rng(4)
+    matrix = rng.normal(size=(200, 6, 6)) + 10 * np.eye(6)      # well conditioned
+    values = rng.normal(size=(200, 6, 1))
+    solution = solve_stacked(matrix, values)
+    residual = np.einsum("pij,pj->pi", matrix, solution) - values[..., 0]
+    assert np.max(np.abs(residual)) < 1e-12
+    # a zero leading entry needs a row swap (no pivoting would divide by zero)
+    swap = np.array([[[0.0, 1.0], [2.0, 3.0]]])
+    assert solve_stacked(swap, np.array([[1.0], [8.0]])[None])[0] == pytest.approx([2.5, 1.0])
+
+
+def test_stacked_elimination_is_the_interpolation_polynomial():
+    genes = random_genes(50, seed=6)
+    poly = polynomials(genes, STEP, periodic_vertical_velocity=True)
+    s = np.column_stack([np.zeros(50), genes[:, 4] / STEP.duration, genes[:, 7] / STEP.duration,
+                         np.ones(50)])
+    x = np.polynomial.polynomial.polyval(s.T, poly.x.T, tensor=False).T
+    assert x[:, [0, 3]] == pytest.approx(np.tile([-STEP.length / 2, STEP.length / 2], (50, 1)))
+    assert x[:, 1] == pytest.approx(genes[:, 2], rel=1e-12, abs=1e-15)
+    assert x[:, 2] == pytest.approx(genes[:, 5], rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6, 10, 17])
+def test_gauss_legendre_is_exact_to_degree_2n_minus_1(n):
+    nodes, weights = gauss_legendre(n)
+    assert np.all(np.diff(nodes) > 0) and 0 < nodes[0] and nodes[-1] < 1
+    assert nodes + nodes[::-1] == pytest.approx(np.ones(n), abs=1e-15)    # symmetric about 1/2
+    for degree in range(2 * n):
+        assert np.sum(weights * nodes**degree) == pytest.approx(1 / (degree + 1), rel=1e-13)
+    if n <= 6:  # and not to degree 2n (the error falls fast with n)
+        assert np.sum(weights * nodes ** (2 * n)) != pytest.approx(1 / (2 * n + 1), rel=1e-9)
+    reference, _ = np.polynomial.legendre.leggauss(n)
+    assert nodes == pytest.approx((reference + 1) / 2, abs=1e-15)
+
+
+def test_gauss_legendre_needs_a_point():
+    with pytest.raises(ValueError, match="n = 0 is not allowed"):
+        gauss_legendre(0)

@@ -555,20 +555,32 @@ class Transcription:
         return (float(rates["energy_rate"] @ weights.ravel()),
                 float(rates["torque_change_rate"] @ weights.ravel()))
 
-    def constraint_bounds(self, periodic_vertical_velocity: bool) -> tuple[np.ndarray, np.ndarray]:
+    def constraint_bounds(self, periodic_vertical_velocity: bool, height_holds: bool = False,
+                          ) -> tuple[np.ndarray, np.ndarray]:
         """``lbg, ubg``: equalities, boundary conditions, then ``g <= 0`` path constraints.
 
         Parameters
         ----------
         periodic_vertical_velocity : bool
             Keep ``ẏ(0) = ẏ(T)`` as an equality (else it is free).
+        height_holds : bool
+            A constant height at or above ``y_min`` is asked (``y ≡ h`` by the bounds of
+            :meth:`variable_bounds` and the collocation equations): the rows ``y_min − y <= 0``
+            are left free. At ``h = y_min`` they would be active at every point with gradients
+            that the equalities already span, a degenerate NLP on which Ipopt needs many
+            iterations; the dense check still checks ``y >= y_min``.
         """
         lower = np.zeros(self.n_constraints)
         upper = np.zeros(self.n_constraints)
         periodic = self.n_equalities + BOUNDARY.index("yd_periodic")
         if not periodic_vertical_velocity:
             lower[periodic], upper[periodic] = -np.inf, np.inf
-        lower[self.n_equalities + self.n_boundary:] = -np.inf
+        first = self.n_equalities + self.n_boundary
+        lower[first:] = -np.inf
+        if height_holds and "height" in self.constraints:
+            rows = len(self.constraints)     # vec of (rows, points): point by point
+            height = first + self.constraints.index("height") + rows * np.arange(self.path_points)
+            upper[height] = np.inf
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:

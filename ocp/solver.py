@@ -550,7 +550,8 @@ def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(height)
     w = np.clip(w, lbx, ubx)
-    lbg, ubg = problem.constraint_bounds(shape.periodic_vertical_velocity)
+    lbg, ubg = problem.constraint_bounds(shape.periodic_vertical_velocity,
+                                         height is not None and height >= robot.height_min)
     weights = cost_weights(shape.cost)
 
     stages: list[Stage] = []

@@ -323,8 +323,8 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     cost : {"energy", "torque_change"}, optional
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
-        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations
-        and :data:`MAX_CPU_TIME` seconds per solve.
+        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations,
+        the tolerance ``[ga] refine_ipopt_tol`` and :data:`MAX_CPU_TIME` seconds per solve.
     preset : str, optional
         Preset file in ``data/`` for the quadrature rule, the penalty and the refine settings;
         default ``start.preset``, the one the GA ran with.
@@ -354,7 +354,8 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     # The GA's best often sits on gene bounds: start the interior point method there, not pushed
     # inward, and with a small barrier (a warm start).
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-               "ipopt.max_iter": int(config["refine_max_iter"]), "ipopt.mu_init": 1e-6,
+               "ipopt.max_iter": int(config["refine_max_iter"]),
+               "ipopt.tol": float(config["refine_ipopt_tol"]), "ipopt.mu_init": 1e-6,
                "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9,
                "ipopt.max_cpu_time": MAX_CPU_TIME}
     options.update({(k if "." in k or k == "print_time" else f"ipopt.{k}"): v

@@ -48,6 +48,7 @@ def test_reductions_by_hand():
     assert r.best_height == "height_100mm"
 
 
+@pytest.mark.slow
 def test_comparison_has_every_run_by_both_methods(reproduction):
     names = run_names(comparison_preset()["heights"])
     assert reproduction.comparison.names == tuple(names)
@@ -58,6 +59,7 @@ def test_comparison_has_every_run_by_both_methods(reproduction):
         assert energies["energy"] == min(energies.values())
 
 
+@pytest.mark.slow
 def test_crossvalidation_order_on_the_paper_step(reproduction):
     for cost, report in reproduction.crossval.items():
         assert report.order_ok, report.message
@@ -70,6 +72,7 @@ def test_crossvalidation_order_on_the_paper_step(reproduction):
     assert metrics["ga"]["zmp_margin"] > 0 and metrics["ga"]["contact_margin"] > 0
 
 
+@pytest.mark.slow
 def test_crossvalidation_runs_cmaes_on_the_ga_budget(reproduction):
     for cost, report in reproduction.crossval.items():
         peer, best = report.cmaes, report.ga_result
@@ -92,6 +95,7 @@ def test_order_check_reports_loudly():
     assert not ok and "free collocation J" in message
 
 
+@pytest.mark.slow
 def test_file_layout(saved):
     path, full = saved
     with h5py.File(path, "r") as f:
@@ -113,6 +117,7 @@ def test_file_layout(saved):
         assert "crossval/energy/free" in f and "sensitivity/ga" in f
 
 
+@pytest.mark.slow
 def test_round_trip_of_every_result_type(saved):
     path, full = saved
     back = compare.load(path)
@@ -149,6 +154,7 @@ def test_round_trip_of_every_result_type(saved):
     assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_a_crossvalidation_written_before_cmaes_still_loads(saved, tmp_path):
     path, full = saved
     older = tmp_path / "before_cmaes.h5"
@@ -196,6 +202,7 @@ def _assert_same(loaded, original, where):
         assert type(loaded) is type(original) and loaded == original, where
 
 
+@pytest.mark.slow
 def test_every_field_round_trips_exactly(saved):
     """The layout tables cover every field, and load gives back what save was given."""
     path, full = saved
@@ -221,6 +228,7 @@ def test_the_layout_places_every_field():
         store.layout(Item, rest=store.ATTR, values=store.DATA, other=store.DATA)
 
 
+@pytest.mark.slow
 def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     """A GA run's ``preset``, a solution's ``converged`` and the comparison's
     ``paper_best_height`` were not always stored."""
@@ -297,6 +305,7 @@ def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
                               known_optima=[result.runs[("collocation", "torque_change")]])
 
 
+@pytest.mark.slow
 def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, small_preset,
                                                                 monkeypatch, tmp_path):
     text = ocp.parameters._preset_path("small").read_text().replace(
@@ -352,6 +361,7 @@ def test_a_bad_crossval_setting_fails_before_any_run(step, robot, monkeypatch, t
     ocp.parameters._load_preset_cached.cache_clear()
 
 
+@pytest.mark.slow
 def test_known_optima_of_another_problem_class_are_refused(reproduction):
     step, robot = reproduction.step, reproduction.robot
     free = reproduction.runs[("collocation", "energy")]
@@ -361,6 +371,7 @@ def test_known_optima_of_another_problem_class_are_refused(reproduction):
                               known_optima=[periodic])
 
 
+@pytest.mark.slow
 def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
     solution = reproduction.runs[("collocation", "height_125mm")]
     best = reproduction.runs[("ga", "torque_change")]
@@ -370,6 +381,7 @@ def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
     assert back.comparison is None and back.sensitivity is None
 
 
+@pytest.mark.slow
 def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
 
@@ -406,6 +418,7 @@ def test_not_our_file(tmp_path):
         compare.load(tmp_path / "missing.h5")
 
 
+@pytest.mark.slow
 def test_save_errors(reproduction, tmp_path):
     with pytest.raises(ValueError, match="at least one result"):
         compare.save(tmp_path / "x.h5")
@@ -433,6 +446,7 @@ def test_bad_input_is_named_before_any_run(step, robot, call, message):
         call(step, robot)
 
 
+@pytest.mark.slow
 def test_cli_show(saved, capsys):
     path, _ = saved
     assert main(["show", str(path)]) == 0
@@ -466,6 +480,7 @@ def test_cli_errors_are_one_line(argv, message, capsys):
     assert "Traceback" not in captured.err
 
 
+@pytest.mark.slow
 def test_cli_simulate_unknown_run(saved, capsys):
     path, _ = saved
     assert main(["simulate", str(path), "--run", "ga/nothing"]) == 2
@@ -480,6 +495,7 @@ def test_cli_solve_writes_a_file(tmp_path, capsys):
     assert ("collocation", "height_120mm") in loaded.runs
 
 
+@pytest.mark.slow
 def test_cli_simulate_runs_the_stored_trajectory(saved, capsys):
     path, _ = saved
     assert main(["simulate", str(path), "--run", "collocation/height_100mm", "--feed-forward"]) == 0

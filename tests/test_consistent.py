@@ -127,6 +127,7 @@ def test_gene_refinement_keeps_the_force_margin(step, robot):
     assert refined.constraint_max[INDEX["contact"]] <= float(load_preset()["ga"]["refine_tolerance"])
 
 
+@pytest.mark.slow
 def test_cli_solve_consistent(capsys):
     from compare import cli
 
@@ -148,6 +149,7 @@ def consistent_comparison():
     return runs, comparison_of(runs, run_names(heights), "consistent")
 
 
+@pytest.mark.slow
 def test_the_consistent_comparison_solves_the_consistent_problem(consistent_comparison):
     runs, table = consistent_comparison
     for name in ("energy", "torque_change", "height_100mm"):
@@ -169,6 +171,7 @@ def test_the_consistent_comparison_solves_the_consistent_problem(consistent_comp
         assert table.reductions[method].vs_torque_change == pytest.approx(1 - energy / baseline)
 
 
+@pytest.mark.slow
 def test_the_consistent_part_survives_the_results_file(consistent_comparison, tmp_path):
     import compare
 
@@ -187,6 +190,7 @@ def test_the_consistent_part_survives_the_results_file(consistent_comparison, tm
     assert loaded.local_optima == runs[("collocation", "energy")].local_optima
 
 
+@pytest.mark.slow
 def test_a_bad_torque_change_baseline_is_refused(consistent_comparison, monkeypatch):
     from compare import reproduction
     from compare.reproduction import comparison_of, run_names

@@ -91,6 +91,7 @@ def test_the_energy_converges_in_steps_and_in_epsilon(walk, consistent):
     assert abs(sharper.energy_smoothed - walk.energy) < abs(walk.energy_smoothed - walk.energy)
 
 
+@pytest.mark.slow
 def test_it_is_no_cheaper_than_the_free_minimum_ce_and_records_every_start(walk, consistent):
     step, robot = consistent
     free = ocp.solve(step, robot, cost="energy", periodic_vertical_velocity=True)

@@ -87,6 +87,7 @@ def test_bad_phases_and_signs_are_refused():
         Layout(2, 3, 1).pack(np.zeros((6, 2, 4)), np.zeros(6), np.zeros((2, 2)))
 
 
+@pytest.mark.slow
 def test_exact_friction_is_plus_or_minus_the_coulomb_force(min_energy):
     solution = min_energy
     assert solution.success and solution.friction_sign == "exact"
@@ -110,6 +111,7 @@ def test_exact_friction_is_plus_or_minus_the_coulomb_force(min_energy):
         assert abs(velocity[0]) < 1e-6
 
 
+@pytest.mark.slow
 def test_the_consistent_walk_meets_every_constraint_on_the_dense_grid(min_energy):
     samples = min_energy.sample(8001)
     g = ROBOT.gravity
@@ -122,12 +124,14 @@ def test_the_consistent_walk_meets_every_constraint_on_the_dense_grid(min_energy
     assert min_energy.violations == {}
 
 
+@pytest.mark.slow
 def test_reported_cost_equals_an_independent_quadrature(min_energy, low_walk):
     for solution in (min_energy, low_walk):
         energy, _ = ocp.independent_quadrature(solution, 40001)
         assert energy == pytest.approx(solution.energy, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_exact_energy_converges_with_the_mesh(low_walk):
     finer = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=80, periodic_vertical_velocity=True,
                       friction_sign="exact")
@@ -150,6 +154,7 @@ def test_an_exact_solution_restarts_from_its_own_phases(low_walk):
     assert again.energy == pytest.approx(low_walk.energy, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_refine_and_dense_repair_keep_the_phase_boundaries(low_walk):
     finer_mesh = np.sort(np.concatenate([low_walk.transcription.mesh,
                                          (low_walk.transcription.mesh[:-1]
@@ -160,6 +165,7 @@ def test_refine_and_dense_repair_keep_the_phase_boundaries(low_walk):
     assert again.energy == pytest.approx(low_walk.energy, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_multi_start_returns_the_best_of_its_starts():
     robot = ocp.Robot.paper()
     solution = ocp.solve(ocp.Step.paper(), robot, intervals=20, starts=3)
@@ -179,6 +185,7 @@ def test_multi_start_returns_the_best_of_its_starts():
     assert solution.energy <= single.energy + 1e-12
 
 
+@pytest.mark.slow
 def test_given_starts_come_first():
     robot = ocp.Robot.paper()
     first = ocp.solve(ocp.Step.paper(), robot, intervals=20)

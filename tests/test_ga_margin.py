@@ -57,6 +57,7 @@ def test_the_fitness_penalizes_the_broken_margin_only(problem):
                                                      + values["strict"].penalty[0])
 
 
+@pytest.mark.slow
 def test_ga_refine_reports_the_broken_margin(problem):
     step, robot, strict = problem
     reports = {}

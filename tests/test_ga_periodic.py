@@ -242,6 +242,7 @@ def consistent_refinement(consistent_result):
     return ga.refine(consistent_result)
 
 
+@pytest.mark.slow
 def test_refining_a_consistent_result_keeps_the_quartic(consistent_result, consistent_refinement):
     """The exact-sign J_CE over friction phases (ga/phase_refinement.py) converges, verified."""
     local = consistent_refinement
@@ -271,6 +272,7 @@ def _signed_quadrature(genes, step, robot, switch_times, signs, intervals=40, po
     return total
 
 
+@pytest.mark.slow
 def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
         consistent_result, consistent_refinement):
     local, start = consistent_refinement, consistent_result
@@ -289,6 +291,7 @@ def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
     assert local.fitness_objective == pytest.approx(local.objective, rel=0.02)
 
 
+@pytest.mark.slow
 def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consistent_result,
                                                                           consistent_refinement):
     local, robot = consistent_refinement, consistent_result.robot
@@ -299,6 +302,7 @@ def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consist
                                             True, exact_sign=True)[0])
 
 
+@pytest.mark.slow
 def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
     """A minimum-TC start refined for J_CE: the phase NLP minimizes J_CE (its own value is
     the reported J_CE), not the start's J_TC."""
@@ -333,6 +337,7 @@ def test_merged_drops_switches_at_the_ends_and_pairs_that_met():
     assert times.size == 0 and signs == (1,)
 
 
+@pytest.mark.slow
 def test_the_refinement_nlp_solves_the_quartic():
     robot = ocp.Robot.consistent(ankle_torque_max=math.inf, prismatic_torque_max=math.inf)
     # the quartic NLP itself, on the smooth sign, in the paper's gene box (from the consistent
@@ -388,6 +393,7 @@ def test_exact_sign_and_periodicity_default_to_the_preset(exact_preset):
         ga.optimize(STEP, robot, periodic_vertical_velocity="yes")
 
 
+@pytest.mark.slow
 def test_refine_reports_the_exact_sign_of_its_start():
     start = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5,
                         exact_sign=True)

@@ -269,6 +269,7 @@ def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess()
     np.testing.assert_array_equal(ocp.solver.graded_parts(excess, tolerance), [1, 1, 2, 3, 8])
 
 
+@pytest.mark.slow
 def test_the_graded_repair_passes_the_dense_check_of_the_paper_minimum_ce():
     cold = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy", dense_repair=0)
     assert cold.converged and cold.violations            # it touches a bound between points
@@ -285,6 +286,7 @@ def exact_seed() -> ocp.Solution:
                      dense_repair=0)
 
 
+@pytest.mark.slow
 def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch, exact_seed):
     """The consistent library's warm path: a converged exact-friction guess gives its NLP as it
     is (phases, mesh), so no phase mesh is rebuilt and no smooth solve is made."""

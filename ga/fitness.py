@@ -254,10 +254,12 @@ class Fitness:
         if genes.ndim != 2 or genes.shape[1] != len(GENE_NAMES):
             raise ValueError(f"genes has shape {genes.shape}: expected (P, 8)")
         poly = polynomials(genes, self.step, self.periodic_vertical_velocity)
-        function = batch_kernel(self.robot.friction, self.exact_sign,
-                                self.periodic_vertical_velocity, self.rule.points,
-                                self.rule.detect, genes.shape[0], compile_)
-        with stop_on_interrupt():  # CasADi turns Ctrl-C into a SystemError: raise it as such
+        # CasADi swallows Ctrl-C while it builds (or compiles) the kernel and turns it into a
+        # SystemError while it runs: both are raised as KeyboardInterrupt
+        with stop_on_interrupt():
+            function = batch_kernel(self.robot.friction, self.exact_sign,
+                                    self.periodic_vertical_velocity, self.rule.points,
+                                    self.rule.detect, genes.shape[0], compile_)
             energy, torque_change, violated_time, violation = np.asarray(function(
                 derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
                 self._robot_vector, self._settings))

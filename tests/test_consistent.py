@@ -228,6 +228,7 @@ def test_the_paper_loopholes_are_said_in_words(paper_solutions, consistent_energ
     assert consistent_energy.loopholes == ()
 
 
+@pytest.mark.slow
 def test_cli_says_the_loopholes(capsys):
     from compare import cli
 

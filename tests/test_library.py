@@ -126,6 +126,7 @@ def test_two_processes_give_the_same_library_as_the_serial_sweep(serial_library)
 
 @pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
                     reason="Dask's distributed is not installed: pip install '.[distributed]'")
+@pytest.mark.slow
 def test_a_dask_local_cluster_gives_the_same_library(serial_library):
     with open_executor(2, "local") as executor:
         on_dask = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)

@@ -85,6 +85,7 @@ def test_interrupt_inside_ipopt_raises_and_no_further_solve_runs(step, robot, mo
     assert len(calls) == 1  # the interrupted solve was the last: no stage ran after it
 
 
+@pytest.mark.slow
 def test_interrupt_inside_the_gene_refinement_raises(step, robot):
     start = ga.optimize(step, robot, seed=0, generations=3)
     ga.refine(start)  # build the NLPs first, so that the signal lands in Ipopt
@@ -100,6 +101,32 @@ def test_interrupt_inside_the_ga_raises(step, robot):
     with pytest.raises(KeyboardInterrupt):
         ga.optimize(step, robot, seed=0, generations=10_000)
     timer.join()
+
+
+def test_interrupt_swallowed_while_the_kernel_is_built_still_raises(step, robot, monkeypatch):
+    """CasADi catches Ctrl-C while it builds a function and goes on: the GA must not."""
+    import ga.kernel
+
+    original, swallowed = ga.kernel.kernel, []
+
+    def build_swallowing_the_interrupt(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)   # delivered here, at the next bytecode
+            time.sleep(1.0)
+        except KeyboardInterrupt:
+            swallowed.append(True)                # as CasADi's C++ does
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ga.kernel, "kernel", build_swallowing_the_interrupt)
+    ga.kernel._single.cache_clear()
+    ga.kernel.batch_kernel.cache_clear()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ga.optimize(step, robot, seed=0, population=6, generations=2)
+    finally:
+        ga.kernel._single.cache_clear()
+        ga.kernel.batch_kernel.cache_clear()
+    assert swallowed == [True]
 
 
 def _sleep(seconds: float) -> float:

@@ -53,8 +53,9 @@ def test_writes_every_figure(reproduction, tmp_path):
     assert plt.get_fignums() == []  # every figure closed
 
 
-def test_the_users_backend_and_pyplot_are_left_alone(reproduction, tmp_path):
-    """No ``matplotlib.use`` at import, no pyplot: a notebook's backend stays its own."""
+def test_the_users_backend_and_pyplot_are_left_alone():
+    """No ``matplotlib.use`` at import, no pyplot: a notebook's backend stays its own (and
+    :func:`compare.figures.make_figures` leaves no figure open: test_writes_every_figure)."""
     code = ("import sys, matplotlib\n"
             "matplotlib.use('svg')\n"
             "import compare.figures\n"
@@ -62,8 +63,6 @@ def test_the_users_backend_and_pyplot_are_left_alone(reproduction, tmp_path):
             "assert 'matplotlib.pyplot' not in sys.modules\n")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
-    figures.make_figures(reproduction, tmp_path, samples=SAMPLES)
-    assert plt.get_fignums() == []
 
 
 def test_missing_sensitivity_skips_its_figure(reproduction, tmp_path):

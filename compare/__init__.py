@@ -11,13 +11,38 @@ The modules (``compare.crossval``, ``compare.reproduction``, ``compare.store``,
 here.
 """
 
-from .crossval import CrossValidation, crossvalidate, margins, summary
-from .reproduction import (Comparison, Reductions, Reproduction, Sensitivity, reproduce,
-                           sensitivity, sensitivity_text, table_text)
-from .store import NotOurFile, Results, load, save
+from __future__ import annotations
 
-__all__ = [
-    "Comparison", "CrossValidation", "NotOurFile", "Reductions", "Reproduction", "Results",
-    "Sensitivity", "crossvalidate", "load", "margins", "reproduce", "save", "sensitivity",
-    "sensitivity_text", "summary", "table_text",
-]
+import importlib
+from typing import TYPE_CHECKING, Any
+
+_EXPORTS = {
+    "crossval": ("CrossValidation", "crossvalidate", "margins", "summary"),
+    "reproduction": ("Comparison", "Reductions", "Reproduction", "Sensitivity", "reproduce",
+                     "sensitivity", "sensitivity_text", "table_text"),
+    "store": ("NotOurFile", "Results", "load", "save"),
+}
+"""Where each exported name lives. They are imported on first use, so that ``compare.cli``
+(the ``biped`` command) starts without CasADi or h5py and a Ctrl-C during those imports is the
+command's to handle."""
+
+__all__ = sorted(name for names in _EXPORTS.values() for name in names)
+
+if TYPE_CHECKING:
+    from .crossval import CrossValidation, crossvalidate, margins, summary
+    from .reproduction import (Comparison, Reductions, Reproduction, Sensitivity, reproduce,
+                               sensitivity, sensitivity_text, table_text)
+    from .store import NotOurFile, Results, load, save
+
+
+def __getattr__(name: str) -> Any:
+    for module, names in _EXPORTS.items():
+        if name in names:
+            value = getattr(importlib.import_module(f".{module}", __name__), name)
+            globals()[name] = value
+            return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

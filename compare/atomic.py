@@ -14,15 +14,17 @@ PosixPath('figure.png')
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import secrets
+import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "can_write_in", "remove_stale_temporaries", "temporary_name",
-           "writable_folder"]
+__all__ = ["atomic_write_bytes", "can_write_in", "is_read_only", "remove_stale_temporaries",
+           "temporary_name", "writable_folder"]
 
 _SUFFIX = ".tmp"
 
@@ -105,6 +107,17 @@ def remove_stale_temporaries(target: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def is_read_only(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is an existing file that is not to be written: no write permission
+    bit is set (a ``chmod a-w`` file, which even root's :func:`os.access` would call
+    writable), or this process may not write it."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return False
+    return not mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH) or not os.access(path, os.W_OK)
+
+
 def can_write_in(folder: str | os.PathLike) -> bool:
     """Whether a file can be created in ``folder`` (tried, since permissions can mislead)."""
     try:
@@ -166,7 +179,9 @@ def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memo
 
     Stale temporaries of ``target`` (see :func:`remove_stale_temporaries`) are removed first.
     The data go to a temporary file in the target's folder, which is flushed, synced and renamed
-    onto ``target``.
+    onto ``target``. A read-only ``target`` (:func:`is_read_only`) is refused, and nothing is
+    renamed once a Ctrl-C has arrived in a run that records them
+    (:func:`ocp.interrupts.recording_interrupts`).
 
     Parameters
     ----------
@@ -188,8 +203,17 @@ def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memo
     OSError
         The file cannot be written (disk full, file size limit, permissions ...). The message
         names ``target``; ``errno`` is that of the failure. No temporary file is left behind.
+    PermissionError
+        ``target`` is read-only (``errno.EACCES``); nothing is written.
+    KeyboardInterrupt
+        A recorded Ctrl-C arrived before the rename; ``target`` is unchanged.
     """
+    from ocp.interrupts import raise_if_interrupted
+
     target = Path(target)
+    if is_read_only(target):
+        raise PermissionError(errno.EACCES, f"cannot write {str(target)!r}: the file is "
+                                            f"read-only")
     remove_stale_temporaries(target)
     temporary = temporary_name(target)
     try:
@@ -199,6 +223,7 @@ def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memo
             os.fsync(handle.fileno())
         if before_replace is not None:
             before_replace()
+        raise_if_interrupted()
         os.replace(temporary, target)
     except OSError as error:
         temporary.unlink(missing_ok=True)

@@ -43,7 +43,8 @@ from typing import Any
 import numpy as np
 
 import ocp
-from ocp.checks import check_int
+from ga.cmaes import pycma_seed
+from ocp.checks import SEED_MAX, check_int, check_seed
 
 from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance,
                                   evaluate_set, load_observables, load_unknowns, observed,
@@ -176,10 +177,11 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 def _check_settings(budget: Any, seed: Any, seeds: Any, heights: Any, generations: Any,
                     batch: Any) -> None:
     check_int("budget", budget, 1, 100_000)
-    check_int("seed", seed, 0)
-    if not seeds or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0
+    check_seed("seed", seed)
+    if not seeds or any(isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= s <= SEED_MAX
                         for s in seeds):
-        raise ValueError(f"seeds = {seeds!r} is not allowed: a non-empty list of integers >= 0")
+        raise ValueError(f"seeds = {seeds!r} is not allowed: a non-empty list of integers "
+                         f"0 to {SEED_MAX}")
     if not any(abs(h - 0.1) < 1e-12 for h in heights):
         raise ValueError(f"heights = {list(heights)!r} is not allowed: must hold 0.1 m, the "
                          f"paper's comparison height")
@@ -402,7 +404,7 @@ def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
     start, combo = ledger.rows[best]["unit"], ledger.rows[best]["combination"]
     strategy = cma.CMAEvolutionStrategy(
         np.clip(start, 0.01, 0.99), settings["local_sigma"],
-        {"bounds": [0.0, 1.0], "seed": settings["seed"] + 1, "verbose": -9,
+        {"bounds": [0.0, 1.0], "seed": pycma_seed(settings["seed"]), "verbose": -9,
          "verb_log": 0, "verb_disp": 0})
     while ledger.left > 0:
         points = np.array(strategy.ask())

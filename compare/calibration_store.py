@@ -25,7 +25,7 @@ import h5py
 
 from .atomic import atomic_write_bytes
 from .calibration import RAW_FIELDS, Calibration
-from .store import (FORMAT, NotOurFile, _open, _verify, has_group, new_image,
+from .store import (FORMAT, READ_ERRORS, NotOurFile, _open, _verify, has_group, new_image,
                     target_in_existing_folder)
 
 GROUP = "calibration"
@@ -84,12 +84,12 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
         raise FileNotFoundError(f"no results file {str(source)!r}")
     image = source.read_bytes()
     _verify(source, image)
-    with _open(source, image) as handle:
-        if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:
-            raise NotOurFile(f"{str(source)!r} is not a calibration file (no {GROUP}/ group of "
-                             f"a {FORMAT!r} file)")
-        group = handle[GROUP]
-        try:
+    try:
+        with _open(source, image) as handle:
+            if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:
+                raise NotOurFile(f"{str(source)!r} is not a calibration file (no {GROUP}/ group "
+                                 f"of a {FORMAT!r} file)")
+            group = handle[GROUP]
             lists = {name: tuple(json.loads(group.attrs[name])) for name in _LISTS}
             return Calibration(
                 json.loads(group.attrs["settings"]), **lists,
@@ -98,9 +98,10 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
                 raw={name: group["raw"][name][()] for name in RAW_FIELDS},
                 observed=group["observed"][()], distance=group["distance"][()],
                 wall_time=float(group.attrs["wall_time_s"]))
-        except (KeyError, OSError, ValueError) as error:
-            raise NotOurFile(f"{str(source)!r}: its {GROUP}/ group is incomplete or damaged "
-                             f"({type(error).__name__}: {error})") from None
-
+    except NotOurFile:
+        raise
+    except READ_ERRORS as error:
+        raise NotOurFile(f"{str(source)!r}: its {GROUP}/ group is incomplete or damaged "
+                         f"({type(error).__name__}: {error})") from None
 
 __all__ = ["is_calibration_file", "load_calibration", "save_calibration"]

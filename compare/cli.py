@@ -14,9 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from .atomic import can_write_in, writable_folder
+from .atomic import can_write_in, is_read_only, writable_folder
 
 if TYPE_CHECKING:                     # imported lazily where used: the command starts fast
     from .crossval import CrossValidation
@@ -59,8 +57,10 @@ def _writable_file(value: str | None) -> _OutFile | None:
         raise CommandError(f"--out {value!r} is a folder, not a file")
     if not folder.is_dir():
         raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
-    if not can_write_in(folder) or (path.exists() and not os.access(path, os.W_OK)):
-        raise CommandError(f"--out {value!r}: not writable")
+    if not can_write_in(folder):
+        raise CommandError(f"--out {value!r}: not writable (folder {str(folder)!r})")
+    if is_read_only(path):
+        raise CommandError(f"--out {value!r}: the file is read-only")
     return _OutFile(path, fingerprint(path))
 
 
@@ -130,7 +130,7 @@ def _problem(args: argparse.Namespace):
 
 def _check_flags(args: argparse.Namespace) -> None:
     """Range checks of the numeric flags, naming the flag, before any work."""
-    from ocp.checks import check_int, check_real
+    from ocp.checks import check_int, check_real, check_seed
 
     checks = {
         "tol": lambda v: check_real("--tol", v, 0.0, 1.0, low_open=True, high_open=True),
@@ -138,7 +138,7 @@ def _check_flags(args: argparse.Namespace) -> None:
         "intervals": lambda v: check_int("--intervals", v, 1, 2000),
         "degree": lambda v: check_int("--degree", v, 1, 9),
         "height": lambda v: check_real("--height", v, 0.0, low_open=True, unit="m"),
-        "seed": lambda v: check_int("--seed", v, 0),
+        "seed": lambda v: check_seed("--seed", v),
         "population": lambda v: check_int("--population", v, 2, 10**7),
         "generations": lambda v: check_int("--generations", v, 1, 10**6),
     }
@@ -221,12 +221,13 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for rank, optimum in enumerate(solution.local_optima, 1):
         print(f"  start {rank}: {optimum.start:<16} J = {optimum.objective:.6g}  "
               f"{'success' if optimum.success else optimum.status}")
+    import numpy as np
     from ocp.solution import dense_tolerance
 
     print(f"dense constraint check between the imposed points (tolerance {dense_tolerance():g}): "
           + ("every constraint holds" if not solution.violations else "VIOLATED: "
              + ", ".join(f"{k} {v:.3g}" for k, v in solution.violations.items()))
-          + f"; max g = {np.nanmax(solution.constraint_max):.3g}")
+          + f"; max g = {float(np.nanmax(solution.constraint_max)):.3g}")
     if not solution.success:
         print(f"NOT A SUCCESS: {solution.failure}")
     _print_trajectory("collocation", solution)
@@ -345,14 +346,15 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .calibration import calibrate, table_text
     from .calibration_store import is_calibration_file, load_calibration
     from .progress import progress_bar
-    from .workers import check_scheduler, open_executor
+    from .workers import check_scheduler, check_workers, open_executor
 
     try:
         check_int("--budget", args.budget, 1, 100_000)
-        check_int("--workers", args.workers, 1, 1024)
+        check_workers(args.workers)
         check_scheduler(args.scheduler)
     except ValueError as error:
-        raise CommandError(str(error).replace("scheduler", "--scheduler", 1)) from None
+        raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)
+                           .replace("workers must", "--workers must", 1)) from None
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     done = (load_calibration(out.path).evaluations
@@ -514,7 +516,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     started = time.perf_counter()
     try:
-        with open_executor(args.workers, args.scheduler) as executor:
+        with open_executor(args.workers, args.scheduler, jobs=total) as executor:
             library = sweep(lengths, durations, costs, robot=robot, settings=settings,
                             executor=executor, out=out.path, progress=show,
                             command=shlex.join([PROGRAM, *argv]))
@@ -679,9 +681,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``biped``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
-        _check_flags(args)
-        return int(args.handler(args, argv))
+        from ocp.interrupts import raise_if_interrupted, recording_interrupts
+
+        with recording_interrupts():  # a Ctrl-C that CasADi swallowed still ends the command
+            args = build_parser().parse_args(argv)
+            _check_flags(args)
+            status = int(args.handler(args, argv))
+            raise_if_interrupted()
+            return status
     except BrokenPipeError:  # the reader went away (| head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -34,6 +34,7 @@ so any :class:`concurrent.futures.Executor` runs them (:func:`compare.workers.op
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
@@ -82,13 +83,17 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         Where the jobs run (:func:`compare.workers.open_executor`: a process pool, a Dask
         client's executor); default in this process.
     out : path, optional
-        The library's HDF5 file, written atomically every ``checkpoint_seconds`` and at the end.
+        The library's HDF5 file, written atomically as a checkpoint after the first finished
+        point, then after the first finished point ``checkpoint_seconds`` after the last
+        checkpoint, and at the end.
         If it exists and holds a library of the same grid, robot and settings, only the missing
         points are solved, a point that had failed an attempt from its next candidate (the
         file's :class:`Retry` state): the result is the same as an uninterrupted sweep's.
     checkpoint_seconds : float
-        Least time between two writes of ``out`` [s]; a write comes after a batch of finished
-        jobs, before the next are submitted.
+        Least time between two checkpoints [s] (a checkpoint rewrites the whole file); one
+        comes after a finished job, before the next are submitted, and in this process (no
+        executor) every job is one point, so that a checkpoint is at most ``checkpoint_seconds``
+        plus one point's solve old.
     progress : callable, optional
         ``progress(done, failed, total)`` after every finished batch of jobs (and once at the
         start and the end).
@@ -131,7 +136,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     march = March(library, ocp.Step.preset(settings.preset), executor or SerialExecutor(),
                   progress)
     started = time.perf_counter()
-    last_write = started
+    last_write = -math.inf              # the first finished point is checkpointed at once
 
     def write(final: bool) -> None:
         nonlocal last_write

@@ -15,6 +15,7 @@ import ocp
 from . import library_solve
 from .library_grid import candidates, seed_index
 from .library_points import FAILED, SOLVED, Library, Point, Retry, Sweep, starts_neighbours
+from .workers import SerialExecutor
 
 Key = tuple[str, tuple[int, int]]
 """A point of one cost: ``(cost, (i, j))``."""
@@ -95,15 +96,23 @@ class March:
         self.running[future] = (cost, index, source)
 
     def _advance(self) -> None:
-        """Submit every point whose next candidate is solved; fail those with none left."""
+        """Submit every point whose next candidate is solved; fail those with none left.
+
+        A :class:`~compare.workers.SerialExecutor` runs a job at its submission: there one job
+        is submitted at a time, so that every finished point is reported and can be
+        checkpointed before the next one runs.
+        """
+        serial = isinstance(self.executor, SerialExecutor)
         changed = True
-        while changed:
+        while changed and not (serial and self.running):
             changed = False
             busy = self._busy()
             for cost, points in self.done.items():
                 for index, options in self.order.items():
                     if index in points or (cost, index) in busy:
                         continue
+                    if serial and self.running:
+                        return
                     if index == self.seed:
                         self._submit(cost, index, (-1, -1))
                         busy.add((cost, index))
@@ -127,6 +136,7 @@ class March:
         self.tries[key] = self.tries.get(key, 0) + 1
         try:
             warm, solution, wall = future.result()
+            warm = solution if warm is None else warm
         except Exception as error:     # a crashed or lost worker, an error inside the solve:
             point = Point(FAILED, f"the job raised {type(error).__name__}: {error}"[:300],
                           source, self.tries[key], None, None, self.spent.get(key, 0.0))

@@ -12,7 +12,7 @@ from .library_points import Settings
 
 
 def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,
-                guess: ocp.Solution | None) -> tuple[ocp.Solution, ocp.Solution, float]:
+                guess: ocp.Solution | None) -> tuple[ocp.Solution | None, ocp.Solution, float]:
     """One grid point (a picklable job): the warm re-solve from a neighbour, then the repair.
 
     Parameters
@@ -26,8 +26,10 @@ def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,
 
     Returns
     -------
-    warm : ocp.Solution
-        What the neighbours start from. With the smooth sign, the solve on the library's mesh
+    warm : ocp.Solution or None
+        What the neighbours start from; ``None`` when it is ``solution`` itself (so that a
+        scheduler that serializes the two apart, as Dask does, cannot make two copies of
+        one solution). With the smooth sign, the solve on the library's mesh
         before the dense repair (every point of the march then shares that mesh's NLP). With
         exact friction, the repaired solution itself: its phases and mesh are reused as they are
         by the neighbour's solve (:func:`ocp.solve`), so a refinement made here is not rebuilt
@@ -46,4 +48,5 @@ def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,
                      intervals=settings.intervals, friction_sign=settings.friction_sign,
                      dense_repair=0)
     solution = repair_dense(warm, settings.dense_repair, graded=settings.repair == "graded")
-    return (solution if exact else warm), solution, time.perf_counter() - started
+    warm = solution if exact else warm
+    return (None if warm is solution else warm), solution, time.perf_counter() - started

@@ -19,7 +19,7 @@ import numpy as np
 
 import ga
 import ocp
-from ocp.checks import check_flag, check_int
+from ocp.checks import check_flag, check_int, check_seed
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem, problem_settings
 
@@ -461,7 +461,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     robot = robot or ocp.Robot(**settings["robot"])
     check_mesh(intervals, "intervals")  # bad input fails before any run
     check_problem(step, robot, "energy", None)
-    check_int("seed", seed, 0)
+    check_seed("seed", seed)
     check_flag("with_sensitivity", with_sensitivity)
     check_flag("with_crossval", with_crossval)
     if workers is not None:

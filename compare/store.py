@@ -788,7 +788,7 @@ def has_group(path: str | os.PathLike, name: str) -> bool:
     try:
         with h5py.File(path, "r") as handle:
             return name in handle
-    except (OSError, ValueError):
+    except READ_ERRORS:  # not HDF5, or damaged: the loader names the damage
         return False
 
 
@@ -931,9 +931,14 @@ def _locate_damage(image: bytes) -> str | None:
 def _verify(source: Path, image: bytes) -> None:
     """Check the SHA-256 and size of the user block; :class:`NotOurFile` if they do not match.
 
-    Files without the checksum header (written before it, or by another program) pass.
+    Files without a user block (written before the checksum header, or by another program)
+    pass. A file whose HDF5 data begin after a user block is one of ours: if its header does not
+    begin with :data:`CHECKSUM_MAGIC`, the header is damaged, and the file is refused.
     """
     if not image.startswith(CHECKSUM_MAGIC):
+        if image[USERBLOCK_SIZE:USERBLOCK_SIZE + 8] == HDF5_SIGNATURE:
+            raise NotOurFile(f"{str(source)!r} is damaged: its checksum header (the first "
+                             f"{USERBLOCK_SIZE} bytes) does not begin as written")
         return
     fields = dict(line.split(b" ", 1) for line in
                   image[len(CHECKSUM_MAGIC):USERBLOCK_SIZE].rstrip(b"\0").splitlines()
@@ -1059,11 +1064,11 @@ def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> 
 
 
 def _library_image(library: Any, command: str | None) -> bytes:
+    """The complete HDF5 file of a gait library, built in memory (no disk is touched)."""
     from .library_points import FAILED, METRICS, point_metrics
 
-    seed = next((p.solution for s in library.sweeps.values() for p in s.points.values()
-                 if p.solution is not None), None)
-    step = seed.step if seed is not None else ocp.Step.preset(library.settings.preset)
+    # the root /step is the grid's first point, whichever points are solved (and in which order)
+    step = ocp.Step(float(library.lengths[0]), float(library.durations[0]))
     shape = (library.lengths.size, library.durations.size)
 
     def build(handle: h5py.File) -> None:

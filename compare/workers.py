@@ -69,10 +69,15 @@ def _dask():
     return distributed
 
 
+MAX_WORKERS = 1024
+"""Most workers a command or a sweep accepts (local processes or Dask workers)."""
+
+
 def check_workers(workers: int) -> int:
-    """``workers`` as a checked int (at least 1); ``ValueError`` naming it otherwise."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    """``workers`` as a checked int, 1 to :data:`MAX_WORKERS`; ``ValueError`` naming it
+    otherwise."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= MAX_WORKERS:
+        raise ValueError(f"workers must be an integer 1 to {MAX_WORKERS}, got {workers!r}")
     return workers
 
 
@@ -87,17 +92,21 @@ def check_scheduler(scheduler: str | None) -> str | None:
 
 
 @contextlib.contextmanager
-def open_executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Executor]:
+def open_executor(workers: int = 1, scheduler: str | None = None,
+                  jobs: int | None = None) -> Iterator[Executor]:
     """An executor for ``workers`` local processes or a Dask scheduler, closed on exit.
 
     Parameters
     ----------
     workers : int
-        1 runs the jobs in this process (:class:`SerialExecutor`); more start a local process
-        pool; with ``scheduler="local"``, the number of Dask worker processes.
+        1 to :data:`MAX_WORKERS`. 1 runs the jobs in this process (:class:`SerialExecutor`);
+        more start a local process pool; with ``scheduler="local"``, the number of Dask worker
+        processes. No more local processes are started than ``jobs``.
     scheduler : str, optional
         A Dask scheduler's address (``"tcp://HOST:PORT"``), or ``"local"`` for a
         ``LocalCluster`` on this machine. Needs the ``distributed`` extra.
+    jobs : int, optional
+        How many jobs there are at most (a sweep's grid points); default no bound.
 
     Yields
     ------
@@ -108,12 +117,14 @@ def open_executor(workers: int = 1, scheduler: str | None = None) -> Iterator[Ex
     Raises
     ------
     ValueError
-        ``workers`` < 1 or a ``scheduler`` that is not an address.
+        ``workers`` out of range or a ``scheduler`` that is not an address.
     ImportError
         A scheduler without the ``distributed`` extra installed.
     """
     check_workers(workers)
     check_scheduler(scheduler)
+    if jobs is not None:
+        workers = max(1, min(workers, jobs))
     if scheduler is not None:
         distributed = _dask()
         cluster = None

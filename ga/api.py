@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ocp.checks import check_flag, check_int
+from ocp.checks import check_flag, check_int, check_seed
 from ocp.parameters import Robot, Step, check_problem, load_preset, problem_settings
 
 from .engine import run
@@ -92,7 +92,7 @@ def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, gener
     check_problem(step, robot, cost, height)
     check_int("population", population, 2, 10**7)
     check_int("generations", generations, 1, 10**6)
-    check_int("seed", seed, 0)
+    check_seed("seed", seed)
     if executor is not None and not isinstance(executor, Executor):
         raise ValueError(f"executor = {executor!r} is not allowed: pass a "
                          f"concurrent.futures.Executor or None")

@@ -13,6 +13,8 @@ machine or a damaged file is never handed to the dynamic loader (a truncated lib
 the process with SIGBUS); such a file is deleted and compiled again (the temporary files are
 removed on every exit, Ctrl-C included). Compiles are serialized by an advisory lock on the
 cache directory, so processes that start together on a cold cache compile each kernel once.
+Since every compile holds that lock, a temporary file found while holding it was left by a
+compile that was killed (``kill -9``): the first :func:`compiled` of a process removes such files.
 
 Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
 cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
@@ -195,6 +197,47 @@ def _locked(library: Path) -> Iterator[None]:
 
 
 @cache
+def clear_killed_compiles(directory: Path) -> list[Path]:
+    """Remove the temporary files (``.tmp-*``) that killed compiles left in ``directory``.
+
+    Done once per process and directory, only when the directory's lock is free at once (a
+    running compile holds it, and its files are its own).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files removed.
+    """
+    try:
+        import fcntl
+    except ImportError:                              # pragma: no cover - not POSIX
+        return []
+    try:
+        leftovers = [entry.path for entry in os.scandir(directory)
+                     if entry.name.startswith(".tmp-")]
+    except OSError:
+        return []
+    if not leftovers:
+        return []
+    removed = []
+    handle = os.open(directory, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:                              # a compile runs: leave its files alone
+            return []
+        for path in leftovers:
+            try:
+                os.unlink(path)
+                removed.append(Path(path))
+            except FileNotFoundError:
+                pass
+    finally:
+        os.close(handle)                             # closing releases the lock
+    return removed
+
+
+@cache
 def _load(name: str, path: str) -> ca.Function:
     return ca.external(name, path)
 
@@ -218,6 +261,7 @@ def compiled(function: ca.Function) -> ca.Function:
     if directory is None or command is None:
         return function
     try:
+        clear_killed_compiles(directory)
         path, code = library_path(function, directory, command)
         if not _intact(path):                        # missing, half-written or damaged
             with _locked(path):                      # one compile per library at a time
@@ -231,4 +275,5 @@ def compiled(function: ca.Function) -> ca.Function:
         return function
 
 
-__all__ = ["CACHE_VARIABLE", "cache_directory", "compiled", "compiler", "library_path"]
+__all__ = ["CACHE_VARIABLE", "cache_directory", "clear_killed_compiles", "compiled", "compiler",
+           "library_path"]

@@ -81,6 +81,16 @@ def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
     return int(value)
 
 
+SEED_MAX = 2**63 - 1
+"""Largest seed: what a results file stores exactly (an HDF5 64-bit integer)."""
+
+
+def check_seed(name: str, value: Any) -> int:
+    """A seed of a random generator: an integer in ``[0, SEED_MAX]``, as ``int``
+    (``name`` and ``value`` as for :func:`check_int`)."""
+    return check_int(name, value, 0, SEED_MAX)
+
+
 def check_choice(name: str, value: Any, choices: Sequence[Any]) -> Any:
     """One of ``choices`` (compared with ``==``), returned as given.
 

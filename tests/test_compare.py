@@ -159,8 +159,7 @@ def test_a_crossvalidation_written_before_cmaes_still_loads(saved, tmp_path):
     path, full = saved
     older = tmp_path / "before_cmaes.h5"
     shutil.copy(path, older)
-    with open(older, "r+b") as handle:  # no checksum header: edited files still load
-        handle.write(bytes(store.USERBLOCK_SIZE))
+    older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
         for cost in f["crossval"]:
             del f[f"crossval/{cost}/cmaes"]
@@ -245,8 +244,7 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     assert "125mm" in compare.table_text(back.comparison).splitlines()[-1]
     older = tmp_path / "older.h5"
     shutil.copy(path, older)
-    with open(older, "r+b") as handle:  # no checksum header: edited files still load
-        handle.write(bytes(store.USERBLOCK_SIZE))
+    older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
         del f["runs/ga/energy"].attrs["preset"]
         del f["runs/ga/energy"].attrs["optimizer"]

@@ -24,7 +24,7 @@ CONFIG = ocp.load_preset()["ga"]
     ({"population": True}, "population = True is out of range"),
     ({"population": 80.0}, "population = 80.0"),
     ({"generations": 0}, r"generations = 0 is out of range: allowed integers 1 to 1000000"),
-    ({"seed": -1}, r"seed = -1 is out of range: allowed integers >= 0"),
+    ({"seed": -1}, r"seed = -1 is out of range: allowed integers 0 to 9223372036854775807"),
     ({"seed": 1.5}, "seed = 1.5"),
     ({"executor": "threads"}, "executor = 'threads' is not allowed"),
     ({"exact_sign": 1}, "exact_sign = 1 is not allowed"),

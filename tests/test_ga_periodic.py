@@ -425,8 +425,7 @@ def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_pat
     assert np.array_equal(back.states_at([0.0, 0.8])[0], consistent_result.states_at([0.0, 0.8])[0])
     older = tmp_path / "older.h5"
     older.write_bytes(path.read_bytes())
-    with open(older, "r+b") as handle:  # no checksum header: edited files still load
-        handle.write(bytes(store.USERBLOCK_SIZE))
+    older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
         del f["runs/ga/energy"].attrs["periodic_vertical_velocity"]
     assert compare.load(older).runs[("ga", "energy")].periodic_vertical_velocity is False

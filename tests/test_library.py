@@ -3,9 +3,12 @@ storage and the lookup. Small grids of minimum TC (a warm point takes ~30 ms).""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import pickle
+from concurrent.futures import Future
 
+import h5py
 import numpy as np
 import pytest
 
@@ -14,7 +17,7 @@ from compare import library as lib
 from compare import library_solve
 from compare import store
 from compare.lookup import Lookup
-from compare.workers import open_executor
+from compare.workers import SerialExecutor, open_executor
 
 LENGTHS = [0.06, 0.07, 0.08]
 DURATIONS = [0.7, 0.8]
@@ -127,10 +130,13 @@ def test_two_processes_give_the_same_library_as_the_serial_sweep(serial_library)
 @pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
                     reason="Dask's distributed is not installed: pip install '.[distributed]'")
 @pytest.mark.slow
-def test_a_dask_local_cluster_gives_the_same_library(serial_library):
+def test_a_dask_local_cluster_gives_the_same_library(serial_library, tmp_path):
     with open_executor(2, "local") as executor:
         on_dask = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)
     _same(serial_library, on_dask)
+    serial = store.save_library(tmp_path / "serial.h5", serial_library)
+    dask = store.save_library(tmp_path / "dask.h5", on_dask)
+    assert _file_groups(dask) == _file_groups(serial)    # no warm group where serial has none
 
 
 def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path, serial_library):
@@ -154,6 +160,69 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
     assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
     _same(serial_library, resumed)
     _same(serial_library, store.load_library(path))
+
+
+def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, monkeypatch):
+    """One point at a time: a progress line after each, and with ``checkpoint_seconds = 0`` a
+    file after each, the first one included."""
+    seen, written = [], []
+    real_save = store.save_library
+
+    def counting_save(path, library, command=None):
+        written.append(library.counts()["torque_change"]["solved"])
+        return real_save(path, library, command)
+
+    monkeypatch.setattr(store, "save_library", counting_save)
+    lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,
+              progress=lambda done, failed, total: seen.append(done))
+    assert seen[0] == 0 and seen[-1] == 6
+    assert all(b - a <= 1 for a, b in zip(seen, seen[1:])), seen
+    assert written[:6] == [1, 2, 3, 4, 5, 6]
+    written.clear()
+    lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "other.h5",
+              checkpoint_seconds=lib.CHECKPOINT_SECONDS)
+    assert written[0] == 1 and written[-1] == 6       # the first point's checkpoint, the last
+
+
+class _ResultsApart(SerialExecutor):
+    """Serial, but each part of a job's result comes back through its own pickle, as Dask
+    serializes a tuple's items apart (two references to one object become two objects)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        done = super().submit(fn, *args, **kwargs)
+        if done.exception() is not None:
+            return done
+        apart = Future()
+        apart.set_running_or_notify_cancel()
+        apart.set_result(tuple(pickle.loads(pickle.dumps(part)) for part in done.result()))
+        return apart
+
+
+def _file_groups(path) -> dict[str, list[str]]:
+    with h5py.File(path, "r") as handle:
+        sub = handle["library/torque_change"]
+        return {name: sorted(sub[name]) for name in ("points", "warm")}
+
+
+def test_a_scheduler_that_serializes_apart_writes_the_serial_file(tmp_path, serial_library):
+    apart = lib.sweep(LENGTHS, DURATIONS, TC, executor=_ResultsApart())
+    _same(serial_library, apart)
+    serial = store.save_library(tmp_path / "serial.h5", serial_library)
+    other = store.save_library(tmp_path / "apart.h5", apart)
+    assert _file_groups(other) == _file_groups(serial)
+    warm = [point.warm is point.solution
+            for point in apart.sweeps["torque_change"].points.values()]
+    assert warm == [point.warm is point.solution
+                    for point in serial_library.sweeps["torque_change"].points.values()]
+
+
+def test_the_root_step_is_the_grids_first_point_whatever_the_order(tmp_path, serial_library):
+    sweep = serial_library.sweeps["torque_change"]
+    reordered = dataclasses.replace(serial_library, sweeps={"torque_change": dataclasses.replace(
+        sweep, points=dict(reversed(list(sweep.points.items()))))})
+    for name, library in (("first.h5", serial_library), ("second.h5", reordered)):
+        path = store.save_library(tmp_path / name, library)
+        assert store.load(path).step == ocp.Step(LENGTHS[0], DURATIONS[0])
 
 
 def test_a_file_of_another_library_is_refused_before_any_solve(tmp_path, serial_library):

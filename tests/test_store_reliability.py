@@ -235,8 +235,8 @@ def test_a_zeroed_global_heap_is_not_our_file(saved, sealed):
     heap = image.find(b"GCOL")
     assert heap > 0
     image[heap:heap + 4096] = bytes(len(image[heap:heap + 4096]))
-    if not sealed:
-        image[:store.USERBLOCK_SIZE] = bytes(store.USERBLOCK_SIZE)
+    if not sealed:  # a file without the checksum header
+        image = image[store.USERBLOCK_SIZE:]
     saved.write_bytes(image)
     message = _load_error(saved)  # was a bare OSError: bad global heap collection signature
     assert str(saved) in message and "damaged" in message
@@ -262,7 +262,7 @@ def test_random_bytes_inside_a_dataset_name_it(saved, sealed):
     offset = _data_offset(saved, name)
     _overwrite(saved, offset + 16, np.random.default_rng(0).bytes(512))
     if not sealed:  # without the SHA-256 header, Fletcher-32 still catches it
-        _overwrite(saved, 0, bytes(store.USERBLOCK_SIZE))
+        saved.write_bytes(saved.read_bytes()[store.USERBLOCK_SIZE:])
     message = _load_error(saved)
     assert str(saved) in message and name in message
 
@@ -274,8 +274,8 @@ def test_a_changed_attribute_is_not_our_file(saved, solution):
     image[offset + 7] ^= 0x40  # the energy attribute, now a different number
     saved.write_bytes(image)
     assert str(saved) in _load_error(saved)
-    image[:store.USERBLOCK_SIZE] = bytes(store.USERBLOCK_SIZE)  # HDF5's own checksum as well
-    saved.write_bytes(image)
+    saved.write_bytes(image[store.USERBLOCK_SIZE:])  # without the header: HDF5's own checksum
+
     assert str(saved) in _load_error(saved)
 
 

@@ -35,11 +35,19 @@ def test_run_in_processes_keeps_job_order_and_raises(workers):
         list(run_in_processes(_fail_on_three, [(1,), (3,)], workers))
 
 
-@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, 1025])
 def test_bad_workers_named(workers):
-    with pytest.raises(ValueError, match="workers must be an integer >= 1"):
+    with pytest.raises(ValueError, match="workers must be an integer 1 to 1024"):
         with open_executor(workers):
             pass
+
+
+def test_no_more_local_processes_than_jobs():
+    with open_executor(40, jobs=3) as pool:
+        assert pool._max_workers == 3            # CPython's ProcessPoolExecutor
+        assert sorted(pool.map(abs, [-1, -2, -3, -4])) == [1, 2, 3, 4]
+    with open_executor(40, jobs=1) as serial:
+        assert isinstance(serial, SerialExecutor)
 
 
 @pytest.mark.parametrize("scheduler", ["localhost", "", 8786])

@@ -1,12 +1,17 @@
 """Ctrl-C at random times into long ``biped`` commands: is every interrupt honoured?
 
 Each trial starts one command in a fresh process, sends SIGINT after a random delay and checks
-what a user must see: exit status 130, one line on stderr (``biped: interrupted``), no results
-file and no temporary file in the folder. A trial whose command ended before the signal is
+what a user must see: exit status 130, ``biped: interrupted`` as the last line on stderr and no
+other line but the command's progress lines (no warning, no traceback), no results file and no
+temporary file in the folder (``biped calibrate`` keeps its last checkpoint: there a results
+file is allowed if it loads whole). A trial whose command ended before the signal is
 reported apart (not an interrupt test).
 
     python benchmarks/interrupts.py                 # 20 trials over ga, reproduce, calibrate
-    python benchmarks/interrupts.py --trials 60 --seed 1 --latest 15
+    python benchmarks/interrupts.py --trials 60 --seed 1 --latest 20
+
+A command's delay is drawn between ``--earliest`` and its share of ``--latest`` (LATEST: the GA
+command is done in a few seconds, the others run longer).
 """
 
 from __future__ import annotations
@@ -21,6 +26,12 @@ import tempfile
 import time
 from pathlib import Path
 
+CHECKPOINTED = {"calibrate"}
+"""Commands that write checkpoints during the run: their last one stays after Ctrl-C."""
+
+LATEST = {"ga": 0.25, "reproduce": 1.0, "calibrate": 1.0}
+"""The part of ``--latest`` up to which each command's signal is drawn."""
+
 COMMANDS = {
     "ga": ["ga", "--population", "1000", "--generations", "400", "--out", "{out}"],
     "reproduce": ["reproduce", "--no-sensitivity", "--no-consistent", "--out", "{out}",
@@ -29,13 +40,26 @@ COMMANDS = {
 }
 
 
+def _as_from_a_terminal() -> None:
+    """SIGINT handled as in a shell's foreground job (a background job's children ignore it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _loads(path: Path) -> bool:
+    """``biped show`` reads the checkpoint at ``path`` whole (exit status 0)."""
+    shown = subprocess.run([sys.executable, "-m", "compare.cli", "show", str(path)],
+                           capture_output=True, text=True, timeout=120)
+    return shown.returncode == 0
+
+
 def trial(name: str, delay: float) -> tuple[str, str]:
     """Run command ``name``, interrupt it after ``delay`` s; the verdict and a detail."""
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "out.h5"
         argv = [a.format(out=out, folder=folder) for a in COMMANDS[name]]
         child = subprocess.Popen([sys.executable, "-m", "compare.cli", *argv],
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                 preexec_fn=_as_from_a_terminal)
         time.sleep(delay)
         if child.poll() is not None:
             child.communicate()
@@ -48,8 +72,12 @@ def trial(name: str, delay: float) -> tuple[str, str]:
             child.communicate()
             return "LOST", "still running 120 s after the signal"
         left = sorted(p.name for p in Path(folder).rglob("*") if p.is_file())
+        if name in CHECKPOINTED and left == ["out.h5"] and _loads(out):
+            left = []
         lines = err.splitlines()
-        if child.returncode == 130 and lines == ["biped: interrupted"] and not left:
+        progress = all(line.startswith("[") for line in lines[:-1])   # "[   8.0 s] ga ..."
+        if child.returncode == 130 and lines[-1:] == ["biped: interrupted"] and progress \
+                and not left:
             return "honoured", ""
         return "LOST", f"rc {child.returncode}, stderr {lines[-3:]!r}, files {left!r}"
 
@@ -67,7 +95,7 @@ def main() -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
     for number in range(args.trials):
         name = names[number % len(names)]
-        delay = rng.uniform(args.earliest, args.latest)
+        delay = rng.uniform(args.earliest, max(args.earliest, args.latest * LATEST[name]))
         verdict, detail = trial(name, delay)
         counts[verdict] = counts.get(verdict, 0) + 1
         print(f"{number + 1:3d}  biped {name:<10} SIGINT at {delay:5.2f} s: {verdict} {detail}",

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import os
 import shlex
+import signal
 import sys
+import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -677,14 +680,55 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+LIBRARIES = ("numpy", "casadi", "h5py", "ocp", "ga", "compare.crossval", "compare.reproduction",
+             "compare.store")
+"""Imported by :func:`main` before the command runs, with Ctrl-C deferred (:func:`_deferred`)."""
+
+
+@contextlib.contextmanager
+def _deferred() -> Iterator[None]:
+    """Record a SIGINT inside the block and raise ``KeyboardInterrupt`` when the block ends.
+
+    An interrupt inside an extension module's import can leave it half-initialised, turn into
+    another error (``RuntimeError: Error calling __set_name__``) or mark the interpreter so that
+    it kills itself with SIGINT at exit: the imports run to their end, then the interrupt acts.
+    """
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield
+        return
+    arrived: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: arrived.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if arrived:
+        raise KeyboardInterrupt
+
+
+def _caused_by_interrupt(error: BaseException) -> bool:
+    """``error`` is a Ctrl-C that Python or CasADi wrapped in another exception."""
+    seen: set[int] = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``biped``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        args = build_parser().parse_args(argv)
+        with _deferred():                       # Ctrl-C during the imports acts after them
+            for library in LIBRARIES:
+                importlib.import_module(library)
         from ocp.interrupts import raise_if_interrupted, recording_interrupts
 
         with recording_interrupts():  # a Ctrl-C that CasADi swallowed still ends the command
-            args = build_parser().parse_args(argv)
             _check_flags(args)
             status = int(args.handler(args, argv))
             raise_if_interrupted()
@@ -695,12 +739,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CommandError as error:
         print(f"{PROGRAM}: error: {error}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as error:  # bad values, missing or unwritable files
-        print(f"{PROGRAM}: error: {error}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"{PROGRAM}: interrupted", file=sys.stderr)
         return 130
+    except Exception as error:
+        if _caused_by_interrupt(error):
+            print(f"{PROGRAM}: interrupted", file=sys.stderr)
+            return 130
+        if isinstance(error, (ValueError, OSError)):  # bad values, missing or unwritable files
+            print(f"{PROGRAM}: error: {error}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":  # pragma: no cover

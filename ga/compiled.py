@@ -130,7 +130,7 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
         handle, library = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".so")
         os.close(handle)
         temporary.append(library)
-        subprocess.run([*command, *FLAGS, "-o", library, source], check=True,
+        subprocess.run([*_with_parent(), *command, *FLAGS, "-o", library, source], check=True,
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        timeout=COMPILE_TIMEOUT)
         with open(library, "rb") as stream:
@@ -152,6 +152,27 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
                 os.unlink(path)
             except FileNotFoundError:
                 pass
+
+
+_DIE_WITH_PARENT = """\
+import ctypes, os, sys
+parent = int(sys.argv[1])
+ctypes.CDLL(None, use_errno=True).prctl(1, 9)   # PR_SET_PDEATHSIG, SIGKILL
+if os.getppid() != parent:                      # the parent died before prctl
+    sys.exit(1)
+os.execvp(sys.argv[2], sys.argv[2:])
+"""
+
+
+def _with_parent() -> list[str]:
+    """A prefix that makes the compiler die with this process (Linux; elsewhere nothing).
+
+    A compiler left running by a killed ``biped`` would write its temporary library after the
+    next run cleared the killed compile's files (:func:`clear_killed_compiles`).
+    """
+    if not sys.platform.startswith("linux"):
+        return []
+    return [sys.executable, "-c", _DIE_WITH_PARENT, str(os.getpid())]
 
 
 def _digest_path(library: Path) -> Path:

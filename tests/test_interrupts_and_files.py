@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -71,6 +72,37 @@ def test_an_interrupt_during_the_imports_is_one_line_and_130(monkeypatch, capsys
 
     monkeypatch.setattr(cli, "build_parser", interrupted_build)
     assert main(["solve"]) == 130
+    assert capsys.readouterr().err == "biped: interrupted\n"
+
+
+def test_an_interrupt_inside_an_import_waits_for_its_end(monkeypatch, tmp_path, capsys):
+    """A Ctrl-C inside an extension's import can half-initialise it or mark the interpreter to
+    kill itself at exit (exit status -2): the imports finish, then the command stops."""
+    (tmp_path / "interrupted_import.py").write_text(
+        "import os, signal\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "for _ in range(10000):\n    pass\n"
+        "COMPLETE = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import compare.cli as cli
+
+    monkeypatch.setattr(cli, "LIBRARIES", ("interrupted_import",))
+    assert main(["show", str(tmp_path / "none.h5")]) == 130
+    assert sys.modules["interrupted_import"].COMPLETE
+    assert capsys.readouterr().err == "biped: interrupted\n"
+
+
+def test_an_interrupt_wrapped_in_another_error_is_still_an_interrupt(monkeypatch, capsys):
+    """Python wraps an exception in ``__set_name__`` (a dataclass field's, during an import) in
+    RuntimeError: the cause is the user's Ctrl-C."""
+    def wrapped(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as interrupt:
+            raise RuntimeError("Error calling __set_name__ on 'Field' instance") from interrupt
+
+    monkeypatch.setattr(ocp, "solve", wrapped)
+    assert main(["solve", "--intervals", "8"]) == 130
     assert capsys.readouterr().err == "biped: interrupted\n"
 
 
@@ -233,3 +265,27 @@ def test_a_killed_compiles_temporaries_are_cleared_by_the_next_run(tmp_path, mon
     assert float(twice(3.0)) == 6.0
     assert not any(path.exists() for path in leftovers) and keep.exists()
     assert not list(tmp_path.glob(".tmp-*"))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_the_compiler_dies_with_a_killed_parent(tmp_path):
+    """A compiler that outlived a kill -9 of its parent wrote its library after the next run
+    had cleared the killed compile's files: it is started to die with its parent."""
+    parent = subprocess.Popen(
+        [sys.executable, "-c",
+         "import subprocess, sys, time; from ga.compiled import _with_parent\n"
+         "child = subprocess.Popen([*_with_parent(), 'sleep', '60'])\n"
+         "print(child.pid, flush=True); time.sleep(60)"],
+        cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    assert Path(f"/proc/{child}").exists()
+    parent.kill()
+    parent.wait()
+    for _ in range(600):                       # the kernel delivers SIGKILL to the orphan
+        if not Path(f"/proc/{child}").exists() or \
+                Path(f"/proc/{child}/stat").read_text().split()[2] == "Z":
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+        pytest.fail("the compiler outlived its parent")

@@ -15,7 +15,7 @@ What goes where is written once, as one :class:`Layout` per result class (``SOLU
 ``RESULTS`` ...): for every field of the class (:func:`dataclasses.fields`), whether it is an
 attribute, a dataset, a nested object or stored by its own rule. :func:`save` and :func:`load`
 both walk these tables; scalars and arrays are converted by the field's annotation. The layout
-(documented in the README):
+(documented in docs/file-format.md):
 
 - root attributes ``format``, ``format_version``, ``created`` (ISO 8601), ``package_version``,
   ``casadi_version``, ``command``;
@@ -1015,7 +1015,7 @@ def load(path: str | os.PathLike) -> Results:
 # ---------------------------------------------------------------- the gait library (library/)
 #
 # A file written by save_library holds the root attributes, robot/ and step/ (the seed's) like
-# any results file, and the group library/ (layout in the README):
+# any results file, and the group library/ (layout in docs/file-format.md):
 #
 #   library/   attrs preset, intervals, degree, dense_repair, repair, ipopt_options (JSON),
 #                    costs, wall_time_s; datasets lengths [m], durations [s]; robot/

@@ -4,8 +4,9 @@ Each trial starts one command in a fresh process, sends SIGINT after a random de
 what a user must see: exit status 130, ``biped: interrupted`` as the last line on stderr and no
 other line but the command's progress lines (no warning, no traceback), no results file and no
 temporary file in the folder (``biped calibrate`` keeps its last checkpoint: there a results
-file is allowed if it loads whole). A trial whose command ended before the signal is
-reported apart (not an interrupt test).
+file is allowed if it loads whole). A trial whose command ended before the signal, or
+whose signal came as the process exited after writing its whole file (exit status -2, Python's
+default at exit), is reported apart (not an interrupt test).
 
     python benchmarks/interrupts.py                 # 20 trials over ga, reproduce, calibrate
     python benchmarks/interrupts.py --trials 60 --seed 1 --latest 20
@@ -46,7 +47,7 @@ def _as_from_a_terminal() -> None:
 
 
 def _loads(path: Path) -> bool:
-    """``biped show`` reads the checkpoint at ``path`` whole (exit status 0)."""
+    """``biped show`` reads the file at ``path`` whole (exit status 0)."""
     shown = subprocess.run([sys.executable, "-m", "compare.cli", "show", str(path)],
                            capture_output=True, text=True, timeout=120)
     return shown.returncode == 0
@@ -76,6 +77,9 @@ def trial(name: str, delay: float) -> tuple[str, str]:
             left = []
         lines = err.splitlines()
         progress = all(line.startswith("[") for line in lines[:-1])   # "[   8.0 s] ga ..."
+        if child.returncode == -signal.SIGINT and "out.h5" in left \
+                and all(line.startswith("[") for line in lines) and _loads(out):
+            return "finished first", "the signal came as the process exited, its file whole"
         if child.returncode == 130 and lines[-1:] == ["biped: interrupted"] and progress \
                 and not left:
             return "honoured", ""

@@ -25,8 +25,8 @@ import h5py
 
 from .atomic import atomic_write_bytes
 from .calibration import RAW_FIELDS, Calibration
-from .store import (FORMAT, READ_ERRORS, NotOurFile, _open, _verify, has_group, new_image,
-                    target_in_existing_folder)
+from .store import (FORMAT, READ_ERRORS, NotOurFile, _open, has_group, new_image,
+                    target_in_existing_folder, verified_image)
 
 GROUP = "calibration"
 _LISTS = ("unknown_names", "combinations", "observable_names", "run_names")
@@ -77,13 +77,10 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     FileNotFoundError
         No such file.
     NotOurFile
-        Not a prismatic-biped file, damaged (checksum), or without a ``calibration/`` group.
+        A folder, not a prismatic-biped file, damaged (checksum), or without a ``calibration/``
+        group.
     """
-    source = Path(path)
-    if not source.is_file():
-        raise FileNotFoundError(f"no results file {str(source)!r}")
-    image = source.read_bytes()
-    _verify(source, image)
+    source, image = verified_image(path)
     try:
         with _open(source, image) as handle:
             if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:

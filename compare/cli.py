@@ -482,6 +482,32 @@ def _show_library(path: str, library: Any) -> None:
             print(f"  failed: {reason}")
 
 
+MAX_GRID_POINTS = 10_000
+"""Most points per cost a ``biped library`` sweeps without ``--yes`` (the Python API
+:func:`compare.library.sweep` has no such cap)."""
+
+
+def _axis_count(text: str) -> int | None:
+    """COUNT of a ``START:STOP:COUNT`` flag value; ``None`` when it has none (the grid check
+    names that)."""
+    parts = text.split(":")
+    try:
+        return int(parts[2]) if len(parts) == 3 else None
+    except ValueError:
+        return None
+
+
+def _check_grid_size(lengths: str, durations: str, confirmed: bool) -> None:
+    """Refuse a grid of more than :data:`MAX_GRID_POINTS` points per cost unless ``--yes`` is
+    given, before the grid is built."""
+    counts = (_axis_count(lengths), _axis_count(durations))
+    if confirmed or None in counts or counts[0] * counts[1] <= MAX_GRID_POINTS:
+        return
+    raise CommandError(f"the grid --lengths {lengths} x --durations {durations} has "
+                       f"{counts[0] * counts[1]:,} points per cost ({counts[0]} x {counts[1]}), "
+                       f"more than {MAX_GRID_POINTS:,}: pass --yes to sweep it")
+
+
 def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.parameters import Robot
 
@@ -493,6 +519,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     preset = _preset(args)
     robot = Robot.preset(preset)
+    _check_grid_size(args.lengths, args.durations, args.yes)
     try:
         lengths, durations = check_grid(args.lengths, args.durations, robot,
                                         ("--lengths", "--durations"))
@@ -542,9 +569,15 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ocp
 
-    from .store import load
+    from .calibration_store import is_calibration_file
+    from .store import is_library, load
 
-    results = load(args.file)
+    kind = ("a calibration study" if is_calibration_file(args.file) else
+            "a gait library" if is_library(args.file) else None)
+    results = load(args.file) if kind is None else None
+    if kind is not None or not results.runs:
+        raise CommandError(f"{args.file} is {kind or 'a results file without runs'}: it holds no "
+                           f"walks to simulate (see 'biped show {args.file}')")
     if args.run is not None:
         method, _, name = args.run.partition("/")
         if (method, name) not in results.runs:
@@ -570,6 +603,9 @@ def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+_SEED_HELP = "seed of the GA's random generator: same seed, same run (default 0)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``biped`` and its subcommands."""
     parser = _Parser(prog=PROGRAM, description="Optimal walking of a prismatic-joint biped "
@@ -581,8 +617,10 @@ def build_parser() -> argparse.ArgumentParser:
     _cost_arguments(solve)
     solve.add_argument("--height", type=float, help="constant height y ≡ H [m]")
     solve.add_argument("--intervals", type=int, default=40, help="mesh intervals (default 40)")
-    solve.add_argument("--degree", type=int, default=3, help="collocation points per interval")
-    solve.add_argument("--scheme", choices=("legendre", "radau"), default="legendre")
+    solve.add_argument("--degree", type=int, default=3,
+                       help="collocation points per interval (default 3)")
+    solve.add_argument("--scheme", choices=("legendre", "radau"), default="legendre",
+                       help="collocation points: Gauss-Legendre (default) or Radau")
     solve.add_argument("--periodic", action="store_true", help="impose ẏ(0) = ẏ(T)")
     solve.add_argument("--friction-sign", choices=("smooth", "exact"),
                        help="tanh(v/eps), or phases of exact sign with free switch times "
@@ -600,7 +638,7 @@ def build_parser() -> argparse.ArgumentParser:
     genetic = sub.add_parser("ga", help="the paper's genetic algorithm (GAOT, Table 1)")
     _cost_arguments(genetic)
     genetic.add_argument("--height", type=float, help="constant height y ≡ H [m]")
-    genetic.add_argument("--seed", type=int, default=0)
+    genetic.add_argument("--seed", type=int, default=0, help=_SEED_HELP)
     genetic.add_argument("--population", type=int, help="population size (default: [ga] of the "
                          "preset)")
     genetic.add_argument("--generations", type=int, help="generations (default: [ga] of the "
@@ -611,8 +649,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     crossval = sub.add_parser("crossval", help="check the GA's optimum against gradient-based ones")
     _cost_arguments(crossval)
-    crossval.add_argument("--seed", type=int, default=0)
-    crossval.add_argument("--intervals", type=int, default=40)
+    crossval.add_argument("--seed", type=int, default=0, help=_SEED_HELP)
+    crossval.add_argument("--intervals", type=int, default=40,
+                          help="mesh intervals of the collocation solves (default 40)")
     crossval.add_argument("--out", help="write the report to this HDF5 file")
     _problem_arguments(crossval)
     crossval.set_defaults(handler=_command_crossval)
@@ -621,8 +660,9 @@ def build_parser() -> argparse.ArgumentParser:
                                "cross-validation, sensitivity, HDF5 and figures (the main job)")
     reproduce.add_argument("--out", default="results.h5", help="HDF5 file (default results.h5)")
     reproduce.add_argument("--figures", default="figures", help="PNG folder (default figures)")
-    reproduce.add_argument("--seed", type=int, default=0)
-    reproduce.add_argument("--intervals", type=int, default=40)
+    reproduce.add_argument("--seed", type=int, default=0, help=_SEED_HELP)
+    reproduce.add_argument("--intervals", type=int, default=40,
+                           help="mesh intervals of the collocation solves (default 40)")
     reproduce.add_argument("--no-sensitivity", action="store_true",
                            help="skip the sensitivity study")
     reproduce.add_argument("--no-consistent", action="store_true",
@@ -662,15 +702,19 @@ def build_parser() -> argparse.ArgumentParser:
     library.add_argument("--figures", help="also write the library's PNG figures here")
     library.add_argument("--consistent", action="store_true",
                          help="the physically consistent problem (exact friction; slower)")
+    library.add_argument("--yes", action="store_true",
+                         help=f"sweep a grid of more than {MAX_GRID_POINTS:,} points per cost "
+                              f"(refused without it; compare.library.sweep in Python has no "
+                              f"such cap)")
     library.set_defaults(handler=_command_library)
 
     show = sub.add_parser("show", help="the summary table of a results file")
-    show.add_argument("file")
+    show.add_argument("file", help="a results, gait library or calibration file (HDF5)")
     show.set_defaults(handler=_command_show)
 
     simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
                               "the paper's ZMP controller")
-    simulate.add_argument("file")
+    simulate.add_argument("file", help="a results file with runs (HDF5)")
     simulate.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy)")
     simulate.add_argument("--feed-forward", action="store_true",
                           help="add the reference acceleration (off: the paper's law)")
@@ -718,11 +762,27 @@ def _caused_by_interrupt(error: BaseException) -> bool:
     return False
 
 
+RANGE_FLAGS = ("--lengths", "--durations")
+"""Flags whose value is ``START:STOP:COUNT``, whose START may be negative."""
+
+
+def _joined_ranges(argv: Sequence[str]) -> list[str]:
+    """``argv`` with ``--lengths -0.02:0.12:3`` written ``--lengths=-0.02:0.12:3``: argparse
+    takes a value that begins with ``-`` and is not a plain number for an option."""
+    joined: list[str] = []
+    for word in argv:
+        if joined and joined[-1] in RANGE_FLAGS and word[:1] == "-" and ":" in word:
+            joined[-1] = f"{joined[-1]}={word}"
+        else:
+            joined.append(word)
+    return joined
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``biped``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_joined_ranges(argv))
         with _deferred():                       # Ctrl-C during the imports acts after them
             for library in LIBRARIES:
                 importlib.import_module(library)
@@ -746,7 +806,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if _caused_by_interrupt(error):
             print(f"{PROGRAM}: interrupted", file=sys.stderr)
             return 130
-        if isinstance(error, (ValueError, OSError)):  # bad values, missing or unwritable files
+        from .workers import MissingExtra
+
+        # bad values, missing or unwritable files, an optional extra not installed
+        if isinstance(error, (ValueError, OSError, MissingExtra)):
             print(f"{PROGRAM}: error: {error}", file=sys.stderr)
             return 2
         raise

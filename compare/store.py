@@ -958,6 +958,35 @@ def _verify(source: Path, image: bytes) -> None:
                          f"written with it (changed or corrupted since it was written){detail}")
 
 
+def verified_image(path: str | os.PathLike) -> tuple[Path, bytes]:
+    """The bytes of the results file at ``path``, its checksum header verified (:func:`_verify`).
+
+    Returns
+    -------
+    source : Path
+        ``path``, to name the file in errors.
+    image : bytes
+        The whole file.
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file.
+    NotOurFile
+        ``path`` is a folder, or the checksum does not match.
+    PermissionError
+        The file cannot be read (a permission error is not "not ours").
+    """
+    source = Path(path)
+    if source.is_dir():
+        raise NotOurFile(f"{str(source)!r} is a folder, not a results file")
+    if not source.is_file():
+        raise FileNotFoundError(f"no results file {str(source)!r}")
+    image = source.read_bytes()
+    _verify(source, image)
+    return source, image
+
+
 def _open(source: Path, image: bytes) -> h5py.File:
     """Open the bytes ``image`` of ``source``; :class:`NotOurFile` if they are not HDF5."""
     try:
@@ -994,15 +1023,11 @@ def load(path: str | os.PathLike) -> Results:
     PermissionError
         The file cannot be read.
     NotOurFile
-        The file is not HDF5, not a prismatic-biped results file, of another format version, or
-        damaged or incomplete (a failed checksum, an unreadable or missing object): the message
-        names the file and, where known, the HDF5 path of the damaged object.
+        A folder; or the file is not HDF5, not a prismatic-biped results file, of another format
+        version, or damaged or incomplete (a failed checksum, an unreadable or missing object):
+        the message names the file and, where known, the HDF5 path of the damaged object.
     """
-    source = Path(path)
-    if not source.is_file():
-        raise FileNotFoundError(f"no results file {str(source)!r}")
-    image = source.read_bytes()  # a PermissionError is not "not ours"
-    _verify(source, image)
+    source, image = verified_image(path)
     handle = _open(source, image)
     try:
         with handle:
@@ -1189,15 +1214,11 @@ def load_library(path: str | os.PathLike) -> Any:
     ------
     FileNotFoundError, PermissionError
     NotOurFile
-        Not a results file, damaged, or without a ``library/`` group.
+        A folder, not a results file, damaged, or without a ``library/`` group.
     """
     from .library_points import Library, Point, Settings, Sweep
 
-    source = Path(path)
-    if not source.is_file():
-        raise FileNotFoundError(f"no results file {str(source)!r}")
-    image = source.read_bytes()
-    _verify(source, image)
+    source, image = verified_image(path)
     handle = _open(source, image)
     try:
         with handle:

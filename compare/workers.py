@@ -59,14 +59,32 @@ def _stop_pool(pool: ProcessPoolExecutor) -> None:
         process.terminate()
 
 
+class MissingExtra(ImportError):
+    """An optional extra of the package is not installed; the message says how to install it."""
+
+
+CONNECT_TIMEOUT = 5.0
+"""Seconds a Dask scheduler's address has to answer before :func:`open_executor` gives up."""
+
+
 def _dask():
     try:
         import distributed
     except ImportError as error:
-        raise ImportError("a Dask scheduler needs the optional extra: "
-                          "pip install 'prismatic-biped[distributed]' "
-                          "(or pip install '.[distributed]' in a checkout)") from error
+        raise MissingExtra("a Dask scheduler needs the optional extra: "
+                           "pip install 'prismatic-biped[distributed]' "
+                           "(or pip install '.[distributed]' in a checkout)") from error
     return distributed
+
+
+def _client(distributed: Any, scheduler: str) -> Any:
+    """A Dask ``Client`` of the scheduler at ``scheduler``, connected within
+    :data:`CONNECT_TIMEOUT`; ``OSError`` naming the address otherwise."""
+    try:
+        return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except OSError as error:     # distributed's connection timeout is an OSError
+        raise OSError(f"scheduler {scheduler!r}: no Dask scheduler answered within "
+                      f"{CONNECT_TIMEOUT:g} s ({error})") from None
 
 
 MAX_WORKERS = 1024
@@ -118,8 +136,10 @@ def open_executor(workers: int = 1, scheduler: str | None = None,
     ------
     ValueError
         ``workers`` out of range or a ``scheduler`` that is not an address.
-    ImportError
-        A scheduler without the ``distributed`` extra installed.
+    MissingExtra
+        A scheduler without the ``distributed`` extra installed (an ``ImportError``).
+    OSError
+        No scheduler answers at the address within :data:`CONNECT_TIMEOUT` seconds.
     """
     check_workers(workers)
     check_scheduler(scheduler)
@@ -133,7 +153,7 @@ def open_executor(workers: int = 1, scheduler: str | None = None,
                                                processes=True, dashboard_address=None)
             client = distributed.Client(cluster)
         else:
-            client = distributed.Client(scheduler)
+            client = _client(distributed, scheduler)
         try:
             yield client.get_executor()
         finally:

@@ -73,10 +73,9 @@ def problem_options(preset: str) -> tuple[bool, bool]:
     Raises
     ------
     ValueError
-        ``friction_sign`` other than ``"smooth"`` or ``"exact"``, or a periodic flag that is not
-        a boolean, naming the preset.
-    FileNotFoundError
-        No preset file of that name in ``data/``.
+        No preset of that name in ``data/`` (naming the presets there are), ``friction_sign``
+        other than ``"smooth"`` or ``"exact"``, or a periodic flag that is not a boolean, naming
+        the preset.
     """
     settings = problem_settings(preset)
     return settings["periodic_vertical_velocity"], settings["friction_sign"] == "exact"

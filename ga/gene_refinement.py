@@ -337,9 +337,8 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     Raises
     ------
     ValueError
-        ``start`` is not a :class:`ga.Result`, ``cost`` is unknown, or Ipopt rejects an option.
-    FileNotFoundError
-        No preset file of that name in ``data/``.
+        ``start`` is not a :class:`ga.Result`, ``cost`` is unknown, Ipopt rejects an option, or
+        no preset of that name is in ``data/``.
     """
     if not isinstance(start, Result):
         raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")

@@ -27,10 +27,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from ocp.checks import check_flag
-from ocp.parameters import Step, load_preset
+from ocp.parameters import GENE_NAMES, Step, load_preset
 
-GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
-"""Gene order of every gene vector of the package."""
 
 GENE_UNITS = {"y0": "m", "xd0": "m/s", "x1": "m", "k1": "1", "t1": "s", "x2": "m", "k2": "1",
               "t2": "s"}

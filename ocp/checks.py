@@ -22,14 +22,43 @@ def _interval(low: float, high: float, low_open: bool, high_open: bool) -> str:
     return f"{left}{low_text}, {high_text}{right}"
 
 
+def _scalar(value: Any) -> Any:
+    """The element of a 0-d NumPy array, so that ``np.asarray(2.0)`` is a number like
+    ``np.float64(2.0)``; any other value as given."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return value[()]
+    return value
+
+
 def is_real(value: Any) -> bool:
-    """A real number (Python or NumPy), not a bool."""
+    """A real number (Python or NumPy, or a 0-d NumPy array of one), not a bool."""
+    value = _scalar(value)
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def as_real(value: Any) -> float | None:
+    """A real number (:func:`is_real`) as ``float``, infinities included; ``None`` for anything
+    else, and for an integer too large for a float (``10**400``)."""
+    if not is_real(value):
+        return None
+    try:
+        return float(_scalar(value))
+    except OverflowError:
+        return None
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` for an error message, its middle cut when it is longer than 40 characters
+    (an integer of hundreds of digits)."""
+    text = repr(value)
+    if len(text) <= 40:
+        return text
+    return f"{text[:16]}...{text[-8:]} ({len(text)} characters)"
 
 
 def check_real(name: str, value: Any, low: float = -math.inf, high: float = math.inf, *,
                low_open: bool = False, high_open: bool = False, unit: str = "") -> float:
-    """A finite real number in the interval, as ``float``.
+    """A finite real number (:func:`is_real`) in the interval, as ``float``.
 
     Parameters
     ----------
@@ -44,9 +73,9 @@ def check_real(name: str, value: Any, low: float = -math.inf, high: float = math
     unit : str
         Unit shown after the interval.
     """
-    ok = is_real(value) and math.isfinite(float(value))
+    number = as_real(value)
+    ok = number is not None and math.isfinite(number)
     if ok:
-        number = float(value)
         ok = ((number > low if low_open else number >= low)
               and (number < high if high_open else number <= high))
     if not ok:
@@ -54,12 +83,13 @@ def check_real(name: str, value: Any, low: float = -math.inf, high: float = math
             allowed = "any finite number"
         else:
             allowed = _interval(low, high, low_open, high_open) + (f" {unit}" if unit else "")
-        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
-    return float(value)
+        raise ValueError(f"{name} = {shown(value)} is out of range: allowed {allowed}")
+    return number
 
 
 def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
-    """An integer (Python or NumPy, not a bool) in ``[low, high]``, as ``int``.
+    """An integer (Python or NumPy, or a 0-d NumPy array of one; not a bool) in ``[low, high]``,
+    as ``int``.
 
     Parameters
     ----------
@@ -72,13 +102,14 @@ def check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
     high : int or None
         Largest allowed value; ``None``: no upper bound.
     """
-    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    number = _scalar(value)
+    ok = isinstance(number, (int, np.integer)) and not isinstance(number, (bool, np.bool_))
     if ok:
-        ok = low <= value and (high is None or value <= high)
+        ok = low <= number and (high is None or number <= high)
     if not ok:
         allowed = f"integers >= {low}" if high is None else f"integers {low} to {high}"
-        raise ValueError(f"{name} = {value!r} is out of range: allowed {allowed}")
-    return int(value)
+        raise ValueError(f"{name} = {shown(value)} is out of range: allowed {allowed}")
+    return int(number)
 
 
 SEED_MAX = 2**63 - 1

@@ -12,6 +12,7 @@ from typing import Any
 
 import casadi as ca
 
+from .checks import as_real, is_real, shown
 from .interrupts import stop_on_interrupt
 
 SUCCESS = "Solve_Succeeded"
@@ -49,9 +50,9 @@ def check_options(options: Any, name: str = "ipopt_options") -> dict[str, Any]:
         if not isinstance(value, (str, numbers.Real)):
             raise ValueError(f"{name}[{key!r}] = {value!r} is not allowed: Ipopt's options are "
                              f"strings or numbers")
-        if (isinstance(value, numbers.Real) and not isinstance(value, bool)
-                and not math.isfinite(float(value))):
-            raise ValueError(f"{name}[{key!r}] = {value!r} is out of range: Ipopt's numeric "
+        number = as_real(value)
+        if is_real(value) and (number is None or not math.isfinite(number)):
+            raise ValueError(f"{name}[{key!r}] = {shown(value)} is out of range: Ipopt's numeric "
                              f"options must be finite")
     return dict(options)
 

@@ -7,9 +7,10 @@ here validate values on construction and hand them to the symbolic model as one 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
-import numbers
 import tomllib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import check_choice, check_flag, check_real, is_real
+from .checks import as_real, check_choice, check_flag, check_int, check_real, shown
 
 FRICTION_MODELS = ("paper", "joint", "none")
 """Coulomb friction arguments: ``"paper"`` sgn(ẏ cos θ) as printed, ``"joint"`` sgn(l̇), ``"none"``."""
@@ -59,25 +60,66 @@ ROBOT_PARAMETERS = (
 """Order of the numeric robot fields in :meth:`Robot.vector` (the model's parameter input)."""
 
 
-def _preset_path(name: str) -> Path:
-    """Path of ``data/<name>.toml``: installed as ``ocp/_data``, or in a source checkout."""
+def _preset_folders() -> tuple[Path, ...]:
+    """Where preset files lie: ``ocp/_data`` when installed, ``data/`` in a source checkout."""
     here = Path(__file__).resolve().parent
-    for folder in (here / "_data", here.parent / "data"):
+    return here / "_data", here.parent / "data"
+
+
+def _preset_path(name: str) -> Path:
+    """Path of ``data/<name>.toml``; ``FileNotFoundError`` when there is none."""
+    for folder in _preset_folders():
         candidate = folder / f"{name}.toml"
         if candidate.is_file():
             return candidate
     raise FileNotFoundError(f"preset {name!r}: no file {name}.toml in data/")
 
 
+def _is_problem_preset(table: dict[str, Any]) -> bool:
+    """A preset of a problem (a ``base``, or a section of :data:`PRESET_KEYS`), not another data
+    file of ``data/`` (the calibration study's ``calibration.toml`` and ``observables.toml``)."""
+    return "base" in table or not PRESET_KEYS.keys().isdisjoint(table)
+
+
+def preset_names() -> tuple[str, ...]:
+    """The problem presets of ``data/``, sorted: ``("consistent", "paper")``."""
+    names = set()
+    for folder in _preset_folders():
+        for path in folder.glob("*.toml"):
+            try:
+                with open(path, "rb") as handle:
+                    if _is_problem_preset(tomllib.load(handle)):
+                        names.add(path.stem)
+            except (OSError, tomllib.TOMLDecodeError):   # named when it is asked for
+                continue
+    return tuple(sorted(names))
+
+
+def _preset_file(name: Any, what: str = "preset") -> Path:
+    """The file of preset ``name``; ``ValueError`` naming ``what`` and the presets there are."""
+    try:
+        return _preset_path(name)
+    except FileNotFoundError:
+        raise ValueError(f"{what} = {name!r} is not allowed: no file {name}.toml in data/, use "
+                         f"one of {preset_names()}") from None
+
+
 @cache
 def _load_preset_cached(name: str) -> dict[str, Any]:
-    with open(_preset_path(name), "rb") as handle:
-        own = tomllib.load(handle)
+    path = _preset_file(name)
+    try:
+        with open(path, "rb") as handle:
+            own = tomllib.load(handle)
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"preset {name!r} ({path}) is not valid TOML: {error}") from None
+    if _is_problem_preset(own):
+        check_preset(name, own)
     base = own.pop("base", None)
     if base is None:
         return own
     if base == name:
         raise ValueError(f"preset {name!r} names itself as its base")
+    _preset_file(base, f"base of preset {name!r}")
     merged = {section: dict(values) if isinstance(values, dict) else values
               for section, values in _load_preset_cached(base).items()}
     for section, values in own.items():  # a section of the preset overrides the base's keys
@@ -89,7 +131,7 @@ def _load_preset_cached(name: str) -> dict[str, Any]:
 
 
 def load_preset(name: str = "paper") -> dict[str, Any]:
-    """Read a preset file of ``data/`` (TOML) as a dict of sections.
+    """Read a preset file of ``data/`` (TOML) as a dict of sections, checked.
 
     Parameters
     ----------
@@ -102,7 +144,16 @@ def load_preset(name: str = "paper") -> dict[str, Any]:
     -------
     dict
         A fresh copy of the sections (``robot``, ``step``, ``genes``, ``ga``, ``problem`` ...).
+
+    Raises
+    ------
+    ValueError
+        No such preset, or a ``base`` that is none (naming the presets there are); a file that
+        is not TOML; in a problem preset, a section or key that :data:`PRESET_KEYS` does not
+        list (naming the nearest valid name), or a value of the wrong type (naming the key).
     """
+    if not isinstance(name, str):
+        raise ValueError(f"preset = {name!r} is not allowed: use one of {preset_names()}")
     return {section: dict(values) if isinstance(values, dict) else values
             for section, values in _load_preset_cached(name).items()}
 
@@ -126,15 +177,11 @@ def problem_settings(preset: str = "paper") -> dict[str, Any]:
     Raises
     ------
     ValueError
-        A ``friction_sign`` not in :data:`FRICTION_SIGNS`, or a periodic flag that is not a
-        boolean, naming the preset.
+        As :func:`load_preset`: no such preset, or a ``[problem]`` value of the wrong type.
     """
-    section = load_preset(preset).get("problem", {})
-    periodic = check_flag(f"[problem] periodic_vertical_velocity of preset {preset!r}",
-                          section.get("periodic_vertical_velocity", False))
-    sign = check_choice(f"[problem] friction_sign of preset {preset!r}",
-                        section.get("friction_sign", "smooth"), FRICTION_SIGNS)
-    return {"periodic_vertical_velocity": periodic, "friction_sign": sign}
+    section = load_preset(preset).get("problem", {})   # its values checked by load_preset
+    return {"periodic_vertical_velocity": section.get("periodic_vertical_velocity", False),
+            "friction_sign": section.get("friction_sign", "smooth")}
 
 
 def _validate(instance: Any) -> None:
@@ -151,7 +198,7 @@ def _validate(instance: Any) -> None:
                      for bound in spec.metadata["range"])
         low_open, high_open = spec.metadata.get("open", (True, False))
         value = getattr(instance, spec.name)
-        if spec.metadata.get("unlimited") and is_real(value) and value == math.inf:
+        if spec.metadata.get("unlimited") and as_real(value) == math.inf:
             object.__setattr__(instance, spec.name, math.inf)  # no limit
             continue
         value = check_real(f"{owner}.{spec.name}", value, low, high,
@@ -326,8 +373,139 @@ def check_problem(step: Any, robot: Any, cost: Any, height: Any) -> None:
     check_reachable(step, robot)
     if height is not None:
         top = leg_reach(step, robot)
-        if not (isinstance(height, numbers.Real) and not isinstance(height, (bool, np.bool_))
-                and math.isfinite(height) and robot.height_min <= height <= top):
-            raise ValueError(f"height = {height!r} is out of range: allowed "
+        number = as_real(height)
+        if number is None or not robot.height_min <= number <= top:   # nan fails both
+            raise ValueError(f"height = {shown(height)} is out of range: allowed "
                              f"[{robot.height_min:g}, {top:.4g}] m (height_min to the leg's reach) "
                              f"or None")
+
+
+# ---------------------------------------------------------------- what a problem preset may set
+
+Check = Callable[[str, Any], Any]
+"""``check(name, value)``: raise ``ValueError`` naming ``name`` when ``value`` is not allowed."""
+
+
+def _count(low: int, high: int | None = None) -> Check:
+    """An integer in ``[low, high]``."""
+    return lambda name, value: check_int(name, value, low, high)
+
+
+def _number(low: float = -math.inf, *, low_open: bool = False) -> Check:
+    """A finite number above ``low``."""
+    return lambda name, value: check_real(name, value, low, low_open=low_open)
+
+
+def _choice(choices: tuple[str, ...]) -> Check:
+    """One of ``choices``."""
+    return lambda name, value: check_choice(name, value, choices)
+
+
+def _text(name: str, value: Any) -> None:
+    """A string."""
+    if not isinstance(value, str):
+        raise ValueError(f"{name} = {shown(value)} is not allowed: a string in quotes")
+
+
+def _list_of(check: Check, size: int | None = None) -> Check:
+    """A list whose items pass ``check``; of ``size`` items when it is given."""
+    def list_check(name: str, value: Any) -> None:
+        if not isinstance(value, list) or (size is not None and len(value) != size):
+            wanted = "a list [...]" if size is None else f"a list of {size} items"
+            raise ValueError(f"{name} = {shown(value)} is not allowed: {wanted}")
+        for index, item in enumerate(value):
+            check(f"{name}[{index}]", item)
+    return list_check
+
+
+GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
+"""The GA's genes, in the order of every gene vector: the keys of a preset's ``[genes]``."""
+
+ANY_NAME = "*"
+"""A key of :data:`PRESET_KEYS` that stands for any name (the tables of ``gene_ranges``)."""
+
+_GENE_BOUNDS = {gene: _list_of(_number(), 2) for gene in GENE_NAMES}
+
+PRESET_KEYS: dict[str, dict[str, Any]] = {
+    "robot": {spec.name: None for spec in dataclasses.fields(Robot)},
+    "step": {spec.name: None for spec in dataclasses.fields(Step)},
+    "problem": {"periodic_vertical_velocity": check_flag,
+                "friction_sign": _choice(FRICTION_SIGNS)},
+    "collocation": {"continuation_start": _number(0.0, low_open=True),
+                    "continuation_factor": _number(1.0, low_open=True),
+                    "dense_tolerance": _number(0.0)},
+    "genes": _GENE_BOUNDS,
+    "ga": {"population": _count(2, 10**7), "generations": _count(1, 10**6),
+           "selection_q": _number(0.0, low_open=True),
+           **{name: _count(0) for name in (
+               "arithmetic_crossover", "heuristic_crossover", "simple_crossover",
+               "boundary_mutation", "multi_non_uniform_mutation", "non_uniform_mutation",
+               "uniform_mutation")},
+           "heuristic_retries": _count(1), "non_uniform_shape": _number(0.0, low_open=True),
+           "penalty": _number(0.0), "quadrature_points": _count(1),
+           "switch_width": _number(0.0, low_open=True),
+           "switch_max_window": _number(0.0, low_open=True), "switch_detect": _count(2),
+           "dense_check": _count(2), "refine_constraint_points": _count(2),
+           "refine_rounds": _count(0), "refine_max_iter": _count(1),
+           "refine_ipopt_tol": _number(0.0, low_open=True),
+           "refine_continuation": _list_of(_number(0.0, low_open=True)),
+           "refine_tolerance": _number(0.0)},
+    "comparison": {"heights": _list_of(_number(0.0, low_open=True)),
+                   "paper_reduction_vs_torque_change": _number(),
+                   "paper_reduction_vs_constant_height": _number(),
+                   "paper_best_height": _number(0.0, low_open=True),
+                   "starts": _count(1), "torque_change_baseline": _text,
+                   "crossval_costs": _list_of(_choice(COSTS)),
+                   "crossval_constraint_points": _count(0),
+                   "sensitivity_friction": _list_of(_choice(FRICTION_MODELS)),
+                   "sensitivity_pinion_radius": _list_of(_number(0.0, low_open=True)),
+                   "refine_runs": check_flag,
+                   "gene_ranges": {ANY_NAME: _GENE_BOUNDS}},
+}
+"""Every section and key a problem preset may set, each with the check of its value (``None``:
+checked by :class:`Robot` or :class:`Step` when it is built; a dict: a table of those keys).
+Ranges that depend on other values (a step the leg reaches, gene bounds inside the step) are
+checked where the values meet."""
+
+
+def _unknown(what: str, name: str, allowed: Any, preset: str, shown_as: str = "{}") -> ValueError:
+    """The error of a section or key ``name`` that is not one of ``allowed``."""
+    choices = sorted(key for key in allowed if key != ANY_NAME)
+    near = difflib.get_close_matches(name, choices, n=1)
+    hint = (f"did you mean {shown_as.format(near[0])}?" if near else
+            "use one of " + ", ".join(shown_as.format(choice) for choice in choices))
+    return ValueError(f"{what} of preset {preset!r} is not known: {hint}")
+
+
+def _check_table(path: str, table: Any, keys: Mapping[str, Any], preset: str) -> None:
+    """Check the TOML table ``[path]`` of a preset against ``keys`` (see :data:`PRESET_KEYS`)."""
+    if not isinstance(table, dict):
+        raise ValueError(f"[{path}] of preset {preset!r} = {shown(table)} is not allowed: a "
+                         f"section [{path}] of key = value lines")
+    for key, value in table.items():
+        spec = keys.get(key, keys.get(ANY_NAME, False))
+        if spec is False:
+            raise _unknown(f"[{path}] {key}", key, keys, preset, "{!r}")
+        if isinstance(spec, dict):
+            _check_table(f"{path}.{key}", value, spec, preset)
+        elif spec is not None:
+            spec(f"[{path}] {key} of preset {preset!r}", value)
+
+
+def check_preset(name: str, table: Mapping[str, Any]) -> None:
+    """Check the sections of one problem preset file (``base`` aside) against
+    :data:`PRESET_KEYS`.
+
+    Raises
+    ------
+    ValueError
+        ``"[ga] populaton of preset 'mine' is not known: did you mean 'population'?"``; a
+        section that is a value (``robot = 3``); a value of the wrong type or out of its range,
+        naming ``[section] key of preset 'name'``.
+    """
+    for section, values in table.items():
+        if section == "base":
+            continue
+        if section not in PRESET_KEYS:
+            raise _unknown(f"section [{section}]", section, PRESET_KEYS, name, "[{}]")
+        _check_table(section, values, PRESET_KEYS[section], name)

@@ -127,11 +127,11 @@ def test_the_preset_goes_from_optimize_through_the_result_to_refine():
     result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10, preset="paper")
     assert result.preset == "paper"
     elsewhere = dataclasses.replace(result, preset="no_such_preset")
-    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+    with pytest.raises(ValueError, match="no_such_preset"):
         ga.refine(elsewhere)                                     # the result's preset by default
-    with pytest.raises(FileNotFoundError, match="other_preset"):
+    with pytest.raises(ValueError, match="other_preset"):
         ga.refine(result, preset="other_preset")                 # unless told otherwise
-    with pytest.raises(FileNotFoundError, match="no_such_preset"):
+    with pytest.raises(ValueError, match="no_such_preset"):
         ga.optimize(STEP, ROBOT, generations=2, preset="no_such_preset")
 
 

@@ -37,7 +37,7 @@ def test_load_preset_returns_a_copy():
     first = load_preset("paper")
     first["robot"]["mass"] = 99.0
     assert load_preset("paper")["robot"]["mass"] == 1.75
-    with pytest.raises(FileNotFoundError, match="nonexistent"):
+    with pytest.raises(ValueError, match="nonexistent"):
         load_preset("nonexistent")
 
 

@@ -49,6 +49,7 @@ from ocp.checks import SEED_MAX, check_int, check_seed
 from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance,
                                   evaluate_set, load_observables, load_unknowns, observed,
                                   residuals)
+from .progress import check_progress, count_bar
 from .reproduction import comparison_preset, height_name
 from .workers import SerialExecutor, run_in_processes
 
@@ -320,11 +321,15 @@ def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(settings))
 
 
+def _silent(done: int, distance: float) -> None:
+    """A progress callback that shows nothing."""
+
+
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
               out: str | Path | None = None, preset: str = "paper",
-              progress: Callable[[int, float], None] | None = None) -> Calibration:
+              progress: Callable[[int, float], None] | bool | None = None) -> Calibration:
     """Search the unpublished values for the set closest to the paper's observables.
 
     Parameters
@@ -350,8 +355,10 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         holds a study with the same settings, the study resumes from it.
     preset : str
         The problem the unknowns change (``data/<preset>.toml``).
-    progress : callable, optional
-        ``progress(evaluations_done, distance)`` after each new evaluation.
+    progress : callable, bool or None
+        A callable is called ``progress(evaluations_done, distance)`` after each new
+        evaluation; ``None`` (default) shows a bar of the evaluations when standard error is a
+        terminal and nothing elsewhere, ``True`` always, ``False`` never.
 
     Returns
     -------
@@ -368,6 +375,13 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     if executor is not None and not isinstance(executor, Executor):
         raise ValueError(f"executor = {executor!r} is not allowed: a "
                          f"concurrent.futures.Executor or None")
+    if not callable(check_progress(progress)):
+        with count_bar("calibrate", progress) as report:
+            return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
+                             generations=generations, batch=batch, executor=executor, out=out,
+                             preset=preset, progress=(_silent if report is None else
+                                                      lambda done, distance: report(done, 0,
+                                                                                    budget)))
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
     if out is not None and Path(out).exists():

@@ -277,24 +277,10 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _job_bar(total: int, description: str, started: float):
     """A progress callback of messages before each job: a tqdm bar on a terminal (the message
     as its postfix), else one timed line per message on standard error."""
-    from .progress import progress_bar
+    from .progress import message_bar
 
-    lines = _progress(started)
-    with progress_bar(total, description) as bar:
-        count = 0
-
-        def say(message: str) -> None:
-            nonlocal count
-            if bar.disable:
-                lines(message)
-                return
-            if count:
-                bar.update(1)
-            count += 1
-            bar.set_postfix_str(message)
-
-        yield say
-        bar.update(max(total - bar.n, 0))
+    with message_bar(total, description) as say:
+        yield say or _progress(started)
 
 
 def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:

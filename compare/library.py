@@ -51,6 +51,7 @@ from .library_points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENG
                              LIBRARY_IPOPT, METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library,
                              Point, Retry, Settings, Sweep, point_metrics)
 from .library_solve import solve_point
+from .progress import check_progress, count_bar
 from .workers import SerialExecutor
 
 __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED",
@@ -59,11 +60,15 @@ __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED
            "point_metrics", "seed_index", "solve_point", "sweep"]
 
 
+def _silent(done: int, failed: int, total: int) -> None:
+    """A progress callback that shows nothing."""
+
+
 def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
           costs: Sequence[str] = ("energy", "torque_change"), *, robot: ocp.Robot | None = None,
           settings: Settings | None = None, executor: Executor | None = None,
           out: str | Path | None = None, checkpoint_seconds: float = CHECKPOINT_SECONDS,
-          progress: Callable[[int, int, int], None] | None = None,
+          progress: Callable[[int, int, int], None] | bool | None = None,
           command: str | None = None) -> Library:
     """Solve every grid point of every cost by continuation from solved neighbours.
 
@@ -94,9 +99,11 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         comes after a finished job, before the next are submitted, and in this process (no
         executor) every job is one point, so that a checkpoint is at most ``checkpoint_seconds``
         plus one point's solve old.
-    progress : callable, optional
-        ``progress(done, failed, total)`` after every finished batch of jobs (and once at the
-        start and the end).
+    progress : callable, bool or None
+        A callable is called ``progress(done, failed, total)`` after every finished batch of
+        jobs (and once at the start and the end); ``None`` (default) shows a bar of the points
+        when standard error is a terminal and nothing elsewhere, ``True`` always, ``False``
+        never.
     command : str, optional
         Stored in the file.
 
@@ -127,6 +134,11 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     if not costs or len(set(costs)) != len(costs) or any(c not in ocp.COSTS for c in costs):
         raise ValueError(f"costs = {costs!r} is not allowed: one or more distinct of {ocp.COSTS}")
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
+    if not callable(check_progress(progress)):
+        with count_bar("library", progress) as report:
+            return sweep(lengths, durations, costs, robot=robot, settings=settings,
+                         executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
+                         progress=report or _silent, command=command)
     from . import store
 
     library = Library(robot, settings, lengths, durations,

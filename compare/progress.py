@@ -1,6 +1,9 @@
 """Progress bars of the long commands (tqdm, on standard error).
 
-One place for how a sweep shows its progress: points done, failed, rate and time left. The bar
+One place for how a sweep shows its progress: points done, failed, rate and time left. The
+Python API's ``progress`` parameters take ``None`` (the default: a bar when standard error is a
+terminal, nothing elsewhere), ``True`` (a bar), ``False`` (nothing) or a callable of their own
+(:func:`check_progress`). The bar
 (:func:`progress_bar`) is off when standard error is not a terminal unless asked for; where a log
 should still see the progress (``biped library`` under ``nohup`` or in CI), :func:`progress`
 gives the bar on a terminal and :class:`ProgressLines`, a plain line now and then, elsewhere.
@@ -9,6 +12,8 @@ gives the bar on a terminal and :class:`ProgressLines`, a plain line now and the
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -34,8 +39,8 @@ def progress_bar(total: int, description: str, enabled: bool | None = None, **op
         Use as a context manager; ``bar.set_postfix(failed=n)`` shows the failures.
     """
     disable = (not sys.stderr.isatty()) if enabled is None else not enabled
-    return tqdm(total=total, desc=description, file=sys.stderr, disable=disable,
-                unit="pt", dynamic_ncols=True, smoothing=0.1, **options)
+    options = {"unit": "pt", "dynamic_ncols": True, "smoothing": 0.1, **options}
+    return tqdm(total=total, desc=description, file=sys.stderr, disable=disable, **options)
 
 
 LINE_SECONDS = 60.0
@@ -111,3 +116,64 @@ def progress(total: int, description: str, initial: int = 0) -> Any:
     if sys.stderr.isatty():
         return progress_bar(total, description, initial=initial)
     return ProgressLines(total, description, initial=initial)
+
+
+def check_progress(progress: Any) -> Any:
+    """``progress`` as given if it is ``None``, ``True``, ``False`` or a callable, else a
+    ``ValueError`` naming it."""
+    if progress is None or progress is True or progress is False or callable(progress):
+        return progress
+    raise ValueError(f"progress = {progress!r} is not allowed: None (a bar on a terminal), "
+                     f"True, False or a callable")
+
+
+def _bar_enabled(progress: bool | None) -> bool:
+    return sys.stderr.isatty() if progress is None else bool(progress)
+
+
+@contextmanager
+def message_bar(total: int, description: str, progress: bool | None = None
+                ) -> Iterator[Callable[[str], None] | None]:
+    """A bar over ``total`` jobs announced by a message each (the message shown after the
+    bar), as a callable ``say(message)``; ``None`` when the bar is off (``progress`` as for
+    :func:`check_progress`, not a callable).
+    """
+    if not _bar_enabled(progress):
+        yield None
+        return
+    with progress_bar(total, description, enabled=True, unit="run") as bar:
+        count = 0
+
+        def say(message: str) -> None:
+            nonlocal count
+            if count:
+                bar.update(1)
+            count += 1
+            bar.set_postfix_str(message)
+
+        yield say
+        bar.update(max(total - bar.n, 0))
+
+
+@contextmanager
+def count_bar(description: str, progress: bool | None = None, initial: int = 0
+              ) -> Iterator[Callable[[int, int, int], None] | None]:
+    """A bar fed by ``report(done, failed, total)`` calls (a sweep's progress callback);
+    ``None`` when the bar is off."""
+    if not _bar_enabled(progress):
+        yield None
+        return
+    bar: Any = None
+    try:
+        def report(done: int, failed: int, total: int) -> None:
+            nonlocal bar
+            if bar is None:
+                bar = progress_bar(total, description, enabled=True, initial=done)
+            if failed:
+                bar.set_postfix(failed=failed)
+            bar.update(done - bar.n)
+
+        yield report
+    finally:
+        if bar is not None:
+            bar.close()

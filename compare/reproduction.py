@@ -24,12 +24,17 @@ from ocp.collocation import check_mesh
 from ocp.parameters import check_problem, problem_settings
 
 from .crossval import CrossValidation, crossvalidate, preset_constraint_points
+from .progress import check_progress, message_bar
 from .workers import run_in_processes
 
 METHODS = ("ga", "collocation")
 """The two methods, as named in the results file."""
 
 Progress = Callable[[str], None]
+
+
+def _silent(message: str) -> None:
+    """A progress callback that shows nothing."""
 
 
 def comparison_preset(preset: str = "paper") -> dict[str, Any]:
@@ -423,7 +428,8 @@ def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
 def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
               preset: str = "paper", workers: int | None = None,
-              progress: Progress | None = None, with_consistent: bool = False) -> Reproduction:
+              progress: Progress | bool | None = None,
+              with_consistent: bool = False) -> Reproduction:
     """Run the paper's comparison by both methods (docs/model.md §7), with cross-validation and the
     sensitivity study.
 
@@ -447,13 +453,23 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     workers : int, optional
         Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
         per core).
-    progress : callable, optional
-        Called with a short message before each run.
+    progress : callable, bool or None
+        A callable is called with a short message before each run; ``None`` (default) shows a
+        bar of the runs when standard error is a terminal and nothing elsewhere, ``True``
+        always, ``False`` never.
     with_consistent : bool
         Also run the comparison and its cross-validation (minimum CE, ``crossval_costs``), not
         the sensitivity study, on the physically consistent problem (``preset="consistent"``,
         its own step and robot), as :attr:`Reproduction.consistent`.
     """
+    if not callable(check_progress(progress)):
+        total = progress_steps(preset, with_crossval=with_crossval,
+                               with_sensitivity=with_sensitivity, with_consistent=with_consistent)
+        with message_bar(total, "reproduce", progress) as say:
+            return reproduce(step, robot, seed=seed, intervals=intervals,
+                             with_sensitivity=with_sensitivity, with_crossval=with_crossval,
+                             preset=preset, workers=workers, progress=say or _silent,
+                             with_consistent=with_consistent)
     started = time.perf_counter()
     check_flag("with_consistent", with_consistent)
     settings = ocp.load_preset(preset)

@@ -1,0 +1,56 @@
+"""Progress of the Python API: a bar on a terminal, nothing elsewhere, True / False / a callable."""
+
+from __future__ import annotations
+
+import pytest
+
+import compare
+from compare import calibration, library
+from compare.progress import check_progress, count_bar, message_bar
+
+
+@pytest.mark.parametrize("progress", ["yes", 1, 0.5])
+def test_a_bad_progress_is_named_before_any_run(progress):
+    match = rf"progress = {progress!r} is not allowed: None \(a bar on a terminal\), True, False"
+    with pytest.raises(ValueError, match=match):
+        check_progress(progress)
+    with pytest.raises(ValueError, match=match):
+        compare.reproduce(progress=progress)
+    with pytest.raises(ValueError, match=match):
+        library.sweep([0.06, 0.07], [0.8, 0.9], ["energy"], progress=progress)
+    with pytest.raises(ValueError, match=match):
+        calibration.calibrate(1, progress=progress)
+
+
+def test_a_message_bar_counts_the_runs_and_shows_the_message(capsys):
+    with message_bar(3, "reproduce", True) as say:
+        for message in ("ga energy", "collocation energy", "cross-validation energy"):
+            say(message)
+    err = capsys.readouterr().err
+    assert "reproduce" in err and "3/3" in err and "cross-validation energy" in err
+
+
+def test_a_count_bar_follows_done_and_failed(capsys):
+    with count_bar("library", True) as report:
+        report(0, 0, 4)
+        report(3, 1, 4)
+        report(4, 1, 4)
+    err = capsys.readouterr().err
+    assert "library" in err and "4/4" in err and "failed=1" in err
+
+
+@pytest.mark.parametrize("progress", [None, False])
+def test_no_bar_off_a_terminal_or_when_told(progress, capsys):
+    """Under pytest standard error is not a terminal: ``None`` shows nothing, as ``False``."""
+    with message_bar(2, "reproduce", progress) as say:
+        assert say is None
+    with count_bar("library", progress) as report:
+        assert report is None
+    assert capsys.readouterr().err == ""
+
+
+def test_a_sweep_shows_its_bar_when_asked(capsys):
+    sweep = library.sweep([0.06, 0.07], [0.8, 0.9], ["torque_change"], progress=True)
+    assert sweep.counts()["torque_change"]["solved"] == 4
+    err = capsys.readouterr().err
+    assert "library" in err and "4/4" in err

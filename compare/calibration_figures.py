@@ -3,7 +3,8 @@
 Left: each evaluated parameter set at its (reduction against TC, reduction against 100 mm),
 coloured by its discrete combination, the paper's point with its ±3-point box, and the sets no
 other set beats on both gaps to the paper (the Pareto front). Right: the distance of each
-evaluation in order, the design and the CMA-ES phase.
+evaluation in order (integer ticks), the design and the CMA-ES phase. The set of the smallest
+distance is a large haloed cross drawn above every other mark, in both panels.
 """
 
 from __future__ import annotations
@@ -14,10 +15,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import MaxNLocator
 
 from .atomic import writable_folder
 from .calibration import Calibration, stored_observables, pareto_front
-from .figures import _save
+from .figures_common import save
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
@@ -50,16 +52,20 @@ def calibration_figure(study: Calibration) -> Figure:
               label="Pareto front of the two gaps to the paper")
     left.add_patch(Rectangle((100 * paper_tc - 3, 100 * paper_h - 3), 6, 6, fill=False,
                              edgecolor="red", linestyle="--", label="paper ±3 points"))
-    left.plot([100 * paper_tc], [100 * paper_h], "r*", ms=14, label="paper (30 %, 24 %)")
+    left.plot([100 * paper_tc], [100 * paper_h], "r*", ms=14,
+              label=f"paper ({100 * paper_tc:g} %, {100 * paper_h:g} %)")
     index, _ = study.best()
-    left.plot([100 * vs_tc[index]], [100 * vs_h[index]], "kx", ms=12, mew=2,
-              label="smallest distance")
+    # on top of every other mark (the scatter, the front, the paper's star), large and haloed
+    left.plot([100 * vs_tc[index]], [100 * vs_h[index]], "X", ms=15, mew=1.5, color="black",
+              markeredgecolor="white", zorder=10, label=f"smallest distance (evaluation {index})")
     left.set_xlabel("reduction of J_CE by minimum CE against minimum TC [%]")
     left.set_ylabel("reduction against y = 100 mm [%]")
     left.set_title(f"{study.evaluations} parameter sets (GA, mean of seeds "
                    f"{study.settings['seeds']}; penalty in J: {bool(pen)})")
     left.grid(True, alpha=0.3)
-    left.legend(fontsize="x-small")
+    # below the panels: inside, the legend of up to 8 combinations would cover evaluated sets
+    figure.legend(*left.get_legend_handles_labels(), loc="outside lower center", ncol=4,
+                  fontsize="small")
     order = np.arange(study.evaluations)
     best = study.distance.min(axis=1)
     for phase, (name, colour) in enumerate((("design (Latin hypercube)", "tab:blue"),
@@ -68,8 +74,11 @@ def calibration_figure(study: Calibration) -> Figure:
         if mask.any():
             right.plot(order[mask], best[mask], ".", color=colour, label=name)
     right.plot(order, np.minimum.accumulate(best), "k-", lw=1, label="best so far")
+    right.plot([index], [best[index]], "X", ms=13, mew=1.5, color="black",
+               markeredgecolor="white", zorder=10, label="smallest distance")
     right.set_yscale("log")
-    right.set_xlabel("evaluation")
+    right.xaxis.set_major_locator(MaxNLocator(integer=True))   # evaluations are counted
+    right.set_xlabel("evaluation (index, from 0)")
     right.set_ylabel("distance D to the paper's observables")
     right.set_title("the search (D = 1: one tolerance off on average)")
     right.grid(True, alpha=0.3)
@@ -89,7 +98,7 @@ def make_calibration_figures(study: Calibration, folder: str | os.PathLike) -> l
         raise ValueError("study has no evaluation to draw")
     target = writable_folder(folder)
     path = target / "calibration.png"
-    _save(calibration_figure(study), path)
+    save(calibration_figure(study), path)
     return [path]
 
 

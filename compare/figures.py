@@ -2,8 +2,12 @@
 
 Every figure puts the collocation result beside the GA one where both exist (GA solid,
 collocation dashed). The code reads only the attributes ``robot``, ``runs``, ``comparison``,
-``crossval`` and ``sensitivity``, so it draws a :class:`compare.Reproduction` and a
-:class:`compare.Results` read back from a file alike; a figure whose data is absent is skipped.
+``crossval``, ``sensitivity`` and ``consistent``, so it draws a :class:`compare.Reproduction` and
+a :class:`compare.Results` read back from a file alike; a figure whose data is absent is skipped.
+The figures of a reproduction's consistent part (``consistent_*.png``) carry titles of their own
+that say so and what that problem is (:func:`compare.figures_common.problem_title`). The stick
+figures of the leg and the forces (``gait.png``, ``forces.png``) are drawn by
+:mod:`compare.figures_gait`, the gait library's by :mod:`compare.figures_library`.
 
 The figures are :class:`matplotlib.figure.Figure` objects drawn with the object API: no pyplot
 state, no figure left open and the user's backend untouched (a notebook's stays as it was); the
@@ -16,7 +20,6 @@ PNG bytes are rendered in memory and written by :func:`compare.atomic.atomic_wri
 
 from __future__ import annotations
 
-import io
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -30,120 +33,28 @@ from matplotlib.ticker import PercentFormatter
 
 from ocp.checks import check_int
 
-from .atomic import atomic_write_bytes, writable_folder
+from .atomic import writable_folder
 from .crossval import CONTACT_FRACTION
+from .figures_common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS,
+                             METHOD_LABELS, MM, PAPER, REFERENCE_COLOR, Samples, figure_legend,
+                             finish, new_figure, plot_pair, problem_of, problem_title,
+                             reference_name, run_label, runs_of, sample_runs)
+from .figures_common import cost_symbol as _cost_symbol
+from .figures_common import intervals as _intervals
+from .figures_common import save as _save
+from .figures_gait import WHOLE_FIGURES
+from .figures_library import LIBRARY_FIGURES, library_figures
 from .reproduction import BASELINE_TEXT, METHODS, height_name
 
-Samples = dict[tuple[str, str], dict[str, np.ndarray]]
-"""Sampled trajectories by ``(method, run name)``."""
-
-COST_LABELS = {"energy": "min CE", "torque_change": "min TC"}
-"""Short names of the two optimized costs, as the paper writes them."""
-
-COST_COLORS = {"energy": "tab:blue", "torque_change": "tab:orange"}
-REFERENCE_COLOR = "tab:gray"
-"""Colour of the constant-height reference trajectory."""
-
-METHOD_LABELS = {"ga": "GA", "collocation": "collocation"}
-METHOD_LINES = {"ga": "-", "collocation": "--"}
-METHOD_COLORS = {"ga": "tab:green", "collocation": "tab:purple"}
-"""Colour of each method where the colour does not already encode the cost."""
-
-COST_UNITS = {"energy": "N² m² s", "torque_change": "N² m²/s"}
-"""Units of ``J_CE = ½ ∫ (τ² + τ_f²) dt`` and ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt``."""
-
-MM = 1e3
-"""Metres to millimetres (positions and ZMP are drawn in mm, as in the paper)."""
-
-DPI = 130
-
-
-# ---------------------------------------------------------------- shared helpers
-
-
-def _cost_symbol(cost: str) -> str:
-    return "J_CE" if cost == "energy" else "J_TC"
-
-
-def _run_label(name: str) -> str:
-    """``energy -> "min CE"``, ``height_100mm -> "y = 100 mm"``."""
-    if name in COST_LABELS:
-        return COST_LABELS[name]
-    return "y = " + name.removeprefix("height_").replace("mm", " mm")
-
-
-def _reference_name(results: Any) -> str:
-    """The constant-height run at the lowest allowed height (the paper's 100 mm)."""
-    return height_name(results.robot.height_min)
-
-
-def _sample_runs(results: Any, names: tuple[str, ...], samples: int) -> Samples:
-    """Dense samples of the runs ``names`` of every method that has them."""
-    runs = getattr(results, "runs", None) or {}
-    return {(method, name): runs[(method, name)].sample(samples)
-            for method in METHODS for name in names if (method, name) in runs}
-
-
-def _plot_pair(axes: Axes, sampled: Samples, name: str, x_key: str, y_key: str, *,
-               color: str, x_scale: float = 1.0, y_scale: float = 1.0,
-               mask: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None) -> bool:
-    """Draw run ``name`` by the GA (solid) and by collocation (dashed), as far as they exist.
-
-    Parameters
-    ----------
-    axes : Axes
-    sampled : Samples
-        Sampled trajectories.
-    name : str
-        Run name, e.g. ``"energy"``.
-    x_key, y_key : str
-        Sample fields of the two axes.
-    color : str
-        Line colour of both methods.
-    x_scale, y_scale : float
-        Factors applied to the fields (e.g. :data:`MM`).
-    mask : callable, optional
-        ``samples -> bool array``; masked samples are not drawn (gaps in the line).
-
-    Returns
-    -------
-    bool
-        Whether anything was drawn.
-    """
-    drawn = False
-    for method in METHODS:
-        samples = sampled.get((method, name))
-        if samples is None:
-            continue
-        values = samples[y_key] * y_scale
-        if mask is not None:
-            values = np.where(mask(samples), np.nan, values)
-        axes.plot(samples[x_key] * x_scale, values, color=color, linestyle=METHOD_LINES[method],
-                  label=f"{_run_label(name)}, {METHOD_LABELS[method]}")
-        drawn = True
-    return drawn
-
-
-def _new_figure(columns: int = 1, width: float = 6.4, height: float = 4.4
-                ) -> tuple[Figure, list[Axes]]:
-    figure = Figure(figsize=(width, height), layout="constrained")
-    axes = figure.subplots(1, columns, squeeze=False)
-    return figure, list(axes[0])
-
-
-def _finish(axes: Axes, title: str, x_label: str, y_label: str) -> None:
-    axes.set_title(title)
-    axes.set_xlabel(x_label)
-    axes.set_ylabel(y_label)
-    axes.grid(True, alpha=0.3)
-    axes.legend(fontsize="small")
-
+__all__ = ["CONSISTENT_FIGURES", "FIGURES", "LIBRARY_FIGURES", "WHOLE_FIGURES",
+           "convergence_figure", "energy_bars_figure", "library_figures", "make_figures",
+           "paths_figure", "sensitivity_figure", "torques_figure", "zmp_figure"]
 
 # ---------------------------------------------------------------- Figs. 6–7: convergence
 
 
 def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
-    runs = getattr(results, "runs", None) or {}
+    runs = runs_of(results)
     best = runs.get(("ga", cost))
     if best is None:
         return False
@@ -162,8 +73,9 @@ def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
                      label=f"GA refined by gradient {report.values['refined']:.3g}")
     axes.set_yscale("log")
     figure_number = 6 if cost == "energy" else 7
-    _finish(axes, f"{COST_LABELS[cost]} (paper Fig. {figure_number})", "generation",
-            f"{_cost_symbol(cost)} [{COST_UNITS[cost]}] (GA: penalty included)")
+    paper = problem_of(results) == PAPER
+    finish(axes, f"{COST_LABELS[cost]}" + (f" (paper Fig. {figure_number})" if paper else ""),
+           "generation", f"{_cost_symbol(cost)} [{COST_UNITS[cost]}] (GA: penalty included)")
     return True
 
 
@@ -173,62 +85,147 @@ def convergence_figure(results: Any, sampled: Samples) -> Figure | None:
     The collocation optimum of the same cost is a dashed line, the gradient refinement of the
     GA's polynomial (cross-validation, when present) a dotted one.
     """
-    costs = [c for c in COST_LABELS if ("ga", c) in (getattr(results, "runs", None) or {})]
+    costs = [c for c in COST_LABELS if ("ga", c) in runs_of(results)]
     if not costs:
         return None
-    figure, panels = _new_figure(len(costs), width=5.6 * len(costs))
+    figure, panels = new_figure(len(costs), width=5.6 * len(costs))
     for axes, cost in zip(panels, costs):
         _convergence_panel(axes, results, cost)
-    figure.suptitle("GA convergence")
+    figure.suptitle(problem_title(results, "GA convergence (paper Figs. 6–7)",
+                                  "GA convergence, best and mean cost per generation"))
     return figure
 
 
 # ---------------------------------------------------------------- Fig. 8: torques
 
 
+TORQUE_LIMITS = {"ankle_torque": "ankle_torque_max", "prismatic_torque": "prismatic_torque_max"}
+"""The robot's limit of each torque (``inf`` in the paper's problem: not drawn)."""
+
+
+def _switch_lines(axes: Axes, results: Any, label: bool) -> None:
+    """The friction switch times of each collocation run with exact friction, dotted."""
+    runs = runs_of(results)
+    for cost in COST_LABELS:
+        run = runs.get(("collocation", cost))
+        times = np.asarray(getattr(run, "switch_times", ()) if run is not None else ())
+        for i, time in enumerate(times):
+            axes.axvline(time, color=COST_COLORS[cost], linestyle=":", linewidth=1.2,
+                         label=(f"friction switch, {COST_LABELS[cost]}, collocation"
+                                if label and i == 0 else None))
+
+
 def torques_figure(results: Any, sampled: Samples) -> Figure | None:
-    """Ankle torque and prismatic (motor) torque against time for min CE and min TC (Fig. 8)."""
+    """Ankle torque and prismatic (motor) torque against time for min CE and min TC (Fig. 8).
+
+    The friction switches of exact friction are dotted vertical lines, finite torque limits
+    dash-dotted horizontal ones; the legend sits below the panels, where it hides nothing.
+    """
     keys = {"ankle_torque": "ankle torque τ",
             "prismatic_torque": "prismatic joint torque τ_f = f r"}
-    figure, panels = _new_figure(2, width=11.5)
-    drawn = [_plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
+    figure, panels = new_figure(2, width=11.5, height=4.8)
+    drawn = [plot_pair(axes, sampled, cost, "t", key, color=COST_COLORS[cost])
              for axes, key in zip(panels, keys) for cost in COST_LABELS]
     if not any(drawn):
         return None
-    for axes, title in zip(panels, keys.values()):
+    for i, (axes, (key, title)) in enumerate(zip(panels, keys.items())):
         axes.axhline(0.0, color="black", linewidth=0.6)
-        _finish(axes, title, "time t [s]", "torque [N m]")
-    figure.suptitle("Torques (paper Fig. 8); GA solid, collocation dashed")
+        limit = getattr(results.robot, TORQUE_LIMITS[key], np.inf)
+        if np.isfinite(limit) and limit > 1.5 * np.max(np.abs(axes.get_ylim())):
+            title += f" (limit ±{limit:g} N m off the scale)"   # drawn, it would squash τ
+        elif np.isfinite(limit):
+            for sign in (1.0, -1.0):
+                axes.axhline(sign * limit, color="black", linestyle="-.", linewidth=1.0,
+                             label=f"torque limit ±{limit:g} N m" if sign > 0 else None)
+        _switch_lines(axes, results, label=i == 1)
+        finish(axes, title, "time t [s]", "torque [N m]", legend=False)
+    figure_legend(figure, panels, ncol=4)
+    figure.suptitle(problem_title(results, "Torques (paper Fig. 8); GA solid, collocation dashed",
+                                  "torques of min CE and min TC; GA solid, collocation "
+                                  "dashed"))
     return figure
 
 
 # ---------------------------------------------------------------- Fig. 9: paths
 
 
-def paths_figure(results: Any, sampled: Samples) -> Figure | None:
-    """The point mass's path ``y`` against ``x`` for min CE, min TC and y = 100 mm (Fig. 9)."""
-    figure, (axes,) = _new_figure(width=7.0, height=5.0)
+PATH_MARKERS = {"energy": "o", "torque_change": "s", "reference": "^"}
+"""Markers of the collocation paths, one per run: curves on the same band stay apart."""
+
+ZOOM_BAND = 0.010
+"""A path this close below the leg's reach [m] gets the zoom panel of :func:`paths_figure`."""
+
+
+def _path_styles(key: str, offset: int, samples: int) -> dict[str, dict[str, Any]]:
+    """Hollow markers on the collocation line of one run, staggered between runs."""
+    every = max(samples // 12, 1)
+    return {"collocation": {"marker": PATH_MARKERS[key], "markerfacecolor": "white",
+                            "markersize": 5.5, "markevery": (offset * every // 3, every)}}
+
+
+def _draw_paths(axes: Axes, results: Any, sampled: Samples) -> bool:
+    samples = len(next(iter(sampled.values()))["t"]) if sampled else 2
     drawn = False
-    for cost in COST_LABELS:
-        drawn |= _plot_pair(axes, sampled, cost, "x", "y", color=COST_COLORS[cost],
-                            x_scale=MM, y_scale=MM)
-    if not drawn:
+    for offset, cost in enumerate(COST_LABELS):
+        drawn |= plot_pair(axes, sampled, cost, "x", "y", color=COST_COLORS[cost],
+                           x_scale=MM, y_scale=MM, styles=_path_styles(cost, offset, samples))
+    if drawn:
+        plot_pair(axes, sampled, reference_name(results), "x", "y", color=REFERENCE_COLOR,
+                  x_scale=MM, y_scale=MM, styles=_path_styles("reference", 2, samples))
+    return drawn
+
+
+def _near_reach(results: Any, sampled: Samples) -> np.ndarray:
+    """The heights [m] of every sample within :data:`ZOOM_BAND` below the leg's reach."""
+    reach = results.robot.leg_length_max
+    near = [s["y"][s["y"] >= np.sqrt(np.maximum(reach ** 2 - s["x"] ** 2, 0.0)) - ZOOM_BAND]
+            for s in sampled.values()]
+    return np.concatenate(near) if near else np.zeros(0)
+
+
+def paths_figure(results: Any, sampled: Samples) -> Figure | None:
+    """The point mass's path ``y`` against ``x`` for min CE, min TC and y = 100 mm (Fig. 9).
+
+    Collocation paths carry hollow markers, one shape per run. When a path runs along the leg's
+    reach (within :data:`ZOOM_BAND`), a second panel zooms onto that band, where the broad
+    band of the overview would hide the paths.
+    """
+    near = _near_reach(results, sampled)
+    figure, panels = new_figure(2 if near.size else 1, width=12.0 if near.size else 7.0,
+                                height=5.0)
+    if not _draw_paths(panels[0], results, sampled):
         return None
-    _plot_pair(axes, sampled, _reference_name(results), "x", "y", color=REFERENCE_COLOR,
-               x_scale=MM, y_scale=MM)
-    _leg_reach(axes, results)
-    _finish(axes, "Point-mass path (paper Fig. 9; axes not to scale)", "horizontal position x [mm]",
-            "vertical position y [mm]")
-    axes.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.01, 0.5))
+    _leg_reach(panels[0], results)
+    paper = "Point-mass path (paper Fig. 9; axes not to scale)"
+    own = "Point-mass path (axes not to scale)"
+    finish(panels[0], paper if problem_of(results) == PAPER else own,
+           "horizontal position x [mm]", "vertical position y [mm]", legend=False)
+    if near.size:
+        zoom = panels[1]
+        _draw_paths(zoom, results, sampled)
+        _leg_reach(zoom, results, broad=False)
+        low, high = near.min() * MM - 0.5, results.robot.leg_length_max * MM + 0.5
+        zoom.set_ylim(low, high)
+        panels[0].axhspan(low, high, facecolor="none", edgecolor="black", linewidth=0.8,
+                          linestyle="-", label="zoomed (right)")
+        finish(zoom, f"zoom onto the leg's reach: y from {low:.1f} to {high:.1f} mm",
+               "horizontal position x [mm]", "vertical position y [mm]", legend=False)
+    figure_legend(figure, panels, ncol=1, loc="outside right center")
+    if problem_of(results) != PAPER:
+        figure.suptitle(problem_title(results, paper, "point-mass path; GA solid, collocation "
+                                      "dashed with markers"))
     return figure
 
 
-def _leg_reach(axes: Axes, results: Any) -> None:
-    """The leg-length limit ``x² + y² = l_max²`` over the step, as a broad light band."""
+def _leg_reach(axes: Axes, results: Any, broad: bool = True) -> None:
+    """The leg-length limit ``x² + y² = l_max²`` over the step: a broad light band
+    (``broad``), or a thin black line for a zoom."""
     x = np.linspace(-0.5, 0.5, 201) * results.step.length
     y = np.sqrt(results.robot.leg_length_max ** 2 - x ** 2)
-    axes.plot(x * MM, y * MM, color=REFERENCE_COLOR, alpha=0.35, linewidth=5.0, zorder=1,
-              label=f"leg length limit l_max = {results.robot.leg_length_max * MM:g} mm")
+    style = ({"color": REFERENCE_COLOR, "alpha": 0.35, "linewidth": 5.0} if broad
+             else {"color": "black", "linewidth": 0.8})
+    limit = f"leg length limit l_max = {results.robot.leg_length_max * MM:g} mm"
+    axes.plot(x * MM, y * MM, zorder=1, **style, label=limit if broad else f"{limit} (zoom)")
 
 
 # ---------------------------------------------------------------- Fig. 10: ZMP
@@ -237,13 +234,6 @@ def _leg_reach(axes: Axes, results: Any) -> None:
 def _no_contact(samples: dict[str, np.ndarray], gravity: float) -> np.ndarray:
     """Where the normal force nearly vanishes, ``ÿ + g < 0.01 g``: the ZMP is undefined there."""
     return samples["ydd"] + gravity < CONTACT_FRACTION * gravity
-
-
-def _intervals(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
-    """The ``[start, end]`` times of each run of ``True`` in ``mask``."""
-    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends)]
 
 
 def _shade_ballistic(axes: Axes, sampled: Samples, name: str, gravity: float) -> None:
@@ -261,17 +251,18 @@ def _shade_ballistic(axes: Axes, sampled: Samples, name: str, gravity: float) ->
 def zmp_figure(results: Any, sampled: Samples) -> Figure | None:
     """ZMP against time for min CE with the sole limits ``±zmp_limit`` (paper Fig. 10)."""
     gravity, limit = results.robot.gravity, results.robot.zmp_limit
-    figure, (axes,) = _new_figure(width=7.5, height=4.6)
-    if not _plot_pair(axes, sampled, "energy", "t", "zmp", color=COST_COLORS["energy"],
-                      y_scale=MM, mask=lambda s: _no_contact(s, gravity)):
+    figure, (axes,) = new_figure(width=7.5, height=4.6)
+    if not plot_pair(axes, sampled, "energy", "t", "zmp", color=COST_COLORS["energy"],
+                     y_scale=MM, mask=lambda s: _no_contact(s, gravity)):
         return None
     _shade_ballistic(axes, sampled, "energy", gravity)
     for sign in (1.0, -1.0):
         axes.axhline(sign * limit * MM, color="black", linestyle=":",
                      label=f"sole edges ±{limit * MM:g} mm" if sign > 0 else None)
     axes.set_ylim(-1.25 * limit * MM, 1.25 * limit * MM)
-    _finish(axes, "Zero moment point of min CE (paper Fig. 10)", "time t [s]",
-            "ZMP x_zmp [mm] (ankle at 0)")
+    finish(axes, problem_title(results, "Zero moment point of min CE (paper Fig. 10)",
+                               "zero moment point of min CE", width=70), "time t [s]",
+           "ZMP x_zmp [mm] (ankle at 0)")
     axes.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     return figure
 
@@ -287,7 +278,7 @@ def _reduction_text(comparison: Any, refined: Any = None) -> str:
     for label, r in rows:
         lines.append(f"{label:>11}: {100 * r.vs_torque_change:5.1f} % vs TC, "
                      f"{100 * r.vs_constant_height:5.1f} % vs best height "
-                     f"({_run_label(r.best_height)})")
+                     f"({run_label(r.best_height)})")
     paper_tc = comparison.paper_reduction_vs_torque_change
     paper_height = comparison.paper_reduction_vs_constant_height
     lines.append(f"{'paper':>11}: {100 * paper_tc:5.1f} % vs TC, "
@@ -306,7 +297,8 @@ def _bars(axes: Axes, comparison: Any, method: str, offset: float, width: float)
     for bar, success in zip(bars, comparison.success[method]):
         if not success:
             bar.set_hatch("//")
-    axes.bar_label(bars, fmt="%.3f", fontsize="x-small", padding=1)
+    # upright labels of neighbouring bars touch (0.288 beside 0.292): turned, they never do
+    axes.bar_label(bars, fmt="%.3f", fontsize="x-small", padding=2, rotation=90)
 
 
 def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
@@ -316,7 +308,7 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
     comparison = getattr(results, "comparison", None)
     if comparison is None:
         return None
-    figure, (axes,) = _new_figure(width=9.0, height=5.2)
+    figure, (axes,) = new_figure(width=9.0, height=5.2)
     width = 0.38
     for offset, method in zip((-width / 2, width / 2), METHODS):
         _bars(axes, comparison, method, offset, width)
@@ -348,16 +340,16 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
     if marks and not all(success for _, _, success in marks):
         axes.plot([], [], color="black", linestyle=":", label="dotted: refinement failed")
     axes.set_xticks(np.arange(len(comparison.names)),
-                    [_run_label(n) for n in comparison.names], rotation=20)
-    axes.set_ylim(0, 1.45 * max(float(np.max(comparison.energy[m])) for m in METHODS))
+                    [run_label(n) for n in comparison.names], rotation=20)
+    # headroom: the turned value labels of the highest bars stay below the reductions box
+    axes.set_ylim(0, 1.7 * max(float(np.max(comparison.energy[m])) for m in METHODS))
     axes.text(0.01, 0.98, _reduction_text(comparison, refined), transform=axes.transAxes,
               va="top",
               ha="left", family="monospace", fontsize="small",
               bbox={"facecolor": "white", "edgecolor": "0.7", "alpha": 0.9})
-    problem = ("" if getattr(comparison, "preset", "paper") == "paper"
-               else ", the physically consistent problem")
-    _finish(axes, f"Consumed energy of each trajectory (paper Fig. 11){problem}", "trajectory",
-            f"J_CE [{COST_UNITS['energy']}]")
+    finish(axes, problem_title(results, "Consumed energy of each trajectory (paper Fig. 11)",
+                               "consumed energy J_CE of each trajectory"), "trajectory",
+           f"J_CE [{COST_UNITS['energy']}]", legend=False)
     axes.legend(fontsize="small", loc="upper right")
     return figure
 
@@ -367,7 +359,7 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
 
 def _paper_height(comparison: Any) -> str:
     """The paper's cheapest constant height, ``"y = 100 mm"``."""
-    return _run_label(height_name(comparison.paper_best_height))
+    return run_label(height_name(comparison.paper_best_height))
 
 
 FRICTION_LINES = ("-", "--", "-.", ":")
@@ -425,7 +417,7 @@ def sensitivity_figure(results: Any, sampled: Samples) -> Figure | None:
         vs_height = comparison.paper_reduction_vs_constant_height
         paper_label = (f"paper: {100 * vs_tc:g} % vs TC, {100 * vs_height:g} % vs "
                        f"{_paper_height(comparison)}")
-    figure, panels = _new_figure(2, width=12.0, height=5.6)
+    figure, panels = new_figure(2, width=12.0, height=5.6)
     _sensitivity_panel(panels[0], study, study.reduction_vs_torque_change, vs_tc,
                        "vs minimum TC", paper_label)
     _sensitivity_panel(panels[1], study, study.reduction_vs_constant_height, vs_height,
@@ -453,24 +445,16 @@ CONSISTENT_FIGURES = ("convergence", "torques", "paths", "zmp", "energy_bars")
 """The figures drawn again, as ``consistent_<stem>.png``, for a reproduction's consistent part."""
 
 
-def _save(figure: Figure, path: Path) -> None:
-    try:
-        image = io.BytesIO()  # drawn in memory, then written whole: no partial PNG on failure
-        figure.savefig(image, format="png", dpi=DPI)
-        atomic_write_bytes(path, image.getbuffer())
-    except OSError as error:
-        raise ValueError(f"folder = {str(path.parent)!r}: cannot write {path.name} ({error})"
-                         ) from None
-
-
 def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001) -> list[Path]:
-    """Write the paper's figures (Figs. 6–11) and the sensitivity plot as PNG files.
+    """Write the paper's figures (Figs. 6–11), the sensitivity plot, the leg's stick figures and
+    the forces as PNG files.
 
     Parameters
     ----------
     results : compare.Reproduction or compare.Results
         Anything with ``robot``, ``step``, ``runs`` and optionally ``comparison``, ``crossval``,
-        ``sensitivity`` (absent or ``None`` parts skip the figures that need them).
+        ``sensitivity``, ``consistent`` (absent or ``None`` parts skip the figures that need
+        them).
     folder : path-like
         Output folder, created if needed.
     samples : int
@@ -481,8 +465,10 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     list of Path
         The files written, in the order of :data:`FIGURES`: ``convergence.png``,
         ``torques.png``, ``paths.png``, ``zmp.png``, ``energy_bars.png``, ``sensitivity.png``;
-        then, for a reproduction with a consistent part, ``consistent_torques.png`` ...
-        (:data:`CONSISTENT_FIGURES`).
+        then, for a reproduction with a consistent part, ``consistent_convergence.png`` ...
+        (:data:`CONSISTENT_FIGURES`); last those of :data:`WHOLE_FIGURES`, each with a row of
+        panels per problem: ``gait.png`` (stick figures of the leg), ``forces.png`` (leg,
+        friction and normal force).
 
     Raises
     ------
@@ -495,109 +481,17 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     if getattr(results, "consistent", None) is not None:
         parts.append(("consistent_", results.consistent, CONSISTENT_FIGURES))
     written = []
-    for prefix, part, stems in parts:
-        names = (*COST_LABELS, _reference_name(part))
-        sampled = _sample_runs(part, names, samples)
-        for stem in stems:
-            figure = FIGURES[stem](part, sampled)
-            if figure is None:
-                continue
-            path = target / f"{prefix}{stem}.png"
+
+    def write(stem: str, figure: Figure | None) -> None:
+        if figure is not None:
+            path = target / f"{stem}.png"
             _save(figure, path)
             written.append(path)
-    return written
 
-
-# ---------------------------------------------------------------- the gait library
-
-
-def _library_axes(axes: Axes, library: Any, values: np.ndarray, label: str, cmap: str,
-                  contours: bool = True) -> None:
-    """A heat map of ``values`` (shape ``(nL, nT)``, NaN not drawn) over T (x) and L (y)."""
-    durations, lengths = library.durations, library.lengths
-    mesh = axes.pcolormesh(durations, lengths * MM, values, shading="nearest", cmap=cmap)
-    axes.figure.colorbar(mesh, ax=axes, label=label)
-    finite = np.isfinite(values)
-    if contours and finite.sum() >= 4 and np.ptp(values[finite]) > 0:
-        lines = axes.contour(durations, lengths * MM, np.ma.masked_invalid(values), levels=6,
-                             colors="k", linewidths=0.7)
-        axes.clabel(lines, fontsize="x-small", fmt="%.3g")
-    axes.set_xlabel("step time T [s]")
-    axes.set_ylabel("step length L [mm]")
-
-
-def library_energy_figure(library: Any) -> Figure:
-    """``J_CE`` over ``(L, T)`` for each cost of a library: heat maps with contours."""
-    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
-    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
-        _library_axes(axes, library, sweep.metric("energy"), f"J_CE [{COST_UNITS['energy']}]",
-                      "viridis")
-        axes.set_title(f"J_CE of the {COST_LABELS[cost]} optima")
-    return figure
-
-
-def library_height_figure(library: Any) -> Figure:
-    """The optimal height range ``max y − min y`` over ``(L, T)``, per cost, with the lowest
-    height as contours."""
-    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
-    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
-        spread = (sweep.metric("height_max") - sweep.metric("height_min")) * MM
-        _library_axes(axes, library, spread, "height range max y − min y [mm]", "magma",
-                      contours=False)
-        low = sweep.metric("height_min") * MM
-        finite = np.isfinite(low)
-        if finite.sum() >= 4 and np.ptp(low[finite]) > 0:
-            lines = axes.contour(library.durations, library.lengths * MM,
-                                 np.ma.masked_invalid(low), levels=5, colors="w", linewidths=0.7)
-            axes.clabel(lines, fontsize="x-small", fmt="min y %.0f mm")
-        axes.set_title(f"height range of the {COST_LABELS[cost]} optima")
-    return figure
-
-
-def library_failures_figure(library: Any) -> Figure:
-    """Where each cost's sweep failed (red), solved (green) or has not yet solved (grey)."""
-    from matplotlib.colors import ListedColormap
-
-    figure, panels = _new_figure(len(library.sweeps), width=5.2 * len(library.sweeps))
-    codes = {"solved": 0.0, "failed": 1.0, "": 2.0}
-    for axes, (cost, sweep) in zip(panels, library.sweeps.items()):
-        status = sweep.status()
-        values = np.vectorize(codes.get)(status).astype(float)
-        axes.pcolormesh(library.durations, library.lengths * MM, values, shading="nearest",
-                        cmap=ListedColormap(["tab:green", "tab:red", "lightgray"]), vmin=-0.5,
-                        vmax=2.5, edgecolors="w", linewidth=0.5)
-        counts = library.counts()[cost]
-        axes.set_title(f"{COST_LABELS[cost]}: {counts['solved']} solved, {counts['failed']} "
-                       f"failed (red), {counts['missing']} not yet")
-        axes.set_xlabel("step time T [s]")
-        axes.set_ylabel("step length L [mm]")
-    return figure
-
-
-LIBRARY_FIGURES: dict[str, Callable[[Any], Figure]] = {
-    "library_energy": library_energy_figure, "library_height": library_height_figure,
-    "library_failures": library_failures_figure}
-"""File stem of each figure of a gait library and the function drawing it."""
-
-
-def library_figures(library: Any, folder: str | os.PathLike) -> list[Path]:
-    """Write the figures of a :class:`compare.library.Library` as PNG files.
-
-    Returns
-    -------
-    list of Path
-        ``library_energy.png`` (J_CE heat maps with contours), ``library_height.png`` (the
-        optimal height range), ``library_failures.png`` (where each cost failed).
-
-    Raises
-    ------
-    ValueError
-        ``folder`` cannot be created or written.
-    """
-    target = writable_folder(folder)
-    written = []
-    for stem, draw in LIBRARY_FIGURES.items():
-        path = target / f"{stem}.png"
-        _save(draw(library), path)
-        written.append(path)
+    for prefix, part, stems in parts:
+        sampled = sample_runs(part, (*COST_LABELS, reference_name(part)), samples)
+        for stem in stems:
+            write(f"{prefix}{stem}", FIGURES[stem](part, sampled))
+    for stem, draw in WHOLE_FIGURES.items():
+        write(stem, draw(results, samples))
     return written

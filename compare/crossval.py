@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -162,11 +162,15 @@ def preset_constraint_points(preset: str = "paper") -> int:
                      MAX_CONSTRAINT_POINTS)
 
 
+STAGES = ("CMA-ES on the GA's budget", "the GA refined", "the free collocation")
+"""The stages :func:`crossvalidate` announces to its ``progress`` after the GA."""
+
+
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None,
-                  preset: str | None = None, known_optima: Sequence[Any] = ()
-                  ) -> CrossValidation:
+                  preset: str | None = None, known_optima: Sequence[Any] = (),
+                  progress: Callable[[str], None] | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -203,6 +207,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Other free optima of the same step, robot and cost (e.g. the comparison's collocation
         run): (c) is the lowest ``J`` among its own solve and these, of those with ``success``
         (the best known optimum, not the first found).
+    progress : callable, optional
+        Called with a short message before each of its :data:`STAGES`.
 
     Raises
     ------
@@ -229,17 +235,23 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                              f"preset {preset!r}'s problem (periodic_vertical_velocity "
                              f"{problem['periodic_vertical_velocity']}, friction_sign "
                              f"{problem['friction_sign']!r})")
+    say = progress or (lambda message: None)
+    if ga_result is None:
+        say("the GA")
     best = (ga_result if ga_result is not None
             else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset, exact_sign=exact))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     if best.preset != preset:
         raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
+    say(STAGES[0])
     peer = ga.optimize_cmaes(step, robot, cost, best.height, evaluations=best.evaluations,
                              seed=best.seed, exact_sign=best.exact_sign,
                              periodic_vertical_velocity=best.periodic_vertical_velocity,
                              bounds=best.bounds, preset=preset)
+    say(STAGES[1])
     refinement = ga.refine(best, preset=preset)
+    say(STAGES[2])
     starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
     options = {"intervals": intervals, "constraint_points": constraint_points,
                "dense_repair": REFERENCE_DENSE_REPAIR, **problem_settings(preset),

@@ -23,6 +23,7 @@ from ocp.checks import check_flag, check_int, check_seed
 from ocp.collocation import check_mesh
 from ocp.parameters import check_problem, problem_settings
 
+from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate, preset_constraint_points
 from .progress import check_progress, message_bar
 from .workers import run_in_processes
@@ -410,11 +411,12 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
 def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
                    with_sensitivity: bool = True, with_consistent: bool = False) -> int:
     """How many messages :func:`reproduce` sends to its ``progress`` (its job list's length):
-    two runs per trajectory (GA, collocation), one per cross-validated cost and per
-    sensitivity configuration, and those of the consistent comparison."""
+    two runs per trajectory (GA, collocation), one per stage of each cross-validated cost
+    (:data:`compare.crossval.STAGES`), one per sensitivity configuration, and those of the
+    consistent comparison."""
     settings = comparison_preset(preset)
     count = 2 * (2 + len(settings["heights"]))
-    count += len(crossval_costs(preset)) if with_crossval else 0
+    count += len(crossval_costs(preset)) * len(CROSSVAL_STAGES) if with_crossval else 0
     if with_crossval and refine_runs(preset):
         count += len(settings["heights"]) + ("energy" not in crossval_costs(preset))
     if with_sensitivity:
@@ -494,11 +496,11 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     crossval = {}
     if with_crossval:
         for cost in crossval_costs(preset):
-            if progress:
-                progress(f"cross-validation {cost}")
-            crossval[cost] = crossvalidate(step, robot, cost, ga_result=runs[("ga", cost)],
-                                           intervals=intervals, preset=preset,
-                                           known_optima=[runs[("collocation", cost)]])
+            crossval[cost] = crossvalidate(
+                step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
+                preset=preset, known_optima=[runs[("collocation", cost)]],
+                progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
+                if progress else None)
     refined = (refined_comparison(runs, table, crossval, preset, progress, workers)
                if with_crossval and refine_runs(preset) else None)
     study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,

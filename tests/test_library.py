@@ -519,8 +519,12 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
     monkeypatch.setattr(reproduction.ga, "optimize", run)
     monkeypatch.setattr(reproduction.ocp, "solve", run)
     refined = SimpleNamespace(objective=0.5, energy=0.5, success=True)
-    monkeypatch.setattr(reproduction, "crossvalidate",
-                        lambda *a, **k: SimpleNamespace(refinement=refined))
+    def crossvalidate(*args, progress=None, **kwargs):
+        for stage in reproduction.CROSSVAL_STAGES:       # as the real one announces them
+            progress(stage)
+        return SimpleNamespace(refinement=refined)
+
+    monkeypatch.setattr(reproduction, "crossvalidate", crossvalidate)
     monkeypatch.setattr(reproduction.ga, "refine", lambda *a, **k: refined)  # refine_runs
     monkeypatch.setattr(reproduction, "torque_change_reference",     # the consistent baseline
                         lambda *a, **k: SimpleNamespace(energy=3.0, success=True))

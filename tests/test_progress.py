@@ -54,3 +54,15 @@ def test_a_sweep_shows_its_bar_when_asked(capsys):
     assert sweep.counts()["torque_change"]["solved"] == 4
     err = capsys.readouterr().err
     assert "library" in err and "4/4" in err
+
+
+def test_the_crossvalidation_announces_each_stage():
+    import ga
+    import ocp
+    from compare.crossval import STAGES
+
+    step, robot = ocp.Step.paper(), ocp.Robot.paper()
+    best = ga.optimize(step, robot, population=8, generations=2, seed=0)
+    said = []
+    compare.crossvalidate(step, robot, ga_result=best, intervals=10, progress=said.append)
+    assert said == list(STAGES)

@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .atomic import can_write_in, is_read_only, writable_folder
+from .command_errors import CommandError
+from .simulate_command import command_simulate
 
 if TYPE_CHECKING:                     # imported lazily where used: the command starts fast
     from .crossval import CrossValidation
@@ -25,8 +27,6 @@ if TYPE_CHECKING:                     # imported lazily where used: the command 
 PROGRAM = "biped"
 
 
-class CommandError(Exception):
-    """A user error: printed as one line, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -262,12 +262,13 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .crossval import crossvalidate, summary
+    from .crossval import STAGES, crossvalidate, summary
 
     out = _writable_file(args.out)
     step, robot = _problem(args)
-    report = crossvalidate(step, robot, cost=args.cost, seed=args.seed, intervals=args.intervals,
-                           preset=_preset(args))
+    with _job_bar(1 + len(STAGES), "crossval", time.perf_counter()) as say:
+        report = crossvalidate(step, robot, cost=args.cost, seed=args.seed,
+                               intervals=args.intervals, preset=_preset(args), progress=say)
     print(summary(report))
     _save(out, report, argv=argv)
     return 0 if report.order_ok else 1
@@ -552,43 +553,6 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 1 if failed else 0
 
 
-def _command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    import ocp
-
-    from .calibration_store import is_calibration_file
-    from .store import is_library, load
-
-    kind = ("a calibration study" if is_calibration_file(args.file) else
-            "a gait library" if is_library(args.file) else None)
-    results = load(args.file) if kind is None else None
-    if kind is not None or not results.runs:
-        raise CommandError(f"{args.file} is {kind or 'a results file without runs'}: it holds no "
-                           f"walks to simulate (see 'biped show {args.file}')")
-    if args.run is not None:
-        method, _, name = args.run.partition("/")
-        if (method, name) not in results.runs:
-            raise CommandError(f"--run {args.run!r} is not in {args.file}: choose from "
-                               + ", ".join(f"{m}/{n}" for m, n in sorted(results.runs)))
-        chosen = [(method, name)]
-    else:
-        chosen = sorted(results.runs)
-    offset = tuple(args.offset) if args.offset else None
-    try:  # every run first, so that an offset out of range fails before any output
-        simulations = [(key, ocp.simulate(results.runs[key], feed_forward=args.feed_forward,
-                                          initial_offset=offset)) for key in chosen]
-    except ValueError as error:
-        raise CommandError(str(error).replace("initial_offset", "--offset", 1)) from None
-    print(f"{'run':<28} {'law':<13} {'max error [mm]':>15} {'ZMP margin [mm]':>16} "
-          f"{'left sole [s]':>14} {'lost contact [s]':>17}")
-    for key, simulation in simulations:
-        left = "-" if simulation.left_sole_at is None else f"{simulation.left_sole_at:.4f}"
-        lost = "-" if simulation.lost_contact_at is None else f"{simulation.lost_contact_at:.4f}"
-        print(f"{key[0] + '/' + key[1]:<28} {'feed-forward' if args.feed_forward else 'paper':<13} "
-              f"{1e3 * simulation.max_tracking_error:15.3f} {1e3 * simulation.zmp_margin:16.2f} "
-              f"{left:>14} {lost:>17}")
-    return 0
-
-
 _SEED_HELP = "seed of the GA's random generator: same seed, same run (default 0)"
 
 
@@ -700,13 +664,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
                               "the paper's ZMP controller")
-    simulate.add_argument("file", help="a results file with runs (HDF5)")
-    simulate.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy)")
+    simulate.add_argument("file", help="a results file with runs (HDF5); the runs of its "
+                          "consistent part are simulated too, with their own robot")
+    simulate.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy) in "
+                          "each problem of the file, or consistent/METHOD/NAME")
+    simulate.add_argument("--figure", metavar="PATH.png",
+                          help="also write tracking error and ZMP against the sole over time "
+                               "(PNG)")
     simulate.add_argument("--feed-forward", action="store_true",
                           help="add the reference acceleration (off: the paper's law)")
     simulate.add_argument("--offset", type=float, nargs=4, metavar=("DX", "DY", "DXD", "DYD"),
                           help="perturbed start [m, m, m/s, m/s]")
-    simulate.set_defaults(handler=_command_simulate)
+    simulate.set_defaults(handler=command_simulate)
     return parser
 
 

@@ -192,6 +192,7 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ocp
 
     from .calibration_store import is_calibration_file
+    from .progress import progress_bar
     from .store import is_library, load
 
     figure = _figure_file(args.figure)
@@ -203,14 +204,19 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
                            f"walks to simulate (see 'biped show {args.file}')")
     offset = tuple(args.offset) if args.offset else None
     parts = []
+    chosen = _simulated_parts(results, args.run, args.file)
+    total = sum(len(part.runs) for part in chosen)
     try:  # every run first, so that an offset out of range fails before any output
-        for part in _simulated_parts(results, args.run, args.file):
-            simulations = [(key, ocp.simulate(part.runs[key], feed_forward=args.feed_forward,
-                                              initial_offset=offset))  # each with its own robot
-                           for key in sorted(part.runs)]
-            robots = {simulation.robot for _, simulation in simulations}
-            parts.append(dataclasses.replace(part, title=part.title or _problem_title(robots),
-                                             simulations=simulations))
+        with progress_bar(total, "simulate", unit="run") as bar:
+            for part in chosen:
+                simulations = []
+                for key in sorted(part.runs):             # each with its own robot
+                    simulations.append((key, ocp.simulate(
+                        part.runs[key], feed_forward=args.feed_forward, initial_offset=offset)))
+                    bar.update(1)
+                robots = {simulation.robot for _, simulation in simulations}
+                parts.append(dataclasses.replace(part, title=part.title or _problem_title(robots),
+                                                 simulations=simulations))
     except ValueError as error:
         raise CommandError(str(error).replace("initial_offset", "--offset", 1)) from None
     for line in _simulate_header(parts, args.feed_forward, offset):

@@ -11,10 +11,12 @@ A compile goes to a temporary file in the cache directory that is synced and ren
 way. A library is loaded only when its bytes match that digest: a killed compile, a crash of the
 machine or a damaged file is never handed to the dynamic loader (a truncated library would kill
 the process with SIGBUS); such a file is deleted and compiled again (the temporary files are
-removed on every exit, Ctrl-C included). Compiles are serialized by an advisory lock on the
-cache directory, so processes that start together on a cold cache compile each kernel once.
-Since every compile holds that lock, a temporary file found while holding it was left by a
-compile that was killed (``kill -9``): the first :func:`compiled` of a process removes such files.
+removed on every exit, Ctrl-C included). A compile holds an advisory lock on its library's lock
+file (``.<library>.lock``, empty, kept in the cache), so processes that start together on a cold
+cache compile each kernel once and different kernels at the same time. A compile's temporary
+files carry its library's name (``.tmp-<library>-…``); one found while that library's lock is
+free was left by a compile that was killed (``kill -9``): the first :func:`compiled` of a
+process removes such files.
 
 Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
 cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
@@ -44,6 +46,11 @@ from functools import cache
 from pathlib import Path
 
 import casadi as ca
+
+try:
+    import fcntl
+except ImportError:                                  # pragma: no cover - not POSIX
+    fcntl = None
 
 CACHE_VARIABLE = "PRISMATIC_BIPED_CACHE"
 """Environment variable naming the cache directory, or ``off`` for no compilation."""
@@ -123,11 +130,12 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     temporary: list[str] = []
     try:
-        handle, source = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".c")
+        prefix = f"{TEMPORARY_PREFIX}{target.name}-"
+        handle, source = tempfile.mkstemp(dir=target.parent, prefix=prefix, suffix=".c")
         temporary.append(source)
         with os.fdopen(handle, "w") as stream:
             stream.write(code)
-        handle, library = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".so")
+        handle, library = tempfile.mkstemp(dir=target.parent, prefix=prefix, suffix=".so")
         os.close(handle)
         temporary.append(library)
         subprocess.run([*_with_parent(), *command, *FLAGS, "-o", library, source], check=True,
@@ -136,7 +144,7 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
         with open(library, "rb") as stream:
             content = stream.read()
             os.fsync(stream.fileno())
-        handle, digest = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".sha256")
+        handle, digest = tempfile.mkstemp(dir=target.parent, prefix=prefix, suffix=".sha256")
         temporary.append(digest)
         with os.fdopen(handle, "w") as stream:
             stream.write(hashlib.sha256(content).hexdigest())
@@ -196,65 +204,85 @@ def _discard(library: Path) -> None:
             pass
 
 
+LOCK_SUFFIX = ".lock"
+TEMPORARY_PREFIX = ".tmp-"
+
+
+def _lock_path(library: Path) -> Path:
+    return library.with_name(f".{library.name}{LOCK_SUFFIX}")
+
+
+def _try_lock(path: Path, blocking: bool) -> int | None:
+    """An open descriptor of ``path`` holding its exclusive ``flock`` (the lock goes with the
+    descriptor's close), or ``None`` when ``blocking`` is false and another process holds it."""
+    handle = os.open(path, os.O_RDONLY | (os.O_CREAT if not path.is_dir() else 0), 0o644)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+    except OSError:
+        os.close(handle)
+        if blocking:
+            raise
+        return None
+    return handle
+
+
 @contextmanager
 def _locked(library: Path) -> Iterator[None]:
-    """Hold an exclusive advisory lock (``fcntl.flock``) on the cache directory of ``library``:
-    worker processes that start on a cold cache wait for one compile instead of compiling the
-    same kernel at once (and discarding each other's half-renamed files). The directory itself
-    is locked, so no lock file is left behind; without ``fcntl`` (Windows) nothing is locked,
-    and the renames keep every file whole either way."""
-    try:
-        import fcntl
-    except ImportError:                              # pragma: no cover - not POSIX
+    """Hold an exclusive advisory lock (``fcntl.flock``) on ``library``'s lock file: worker
+    processes that start on a cold cache wait for one compile of a kernel instead of compiling it
+    at once (and discarding each other's half-renamed files), while other kernels compile beside
+    it. Without ``fcntl`` (Windows) nothing is locked, and the renames keep every file whole
+    either way."""
+    if fcntl is None:                                # pragma: no cover - not POSIX
         yield
         return
     library.parent.mkdir(parents=True, exist_ok=True)
-    handle = os.open(library.parent, os.O_RDONLY)
+    handle = _try_lock(_lock_path(library), blocking=True)
     try:
-        fcntl.flock(handle, fcntl.LOCK_EX)
         yield
     finally:
         os.close(handle)                             # closing releases the lock
+
+
+def _owner_lock(directory: Path, temporary: str) -> Path:
+    """The lock that a compile holds while ``temporary`` is its: its library's lock file, or
+    the directory for a temporary that names no library."""
+    library, dash, _ = temporary[len(TEMPORARY_PREFIX):].rpartition("-")
+    return _lock_path(directory / library) if dash and library.endswith(".so") else directory
 
 
 @cache
 def clear_killed_compiles(directory: Path) -> list[Path]:
     """Remove the temporary files (``.tmp-*``) that killed compiles left in ``directory``.
 
-    Done once per process and directory, only when the directory's lock is free at once (a
-    running compile holds it, and its files are its own).
+    Done once per process and directory; a temporary is removed only when the lock of its
+    compile (its library's lock file, else the directory) is free at once: a running compile
+    holds it, and its files are its own.
 
     Returns
     -------
     list of pathlib.Path
         The files removed.
     """
-    try:
-        import fcntl
-    except ImportError:                              # pragma: no cover - not POSIX
+    if fcntl is None:                                # pragma: no cover - not POSIX
         return []
     try:
-        leftovers = [entry.path for entry in os.scandir(directory)
-                     if entry.name.startswith(".tmp-")]
+        leftovers = sorted(entry.name for entry in os.scandir(directory)
+                           if entry.name.startswith(TEMPORARY_PREFIX))
     except OSError:
         return []
-    if not leftovers:
-        return []
     removed = []
-    handle = os.open(directory, os.O_RDONLY)
-    try:
+    for name in leftovers:
+        handle = _try_lock(_owner_lock(directory, name), blocking=False)
+        if handle is None:                           # a compile runs: leave its files alone
+            continue
         try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:                              # a compile runs: leave its files alone
-            return []
-        for path in leftovers:
-            try:
-                os.unlink(path)
-                removed.append(Path(path))
-            except FileNotFoundError:
-                pass
-    finally:
-        os.close(handle)                             # closing releases the lock
+            os.unlink(directory / name)
+            removed.append(directory / name)
+        except FileNotFoundError:
+            pass
+        finally:
+            os.close(handle)                         # closing releases the lock
     return removed
 
 

@@ -1,9 +1,19 @@
 """Shared fixtures: the paper's preset and solves reused across tests."""
 
+import signal
+
 import numpy as np
 import pytest
 
 import ocp
+
+
+def pytest_configure(config):
+    """Ctrl-C as in a terminal, in the test process and in every xdist worker: a suite started
+    from a shell's background job (``cmd &``, nohup) inherits SIGINT ignored, and the tests of
+    interrupts would wait for a KeyboardInterrupt that never comes."""
+    if signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, signal.SIG_DFL):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class StatesAt:

@@ -166,10 +166,11 @@ def test_compiled_once_cached_and_reused(tmp_path, monkeypatch):
     function = tiny()
     first = compiled(function)
     assert first.is_a("External")
-    files = sorted(tmp_path.iterdir())
+    files = sorted(path for path in tmp_path.iterdir() if not path.name.endswith(".lock"))
     assert len(files) == 2 and files[0].name.startswith("tiny_cache_test-")
-    assert files[0].suffix == ".so"                              # no temporary or lock file left
+    assert files[0].suffix == ".so"                              # no temporary file left
     assert files[1].name == files[0].name + ".sha256"                  # the library's digest
+    assert [path.name for path in tmp_path.glob(".*.lock")] == [f".{files[0].name}.lock"]
     stamp = files[0].stat().st_mtime_ns
     calls = []
     monkeypatch.setattr(compiled_module, "_compile", lambda *a: calls.append(a))
@@ -181,31 +182,36 @@ def test_compiled_once_cached_and_reused(tmp_path, monkeypatch):
 @needs_compiler
 def test_a_compile_holds_the_library_lock(tmp_path, monkeypatch):
     """Worker processes on a cold cache wait for one compile: while it runs, another process
-    (here another open file description of the cache directory) cannot take the lock; a waiter
-    then finds the library intact and does not compile it again."""
+    (here another open file description of the library's lock file) cannot take the lock, while
+    another library's lock is free; a waiter then finds the library intact and does not compile
+    it again."""
     fcntl = pytest.importorskip("fcntl")
     monkeypatch.setenv("PRISMATIC_BIPED_CACHE", str(tmp_path))
     original, seen = compiled_module._compile, []
 
-    def compile_and_probe(code, target, command):
-        other = os.open(target.parent, os.O_RDONLY)
+    def probe(path):
+        other = os.open(path, os.O_RDONLY | os.O_CREAT)
         try:
             fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            seen.append("free")
+            return "free"
         except BlockingIOError:
-            seen.append("held")
+            return "held"
         finally:
             os.close(other)
+
+    def compile_and_probe(code, target, command):
+        seen.append(probe(target.with_name(f".{target.name}.lock")))
+        seen.append(probe(target.with_name(".another_kernel.so.lock")))  # compiles beside it
         original(code, target, command)
 
     monkeypatch.setattr(compiled_module, "_compile", compile_and_probe)
-    assert compiled(tiny()).is_a("External") and seen == ["held"]
+    assert compiled(tiny()).is_a("External") and seen == ["held", "free"]
     # a process that waited: the library is intact once it holds the lock, no second compile
     library = next(tmp_path.glob("*.so"))
     answers = iter([False, True, True])    # missing before the lock, intact once it is held
     monkeypatch.setattr(compiled_module, "_intact", lambda path: next(answers))
     compiled_module._load.cache_clear()
-    assert compiled(tiny()).is_a("External") and seen == ["held"]
+    assert compiled(tiny()).is_a("External") and seen == ["held", "free"]
     assert library.exists()
 
 
@@ -244,7 +250,8 @@ def test_switched_off_or_failing_compiler_falls_back_to_the_vm(tmp_path, monkeyp
     monkeypatch.setenv("CC", "false")                     # a "compiler" that always fails
     assert compiler() == ["false"]
     assert compiled(function) is function
-    assert list(tmp_path.iterdir()) == []                 # the failed compile left nothing
+    assert [path.name for path in tmp_path.iterdir()           # the failed compile left nothing
+            if not path.name.endswith(".lock")] == []
 
 
 def test_default_cache_directory_follows_xdg(monkeypatch, tmp_path):
@@ -263,4 +270,4 @@ def test_an_interrupted_compile_leaves_no_file(tmp_path, monkeypatch):
     monkeypatch.setattr(compiled_module.subprocess, "run", interrupted)
     with pytest.raises(KeyboardInterrupt):
         compiled(tiny())
-    assert list(tmp_path.iterdir()) == []
+    assert [path.name for path in tmp_path.iterdir() if not path.name.endswith(".lock")] == []

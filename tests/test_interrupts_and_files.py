@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 import pytest
 
 import compare
@@ -244,6 +243,24 @@ def test_a_damaged_header_cannot_switch_the_checksum_off(saved, tmp_path):
 
 
 # ---------------------------------------------------------------- killed compiles
+
+
+def test_a_running_compile_keeps_its_temporaries_while_a_killed_ones_go(tmp_path):
+    """Temporaries carry their library's name; those of a library whose lock is held (a
+    compile runs) stay, those of a free one (a killed compile) are removed."""
+    running = [tmp_path / ".tmp-running-0123456789.so-abc.c",
+               tmp_path / ".tmp-running-0123456789.so-abc.so"]
+    killed = [tmp_path / ".tmp-killed-9876543210.so-xyz.c"]
+    for path in running + killed:
+        path.write_bytes(b"half a compile")
+    busy = os.open(tmp_path / ".running-0123456789.so.lock", os.O_RDONLY | os.O_CREAT)
+    try:
+        fcntl.flock(busy, fcntl.LOCK_EX)
+        assert compiled.clear_killed_compiles.__wrapped__(tmp_path) == killed
+        assert all(path.exists() for path in running) and not killed[0].exists()
+    finally:
+        os.close(busy)
+    assert sorted(compiled.clear_killed_compiles.__wrapped__(tmp_path)) == sorted(running)
 
 
 def test_a_killed_compiles_temporaries_are_cleared_by_the_next_run(tmp_path, monkeypatch):

@@ -203,10 +203,13 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     out = _writable_file(args.out)
     step, robot = _problem(args)
-    solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
-                         intervals=args.intervals, degree=args.degree, scheme=args.scheme,
-                         periodic_vertical_velocity=_periodic(args),
-                         friction_sign=_friction_sign(args), starts=args.starts)
+    from .progress import solve_progress
+
+    with solve_progress("solve", _progress(time.perf_counter())):
+        solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
+                             intervals=args.intervals, degree=args.degree, scheme=args.scheme,
+                             periodic_vertical_velocity=_periodic(args),
+                             friction_sign=_friction_sign(args), starts=args.starts)
     if args.tol is not None:
         refinement = ocp.refine(solution, tolerance=args.tol, max_rounds=args.max_rounds)
         for intervals, error, energy in refinement.history:

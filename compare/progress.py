@@ -19,7 +19,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 
-def progress_bar(total: int, description: str, enabled: bool | None = None, **options: Any) -> tqdm:
+def progress_bar(total: int | None, description: str, enabled: bool | None = None, **options: Any) -> tqdm:
     """A tqdm bar over ``total`` jobs, written to standard error.
 
     Parameters
@@ -177,3 +177,31 @@ def count_bar(description: str, progress: bool | None = None, initial: int = 0
     finally:
         if bar is not None:
             bar.close()
+
+
+@contextmanager
+def solve_progress(description: str, lines: Callable[[str], None]) -> Iterator[None]:
+    """Progress of work whose number of Ipopt solves is not known ahead (``biped solve``): on a
+    terminal a counter of the NLPs solved with their iterations and the time so far, elsewhere
+    one ``lines(message)`` per NLP (:func:`ocp.ipopt.observing`)."""
+    from ocp.ipopt import observing
+
+    if not sys.stderr.isatty():
+        def say(name: str, stats: dict[str, Any]) -> None:
+            lines(f"NLP {name}: {stats.get('return_status')}, {stats.get('iter_count')} "
+                  f"iterations")
+
+        with observing(say):
+            yield
+        return
+    with progress_bar(None, description, enabled=True, unit=" NLP") as bar:
+        iterations = 0
+
+        def count(name: str, stats: dict[str, Any]) -> None:
+            nonlocal iterations
+            iterations += int(stats.get("iter_count", 0))
+            bar.set_postfix_str(f"{iterations} Ipopt iterations, last {name}")
+            bar.update(1)
+
+        with observing(count):
+            yield

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import casadi as ca
@@ -112,7 +113,31 @@ def run(solver: ca.Function, options: Mapping[str, Any] | None = None, name: str
     with stop_on_interrupt():
         result = solver(**arguments)
     stats = solver.stats()
+    for observer in list(_OBSERVERS):
+        observer(solver.name(), stats)
     if stats["return_status"] == "Invalid_Option":
         raise ValueError(f"{name} = {dict(options or {})!r}: Ipopt rejected an option value "
                          f"(Invalid_Option); see Ipopt's option list")
     return result, stats
+
+
+_OBSERVERS: list[Callable[[str, dict[str, Any]], None]] = []
+"""The callbacks of :func:`observing`, called after every :func:`run`."""
+
+
+@contextmanager
+def observing(callback: Callable[[str, dict[str, Any]], None]) -> Iterator[None]:
+    """Inside the block, ``callback(solver_name, stats)`` after every Ipopt solve of this
+    process (a command's progress: ``ocp.solve`` runs an unknown number of NLPs).
+
+    Parameters
+    ----------
+    callback : callable
+        Takes the ``nlpsol``'s name and its ``stats()`` (``return_status``, ``iter_count``,
+        ``t_wall_total`` ...).
+    """
+    _OBSERVERS.append(callback)
+    try:
+        yield
+    finally:
+        _OBSERVERS.remove(callback)

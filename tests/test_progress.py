@@ -66,3 +66,18 @@ def test_the_crossvalidation_announces_each_stage():
     said = []
     compare.crossvalidate(step, robot, ga_result=best, intervals=10, progress=said.append)
     assert said == list(STAGES)
+
+
+def test_a_solve_reports_every_nlp_it_runs():
+    """``biped solve`` runs an unknown number of NLPs (continuation, repairs): off a terminal one
+    line per NLP, and the observer is gone after the block."""
+    import ocp
+    from compare.progress import solve_progress
+    from ocp import ipopt
+
+    said = []
+    with solve_progress("solve", said.append):
+        solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
+    assert said and all(line.startswith("NLP ") and " iterations" in line for line in said)
+    assert any(solution.status in line for line in said)
+    assert ipopt._OBSERVERS == []

@@ -205,7 +205,7 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     step, robot = _problem(args)
     from .progress import solve_progress
 
-    with solve_progress("solve", _progress(time.perf_counter())):
+    with solve_progress("solve"):
         solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
                              intervals=args.intervals, degree=args.degree, scheme=args.scheme,
                              periodic_vertical_velocity=_periodic(args),

@@ -180,19 +180,14 @@ def count_bar(description: str, progress: bool | None = None, initial: int = 0
 
 
 @contextmanager
-def solve_progress(description: str, lines: Callable[[str], None]) -> Iterator[None]:
+def solve_progress(description: str) -> Iterator[None]:
     """Progress of work whose number of Ipopt solves is not known ahead (``biped solve``): on a
-    terminal a counter of the NLPs solved with their iterations and the time so far, elsewhere
-    one ``lines(message)`` per NLP (:func:`ocp.ipopt.observing`)."""
+    terminal a counter of the NLPs solved, their iterations and the time so far
+    (:func:`ocp.ipopt.observing`); elsewhere nothing (the command's output is its report)."""
     from ocp.ipopt import observing
 
     if not sys.stderr.isatty():
-        def say(name: str, stats: dict[str, Any]) -> None:
-            lines(f"NLP {name}: {stats.get('return_status')}, {stats.get('iter_count')} "
-                  f"iterations")
-
-        with observing(say):
-            yield
+        yield
         return
     with progress_bar(None, description, enabled=True, unit=" NLP") as bar:
         iterations = 0

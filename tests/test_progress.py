@@ -68,16 +68,18 @@ def test_the_crossvalidation_announces_each_stage():
     assert said == list(STAGES)
 
 
-def test_a_solve_reports_every_nlp_it_runs():
-    """``biped solve`` runs an unknown number of NLPs (continuation, repairs): off a terminal one
-    line per NLP, and the observer is gone after the block."""
+def test_every_nlp_of_a_solve_is_observed_and_off_a_terminal_nothing_is_shown(capsys):
+    """``biped solve`` runs an unknown number of NLPs (continuation, repairs): each one reaches
+    the observers (a counter on a terminal); off a terminal the command shows nothing more, and
+    the observer is gone after the block."""
     import ocp
     from compare.progress import solve_progress
     from ocp import ipopt
 
-    said = []
-    with solve_progress("solve", said.append):
+    seen = []
+    with solve_progress("solve"), ipopt.observing(lambda name, stats: seen.append(stats)):
         solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
-    assert said and all(line.startswith("NLP ") and " iterations" in line for line in said)
-    assert any(solution.status in line for line in said)
+    assert seen and seen[-1]["return_status"] == solution.status
+    assert all(stats["iter_count"] >= 0 for stats in seen)
+    assert capsys.readouterr().err == ""
     assert ipopt._OBSERVERS == []

@@ -180,11 +180,11 @@ def main() -> int:
               f"{repaired} points needed the repair"
               + (f" ({serial.settings.repair}, rounds median {statistics.median(rounds):.0f}, "
                  f"max {max(rounds)})" if rounds else ""))
-    from compare.store import _library_image
+    from compare.store import library_image
 
     for label in ("first (samples every optimum)", "later (copies each point's groups)"):
         started = time.perf_counter()
-        image = _library_image(serial, None)
+        image = library_image(serial, None)
         print(f"  checkpoint image of {total_points} points, {label}: "
               f"{time.perf_counter() - started:.2f} s, {len(image) / 1e6:.1f} MB")
 

@@ -15,7 +15,7 @@ import statistics
 import time
 
 import ocp
-from ocp.collocation import _cached
+from ocp.collocation import cached_transcription
 
 CASES = {
     "min CE (free)": {"cost": "energy"},
@@ -41,7 +41,7 @@ def main() -> None:
     for name, options in CASES.items():
         cold, build, cold_iterations = [], [], []
         for _ in range(args.runs):
-            _cached.cache_clear()
+            cached_transcription.cache_clear()
             started = time.perf_counter()
             solution = ocp.solve(step, robot, **options, **problem)
             cold.append(time.perf_counter() - started)

@@ -25,7 +25,7 @@ import h5py
 
 from .atomic import atomic_write_bytes
 from .calibration import RAW_FIELDS, Calibration
-from .store import (FORMAT, READ_ERRORS, NotOurFile, _open, has_group, new_image,
+from .store import (FORMAT, READ_ERRORS, NotOurFile, has_group, new_image, open_image,
                     target_in_existing_folder, verified_image)
 
 GROUP = "calibration"
@@ -82,7 +82,7 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     """
     source, image = verified_image(path)
     try:
-        with _open(source, image) as handle:
+        with open_image(source, image) as handle:
             if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:
                 raise NotOurFile(f"{str(source)!r} is not a calibration file (no {GROUP}/ group "
                                  f"of a {FORMAT!r} file)")

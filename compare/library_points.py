@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -206,16 +207,21 @@ def starts_neighbours(point: Point) -> bool:
     return point.warm is not None and point.warm.converged
 
 
+_METRICS: dict[int, dict[str, float]] = {}
+""":func:`point_metrics` of the solutions alive, by ``id``; an entry goes with its solution."""
+
+
 def point_metrics(solution: ocp.Solution) -> dict[str, float]:
-    """:data:`METRICS` of one optimum (cached on the solution object)."""
-    cached = getattr(solution, "_library_metrics", None)
+    """:data:`METRICS` of one optimum (computed once per solution object)."""
+    cached = _METRICS.get(id(solution))
     if cached is not None:
         return cached
     samples = solution.sample(METRIC_SAMPLES)
     values = {"energy": solution.energy, "torque_change": solution.torque_change,
               **margins(samples, solution.robot),
               "height_min": float(samples["y"].min()), "height_max": float(samples["y"].max())}
-    object.__setattr__(solution, "_library_metrics", values)
+    _METRICS[id(solution)] = values
+    weakref.finalize(solution, _METRICS.pop, id(solution), None)
     return values
 
 

@@ -987,7 +987,7 @@ def verified_image(path: str | os.PathLike) -> tuple[Path, bytes]:
     return source, image
 
 
-def _open(source: Path, image: bytes) -> h5py.File:
+def open_image(source: Path, image: bytes) -> h5py.File:
     """Open the bytes ``image`` of ``source``; :class:`NotOurFile` if they are not HDF5."""
     try:
         return h5py.File(io.BytesIO(image), "r")
@@ -1028,7 +1028,7 @@ def load(path: str | os.PathLike) -> Results:
         the message names the file and, where known, the HDF5 path of the damaged object.
     """
     source, image = verified_image(path)
-    handle = _open(source, image)
+    handle = open_image(source, image)
     try:
         with handle:
             return _read_file(source, handle)
@@ -1088,7 +1088,7 @@ def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> 
             image.copy(image[key], target, name=name)
 
 
-def _library_image(library: Any, command: str | None) -> bytes:
+def library_image(library: Any, command: str | None) -> bytes:
     """The complete HDF5 file of a gait library, built in memory (no disk is touched)."""
     from .library_points import FAILED, METRICS, point_metrics
 
@@ -1199,7 +1199,7 @@ def save_library(path: str | os.PathLike, library: Any, command: str | None = No
     OSError
         The file cannot be written; an older file at ``path`` is unchanged.
     """
-    return atomic_write_bytes(target_in_existing_folder(path), _library_image(library, command))
+    return atomic_write_bytes(target_in_existing_folder(path), library_image(library, command))
 
 
 def is_library(path: str | os.PathLike) -> bool:
@@ -1219,7 +1219,7 @@ def load_library(path: str | os.PathLike) -> Any:
     from .library_points import Library, Point, Settings, Sweep
 
     source, image = verified_image(path)
-    handle = _open(source, image)
+    handle = open_image(source, image)
     try:
         with handle:
             _read_file(source, handle)  # the format checks

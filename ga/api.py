@@ -81,7 +81,7 @@ def problem_options(preset: str) -> tuple[bool, bool]:
     return settings["periodic_vertical_velocity"], settings["friction_sign"] == "exact"
 
 
-def _check(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
+def check_arguments(step: Any, robot: Any, cost: Any, height: Any, population: Any, generations: Any,
            seed: Any, executor: Any, exact_sign: Any, periodic_vertical_velocity: Any,
            schedule: Any, selection: Any, bounds: Any, quadrature: Any) -> None:
     """Raise ``ValueError`` naming the parameter, its value and what is allowed.
@@ -193,9 +193,9 @@ def optimize(
     config = load_preset(preset)["ga"]
     population = int(config["population"]) if population is None else population
     generations = int(config["generations"]) if generations is None else generations
-    exact_sign, periodic_vertical_velocity = _preset_options(preset, exact_sign,
+    exact_sign, periodic_vertical_velocity = preset_options(preset, exact_sign,
                                                              periodic_vertical_velocity)
-    _check(step, robot, cost, height, population, generations, seed, executor, exact_sign,
+    check_arguments(step, robot, cost, height, population, generations, seed, executor, exact_sign,
            periodic_vertical_velocity, schedule, selection, bounds, quadrature)
     problem = make_problem(step, robot, cost, height, bool(exact_sign),
                            bool(periodic_vertical_velocity), bounds, quadrature, penalty, preset,
@@ -213,7 +213,7 @@ def optimize(
                        record.evaluations, wall_time, height, seed, preset)
 
 
-def _preset_options(preset: str, exact_sign: Any, periodic_vertical_velocity: Any,
+def preset_options(preset: str, exact_sign: Any, periodic_vertical_velocity: Any,
                     ) -> tuple[Any, Any]:
     """``exact_sign`` and ``periodic_vertical_velocity``, the preset's where ``None``."""
     preset_periodic, preset_exact = problem_options(preset)

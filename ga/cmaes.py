@@ -22,7 +22,7 @@ import numpy as np
 from ocp.checks import check_int, check_real
 from ocp.parameters import Robot, Step
 
-from .api import _check, _preset_options, make_problem, make_result
+from .api import check_arguments, make_problem, make_result, preset_options
 from .genes import GeneBounds
 from .quadrature import QuadratureRule
 from .result import Result
@@ -82,9 +82,9 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
     """
     import cma  # a runtime dependency (pyproject.toml), imported where it is used
 
-    exact_sign, periodic_vertical_velocity = _preset_options(preset, exact_sign,
+    exact_sign, periodic_vertical_velocity = preset_options(preset, exact_sign,
                                                              periodic_vertical_velocity)
-    _check(step, robot, cost, height, 2, 1, seed, None, exact_sign, periodic_vertical_velocity,
+    check_arguments(step, robot, cost, height, 2, 1, seed, None, exact_sign, periodic_vertical_velocity,
            None, None, bounds, quadrature)
     population = check_int("population", population, 2, 10**6)
     evaluations = check_int("evaluations", evaluations, population, 10**9)

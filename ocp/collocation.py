@@ -611,7 +611,7 @@ PHASE_MIN_FRACTION = 1e-3
 
 
 @lru_cache(maxsize=64)
-def _cached(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
+def cached_transcription(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
             constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
             constraints: tuple[str, ...], phases: Phases | None) -> Transcription:
     return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,
@@ -659,5 +659,5 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
     if phases is not None and friction == "none":
         raise ValueError("phases are not allowed with friction = 'none': there is no friction "
                          "sign to fix")
-    return _cached(tuple(float(v) for v in mesh), scheme, int(degree), friction,
+    return cached_transcription(tuple(float(v) for v in mesh), scheme, int(degree), friction,
                    constraint_points, options, tuple(constraints), phases)

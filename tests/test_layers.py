@@ -122,3 +122,20 @@ def test_ocp_exports_are_plain_attributes():
         assert name in vars(ocp), name
     assert ocp.solve is ocp.solver.solve and ocp.simulate is ocp.simulation.simulate
     assert ocp.MeshRefinement is ocp.accuracy.MeshRefinement
+
+
+def test_no_private_name_is_imported_across_modules():
+    """A name with a leading underscore is its module's own: no other module of the packages or
+    the benchmarks imports it (``from x import _name``), function-local imports included."""
+    found = []
+    for folder in ("ocp", "ga", "compare", "benchmarks"):
+        for path in sorted((ROOT / folder).glob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if not isinstance(node, ast.ImportFrom):
+                    continue
+                ours = node.level > 0 or (node.module or "").split(".")[0] in {"ocp", "ga",
+                                                                                 "compare"}
+                for alias in node.names:
+                    if ours and alias.name.startswith("_") and not alias.name.startswith("__"):
+                        found.append(f"{path.relative_to(ROOT)}:{node.lineno} {alias.name}")
+    assert found == []

@@ -532,3 +532,21 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
     reproduction.reproduce(workers=1, progress=messages.append, **options)
     assert len(messages) == reproduction.progress_steps("paper", **options)
     assert len(messages) > 2 * len(reproduction.comparison_preset()["heights"])
+
+
+def test_point_metrics_are_computed_once_and_written_onto_nothing():
+    """The metrics of an optimum are kept beside it, not written onto the frozen ocp.Solution,
+    and go when it goes."""
+    import gc
+
+    from compare import library_points
+
+    solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="torque_change", intervals=8)
+    before = dict(vars(solution))
+    first = library_points.point_metrics(solution)
+    assert library_points.point_metrics(solution) is first
+    assert vars(solution).keys() == before.keys()
+    key = id(solution)
+    del solution
+    gc.collect()
+    assert key not in library_points._METRICS

@@ -36,7 +36,6 @@ import json
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,90 +48,13 @@ from ocp.checks import SEED_MAX, check_int, check_seed
 from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance,
                                   evaluate_set, load_observables, load_unknowns, observed,
                                   residuals)
+from .calibration_result import Calibration
+from .calibration_store import load_calibration, save_calibration
 from .progress import check_progress, count_bar
 from .reproduction import comparison_preset, height_name
 from .workers import SerialExecutor, run_in_processes
 
 # ---------------------------------------------------------------- the study
-
-
-@dataclass(frozen=True, eq=False)
-class Calibration:
-    """A calibration study, done or under way.
-
-    Attributes
-    ----------
-    settings : dict
-        What fixes the sequence of points: ``budget``, ``seed``, ``seeds``, ``heights`` [m],
-        ``generations`` (0: the preset's), ``design_size``, ``batch``, ``local_sigma``,
-        ``preset``, and the data files' ``ranges``, ``choices`` and ``observables`` (a study
-        resumes only on the same ones).
-    unknown_names : tuple of str
-        The continuous unknowns, columns of ``unit``.
-    combinations : tuple of str
-        The discrete combinations, e.g. ``"friction=paper, friction_sign=smooth"``.
-    observable_names : tuple of str
-    run_names : tuple of str
-        Columns of the raw arrays.
-    unit : ndarray, shape (n, d)
-        Each evaluated point in the unit cube of the continuous unknowns.
-    combination : ndarray of int, shape (n,)
-    phase : ndarray of int, shape (n,)
-        0 design, 1 local (:data:`PHASES`).
-    raw : dict of str to ndarray, shape (n, seeds, runs)
-        :data:`RAW_FIELDS` of every evaluation.
-    observed : ndarray, shape (n, 2, observables)
-        The observables with ``penalty_in_j`` False (0) and True (1).
-    distance : ndarray, shape (n, 2)
-    wall_time : float
-        [s] spent evaluating, summed over the runs of the study (a resumed run adds its own).
-    """
-
-    settings: dict[str, Any]
-    unknown_names: tuple[str, ...]
-    combinations: tuple[str, ...]
-    observable_names: tuple[str, ...]
-    run_names: tuple[str, ...]
-    unit: np.ndarray
-    combination: np.ndarray
-    phase: np.ndarray
-    raw: dict[str, np.ndarray]
-    observed: np.ndarray
-    distance: np.ndarray
-    wall_time: float = 0.0
-
-    @property
-    def evaluations(self) -> int:
-        """Evaluations done."""
-        return len(self.combination)
-
-    @property
-    def complete(self) -> bool:
-        """Whether the whole budget is evaluated."""
-        return self.evaluations >= int(self.settings["budget"])
-
-    def best(self) -> tuple[int, int]:
-        """``(evaluation, penalty_in_j)`` of the smallest distance."""
-        flat = int(np.argmin(self.distance))
-        return divmod(flat, self.distance.shape[1])
-
-    def parameters(self, index: int, penalty_in_j: int = 0) -> dict[str, Any]:
-        """The parameter set of one evaluation, decoded."""
-        values = dict(_unknowns(self.settings).decode(self.unit[index],
-                                                      int(self.combination[index])))
-        values["penalty_in_j"] = bool(penalty_in_j)
-        return values
-
-
-def _unknowns(settings: dict[str, Any]) -> Unknowns:
-    """The search space a study was run on: its stored ranges and choices (so that a later edit
-    of ``data/calibration.toml`` does not change how an old file decodes)."""
-    if "ranges" not in settings:
-        return load_unknowns(settings.get("unknowns", "calibration"))
-    continuous = tuple(Unknown(str(name), float(low), float(high), str(scale), bool(integer))
-                       for name, low, high, scale, integer in settings["ranges"])
-    discrete = {str(key): tuple(values) for key, values in settings["choices"]}
-    return Unknowns(continuous, discrete, {})
 
 
 def stored_observables(settings: dict[str, Any]) -> tuple[Observable, ...]:
@@ -311,8 +233,6 @@ class _Ledger:
 
     def write(self) -> None:
         if self.out is not None:
-            from .calibration_store import save_calibration
-
             save_calibration(self.out, self.result())
 
 
@@ -385,8 +305,6 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
     if out is not None and Path(out).exists():
-        from .calibration_store import load_calibration
-
         stored = load_calibration(out)
         mine, theirs = _comparable(settings), _comparable(stored.settings)
         for key in mine:

@@ -24,7 +24,8 @@ from pathlib import Path
 import h5py
 
 from .atomic import atomic_write_bytes
-from .calibration import RAW_FIELDS, Calibration
+from .calibration_problem import RAW_FIELDS
+from .calibration_result import Calibration
 from .store import (FORMAT, READ_ERRORS, NotOurFile, has_group, new_image, open_image,
                     target_in_existing_folder, verified_image)
 

@@ -16,9 +16,8 @@ import ocp
 from ocp.parameters import problem_settings
 
 from .crossval import margins
-
-SOLVED, FAILED = "solved", "failed"
-"""The status of a finished grid point."""
+from .library_status import FAILED, SOLVED
+from .lookup import table_of
 
 DEFAULT_LENGTHS = (0.02, 0.12, 11)
 """Default step lengths [m]: ``numpy.linspace(0.02, 0.12, 11)`` (the issue's range)."""
@@ -278,8 +277,6 @@ class Library:
         cost : str, optional
             Which sweep; default the only one, or ``"energy"``.
         """
-        from .lookup import table_of
-
         return table_of(self, self._cost(cost)).trajectory(length, duration)
 
     def _cost(self, cost: str | None) -> str:

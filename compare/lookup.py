@@ -33,7 +33,7 @@ blend smears the switch (the lookup samples with the smooth sign of the robot's 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -41,7 +41,10 @@ import ocp
 from ocp.checks import check_int, check_real
 from ocp.solution import sample_trajectory
 
-from .library_points import SOLVED, Library
+from .library_status import SOLVED
+
+if TYPE_CHECKING:                     # the library's type only: lookup stands below it
+    from .library_points import Library
 
 _SCALE_POWERS = np.array([0, 0, 1, 1, 2, 2])
 """``T`` to this power turns each state of :data:`ocp.STATE` into its ``τ``-derivative."""

@@ -139,3 +139,55 @@ def test_no_private_name_is_imported_across_modules():
                     if ours and alias.name.startswith("_") and not alias.name.startswith("__"):
                         found.append(f"{path.relative_to(ROOT)}:{node.lineno} {alias.name}")
     assert found == []
+
+
+def _local_imports(path: Path, package: str) -> set[str]:
+    """The modules of ``package`` that the file at ``path`` imports, function-local imports
+    included, ``if TYPE_CHECKING:`` blocks (annotations only) left out."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skipped: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and ast.unparse(node.test) in {"TYPE_CHECKING",
+                                                                   "typing.TYPE_CHECKING"}:
+            skipped.update(id(child) for child in ast.walk(node))
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module:
+                found.add(node.module.split(".")[0])
+            else:
+                found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and \
+                node.module.startswith(package + "."):
+            found.add(node.module.split(".")[1])
+        elif isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[1] for alias in node.names
+                         if alias.name.startswith(package + "."))
+    return found - {path.stem}
+
+
+@pytest.mark.parametrize("package", ["ocp", "ga", "compare"])
+def test_no_import_circles_within_a_package(package):
+    """The modules of a package import each other without a circle, function-local imports
+    included (a circle hidden inside a function is still one)."""
+    folder = ROOT / package
+    modules = {path.stem for path in folder.glob("*.py")} - {"__init__"}
+    graph = {name: _local_imports(folder / f"{name}.py", package) & modules for name in modules}
+    state: dict[str, int] = {}
+    circles = []
+
+    def visit(name: str, trail: list[str]) -> None:
+        state[name] = 1
+        for other in sorted(graph[name]):
+            if state.get(other) == 1:
+                circles.append(trail[trail.index(other):] + [other])
+            elif other not in state:
+                visit(other, trail + [other])
+        state[name] = 2
+
+    for name in sorted(graph):
+        if name not in state:
+            visit(name, [name])
+    assert circles == []

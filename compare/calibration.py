@@ -330,7 +330,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
 def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
                   executor: Executor) -> None:
     """CMA-ES (pycma) from the best design point, in its discrete combination."""
-    import cma  # optional until the runtime dependency lands; imported only when needed
+    import cma  # a runtime dependency; imported where CMA-ES runs
 
     best = int(np.argmin([row["distance"].min() for row in ledger.rows]))
     start, combo = ledger.rows[best]["unit"], ledger.rows[best]["combination"]

@@ -110,8 +110,9 @@ class Solution:
     constraint_max : ndarray, shape (9,)
         Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
         dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
-        entry is a violation between the points where the NLP imposed the constraint, which
-        ``success`` does not see. :func:`ocp.constraint_violation` gives it per interval.
+        entry above ``[collocation] dense_tolerance`` is a violation between the points where
+        the NLP imposed the constraint, and makes ``success`` false.
+        :func:`ocp.constraint_violation` gives it per interval.
     """
 
     success: bool

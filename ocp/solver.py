@@ -465,9 +465,8 @@ def repair_dense(solution: Solution, rounds: int = 2, *, graded: bool = False) -
         Where the optimum touches a path constraint (the ZMP at the sole's edge in the paper's
         minimum-CE steps), the touch falls between two imposed points and rises above the
         bound by ``O(Δ²)``; a bisection divides that by 4 per round, and the re-solved optimum
-        often moves its touch into another coarse interval: six bisections left 28 of the 99
-        minimum-CE points of the default library grid failing by 1.2e-6 to 7.8e-6, where the
-        graded split passed all 28 within 9 rounds (docs/results.md, gait library).
+        often moves its touch into another coarse interval, where the graded split reaches
+        the tolerance in fewer rounds (docs/results.md, gait library).
 
     Returns
     -------

@@ -24,11 +24,13 @@ from .solver import default_continuation, solve
 from .trajectory import Trajectory
 
 __all__ = [
-    "CONSTRAINTS", "COSTS", "ConstantTorqueWalk", "constant_torque", "constant_torque_walk", "FRICTION_MODELS", "INTEGRATORS", "JERK", "OUTPUTS",
-    "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS", "SCHEMES", "STATE", "Collocation",
-    "ErrorEstimate", "Gains", "MeshRefinement", "Model", "Robot", "Simulation", "Solution",
-    "SolveError", "Stage", "Step", "Trajectory", "Transcription", "accuracy", "collocation",
-    "collocation_coefficients", "constraint_violation", "default_continuation", "estimate_error",
-    "for_robot", "imposed_constraints", "independent_quadrature", "load_preset", "model", "refine",
-    "sample_trajectory", "simulate", "simulation", "solve", "solver", "trajectory", "transcription",
+    "CONSTRAINTS", "COSTS", "ConstantTorqueWalk", "constant_torque_walk", "FRICTION_MODELS",
+    "INTEGRATORS", "JERK", "OUTPUTS", "ROBOT_PARAMETERS", "SAMPLE_FIELDS", "SAMPLE_UNITS",
+    "SCHEMES", "STATE", "Collocation", "ErrorEstimate", "Gains", "MeshRefinement", "Model",
+    "Robot", "Simulation", "Solution", "SolveError", "Stage", "Step", "Trajectory",
+    "Transcription", "collocation_coefficients", "constraint_violation", "default_continuation",
+    "estimate_error", "for_robot", "imposed_constraints", "independent_quadrature", "load_preset",
+    "model", "refine", "sample_trajectory", "simulate", "solve", "transcription",
 ]
+"""The public names; the submodules (``ocp.solver``, ``ocp.collocation`` ...) are reached by
+their module names, not listed here."""

@@ -191,3 +191,12 @@ def test_no_import_circles_within_a_package(package):
         if name not in state:
             visit(name, [name])
     assert circles == []
+
+
+@pytest.mark.parametrize("package", ["ocp", "ga", "compare"])
+def test_a_packages_public_names_hold_no_modules(package):
+    """``__all__`` lists what a user calls or reads; submodules are reached by their names."""
+    module = importlib.import_module(package)
+    listed = [name for name in module.__all__
+              if isinstance(getattr(module, name), types.ModuleType)]
+    assert listed == []

@@ -50,7 +50,7 @@ from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unkno
                                   residuals)
 from .calibration_result import Calibration
 from .calibration_store import load_calibration, save_calibration
-from .progress import check_progress, count_bar
+from .progress import check_progress, evaluation_bar, silent
 from .reproduction import comparison_preset, height_name
 from .workers import SerialExecutor, run_in_processes
 
@@ -241,10 +241,6 @@ def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(settings))
 
 
-def _silent(done: int, distance: float) -> None:
-    """A progress callback that shows nothing."""
-
-
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
@@ -296,12 +292,10 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         raise ValueError(f"executor = {executor!r} is not allowed: a "
                          f"concurrent.futures.Executor or None")
     if not callable(check_progress(progress)):
-        with count_bar("calibrate", progress) as report:
+        with evaluation_bar(budget, "calibrate", progress) as advance:
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,
-                             preset=preset, progress=(_silent if report is None else
-                                                      lambda done, distance: report(done, 0,
-                                                                                    budget)))
+                             preset=preset, progress=advance or silent)
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
     if out is not None and Path(out).exists():

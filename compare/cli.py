@@ -338,7 +338,7 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     from .calibration import calibrate, table_text
     from .calibration_store import is_calibration_file, load_calibration
-    from .progress import progress_bar
+    from .progress import evaluation_bar
     from .workers import check_scheduler, check_workers, open_executor
 
     try:
@@ -356,13 +356,10 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
                            f"give a new file or a study to resume")
     started = time.perf_counter()
-    with progress_bar(args.budget, "calibrate", initial=min(done, args.budget)) as bar, \
+    with evaluation_bar(args.budget, "calibrate", initial=min(done, args.budget)) as advance, \
             open_executor(args.workers, args.scheduler) as executor:
-        def advance(evaluations: int, distance: float) -> None:
-            bar.update(evaluations - bar.n)
-            bar.set_postfix(distance=f"{distance:.3g}")
         study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
-                          progress=advance)
+                          progress=advance or False)
     print(table_text(study))
     print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
           f"this study, {time.perf_counter() - started:.1f} s this run")
@@ -502,7 +499,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.parameters import Robot
 
     from .library import FAILED, SOLVED, Settings, check_grid, sweep
-    from .progress import progress
+    from .progress import count_bar
     from .workers import check_scheduler, check_workers, open_executor
 
     out = _writable_file(args.out)
@@ -525,24 +522,13 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if args.cost else (("energy",) if args.consistent else ("energy", "torque_change"))
     settings = Settings(preset=preset, intervals=args.intervals)
     total = lengths.size * durations.size * len(costs)
-    bar = None
-
-    def show(done: int, failed: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:       # a tqdm bar on a terminal, plain lines in a log
-            bar = progress(total, "library", initial=done)
-        bar.set_postfix(failed=failed)
-        bar.update(done - bar.n)
-
     started = time.perf_counter()
-    try:
-        with open_executor(args.workers, args.scheduler, jobs=total) as executor:
-            library = sweep(lengths, durations, costs, robot=robot, settings=settings,
-                            executor=executor, out=out.path, progress=show,
-                            command=shlex.join([PROGRAM, *argv]))
-    finally:
-        if bar is not None:
-            bar.close()
+    # a tqdm bar on a terminal, plain lines in a log
+    with count_bar("library", lines=True) as show, \
+            open_executor(args.workers, args.scheduler, jobs=total) as executor:
+        library = sweep(lengths, durations, costs, robot=robot, settings=settings,
+                        executor=executor, out=out.path, progress=show,
+                        command=shlex.join([PROGRAM, *argv]))
     failed = 0
     for cost, counts in library.counts().items():
         failed += counts[FAILED]

@@ -51,17 +51,13 @@ from .library_points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENG
                              LIBRARY_IPOPT, METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library,
                              Point, Retry, Settings, Sweep, point_metrics)
 from .library_solve import solve_point
-from .progress import check_progress, count_bar
+from .progress import check_progress, count_bar, silent
 from .workers import SerialExecutor
 
 __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED",
            "LIBRARY_IPOPT", "METRICS", "METRIC_SAMPLES", "REPAIRS", "SOLVED", "Library", "Point",
            "Retry", "Settings", "Sweep", "candidates", "check_grid", "grid_values",
            "point_metrics", "seed_index", "solve_point", "sweep"]
-
-
-def _silent(done: int, failed: int, total: int) -> None:
-    """A progress callback that shows nothing."""
 
 
 def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
@@ -138,7 +134,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         with count_bar("library", progress) as report:
             return sweep(lengths, durations, costs, robot=robot, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
-                         progress=report or _silent, command=command)
+                         progress=report or silent, command=command)
     from . import store
 
     library = Library(robot, settings, lengths, durations,

@@ -3,10 +3,10 @@
 One place for how a sweep shows its progress: points done, failed, rate and time left. The
 Python API's ``progress`` parameters take ``None`` (the default: a bar when standard error is a
 terminal, nothing elsewhere), ``True`` (a bar), ``False`` (nothing) or a callable of their own
-(:func:`check_progress`). The bar
-(:func:`progress_bar`) is off when standard error is not a terminal unless asked for; where a log
-should still see the progress (``biped library`` under ``nohup`` or in CI), :func:`progress`
-gives the bar on a terminal and :class:`ProgressLines`, a plain line now and then, elsewhere.
+(:func:`check_progress`). The bar (:func:`progress_bar`) is off when standard error is not a
+terminal unless asked for; where a log should still see the progress (``biped library`` under
+``nohup`` or in CI), :func:`progress_lines` gives the bar on a terminal and
+:class:`ProgressLines`, a plain line now and then, elsewhere.
 """
 
 from __future__ import annotations
@@ -110,7 +110,7 @@ class ProgressLines:
         self._written_n, self._written_at = self.n, now
 
 
-def progress(total: int, description: str, initial: int = 0) -> Any:
+def progress_lines(total: int, description: str, initial: int = 0) -> Any:
     """A tqdm bar (:func:`progress_bar`) when standard error is a terminal, else
     :class:`ProgressLines`: a log gets a plain line now and then instead of nothing."""
     if sys.stderr.isatty():
@@ -125,6 +125,10 @@ def check_progress(progress: Any) -> Any:
         return progress
     raise ValueError(f"progress = {progress!r} is not allowed: None (a bar on a terminal), "
                      f"True, False or a callable")
+
+
+def silent(*progress: Any) -> None:
+    """A progress callback that shows nothing (what ``progress=False`` becomes)."""
 
 
 def _bar_enabled(progress: bool | None) -> bool:
@@ -156,11 +160,12 @@ def message_bar(total: int, description: str, progress: bool | None = None
 
 
 @contextmanager
-def count_bar(description: str, progress: bool | None = None, initial: int = 0
+def count_bar(description: str, progress: bool | None = None, lines: bool = False
               ) -> Iterator[Callable[[int, int, int], None] | None]:
-    """A bar fed by ``report(done, failed, total)`` calls (a sweep's progress callback);
-    ``None`` when the bar is off."""
-    if not _bar_enabled(progress):
+    """A bar fed by ``report(done, failed, total)`` calls (a sweep's progress callback), the
+    failures after it; ``None`` when the bar is off. ``lines``: off a terminal, plain lines
+    (:func:`progress`) instead of nothing, as a command's log wants them."""
+    if not lines and not _bar_enabled(progress):
         yield None
         return
     bar: Any = None
@@ -168,15 +173,32 @@ def count_bar(description: str, progress: bool | None = None, initial: int = 0
         def report(done: int, failed: int, total: int) -> None:
             nonlocal bar
             if bar is None:
-                bar = progress_bar(total, description, enabled=True, initial=done)
-            if failed:
-                bar.set_postfix(failed=failed)
+                bar = (progress_lines(total, description, initial=done) if lines else
+                       progress_bar(total, description, enabled=True, initial=done))
+            bar.set_postfix(failed=failed)
             bar.update(done - bar.n)
 
         yield report
     finally:
         if bar is not None:
             bar.close()
+
+
+@contextmanager
+def evaluation_bar(total: int, description: str, progress: bool | None = None,
+                   initial: int = 0) -> Iterator[Callable[[int, float], None] | None]:
+    """A bar over ``total`` evaluations fed by ``advance(evaluations_done, distance)`` (the
+    calibration study's progress callback), the smallest distance after it; ``None`` when the
+    bar is off."""
+    if not _bar_enabled(progress):
+        yield None
+        return
+    with progress_bar(total, description, enabled=True, initial=initial) as bar:
+        def advance(evaluations: int, distance: float) -> None:
+            bar.update(evaluations - bar.n)
+            bar.set_postfix(distance=f"{distance:.3g}")
+
+        yield advance
 
 
 @contextmanager

@@ -25,17 +25,13 @@ from ocp.parameters import check_problem, problem_settings
 
 from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate, preset_constraint_points
-from .progress import check_progress, message_bar
+from .progress import check_progress, message_bar, silent
 from .workers import run_in_processes
 
 METHODS = ("ga", "collocation")
 """The two methods, as named in the results file."""
 
 Progress = Callable[[str], None]
-
-
-def _silent(message: str) -> None:
-    """A progress callback that shows nothing."""
 
 
 def comparison_preset(preset: str = "paper") -> dict[str, Any]:
@@ -470,7 +466,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         with message_bar(total, "reproduce", progress) as say:
             return reproduce(step, robot, seed=seed, intervals=intervals,
                              with_sensitivity=with_sensitivity, with_crossval=with_crossval,
-                             preset=preset, workers=workers, progress=say or _silent,
+                             preset=preset, workers=workers, progress=say or silent,
                              with_consistent=with_consistent)
     started = time.perf_counter()
     check_flag("with_consistent", with_consistent)

@@ -28,19 +28,14 @@ _RECORDED: list[int] = []
 
 
 @contextmanager
-def stop_on_interrupt() -> Iterator[None]:
-    """Raise ``KeyboardInterrupt`` after the block if SIGINT arrived during it.
-
-    The previous handler still runs at once (so CasADi sees the interrupt and stops its loop
-    early); this only makes sure the interrupt is not lost. Outside the main thread, where Python
-    delivers no signals, and where SIGINT is ignored or left to the system, it does nothing.
-    """
+def _recorded_into(arrived: list[int]) -> Iterator[bool]:
+    """Inside the block, every SIGINT is appended to ``arrived`` and then handled by the handler
+    it had before; yields whether it is recorded (not outside the main thread, where Python
+    delivers no signals, nor where SIGINT is ignored or left to the system)."""
     previous = signal.getsignal(signal.SIGINT)
-    if (threading.current_thread() is not threading.main_thread()
-            or not callable(previous)):
-        yield
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield False
         return
-    arrived: list[int] = []
 
     def record(signum: int, frame: Any) -> None:
         arrived.append(signum)
@@ -48,18 +43,31 @@ def stop_on_interrupt() -> Iterator[None]:
 
     signal.signal(signal.SIGINT, record)
     try:
-        yield
-    except BaseException as error:
-        if arrived and not isinstance(error, KeyboardInterrupt):
-            # CasADi can turn the interrupt into another error ("SystemError: ... returned a
-            # result with an exception set"): it is still the user's Ctrl-C
-            raise KeyboardInterrupt from error
-        raise
+        yield True
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def stop_on_interrupt() -> Iterator[None]:
+    """Raise ``KeyboardInterrupt`` after the block if SIGINT arrived during it.
+
+    The previous handler still runs at once (so CasADi sees the interrupt and stops its loop
+    early); this only makes sure the interrupt is not lost. Outside the main thread, where Python
+    delivers no signals, and where SIGINT is ignored or left to the system, it does nothing.
+    """
+    arrived: list[int] = []
+    with _recorded_into(arrived):
+        try:
+            yield
+        except BaseException as error:
+            if arrived and not isinstance(error, KeyboardInterrupt):
+                # CasADi can turn the interrupt into another error ("SystemError: ... returned
+                # a result with an exception set"): it is still the user's Ctrl-C
+                raise KeyboardInterrupt from error
+            raise
     if arrived:
         raise KeyboardInterrupt
-
 
 
 @contextmanager
@@ -70,25 +78,18 @@ def recording_interrupts() -> Iterator[None]:
     caught and dropped. Outside the main thread, or where SIGINT is ignored or left to the
     system, nothing is recorded.
     """
-    previous = signal.getsignal(signal.SIGINT)
-    if threading.current_thread() is not threading.main_thread() or not callable(previous):
-        yield
-        return
-
-    def record(signum: int, frame: Any) -> None:
-        _RECORDED.append(signum)
-        previous(signum, frame)
-
     _RECORDED.clear()
-    filtered = _WithoutInterruptWarnings(sys.stderr)
-    sys.stderr = filtered
-    signal.signal(signal.SIGINT, record)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        _RECORDED.clear()
-        sys.stderr = filtered.release()
+    with _recorded_into(_RECORDED) as recorded:
+        if not recorded:
+            yield
+            return
+        filtered = _WithoutInterruptWarnings(sys.stderr)
+        sys.stderr = filtered
+        try:
+            yield
+        finally:
+            _RECORDED.clear()
+            sys.stderr = filtered.release()
 
 
 _CASADI_LINE = "CasADi - "

@@ -36,12 +36,9 @@ from ocp.checks import check_int
 from .atomic import writable_folder
 from .crossval import CONTACT_FRACTION
 from .figures_common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS,
-                             METHOD_LABELS, MM, PAPER, REFERENCE_COLOR, Samples, figure_legend,
-                             finish, new_figure, plot_pair, problem_of, problem_title,
-                             reference_name, run_label, runs_of, sample_runs)
-from .figures_common import cost_symbol as _cost_symbol
-from .figures_common import intervals as _intervals
-from .figures_common import save as _save
+                             METHOD_LABELS, MM, PAPER, REFERENCE_COLOR, Samples, cost_symbol,
+                             figure_legend, finish, intervals, new_figure, plot_pair, problem_of,
+                             problem_title, reference_name, run_label, runs_of, sample_runs, save)
 from .figures_gait import WHOLE_FIGURES
 from .figures_library import LIBRARY_FIGURES, library_figures
 from .reproduction import BASELINE_TEXT, METHODS, height_name
@@ -75,7 +72,7 @@ def _convergence_panel(axes: Axes, results: Any, cost: str) -> bool:
     figure_number = 6 if cost == "energy" else 7
     paper = problem_of(results) == PAPER
     finish(axes, f"{COST_LABELS[cost]}" + (f" (paper Fig. {figure_number})" if paper else ""),
-           "generation", f"{_cost_symbol(cost)} [{COST_UNITS[cost]}] (GA: penalty included)")
+           "generation", f"{cost_symbol(cost)} [{COST_UNITS[cost]}] (GA: penalty included)")
     return True
 
 
@@ -107,8 +104,7 @@ def _switch_lines(axes: Axes, results: Any, label: bool) -> None:
     """The friction switch times of each collocation run with exact friction, dotted."""
     runs = runs_of(results)
     for cost in COST_LABELS:
-        run = runs.get(("collocation", cost))
-        times = np.asarray(getattr(run, "switch_times", ()) if run is not None else ())
+        times = np.asarray(getattr(runs.get(("collocation", cost)), "switch_times", ()))
         for i, time in enumerate(times):
             axes.axvline(time, color=COST_COLORS[cost], linestyle=":", linewidth=1.2,
                          label=(f"friction switch, {COST_LABELS[cost]}, collocation"
@@ -241,7 +237,7 @@ def _shade_ballistic(axes: Axes, sampled: Samples, name: str, gravity: float) ->
         samples = sampled.get((method, name))
         if samples is None:
             continue
-        phases = _intervals(samples["t"], _no_contact(samples, gravity))
+        phases = intervals(samples["t"], _no_contact(samples, gravity))
         for i, (start, end) in enumerate(phases):
             axes.axvspan(start, end, color=METHOD_COLORS[method], alpha=0.15, linewidth=0,
                          label=(f"ballistic phase, {METHOD_LABELS[method]}: ÿ + g < "
@@ -485,7 +481,7 @@ def make_figures(results: Any, folder: str | os.PathLike, *, samples: int = 2001
     def write(stem: str, figure: Figure | None) -> None:
         if figure is not None:
             path = target / f"{stem}.png"
-            _save(figure, path)
+            save(figure, path)
             written.append(path)
 
     for prefix, part, stems in parts:

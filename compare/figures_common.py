@@ -54,10 +54,12 @@ def cost_symbol(cost: str) -> str:
 
 
 def run_label(name: str) -> str:
-    """``energy -> "min CE"``, ``height_100mm -> "y = 100 mm"``."""
+    """``energy -> "min CE"``, ``height_100mm -> "y = 100 mm"``, any other name as it is."""
     if name in COST_LABELS:
         return COST_LABELS[name]
-    return "y = " + name.removeprefix("height_").replace("mm", " mm")
+    if name.startswith("height_"):
+        return "y = " + name.removeprefix("height_").replace("mm", " mm")
+    return name
 
 
 def reference_name(results: Any) -> str:
@@ -198,8 +200,9 @@ def figure_legend(figure: Figure, panels: list[Axes], ncol: int,
     figure.legend(handles.values(), handles.keys(), loc=loc, ncol=ncol, fontsize="small")
 
 
-def save(figure: Figure, path: Path) -> None:
-    """Render ``figure`` as PNG in memory and write it whole (no partial PNG on failure).
+def save(figure: Figure, path: Path, dpi: float = DPI) -> None:
+    """Render ``figure`` as PNG (``dpi`` dots per inch) in memory and write it whole (no
+    partial PNG on failure).
 
     Raises
     ------
@@ -208,7 +211,7 @@ def save(figure: Figure, path: Path) -> None:
     """
     try:
         image = io.BytesIO()
-        figure.savefig(image, format="png", dpi=DPI)
+        figure.savefig(image, format="png", dpi=dpi)
         atomic_write_bytes(path, image.getbuffer())
     except OSError as error:
         raise ValueError(f"folder = {str(path.parent)!r}: cannot write {path.name} ({error})"

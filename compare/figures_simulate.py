@@ -6,12 +6,11 @@ against the sole ``±zmp_limit``, over the step's time [s]. The colour names the
 style the method. The ZMP axis is linear inside the sole and logarithmic beyond it (``symlog``),
 so a ZMP a few millimetres outside and one metres outside (the paper's law near ``N → 0``) are
 both readable. Built with Matplotlib's object API (no pyplot state) and written as a PNG,
-atomically (:func:`compare.atomic.atomic_write_bytes`).
+atomically (:func:`compare.figures_common.save`).
 """
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,15 +23,9 @@ from matplotlib.ticker import FixedLocator, FuncFormatter
 
 from ocp.simulation import Simulation
 
-from .atomic import atomic_write_bytes
-
-MM = 1e3
-"""Metres to millimetres."""
+from .figures_common import METHOD_LABELS, METHOD_LINES, MM, run_label, save
 
 DPI = 120
-
-METHOD_LINES = {"ga": "-", "collocation": "--"}
-METHOD_LABELS = {"ga": "GA", "collocation": "collocation"}
 
 
 @dataclass(frozen=True)
@@ -49,16 +42,6 @@ class SimulatedProblem:
 
     title: str
     simulations: Sequence[tuple[tuple[str, str], Simulation]]
-
-
-def run_label(name: str) -> str:
-    """``energy -> "min CE"``, ``torque_change -> "min TC"``, ``height_100mm -> "y = 100 mm"``."""
-    labels = {"energy": "min CE", "torque_change": "min TC"}
-    if name in labels:
-        return labels[name]
-    if name.startswith("height_"):
-        return "y = " + name.removeprefix("height_").replace("mm", " mm")
-    return name
 
 
 COLORS_10 = [f"C{k}" for k in range(10)]
@@ -151,10 +134,8 @@ def simulation_figure(problems: Sequence[SimulatedProblem]) -> Figure:
 
 def write_simulation_figure(path: str | Path, problems: Sequence[SimulatedProblem]) -> Path:
     """Render :func:`simulation_figure` as a PNG and write it to ``path`` atomically."""
-    figure = simulation_figure(problems)
-    with io.BytesIO() as image:
-        figure.savefig(image, format="png", dpi=DPI)
-        return atomic_write_bytes(path, image.getbuffer())
+    save(simulation_figure(problems), Path(path), dpi=DPI)
+    return Path(path)
 
 
 __all__ = ["SimulatedProblem", "simulation_figure", "write_simulation_figure"]

@@ -113,8 +113,8 @@ def test_ballistic_intervals():
     t = np.linspace(0.0, 1.0, 11)
     mask = np.zeros(11, dtype=bool)
     mask[[0, 1, 5, 6, 7]] = True
-    assert np.allclose(figures._intervals(t, mask), [(0.0, 0.1), (0.5, 0.7)])
-    assert figures._intervals(t, np.zeros(11, dtype=bool)) == []
+    assert np.allclose(figures_common.intervals(t, mask), [(0.0, 0.1), (0.5, 0.7)])
+    assert figures_common.intervals(t, np.zeros(11, dtype=bool)) == []
 
 
 # ---------------------------------------------------------------- what a reader sees

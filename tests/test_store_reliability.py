@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 import compare
 import ocp
-from compare import figures, store
+from compare import figures_common, store
 from compare.cli import main
 
 SAMPLES = 51
@@ -176,7 +176,7 @@ def test_a_failing_figure_leaves_no_partial_png(tmp_path, monkeypatch):
     path = tmp_path / "torques.png"
     figure = Figure()
     figure.add_subplot().plot([0, 1], [1, 0])
-    figures._save(figure, path)
+    figures_common.save(figure, path)
     assert path.read_bytes().startswith(b"\x89PNG\r\n\x1a\n")
     before = path.read_bytes()
 
@@ -187,7 +187,7 @@ def test_a_failing_figure_leaves_no_partial_png(tmp_path, monkeypatch):
     figure = Figure()
     figure.add_subplot().plot([0, 1], [0, 1])
     with pytest.raises(ValueError, match="cannot write torques.png"):
-        figures._save(figure, path)
+        figures_common.save(figure, path)
     assert path.read_bytes() == before and sorted(tmp_path.iterdir()) == [path]
 
 

@@ -44,6 +44,7 @@ import numpy as np
 import ocp
 from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
+from ocp.parameters import GENERATIONS_RANGE
 
 from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance,
                                   evaluate_set, load_observables, load_unknowns, observed,
@@ -111,7 +112,7 @@ def _check_settings(budget: Any, seed: Any, seeds: Any, heights: Any, generation
     if len(heights) < 2:
         raise ValueError(f"heights = {list(heights)!r} is not allowed: at least 2 heights")
     if generations is not None:
-        check_int("generations", generations, 1, 10**6)
+        check_int("generations", generations, *GENERATIONS_RANGE)
     check_int("batch", batch, 1, 10_000)
 
 

@@ -134,6 +134,7 @@ def _problem(args: argparse.Namespace):
 def _check_flags(args: argparse.Namespace) -> None:
     """Range checks of the numeric flags, naming the flag, before any work."""
     from ocp.checks import check_int, check_real, check_seed
+    from ocp.parameters import GENERATIONS_RANGE, POPULATION_RANGE
 
     checks = {
         "tol": lambda v: check_real("--tol", v, 0.0, 1.0, low_open=True, high_open=True),
@@ -142,8 +143,8 @@ def _check_flags(args: argparse.Namespace) -> None:
         "degree": lambda v: check_int("--degree", v, 1, 9),
         "height": lambda v: check_real("--height", v, 0.0, low_open=True, unit="m"),
         "seed": lambda v: check_seed("--seed", v),
-        "population": lambda v: check_int("--population", v, 2, 10**7),
-        "generations": lambda v: check_int("--generations", v, 1, 10**6),
+        "population": lambda v: check_int("--population", v, *POPULATION_RANGE),
+        "generations": lambda v: check_int("--generations", v, *GENERATIONS_RANGE),
     }
     try:
         for name, check in checks.items():

@@ -27,6 +27,8 @@ from ocp.checks import check_int, check_real
 from ocp.collocation import MAX_CONSTRAINT_POINTS, check_mesh
 from ocp.parameters import check_problem, problem_settings
 
+from .progress import silent
+
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
 """The J values a cross-validation reports, in order (``cmaes`` absent from files written before
 it was added)."""
@@ -235,7 +237,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                              f"preset {preset!r}'s problem (periodic_vertical_velocity "
                              f"{problem['periodic_vertical_velocity']}, friction_sign "
                              f"{problem['friction_sign']!r})")
-    say = progress or (lambda message: None)
+    say = progress or silent
     if ga_result is None:
         say("the GA")
     best = (ga_result if ga_result is not None

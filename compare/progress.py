@@ -19,7 +19,8 @@ from typing import Any
 from tqdm.auto import tqdm
 
 
-def progress_bar(total: int | None, description: str, enabled: bool | None = None, **options: Any) -> tqdm:
+def progress_bar(total: int | None, description: str, enabled: bool | None = None,
+                 **options: Any) -> tqdm:
     """A tqdm bar over ``total`` jobs, written to standard error.
 
     Parameters

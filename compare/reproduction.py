@@ -292,7 +292,7 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
              preset: str = "paper", progress: Progress | None = None
              ) -> dict[tuple[str, str], Any]:
     """The runs of the comparison, by both methods."""
-    say = progress or (lambda message: None)
+    say = progress or silent
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
     problem = problem_settings(preset)
@@ -503,7 +503,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
                          workers=workers, progress=progress) if with_sensitivity else None)
     consistent = None
     if with_consistent:
-        say = progress or (lambda message: None)
+        say = progress or silent
         consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
                                with_crossval=with_crossval, preset="consistent",
                                workers=workers,

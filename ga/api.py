@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from ocp.checks import check_flag, check_int, check_seed
-from ocp.parameters import Robot, Step, check_problem, load_preset, problem_settings
+from ocp.parameters import (GENERATIONS_RANGE, POPULATION_RANGE, Robot, Step, check_problem,
+                            load_preset, problem_settings)
 
 from .engine import run
 from .fitness import Fitness, dense_constraints
@@ -89,8 +90,8 @@ def check_arguments(step: Any, robot: Any, cost: Any, height: Any, population: A
     The penalty is checked by :class:`ga.Fitness`, also before the run.
     """
     check_problem(step, robot, cost, height)
-    check_int("population", population, 2, 10**7)
-    check_int("generations", generations, 1, 10**6)
+    check_int("population", population, *POPULATION_RANGE)
+    check_int("generations", generations, *GENERATIONS_RANGE)
     check_seed("seed", seed)
     if executor is not None and not isinstance(executor, Executor):
         raise ValueError(f"executor = {executor!r} is not allowed: pass a "

@@ -418,6 +418,13 @@ def _list_of(check: Check, size: int | None = None) -> Check:
     return list_check
 
 
+POPULATION_RANGE = (2, 10**7)
+"""Allowed GA population sizes, wherever one is given (a preset, ``ga.optimize``, the
+command's ``--population``)."""
+
+GENERATIONS_RANGE = (1, 10**6)
+"""Allowed numbers of GA generations, wherever one is given."""
+
 GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
 """The GA's genes, in the order of every gene vector: the keys of a preset's ``[genes]``."""
 
@@ -435,7 +442,7 @@ PRESET_KEYS: dict[str, dict[str, Any]] = {
                     "continuation_factor": _number(1.0, low_open=True),
                     "dense_tolerance": _number(0.0)},
     "genes": _GENE_BOUNDS,
-    "ga": {"population": _count(2, 10**7), "generations": _count(1, 10**6),
+    "ga": {"population": _count(*POPULATION_RANGE), "generations": _count(*GENERATIONS_RANGE),
            "selection_q": _number(0.0, low_open=True),
            **{name: _count(0) for name in (
                "arithmetic_crossover", "heuristic_crossover", "simple_crossover",

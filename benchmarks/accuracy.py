@@ -3,7 +3,7 @@
 Run: ``python benchmarks/accuracy.py [--refine]``. Prints, for minimum CE, minimum TC and the
 100 mm constant height: Ipopt's status, the ZMP and contact margins on 20,001 samples, ``J_CE``
 against an independent trapezoidal quadrature of the sampled torques, and the change of ``J_CE``
-when the mesh is doubled; then the error estimate of :func:`ocp.estimate_error` against the
+when the mesh is doubled; then the error estimate of :func:`ocp.accuracy.estimate_error` against the
 number of intervals, with the observed order; with ``--refine``, a refinement to 1e-6.
 """
 
@@ -50,7 +50,7 @@ def main() -> None:
         pushing = normal > 0.01 * robot.gravity
         print(f"{name:<34} {coarse.status[:16]:<16} {1e3 * np.abs(s['zmp'][pushing]).max():11.3f} "
               f"{normal.min():11.2e} {1 - pushing.mean():7.1%} {coarse.energy:12.6f} "
-              f"{coarse.energy / ocp.independent_quadrature(coarse)[0] - 1:+9.3%} {fine.energy:12.6f} "
+              f"{coarse.energy / ocp.accuracy.independent_quadrature(coarse)[0] - 1:+9.3%} {fine.energy:12.6f} "
               f"{fine.energy / coarse.energy - 1:+8.3%}")
     print("(max|zmp| where the ground pushes, ydd + g > 0.01 g; 'flight' is the rest of the step)")
     print()
@@ -58,7 +58,7 @@ def main() -> None:
     print(f"{'case':<34} " + " ".join(f"{'N=' + str(n):>12}" for n in (10, 20, 40, 80)))
     for name in ("min TC (free)", "CE at y = 0.100 m", "min CE, periodic yd, no friction"):
         robot, options = _robot_and_options(base, CASES[name])
-        errors = [ocp.estimate_error(ocp.solve(step, robot, intervals=n, ipopt_options=TIGHT,
+        errors = [ocp.accuracy.estimate_error(ocp.solve(step, robot, intervals=n, ipopt_options=TIGHT,
                                                **options)).max_error
                   for n in (10, 20, 40, 80)]
         orders = [np.log2(a / b) for a, b in zip(errors[:-1], errors[1:])]

@@ -18,7 +18,7 @@ For minimum CE, minimum TC and y = 100 mm on the paper's step with ``Robot.consi
 
 Columns: the J minimized, J_CE, ``success``, the mesh actually solved (jump splitting and dense
 repair add intervals), the gap between the reported J and an independent trapezoid quadrature
-(``ocp.independent_quadrature``, 40001 times, with the solution's own friction sign), the least
+(``ocp.accuracy.independent_quadrature``, 40001 times, with the solution's own friction sign), the least
 normal force over m g on 8001 samples, ``max |τ|``, ``max |τ_f|``, the ZMP margin, ``ẏ(0) − ẏ(T)``,
 the switch times and the wall time.
 """
@@ -47,7 +47,7 @@ def measure(solution: ocp.Solution, cost: str, wall: float) -> dict:
     """The checks of one solution."""
     robot = solution.robot
     samples = solution.sample(8001)
-    energy, torque_change = ocp.independent_quadrature(solution, 40001)
+    energy, torque_change = ocp.accuracy.independent_quadrature(solution, 40001)
     value = getattr(solution, cost)
     independent = energy if cost == "energy" else torque_change
     return {

@@ -34,12 +34,12 @@ from ga.kernel import kernel  # noqa: E402
 
 def paper_run_time(step: ocp.Step, robot: ocp.Robot, repeats: int) -> None:
     started = time.perf_counter()
-    first = ga.optimize(step, robot, cost="energy", seed=0)
+    first = ga.optimize(ocp.Problem(robot, step, "energy"), seed=0)
     cold = time.perf_counter() - started
     times, processor = [], []
     for _ in range(repeats):
         cpu = time.process_time()
-        times.append(ga.optimize(step, robot, cost="energy", seed=0).wall_time)
+        times.append(ga.optimize(ocp.Problem(robot, step, "energy"), seed=0).wall_time)
         processor.append(time.process_time() - cpu)
     print(f"paper run (80 x 50, CE, seed 0): first in this process {cold:.3f} s (kernel built, "
           f"compiled library loaded), then median {statistics.median(times):.3f} s wall over "
@@ -79,9 +79,9 @@ def compile_time(robot: ocp.Robot) -> None:
 def throughput(step: ocp.Step, robot: ocp.Robot, size: int) -> None:
     bounds = ga.GeneBounds.from_preset(step)
     genes = bounds.lower + np.random.default_rng(0).random((size, 8)) * (bounds.upper - bounds.lower)
-    config = ocp.load_preset()["ga"]
-    fitness = ga.Fitness.from_config(step, robot, "energy", config)
-    points = fitness.grid(ga.polynomials(genes[:1], step))[0].shape[1]
+    config = ocp.parameters.load_preset()["ga"]
+    fitness = ga.fitness.Fitness.from_config(step, robot, "energy", config)
+    points = fitness.grid(ga.genes.polynomials(genes[:1], step))[0].shape[1]
     rates = {}
     for label, compile_ in (("compiled", True), ("CasADi VM", False)):
         for batch in (size, 20):
@@ -105,13 +105,13 @@ def seeds(step: ocp.Step, robot: ocp.Robot, count: int, refine: bool) -> None:
           f"{'success':>7}" + (f" {'refined J':>10} {'GA above':>8} {'Ipopt status':>27} "
                                f"{'time s':>6}" if refine else ""))
     for seed in range(count):
-        result = ga.optimize(step, robot, cost="energy", seed=seed)
+        result = ga.optimize(ocp.Problem(robot, step, "energy"), seed=seed)
         zmp = np.max(np.abs(result.sample(2001)["zmp"])) * 1e3
         line = (f"{seed:>4} {result.energy:>10.5f} {result.converged_generation():>7} "
                 f"{result.evaluations:>5} {zmp:>11.2f} {str(result.success):>7}")
         row = [result.energy, result.converged_generation()]
         if refine:
-            local = ga.refine(result)
+            local = ga.refine_genes(result)
             line += (f" {local.objective:>10.5f} {result.energy / local.objective - 1:>8.1%} "
                      f"{local.status:>27} {local.solve_time:>6.1f}")
             row.append(local.objective)
@@ -140,9 +140,9 @@ def _pymoo(step: ocp.Step, robot: ocp.Robot):
         return None, None
     import pymoo
 
-    config = ocp.load_preset()["ga"]
+    config = ocp.parameters.load_preset()["ga"]
     bounds = ga.GeneBounds.from_preset(step)
-    problem = ga.Problem(bounds, ga.Fitness.from_config(step, robot, "energy", config))
+    problem = ga.problem.Problem(bounds, ga.fitness.Fitness.from_config(step, robot, "energy", config))
 
     class Biped(PymooProblem):
         def __init__(self) -> None:
@@ -169,13 +169,12 @@ def peers(step: ocp.Step, robot: ocp.Robot, count: int) -> None:
     rows: dict[str, list[tuple[float, float]]] = {"ours": [], "pymoo": [], "cmaes": []}
     budgets = []
     for seed in range(count):
-        mine = ga.optimize(step, robot, cost="energy", seed=seed)
+        mine = ga.optimize(ocp.Problem(robot, step, "energy"), seed=seed)
         budgets.append(mine.evaluations)
         rows["ours"].append((mine.value, mine.wall_time))
         if pymoo_run is not None:
             rows["pymoo"].append(pymoo_run(seed, mine.evaluations))
-        peer = ga.optimize_cmaes(step, robot, "energy", evaluations=mine.evaluations, seed=seed,
-                                 population=16)
+        peer = ga.optimize_cmaes(ocp.Problem(robot, step, "energy"), evaluations=mine.evaluations, seed=seed, population=16)
         rows["cmaes"].append((peer.value, peer.wall_time))
     names = {"ours": "ours (the paper's GA)",
              "pymoo": f"pymoo {pymoo_version} GA (defaults, pop 80)",

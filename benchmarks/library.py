@@ -14,7 +14,7 @@ bounds. Prints:
 3. the lookup on held-out (L, T) (the centres of the grid's cells, at least 20): time per
    ``Library.trajectory`` call, the optimality gap ``J(lookup) / J(polish) − 1`` against a fresh
    ``ocp.solve`` started from the lookup (the local optimum next to it; ``J`` of the lookup by
-   ``ocp.independent_quadrature``), and against a fresh cold ``ocp.solve`` (which may end in
+   ``ocp.accuracy.independent_quadrature``), and against a fresh cold ``ocp.solve`` (which may end in
    another local optimum), the largest path constraint on 20001 samples (and which), the ZMP
    margin and the boundary conditions;
 4. the scaling: measured time per point times 101 x 81 x 2 points, and with n workers;
@@ -93,10 +93,7 @@ def _resolve(path: str, costs: tuple[str, ...]) -> int:
                                             problem.constraint_points, options,
                                             problem.constraints)
                     source = dataclasses.replace(source, transcription=problem)
-                again = ocp.solve(point.warm.step, library.robot, cost=cost,
-                                  degree=library.settings.degree, initial_guess=source,
-                                  periodic_vertical_velocity=library.settings.periodic,
-                                  ipopt_options=options or None, dense_repair=0)
+                again = ocp.solve(ocp.Problem(library.robot, point.warm.step, cost, periodic_vertical_velocity=library.settings.periodic), ocp.DirectCollocation(degree=library.settings.degree, ipopt_options=options or None, dense_repair=0), initial_guess=source)
                 times.append(again.solve_time + again.build_time)
                 iterations.append(again.iterations)
             print(f"  {cost:<14} {label:<18} median {1e3 * statistics.median(times):6.1f} ms, "
@@ -213,17 +210,15 @@ def main() -> int:
             for _ in range(repeats):
                 found = serial.trajectory(length, duration, cost)
             call = (time.perf_counter() - started) / repeats
-            energy, torque_change = ocp.independent_quadrature(found, 20001)
+            energy, torque_change = ocp.accuracy.independent_quadrature(found, 20001)
             j_lookup = energy if cost == "energy" else torque_change
-            fresh = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost)
+            fresh = ocp.solve(ocp.Problem(serial.robot, ocp.Step(length, duration), cost))
             j_fresh = getattr(fresh, cost)
-            polished = ocp.solve(ocp.Step(length, duration), serial.robot, cost=cost,
-                                 initial_guess=found,
-                                 continuation=[serial.robot.friction_smoothing])
+            polished = ocp.solve(ocp.Problem(serial.robot, ocp.Step(length, duration), cost), ocp.DirectCollocation(continuation=[serial.robot.friction_smoothing]), initial_guess=found)
             j_polished = getattr(polished, cost)
             t = np.linspace(0.0, duration, 20001)
             state, jerk = found.states_at(t)
-            values = ocp.for_robot(serial.robot).evaluate(state, jerk, serial.robot)
+            values = ocp.model.for_robot(serial.robot).evaluate(state, jerk, serial.robot)
             worst = float(values["constraints"].max())
             margin = margins(found.sample(2001), serial.robot)["zmp_margin"]
             bc = max(abs(state[0, 0] + length / 2), abs(state[0, -1] - length / 2),

@@ -109,9 +109,7 @@ def run_job(job: str, args: argparse.Namespace, folder: Path) -> None:
 
         robot, step = ocp.Robot.preset("consistent"), ocp.Step.preset("consistent")
         problem = problem_settings("consistent")
-        solution = ocp.solve(step, robot, cost="energy",
-                             periodic_vertical_velocity=problem["periodic_vertical_velocity"],
-                             friction_sign=problem["friction_sign"])
+        solution = ocp.solve(ocp.Problem(robot, step, "energy", periodic_vertical_velocity=problem["periodic_vertical_velocity"], friction_sign=problem["friction_sign"]))
         compare.save(folder / "consistent.h5", solution)
     else:
         raise SystemExit(f"unknown job {job!r}")

@@ -38,7 +38,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--preset", default="consistent")
     args = parser.parse_args()
-    settings = ocp.load_preset(args.preset)
+    settings = ocp.parameters.load_preset(args.preset)
     step, robot = ocp.Step(**settings["step"]), ocp.Robot(**settings["robot"])
     exact = problem_settings(args.preset)["friction_sign"] == "exact"
     print(f"preset {args.preset!r}, exact sign {exact}; J_CE in N^2 m^2 s")
@@ -49,10 +49,10 @@ def main() -> None:
     refined, times = [], []
     for seed in args.seeds:
         began = time.perf_counter()
-        best = ga.optimize(step, robot, seed=seed, preset=args.preset, exact_sign=exact)
+        best = ga.optimize(ocp.Problem.preset(args.preset, robot=robot, step=step, friction_sign="exact" if exact else "smooth"), ga.GASettings.preset(args.preset), seed=seed)
         ga_time = time.perf_counter() - began
         began = time.perf_counter()
-        local = ga.refine(best)
+        local = ga.refine_genes(best)
         refine_time = time.perf_counter() - began
         switch_times, signs = phases(polynomials(local.genes, step,
                                                  best.periodic_vertical_velocity),

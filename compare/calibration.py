@@ -78,7 +78,7 @@ def stored_observables(settings: dict[str, Any]) -> tuple[Observable, ...]:
 def preset_digest(preset: str) -> str:
     """SHA-256 of a preset's content (the problem the unknowns change): a study resumes only
     on the same problem."""
-    text = json.dumps(ocp.load_preset(preset), sort_keys=True, default=str)
+    text = json.dumps(ocp.parameters.load_preset(preset), sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -369,7 +369,7 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
 def preset_observables(seeds: Sequence[int] = (0, 1), preset: str = "paper",
                        penalty_in_j: bool = False) -> dict[str, float]:
     """The observables of the preset's own values (no search): the table's middle column."""
-    settings = ocp.load_preset(preset)
+    settings = ocp.parameters.load_preset(preset)
     robot, genes, config = settings["robot"], settings["genes"], settings["ga"]
     values = {"pinion_radius": robot["pinion_radius"],
               "friction_smoothing": robot["friction_smoothing"], "friction": robot["friction"],

@@ -82,7 +82,7 @@ def load_observables(name: str = "observables") -> tuple[Observable, ...]:
         A tolerance or weight that is not a finite number > 0, or a kind not in :data:`KINDS`,
         naming the observable.
     """
-    table = ocp.load_preset(name)
+    table = ocp.parameters.load_preset(name)
     observables = []
     for key, entry in table.items():
         kind = entry.get("kind", "equal")
@@ -157,7 +157,7 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
         A range with ``low >= high``, a log range not above 0, an unknown scale, or a discrete
         unknown without choices, naming it.
     """
-    table = ocp.load_preset(name)
+    table = ocp.parameters.load_preset(name)
     continuous = []
     for key, entry in table["continuous"].items():
         low, high = float(entry["low"]), float(entry["high"])
@@ -193,7 +193,7 @@ def k_halfwidth(values: dict[str, Any]) -> float:
 
 
 def _gene_section(values: dict[str, Any], preset: str) -> dict[str, Any]:
-    section = dict(ocp.load_preset(preset)["genes"])
+    section = dict(ocp.parameters.load_preset(preset)["genes"])
     section["y0"] = [section["y0"][0], values["y0_max"]]
     section["xd0"] = [section["xd0"][0], values["xd0_max"]]
     width = k_halfwidth(values)
@@ -237,12 +237,13 @@ def evaluate_set(values: dict[str, Any], seeds: tuple[int, ...], heights: tuple[
     raw = {name: np.zeros((len(seeds), len(cases))) for name in RAW_FIELDS}
     for i, seed in enumerate(seeds):
         for j, (cost, height) in enumerate(cases):
-            result = ga.optimize(
-                step, robot, cost=cost, height=height, seed=int(seed),
-                population=int(values["population"]), generations=generations,
+            problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost, height=height,
+                                         friction_sign=values["friction_sign"])
+            settings = ga.GASettings.preset(
+                preset, population=int(values["population"]), generations=generations,
                 bounds=ga.GeneBounds.from_preset(step, height, section=section),
-                penalty=float(values["penalty"]), preset=preset,
-                exact_sign=values["friction_sign"] == "exact")
+                penalty=float(values["penalty"]))
+            result = ga.optimize(problem, settings, seed=int(seed))
             samples = result.sample(401)
             row = {"energy": result.energy, "torque_change": result.torque_change,
                    "penalty": result.penalty, "height_min": samples["y"].min(),

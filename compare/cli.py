@@ -207,12 +207,13 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .progress import solve_progress
 
     with solve_progress("solve"):
-        solution = ocp.solve(step, robot, cost=args.cost, height=args.height,
-                             intervals=args.intervals, degree=args.degree, scheme=args.scheme,
-                             periodic_vertical_velocity=_periodic(args),
-                             friction_sign=_friction_sign(args), starts=args.starts)
+        problem = ocp.Problem(robot, step, args.cost, args.height,
+                              periodic_vertical_velocity=_periodic(args),
+                              friction_sign=_friction_sign(args))
+        solution = ocp.solve(problem, ocp.DirectCollocation(
+            intervals=args.intervals, degree=args.degree, scheme=args.scheme, starts=args.starts))
     if args.tol is not None:
-        refinement = ocp.refine(solution, tolerance=args.tol, max_rounds=args.max_rounds)
+        refinement = ocp.refine_mesh(solution, tolerance=args.tol, max_rounds=args.max_rounds)
         for intervals, error, energy in refinement.history:
             print(f"  mesh {intervals:5d} intervals: estimated state error {error:.3e}, "
                   f"J_CE {energy:.8g}")
@@ -244,14 +245,18 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ga
+    import ocp
 
     out = _writable_file(args.out)
     step, robot = _problem(args)
     preset = _preset(args)
-    result = ga.optimize(step, robot, cost=args.cost, height=args.height,
-                         population=args.population, generations=args.generations, seed=args.seed,
-                         exact_sign=_friction_sign(args) == "exact",
-                         periodic_vertical_velocity=_periodic(args), preset=preset)
+    problem = ocp.Problem(robot, step, args.cost, args.height,
+                          periodic_vertical_velocity=_periodic(args),
+                          friction_sign=_friction_sign(args))
+    counts = {name: value for name, value in (("population", args.population),
+                                              ("generations", args.generations))
+              if value is not None}
+    result = ga.optimize(problem, ga.GASettings.preset(preset, **counts), seed=args.seed)
     print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))

@@ -159,7 +159,7 @@ def preset_constraint_points(preset: str = "paper") -> int:
     """The preset's ``[comparison] crossval_constraint_points`` (8 when absent), checked: the
     interior points per interval where the cross-validation's free collocation imposes the path
     constraints."""
-    value = ocp.load_preset(preset)["comparison"].get("crossval_constraint_points", 8)
+    value = ocp.parameters.load_preset(preset)["comparison"].get("crossval_constraint_points", 8)
     return check_int(f"[comparison] crossval_constraint_points of preset {preset!r}", value, 0,
                      MAX_CONSTRAINT_POINTS)
 
@@ -241,32 +241,31 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     if ga_result is None:
         say("the GA")
     best = (ga_result if ga_result is not None
-            else ga.optimize(step, robot, cost=cost, seed=seed, preset=preset, exact_sign=exact))
+            else ga.optimize(ocp.Problem.preset(preset, robot=robot, step=step, cost=cost),
+                             ga.GASettings.preset(preset), seed=seed))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
     if best.preset != preset:
         raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
     say(STAGES[0])
-    peer = ga.optimize_cmaes(step, robot, cost, best.height, evaluations=best.evaluations,
-                             seed=best.seed, exact_sign=best.exact_sign,
-                             periodic_vertical_velocity=best.periodic_vertical_velocity,
-                             bounds=best.bounds, preset=preset)
+    peer = ga.optimize_cmaes(best.problem, ga.GASettings.preset(preset, bounds=best.bounds),
+                             evaluations=best.evaluations, seed=best.seed)
     say(STAGES[1])
-    refinement = ga.refine(best, preset=preset)
+    refinement = ga.refine_genes(best, ga.GASettings.preset(preset))
     say(STAGES[2])
-    starts = int(ocp.load_preset(preset)["comparison"].get("starts", 1))
-    options = {"intervals": intervals, "constraint_points": constraint_points,
-               "dense_repair": REFERENCE_DENSE_REPAIR, **problem_settings(preset),
-               **(solve_options or {})}
+    starts = int(ocp.parameters.load_preset(preset)["comparison"].get("starts", 1))
+    method = ocp.DirectCollocation(intervals=intervals, constraint_points=constraint_points,
+                                   dense_repair=REFERENCE_DENSE_REPAIR, starts=starts,
+                                   **(solve_options or {}))
     if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
         guesses = [best] + distinct_individuals(best, starts - 1)
-        options = {"starts": starts, **options}
     else:
         guesses = best
-    free = ocp.solve(step, robot, cost=cost, initial_guess=guesses,
-                     continuation=[robot.friction_smoothing], **options)
+    problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost)
+    free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
+                     initial_guess=guesses)
     if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
-        again = ocp.solve(step, robot, cost=cost, initial_guess=guesses, **options)
+        again = ocp.solve(problem, method, initial_guess=guesses)
         if again.success or not free.converged:
             free = again
     for known in known_optima:
@@ -298,7 +297,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
-    tolerance = float(ocp.load_preset(preset)["ga"]["refine_tolerance"])
+    tolerance = float(ocp.parameters.load_preset(preset)["ga"]["refine_tolerance"])
     if free.violations:
         worst = max(free.violations, key=free.violations.get)
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "

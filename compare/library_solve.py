@@ -42,11 +42,11 @@ def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,
     """
     started = time.perf_counter()
     exact = settings.friction_sign == "exact"
-    warm = ocp.solve(step, robot, cost=cost, degree=settings.degree, initial_guess=guess,
-                     periodic_vertical_velocity=settings.periodic,
-                     ipopt_options=dict(settings.ipopt_options) or None,
-                     intervals=settings.intervals, friction_sign=settings.friction_sign,
-                     dense_repair=0)
+    problem = ocp.Problem(robot, step, cost, periodic_vertical_velocity=settings.periodic,
+                          friction_sign=settings.friction_sign)
+    method = ocp.DirectCollocation(intervals=settings.intervals, degree=settings.degree,
+                                   ipopt_options=dict(settings.ipopt_options), dense_repair=0)
+    warm = ocp.solve(problem, method, initial_guess=guess)
     solution = repair_dense(warm, settings.dense_repair, graded=settings.repair == "graded")
     warm = solution if exact else warm
     return (None if warm is solution else warm), solution, time.perf_counter() - started

@@ -63,7 +63,7 @@ class Lookup:
         Normalized mesh of the table (fractions of ``T``).
     nodes : ndarray, shape (6, M, d + 1)
         The state at each interval's start and collocation points, SI.
-    collocation : ocp.Collocation
+    collocation : ocp.collocation.Collocation
         The polynomial basis.
     """
 
@@ -71,7 +71,7 @@ class Lookup:
     robot: ocp.Robot
     mesh: np.ndarray = field(repr=False)
     nodes: np.ndarray = field(repr=False)
-    collocation: ocp.Collocation = field(repr=False)
+    collocation: ocp.collocation.Collocation = field(repr=False)
 
     def states_at(self, t: Any) -> tuple[np.ndarray, np.ndarray]:
         """State ``(6, K)`` and jerk ``(2, K)`` at times ``t`` in ``[0, T]`` [s], as

@@ -36,7 +36,7 @@ Progress = Callable[[str], None]
 
 def comparison_preset(preset: str = "paper") -> dict[str, Any]:
     """The ``[comparison]`` section of a preset (heights, paper's reductions, sensitivity grid)."""
-    return ocp.load_preset(preset)["comparison"]
+    return ocp.parameters.load_preset(preset)["comparison"]
 
 
 TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial", "constant_torque")
@@ -241,7 +241,7 @@ def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]], workers
 
 
 def _refine(result: Any, preset: str) -> Any:
-    return ga.refine(result, preset=preset)
+    return ga.refine_genes(result, ga.GASettings.preset(preset))
 
 
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
@@ -266,7 +266,7 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
     baseline = comparison.torque_change_baseline_energy
     if baseline is None:  # "own": the GA's own minimum-TC polynomial, refined
         tc = (crossval["torque_change"].refinement if "torque_change" in crossval
-              else ga.refine(runs[("ga", "torque_change")], preset=preset))
+              else ga.refine_genes(runs[("ga", "torque_change")], ga.GASettings.preset(preset)))
         baseline = float(tc.energy)
     energy = np.array([float(refinements[n].objective) for n in names])
     return RefinedComparison(names, energy, np.array([bool(refinements[n].success)
@@ -282,7 +282,7 @@ def refine_runs(preset: str = "paper") -> bool:
 
 def _gene_bounds(step: ocp.Step, height: float | None, ranges: dict[str, Any] | None,
                  preset: str) -> ga.GeneBounds:
-    section = dict(ocp.load_preset(preset)["genes"])
+    section = dict(ocp.parameters.load_preset(preset)["genes"])
     section.update(ranges or {})
     return ga.GeneBounds.from_preset(step, height, section=section)
 
@@ -295,22 +295,20 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     say = progress or silent
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
-    problem = problem_settings(preset)
     starts = int(comparison_preset(preset).get("starts", 1))
     runs: dict[tuple[str, str], Any] = {}
     for name, cost, height in cases:
         say(f"ga {name}")
+        problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost, height=height)
         best = runs[("ga", name)] = ga.optimize(
-            step, robot, cost=cost, height=height, seed=seed,
-            bounds=_gene_bounds(step, height, gene_ranges, preset), preset=preset,
-            exact_sign=problem["friction_sign"] == "exact")
+            problem, ga.GASettings.preset(preset, bounds=_gene_bounds(step, height, gene_ranges,
+                                                                      preset)), seed=seed)
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
         several = starts > 1 and height is None
         runs[("collocation", name)] = ocp.solve(
-            step, robot, cost=cost, height=height, intervals=intervals,
-            initial_guess=[None, best] if several else None, starts=starts if several else 1,
-            **problem)
+            problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1),
+            initial_guess=[None, best] if several else None)
     return runs
 
 
@@ -470,7 +468,7 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
                              with_consistent=with_consistent)
     started = time.perf_counter()
     check_flag("with_consistent", with_consistent)
-    settings = ocp.load_preset(preset)
+    settings = ocp.parameters.load_preset(preset)
     step = step or ocp.Step(**settings["step"])
     robot = robot or ocp.Robot(**settings["robot"])
     check_mesh(intervals, "intervals")  # bad input fails before any run

@@ -555,7 +555,7 @@ class Skip(Spec):
 class Transcription(Spec):
     """The NLP of a :class:`ocp.Solution`: attributes ``scheme``, ``degree``, ``intervals``,
     ``constraint_points``, ``ipopt_options`` (JSON) and the dataset ``mesh``; read back as the
-    cached :func:`ocp.transcription` of that shape and the run's friction argument."""
+    cached :func:`ocp.collocation.transcription` of that shape and the run's friction argument."""
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         _attrs(group, {"scheme": value.collocation.scheme, "degree": value.collocation.degree,
@@ -576,10 +576,10 @@ class Transcription(Spec):
                 tuple(int(v) for v in _array(group, "phase_nodes")))
         with _reading(group.name):
             a = group.attrs
-            return ocp.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
+            return ocp.collocation.transcription(mesh, _text(a["scheme"]), int(a["degree"]), robot.friction,
                                      int(a["constraint_points"]),
                                      json.loads(_text(a["ipopt_options"])),
-                                     ocp.imposed_constraints(robot), phases)
+                                     ocp.model.imposed_constraints(robot), phases)
 
 
 class GeneNames(Spec):
@@ -641,7 +641,7 @@ STEP = layout(ocp.Step, rest=ATTR)
 SOLUTION = layout(
     ocp.Solution, rest=ATTR, trajectory=True,
     converged=Attr(missing=lambda group: _text(group.attrs["status"]) == _IPOPT_SUCCESS),
-    solve_time=Attr("solve_time_s"), build_time=Attr("build_time_s"), stages=Table(ocp.Stage),
+    solve_time=Attr("solve_time_s"), build_time=Attr("build_time_s"), stages=Table(ocp.solution.Stage),
     robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),

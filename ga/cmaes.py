@@ -20,12 +20,11 @@ import time
 import numpy as np
 
 from ocp.checks import check_int, check_real
-from ocp.parameters import Robot, Step
+from ocp.problem import Problem as OcpProblem
 
-from .api import check_arguments, make_problem, make_result, preset_options
-from .genes import GeneBounds
-from .quadrature import QuadratureRule
+from .api import check_arguments, make_problem, make_result
 from .result import Result
+from .settings import GASettings
 
 POPULATION = 16
 """Default samples per iteration (pycma's own default for 8 genes is 10; 16 as in issue 11)."""
@@ -40,21 +39,17 @@ def pycma_seed(seed: int) -> int:
     return int(seed) % (2**32 - 1) + 1
 
 
-def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float | None = None, *,
-          evaluations: int, seed: int = 0, population: int = POPULATION, sigma: float = SIGMA,
-          exact_sign: bool | None = None, periodic_vertical_velocity: bool | None = None,
-          bounds: GeneBounds | None = None, quadrature: QuadratureRule | None = None,
-          penalty: float | None = None, preset: str = "paper") -> Result:
+def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, evaluations: int,
+                   seed: int = 0, population: int = POPULATION, sigma: float = SIGMA) -> Result:
     """Minimize the GA's fitness with CMA-ES for ``evaluations`` fitness evaluations.
 
     Parameters
     ----------
-    step, robot : Step, Robot
+    problem : ocp.Problem
         The problem, as :func:`ga.optimize`.
-    cost : {"energy", "torque_change"}
-        Minimize ``J_CE`` or ``J_TC`` (plus the penalty).
-    height : float or None
-        Constant-height run: ``y0 = height`` [m], ``k1 = k2 = 1``, 5 genes searched.
+    settings : GASettings, optional
+        Its fitness grid, penalty and gene box are searched (its population, operators and
+        selection are the GA's, not used here); default ``GASettings.preset("paper")``.
     evaluations : int
         The budget: fitness evaluations (individuals), at least ``population``. The last
         iteration evaluates only what is left, so the run spends exactly this many unless
@@ -65,8 +60,6 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
         Samples per iteration (``popsize``), at least 2.
     sigma : float
         Initial step size in the unit box, in ``(0, 1]``; the start is the box's centre.
-    exact_sign, periodic_vertical_velocity, bounds, quadrature, penalty, preset
-        As :func:`ga.optimize`.
 
     Returns
     -------
@@ -82,15 +75,13 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
     """
     import cma  # a runtime dependency (pyproject.toml), imported where it is used
 
-    exact_sign, periodic_vertical_velocity = preset_options(preset, exact_sign,
-                                                             periodic_vertical_velocity)
-    check_arguments(step, robot, cost, height, 2, 1, seed, None, exact_sign, periodic_vertical_velocity,
-           None, None, bounds, quadrature)
+    settings = GASettings.preset("paper") if settings is None else settings
+    check_arguments(problem, settings, seed, None)
     population = check_int("population", population, 2, 10**6)
     evaluations = check_int("evaluations", evaluations, population, 10**9)
     sigma = check_real("sigma", sigma, 0.0, 1.0, low_open=True)
-    problem = make_problem(step, robot, cost, height, bool(exact_sign),
-                           bool(periodic_vertical_velocity), bounds, quadrature, penalty, preset)
+    height = problem.height
+    problem = make_problem(problem, settings)
     lower, upper = problem.lower, problem.upper
     width = upper - lower
 
@@ -129,7 +120,7 @@ def optimize_cmaes(step: Step, robot: Robot, cost: str = "energy", height: float
     population_genes = np.vstack([best_genes[None, :], last_genes])
     population_costs = np.concatenate([[best_cost], last_costs])
     return make_result(problem, population_genes, population_costs,
-                       np.array(history, dtype=float), spent, wall_time, height, seed, preset,
+                       np.array(history, dtype=float), spent, wall_time, height, seed, settings,
                        optimizer="cmaes")
 
 

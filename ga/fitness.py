@@ -91,7 +91,7 @@ def evaluate_model(model_: Model, state: np.ndarray, jerk: np.ndarray, robot: Ro
 
     Parameters
     ----------
-    model_ : ocp.Model
+    model_ : ocp.model.Model
         The model (friction argument and sign).
     state : ndarray, shape (P, 6, K)
         ``x, y`` [m], ``xd, yd`` [m/s], ``xdd, ydd`` [m/s²] of ``P`` individuals at ``K`` points.

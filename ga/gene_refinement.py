@@ -52,7 +52,7 @@ import numpy as np
 
 from ocp import ipopt
 from ocp.model import CONSTRAINTS, imposed_constraints, model
-from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem, load_preset
+from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
@@ -61,6 +61,7 @@ from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phases,
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
+from .settings import GASettings
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
@@ -169,7 +170,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
          ) -> tuple[Any, int, int]:
     """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints.
 
-    ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.imposed_constraints`` of
+    ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.model.imposed_constraints`` of
     the robot: an unlimited torque adds none, so the paper's NLP is what it always was).
     ``periodic``: the quartic ``y`` with ``ẏ(0) = ẏ(T)`` (the start's polynomial class)."""
     duration = step.duration
@@ -226,7 +227,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     rows = [CONSTRAINTS.index(name) for name in constraints]
     path = ca.vec(path[names.index("constraints")][rows, :])                 # <= 0
     g = ca.vertcat(path, -ordering, *switch_equations)
-    solver = ipopt.build("refine", {"x": w, "p": ca.vertcat(scale, robot_vector),
+    solver = ipopt.build("refine_genes", {"x": w, "p": ca.vertcat(scale, robot_vector),
                                     "f": objective * scale, "g": g}, dict(options))
     inequalities = path.numel() + ordering.numel()
     return solver, inequalities, g.numel()
@@ -309,8 +310,8 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
                         status in ACCEPTED and detected == signs)
 
 
-def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str, Any] | None = None,
-           preset: str | None = None) -> GeneRefinement:
+def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str | None = None,
+                 ipopt_options: Mapping[str, Any] | None = None) -> GeneRefinement:
     """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
 
     Parameters
@@ -320,14 +321,15 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         bounds (fixed genes stay fixed), cost and polynomial class (the quartic ``y`` if
         ``start.periodic_vertical_velocity``) define the NLP; ``J`` is reported with the
         start's sign (``sgn`` in ``J_CE`` if ``start.exact_sign``, see the module's docstring).
+    settings : GASettings, optional
+        The quadrature rule, the penalty, the dense check and the refinement's settings
+        (``settings.refinement``); default ``GASettings.preset(start.preset)``, those the GA
+        ran with.
     cost : {"energy", "torque_change"}, optional
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
-        Ipopt options (``{"tol": 1e-10}``); default quiet, ``[ga] refine_max_iter`` iterations,
-        the tolerance ``[ga] refine_ipopt_tol`` and :data:`MAX_CPU_TIME` seconds per solve.
-    preset : str, optional
-        Preset file in ``data/`` for the quadrature rule, the penalty and the refine settings;
-        default ``start.preset``, the one the GA ran with.
+        Ipopt options (``{"tol": 1e-10}``); default quiet, ``refine_max_iter`` iterations,
+        the tolerance ``refine_ipopt_tol`` and :data:`MAX_CPU_TIME` seconds per solve.
 
     Returns
     -------
@@ -345,11 +347,14 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
     cost = start.cost if cost is None else cost
     check_problem(start.step, start.robot, cost, start.height)
     ipopt_options = ipopt.check_options(ipopt_options)
-    config = load_preset(start.preset if preset is None else preset)["ga"]
+    settings = GASettings.preset(start.preset) if settings is None else settings
+    if not isinstance(settings, GASettings):
+        raise ValueError(f"settings = {settings!r} is not allowed: pass a ga.GASettings or None")
+    config = {**settings.refinement, "dense_check": settings.dense_check}
     step, robot, bounds = start.step, start.robot, start.bounds
     periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)
-    rule = QuadratureRule.from_config(config)
-    fitness = Fitness(step, robot, cost, rule, float(config["penalty"]), exact_sign, periodic)
+    rule = settings.quadrature
+    fitness = Fitness(step, robot, cost, rule, settings.penalty, exact_sign, periodic)
     # The GA's best often sits on gene bounds: start the interior point method there, not pushed
     # inward, and with a small barrier (a warm start).
     options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
@@ -441,4 +446,4 @@ def refine(start: Result, *, cost: str | None = None, ipopt_options: Mapping[str
         fitness_objective=float(getattr(values, cost)[0]))
 
 
-__all__ = ["GeneRefinement", "refine"]
+__all__ = ["GeneRefinement", "refine_genes"]

@@ -8,6 +8,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ocp.checks import check_int, check_real
+from ocp.problem import Problem
 from ocp.parameters import Robot, Step
 from ocp.solution import sample_trajectory
 
@@ -60,7 +61,8 @@ class Result:
     population, population_costs : ndarray
         Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
     preset : str
-        The preset file the run took its defaults from; :func:`ga.refine` uses it by default.
+        The preset the run's :class:`ga.GASettings` were read from (``settings.name``);
+        :func:`ga.refine_genes` reads its settings again from it by default.
     periodic_vertical_velocity : bool
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md §4)
         instead of the paper's cubic; ``False`` for results and files from before the option.
@@ -95,6 +97,13 @@ class Result:
     optimizer: str = "ga"
 
     history_columns = HISTORY_COLUMNS
+
+    @property
+    def problem(self) -> Problem:
+        """The :class:`ocp.Problem` this run searched (robot, step, cost, height, periodicity,
+        friction sign)."""
+        return Problem(self.robot, self.step, self.cost, self.height,
+                       self.periodic_vertical_velocity, "exact" if self.exact_sign else "smooth")
 
     @property
     def objective(self) -> float:

@@ -208,7 +208,7 @@ class MeshRefinement:
     history: tuple[tuple[int, float, float], ...]
 
 
-def refine(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
+def refine_mesh(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
            max_intervals: int = 2000) -> MeshRefinement:
     """Refine the mesh until the estimated relative state error is below ``tolerance``.
 

@@ -10,6 +10,7 @@ import numpy as np
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
 from .parameters import Robot, Step, load_preset
+from .problem import Problem
 from .trajectory import loopholes
 
 if TYPE_CHECKING:
@@ -105,14 +106,14 @@ class Solution:
     robot, step : Robot, Step
         The parameters solved for.
     interval_error : ndarray, shape (N,), or None
-        Estimated relative state error per mesh interval, set by :func:`ocp.refine` (``None``
+        Estimated relative state error per mesh interval, set by :func:`ocp.refine_mesh` (``None``
         until estimated; see :mod:`ocp.accuracy`).
     constraint_max : ndarray, shape (9,)
         Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
         dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
         entry above ``[collocation] dense_tolerance`` is a violation between the points where
         the NLP imposed the constraint, and makes ``success`` false.
-        :func:`ocp.constraint_violation` gives it per interval.
+        :func:`ocp.accuracy.constraint_violation` gives it per interval.
     """
 
     success: bool
@@ -152,7 +153,7 @@ class Solution:
 
     def __setstate__(self, state: dict) -> None:
         """The inverse of :meth:`__getstate__`. The NLP is the cached one of that shape
-        (:func:`ocp.transcription`), built on first use in this process: a process that only
+        (:func:`ocp.collocation.transcription`), built on first use in this process: a process that only
         passes the solution on (a sweep's scheduler) never builds it."""
         self.__dict__.update(state)
 
@@ -183,6 +184,12 @@ class Solution:
         if self.direction_max is not None and not self.direction_max <= tolerance:
             found["friction_direction"] = float(self.direction_max)
         return found
+
+    @property
+    def problem(self) -> Problem:
+        """The :class:`ocp.Problem` this solves (robot, step, cost, height, periodicity, sign)."""
+        return Problem(self.robot, self.step, self.cost, self.height,
+                       self.periodic_vertical_velocity, self.friction_sign)
 
     @property
     def friction_sign(self) -> str:

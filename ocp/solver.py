@@ -10,13 +10,12 @@ from typing import Any
 import numpy as np
 
 from . import ipopt
-from .checks import check_choice
-from .collocation import (MAX_INTERVALS, PHASE_MIN_FRACTION, Phases, Transcription, check_mesh,
-                          split_intervals, transcription)
+from .collocation import MAX_INTERVALS, Phases, Transcription, split_intervals, transcription
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
-from .parameters import (FRICTION_SIGNS, Robot, Step, check_problem, cost_weights, leg_reach,
-                         load_preset)
+from .method import MAX_DENSE_REPAIRS, DirectCollocation
+from .parameters import FRICTION_SIGNS, Robot, Step, cost_weights, leg_reach
+from .problem import PROBLEM_KEYWORDS, Problem
 from .solution import (DENSE_CHECK_POINTS, LocalOptimum, SolveError, Solution, Stage,
                        dense_tolerance)
 from .trajectory import Trajectory, duration_of, has_states, states_of
@@ -24,9 +23,6 @@ from .trajectory import Trajectory, duration_of, has_states, states_of
 
 GUESS_SAMPLES = 4001
 """Samples taken of an initial guess that has ``sample(n)`` but no ``states_at``."""
-
-MAX_DENSE_REPAIRS = 10
-"""Most bisections of the intervals that fail the dense check (``dense_repair``)."""
 
 DETECTION_SAMPLES = 4001
 """Samples of the friction velocity from which the phases of exact friction are read."""
@@ -59,50 +55,33 @@ SHORTEST_DETECTED_PHASE = 0.02
 merged into its neighbours: the smooth optimum's creep at ``|v| ≈ ε`` flickers in sign."""
 
 
-def _check_inputs(step: Step, robot: Robot, cost: str, height: float | None,
-                  continuation: Sequence[float] | None) -> None:
-    check_problem(step, robot, cost, height)
-    if continuation is not None:
-        try:
-            values = np.asarray(continuation, dtype=float)
-        except (TypeError, ValueError):
-            values = np.array([np.nan])
-        if (values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values))
-                or np.any(values <= 0)):
-            raise ValueError(f"continuation = {continuation!r}: expected positive friction "
-                             f"smoothings [m/s]")
-        if values[-1] != robot.friction_smoothing:
-            raise ValueError(f"continuation[-1] = {float(values[-1])!r} must equal "
-                             f"robot.friction_smoothing = {robot.friction_smoothing!r}: the "
-                             f"solution is reported for the robot's smoothing")
+def _check_continuation(continuation: Sequence[float] | None, robot: Robot) -> None:
+    if continuation is not None and continuation[-1] != robot.friction_smoothing:
+        raise ValueError(f"continuation[-1] = {float(continuation[-1])!r} must equal "
+                         f"robot.friction_smoothing = {robot.friction_smoothing!r}: the "
+                         f"solution is reported for the robot's smoothing")
 
 
-def default_continuation(robot: Robot, start: float | None = None, factor: float | None = None,
-                         *, preset: str = "paper") -> list[float]:
-    """Friction smoothings ``ε`` from ``start`` down to ``robot.friction_smoothing`` [m/s].
+def default_continuation(robot: Robot, method: DirectCollocation | None = None) -> list[float]:
+    """Friction smoothings ``ε`` from ``method.continuation_start`` down to
+    ``robot.friction_smoothing`` [m/s].
 
     Parameters
     ----------
     robot : Robot
         Its ``friction_smoothing`` [m/s] is the last stage.
-    start : float, optional
-        First smoothing [m/s], > 0; default ``[collocation] continuation_start`` (0.1 m/s).
-    factor : float, optional
-        Ratio of consecutive stages, > 1; default ``[collocation] continuation_factor`` (10).
-    preset : str
-        Preset file for the defaults.
+    method : DirectCollocation, optional
+        Its ``continuation_start`` [m/s] and ``continuation_factor`` (> 1); default
+        ``DirectCollocation()`` (0.1 m/s and 10).
 
     Returns
     -------
     list of float
-        Geometric from ``start`` down to the robot's ``ε``; a single stage when friction is off
+        Geometric from the start down to the robot's ``ε``; a single stage when friction is off
         or ``ε >= start``.
     """
-    settings = load_preset(preset)["collocation"]
-    start = check_real("start", settings["continuation_start"] if start is None else start, 0.0,
-                       low_open=True, unit="m/s")
-    factor = check_real("factor", settings["continuation_factor"] if factor is None else factor,
-                        1.0, low_open=True)
+    method = DirectCollocation() if method is None else method
+    start, factor = method.continuation_start, method.continuation_factor
     target = robot.friction_smoothing
     if robot.friction == "none" or robot.friction_force == 0 or target >= start:
         return [target]
@@ -206,26 +185,8 @@ def _initial_guess(problem: Transcription, step: Step, robot: Robot, height: flo
                      f"t, {', '.join(STATE)}")
 
 
-def solve(
-    step: Step,
-    robot: Robot,
-    cost: str = "energy",
-    height: float | None = None,
-    *,
-    intervals: int = 40,
-    mesh: Sequence[float] | None = None,
-    degree: int = 3,
-    scheme: str = "legendre",
-    constraint_points: int = 2,
-    initial_guess: Any = None,
-    periodic_vertical_velocity: bool = False,
-    continuation: Sequence[float] | None = None,
-    ipopt_options: Mapping[str, Any] | None = None,
-    dense_repair: int = 2,
-    friction_sign: str = "smooth",
-    starts: int = 1,
-    raise_on_failure: bool = False,
-) -> Solution:
+def solve(problem: Problem, method: DirectCollocation | None = None, *,
+          initial_guess: Any = None, raise_on_failure: bool = False) -> Solution:
     """Solve one step as an optimal-control problem by direct collocation and Ipopt.
 
     States ``x, y, ẋ, ẏ, ẍ, ÿ``, controls the jerks (constant per interval); boundary conditions
@@ -235,27 +196,29 @@ def solve(
 
     Parameters
     ----------
-    step : Step
-        Step length and duration.
-    robot : Robot
-        Robot parameters; ``robot.friction`` selects the friction argument and
-        ``robot.friction_smoothing`` the final ``ε`` of ``tanh(v / ε)`` [m/s].
-    cost : {"energy", "torque_change"}
-        Minimize ``J_CE`` or ``J_TC``. Both are reported either way.
-    height : float or None
-        Fix ``y ≡ height`` [m] (the paper's constant-height trajectories); ``None``: free.
-    intervals : int
-        Number of equal mesh intervals (ignored when ``mesh`` is given).
-    mesh : sequence of float, optional
-        Normalized mesh nodes ``0 = s_0 < ... < s_N = 1``.
-    degree : int
-        Collocation points per interval (1 to 9).
-    scheme : {"legendre", "radau"}
-        Collocation points.
-    constraint_points : int
-        Equally spaced interior points per interval where the path constraints are imposed as
-        well (0 to 50): the state is a polynomial, so the ZMP can leave the sole between
-        collocation points unless it is checked there too.
+    problem : Problem
+        The robot, step, cost, height, periodicity and friction sign. With
+        ``friction_sign="smooth"`` the sign is ``tanh(v / ε)``, solved through the continuation
+        of ``method``. With ``"exact"``, after the smooth solve the step is split into phases of
+        constant friction sign (:func:`detect_phases` on the smooth optimum) and solved again
+        with ``f_f = ±F_c`` exactly, ``σ_p v ≥ 0`` in each phase and the switch times as
+        decision variables (docs/model.md §10): ``J`` then depends on neither ``ε`` nor where a
+        switch falls in the mesh. The number of intervals is shared among the phases, graded
+        per phase; a given mesh's nodes are not kept. Without friction both are the same.
+    method : DirectCollocation, optional
+        Mesh, collocation, constraint points, continuation, Ipopt options, dense repair and
+        starts; default ``DirectCollocation()``. After the solve the path constraints are
+        checked on a dense grid (51 times per interval) between the points where the NLP
+        imposed them; where Ipopt converged but that check fails, the failing intervals are
+        bisected and the step solved again from the solution at the final ``ε``, up to
+        ``method.dense_repair`` times, so the returned mesh can be finer than asked
+        (``sol.intervals``). With ``method.starts`` > 1 the step is solved from that many starts
+        and the best is returned: the lowest objective among the successes (else among the
+        converged, else the first start). Start 1 is ``initial_guess`` (or the default walk);
+        when ``initial_guess`` is a list or tuple, its entries are the first starts (a GA run's
+        best individuals, say); the rest are walks at constant heights spread between
+        ``height_min`` and the leg's reach (:func:`spread_starts`). Every start's end is in
+        :attr:`Solution.local_optima`, best first.
     initial_guess : Solution, object with ``states_at(t)``, mapping, or None
         A solution of the same NLP shape: its decision vector (and its multipliers for the same
         cost, height and periodicity). Any other object with ``states_at(t) -> (state (6, K),
@@ -263,47 +226,15 @@ def solve(
         this NLP's nodes and collocation points, the jerk each interval's mean. An object with
         only ``sample(n)``: :data:`GUESS_SAMPLES` samples, interpolated. A mapping of arrays
         ``t, x, y, xd, yd, xdd, ydd``: interpolated. A guess for another step time is read at the
-        same fractions of its step. ``None``: a uniform walk at constant height.
-    periodic_vertical_velocity : bool
-        Impose ``ẏ(0) = ẏ(T)`` (off by default, as in the paper; docs/model.md §8).
-    continuation : sequence of float, optional
-        Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last. Default:
-        :func:`default_continuation` (``[collocation]`` of the preset, down to
-        ``robot.friction_smoothing``), **except** when ``initial_guess`` is a converged
-        :class:`Solution` at the robot's ``ε`` and friction argument (:func:`is_warm_start`, a
-        neighbouring step re-solved, say): then only the robot's ``ε`` is solved, the fast warm
-        re-solve. On the guess's own mesh (``mesh=guess.transcription.mesh``) its multipliers
-        are used too and the built NLP is reused: the step ``L``, ``T`` are parameters of the NLP.
-    ipopt_options : mapping, optional
-        Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``). A new set of
-        options builds a new NLP (cached after that).
-    dense_repair : int
-        After the solve the path constraints are checked on a dense grid (51 times per interval)
-        between the points where the NLP imposed them. Where Ipopt converged but that check
-        fails, bisect the failing intervals and re-solve from the solution at the final ``ε``,
-        up to this many times (0 to 10; 0 keeps the mesh as given). The returned mesh can
-        therefore be finer than asked (``sol.intervals``).
-    friction_sign : {"smooth", "exact"}
-        ``"smooth"``: the Coulomb friction's sign is ``tanh(v / ε)`` (the continuation above).
-        ``"exact"``: after the smooth solve, the step is split into phases of constant friction
-        sign (:func:`detect_phases` on the smooth optimum), and solved again with ``f_f = ±F_c``
-        exactly, ``σ_p v ≥ 0`` in each phase and the switch times as decision variables
-        (docs/model.md §10): ``J`` then depends on neither ``ε`` nor where a switch falls in the
-        mesh. The number of intervals (of ``intervals`` or ``mesh``) is shared among the phases,
-        graded per phase; a given ``mesh``'s nodes are not kept. An exact-friction ``Solution`` as
-        ``initial_guess`` gives its phases, and no smooth solve is made; when it converged for
-        the same robot and NLP options (a neighbouring step), it is re-solved on its own NLP
-        first (its mesh and phases as they are, possibly finer than ``intervals``: nothing is
-        built), and the phase mesh is rebuilt only if that does not converge. Without friction
-        (``"none"`` or ``F_c = 0``) both are the same.
-    starts : int
-        Solve from this many starts (1 to :data:`MAX_STARTS`) and return the best: the lowest
-        objective among the successes (else among the converged, else the first start). Start
-        1 is ``initial_guess`` (or the default walk); when ``initial_guess`` is a list or tuple,
-        its entries are the first starts (a GA run's best individuals, say); the rest are walks
-        at constant heights spread between ``height_min`` and the leg's reach
-        (:func:`spread_starts`). Every start's end is in :attr:`Solution.local_optima`, best
-        first.
+        same fractions of its step. ``None``: a uniform walk at constant height. A converged
+        :class:`Solution` of the same robot (:func:`is_warm_start`, a neighbouring step
+        re-solved, say) skips the continuation unless ``method.continuation`` is given: only the
+        robot's ``ε`` is solved, the fast warm re-solve; on the guess's own mesh its multipliers
+        are used too and the built NLP is reused (the step ``L``, ``T`` are parameters of the
+        NLP). An exact-friction Solution gives its phases, and no smooth solve is made; when it
+        converged for the same robot and NLP options, it is re-solved on its own NLP first (its
+        mesh and phases as they are: nothing is built), and the phase mesh is rebuilt only if
+        that does not converge.
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.
@@ -315,8 +246,7 @@ def solve(
         the dense check holds (``constraint_max`` within ``[collocation] dense_tolerance`` of the
         paper preset, one tolerance for every problem);
         otherwise ``status`` says what Ipopt said and ``failure`` why it is not a success, and
-        the solution is never reported as optimal. To make a failure raise, pass
-        ``raise_on_failure=True``.
+        the solution is never reported as optimal.
 
     Raises
     ------
@@ -327,48 +257,67 @@ def solve(
     KeyboardInterrupt
         Ctrl-C during a solve stops the whole call (no half-solved stage is continued).
     """
-    _check_inputs(step, robot, cost, height, continuation)
-    periodic_vertical_velocity = check_flag("periodic_vertical_velocity",
-                                            periodic_vertical_velocity)
-    dense_repair = check_int("dense_repair", dense_repair, 0, MAX_DENSE_REPAIRS)
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem = {problem!r} is not allowed: pass an ocp.Problem (e.g. "
+                         f"ocp.Problem.paper())")
+    method = DirectCollocation() if method is None else method
+    if not isinstance(method, DirectCollocation):
+        raise ValueError(f"method = {method!r} is not allowed: pass an ocp.DirectCollocation "
+                         f"or None")
     raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
-    friction_sign = check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
-    starts = check_int("starts", starts, 1, MAX_STARTS)
-    nodes = check_mesh(intervals if mesh is None else mesh,
-                       "intervals" if mesh is None else "mesh")
-    options = ipopt.check_options(ipopt_options)
-    shape = _Shape(step, robot, cost, None if height is None else float(height), scheme, degree,
-                   constraint_points, options, periodic_vertical_velocity)
+    step, robot, height = problem.step, problem.robot, problem.height
+    _check_continuation(method.continuation, robot)
+    nodes = method.nodes
+    shape = _Shape(problem, method)
     guesses = (list(initial_guess) if isinstance(initial_guess, (list, tuple))
                else [initial_guess])
+    starts = method.starts
     if not guesses:
         raise ValueError("initial_guess = [] is not allowed: give at least one start, or None")
     if len(guesses) > starts:
-        raise ValueError(f"initial_guess has {len(guesses)} starts but starts = {starts}: pass "
-                         f"starts >= {len(guesses)}")
+        raise ValueError(f"initial_guess has {len(guesses)} starts but method.starts = {starts}: "
+                         f"pass starts >= {len(guesses)}")
     labels = ["guess" if guess is not None else "default" for guess in guesses]
     if len(guesses) > 1:
         labels = [f"guess {k + 1}" for k in range(len(guesses))]
     for level in spread_starts(step, robot, height, max(starts - len(guesses), 0)):
         guesses.append(_default_samples(step, robot, level))
         labels.append(f"height {level:.3f} m")
-    smooth = transcription(nodes, scheme, degree, robot.friction, constraint_points, options,
+    smooth = transcription(nodes, method.scheme, method.degree, robot.friction,
+                           method.constraint_points, method.ipopt_options,
                            imposed_constraints(robot))
     for guess in guesses[:starts]:  # a bad start fails here, before any solver runs
-        _initial_guess(smooth, step, robot, shape.height, guess,
-                       (cost, periodic_vertical_velocity))
+        _initial_guess(smooth, step, robot, height, guess,
+                       (problem.cost, problem.periodic_vertical_velocity))
     ends = []
     for label, guess in zip(labels[:starts], guesses[:starts]):
-        ends.append((label, _solve_start(shape, nodes, guess, continuation, friction_sign,
-                                         dense_repair)))
+        ends.append((label, _solve_start(shape, nodes, guess)))
     solution = _best(ends)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
     return solution
 
 
-MAX_STARTS = 50
-"""Most starts of one multi-start solve."""
+METHOD_KEYWORDS = tuple(f.name for f in dataclasses.fields(DirectCollocation))
+"""Keywords of :func:`solve_with` that go to :class:`DirectCollocation`."""
+
+
+def solve_with(step: Step, robot: Robot, **keywords: Any) -> Solution:
+    """:func:`solve` from one set of keywords, each sent where it belongs: ``cost``, ``height``,
+    ``periodic_vertical_velocity``, ``friction_sign`` to :class:`Problem`; ``intervals``,
+    ``mesh``, ``degree`` ... to :class:`DirectCollocation`; ``initial_guess`` and
+    ``raise_on_failure`` to :func:`solve`. For tables of cases written as keyword dicts (a
+    benchmark's, a test's); :func:`solve` is the call.
+
+    Raises
+    ------
+    ValueError
+        As :class:`Problem`, :class:`DirectCollocation` and :func:`solve`, in that order.
+    """
+    problem = Problem(robot, step, **{k: v for k, v in keywords.items() if k in PROBLEM_KEYWORDS})
+    method = DirectCollocation(**{k: v for k, v in keywords.items() if k in METHOD_KEYWORDS})
+    rest = {k: v for k, v in keywords.items() if k not in PROBLEM_KEYWORDS + METHOD_KEYWORDS}
+    return solve(problem, method, **rest)
 
 
 def spread_starts(step: Step, robot: Robot, height: float | None, count: int) -> list[float | None]:
@@ -403,26 +352,24 @@ def _best(ends: list[tuple[str, Solution]]) -> Solution:
     return dataclasses.replace(best, local_optima=optima)
 
 
-def _solve_start(shape: _Shape, nodes: np.ndarray, initial_guess: Any,
-                 continuation: Sequence[float] | None, friction_sign: str, dense_repair: int
-                 ) -> Solution:
+def _solve_start(shape: _Shape, nodes: np.ndarray, initial_guess: Any) -> Solution:
     """One start of :func:`solve`: the smooth solve (with its continuation), then exact friction
     if asked, then the dense repair."""
-    robot = shape.robot
-    exact = friction_sign == "exact" and robot.friction != "none" and robot.friction_force != 0
+    robot, method = shape.robot, shape.method
+    exact = shape.problem.exact
     if exact and isinstance(initial_guess, Solution) and initial_guess.friction_sign == "exact":
         solution = _solve_exact(shape, nodes.size - 1, initial_guess, None)
     else:
-        if continuation is not None:
-            smoothings = list(continuation)
+        if method.continuation is not None:
+            smoothings = list(method.continuation)
         elif is_warm_start(initial_guess, robot):
             smoothings = [robot.friction_smoothing]
         else:
-            smoothings = default_continuation(robot)
+            smoothings = default_continuation(robot, method)
         solution = _solve_once(shape, nodes, None, initial_guess, smoothings)
         if exact:
             solution = _solve_exact(shape, nodes.size - 1, solution, solution)
-    return repair_dense(solution, dense_repair)
+    return repair_dense(solution, method.dense_repair)
 
 
 def is_warm_start(guess: Any, robot: Robot) -> bool:
@@ -524,15 +471,44 @@ def graded_parts(excess: np.ndarray, tolerance: float) -> np.ndarray:
 class _Shape:
     """What one solve is about, besides its mesh and its start (checked by :func:`solve`)."""
 
-    step: Step
-    robot: Robot
-    cost: str
-    height: float | None
-    scheme: str
-    degree: int
-    constraint_points: int
-    options: dict
-    periodic_vertical_velocity: bool
+    problem: Problem
+    method: DirectCollocation
+
+    @property
+    def step(self) -> Step:
+        return self.problem.step
+
+    @property
+    def robot(self) -> Robot:
+        return self.problem.robot
+
+    @property
+    def cost(self) -> str:
+        return self.problem.cost
+
+    @property
+    def height(self) -> float | None:
+        return self.problem.height
+
+    @property
+    def periodic_vertical_velocity(self) -> bool:
+        return self.problem.periodic_vertical_velocity
+
+    @property
+    def scheme(self) -> str:
+        return self.method.scheme
+
+    @property
+    def degree(self) -> int:
+        return self.method.degree
+
+    @property
+    def constraint_points(self) -> int:
+        return self.method.constraint_points
+
+    @property
+    def options(self) -> dict:
+        return dict(self.method.ipopt_options)
 
 
 def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial_guess: Any,
@@ -847,31 +823,26 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
     options = dict(problem.ipopt_options)
     if ipopt_tolerance is not None:
         options["tol"] = ipopt_tolerance
+    method = DirectCollocation(
+        mesh=tuple(mesh), degree=problem.collocation.degree, scheme=problem.collocation.scheme,
+        constraint_points=problem.constraint_points, ipopt_options=options,
+        continuation=(solution.robot.friction_smoothing,),
+        dense_repair=0)  # exactly this mesh (the error estimate and the repair need it)
     if problem.phases is not None:
-        shape = _Shape(solution.step, solution.robot, solution.cost, solution.height,
-                       problem.collocation.scheme, problem.collocation.degree,
-                       problem.constraint_points, ipopt.check_options(options),
-                       solution.periodic_vertical_velocity)
         reference = problem.mesh[list(problem.phases.nodes)]
         mesh = np.union1d(np.asarray(mesh, dtype=float), reference)
         solved = solution.mesh_times[list(problem.phases.nodes)] / solution.step.duration
         nodes = np.interp(mesh, reference, solved)
         nodes[0], nodes[-1] = 0.0, 1.0
         phase_nodes = tuple(int(np.searchsorted(mesh, value)) for value in reference)
-        return _solve_once(shape, nodes, Phases(problem.phases.signs, phase_nodes),
+        return _solve_once(_Shape(solution.problem, method), nodes,
+                           Phases(problem.phases.signs, phase_nodes),
                            solution if guess is None else guess,
                            [solution.robot.friction_smoothing])
-    return solve(
-        solution.step, solution.robot, solution.cost, solution.height,
-        mesh=mesh, degree=problem.collocation.degree, scheme=problem.collocation.scheme,
-        constraint_points=problem.constraint_points, ipopt_options=options,
-        periodic_vertical_velocity=solution.periodic_vertical_velocity,
-        continuation=[solution.robot.friction_smoothing],
-        initial_guess=solution if guess is None else guess,
-        dense_repair=0,  # exactly this mesh (the error estimate and the repair need it)
-    )
+    return solve(solution.problem.replace(friction_sign="smooth"), method,
+                 initial_guess=solution if guess is None else guess)
 
 
 __all__ = ["FRICTION_SIGNS", "SolveError", "acceleration_jumps", "default_continuation",
            "detect_phases", "graded_parts", "is_warm_start", "repair_dense", "resolve_on_mesh",
-           "solve", "spread_starts"]
+           "solve", "solve_with", "spread_starts"]

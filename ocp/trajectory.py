@@ -2,7 +2,7 @@
 
 A trajectory of one step has ``states_at(t) -> (state, jerk)``, its ``.step`` and its ``.robot``.
 :func:`ocp.solve` (as an initial guess), :func:`ocp.simulate` (as the reference) and
-:func:`ocp.independent_quadrature` read any such object exactly, through the helpers here.
+:func:`ocp.accuracy.independent_quadrature` read any such object exactly, through the helpers here.
 """
 
 from __future__ import annotations

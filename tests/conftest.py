@@ -43,7 +43,7 @@ def step() -> ocp.Step:
 def paper_solutions(step, robot) -> dict[str, ocp.Solution]:
     """The three solves of the paper's step the issue names, on the default mesh."""
     return {
-        "energy": ocp.solve(step, robot, cost="energy"),
-        "torque_change": ocp.solve(step, robot, cost="torque_change"),
-        "height_100mm": ocp.solve(step, robot, cost="energy", height=0.100),
+        "energy": ocp.solve(ocp.Problem(robot, step, "energy")),
+        "torque_change": ocp.solve(ocp.Problem(robot, step, "torque_change")),
+        "height_100mm": ocp.solve(ocp.Problem(robot, step, "energy", 0.100)),
     }

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import ocp
-from ocp.accuracy import MECHANICAL_STATE, constraint_violation, estimate_error, refine
+from ocp.accuracy import MECHANICAL_STATE, constraint_violation, estimate_error, refine_mesh
 
 TIGHT = {"tol": 1e-10}
 
@@ -12,9 +12,9 @@ TIGHT = {"tol": 1e-10}
 @pytest.fixture(scope="module")
 def constant_height(step, robot):
     """The 100 mm constant-height step on coarse meshes and a 16 times finer reference."""
-    meshes = {n: ocp.solve(step, robot, height=0.100, intervals=n, ipopt_options=TIGHT)
+    meshes = {n: ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(intervals=n, ipopt_options=TIGHT))
               for n in (10, 20, 40)}
-    reference = ocp.solve(step, robot, height=0.100, intervals=160, ipopt_options=TIGHT)
+    reference = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(intervals=160, ipopt_options=TIGHT))
     return meshes, reference
 
 
@@ -46,8 +46,8 @@ def test_estimate_falls_at_the_order_of_the_scheme(constant_height):
 
 
 def test_refinement_reaches_the_tolerance(step, robot):
-    start = ocp.solve(step, robot, height=0.100, intervals=10)
-    result = refine(start, tolerance=1e-4)
+    start = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(intervals=10))
+    result = refine_mesh(start, tolerance=1e-4)
     assert result.converged and result.solution.success
     final = result.solution
     assert final.interval_error is not None and final.interval_error.max() <= 1e-4
@@ -72,8 +72,8 @@ def test_dense_constraint_check(paper_solutions, robot):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda s: refine(s, tolerance=0.0), r"tolerance = 0.0 is out of range: allowed \(0, 1\)"),
-    (lambda s: refine(s, tolerance=1e-6, max_rounds=0), "max_rounds = 0 is out of range"),
+    (lambda s: refine_mesh(s, tolerance=0.0), r"tolerance = 0.0 is out of range: allowed \(0, 1\)"),
+    (lambda s: refine_mesh(s, tolerance=1e-6, max_rounds=0), "max_rounds = 0 is out of range"),
     (lambda s: estimate_error(s, points_per_interval=1), "points_per_interval = 1"),
     (lambda s: estimate_error(3.0), "solution = float"),
 ])
@@ -96,7 +96,7 @@ class Still:
 
 
 def test_independent_quadrature_of_a_known_trajectory(robot, step):
-    energy, torque_change = ocp.independent_quadrature(Still(robot, step, 0.2), n=11)
+    energy, torque_change = ocp.accuracy.independent_quadrature(Still(robot, step, 0.2), n=11)
     weight_torque = robot.mass * robot.gravity * robot.pinion_radius
     assert energy == pytest.approx(0.5 * weight_torque**2 * step.duration, rel=1e-14)
     assert torque_change == 0.0
@@ -111,12 +111,12 @@ def test_independent_quadrature_of_samples_agrees_with_states_at(paper_solutions
             return self.solution.sample(n)
 
     solution = paper_solutions["torque_change"]
-    exact = ocp.independent_quadrature(solution)
-    sampled = ocp.independent_quadrature(Sampled(solution))
+    exact = ocp.accuracy.independent_quadrature(solution)
+    sampled = ocp.accuracy.independent_quadrature(Sampled(solution))
     assert sampled[0] == exact[0]                      # the same states at the same times
     assert sampled[1] == pytest.approx(exact[1], rel=1e-2)   # jerk: differentiated, smeared at nodes
     assert exact == pytest.approx((solution.energy, solution.torque_change), rel=5e-3)
     with pytest.raises(ValueError, match="robot"):
-        ocp.independent_quadrature(Still(None, solution.step, 0.2))
+        ocp.accuracy.independent_quadrature(Still(None, solution.step, 0.2))
     with pytest.raises(ValueError, match="trajectory = float"):
-        ocp.independent_quadrature(3.0, robot=solution.robot)
+        ocp.accuracy.independent_quadrature(3.0, robot=solution.robot)

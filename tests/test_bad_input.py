@@ -81,9 +81,9 @@ def bad_presets(monkeypatch, tmp_path):
 ])
 def test_a_bad_preset_is_named_before_the_ga_runs(bad_presets, preset, message):
     with pytest.raises(ValueError, match=message):
-        ocp.load_preset(preset)
+        ocp.parameters.load_preset(preset)
     with pytest.raises(ValueError, match=message):
-        ga.optimize(STEP, ROBOT, population=4, generations=1, preset=preset)
+        ga.optimize(ocp.Problem.preset(preset, robot=ROBOT, step=STEP), ga.GASettings.preset(preset, population=4, generations=1))
 
 
 def test_a_robot_section_that_is_a_value_is_named_by_the_robot_of_the_preset(bad_presets):
@@ -95,15 +95,15 @@ def test_a_preset_that_does_not_exist_names_the_presets_there_are():
     message = (r"^preset = 'nope' is not allowed: no file nope.toml in data/, use one of "
                r"\('consistent', 'paper'\)$")
     with pytest.raises(ValueError, match=message):
-        ga.optimize(STEP, ROBOT, preset="nope")
+        ga.optimize(ocp.Problem.preset("nope", robot=ROBOT, step=STEP), ga.GASettings.preset("nope"))
     with pytest.raises(ValueError, match=r"preset = \['paper'\] is not allowed"):
-        ocp.load_preset(["paper"])
+        ocp.parameters.load_preset(["paper"])
     assert ocp.parameters.preset_names() == ("consistent", "paper")
 
 
 def test_the_shipped_presets_pass_their_own_checks():
     for name in ocp.parameters.preset_names():
-        ocp.parameters.check_preset(name, ocp.load_preset(name))
+        ocp.parameters.check_preset(name, ocp.parameters.load_preset(name))
 
 
 # ---------------------------------------------------------------- results files
@@ -125,10 +125,10 @@ def test_a_folder_is_not_a_results_file(tmp_path, capsys):
 @pytest.mark.parametrize("call, name", [
     (lambda: ocp.Robot.paper(mass=10**400), "Robot.mass"),
     (lambda: ocp.Step(length=10**400, duration=0.8), "Step.length"),
-    (lambda: ocp.solve(STEP, ROBOT, height=10**400), "height"),
-    (lambda: ga.optimize(STEP, ROBOT, height=10**400), "height"),
-    (lambda: ga.optimize(STEP, ROBOT, population=10**400), "population"),
-    (lambda: ocp.solve(STEP, ROBOT, ipopt_options={"tol": 10**400}), r"ipopt_options\['tol'\]"),
+    (lambda: ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 10**400)), "height"),
+    (lambda: ga.optimize(ocp.Problem(ROBOT, STEP, "energy", 10**400)), "height"),
+    (lambda: ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', population=10**400)), "population"),
+    (lambda: ocp.solve(ocp.Problem(ROBOT, STEP), ocp.DirectCollocation(ipopt_options={"tol": 10**400})), r"ipopt_options\['tol'\]"),
 ])
 def test_an_integer_too_large_for_a_float_is_out_of_range(call, name):
     with pytest.raises(ValueError, match=rf"^{name} = 1000000000000000\.\.\.00000000 \(401 "

@@ -38,7 +38,7 @@ def test_observables_are_the_papers_numbers_with_their_sources():
 
 def test_the_presets_own_values_lie_inside_the_honest_ranges():
     unknowns = load_unknowns()
-    preset = ocp.load_preset("paper")
+    preset = ocp.parameters.load_preset("paper")
     own = {"pinion_radius": preset["robot"]["pinion_radius"],
            "friction_smoothing": preset["robot"]["friction_smoothing"],
            "y0_max": preset["genes"]["y0"][1], "xd0_max": preset["genes"]["xd0"][1],

@@ -147,8 +147,7 @@ def test_round_trip_of_every_result_type(saved):
                           full.sensitivity.reduction_vs_constant_height["collocation"])
     # a loaded solution warm-starts a new solve of the same shape
     loaded = back.runs[("collocation", "height_100mm")]
-    warm = ocp.solve(back.step, back.robot, height=0.1, initial_guess=loaded,
-                     continuation=[back.robot.friction_smoothing])
+    warm = ocp.solve(ocp.Problem(back.robot, back.step, "energy", 0.1), ocp.DirectCollocation(continuation=[back.robot.friction_smoothing]), initial_guess=loaded)
     assert warm.transcription is loaded.transcription  # the same cached NLP
     assert warm.success and warm.iterations <= 10
     assert warm.energy == pytest.approx(loaded.energy, rel=1e-6)

@@ -23,11 +23,11 @@ def consistent() -> ocp.Robot:
 
 @pytest.fixture(scope="module")
 def consistent_energy(step, consistent) -> ocp.Solution:
-    return ocp.solve(step, consistent, cost="energy", periodic_vertical_velocity=True)
+    return ocp.solve(ocp.Problem(consistent, step, "energy", periodic_vertical_velocity=True))
 
 
 def _constraints(robot, state, jerk=None):
-    values = ocp.for_robot(robot).evaluate(np.asarray(state, float)[:, None],
+    values = ocp.model.for_robot(robot).evaluate(np.asarray(state, float)[:, None],
                                            None if jerk is None else np.asarray(jerk)[:, None],
                                            robot)
     return values["constraints"][:, 0], values
@@ -50,9 +50,9 @@ def test_the_paper_robot_has_no_margin_and_no_limits(robot):
     assert robot.contact_margin == 0.0
     assert math.isinf(robot.ankle_torque_max) and math.isinf(robot.prismatic_torque_max)
     # so the collocation imposes exactly the paper's five path constraints
-    assert ocp.imposed_constraints(robot) == ("zmp_front", "zmp_back", "contact", "leg_length",
+    assert ocp.model.imposed_constraints(robot) == ("zmp_front", "zmp_back", "contact", "leg_length",
                                               "height")
-    assert ocp.imposed_constraints(ocp.Robot.consistent()) == ocp.CONSTRAINTS
+    assert ocp.model.imposed_constraints(ocp.Robot.consistent()) == ocp.CONSTRAINTS
 
 
 def test_force_margin_by_hand(robot):
@@ -94,7 +94,7 @@ def test_consistent_minimum_energy_walks(consistent_energy, consistent):
     assert solution.success, solution.failure
     samples = solution.sample(4001)
     state, jerk = solution.states_at(samples["t"])
-    constraints = ocp.for_robot(consistent).evaluate(state, jerk, consistent)["constraints"]
+    constraints = ocp.model.for_robot(consistent).evaluate(state, jerk, consistent)["constraints"]
     assert constraints.max() <= dense_tolerance()
     g = consistent.gravity
     assert np.all(samples["ydd"] + g >= consistent.contact_margin * g - 1e-6)   # no flight
@@ -110,10 +110,10 @@ def test_consistent_energy_is_above_the_paper_loophole(consistent_energy, paper_
 
 
 def test_ga_fitness_penalizes_a_broken_force_margin(step, robot):
-    best = ga.optimize(step, robot, seed=0, generations=5)
+    best = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=5), seed=0)
     assert best.penalty == 0
     strict = robot.replace(contact_margin=0.9)       # only the contact row can change
-    fitness = ga.Fitness(step, strict, "energy", ga.QuadratureRule.from_config(
+    fitness = ga.fitness.Fitness(step, strict, "energy", ga.QuadratureRule.from_config(
         load_preset()["ga"]), float(load_preset()["ga"]["penalty"]))
     values = fitness(best.genes[None, :])
     assert values.penalty[0] > 0
@@ -122,8 +122,8 @@ def test_ga_fitness_penalizes_a_broken_force_margin(step, robot):
 
 def test_gene_refinement_keeps_the_force_margin(step, robot):
     margin = robot.replace(contact_margin=0.6)
-    start = ga.optimize(step, margin, seed=0, generations=10)
-    refined = ga.refine(start)
+    start = ga.optimize(ocp.Problem(margin, step), ga.GASettings.preset('paper', generations=10), seed=0)
+    refined = ga.refine_genes(start)
     assert refined.constraint_max[INDEX["contact"]] <= float(load_preset()["ga"]["refine_tolerance"])
 
 

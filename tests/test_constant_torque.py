@@ -29,7 +29,7 @@ def test_forward_dynamics_inverts_the_model(consistent):
                                       rng.normal(0, 0.3), rng.normal(0, 0.3)])
         torques = np.array([rng.normal(0, 0.5), rng.uniform(5, 30)])
         acceleration = np.asarray(dynamics(position_velocity, torques, robot.vector())).ravel()
-        out = ocp.model(robot.friction).evaluate(
+        out = ocp.model.model(robot.friction).evaluate(
             np.concatenate([position_velocity, acceleration])[:, None], None, robot,
             friction_sign=0.0)
         np.testing.assert_allclose([out["ankle_torque"][0], out["prismatic_force"][0]], torques,
@@ -94,7 +94,7 @@ def test_the_energy_converges_in_steps_and_in_epsilon(walk, consistent):
 @pytest.mark.slow
 def test_it_is_no_cheaper_than_the_free_minimum_ce_and_records_every_start(walk, consistent):
     step, robot = consistent
-    free = ocp.solve(step, robot, cost="energy", periodic_vertical_velocity=True)
+    free = ocp.solve(ocp.Problem(robot, step, "energy", periodic_vertical_velocity=True))
     assert free.success
     assert walk.energy > free.energy                  # a restriction of the free problem
     labels = [label for label, _, _ in walk.local_optima]

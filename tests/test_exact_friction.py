@@ -18,14 +18,12 @@ ROBOT = ocp.Robot.consistent()
 @pytest.fixture(scope="module")
 def min_energy() -> ocp.Solution:
     """The consistent minimum CE with exact friction, 40 intervals asked."""
-    return ocp.solve(STEP, ROBOT, "energy", intervals=40, periodic_vertical_velocity=True,
-                     friction_sign="exact")
+    return ocp.solve(ocp.Problem(ROBOT, STEP, "energy", periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=40))
 
 
 @pytest.fixture(scope="module")
 def low_walk() -> ocp.Solution:
-    return ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=40, periodic_vertical_velocity=True,
-                     friction_sign="exact")
+    return ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 0.100, periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=40))
 
 
 class _Walk:
@@ -76,13 +74,13 @@ def test_bad_phases_and_signs_are_refused():
     with pytest.raises(ValueError, match="phase nodes"):
         Phases((1, -1), (0, 3, 3))
     with pytest.raises(ValueError, match="friction = 'none'"):
-        ocp.transcription(np.linspace(0, 1, 5), "legendre", 3, "none", phases=Phases((1,), (0, 4)))
+        ocp.collocation.transcription(np.linspace(0, 1, 5), "legendre", 3, "none", phases=Phases((1,), (0, 4)))
     with pytest.raises(ValueError, match="friction_sign"):
-        ocp.solve(STEP, ROBOT, friction_sign="sgn")
+        ocp.solve(ocp.Problem(ROBOT, STEP, friction_sign="sgn"))
     with pytest.raises(ValueError, match="starts"):
-        ocp.solve(STEP, ROBOT, starts=0)
+        ocp.solve(ocp.Problem(ROBOT, STEP), ocp.DirectCollocation(starts=0))
     with pytest.raises(ValueError, match="initial_guess"):
-        ocp.solve(STEP, ROBOT, initial_guess=[])
+        ocp.solve(ocp.Problem(ROBOT, STEP), initial_guess=[])
     with pytest.raises(ValueError, match="durations"):
         Layout(2, 3, 1).pack(np.zeros((6, 2, 4)), np.zeros(6), np.zeros((2, 2)))
 
@@ -94,7 +92,7 @@ def test_exact_friction_is_plus_or_minus_the_coulomb_force(min_energy):
     t = np.linspace(0.0, STEP.duration, 4001)
     state, jerk = solution.states_at(t)
     signs = solution.friction_sign_at(t)
-    values = ocp.model("joint").evaluate(state, jerk, ROBOT, signs)
+    values = ocp.model.model("joint").evaluate(state, jerk, ROBOT, signs)
     np.testing.assert_array_equal(np.abs(values["friction_force"]), ROBOT.friction_force)
     # the joint velocity never runs against its phase's friction sign (beyond the tolerance)
     assert np.all(values["friction_velocity"] * signs >= -1e-6)
@@ -107,7 +105,7 @@ def test_exact_friction_is_plus_or_minus_the_coulomb_force(min_energy):
     # at a switch the joint is at rest
     for switch in solution.switch_times:
         state, jerk = solution.states_at(np.array([switch]))
-        velocity = ocp.model("joint").evaluate(state, jerk, ROBOT)["friction_velocity"]
+        velocity = ocp.model.model("joint").evaluate(state, jerk, ROBOT)["friction_velocity"]
         assert abs(velocity[0]) < 1e-6
 
 
@@ -127,28 +125,26 @@ def test_the_consistent_walk_meets_every_constraint_on_the_dense_grid(min_energy
 @pytest.mark.slow
 def test_reported_cost_equals_an_independent_quadrature(min_energy, low_walk):
     for solution in (min_energy, low_walk):
-        energy, _ = ocp.independent_quadrature(solution, 40001)
+        energy, _ = ocp.accuracy.independent_quadrature(solution, 40001)
         assert energy == pytest.approx(solution.energy, rel=1e-3)
 
 
 @pytest.mark.slow
 def test_exact_energy_converges_with_the_mesh(low_walk):
-    finer = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=80, periodic_vertical_velocity=True,
-                      friction_sign="exact")
+    finer = ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 0.100, periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=80))
     assert finer.success and low_walk.success
     assert finer.energy == pytest.approx(low_walk.energy, rel=1e-3)
 
 
 def test_smooth_sign_is_not_the_exact_one(low_walk):
     """The ε of tanh moves J; the exact problem has none (a test that the option does anything)."""
-    smooth = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=40, periodic_vertical_velocity=True)
+    smooth = ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 0.100, periodic_vertical_velocity=True), ocp.DirectCollocation(intervals=40))
     assert smooth.friction_sign == "smooth" and smooth.switch_times.size == 0
     assert abs(smooth.energy / low_walk.energy - 1) > 1e-3
 
 
 def test_an_exact_solution_restarts_from_its_own_phases(low_walk):
-    again = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=40, periodic_vertical_velocity=True,
-                      friction_sign="exact", initial_guess=low_walk)
+    again = ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 0.100, periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=40), initial_guess=low_walk)
     assert again.phase_signs == low_walk.phase_signs
     assert all(stage.friction_smoothing == 0.0 for stage in again.stages)  # no smooth solve
     assert again.energy == pytest.approx(low_walk.energy, rel=1e-6)
@@ -168,7 +164,7 @@ def test_refine_and_dense_repair_keep_the_phase_boundaries(low_walk):
 @pytest.mark.slow
 def test_multi_start_returns_the_best_of_its_starts():
     robot = ocp.Robot.paper()
-    solution = ocp.solve(ocp.Step.paper(), robot, intervals=20, starts=3)
+    solution = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20, starts=3))
     optima = solution.local_optima
     assert [o.start for o in optima if o.start == "default"] == ["default"]
     assert len(optima) == 3
@@ -180,7 +176,7 @@ def test_multi_start_returns_the_best_of_its_starts():
         [0.25, 0.75]))
     assert {o.start for o in optima} == {"default"} | {f"height {v:.3f} m" for v in levels}
     assert ocp.solver.spread_starts(ocp.Step.paper(), robot, 0.2, 3) == []
-    single = ocp.solve(ocp.Step.paper(), robot, intervals=20)
+    single = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20))
     assert single.local_optima == ()
     assert solution.energy <= single.energy + 1e-12
 
@@ -188,9 +184,8 @@ def test_multi_start_returns_the_best_of_its_starts():
 @pytest.mark.slow
 def test_given_starts_come_first():
     robot = ocp.Robot.paper()
-    first = ocp.solve(ocp.Step.paper(), robot, intervals=20)
-    solution = ocp.solve(ocp.Step.paper(), robot, intervals=20, initial_guess=[first, None],
-                         starts=2)
+    first = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20))
+    solution = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20, starts=2), initial_guess=[first, None])
     assert sorted(o.start for o in solution.local_optima) == ["guess 1", "guess 2"]
 
 
@@ -216,33 +211,29 @@ def test_a_joint_at_rest_has_no_phases_and_the_smooth_solution_is_exact():
     """With the paper's friction argument a constant height has v = ẏ cos θ = 0: no friction acts,
     and the exact solve returns the smooth one instead of fitting a sign to round-off."""
     robot = ocp.Robot.paper()
-    exact = ocp.solve(ocp.Step.paper(), robot, height=0.1, intervals=20, friction_sign="exact")
-    smooth = ocp.solve(ocp.Step.paper(), robot, height=0.1, intervals=20)
+    exact = ocp.solve(ocp.Problem(robot, ocp.Step.paper(), "energy", 0.1, friction_sign="exact"), ocp.DirectCollocation(intervals=20))
+    smooth = ocp.solve(ocp.Problem(robot, ocp.Step.paper(), "energy", 0.1), ocp.DirectCollocation(intervals=20))
     assert exact.friction_sign == "smooth"
     assert exact.energy == pytest.approx(smooth.energy, rel=1e-9)
     assert detect_phases(smooth) == ((), pytest.approx(np.array([0.0, 1.0])))
 
 
 def test_more_guesses_than_starts_is_refused():
-    with pytest.raises(ValueError, match="initial_guess has 2 starts but starts = 1"):
-        ocp.solve(STEP, ROBOT, initial_guess=[None, None])
+    with pytest.raises(ValueError, match="initial_guess has 2 starts but method.starts = 1"):
+        ocp.solve(ocp.Problem(ROBOT, STEP), initial_guess=[None, None])
 
 
 def test_radau_imposes_rest_at_the_switch(low_walk):
-    radau = ocp.solve(STEP, ROBOT, "energy", 0.100, intervals=40, scheme="radau",
-                      periodic_vertical_velocity=True, friction_sign="exact",
-                      initial_guess=low_walk)
+    radau = ocp.solve(ocp.Problem(ROBOT, STEP, "energy", 0.100, periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=40, scheme="radau"), initial_guess=low_walk)
     assert radau.success
     assert radau.energy == pytest.approx(low_walk.energy, rel=2e-3)
     for switch in radau.switch_times:
         state, jerk = radau.states_at(np.array([switch]))
-        assert abs(ocp.model("joint").evaluate(state, jerk, ROBOT)["friction_velocity"][0]) < 1e-6
+        assert abs(ocp.model.model("joint").evaluate(state, jerk, ROBOT)["friction_velocity"][0]) < 1e-6
 
 
 def test_an_exact_guess_for_another_step_time(low_walk):
-    shorter = ocp.solve(STEP.replace(duration=0.6), ROBOT, "energy", 0.100, intervals=40,
-                        periodic_vertical_velocity=True, friction_sign="exact",
-                        initial_guess=low_walk)
+    shorter = ocp.solve(ocp.Problem(ROBOT, STEP.replace(duration=0.6), "energy", 0.100, periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=40), initial_guess=low_walk)
     assert shorter.success, shorter.failure
     assert shorter.mesh_times[-1] == pytest.approx(0.6)
     assert np.all(np.diff(shorter.mesh_times) > 0)

@@ -11,7 +11,7 @@ from ga.gene_refinement import ACCEPTED
 from ocp.ipopt import SUCCESS
 
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
-CONFIG = ocp.load_preset()["ga"]
+CONFIG = ocp.parameters.load_preset()["ga"]
 
 
 @pytest.mark.parametrize("changes, match", [
@@ -27,7 +27,7 @@ CONFIG = ocp.load_preset()["ga"]
     ({"seed": -1}, r"seed = -1 is out of range: allowed integers 0 to 9223372036854775807"),
     ({"seed": 1.5}, "seed = 1.5"),
     ({"executor": "threads"}, "executor = 'threads' is not allowed"),
-    ({"exact_sign": 1}, "exact_sign = 1 is not allowed"),
+    ({"friction_sign": 1}, "friction_sign = 1 is not allowed"),
     ({"schedule": [1]}, "schedule = "),
     ({"selection": 0.08}, "selection = 0.08"),
     ({"bounds": {}}, "bounds = "),
@@ -39,16 +39,23 @@ CONFIG = ocp.load_preset()["ga"]
 def test_bad_input_raises_before_running(changes, match):
     arguments = {"step": STEP, "robot": ROBOT, **changes}
     with pytest.raises(ValueError, match=match):
-        ga.optimize(**arguments)
+        ga.api.optimize_with(**arguments)
+
+
+def test_optimize_takes_a_problem_and_settings():
+    with pytest.raises(ValueError, match="problem = .*ocp.Problem"):
+        ga.optimize(STEP)
+    with pytest.raises(ValueError, match="settings = 'paper' is not allowed: pass a ga.GASettings"):
+        ga.optimize(ocp.Problem(ROBOT, STEP), "paper")
 
 
 def test_unreachable_step_raises():
     with pytest.raises(ValueError, match="Step.length"):
-        ga.optimize(STEP.replace(length=0.9), ROBOT)
+        ga.optimize(ocp.Problem(ROBOT, STEP.replace(length=0.9)))
 
 
 def test_constant_height_run_keeps_the_height():
-    result = ga.optimize(STEP, ROBOT, height=0.125, seed=1, generations=20)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP, "energy", 0.125), ga.GASettings.preset('paper', generations=20), seed=1)
     assert result.genes[0] == 0.125 and result.genes[3] == 1.0 and result.genes[6] == 1.0
     assert np.allclose(result.sample(501)["y"], 0.125)
     assert result.height == 0.125 and result.gene_names == ga.GENE_NAMES
@@ -56,23 +63,22 @@ def test_constant_height_run_keeps_the_height():
 
 
 def test_torque_change_run_reports_both_costs():
-    result = ga.optimize(STEP, ROBOT, cost="torque_change", seed=0, generations=10,
-                         population=30)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP, "torque_change"), ga.GASettings.preset('paper', population=30, generations=10), seed=0)
     assert result.cost == "torque_change" and result.objective == result.torque_change
     assert result.value == pytest.approx(result.torque_change + result.penalty)  # ranked by J_TC
     assert result.history.shape == (10, 4) and result.history[-1, 1] == result.value
-    both = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(result.genes)
+    both = ga.fitness.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(result.genes)
     assert (result.energy, result.torque_change) == (both.energy[0], both.torque_change[0])
-    exact = ga.optimize(STEP, ROBOT, seed=0, generations=5, population=20, exact_sign=True)
-    sign = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG, exact_sign=True)(exact.genes)
-    smooth = ga.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(exact.genes)
+    exact = ga.optimize(ocp.Problem(ROBOT, STEP, friction_sign="exact"), ga.GASettings.preset('paper', population=20, generations=5), seed=0)
+    sign = ga.fitness.Fitness.from_config(STEP, ROBOT, "energy", CONFIG, exact_sign=True)(exact.genes)
+    smooth = ga.fitness.Fitness.from_config(STEP, ROBOT, "energy", CONFIG)(exact.genes)
     assert exact.energy == sign.energy[0] != smooth.energy[0]       # J_CE with sgn, not tanh
     assert exact.torque_change == smooth.torque_change[0]           # J_TC always with tanh
 
 
 def test_refine_starts_from_the_ga_and_does_not_get_worse():
-    result = ga.optimize(STEP, ROBOT, seed=2, generations=20)
-    local = ga.refine(result)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=20), seed=2)
+    local = ga.refine_genes(result)
     assert local.start_objective == pytest.approx(result.energy)
     assert local.objective <= local.start_objective * (1 + 1e-9)
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
@@ -82,17 +88,17 @@ def test_refine_starts_from_the_ga_and_does_not_get_worse():
     assert local.success == (local.status == SUCCESS
                              and bool(np.all(local.constraint_max <= CONFIG["refine_tolerance"])))
     with pytest.raises(ValueError, match="start = "):
-        ga.refine(result.genes)
+        ga.refine_genes(result.genes)
     with pytest.raises(ValueError, match="cost = "):
-        ga.refine(result, cost="speed")
+        ga.refine_genes(result, cost="speed")
 
 
 def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
-    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', population=10, generations=2), seed=0)
     t = np.linspace(0.0, STEP.duration, 9)
     state, jerk = result.states_at(t)
     assert state.shape == (6, 9) and jerk.shape == (2, 9)
-    exact_state, exact_jerk = ga.polynomials(result.genes, STEP).states(t)
+    exact_state, exact_jerk = ga.genes.polynomials(result.genes, STEP).states(t)
     assert np.array_equal(state, exact_state[0]) and np.array_equal(jerk, exact_jerk[0])
     genes = result.genes_by_name()
     assert state[0, [0, -1]] == pytest.approx([-STEP.length / 2, STEP.length / 2], abs=1e-14)
@@ -116,7 +122,7 @@ def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
 
 
 def test_sample_rejects_bad_n():
-    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', population=10, generations=2), seed=0)
     with pytest.raises(ValueError, match="n = 1 is out of range"):
         result.sample(1)
     with pytest.raises(ValueError, match="tolerance = -0.1 is out of range"):
@@ -124,27 +130,27 @@ def test_sample_rejects_bad_n():
 
 
 def test_the_preset_goes_from_optimize_through_the_result_to_refine():
-    result = ga.optimize(STEP, ROBOT, seed=0, generations=2, population=10, preset="paper")
+    result = ga.optimize(ocp.Problem.preset("paper", robot=ROBOT, step=STEP), ga.GASettings.preset("paper", population=10, generations=2), seed=0)
     assert result.preset == "paper"
     elsewhere = dataclasses.replace(result, preset="no_such_preset")
     with pytest.raises(ValueError, match="no_such_preset"):
-        ga.refine(elsewhere)                                     # the result's preset by default
+        ga.refine_genes(elsewhere)                                     # the result's preset by default
     with pytest.raises(ValueError, match="other_preset"):
-        ga.refine(result, preset="other_preset")                 # unless told otherwise
+        ga.refine_genes(result, ga.GASettings.preset("other_preset"))                 # unless told otherwise
     with pytest.raises(ValueError, match="no_such_preset"):
-        ga.optimize(STEP, ROBOT, generations=2, preset="no_such_preset")
+        ga.optimize(ocp.Problem.preset("no_such_preset", robot=ROBOT, step=STEP), ga.GASettings.preset("no_such_preset", generations=2))
 
 
 def test_refine_rejects_unknown_ipopt_options():
-    best = ga.optimize(STEP, ROBOT, generations=3)
+    best = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=3))
     with pytest.raises(ValueError, match="ipopt_options = .*rejected .*bogus_option"):
-        ga.refine(best, ipopt_options={"bogus_option": 1})
+        ga.refine_genes(best, ipopt_options={"bogus_option": 1})
 
 
 def test_bounds_that_do_not_fit_the_step_fail_before_the_run():
     other = ga.GeneBounds.from_preset(ocp.Step(0.3, 2.0))
     with pytest.raises(ValueError, match="bounds of t1 .* 0 < t1 < t2 < T = 0.8 s"):
-        ga.optimize(STEP, ROBOT, bounds=other)
+        ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', bounds=other))
     wide_x = ga.GeneBounds.from_preset(ocp.Step(0.3, 0.8))
     with pytest.raises(ValueError, match=r"bounds of x1 = \[-0.15, 0\] m are out of range"):
-        ga.optimize(STEP, ROBOT, bounds=wide_x)
+        ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', bounds=wide_x))

@@ -149,21 +149,21 @@ def test_operators_can_be_switched_off_or_reweighted():
 
 
 def test_same_seed_same_run_and_serial_equals_threads():
-    first = ga.optimize(STEP, ROBOT, seed=3, generations=12)
-    again = ga.optimize(STEP, ROBOT, seed=3, generations=12)
-    other = ga.optimize(STEP, ROBOT, seed=4, generations=12)
+    first = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=12), seed=3)
+    again = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=12), seed=3)
+    other = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=12), seed=4)
     assert np.array_equal(first.genes, again.genes)
     assert np.array_equal(first.history, again.history)
     assert not np.array_equal(first.genes, other.genes)
     with ThreadPoolExecutor(2) as pool:
-        threaded = ga.optimize(STEP, ROBOT, seed=3, generations=12, executor=pool)
+        threaded = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=12), seed=3, executor=pool)
     assert np.array_equal(first.genes, threaded.genes)
     assert np.array_equal(first.history, threaded.history)
     assert first.evaluations == threaded.evaluations
 
 
 def test_paper_run_history_and_feasible_best():
-    result = ga.optimize(STEP, ROBOT, cost="energy", seed=0)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP, "energy"), seed=0)
     assert result.history.shape == (50, 4)
     assert np.all(np.diff(result.history[:, 1]) <= 0)
     assert result.history[-1, 1] == pytest.approx(result.value)
@@ -175,15 +175,15 @@ def test_paper_run_history_and_feasible_best():
     assert samples["x"][0] == pytest.approx(-STEP.length / 2)
     assert samples["x"][-1] == pytest.approx(STEP.length / 2)
     assert 1 <= result.converged_generation() <= 50
-    fitness = ga.Fitness.from_config(STEP, ROBOT, "energy", ocp.load_preset()["ga"])
+    fitness = ga.fitness.Fitness.from_config(STEP, ROBOT, "energy", ocp.parameters.load_preset()["ga"])
     assert np.array_equal(result.population_costs, fitness(result.population).cost)
 
 
 def test_process_pool_gives_the_serial_run():
     from concurrent.futures import ProcessPoolExecutor
 
-    serial = ga.optimize(STEP, ROBOT, seed=5, generations=6)
+    serial = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=6), seed=5)
     with ProcessPoolExecutor(2) as pool:
-        parallel = ga.optimize(STEP, ROBOT, seed=5, generations=6, executor=pool)
+        parallel = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=6), seed=5, executor=pool)
     assert np.array_equal(serial.genes, parallel.genes)
     assert np.array_equal(serial.history, parallel.history)

@@ -11,7 +11,7 @@ from ga.quadrature import SWITCH_SLOTS, QuadratureRule, break_points, switches
 from ocp.model import model
 
 STEP = ocp.Step.paper()
-CONFIG = ocp.load_preset()["ga"]
+CONFIG = ocp.parameters.load_preset()["ga"]
 
 
 def sample_genes(count, seed):

@@ -18,7 +18,7 @@ def random_genes(count, seed=0, step=STEP):
 
 
 def test_bounds_follow_the_preset_and_scale_with_the_step():
-    section = ocp.load_preset()["genes"]
+    section = ocp.parameters.load_preset()["genes"]
     bounds = GeneBounds.from_preset(STEP).as_dict()
     assert bounds["x1"] == pytest.approx((-STEP.length / 2, 0.0))
     assert bounds["x2"] == pytest.approx((0.0, STEP.length / 2))

@@ -43,7 +43,7 @@ def test_only_the_force_margin_breaks(problem):
 
 def test_the_fitness_penalizes_the_broken_margin_only(problem):
     step, robot, strict = problem
-    config = ocp.load_preset("consistent")["ga"]
+    config = ocp.parameters.load_preset("consistent")["ga"]
     values = {}
     for name, which in (("loose", robot), ("strict", strict)):
         fitness = Fitness.from_config(step, which, "energy", config, exact_sign=True,
@@ -62,10 +62,9 @@ def test_ga_refine_reports_the_broken_margin(problem):
     step, robot, strict = problem
     reports = {}
     for name, which in (("loose", robot), ("strict", strict)):
-        run = ga.optimize(step, which, cost="energy", seed=0, preset="consistent",
-                          generations=1, population=4)
+        run = ga.optimize(ocp.Problem.preset("consistent", robot=which, step=step, cost="energy"), ga.GASettings.preset("consistent", population=4, generations=1), seed=0)
         start = dataclasses.replace(run, genes=GENES.copy())
-        reports[name] = ga.refine(start, ipopt_options={"max_iter": 0})
+        reports[name] = ga.refine_genes(start, ipopt_options={"max_iter": 0})
     assert reports["loose"].constraint_max[CONTACT] < 0
     assert reports["strict"].constraint_max[CONTACT] == pytest.approx(
         dense_constraints(GENES, step, strict, 4001, periodic_vertical_velocity=True)[0, CONTACT],

@@ -12,7 +12,7 @@ import compare
 import ga
 import ocp
 from compare import store
-from ga.api import problem_options
+
 from ga.fitness import dense_constraints, evaluate_model
 from ga.genes import GeneBounds, interpolation_conditions, polynomials
 from ga.phase_refinement import DETECT_SAMPLES, merged, phase_energy, phases
@@ -20,7 +20,7 @@ from ga.quadrature import SWITCH_SLOTS, QuadratureRule, switch_slots, switches
 from ocp.model import model
 
 STEP = ocp.Step.paper()
-CONFIG = ocp.load_preset()["ga"]
+CONFIG = ocp.parameters.load_preset()["ga"]
 CONTACT = ocp.CONSTRAINTS.index("contact")
 
 
@@ -39,8 +39,7 @@ def velocity_jump(poly):
 @pytest.fixture(scope="module")
 def consistent_result():
     """A short GA run on the consistent problem, every option from its preset."""
-    return ga.optimize(ocp.Step.preset("consistent"), ocp.Robot.consistent(), seed=0,
-                       population=20, generations=5, preset="consistent")
+    return ga.optimize(ocp.Problem.preset("consistent", robot=ocp.Robot.consistent(), step=ocp.Step.preset("consistent")), ga.GASettings.preset("consistent", population=20, generations=5), seed=0)
 
 
 def test_the_quartic_meets_all_five_conditions():
@@ -94,8 +93,7 @@ def test_constant_height_stays_constant_with_the_quartic():
     state, jerk = poly.states(np.linspace(0, STEP.duration, 101))
     assert np.max(np.abs(state[:, 1] - genes[:, [0]])) < 1e-14
     assert np.max(np.abs(state[:, [3, 5]])) < 1e-12 and np.max(np.abs(jerk[:, 1])) < 1e-11
-    result = ga.optimize(STEP, ocp.Robot.paper(), height=0.125, seed=1, generations=5,
-                         population=20, periodic_vertical_velocity=True)
+    result = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "energy", 0.125, periodic_vertical_velocity=True), ga.GASettings.preset('paper', population=20, generations=5), seed=1)
     assert result.periodic_vertical_velocity and np.allclose(result.sample(501)["y"], 0.125)
 
 
@@ -113,7 +111,7 @@ def test_switch_slots_follow_the_degree_of_y():
     inside = np.sum((times >= 0) & (times <= STEP.duration), axis=1)
     assert np.all(inside == 2)                 # ẏ(0) = ẏ(T), ∫ ẏ = 0: two sign changes in [0, T]
     assert np.any(found == 3)                  # the third slot catches one in the margins
-    fitness = ga.Fitness.from_config(STEP, ocp.Robot.paper(), "energy", CONFIG,
+    fitness = ga.fitness.Fitness.from_config(STEP, ocp.Robot.paper(), "energy", CONFIG,
                                      periodic_vertical_velocity=True)
     t, w = fitness.grid(polynomials(genes, STEP, True))
     assert t.shape[1] == (1 + 3 * 3) * rule.points and np.allclose(w.sum(axis=1), STEP.duration)
@@ -123,7 +121,7 @@ def test_switch_slots_follow_the_degree_of_y():
 def test_quadrature_of_the_quartic_matches_a_fine_reference(friction):
     robot = ocp.Robot.paper(friction=friction)
     genes = random_genes(5, seed=6)
-    values = ga.Fitness.from_config(STEP, robot, "energy", CONFIG,
+    values = ga.fitness.Fitness.from_config(STEP, robot, "energy", CONFIG,
                                     periodic_vertical_velocity=True)(genes)
     poly = polynomials(genes, STEP, True)
     times, _, _ = switches(poly, friction, QuadratureRule.from_config(CONFIG))
@@ -158,15 +156,15 @@ def test_the_consistent_ga_meets_the_continuity(consistent_result):
     assert np.array_equal(result.constraint_max, checked)
     assert not np.array_equal(checked, dense_constraints(result.genes, STEP, result.robot, 4001)[0])
     # the fitness it reports is the quartic's, not the cubic's
-    fitness = ga.Fitness.from_config(result.step, result.robot, "energy", CONFIG,
+    fitness = ga.fitness.Fitness.from_config(result.step, result.robot, "energy", CONFIG,
                                      exact_sign=result.exact_sign,
                                      periodic_vertical_velocity=True)
     assert fitness(result.genes).energy[0] == result.energy
-    cubic = ga.Fitness.from_config(result.step, result.robot, "energy", CONFIG,
+    cubic = ga.fitness.Fitness.from_config(result.step, result.robot, "energy", CONFIG,
                                    exact_sign=result.exact_sign)
     assert cubic(result.genes).energy[0] != result.energy
     # the paper's preset keeps the cubic, whose ẏ jumps
-    paper = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5)
+    paper = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP), ga.GASettings.preset('paper', population=20, generations=5), seed=0)
     assert paper.periodic_vertical_velocity is False and paper.polynomials().y.shape == (1, 4)
     jump = paper.states_at([0.0, STEP.duration])[0][3]
     assert abs(jump[0] - jump[1]) > 1e-3
@@ -174,8 +172,10 @@ def test_the_consistent_ga_meets_the_continuity(consistent_result):
 
 def test_the_cubic_ga_is_the_default_run_bit_for_bit():
     """``periodic_vertical_velocity=False`` and the default are one run (the cubic ``y``)."""
-    runs = [ga.optimize(STEP, ocp.Robot.paper(), seed=0, generations=12,
-                        periodic_vertical_velocity=periodic) for periodic in (None, False)]
+    settings = ga.GASettings.preset("paper", generations=12)
+    runs = [ga.optimize(problem, settings, seed=0) for problem in (
+        ocp.Problem(ocp.Robot.paper(), STEP), ocp.Problem(ocp.Robot.paper(), STEP,
+                                                          periodic_vertical_velocity=False))]
     assert np.array_equal(runs[0].population, runs[1].population)
     assert runs[0].energy == runs[1].energy and np.array_equal(runs[0].genes, runs[1].genes)
     assert runs[0].polynomials().y.shape == (1, 4)
@@ -206,7 +206,7 @@ def test_the_fitness_penalizes_a_walk_that_breaks_only_the_force_margin():
     assert 0 < strict[CONTACT] < 0.1 * g                    # ÿ + g below 0.1 g somewhere ...
     assert strict[CONTACT] - loose[CONTACT] == pytest.approx(0.1 * g, rel=1e-12)
     assert loose[CONTACT] < 0                               # ... but never below 0
-    fitness = ga.Fitness.from_config(STEP, margin, "energy", CONFIG,
+    fitness = ga.fitness.Fitness.from_config(STEP, margin, "energy", CONFIG,
                                      periodic_vertical_velocity=True)
     values = fitness(genes)
     assert values.penalty[0] > 0 and values.cost[0] == values.energy[0] + values.penalty[0]
@@ -218,7 +218,7 @@ def test_the_fitness_penalizes_a_walk_that_breaks_only_the_force_margin():
     assert np.all(rows[others] <= 0)
     assert values.penalty[0] == pytest.approx(
         0.5 * fitness.penalty * np.sum(w[0] * (rows[CONTACT] > 0)), rel=1e-12)
-    same = ga.Fitness.from_config(STEP, paper, "energy", CONFIG,
+    same = ga.fitness.Fitness.from_config(STEP, paper, "energy", CONFIG,
                                   periodic_vertical_velocity=True)(genes)
     assert same.penalty[0] == 0 and same.violation[0] < 0
 
@@ -239,7 +239,7 @@ def _check_refinement(start, local):
 
 @pytest.fixture(scope="module")
 def consistent_refinement(consistent_result):
-    return ga.refine(consistent_result)
+    return ga.refine_genes(consistent_result)
 
 
 @pytest.mark.slow
@@ -284,8 +284,8 @@ def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
     assert local.objective == phase_energy(local.genes, start.step, start.robot, True)[0]
     assert local.energy == local.objective
     # the GA's sgn fitness of the same genes also takes the creep's dips (docs/model.md §12)
-    sgn = ga.Fitness.from_config(start.step, start.robot, "energy",
-                                 ocp.load_preset("consistent")["ga"], exact_sign=True,
+    sgn = ga.fitness.Fitness.from_config(start.step, start.robot, "energy",
+                                 ocp.parameters.load_preset("consistent")["ga"], exact_sign=True,
                                  periodic_vertical_velocity=True)
     assert local.fitness_objective == sgn(local.genes).energy[0]
     assert local.fitness_objective == pytest.approx(local.objective, rel=0.02)
@@ -306,9 +306,8 @@ def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consist
 def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
     """A minimum-TC start refined for J_CE: the phase NLP minimizes J_CE (its own value is
     the reported J_CE), not the start's J_TC."""
-    start = ga.optimize(STEP, ocp.Robot.paper(), "torque_change", seed=0, population=10,
-                        generations=3, exact_sign=True)
-    local = ga.refine(start, cost="energy")
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "torque_change", friction_sign="exact"), ga.GASettings.preset('paper', population=10, generations=3), seed=0)
+    local = ga.refine_genes(start, cost="energy")
     assert local.cost == "energy" and local.exact_sign
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     assert local.objective < local.start_objective
@@ -317,12 +316,11 @@ def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
 def test_a_walk_at_rest_has_no_friction_phase():
     """The paper's friction argument at a constant height: ẏ ≡ 0, so sgn(v) = 0 throughout,
     one phase of sign 0, and the phase NLP's J is the exact model's (no F_c in it)."""
-    start = ga.optimize(STEP, ocp.Robot.paper(), "energy", height=0.1, seed=0, population=10,
-                        generations=3, exact_sign=True)
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "energy", 0.1, friction_sign="exact"), ga.GASettings.preset('paper', population=10, generations=3), seed=0)
     assert phases(polynomials(start.genes, STEP), start.robot, DETECT_SAMPLES)[1] == (0,)
-    local = ga.refine(start)
+    local = ga.refine_genes(start)
     assert local.success and local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
-    sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
+    sgn = ga.fitness.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
     assert local.objective == pytest.approx(sgn(local.genes).energy[0], rel=1e-6)
 
 
@@ -342,15 +340,14 @@ def test_the_refinement_nlp_solves_the_quartic():
     robot = ocp.Robot.consistent(ankle_torque_max=math.inf, prismatic_torque_max=math.inf)
     # the quartic NLP itself, on the smooth sign, in the paper's gene box (from the consistent
     # box, which reaches 0.398 m, Ipopt ends at Infeasible_Problem_Detected after this run)
-    start = ga.optimize(STEP, robot, seed=0, population=20, generations=5, preset="paper",
-                        exact_sign=False, periodic_vertical_velocity=True)
+    start = ga.optimize(ocp.Problem.preset("paper", robot=robot, step=STEP, periodic_vertical_velocity=True, friction_sign="smooth"), ga.GASettings.preset("paper", population=20, generations=5), seed=0)
     assert start.penalty == 0 and start.periodic_vertical_velocity
-    local = ga.refine(start)
+    local = ga.refine_genes(start)
     _check_refinement(start, local)   # feasible on the dense check, lower J, quartic kept
     assert local.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     # the NLP's own J is the fitness's J of the quartic at the refined genes, not the cubic's
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-5)  # acceptable level
-    cubic = ga.Fitness.from_config(STEP, robot, "energy", CONFIG)(local.genes)
+    cubic = ga.fitness.Fitness.from_config(STEP, robot, "energy", CONFIG)(local.genes)
     assert abs(cubic.energy[0] / local.objective - 1) > 1e-3
 
 
@@ -370,38 +367,39 @@ def exact_preset(monkeypatch, tmp_path):
 
 
 def test_exact_sign_and_periodicity_default_to_the_preset(exact_preset):
-    assert problem_options("paper") == (False, False)
-    sign = ocp.load_preset("consistent")["problem"].get("friction_sign", "smooth")
-    assert problem_options("consistent") == (True, sign == "exact")
-    assert problem_options("exact_exact") == (True, True)
-    assert problem_options("exact_smooth") == (True, False)
+    def options(name):
+        problem = ocp.Problem.preset(name)
+        return problem.periodic_vertical_velocity, problem.friction_sign == "exact"
+    assert options("paper") == (False, False)
+    sign = ocp.parameters.load_preset("consistent")["problem"].get("friction_sign", "smooth")
+    assert options("consistent") == (True, sign == "exact")
+    assert options("exact_exact") == (True, True)
+    assert options("exact_smooth") == (True, False)
     with pytest.raises(ValueError, match=r"friction_sign of preset 'exact_fuzzy' = 'fuzzy' is not "
                                          r"allowed: use one of \('smooth', 'exact'\)"):
-        ga.optimize(STEP, ocp.Robot.consistent(), generations=2, preset="exact_fuzzy")
+        ga.optimize(ocp.Problem.preset("exact_fuzzy", robot=ocp.Robot.consistent(), step=STEP), ga.GASettings.preset("exact_fuzzy", generations=2))
     robot = ocp.Robot.consistent()
-    exact = ga.optimize(STEP, robot, seed=0, population=10, generations=2, preset="exact_exact")
+    exact = ga.optimize(ocp.Problem.preset("exact_exact", robot=robot, step=STEP), ga.GASettings.preset("exact_exact", population=10, generations=2), seed=0)
     assert exact.exact_sign is True and exact.periodic_vertical_velocity is True
-    sgn = ga.Fitness.from_config(STEP, robot, "energy", CONFIG, exact_sign=True,
+    sgn = ga.fitness.Fitness.from_config(STEP, robot, "energy", CONFIG, exact_sign=True,
                                  periodic_vertical_velocity=True)(exact.genes)
-    tanh = ga.Fitness.from_config(STEP, robot, "energy", CONFIG,
+    tanh = ga.fitness.Fitness.from_config(STEP, robot, "energy", CONFIG,
                                   periodic_vertical_velocity=True)(exact.genes)
     assert exact.energy == sgn.energy[0] != tanh.energy[0]
-    told = ga.optimize(STEP, robot, seed=0, population=10, generations=2, preset="exact_exact",
-                       exact_sign=False, periodic_vertical_velocity=False)
+    told = ga.optimize(ocp.Problem.preset("exact_exact", robot=robot, step=STEP, periodic_vertical_velocity=False, friction_sign="smooth"), ga.GASettings.preset("exact_exact", population=10, generations=2), seed=0)
     assert told.exact_sign is False and told.periodic_vertical_velocity is False
     with pytest.raises(ValueError, match="periodic_vertical_velocity = 'yes' is not allowed"):
-        ga.optimize(STEP, robot, periodic_vertical_velocity="yes")
+        ga.optimize(ocp.Problem(robot, STEP, periodic_vertical_velocity="yes"))
 
 
 @pytest.mark.slow
 def test_refine_reports_the_exact_sign_of_its_start():
-    start = ga.optimize(STEP, ocp.Robot.paper(), seed=0, population=20, generations=5,
-                        exact_sign=True)
-    local = ga.refine(start)
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, friction_sign="exact"), ga.GASettings.preset('paper', population=20, generations=5), seed=0)
+    local = ga.refine_genes(start)
     assert local.exact_sign is True
     assert local.start_objective == pytest.approx(start.energy, rel=1e-10)  # no creep: same J
-    sgn = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
-    tanh = ga.Fitness.from_config(STEP, start.robot, "energy", CONFIG)
+    sgn = ga.fitness.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
+    tanh = ga.fitness.Fitness.from_config(STEP, start.robot, "energy", CONFIG)
     assert local.fitness_objective == sgn(local.genes).energy[0] != tanh(local.genes).energy[0]
     assert local.energy == local.objective
     # the phase NLP, verified: its J is the exact J of its own phases, and the fitness's
@@ -414,7 +412,7 @@ def test_refine_reports_the_exact_sign_of_its_start():
         rel=1e-6)   # the NLP's switch times hold q = 0 to Ipopt's tolerance
     # a smooth result keeps the smooth NLP and the tanh J
     import dataclasses
-    smooth = ga.refine(dataclasses.replace(start, exact_sign=False))
+    smooth = ga.refine_genes(dataclasses.replace(start, exact_sign=False))
     assert smooth.exact_sign is False and smooth.objective == tanh(smooth.genes).energy[0]
 
 

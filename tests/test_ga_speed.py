@@ -60,7 +60,7 @@ CASES = [(preset, exact, periodic) for preset in ("paper", "consistent")
 @pytest.mark.parametrize("preset, exact, periodic", CASES)
 def test_kernel_is_the_numpy_fitness_bit_for_bit(preset, exact, periodic):
     step, robot = ocp.Step.preset(preset), ocp.Robot.preset(preset)
-    fitness = Fitness.from_config(step, robot, "energy", ocp.load_preset(preset)["ga"], exact,
+    fitness = Fitness.from_config(step, robot, "energy", ocp.parameters.load_preset(preset)["ga"], exact,
                                   periodic)
     genes = random_genes(preset, 60, seed=7)
     new, old = fitness.evaluate(genes, compile_=False), numpy_fitness(fitness, genes)
@@ -72,7 +72,7 @@ def test_kernel_is_the_numpy_fitness_bit_for_bit(preset, exact, periodic):
 @pytest.mark.parametrize("preset, exact, periodic", CASES)
 def test_compiled_and_interpreted_fitness_agree_to_1e_12(preset, exact, periodic):
     step, robot = ocp.Step.preset(preset), ocp.Robot.preset(preset)
-    fitness = Fitness.from_config(step, robot, "torque_change", ocp.load_preset(preset)["ga"],
+    fitness = Fitness.from_config(step, robot, "torque_change", ocp.parameters.load_preset(preset)["ga"],
                                   exact, periodic)
     genes = random_genes(preset, 40, seed=8)
     if compiler() is not None and cache_directory() is not None:
@@ -103,8 +103,7 @@ def test_a_seeded_first_generation_is_the_recorded_one(key):
     last bit differently; nothing after the first generation is pinned, since selection turns
     one bit into another run)."""
     preset, cost, seed = RUNS[key]
-    result = ga.optimize(ocp.Step.preset(preset), ocp.Robot.preset(preset), cost=cost,
-                         seed=seed, preset=preset, generations=1)
+    result = ga.optimize(ocp.Problem.preset(preset, robot=ocp.Robot.preset(preset), step=ocp.Step.preset(preset), cost=cost), ga.GASettings.preset(preset, generations=1), seed=seed)
     assert np.array_equal(result.population, REFERENCE[f"{key}_first_population"])
     recorded = REFERENCE[f"{key}_first_costs"]
     assert np.all(np.abs(result.population_costs - recorded) <= 1e-12 * np.abs(recorded))
@@ -114,7 +113,7 @@ def test_a_seeded_first_generation_is_the_recorded_one(key):
 def test_a_seeded_run_repeats_bit_for_bit_on_this_machine():
     """The README's promise: the same seed, the same run, bit for bit, on one machine."""
     step, robot = ocp.Step.preset("consistent"), ocp.Robot.preset("consistent")
-    runs = [ga.optimize(step, robot, cost="energy", seed=3, preset="consistent", generations=15)
+    runs = [ga.optimize(ocp.Problem.preset("consistent", robot=robot, step=step, cost="energy"), ga.GASettings.preset("consistent", generations=15), seed=3)
             for _ in range(2)]
     for name in ("population", "population_costs", "genes", "history"):
         assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name)), name
@@ -145,7 +144,7 @@ def test_derivative_coefficients_are_polyder():
 
 def test_fitness_rejects_genes_of_the_wrong_shape():
     fitness = Fitness.from_config(ocp.Step.paper(), ocp.Robot.paper(), "energy",
-                                  ocp.load_preset()["ga"])
+                                  ocp.parameters.load_preset()["ga"])
     with pytest.raises(ValueError, match=r"genes has shape \(2, 7\): expected \(P, 8\)"):
         fitness(np.zeros((2, 7)))
 

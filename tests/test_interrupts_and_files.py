@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def solution() -> ocp.Solution:
-    return ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
+    return ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper()), ocp.DirectCollocation(intervals=8))
 
 
 @pytest.fixture
@@ -175,7 +175,7 @@ def test_no_file_is_renamed_into_place_after_a_recorded_interrupt(solution, tmp_
 @pytest.mark.parametrize("seed", [SEED_MAX + 1, 2**70, -1])
 def test_a_seed_beyond_what_a_file_stores_is_refused_before_the_run(seed, capsys):
     with pytest.raises(ValueError, match=rf"seed = {seed} is out of range: allowed integers 0 to"):
-        ga.optimize(ocp.Step.paper(), ocp.Robot.paper(), seed=seed)
+        ga.optimize(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper()), seed=seed)
     assert main(["ga", "--seed", str(seed), "--generations", "1"]) == 2
     assert f"--seed = {seed} is out of range" in capsys.readouterr().err
     with pytest.raises(ValueError, match="seed = "):
@@ -183,8 +183,7 @@ def test_a_seed_beyond_what_a_file_stores_is_refused_before_the_run(seed, capsys
 
 
 def test_the_largest_seed_runs_and_is_stored_exactly(tmp_path):
-    result = ga.optimize(ocp.Step.paper(), ocp.Robot.paper(), population=4, generations=1,
-                         seed=SEED_MAX)
+    result = ga.optimize(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper()), ga.GASettings.preset('paper', population=4, generations=1), seed=SEED_MAX)
     compare.save(tmp_path / "g.h5", result, samples=11)
     (back,) = compare.load(tmp_path / "g.h5").runs.values()
     assert back.seed == SEED_MAX and type(back.seed) is int

@@ -26,7 +26,7 @@ TC = ("torque_change",)
 
 @pytest.fixture(scope="module")
 def paper_tc() -> ocp.Solution:
-    return ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="torque_change", dense_repair=0)
+    return ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "torque_change"), ocp.DirectCollocation(dense_repair=0))
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,8 @@ def _same(a: lib.Library, b: lib.Library) -> None:
 def test_warm_resolve_skips_the_continuation_and_reaches_the_cold_optimum(paper_tc):
     robot, step = ocp.Robot.paper(), ocp.Step(0.075, 0.8)
     assert ocp.solver.is_warm_start(paper_tc, robot)
-    warm = ocp.solve(step, robot, cost="torque_change", initial_guess=paper_tc, dense_repair=0)
-    cold = ocp.solve(step, robot, cost="torque_change", dense_repair=0)
+    warm = ocp.solve(ocp.Problem(robot, step, "torque_change"), ocp.DirectCollocation(dense_repair=0), initial_guess=paper_tc)
+    cold = ocp.solve(ocp.Problem(robot, step, "torque_change"), ocp.DirectCollocation(dense_repair=0))
     assert [stage.friction_smoothing for stage in warm.stages] == [robot.friction_smoothing]
     assert len(cold.stages) == 3                       # 0.1, 0.01, 0.001 m/s
     assert warm.transcription is paper_tc.transcription   # the built NLP is reused
@@ -65,11 +65,9 @@ def test_warm_resolve_skips_the_continuation_and_reaches_the_cold_optimum(paper_
 
 def test_a_guess_that_did_not_converge_runs_the_whole_continuation(paper_tc):
     robot = ocp.Robot.paper()
-    stopped = ocp.solve(ocp.Step.paper(), robot, cost="torque_change", dense_repair=0,
-                        ipopt_options={"max_iter": 1})
+    stopped = ocp.solve(ocp.Problem(robot, ocp.Step.paper(), "torque_change"), ocp.DirectCollocation(dense_repair=0, ipopt_options={"max_iter": 1}))
     assert not stopped.converged and not ocp.solver.is_warm_start(stopped, robot)
-    again = ocp.solve(ocp.Step(0.075, 0.8), robot, cost="torque_change", initial_guess=stopped,
-                      dense_repair=0)
+    again = ocp.solve(ocp.Problem(robot, ocp.Step(0.075, 0.8), "torque_change"), ocp.DirectCollocation(dense_repair=0), initial_guess=stopped)
     assert len(again.stages) == 3
     other = robot.replace(friction_smoothing=1e-2)
     assert not ocp.solver.is_warm_start(paper_tc, other)   # another ε: not a warm start
@@ -341,7 +339,7 @@ def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess()
 
 @pytest.mark.slow
 def test_the_graded_repair_passes_the_dense_check_of_the_paper_minimum_ce():
-    cold = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy", dense_repair=0)
+    cold = ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "energy"), ocp.DirectCollocation(dense_repair=0))
     assert cold.converged and cold.violations            # it touches a bound between points
     repaired = ocp.solver.repair_dense(cold, 10, graded=True)
     assert repaired.success, repaired.failure
@@ -351,9 +349,7 @@ def test_the_graded_repair_passes_the_dense_check_of_the_paper_minimum_ce():
 
 @pytest.fixture(scope="module")
 def exact_seed() -> ocp.Solution:
-    return ocp.solve(ocp.Step.preset("consistent"), ocp.Robot.consistent(), "energy",
-                     intervals=20, periodic_vertical_velocity=True, friction_sign="exact",
-                     dense_repair=0)
+    return ocp.solve(ocp.Problem(ocp.Robot.consistent(), ocp.Step.preset("consistent"), "energy", periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=20, dense_repair=0))
 
 
 @pytest.mark.slow
@@ -367,8 +363,7 @@ def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch,
         raise AssertionError("the phase mesh was rebuilt")
 
     monkeypatch.setattr(ocp.solver, "_phase_mesh", no_rebuild)
-    warm = ocp.solve(step, robot, "energy", intervals=20, periodic_vertical_velocity=True,
-                     friction_sign="exact", initial_guess=exact_seed, dense_repair=2)
+    warm = ocp.solve(ocp.Problem(robot, step, "energy", periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=20, dense_repair=2), initial_guess=exact_seed)
     assert warm.success, warm.failure        # v keeps each phase's sign between the points too
     assert warm.phase_signs == exact_seed.phase_signs
     assert all(stage.friction_smoothing == 0.0 for stage in warm.stages)   # no smooth solve
@@ -446,7 +441,7 @@ def test_the_lookup_between_grid_points_keeps_the_step_s_boundary_conditions(ser
     state, _ = found.states_at(t)
     ahead, _ = found.states_at(t + 1e-6)
     np.testing.assert_allclose((ahead[0] - state[0]) / 1e-6, state[2], rtol=1e-4, atol=1e-6)
-    energy, _ = ocp.independent_quadrature(found, 2001)
+    energy, _ = ocp.accuracy.independent_quadrature(found, 2001)
     corners = [serial_library.sweeps["torque_change"].points[k].solution.energy
                for k in ((1, 0), (1, 1), (2, 0), (2, 1))]
     assert min(corners) * 0.99 < energy < max(corners) * 1.01
@@ -525,7 +520,7 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
         return SimpleNamespace(refinement=refined)
 
     monkeypatch.setattr(reproduction, "crossvalidate", crossvalidate)
-    monkeypatch.setattr(reproduction.ga, "refine", lambda *a, **k: refined)  # refine_runs
+    monkeypatch.setattr(reproduction.ga, "refine_genes", lambda *a, **k: refined)  # refine_runs
     monkeypatch.setattr(reproduction, "torque_change_reference",     # the consistent baseline
                         lambda *a, **k: SimpleNamespace(energy=3.0, success=True))
     messages = []
@@ -541,7 +536,7 @@ def test_point_metrics_are_computed_once_and_written_onto_nothing():
 
     from compare import library_points
 
-    solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="torque_change", intervals=8)
+    solution = ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "torque_change"), ocp.DirectCollocation(intervals=8))
     before = dict(vars(solution))
     first = library_points.point_metrics(solution)
     assert library_points.point_metrics(solution) is first

@@ -13,7 +13,7 @@ def state(x=0.0, y=0.15, xd=0.0, yd=0.0, xdd=0.0, ydd=0.0):
 
 
 def evaluate(robot, s, friction=None, exact=False, jerk=None):
-    model = ocp.model(friction or robot.friction, exact)
+    model = ocp.model.model(friction or robot.friction, exact)
     return model.evaluate(s, jerk, robot)
 
 
@@ -122,15 +122,15 @@ def test_lipm_at_constant_height_has_zero_ankle_torque(robot):
 
 
 def test_models_are_built_once():
-    assert ocp.model("joint") is ocp.model("joint")
-    assert ocp.model("joint").mapped(7) is ocp.model("joint").mapped(7)
-    assert ocp.model("joint") is not ocp.model("joint", exact_sign=True)
+    assert ocp.model.model("joint") is ocp.model.model("joint")
+    assert ocp.model.model("joint").mapped(7) is ocp.model.model("joint").mapped(7)
+    assert ocp.model.model("joint") is not ocp.model.model("joint", exact_sign=True)
 
 
 def test_model_input_errors(robot):
     with pytest.raises(ValueError, match="friction = 'dry'"):
-        ocp.model("dry")
+        ocp.model.model("dry")
     with pytest.raises(ValueError, match=r"state has shape \(5, 1\)"):
-        ocp.model("paper").evaluate(np.zeros((5, 1)), None, robot)
+        ocp.model.model("paper").evaluate(np.zeros((5, 1)), None, robot)
     with pytest.raises(ValueError, match=r"jerk has shape \(2, 3\): expected \(2, 1\)"):
-        ocp.model("paper").evaluate(state(), np.zeros((2, 3)), robot)
+        ocp.model.model("paper").evaluate(state(), np.zeros((2, 3)), robot)

@@ -21,8 +21,8 @@ def test_paper_preset_matches_model_md(robot, step):
 
 def test_vector_follows_parameter_order(robot):
     vector = robot.vector()
-    assert vector.shape == (len(ocp.ROBOT_PARAMETERS),)
-    for value, name in zip(vector, ocp.ROBOT_PARAMETERS):
+    assert vector.shape == (len(ocp.parameters.ROBOT_PARAMETERS),)
+    for value, name in zip(vector, ocp.parameters.ROBOT_PARAMETERS):
         assert value == getattr(robot, name)
 
 

@@ -62,7 +62,7 @@ def test_the_crossvalidation_announces_each_stage():
     from compare.crossval import STAGES
 
     step, robot = ocp.Step.paper(), ocp.Robot.paper()
-    best = ga.optimize(step, robot, population=8, generations=2, seed=0)
+    best = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', population=8, generations=2), seed=0)
     said = []
     compare.crossvalidate(step, robot, ga_result=best, intervals=10, progress=said.append)
     assert said == list(STAGES)
@@ -78,7 +78,7 @@ def test_every_nlp_of_a_solve_is_observed_and_off_a_terminal_nothing_is_shown(ca
 
     seen = []
     with solve_progress("solve"), ipopt.observing(lambda name, stats: seen.append(stats)):
-        solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
+        solution = ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper()), ocp.DirectCollocation(intervals=8))
     assert seen and seen[-1]["return_status"] == solution.status
     assert all(stats["iter_count"] >= 0 for stats in seen)
     assert capsys.readouterr().err == ""

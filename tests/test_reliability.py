@@ -32,20 +32,20 @@ def interrupt_after(seconds: float) -> threading.Timer:
 
 
 def test_converged_but_violated_between_points_is_not_a_success(step, robot):
-    coarse = ocp.solve(step, robot, intervals=1, dense_repair=0)
+    coarse = ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=1, dense_repair=0))
     assert coarse.converged and coarse.status == "Solve_Succeeded"
     assert max(coarse.constraint_max) > dense_tolerance()
     assert coarse.success is False and coarse.violations
     assert "dense check" in coarse.failure and "Ipopt converged" in coarse.failure
     with pytest.raises(ocp.SolveError, match="dense check"):
-        ocp.solve(step, robot, intervals=1, dense_repair=0, raise_on_failure=True)
+        ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=1, dense_repair=0), raise_on_failure=True)
 
 
 def test_dense_repair_bisects_the_failing_intervals(step, robot):
-    coarse = ocp.solve(step, robot, intervals=4, dense_repair=0)
+    coarse = ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=4, dense_repair=0))
     failing = int(np.sum(np.any(coarse.interval_constraints() > dense_tolerance(), axis=0)))
     assert failing > 0
-    repaired = ocp.solve(step, robot, intervals=4, dense_repair=1)
+    repaired = ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=4, dense_repair=1))
     assert repaired.intervals == 4 + failing
     assert len(repaired.stages) == len(coarse.stages) + 1
     assert repaired.iterations == sum(s.iterations for s in repaired.stages)
@@ -60,7 +60,7 @@ def test_every_success_meets_the_dense_check(paper_solutions):
 
 
 def test_an_unconverged_solve_says_why(step, robot):
-    solution = ocp.solve(step, robot, ipopt_options={"max_iter": 2})
+    solution = ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(ipopt_options={"max_iter": 2}))
     assert not solution.converged and not solution.success
     assert "did not converge" in solution.failure and solution.status in solution.failure
 
@@ -69,7 +69,7 @@ def test_an_unconverged_solve_says_why(step, robot):
 
 
 def test_interrupt_inside_ipopt_raises_and_no_further_solve_runs(step, robot, monkeypatch):
-    ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION[-1:])  # build first
+    ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=80, continuation=LONG_CONTINUATION[-1:]))  # build first
     original, calls, timers = ocp.ipopt.run, [], []
 
     def run_and_interrupt(solver, *args, **kwargs):
@@ -80,26 +80,26 @@ def test_interrupt_inside_ipopt_raises_and_no_further_solve_runs(step, robot, mo
 
     monkeypatch.setattr(ocp.ipopt, "run", run_and_interrupt)
     with pytest.raises(KeyboardInterrupt):
-        ocp.solve(step, robot, intervals=80, continuation=LONG_CONTINUATION)
+        ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=80, continuation=LONG_CONTINUATION))
     timers[0].join()
     assert len(calls) == 1  # the interrupted solve was the last: no stage ran after it
 
 
 @pytest.mark.slow
 def test_interrupt_inside_the_gene_refinement_raises(step, robot):
-    start = ga.optimize(step, robot, seed=0, generations=3)
-    ga.refine(start)  # build the NLPs first, so that the signal lands in Ipopt
+    start = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=3), seed=0)
+    ga.refine_genes(start)  # build the NLPs first, so that the signal lands in Ipopt
     timer = interrupt_after(0.05)
     with pytest.raises(KeyboardInterrupt):
         for _ in range(20):
-            ga.refine(start)
+            ga.refine_genes(start)
     timer.join()
 
 
 def test_interrupt_inside_the_ga_raises(step, robot):
     timer = interrupt_after(0.2)
     with pytest.raises(KeyboardInterrupt):
-        ga.optimize(step, robot, seed=0, generations=10_000)
+        ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=10_000), seed=0)
     timer.join()
 
 
@@ -122,7 +122,7 @@ def test_interrupt_swallowed_while_the_kernel_is_built_still_raises(step, robot,
     ga.kernel.batch_kernel.cache_clear()
     try:
         with pytest.raises(KeyboardInterrupt):
-            ga.optimize(step, robot, seed=0, population=6, generations=2)
+            ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', population=6, generations=2), seed=0)
     finally:
         ga.kernel._single.cache_clear()
         ga.kernel.batch_kernel.cache_clear()
@@ -215,21 +215,21 @@ def test_cli_interrupt_exits_130_and_writes_nothing(tmp_path):
 ])
 def test_bad_solve_options_name_the_parameter(step, robot, kwargs, message):
     with pytest.raises(ValueError, match=message):
-        ocp.solve(step, robot, **kwargs)
+        ocp.solver.solve_with(step, robot, **kwargs)
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf])
 def test_initial_guess_with_nan_or_inf_fails_before_the_solve(step, robot, bad):
-    guess = ocp.solve(step, robot, intervals=8).sample(50)
+    guess = ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=8)).sample(50)
     guess["x"] = np.full(50, bad)
     with pytest.raises(ValueError, match="initial guess x"):
-        ocp.solve(step, robot, initial_guess=guess)
+        ocp.solve(ocp.Problem(robot, step), initial_guess=guess)
 
 
 def test_gene_refinement_rejects_nan_ipopt_option(step, robot):
-    start = ga.optimize(step, robot, seed=0, generations=2)
+    start = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=2), seed=0)
     with pytest.raises(ValueError, match=r"ipopt_options\['tol'\] = nan"):
-        ga.refine(start, ipopt_options={"tol": math.nan})
+        ga.refine_genes(start, ipopt_options={"tol": math.nan})
 
 
 @pytest.mark.parametrize("t", [[math.nan], [0.1, math.inf]])
@@ -309,7 +309,7 @@ def test_cli_simulate_offset_fails_before_any_output(tmp_path, capsys, step, rob
     import compare
     from compare import cli
 
-    path = compare.save(tmp_path / "one.h5", ocp.solve(step, robot, intervals=8))
+    path = compare.save(tmp_path / "one.h5", ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(intervals=8)))
     assert cli.main(["simulate", str(path), "--offset", *offset]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""

@@ -125,7 +125,7 @@ def test_lipm_with_feed_forward_tracks_exactly_with_zero_zmp(robot, step):
 def test_simulated_zmp_is_the_models_zmp_of_the_simulated_motion(robot, step):
     sim = simulate(lipm(robot, step, 0.1), robot, initial_offset=OFFSET, samples=401)
     state = np.stack([sim.x, sim.y, sim.xd, sim.yd, sim.xdd, sim.ydd])
-    model_zmp = ocp.for_robot(robot).evaluate(state, None, robot)["zmp"]
+    model_zmp = ocp.model.for_robot(robot).evaluate(state, None, robot)["zmp"]
     np.testing.assert_allclose(sim.zmp, model_zmp, rtol=1e-9, atol=1e-12)
 
 

@@ -37,7 +37,7 @@ def solves(step) -> dict[str, ocp.Solution]:
     """Quick solves (8 intervals) of the same run on the paper's and the consistent robot, and on
     a consistent robot with a longer sole (the closed loop with the tuned gains does not depend
     on the mass: the sole is what a robot changes in the simulation)."""
-    return {problem: ocp.solve(step, robot, intervals=8, height=0.1)
+    return {problem: ocp.solve(ocp.Problem(robot, step, "energy", 0.1), ocp.DirectCollocation(intervals=8))
             for problem, robot in (("paper", ocp.Robot.paper()),
                                    ("consistent", ocp.Robot.consistent()),
                                    ("wide", ocp.Robot.consistent(zmp_limit=0.06)))}

@@ -64,24 +64,24 @@ def test_both_costs_are_reported_and_each_minimum_wins_its_own_cost(paper_soluti
 @pytest.mark.parametrize("name", ["torque_change", "height_100mm"])
 def test_energy_agrees_with_independent_quadrature(paper_solutions, name):
     solution = paper_solutions[name]
-    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=5e-3)
+    assert solution.energy == pytest.approx(ocp.accuracy.independent_quadrature(solution)[0], rel=5e-3)
 
 
 def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
     # Periodic ẏ and no friction close the two loopholes of docs/model.md §8: the minimum-CE step is
     # then a well-posed problem whose J_CE must converge with the mesh.
     clean = robot.replace(friction="none")
-    coarse = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=40)
-    fine = ocp.solve(step, clean, periodic_vertical_velocity=True, intervals=80)
+    coarse = ocp.solve(ocp.Problem(clean, step, periodic_vertical_velocity=True), ocp.DirectCollocation(intervals=40))
+    fine = ocp.solve(ocp.Problem(clean, step, periodic_vertical_velocity=True), ocp.DirectCollocation(intervals=80))
     assert coarse.success and fine.success
     assert fine.energy == pytest.approx(coarse.energy, rel=1e-2)
-    assert coarse.energy == pytest.approx(ocp.independent_quadrature(coarse)[0], rel=5e-3)
+    assert coarse.energy == pytest.approx(ocp.accuracy.independent_quadrature(coarse)[0], rel=5e-3)
     s = coarse.sample(2001)
     assert s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
 
 
 def test_constant_height_energy_is_mesh_converged(paper_solutions, step, robot):
-    fine = ocp.solve(step, robot, height=0.100, intervals=80)
+    fine = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(intervals=80))
     assert fine.energy == pytest.approx(paper_solutions["height_100mm"].energy, rel=1e-2)
 
 
@@ -96,7 +96,7 @@ def test_lipm_bounds_the_constant_height_minimum(paper_solutions, robot, step):
     x = amplitude * np.sinh(omega * (t - T / 2))
     xd = amplitude * omega * np.cosh(omega * (t - T / 2))
     states = np.vstack([x, h + 0 * t, xd, 0 * t, omega**2 * x, 0 * t])
-    rates = ocp.for_robot(robot).evaluate(states, None, robot)
+    rates = ocp.model.for_robot(robot).evaluate(states, None, robot)
     lipm_energy = np.trapezoid(rates["energy_rate"], t)
     assert np.allclose(rates["ankle_torque"], 0, atol=1e-12)
     optimum = paper_solutions["height_100mm"]
@@ -115,22 +115,21 @@ def test_samples_come_from_the_collocation_polynomials(paper_solutions):
 
 def test_warm_resolve_reuses_the_nlp(paper_solutions, step, robot):
     base = paper_solutions["height_100mm"]
-    again = ocp.solve(step.replace(length=0.075), robot, height=0.100, initial_guess=base)
+    again = ocp.solve(ocp.Problem(robot, step.replace(length=0.075), "energy", 0.100), initial_guess=base)
     assert again.success
     assert again.transcription is base.transcription
     assert again.energy > base.energy  # a longer step at the same height costs more
 
 
 def test_radau_agrees_with_legendre(paper_solutions, step, robot):
-    radau = ocp.solve(step, robot, height=0.100, scheme="radau", degree=3)
+    radau = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(scheme="radau", degree=3))
     assert radau.success
     assert radau.energy == pytest.approx(paper_solutions["height_100mm"].energy, rel=1e-2)
 
 
 def test_guess_from_arrays_and_from_other_mesh(paper_solutions, step, robot):
     tc = paper_solutions["torque_change"]
-    from_arrays = ocp.solve(step, robot, cost="torque_change", initial_guess=tc.sample(201),
-                            intervals=30)
+    from_arrays = ocp.solve(ocp.Problem(robot, step, "torque_change"), ocp.DirectCollocation(intervals=30), initial_guess=tc.sample(201))
     assert from_arrays.success
     assert from_arrays.energy == pytest.approx(tc.energy, rel=1e-2)
 
@@ -139,14 +138,13 @@ def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, ste
     tc = paper_solutions["torque_change"]
     guess = StatesAt(tc)
     assert isinstance(tc, ocp.Trajectory) and isinstance(guess, ocp.Trajectory)
-    again = ocp.solve(step, robot, cost="torque_change", initial_guess=guess, intervals=30)
+    again = ocp.solve(ocp.Problem(robot, step, "torque_change"), ocp.DirectCollocation(intervals=30), initial_guess=guess)
     assert again.success
     times = again.transcription.node_times(step.duration)
     np.testing.assert_array_equal(guess.times[0], np.append(times.ravel(), step.duration))
     # a Solution of another NLP shape is read the same way (with the same continuation: from
     # a converged Solution ocp.solve would skip it by default, the fast warm re-solve)
-    direct = ocp.solve(step, robot, cost="torque_change", initial_guess=tc, intervals=30,
-                       continuation=ocp.default_continuation(robot))
+    direct = ocp.solve(ocp.Problem(robot, step, "torque_change"), ocp.DirectCollocation(intervals=30, continuation=ocp.solver.default_continuation(robot)), initial_guess=tc)
     assert direct.energy == again.energy and direct.iterations == again.iterations
 
 
@@ -154,7 +152,7 @@ def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, 
     from ocp.solver import _initial_from_states
 
     solution = paper_solutions["height_100mm"]
-    other = ocp.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
+    other = ocp.collocation.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
                               constraint_points=5)   # another NLP, the same polynomials
     states, end, jerks = other.layout.unpack(_initial_from_states(other, step, StatesAt(solution)))
     nodes, own_end, own_jerks = solution.transcription.layout.unpack(solution.w)
@@ -170,7 +168,7 @@ def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutio
 
     solution = paper_solutions["height_100mm"]
     shorter = step.replace(duration=0.6)
-    problem = ocp.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
+    problem = ocp.collocation.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
     guess = StatesAt(solution)
     w = _initial_from_states(problem, shorter, guess)
     np.testing.assert_allclose(guess.times[0][:problem.intervals * 4],
@@ -198,27 +196,27 @@ class BadGuess:
 ])
 def test_bad_states_at_guesses_fail_before_the_solve(step, robot, guess, message):
     with pytest.raises(ValueError, match=message):
-        ocp.solve(step, robot, initial_guess=guess)
+        ocp.solve(ocp.Problem(robot, step), initial_guess=guess)
 
 
 def test_periodic_vertical_velocity(step, robot):
-    solution = ocp.solve(step, robot, periodic_vertical_velocity=True)
+    solution = ocp.solve(ocp.Problem(robot, step, periodic_vertical_velocity=True))
     s = solution.sample(3)
     assert solution.success and s["yd"][0] == pytest.approx(s["yd"][-1], abs=1e-8)
 
 
 def test_failed_solve_is_reported_not_optimal(step, robot):
-    failed = ocp.solve(step, robot, cost="energy", ipopt_options={"max_iter": 2})
+    failed = ocp.solve(ocp.Problem(robot, step, "energy"), ocp.DirectCollocation(ipopt_options={"max_iter": 2}))
     assert not failed.success
     assert failed.status == "Maximum_Iterations_Exceeded"
     with pytest.raises(ocp.SolveError, match="Maximum_Iterations_Exceeded") as error:
-        ocp.solve(step, robot, cost="energy", ipopt_options={"max_iter": 2}, raise_on_failure=True)
+        ocp.solve(ocp.Problem(robot, step, "energy"), ocp.DirectCollocation(ipopt_options={"max_iter": 2}), raise_on_failure=True)
     assert error.value.solution.success is False
 
 
 def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
     solution = paper_solutions["energy"]
-    stages, continuation = solution.stages, ocp.default_continuation(robot)
+    stages, continuation = solution.stages, ocp.solver.default_continuation(robot)
     assert [s.friction_smoothing for s in stages[:len(continuation)]] == continuation
     # a dense repair adds one stage per re-solve, at the final smoothing, on a finer mesh
     repairs = stages[len(continuation):]
@@ -226,7 +224,7 @@ def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
     assert (solution.intervals > 40) == bool(repairs)
     assert stages[-1].friction_smoothing == robot.friction_smoothing
     assert paper_solutions["energy"].iterations == sum(s.iterations for s in stages)
-    assert ocp.default_continuation(robot.replace(friction="none")) == [robot.friction_smoothing]
+    assert ocp.solver.default_continuation(robot.replace(friction="none")) == [robot.friction_smoothing]
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -246,16 +244,16 @@ def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
 ])
 def test_solve_rejects_bad_input_before_solving(step, robot, kwargs, message):
     with pytest.raises(ValueError, match=message):
-        ocp.solve(step, robot, **kwargs)
+        ocp.solver.solve_with(step, robot, **kwargs)
 
 
 def test_solve_rejects_wrong_types_and_unreachable_steps(step, robot):
     with pytest.raises(ValueError, match="step = .*ocp.Step"):
-        ocp.solve(0.07, robot)
+        ocp.solve(ocp.Problem(robot, 0.07))
     with pytest.raises(ValueError, match="robot = .*ocp.Robot"):
-        ocp.solve(step, None)
+        ocp.solve(ocp.Problem(None, step))
     with pytest.raises(ValueError, match="Step.length = 0.9"):
-        ocp.solve(ocp.Step(0.9, 0.8), robot)
+        ocp.solve(ocp.Problem(robot, ocp.Step(0.9, 0.8)))
 
 
 def test_sample_errors(paper_solutions):
@@ -266,10 +264,10 @@ def test_sample_errors(paper_solutions):
         solution.states_at([0.9])
 
 
-@pytest.mark.parametrize("scheme", ocp.SCHEMES)
+@pytest.mark.parametrize("scheme", ocp.collocation.SCHEMES)
 @pytest.mark.parametrize("degree", [1, 2, 3, 4, 5])
 def test_collocation_quadrature_is_exact_to_its_order(scheme, degree):
-    coefficients = ocp.collocation_coefficients(scheme, degree)
+    coefficients = ocp.collocation.collocation_coefficients(scheme, degree)
     assert coefficients.weights.sum() == pytest.approx(1.0, abs=1e-12)
     exact_degree = 2 * degree - 1 if scheme == "legendre" else 2 * degree - 2
     roots = coefficients.tau[1:]
@@ -282,10 +280,10 @@ def test_collocation_quadrature_is_exact_to_its_order(scheme, degree):
         assert np.allclose(values @ coefficients.derivative, expected, atol=1e-10)
 
 
-@pytest.mark.parametrize("scheme", ocp.SCHEMES)
+@pytest.mark.parametrize("scheme", ocp.collocation.SCHEMES)
 @pytest.mark.parametrize("degree", [1, 2, 3, 6])
 def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
-    coefficients = ocp.collocation_coefficients(scheme, degree)
+    coefficients = ocp.collocation.collocation_coefficients(scheme, degree)
     C, D, B = (np.asarray(m) for m in ca.collocation_coeff(list(coefficients.tau[1:])))
     scale = np.abs(C).max()
     np.testing.assert_allclose(coefficients.derivative, C, rtol=0, atol=1e-12 * scale)
@@ -303,15 +301,15 @@ def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
 
 
 def test_radau_degree_one_energy_matches_the_samples(step, robot):
-    solution = ocp.solve(step, robot, height=0.100, scheme="radau", degree=1, intervals=80)
+    solution = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(scheme="radau", degree=1, intervals=80))
     assert solution.success
-    assert solution.energy == pytest.approx(ocp.independent_quadrature(solution)[0], rel=2e-2)
+    assert solution.energy == pytest.approx(ocp.accuracy.independent_quadrature(solution)[0], rel=2e-2)
 
 
 def test_continuation_must_end_at_the_robot_smoothing(step, robot):
     with pytest.raises(ValueError, match=r"continuation\[-1\] = 0.1 must equal "
                                          r"robot.friction_smoothing = 0.001"):
-        ocp.solve(step, robot, continuation=[0.1])
+        ocp.solve(ocp.Problem(robot, step), ocp.DirectCollocation(continuation=[0.1]))
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -326,11 +324,11 @@ def test_continuation_must_end_at_the_robot_smoothing(step, robot):
 ])
 def test_more_bad_input(step, robot, kwargs, message):
     with pytest.raises(ValueError, match=message):
-        ocp.solve(step, robot, **kwargs)
+        ocp.solver.solve_with(step, robot, **kwargs)
 
 
 def test_numpy_heights_are_accepted(step, robot):
-    assert ocp.solve(step, robot, height=np.float32(0.12)).success
+    assert ocp.solve(ocp.Problem(robot, step, "energy", np.float32(0.12))).success
 
 
 def test_dense_check_after_every_solve(paper_solutions):

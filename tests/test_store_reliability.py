@@ -31,7 +31,7 @@ LABEL = "friction ε = 1 mm/s"
 
 @pytest.fixture(scope="module")
 def solution() -> ocp.Solution:
-    return ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
+    return ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper()), ocp.DirectCollocation(intervals=8))
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +118,7 @@ def test_a_full_disk_is_one_clean_error_and_keeps_the_older_file(solution, tmp_p
 KILLED = """
 import os, signal, sys
 import compare, ocp
-solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), intervals=8)
+solution = ocp.solve(ocp.Problem.paper(), ocp.DirectCollocation(intervals=8))
 def killed(*args):  # the data are written and synced: die just before the rename
     os.kill(os.getpid(), signal.SIGKILL)
 os.replace = killed

@@ -1,0 +1,141 @@
+"""``ga.GASettings``: how the GA searches (population, operators, fitness grid, penalty, gene box).
+
+Settings of the method, not of the problem (:class:`ocp.Problem`); validated on construction.
+:meth:`GASettings.preset` reads the ``[ga]`` and ``[genes]`` sections of a preset file once.
+
+>>> import ocp, ga
+>>> settings = ga.GASettings.preset("consistent").replace(population=40)
+>>> ga.optimize(ocp.Problem.consistent(), settings, seed=0)          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ocp.checks import check_int, check_real
+from ocp.parameters import GENERATIONS_RANGE, POPULATION_RANGE, load_preset
+from ocp.problem import Problem
+
+from .genes import GENE_NAMES, GeneBounds
+from .quadrature import QuadratureRule
+from .schedule import Schedule
+from .selection import NormalizedGeometric
+
+REFINE_KEYS = ("refine_constraint_points", "refine_rounds", "refine_max_iter", "refine_ipopt_tol",
+               "refine_continuation", "refine_tolerance")
+"""The ``[ga]`` keys of the gene refinement (:func:`ga.refine_genes`)."""
+
+
+@dataclass(frozen=True)
+class GASettings:
+    """The GA's settings (paper §5, Table 1; the ``[ga]`` and ``[genes]`` of a preset).
+
+    Parameters
+    ----------
+    population : int
+        Population size ``P`` (2 to 10**7).
+    generations : int
+        ``G_max``, populations including the initial one (1 to 10**6).
+    schedule : Schedule
+        Operators and their counts per generation.
+    selection : callable
+        ``(rng, costs) -> indices``, e.g. :class:`NormalizedGeometric`.
+    quadrature : QuadratureRule
+        The fitness grid.
+    penalty : float
+        ``c`` of the constraint penalty ``C(t) = c × (violated constraints at t)``, ``>= 0``.
+    gene_ranges : mapping
+        ``[low, high]`` per gene in the step's units (``[genes]`` of a preset: ``x`` in ``L``,
+        ``t`` in ``T``, ``ẋ0`` in ``L/T``, ``y0`` in m, ``k`` in 1).
+    bounds : GeneBounds, optional
+        A gene box in SI units used as it is instead of ``gene_ranges`` (it must fit the step).
+    dense_check : int
+        Samples of the final constraint check that decides ``success``.
+    refinement : mapping
+        The gene refinement's settings (:data:`REFINE_KEYS`).
+    name : str
+        The preset the settings were read from (recorded in every result).
+    """
+
+    population: int
+    generations: int
+    schedule: Schedule
+    selection: Callable[..., Any]
+    quadrature: QuadratureRule
+    penalty: float
+    gene_ranges: Mapping[str, Any]
+    bounds: GeneBounds | None = None
+    dense_check: int = 4001
+    refinement: Mapping[str, Any] = field(default_factory=dict)
+    name: str = "paper"
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "population", check_int("population", self.population, *POPULATION_RANGE))
+        set_(self, "generations", check_int("generations", self.generations,
+                                            *GENERATIONS_RANGE))
+        if not isinstance(self.schedule, Schedule):
+            raise ValueError(f"schedule = {self.schedule!r} is not allowed: pass a ga.Schedule")
+        if not callable(self.selection):
+            raise ValueError(f"selection = {self.selection!r} is not allowed: pass a callable "
+                             f"(rng, costs) -> indices, e.g. ga.NormalizedGeometric(q)")
+        if not isinstance(self.quadrature, QuadratureRule):
+            raise ValueError(f"quadrature = {self.quadrature!r} is not allowed: pass a "
+                             f"ga.QuadratureRule")
+        set_(self, "penalty", check_real("penalty", self.penalty, 0.0, np.inf, high_open=True))
+        if self.bounds is not None and not isinstance(self.bounds, GeneBounds):
+            raise ValueError(f"bounds = {self.bounds!r} is not allowed: pass a ga.GeneBounds "
+                             f"or None")
+        missing = [gene for gene in GENE_NAMES if gene not in self.gene_ranges]
+        if missing:
+            raise ValueError(f"gene_ranges is missing {missing}: it needs one [low, high] per "
+                             f"gene of {GENE_NAMES}")
+        set_(self, "dense_check", check_int("dense_check", self.dense_check, 2))
+        unknown = sorted(set(self.refinement) - set(REFINE_KEYS))
+        if unknown:
+            raise ValueError(f"refinement keys {unknown} are not known: use {REFINE_KEYS}")
+
+    @classmethod
+    def preset(cls, name: str = "paper", **changes: Any) -> "GASettings":
+        """The settings of ``data/<name>.toml`` (its ``[ga]`` and ``[genes]``).
+
+        Parameters
+        ----------
+        name : str
+            Preset file stem (``"paper"``, ``"consistent"``).
+        **changes
+            Settings to use instead (``population=40``, ``penalty=100.0`` ...).
+
+        Returns
+        -------
+        GASettings
+        """
+        table = load_preset(name)
+        config = table["ga"]
+        fields = dict(
+            population=int(config["population"]), generations=int(config["generations"]),
+            schedule=Schedule.gaot(section=config),
+            selection=NormalizedGeometric(float(config["selection_q"])),
+            quadrature=QuadratureRule.from_config(config), penalty=float(config["penalty"]),
+            gene_ranges=dict(table["genes"]), dense_check=int(config["dense_check"]),
+            refinement={key: config[key] for key in REFINE_KEYS if key in config}, name=name)
+        return cls(**{**fields, **changes})
+
+    def replace(self, **changes: Any) -> "GASettings":
+        """A copy with some settings changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def bounds_for(self, problem: Problem) -> GeneBounds:
+        """The gene box of ``problem``: :attr:`bounds`, or :attr:`gene_ranges` scaled to its step
+        (``y0 = height``, ``k1 = k2 = 1`` fixed for a constant height)."""
+        if self.bounds is not None:
+            return self.bounds
+        return GeneBounds.from_preset(problem.step, problem.height, section=self.gene_ranges)
+
+
+__all__ = ["REFINE_KEYS", "GASettings"]

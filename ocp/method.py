@@ -1,0 +1,144 @@
+"""``ocp.DirectCollocation``: how :func:`ocp.solve` transcribes and solves a :class:`ocp.Problem`.
+
+The mesh, the collocation family, the extra constraint points, the friction-smoothing
+continuation, Ipopt's options, the dense repair and the starts: settings of the method, not of
+the problem. Validated on construction; defaults from ``[collocation]`` of ``data/paper.toml``.
+
+>>> import ocp
+>>> fine = ocp.DirectCollocation(intervals=80, constraint_points=8)
+>>> ocp.solve(ocp.Problem.paper(), fine)                        # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import ipopt
+from .checks import check_choice, check_int, check_real
+from .collocation import MAX_CONSTRAINT_POINTS, SCHEMES, check_mesh, collocation_coefficients
+from .parameters import load_preset
+
+MAX_DENSE_REPAIRS = 10
+"""Most bisections of the intervals that fail the dense check (``dense_repair``)."""
+
+MAX_STARTS = 50
+"""Most starts of one multi-start solve."""
+
+
+def _collocation_default(key: str) -> Any:
+    """A default of ``[collocation]`` in the paper's preset (the one place the number lives)."""
+    return field(default_factory=lambda: float(load_preset("paper")["collocation"][key]))
+
+
+@dataclass(frozen=True)
+class DirectCollocation:
+    """Settings of the direct-collocation method (docs/model.md §5).
+
+    Parameters
+    ----------
+    intervals : int
+        Number of equal mesh intervals (ignored when ``mesh`` is given).
+    mesh : sequence of float, optional
+        Normalized mesh nodes ``0 = s_0 < ... < s_N = 1``.
+    degree : int
+        Collocation points per interval (1 to 9).
+    scheme : {"legendre", "radau"}
+        Collocation points.
+    constraint_points : int
+        Equally spaced interior points per interval where the path constraints are imposed as
+        well (0 to 50): the state is a polynomial, so the ZMP can leave the sole between
+        collocation points unless it is checked there too.
+    continuation : sequence of float, optional
+        Friction smoothings ``ε`` [m/s] solved in turn, each warm-started from the last; the
+        last must be the robot's ``friction_smoothing``. Default: geometric from
+        ``continuation_start`` by ``continuation_factor`` down to the robot's ``ε``
+        (:func:`ocp.solver.default_continuation`), or only the robot's ``ε`` from a warm start
+        (:func:`ocp.solver.is_warm_start`).
+    continuation_start : float
+        First smoothing [m/s] of the default continuation (``[collocation]`` of the paper's
+        preset: 0.1 m/s).
+    continuation_factor : float
+        Ratio of consecutive default stages, > 1 (10).
+    ipopt_options : mapping, optional
+        Ipopt options passed through (``{"tol": 1e-10, "print_level": 5}``).
+    dense_repair : int
+        Rounds of bisecting the intervals that fail the dense check between the imposed points
+        and solving again (0 to 10; 0 keeps the mesh as given).
+    starts : int
+        Solve from this many starts and return the best (1 to 50, :func:`ocp.solve`).
+
+    Raises
+    ------
+    ValueError
+        On construction, naming the setting, its value and the allowed range.
+    """
+
+    intervals: int = 40
+    mesh: tuple[float, ...] | None = None
+    degree: int = 3
+    scheme: str = "legendre"
+    constraint_points: int = 2
+    continuation: tuple[float, ...] | None = None
+    continuation_start: float = _collocation_default("continuation_start")
+    continuation_factor: float = _collocation_default("continuation_factor")
+    ipopt_options: Mapping[str, Any] = field(default_factory=dict)
+    dense_repair: int = 2
+    starts: int = 1
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.mesh is None:
+            set_(self, "intervals", int(check_mesh(self.intervals, "intervals").size - 1))
+        else:
+            nodes = check_mesh(self.mesh, "mesh")
+            set_(self, "mesh", tuple(float(v) for v in nodes))
+            set_(self, "intervals", int(nodes.size - 1))
+        check_choice("scheme", self.scheme, SCHEMES)
+        set_(self, "degree", check_int("degree", self.degree, 1, 9))
+        collocation_coefficients(self.scheme, self.degree)
+        set_(self, "constraint_points", check_int("constraint_points", self.constraint_points,
+                                                  0, MAX_CONSTRAINT_POINTS))
+        set_(self, "continuation_start", check_real("continuation_start",
+                                                    self.continuation_start, 0.0,
+                                                    low_open=True, unit="m/s"))
+        set_(self, "continuation_factor", check_real("continuation_factor",
+                                                     self.continuation_factor, 1.0,
+                                                     low_open=True))
+        if self.continuation is not None:
+            set_(self, "continuation", _smoothings(self.continuation))
+        set_(self, "ipopt_options", ipopt.check_options(self.ipopt_options))
+        set_(self, "dense_repair", check_int("dense_repair", self.dense_repair, 0,
+                                             MAX_DENSE_REPAIRS))
+        set_(self, "starts", check_int("starts", self.starts, 1, MAX_STARTS))
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The normalized mesh nodes, shape ``(N + 1,)``."""
+        return check_mesh(self.intervals if self.mesh is None else np.array(self.mesh))
+
+    def replace(self, **changes: Any) -> "DirectCollocation":
+        """A copy with some settings changed (validated again). Setting ``intervals`` drops a
+        given ``mesh``."""
+        if "intervals" in changes and "mesh" not in changes:
+            changes["mesh"] = None
+        return dataclasses.replace(self, **changes)
+
+
+def _smoothings(values: Any) -> tuple[float, ...]:
+    """Positive finite smoothings [m/s] as a tuple; ``ValueError`` naming ``continuation``."""
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        array = np.array([np.nan])
+    if array.ndim != 1 or array.size == 0 or not np.all(np.isfinite(array)) or np.any(array <= 0):
+        raise ValueError(f"continuation = {values!r}: expected positive friction smoothings "
+                         f"[m/s]")
+    return tuple(float(v) for v in array)
+
+
+__all__ = ["MAX_DENSE_REPAIRS", "MAX_STARTS", "DirectCollocation"]

@@ -43,8 +43,8 @@ def main() -> None:
           f"{'J_CE (N=40)':>12} {'vs trapz':>9} {'J_CE (N=80)':>12} {'change':>8}")
     for name, options in CASES.items():
         robot, options = _robot_and_options(base, options)
-        coarse = ocp.solve(step, robot, intervals=40, **options)
-        fine = ocp.solve(step, robot, intervals=80, **options)
+        coarse = ocp.solver.solve_with(step, robot, intervals=40, **options)
+        fine = ocp.solver.solve_with(step, robot, intervals=80, **options)
         s = coarse.sample(20001)
         normal = s["ydd"] + robot.gravity
         pushing = normal > 0.01 * robot.gravity
@@ -58,7 +58,7 @@ def main() -> None:
     print(f"{'case':<34} " + " ".join(f"{'N=' + str(n):>12}" for n in (10, 20, 40, 80)))
     for name in ("min TC (free)", "CE at y = 0.100 m", "min CE, periodic yd, no friction"):
         robot, options = _robot_and_options(base, CASES[name])
-        errors = [ocp.accuracy.estimate_error(ocp.solve(step, robot, intervals=n, ipopt_options=TIGHT,
+        errors = [ocp.accuracy.estimate_error(ocp.solver.solve_with(step, robot, intervals=n, ipopt_options=TIGHT,
                                                **options)).max_error
                   for n in (10, 20, 40, 80)]
         orders = [np.log2(a / b) for a, b in zip(errors[:-1], errors[1:])]
@@ -68,7 +68,7 @@ def main() -> None:
         print()
         started = time.perf_counter()
         robot, options = _robot_and_options(base, CASES["CE at y = 0.100 m"])
-        result = ocp.refine(ocp.solve(step, robot, intervals=20, **options), tolerance=1e-6)
+        result = ocp.refine_mesh(ocp.solver.solve_with(step, robot, intervals=20, **options), tolerance=1e-6)
         for intervals, error, energy in result.history:
             print(f"  {intervals:5d} intervals: estimate {error:.3e}, J_CE {energy:.8f}")
         print(f"refinement of 'CE at y = 0.100 m' to 1e-6: "

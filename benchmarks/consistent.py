@@ -127,7 +127,7 @@ def main() -> None:
         first, values = None, []
         for intervals in args.intervals:
             started = time.perf_counter()
-            solution = ocp.solve(step, robot, intervals=intervals, friction_sign="exact",
+            solution = ocp.solver.solve_with(step, robot, intervals=intervals, friction_sign="exact",
                                  starts=args.starts if first is None else 1,
                                  initial_guess=first, **common, **options)
             r = measure(solution, options["cost"], time.perf_counter() - started)
@@ -152,7 +152,7 @@ def main() -> None:
             values = []
             for intervals in args.intervals:
                 started = time.perf_counter()
-                solution = ocp.solve(step, smooth, intervals=intervals, **common, **options)
+                solution = ocp.solver.solve_with(step, smooth, intervals=intervals, **common, **options)
                 r = measure(solution, options["cost"], time.perf_counter() - started)
                 values.append(r["J"])
                 print(row(name, f"{epsilon:.0e}", intervals, r), flush=True)

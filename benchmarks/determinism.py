@@ -36,14 +36,14 @@ import ga, ocp
 runs, ipopt = json.loads(sys.argv[1]), sys.argv[2] == "1"
 out = {}
 for preset, cost, seed in runs:
-    result = ga.optimize(ocp.Step.preset(preset), ocp.Robot.preset(preset), cost=cost, seed=seed,
-                         preset=preset)
+    result = ga.optimize(ocp.Problem.preset(preset, cost=cost), ga.GASettings.preset(preset),
+                         seed=seed)
     digest = hashlib.sha256(np.ascontiguousarray(result.population).tobytes()
                             + np.ascontiguousarray(result.population_costs).tobytes())
     out[f"ga {preset} {cost} seed {seed}"] = [repr(result.value), repr(result.energy),
                                               digest.hexdigest()[:16]]
 if ipopt:
-    solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="energy", height=0.125)
+    solution = ocp.solve(ocp.Problem.paper(height=0.125))
     out["ocp.solve paper energy 0.125 m"] = [repr(solution.energy), repr(float(solution.w[7])), str(solution.success)]
 print(json.dumps(out))
 """

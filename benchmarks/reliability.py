@@ -47,7 +47,7 @@ def solve_one(problem: str, length: float, duration: float, intervals: int | Non
     options = dict(PROBLEMS[problem], **({} if intervals is None else {"intervals": intervals}))
     started = time.perf_counter()
     try:
-        sol = ocp.solve(ocp.Step(length, duration), robot, **options)
+        sol = ocp.solver.solve_with(ocp.Step(length, duration), robot, **options)
     except ValueError as error:
         return dict(record, status="rejected", message=str(error))
     except Exception as error:  # noqa: BLE001 - a crash is a failure of the solver, reported

@@ -61,7 +61,7 @@ def main() -> None:
     print("-" * len(header))
     solutions, simulations, elapsed = {}, {}, []
     for name, options in CASES.items():
-        solution = ocp.solve(step, robot, **options)
+        solution = ocp.solver.solve_with(step, robot, **options)
         assert solution.success, solution.status
         solutions[name] = solution
         for start, offset in (("exact", None), ("perturbed", OFFSET)):

@@ -43,7 +43,7 @@ def main() -> None:
         for _ in range(args.runs):
             cached_transcription.cache_clear()
             started = time.perf_counter()
-            solution = ocp.solve(step, robot, **options, **problem)
+            solution = ocp.solver.solve_with(step, robot, **options, **problem)
             cold.append(time.perf_counter() - started)
             build.append(solution.build_time)
             cold_iterations.append(solution.iterations)

@@ -23,7 +23,7 @@ import numpy as np
 from ocp.checks import check_flag, check_real
 from ocp.interrupts import stop_on_interrupt
 from ocp.model import JERK, STATE, Model, model
-from ocp.parameters import COSTS, Robot, Step, check_problem
+from ocp.parameters import COSTS, Robot, Step, check_problem, objective_of
 
 from .genes import GENE_NAMES, Polynomials, polynomials
 from .kernel import batch_kernel, derivative_coefficients, settings_vector
@@ -265,7 +265,8 @@ class Fitness:
                 self._robot_vector, self._settings))
         penalty = 0.5 * self.penalty * violated_time
         integrals = dict(zip(COSTS, (energy, torque_change)))
-        return FitnessValues(cost=integrals[self.cost] + penalty, **integrals, penalty=penalty,
+        return FitnessValues(cost=objective_of(self.cost, energy, torque_change) + penalty,
+                             **integrals, penalty=penalty,
                              violation=violation)
 
 

@@ -53,6 +53,7 @@ import numpy as np
 from ocp import ipopt
 from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem
+from ocp.parameters import objective_of as cost_objective
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
@@ -217,7 +218,8 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     state, jerk = states(t_quad)
     values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
     names = list(model(friction, False).point.name_out())
-    rate = values[names.index(f"{cost}_rate")]
+    rate = cost_objective(cost, values[names.index("energy_rate")],
+                        values[names.index("torque_change_rate")])
     objective = ca.dot(rate.T, ca.vertcat(*quadrature))
 
     t_check = np.linspace(0.0, duration, constraint_points)
@@ -372,7 +374,8 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         and robot.friction_force > 0
 
     def fitness_of(genes: np.ndarray) -> float:
-        return float(getattr(fitness(genes[None, :]), cost)[0])
+        values = fitness(genes[None, :])
+        return float(cost_objective(cost, values.energy, values.torque_change)[0])
 
     def objective_of(genes: np.ndarray) -> float:
         # the exact-friction problem's J_CE: the phase's sign also where the walk creeps
@@ -384,8 +387,9 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     genes = start.genes.copy()
     start_objective = objective_of(genes)
     # The NLP's scale: the smooth J at the start (the phase NLP's too, for one scale per start).
-    smooth_start = (float(getattr(dataclasses.replace(fitness, exact_sign=False)(genes[None, :]),
-                                  cost)[0]) if exact_sign else start_objective)
+    smooth = dataclasses.replace(fitness, exact_sign=False)(genes[None, :])
+    smooth_start = (float(cost_objective(cost, smooth.energy, smooth.torque_change)[0])
+                    if exact_sign else start_objective)
     scale = 1.0 / max(smooth_start, 1e-12)
     target = robot.friction_smoothing
     stages = [float(e) for e in config["refine_continuation"] if e > target] + [target]
@@ -443,7 +447,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
         solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
-        fitness_objective=float(getattr(values, cost)[0]))
+        fitness_objective=float(cost_objective(cost, values.energy, values.torque_change)[0]))
 
 
 __all__ = ["GeneRefinement", "refine_genes"]

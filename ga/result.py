@@ -9,7 +9,7 @@ import numpy.typing as npt
 
 from ocp.checks import check_int, check_real
 from ocp.problem import Problem
-from ocp.parameters import Robot, Step
+from ocp.parameters import Robot, Step, objective_of
 from ocp.solution import sample_trajectory
 
 from .engine import HISTORY_COLUMNS
@@ -107,9 +107,10 @@ class Result:
 
     @property
     def objective(self) -> float:
-        """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s] or
-        :attr:`torque_change` [N² m²/s]."""
-        return getattr(self, self.cost)
+        """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s],
+        :attr:`torque_change` [N² m²/s], or their weighted sum
+        (:func:`ocp.parameters.weighted_cost`)."""
+        return objective_of(self.cost, self.energy, self.torque_change)
 
     def genes_by_name(self) -> dict[str, float]:
         """``{gene name: value}`` [SI]."""

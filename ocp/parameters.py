@@ -29,20 +29,70 @@ COSTS = ("energy", "torque_change")
 _COST_WEIGHTS = {"energy": (1.0, 0.0), "torque_change": (0.0, 1.0)}
 
 
+def weighted_cost(energy: float = 1.0, torque_change: float = 0.0) -> str:
+    """The cost ``w_CE J_CE + w_TC J_TC`` by name: ``"1.0*energy+0.01*torque_change"``.
+
+    Parameters
+    ----------
+    energy, torque_change : float
+        The weights ``w_CE`` [1] and ``w_TC`` [s²], ``>= 0`` and not both 0.
+
+    Returns
+    -------
+    str
+        A cost every method takes (:class:`ocp.Problem`'s ``cost``); stored in results files as
+        it is and read back by :func:`cost_weights`.
+    """
+    a = check_real("energy", energy, 0.0, math.inf, high_open=True)
+    b = check_real("torque_change", torque_change, 0.0, math.inf, high_open=True)
+    if a == 0 and b == 0:
+        raise ValueError("energy = 0 and torque_change = 0 is not allowed: give a positive weight")
+    return f"{a!r}*energy+{b!r}*torque_change"
+
+
 def cost_weights(cost: str) -> tuple[float, float]:
     """``(w_CE, w_TC)``: the objective ``w_CE J_CE + w_TC J_TC`` that minimizes ``cost``.
 
     Parameters
     ----------
-    cost : {"energy", "torque_change"}
-        One of :data:`COSTS`.
+    cost : str
+        One of :data:`COSTS`, or a weighted cost of :func:`weighted_cost`.
 
     Returns
     -------
     tuple of float
         ``(1, 0)`` for ``"energy"``, ``(0, 1)`` for ``"torque_change"``.
+
+    Raises
+    ------
+    ValueError
+        Naming the cost and what is allowed.
     """
-    return _COST_WEIGHTS[check_choice("cost", cost, COSTS)]
+    if isinstance(cost, str) and cost in _COST_WEIGHTS:
+        return _COST_WEIGHTS[cost]
+    try:
+        first, second = cost.split("+")
+        a, energy = first.split("*")
+        b, torque_change = second.split("*")
+        if (energy, torque_change) != ("energy", "torque_change"):
+            raise ValueError
+        weights = float(a), float(b)
+        if weighted_cost(*weights) != cost:
+            raise ValueError
+    except (AttributeError, ValueError):
+        raise ValueError(f"cost = {shown(cost)} is not allowed: use one of {COSTS} or "
+                         f"ocp.parameters.weighted_cost(w_CE, w_TC)") from None
+    return weights
+
+
+def objective_of(cost: str, energy: Any, torque_change: Any) -> Any:
+    """``w_CE J_CE + w_TC J_TC`` of ``cost`` (:func:`cost_weights`): ``energy`` itself for
+    ``"energy"``, ``torque_change`` for ``"torque_change"``; arrays elementwise."""
+    if cost in _COST_WEIGHTS:
+        return energy if cost == "energy" else torque_change
+    a, b = cost_weights(cost)
+    return a * energy + b * torque_change
+
 
 ROBOT_PARAMETERS = (
     "mass",
@@ -362,14 +412,15 @@ def check_problem(step: Any, robot: Any, cost: Any, height: Any) -> None:
     ------
     ValueError
         Naming the parameter, its value and what is allowed: ``step`` and ``robot`` must be a
-        :class:`Step` and a :class:`Robot`, ``cost`` one of :data:`COSTS`, the step reachable
+        :class:`Step` and a :class:`Robot`, ``cost`` one of :data:`COSTS` or a
+        :func:`weighted_cost`, the step reachable
         (:func:`check_reachable`), ``height`` ``None`` or in ``[height_min, leg_reach]``.
     """
     if not isinstance(step, Step):
         raise ValueError(f"step = {step!r} is not allowed: pass an ocp.Step")
     if not isinstance(robot, Robot):
         raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
-    check_choice("cost", cost, COSTS)
+    cost_weights(cost)
     check_reachable(step, robot)
     if height is not None:
         top = leg_reach(step, robot)

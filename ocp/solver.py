@@ -14,7 +14,7 @@ from .collocation import MAX_INTERVALS, Phases, Transcription, split_intervals, 
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
 from .method import MAX_DENSE_REPAIRS, DirectCollocation
-from .parameters import FRICTION_SIGNS, Robot, Step, cost_weights, leg_reach
+from .parameters import FRICTION_SIGNS, Robot, Step, cost_weights, leg_reach, objective_of
 from .problem import PROBLEM_KEYWORDS, Problem
 from .solution import (DENSE_CHECK_POINTS, LocalOptimum, SolveError, Solution, Stage,
                        dense_tolerance)
@@ -334,7 +334,7 @@ def spread_starts(step: Step, robot: Robot, height: float | None, count: int) ->
 def _best(ends: list[tuple[str, Solution]]) -> Solution:
     """The best of the starts' ends, with every end as a :class:`LocalOptimum` (best first)."""
     def objective(solution: Solution) -> float:
-        return getattr(solution, solution.cost)
+        return objective_of(solution.cost, solution.energy, solution.torque_change)
 
     def rank(item: tuple[str, Solution]) -> tuple[int, float]:
         solution = item[1]

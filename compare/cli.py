@@ -536,7 +536,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(f"{cost}: {counts[SOLVED]} solved, {counts[FAILED]} failed of {total // len(costs)}")
     print(f"wrote {out.path} ({time.perf_counter() - started:.1f} s)")
     if figures is not None:
-        from .figures_library import library_figures
+        from .library.figures import library_figures
 
         for path in library_figures(library, figures):
             print(f"wrote {path}")

@@ -7,7 +7,7 @@ a :class:`compare.Results` read back from a file alike; a figure whose data is a
 The figures of a reproduction's consistent part (``consistent_*.png``) carry titles of their own
 that say so and what that problem is (:func:`compare.figures_common.problem_title`). The stick
 figures of the leg and the forces (``gait.png``, ``forces.png``) are drawn by
-:mod:`compare.figures_gait`, the gait library's by :mod:`compare.figures_library`.
+:mod:`compare.figures_gait`, the gait library's by :mod:`compare.library.figures`.
 
 The figures are :class:`matplotlib.figure.Figure` objects drawn with the object API: no pyplot
 state, no figure left open and the user's backend untouched (a notebook's stays as it was); the
@@ -40,7 +40,7 @@ from .figures_common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS
                              figure_legend, finish, intervals, new_figure, plot_pair, problem_of,
                              problem_title, reference_name, run_label, runs_of, sample_runs, save)
 from .figures_gait import WHOLE_FIGURES
-from .figures_library import LIBRARY_FIGURES, library_figures
+from .library.figures import LIBRARY_FIGURES, library_figures
 from .reproduction import BASELINE_TEXT, METHODS, height_name
 
 __all__ = ["CONSISTENT_FIGURES", "FIGURES", "LIBRARY_FIGURES", "WHOLE_FIGURES",

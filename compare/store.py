@@ -1090,7 +1090,7 @@ def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> 
 
 def library_image(library: Any, command: str | None) -> bytes:
     """The complete HDF5 file of a gait library, built in memory (no disk is touched)."""
-    from .library_points import FAILED, METRICS, point_metrics
+    from .library.points import FAILED, METRICS, point_metrics
 
     # the root /step is the grid's first point, whichever points are solved (and in which order)
     step = ocp.Step(float(library.lengths[0]), float(library.durations[0]))
@@ -1158,7 +1158,7 @@ def _write_point(group: h5py.Group, point: Any) -> None:
 
 
 def _read_point(group: h5py.Group) -> Any:
-    from .library_points import Point
+    from .library.points import Point
 
     with _reading(group.name):
         a = group.attrs
@@ -1172,7 +1172,7 @@ def _read_point(group: h5py.Group) -> Any:
 
 
 def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
-    from .library_points import Retry
+    from .library.points import Retry
 
     with _reading(sub.name):
         if "retry" not in sub:        # written before the retry state was kept
@@ -1216,7 +1216,7 @@ def load_library(path: str | os.PathLike) -> Any:
     NotOurFile
         A folder, not a results file, damaged, or without a ``library/`` group.
     """
-    from .library_points import Library, Point, Settings, Sweep
+    from .library.points import Library, Point, Settings, Sweep
 
     source, image = verified_image(path)
     handle = open_image(source, image)

@@ -14,7 +14,8 @@ from matplotlib.colors import to_rgba
 
 import compare
 import ocp
-from compare import calibration_figures, figures, figures_common, figures_gait, figures_library
+from compare import calibration_figures, figures, figures_common, figures_gait
+from compare.library import figures as figures_library
 from compare.calibration import Calibration
 from compare.reproduction import comparison_of, run_both, run_names
 

@@ -14,9 +14,9 @@ import pytest
 
 import ocp
 from compare import library as lib
-from compare import library_solve
+from compare.library import solve as library_solve
 from compare import store
-from compare.lookup import Lookup
+from compare.library.lookup import Lookup
 from compare.workers import SerialExecutor, open_executor
 
 LENGTHS = [0.06, 0.07, 0.08]
@@ -539,7 +539,7 @@ def test_point_metrics_are_computed_once_and_written_onto_nothing():
     and go when it goes."""
     import gc
 
-    from compare import library_points
+    from compare.library import points as library_points
 
     solution = ocp.solve(ocp.Step.paper(), ocp.Robot.paper(), cost="torque_change", intervals=8)
     before = dict(vars(solution))

@@ -23,9 +23,9 @@ from matplotlib.patches import Patch
 from matplotlib.text import Text
 from matplotlib.ticker import LogLocator
 
-from .atomic import writable_folder
-from .figures_common import (COST_LABELS, COST_UNITS, MM, cost_symbol, new_figure, save,
-                             text_color_on)
+from ..atomic import writable_folder
+from ..figures_common import (COST_LABELS, COST_UNITS, MM, cost_symbol, new_figure, save,
+                              text_color_on)
 
 LOG_SPAN = 100.0
 """A map whose largest value exceeds its smallest positive one this many times is coloured on

@@ -15,9 +15,9 @@ import numpy as np
 import ocp
 from ocp.parameters import problem_settings
 
-from .crossval import margins
-from .library_status import FAILED, SOLVED
+from ..crossval import margins
 from .lookup import table_of
+from .status import FAILED, SOLVED
 
 DEFAULT_LENGTHS = (0.02, 0.12, 11)
 """Default step lengths [m]: ``numpy.linspace(0.02, 0.12, 11)`` (the issue's range)."""
@@ -265,7 +265,7 @@ class Library:
     def trajectory(self, length: float, duration: float, cost: str | None = None):
         """The interpolated optimum at ``(length, duration)``, in well under a millisecond.
 
-        See :mod:`compare.lookup` (:class:`compare.lookup.Lookup`): a trajectory with
+        See :mod:`compare.library.lookup` (:class:`compare.library.lookup.Lookup`): a trajectory with
         ``states_at(t)`` and ``sample(n)``, exactly the stored optimum at a grid point.
 
         Parameters

@@ -23,11 +23,12 @@ pool and a Dask cluster give the same library, and so does a sweep resumed from 
 (:func:`sweep` with ``out=`` an existing file re-solves only what is missing, and goes on with
 a point that had failed an attempt from its next candidate: :class:`Retry`).
 
-The modules: :mod:`compare.library_points` (the data: settings, points, retry state, sweeps,
-the library), :mod:`compare.library_grid` (the grid, the seed, the candidates),
-:mod:`compare.library_solve` (one point's job), :mod:`compare.library_march` (the running
-sweep's state), :mod:`compare.lookup` (the real-time lookup), this one (:func:`sweep`, and
-every public name of the others). Jobs are module-level functions of plain, picklable data
+The modules: :mod:`compare.library.points` (the data: settings, points, retry state, sweeps,
+the library), :mod:`compare.library.grid` (the grid, the seed, the candidates),
+:mod:`compare.library.solve` (one point's job), :mod:`compare.library.march` (the running
+sweep's state), :mod:`compare.library.lookup` (the real-time lookup),
+:mod:`compare.library.figures` (its heat maps), this one (:func:`sweep`, and every public name of
+the others). Jobs are module-level functions of plain, picklable data
 (:class:`ocp.Robot`, :class:`ocp.Step`, :class:`ocp.Solution`, which pickles its NLP by shape),
 so any :class:`concurrent.futures.Executor` runs them (:func:`compare.workers.open_executor`).
 """
@@ -45,14 +46,14 @@ import ocp
 from ocp.checks import check_choice, check_int, check_real
 from ocp.solver import MAX_DENSE_REPAIRS
 
-from .library_grid import candidates, check_grid, grid_values, seed_index
-from .library_march import March
-from .library_points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED,
-                             LIBRARY_IPOPT, METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library,
-                             Point, Retry, Settings, Sweep, point_metrics)
-from .library_solve import solve_point
-from .progress import check_progress, count_bar, silent
-from .workers import SerialExecutor
+from ..progress import check_progress, count_bar, silent
+from ..workers import SerialExecutor
+from .grid import candidates, check_grid, grid_values, seed_index
+from .march import March
+from .points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED, LIBRARY_IPOPT,
+                     METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library, Point, Retry, Settings,
+                     Sweep, point_metrics)
+from .solve import solve_point
 
 __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED",
            "LIBRARY_IPOPT", "METRICS", "METRIC_SAMPLES", "REPAIRS", "SOLVED", "Library", "Point",
@@ -135,7 +136,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
             return sweep(lengths, durations, costs, robot=robot, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
                          progress=report or silent, command=command)
-    from . import store
+    from .. import store
 
     library = Library(robot, settings, lengths, durations,
                       {cost: Sweep(cost, lengths, durations, {}) for cost in costs})

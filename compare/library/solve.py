@@ -8,7 +8,7 @@ import time
 import ocp
 from ocp.solver import repair_dense
 
-from .library_points import Settings
+from .points import Settings
 
 
 def solve_point(step: ocp.Step, robot: ocp.Robot, cost: str, settings: Settings,

@@ -1,6 +1,6 @@
 """The state machine of a running gait-library sweep (:class:`March`): which points are
 finished, which jobs run, which candidate each point tries next. It submits
-:func:`compare.library_solve.solve_point` jobs to any :class:`concurrent.futures.Executor` and
+:func:`compare.library.solve.solve_point` jobs to any :class:`concurrent.futures.Executor` and
 never waits on anything but their futures; the order of the candidates, fixed before the sweep,
 makes the library independent of which job finishes first (see :mod:`compare.library`)."""
 
@@ -12,10 +12,10 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 
 import ocp
 
-from . import library_solve
-from .library_grid import candidates, seed_index
-from .library_points import FAILED, SOLVED, Library, Point, Retry, Sweep, starts_neighbours
-from .workers import SerialExecutor
+from ..workers import SerialExecutor
+from . import solve as library_solve
+from .grid import candidates, seed_index
+from .points import FAILED, SOLVED, Library, Point, Retry, Sweep, starts_neighbours
 
 Key = tuple[str, tuple[int, int]]
 """A point of one cost: ``(cost, (i, j))``."""

@@ -41,10 +41,10 @@ import ocp
 from ocp.checks import check_int, check_real
 from ocp.solution import sample_trajectory
 
-from .library_status import SOLVED
+from .status import SOLVED
 
 if TYPE_CHECKING:                     # the library's type only: lookup stands below it
-    from .library_points import Library
+    from .points import Library
 
 _SCALE_POWERS = np.array([0, 0, 1, 1, 2, 2])
 """``T`` to this power turns each state of :data:`ocp.STATE` into its ``τ``-derivative."""

@@ -338,7 +338,7 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.checks import check_int
 
     from .calibration import calibrate, table_text
-    from .calibration_store import is_calibration_file, load_calibration
+    from .calibration.store import is_calibration_file, load_calibration
     from .progress import evaluation_bar
     from .workers import check_scheduler, check_workers, open_executor
 
@@ -366,7 +366,7 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"this study, {time.perf_counter() - started:.1f} s this run")
     print(f"wrote {out.path}")
     if figures is not None:
-        from .calibration_figures import make_calibration_figures
+        from .calibration.figures import make_calibration_figures
 
         for path in make_calibration_figures(study, figures):
             print(f"wrote {path}")
@@ -376,7 +376,7 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def _show_calibration(path: str) -> int:
     """``biped show`` of a calibration file: the observables table of its best set."""
     from .calibration import table_text
-    from .calibration_store import load_calibration
+    from .calibration.store import load_calibration
 
     study = load_calibration(path)
     shown = {k: v for k, v in study.settings.items()
@@ -388,7 +388,7 @@ def _show_calibration(path: str) -> int:
 
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .calibration_store import is_calibration_file
+    from .calibration.store import is_calibration_file
     from .reproduction import sensitivity_text, table_text
     from .store import is_library, load, load_library
 

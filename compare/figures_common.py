@@ -3,7 +3,7 @@ PNG writer, the titles that say which problem a figure draws.
 
 The figures themselves live in :mod:`compare.figures` (the paper's, Figs. 6–11, and the
 sensitivity study), :mod:`compare.figures_gait` (the leg's stick figures and the forces),
-:mod:`compare.library.figures` (the gait library) and :mod:`compare.calibration_figures`.
+:mod:`compare.library.figures` (the gait library) and :mod:`compare.calibration.figures`.
 """
 
 from __future__ import annotations

@@ -191,7 +191,7 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     import ocp
 
-    from .calibration_store import is_calibration_file
+    from .calibration.store import is_calibration_file
     from .progress import progress_bar
     from .store import is_library, load
 

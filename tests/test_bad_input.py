@@ -17,7 +17,7 @@ import ga
 import ocp
 from compare import cli, library, store, workers
 from compare.calibration import calibrate
-from compare.calibration_store import save_calibration
+from compare.calibration.store import save_calibration
 from ocp.checks import check_int, check_real
 from ocp.parameters import check_problem
 

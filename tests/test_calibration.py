@@ -12,7 +12,7 @@ from compare import cli
 from compare.calibration import (Observable, Unknown, calibrate, distance, latin_hypercube,
                                  load_observables, load_unknowns, observed, pareto_front,
                                  residuals, study_settings, table_text)
-from compare.calibration_store import is_calibration_file, load_calibration, save_calibration
+from compare.calibration.store import is_calibration_file, load_calibration, save_calibration
 from compare.store import NotOurFile
 from compare.workers import open_executor
 
@@ -145,7 +145,7 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
     how its file decodes or shows; an edit of the problem's preset blocks a resume."""
     import dataclasses
 
-    from compare import calibration
+    from compare.calibration import study as calibration
 
     out = tmp_path / "cal.h5"
     study = calibrate(2, out=out, **TINY)
@@ -174,7 +174,7 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
 
 
 def test_the_k_box_keeps_the_papers_rise_of_0_1_m():
-    from compare.calibration_problem import RISE_MAX, k_halfwidth
+    from compare.calibration.problem import RISE_MAX, k_halfwidth
 
     assert RISE_MAX == 0.1
     assert k_halfwidth({"k_halfwidth": 0.5, "y0_max": 0.398}) == pytest.approx(0.1 / 0.398)

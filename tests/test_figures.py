@@ -14,9 +14,10 @@ from matplotlib.colors import to_rgba
 
 import compare
 import ocp
-from compare import calibration_figures, figures, figures_common, figures_gait
-from compare.library import figures as figures_library
+from compare import figures, figures_common, figures_gait
 from compare.calibration import Calibration
+from compare.calibration import figures as calibration_figures
+from compare.library import figures as figures_library
 from compare.reproduction import comparison_of, run_both, run_names
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -225,7 +225,7 @@ def test_every_command_names_a_damaged_file(saved, tmp_path, how, capsys):
     err = capsys.readouterr().err
     assert err.startswith("biped: error: ") and "damaged" in err and err.count("\n") == 1
     assert store.has_group(damaged, "library") in (True, False)    # never raises
-    from compare.calibration_store import is_calibration_file, load_calibration
+    from compare.calibration.store import is_calibration_file, load_calibration
     assert is_calibration_file(damaged) in (True, False)
     with pytest.raises(compare.NotOurFile):
         load_calibration(damaged)

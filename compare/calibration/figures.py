@@ -17,9 +17,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from .atomic import writable_folder
-from .calibration import Calibration, stored_observables, pareto_front
-from .figures_common import save
+from ..atomic import writable_folder
+from ..figures_common import save
+from .study import Calibration, stored_observables, pareto_front
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 

@@ -1,5 +1,5 @@
 """The calibration study's result: :class:`Calibration`, what a study file holds (written and
-read by :mod:`compare.calibration_store`, run by :mod:`compare.calibration`)."""
+read by :mod:`compare.calibration.store`, run by :mod:`compare.calibration.study`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .calibration_problem import Unknown, Unknowns, load_unknowns
+from .problem import Unknown, Unknowns, load_unknowns
 
 
 @dataclass(frozen=True, eq=False)

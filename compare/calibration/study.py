@@ -46,14 +46,13 @@ from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
 from ocp.parameters import GENERATIONS_RANGE
 
-from .calibration_problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance,
-                                  evaluate_set, load_observables, load_unknowns, observed,
-                                  residuals)
-from .calibration_result import Calibration
-from .calibration_store import load_calibration, save_calibration
-from .progress import check_progress, evaluation_bar, silent
-from .reproduction import comparison_preset, height_name
-from .workers import SerialExecutor, run_in_processes
+from ..progress import check_progress, evaluation_bar, silent
+from ..reproduction import comparison_preset, height_name
+from ..workers import SerialExecutor, run_in_processes
+from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
+                      load_observables, load_unknowns, observed, residuals)
+from .result import Calibration
+from .store import load_calibration, save_calibration
 
 # ---------------------------------------------------------------- the study
 

@@ -23,11 +23,11 @@ from pathlib import Path
 
 import h5py
 
-from .atomic import atomic_write_bytes
-from .calibration_problem import RAW_FIELDS
-from .calibration_result import Calibration
-from .store import (FORMAT, READ_ERRORS, NotOurFile, has_group, new_image, open_image,
-                    target_in_existing_folder, verified_image)
+from ..atomic import atomic_write_bytes
+from ..store import (FORMAT, READ_ERRORS, NotOurFile, has_group, new_image, open_image,
+                     target_in_existing_folder, verified_image)
+from .problem import RAW_FIELDS
+from .result import Calibration
 
 GROUP = "calibration"
 _LISTS = ("unknown_names", "combinations", "observable_names", "run_names")

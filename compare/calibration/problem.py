@@ -19,7 +19,7 @@ import numpy as np
 import ga
 import ocp
 
-from .reproduction import height_name
+from ..reproduction import height_name
 
 RUN_COSTS = ("energy", "torque_change")
 """The free runs of an evaluation; the constant heights follow them."""

@@ -72,7 +72,7 @@ def _resolve(path: str, costs: tuple[str, ...]) -> int:
     the same mesh, with each set of Ipopt options (the warm re-solve of the sweep, repeated)."""
     import dataclasses
 
-    from compare.store import load_library
+    from compare.library import load_library
     from ocp.collocation import transcription
 
     library = load_library(path)
@@ -147,7 +147,7 @@ def main() -> int:
     first = next(iter(runs))
     serial, serial_wall = runs[first]
     if args.out:
-        from compare.store import save_library
+        from compare.library import save_library
 
         print(f"  wrote {save_library(args.out, serial, command=' '.join(sys.argv))}")
     for label, (result, wall) in runs.items():
@@ -180,7 +180,7 @@ def main() -> int:
               f"{repaired} points needed the repair"
               + (f" ({serial.settings.repair}, rounds median {statistics.median(rounds):.0f}, "
                  f"max {max(rounds)})" if rounds else ""))
-    from compare.store import library_image
+    from compare.library.store import library_image
 
     for label in ("first (samples every optimum)", "later (copies each point's groups)"):
         started = time.perf_counter()

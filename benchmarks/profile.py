@@ -42,7 +42,7 @@ ROWS = [  # (module, function, row): the innermost measured call owns its time
     ("compare.reproduction", "sensitivity", "sensitivity study (worker processes, wall)"),
     ("compare.reproduction", "refined_comparison", "refined GA rows (worker processes, wall)"),
     ("compare.store", "save", "results file (compare.save)"),
-    ("compare.store", "save_library", "library file (checkpoints and the end)"),
+    ("compare.library.store", "save_library", "library file (checkpoints and the end)"),
     ("compare.figures", "make_figures", "figures (compare.figures.make_figures)"),
 ]
 

@@ -389,8 +389,9 @@ def _show_calibration(path: str) -> int:
 
 def _command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .calibration.store import is_calibration_file
+    from .library import is_library, load_library
     from .reproduction import sensitivity_text, table_text
-    from .store import is_library, load, load_library
+    from .store import load
 
     if is_calibration_file(args.file):
         return _show_calibration(args.file)

@@ -192,8 +192,9 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ocp
 
     from .calibration.store import is_calibration_file
+    from .library import is_library
     from .progress import progress_bar
-    from .store import is_library, load
+    from .store import load
 
     figure = _figure_file(args.figure)
     kind = ("a calibration study" if is_calibration_file(args.file) else

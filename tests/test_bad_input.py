@@ -15,7 +15,7 @@ import pytest
 import compare
 import ga
 import ocp
-from compare import cli, library, store, workers
+from compare import cli, library, workers
 from compare.calibration import calibrate
 from compare.calibration.store import save_calibration
 from ocp.checks import check_int, check_real
@@ -113,7 +113,7 @@ def test_a_folder_is_not_a_results_file(tmp_path, capsys):
     with pytest.raises(compare.NotOurFile, match=r"is a folder, not a results file"):
         compare.load(tmp_path)
     with pytest.raises(compare.NotOurFile, match=r"is a folder"):
-        store.load_library(tmp_path)
+        library.load_library(tmp_path)
     for command in ("show", "simulate"):
         assert cli.main([command, str(tmp_path)]) == 2
         assert f"'{tmp_path}' is a folder, not a results file" in _one_line_error(capsys)
@@ -166,7 +166,7 @@ def files_without_walks(tmp_path_factory):
     """A gait library and a calibration study, each in a results file of its own."""
     folder = tmp_path_factory.mktemp("no_walks")
     gait_library = folder / "library.h5"
-    store.save_library(gait_library, library.sweep([0.06, 0.07], [0.7, 0.8], ("torque_change",)))
+    library.save_library(gait_library, library.sweep([0.06, 0.07], [0.7, 0.8], ("torque_change",)))
     calibration = folder / "calibration.h5"
     save_calibration(calibration, calibrate(1, seeds=[0], heights=[0.1, 0.25], generations=2,
                                             batch=2))

@@ -13,6 +13,7 @@ import compare
 import ga
 import ocp
 from compare import store
+from compare.store import mapping
 from compare.cli import main
 from compare.reproduction import Reductions, comparison_preset, run_names
 
@@ -383,14 +384,14 @@ def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
 def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
 
-    write = store._write
+    write = mapping.write_item
 
     def broken(group, item, table, samples):  # Ctrl-C while the comparison is being written
         if isinstance(item, compare.Comparison):
             raise KeyboardInterrupt
         write(group, item, table, samples)
 
-    monkeypatch.setattr(store, "_write", broken)
+    monkeypatch.setattr(mapping, "write_item", broken)
     with pytest.raises(KeyboardInterrupt):
         compare.save(path, reproduction)
     assert list(tmp_path.iterdir()) == []

@@ -1,5 +1,6 @@
-"""The layers, read from the source: ``ga`` never imports ocp's upper layers or ``compare``, and
-``ocp`` never imports ``ga`` or ``compare``.
+"""The layers, read from the source: ``ga`` never imports ocp's upper layers or ``compare``,
+``ocp`` never imports ``ga`` or ``compare``, and compare's rooms (its subpackages) import nothing
+above them nor each other, except the store (see docs/architecture.md).
 
 ``import ocp`` loads every submodule (plain imports, no lazy loading), so the rule cannot be seen
 in ``sys.modules``; it is a rule about what each file imports, and is checked on the files' ASTs.
@@ -24,6 +25,26 @@ GA_FORBIDDEN = ("ocp.collocation", "ocp.solver", "ocp.accuracy", "ocp.simulation
 
 OCP_FORBIDDEN = ("ga", "compare")
 """``ocp`` is the bottom layer."""
+
+COMPARE_ABOVE_THE_ROOMS = ("compare.cli", "compare.simulate_command", "compare.command_errors",
+                           "compare.figures", "compare.figures_gait", "compare.figures_simulate")
+"""The modules of ``compare`` that stand on its rooms: the ``biped`` command and the results'
+figures."""
+
+COMPARE_ROOMS = {"compare.store": (), "compare.library": ("compare.store",),
+                 "compare.calibration": ("compare.store",)}
+"""compare's subpackages, each with the rooms it stands on (the results file's mapping)."""
+
+MAX_LINES = 600
+"""The longest a module of ``ocp``, ``ga`` and ``compare`` is, except :data:`LONG_MODULES`."""
+
+LONG_MODULES = {
+    "compare/cli.py": "the biped command: its parser and one function per subcommand",
+    "ocp/collocation.py": "the transcription: mesh, scheme, constraints and the NLP built once",
+    "ocp/simulation.py": "the forward simulation and its event handling",
+    "ocp/solver.py": "ocp.solve: the continuations, the warm re-solve and the dense repair",
+}
+"""The modules over :data:`MAX_LINES` lines, and what they hold."""
 
 
 def _origin(module: str, name: str) -> str:
@@ -76,12 +97,27 @@ def _is_under(module: str, forbidden: tuple[str, ...]) -> bool:
     return any(module == name or module.startswith(name + ".") for name in forbidden)
 
 
+def _modules(package: str) -> dict[str, Path]:
+    """Every module of ``package`` (subpackages included) by its dotted name; a package is its
+    ``__init__.py``."""
+    found = {}
+    for path in sorted((ROOT / package.replace(".", "/")).rglob("*.py")):
+        parts = path.relative_to(ROOT).with_suffix("").parts
+        found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return found
+
+
+def _package_of(module: str, path: Path) -> str:
+    """The package in which ``module``'s relative imports are resolved."""
+    return module if path.name == "__init__.py" else module.rpartition(".")[0]
+
+
 def _violations(package: str, forbidden: tuple[str, ...]) -> list[str]:
     found = []
-    for path in sorted((ROOT / package).glob("*.py")):
-        for line, module in imports(path.read_text(encoding="utf-8"), package):
-            if _is_under(module, forbidden):
-                found.append(f"{path.relative_to(ROOT)}:{line} imports {module}")
+    for module, path in _modules(package).items():
+        for line, imported in imports(path.read_text(encoding="utf-8"), _package_of(module, path)):
+            if _is_under(imported, forbidden):
+                found.append(f"{path.relative_to(ROOT)}:{line} imports {imported}")
     return found
 
 
@@ -91,6 +127,39 @@ def test_ga_imports_only_the_bottom_of_ocp():
 
 def test_ocp_imports_neither_ga_nor_compare():
     assert not _violations("ocp", OCP_FORBIDDEN)
+
+
+@pytest.mark.parametrize("room", sorted(COMPARE_ROOMS))
+def test_compares_rooms_import_nothing_upward(room):
+    """A room imports none of the modules above the rooms, and no other room but those it
+    stands on."""
+    others = tuple(other for other in COMPARE_ROOMS
+                   if other != room and other not in COMPARE_ROOMS[room])
+    assert not _violations(room, COMPARE_ABOVE_THE_ROOMS + others)
+
+
+def test_compares_lower_modules_import_no_room():
+    """The modules below the rooms (atomic writes, workers, progress, the cross-validation and
+    the reproduction, the figures' common parts) stand on ``ocp`` and ``ga`` only."""
+    rooms = tuple(COMPARE_ROOMS)
+    for module, path in _modules("compare").items():
+        if module == "compare" or _is_under(module, rooms + COMPARE_ABOVE_THE_ROOMS):
+            continue
+        assert not [imported for _, imported in imports(path.read_text(encoding="utf-8"),
+                                                        "compare")
+                    if _is_under(imported, rooms)], module
+
+
+def test_no_module_is_longer_than_max_lines():
+    """Every module of the packages is at most :data:`MAX_LINES` long, except
+    :data:`LONG_MODULES` (which are: a module that got shorter leaves the list)."""
+    long = {}
+    for package in ("ocp", "ga", "compare"):
+        for path in _modules(package).values():
+            lines = len(path.read_text(encoding="utf-8").splitlines())
+            if lines > MAX_LINES:
+                long[str(path.relative_to(ROOT))] = lines
+    assert sorted(long) == sorted(LONG_MODULES), long
 
 
 @pytest.mark.parametrize("source", [
@@ -129,7 +198,7 @@ def test_no_private_name_is_imported_across_modules():
     the benchmarks imports it (``from x import _name``), function-local imports included."""
     found = []
     for folder in ("ocp", "ga", "compare", "benchmarks"):
-        for path in sorted((ROOT / folder).glob("*.py")):
+        for path in sorted((ROOT / folder).rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
                 if not isinstance(node, ast.ImportFrom):
                     continue
@@ -141,40 +210,51 @@ def test_no_private_name_is_imported_across_modules():
     assert found == []
 
 
-def _local_imports(path: Path, package: str) -> set[str]:
-    """The modules of ``package`` that the file at ``path`` imports, function-local imports
-    included, ``if TYPE_CHECKING:`` blocks (annotations only) left out."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
+def _internal_imports(module: str, package: str, source: str, modules: set[str]) -> set[str]:
+    """The ``modules`` (of one top package) that ``module`` imports, its ``source`` read with
+    relative imports in ``package``, function-local imports included, ``if TYPE_CHECKING:``
+    blocks (annotations only) left out.
+
+    Importing ``a.b.c`` runs the package ``a.b`` too: it counts, unless it is a package of
+    ``module`` itself (already being imported then). The top package is not counted.
+    """
+    tree = ast.parse(source)
     skipped: set[int] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.If) and ast.unparse(node.test) in {"TYPE_CHECKING",
                                                                    "typing.TYPE_CHECKING"}:
             skipped.update(id(child) for child in ast.walk(node))
-    found = set()
+    named = set()
     for node in ast.walk(tree):
         if id(node) in skipped:
             continue
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            if node.module:
-                found.add(node.module.split(".")[0])
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
             else:
-                found.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and \
-                node.module.startswith(package + "."):
-            found.add(node.module.split(".")[1])
+                base = node.module or ""
+            named.add(base)
+            named.update(f"{base}.{alias.name}" for alias in node.names)
         elif isinstance(node, ast.Import):
-            found.update(alias.name.split(".")[1] for alias in node.names
-                         if alias.name.startswith(package + "."))
-    return found - {path.stem}
+            named.update(alias.name for alias in node.names)
+    found = set()
+    own = {module.rsplit(".", depth)[0] for depth in range(module.count(".") + 1)}
+    for name in named & modules:
+        parts = name.split(".")
+        found.update(".".join(parts[:end]) for end in range(2, len(parts) + 1))
+    return (found & modules) - own
 
 
 @pytest.mark.parametrize("package", ["ocp", "ga", "compare"])
 def test_no_import_circles_within_a_package(package):
-    """The modules of a package import each other without a circle, function-local imports
-    included (a circle hidden inside a function is still one)."""
-    folder = ROOT / package
-    modules = {path.stem for path in folder.glob("*.py")} - {"__init__"}
-    graph = {name: _local_imports(folder / f"{name}.py", package) & modules for name in modules}
+    """The modules of a package (subpackages included) import each other without a circle,
+    function-local imports included (a circle hidden inside a function is still one)."""
+    paths = _modules(package)
+    modules = set(paths) - {package}
+    graph = {name: _internal_imports(name, _package_of(name, paths[name]),
+                                     paths[name].read_text(encoding="utf-8"), modules)
+             for name in modules}
     state: dict[str, int] = {}
     circles = []
 
@@ -193,7 +273,25 @@ def test_no_import_circles_within_a_package(package):
     assert circles == []
 
 
-@pytest.mark.parametrize("package", ["ocp", "ga", "compare"])
+def test_the_circle_check_sees_subpackages():
+    modules = {"compare.library", "compare.library.points", "compare.library.solve",
+               "compare.store", "compare.store.core", "compare.figures"}
+    source = ("from .points import Library\nfrom . import solve as s\nfrom .. import store\n"
+              "def f():\n    from ..figures import x\n"
+              "if TYPE_CHECKING:\n    from ..store.core import Layout\n")
+    assert _internal_imports("compare.library", "compare.library", source, modules) == {
+        "compare.library.points", "compare.library.solve", "compare.store", "compare.figures"}
+    # a module outside the room runs the room's __init__ too; one inside does not
+    assert _internal_imports("compare.figures", "compare", "from .library.points import L",
+                             modules) == {"compare.library", "compare.library.points"}
+    assert _internal_imports("compare.library.solve", "compare.library",
+                             "from compare.library.points import L\nimport compare.store.core",
+                             modules) == {"compare.library.points", "compare.store",
+                                          "compare.store.core"}
+
+
+@pytest.mark.parametrize("package", ["ocp", "ga", "compare", "compare.calibration",
+                                     "compare.library", "compare.store"])
 def test_a_packages_public_names_hold_no_modules(package):
     """``__all__`` lists what a user calls or reads; submodules are reached by their names."""
     module = importlib.import_module(package)

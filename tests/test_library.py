@@ -16,6 +16,7 @@ import ocp
 from compare import library as lib
 from compare.library import solve as library_solve
 from compare import store
+from compare.library import store as library_store
 from compare.library.lookup import Lookup
 from compare.workers import SerialExecutor, open_executor
 
@@ -134,8 +135,8 @@ def test_a_dask_local_cluster_gives_the_same_library(serial_library, tmp_path):
     with open_executor(2, "local") as executor:
         on_dask = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)
     _same(serial_library, on_dask)
-    serial = store.save_library(tmp_path / "serial.h5", serial_library)
-    dask = store.save_library(tmp_path / "dask.h5", on_dask)
+    serial = lib.save_library(tmp_path / "serial.h5", serial_library)
+    dask = lib.save_library(tmp_path / "dask.h5", on_dask)
     assert _file_groups(dask) == _file_groups(serial)    # no warm group where serial has none
 
 
@@ -151,7 +152,7 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
     with pytest.raises(KeyboardInterrupt):
         lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0,
                   progress=stop_after_three)
-    partial = store.load_library(path)               # the checkpoint is a whole, valid file
+    partial = lib.load_library(path)               # the checkpoint is a whole, valid file
     assert 1 <= partial.counts()["torque_change"]["solved"] < 6
     assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]   # no temporary left
     starts = []
@@ -159,20 +160,20 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
                         progress=lambda done, failed, total: starts.append(done))
     assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
     _same(serial_library, resumed)
-    _same(serial_library, store.load_library(path))
+    _same(serial_library, lib.load_library(path))
 
 
 def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, monkeypatch):
     """One point at a time: a progress line after each, and with ``checkpoint_seconds = 0`` a
     file after each, the first one included."""
     seen, written = [], []
-    real_save = store.save_library
+    real_save = lib.save_library
 
     def counting_save(path, library, command=None):
         written.append(library.counts()["torque_change"]["solved"])
         return real_save(path, library, command)
 
-    monkeypatch.setattr(store, "save_library", counting_save)
+    monkeypatch.setattr(library_store, "save_library", counting_save)
     lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,
               progress=lambda done, failed, total: seen.append(done))
     assert seen[0] == 0 and seen[-1] == 6
@@ -207,8 +208,8 @@ def _file_groups(path) -> dict[str, list[str]]:
 def test_a_scheduler_that_serializes_apart_writes_the_serial_file(tmp_path, serial_library):
     apart = lib.sweep(LENGTHS, DURATIONS, TC, executor=_ResultsApart())
     _same(serial_library, apart)
-    serial = store.save_library(tmp_path / "serial.h5", serial_library)
-    other = store.save_library(tmp_path / "apart.h5", apart)
+    serial = lib.save_library(tmp_path / "serial.h5", serial_library)
+    other = lib.save_library(tmp_path / "apart.h5", apart)
     assert _file_groups(other) == _file_groups(serial)
     warm = [point.warm is point.solution
             for point in apart.sweeps["torque_change"].points.values()]
@@ -221,13 +222,13 @@ def test_the_root_step_is_the_grids_first_point_whatever_the_order(tmp_path, ser
     reordered = dataclasses.replace(serial_library, sweeps={"torque_change": dataclasses.replace(
         sweep, points=dict(reversed(list(sweep.points.items()))))})
     for name, library in (("first.h5", serial_library), ("second.h5", reordered)):
-        path = store.save_library(tmp_path / name, library)
+        path = lib.save_library(tmp_path / name, library)
         assert store.load(path).step == ocp.Step(LENGTHS[0], DURATIONS[0])
 
 
 def test_a_file_of_another_library_is_refused_before_any_solve(tmp_path, serial_library):
     path = tmp_path / "library.h5"
-    store.save_library(path, serial_library)
+    lib.save_library(path, serial_library)
     with pytest.raises(ValueError, match="durations"):
         lib.sweep(LENGTHS, [0.7, 0.9], TC, out=path)
 
@@ -318,7 +319,7 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     monkeypatch.setattr(library_solve, "solve_point", interrupted)
     with pytest.raises(KeyboardInterrupt):
         lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0)
-    pending = store.load_library(path).sweeps["torque_change"].pending
+    pending = lib.load_library(path).sweeps["torque_change"].pending
     assert list(pending) == [(2, 0)]
     retry = pending[(2, 0)]
     assert (retry.candidate, retry.tries) == (1, 1)
@@ -328,7 +329,7 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path)
     assert (target, second) in calls and (target, first) not in calls    # not tried again
     _same(uninterrupted, resumed)
-    _same(uninterrupted, store.load_library(path))
+    _same(uninterrupted, lib.load_library(path))
     assert resumed.sweeps["torque_change"].pending == {}
 
 
@@ -401,9 +402,9 @@ def test_bad_costs_and_settings_are_refused():
 
 
 def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_library):
-    path = store.save_library(tmp_path / "library.h5", serial_library, command="test")
-    assert store.is_library(path)
-    back = store.load_library(path)
+    path = lib.save_library(tmp_path / "library.h5", serial_library, command="test")
+    assert lib.is_library(path)
+    back = lib.load_library(path)
     _same(serial_library, back)
     for name in lib.METRICS:
         np.testing.assert_array_equal(back.sweeps["torque_change"].metric(name),
@@ -413,9 +414,9 @@ def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_librar
 
 def test_a_results_file_without_a_library_is_not_one(tmp_path, paper_tc):
     path = store.save(tmp_path / "one.h5", paper_tc)
-    assert not store.is_library(path)
+    assert not lib.is_library(path)
     with pytest.raises(store.NotOurFile, match="no gait library"):
-        store.load_library(path)
+        lib.load_library(path)
 
 
 # ---------------------------------------------------------------- item 4: lookup
@@ -494,7 +495,7 @@ def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path,
     assert "library: 100% 4/4" in logged.splitlines()[-1] and "failed=0" in logged
     assert sorted(p.name for p in figures.iterdir()) == [
         "library_energy.png", "library_failures.png", "library_height.png"]
-    library = store.load_library(out)
+    library = lib.load_library(out)
     assert library.counts()["torque_change"]["solved"] == 4
     assert main(["show", str(out)]) == 0
     shown = capsys.readouterr().out

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 import compare
 import ocp
 from compare import figures_common, store
+from compare.store import layouts
 from compare.cli import main
 
 SAMPLES = 51
@@ -384,15 +385,15 @@ def test_the_change_is_checked_at_rename_time(solution, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
     compare.save(path, solution, samples=SAMPLES, command="before the run")
     began = store.fingerprint(path)
-    build = store._file_image
+    build = layouts._file_image
 
     def build_while_another_process_writes(*args, **kwargs):
         image = build(*args, **kwargs)
-        monkeypatch.setattr(store, "_file_image", build)
+        monkeypatch.setattr(layouts, "_file_image", build)
         compare.save(path, solution, samples=SAMPLES, command="another process")
         return image
 
-    monkeypatch.setattr(store, "_file_image", build_while_another_process_writes)
+    monkeypatch.setattr(layouts, "_file_image", build_while_another_process_writes)
     with pytest.warns(store.ResultsFileChanged):
         compare.save(path, solution, samples=SAMPLES, command="this run", unchanged_since=began)
     assert compare.load(path).attributes["command"] == "this run"

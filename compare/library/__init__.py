@@ -27,8 +27,9 @@ The modules: :mod:`compare.library.points` (the data: settings, points, retry st
 the library), :mod:`compare.library.grid` (the grid, the seed, the candidates),
 :mod:`compare.library.solve` (one point's job), :mod:`compare.library.march` (the running
 sweep's state), :mod:`compare.library.lookup` (the real-time lookup),
-:mod:`compare.library.figures` (its heat maps), this one (:func:`sweep`, and every public name of
-the others). Jobs are module-level functions of plain, picklable data
+:mod:`compare.library.store` (its file), :mod:`compare.library.figures` (its heat maps, imported
+on its own: it needs matplotlib), this one (:func:`sweep`, and every public name of the others
+but the figures'). Jobs are module-level functions of plain, picklable data
 (:class:`ocp.Robot`, :class:`ocp.Step`, :class:`ocp.Solution`, which pickles its NLP by shape),
 so any :class:`concurrent.futures.Executor` runs them (:func:`compare.workers.open_executor`).
 """
@@ -54,11 +55,13 @@ from .points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAI
                      METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library, Point, Retry, Settings,
                      Sweep, point_metrics)
 from .solve import solve_point
+from .store import is_library, load_library, resume_library, save_library
 
 __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED",
            "LIBRARY_IPOPT", "METRICS", "METRIC_SAMPLES", "REPAIRS", "SOLVED", "Library", "Point",
-           "Retry", "Settings", "Sweep", "candidates", "check_grid", "grid_values",
-           "point_metrics", "seed_index", "solve_point", "sweep"]
+           "Retry", "Settings", "Sweep", "candidates", "check_grid", "grid_values", "is_library",
+           "load_library", "point_metrics", "resume_library", "save_library", "seed_index",
+           "solve_point", "sweep"]
 
 
 def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
@@ -136,7 +139,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
             return sweep(lengths, durations, costs, robot=robot, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
                          progress=report or silent, command=command)
-    from .. import store
+    from . import store
 
     library = Library(robot, settings, lengths, durations,
                       {cost: Sweep(cost, lengths, durations, {}) for cost in costs})

@@ -1,0 +1,269 @@
+"""The gait library's file: a results file holding the group ``library/``, written atomically
+(:func:`save_library`, a checkpoint of a running sweep too) and read back (:func:`load_library`,
+:func:`resume_library`).
+
+A file written by :func:`save_library` holds the root attributes, ``robot/`` and ``step/`` (the
+grid's first point) like any results file (:mod:`compare.store`), and the group ``library/``
+(layout in docs/file-format.md)::
+
+    library/   attrs preset, intervals, degree, dense_repair, repair, ipopt_options (JSON),
+                     costs, wall_time_s; datasets lengths [m], durations [s]; robot/
+    library/<cost>/  per point (shape (nL, nT)): status ("solved", "failed", "" not yet),
+                     message, attempts, source (nL, nT, 2), wall_time_s, warm_iterations,
+                     warm_solve_time_s and compare.library.METRICS (NaN where not solved);
+                     points/<i>_<j>/ the optimum (runs/collocation layout, 101 samples);
+                     warm/<i>_<j>/ the solve on the library's mesh where the repair refined it;
+                     retry/<i>_<j>/ an unfinished point that failed an attempt (attrs
+                     candidate, tries, spent_s; last/ its last attempt: attrs status, message,
+                     source, attempts, wall_time_s; points/0/ and warm/0/ as above)
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+import ocp
+
+from ..atomic import atomic_write_bytes
+from ..store.image import (LIBVER, NotOurFile, has_group, new_image, open_image,
+                           target_in_existing_folder, verified_image)
+from ..store.layouts import ROBOT, SOLUTION, STEP, read_results
+from ..store.mapping import (Damaged, as_text, read_array, read_item, reading, subgroup,
+                             subgroups, write_attrs, write_dataset, write_item)
+from .points import FAILED, METRICS, Library, Point, Retry, Settings, Sweep, point_metrics
+
+LIBRARY_SAMPLES = 101
+"""Samples stored with each optimum of a library (its trajectory is its ``w``)."""
+
+_POINT_IMAGES: Any = None
+"""Each library point's groups as once written (``weakref.WeakKeyDictionary`` of Point to an
+in-memory HDF5 file): a checkpoint copies them instead of sampling every optimum again."""
+
+
+def _point_image(point: Any) -> h5py.File:
+    """``point``'s ``solution`` and (if another) ``warm`` groups in an in-memory HDF5 file,
+    written on first use and kept while the point lives (a Point is immutable)."""
+    global _POINT_IMAGES
+    if _POINT_IMAGES is None:
+        import weakref
+
+        _POINT_IMAGES = weakref.WeakKeyDictionary()
+    image = _POINT_IMAGES.get(point)
+    if image is None:
+        image = h5py.File(io.BytesIO(), "w", libver=LIBVER)
+        if point.solution is not None:
+            write_item(image.create_group("solution"), point.solution, SOLUTION, LIBRARY_SAMPLES)
+        if point.warm is not None and point.warm is not point.solution:
+            write_item(image.create_group("warm"), point.warm, SOLUTION, LIBRARY_SAMPLES)
+        _POINT_IMAGES[point] = image
+    return image
+
+
+def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> None:
+    """Copy ``point``'s groups (:func:`_point_image`) to ``points/name`` and ``warm/name``."""
+    image = _point_image(point)
+    for key, target in (("solution", points), ("warm", warm)):
+        if key in image:
+            image.copy(image[key], target, name=name)
+
+
+def library_image(library: Any, command: str | None) -> bytes:
+    """The complete HDF5 file of a gait library, built in memory (no disk is touched)."""
+    # the root /step is the grid's first point, whichever points are solved (and in which order)
+    step = ocp.Step(float(library.lengths[0]), float(library.durations[0]))
+    shape = (library.lengths.size, library.durations.size)
+
+    def build(handle: h5py.File) -> None:
+        write_item(handle.create_group("robot"), library.robot, ROBOT, 2)
+        write_item(handle.create_group("step"), step, STEP, 2)
+        handle.create_group("runs")
+        group = handle.create_group("library")
+        settings = library.settings
+        write_attrs(group, {"preset": settings.preset, "intervals": settings.intervals,
+                       "degree": settings.degree, "dense_repair": settings.dense_repair,
+                       "repair": settings.repair,
+                       "ipopt_options": json.dumps(dict(settings.ipopt_options)),
+                       "costs": json.dumps(list(library.sweeps)),
+                       "wall_time_s": library.wall_time})
+        write_dataset(group, "lengths", library.lengths).attrs["units"] = "m"
+        write_dataset(group, "durations", library.durations).attrs["units"] = "s"
+        write_item(group.create_group("robot"), library.robot, ROBOT, 2)
+        for cost, sweep in library.sweeps.items():
+            sub = group.create_group(cost)
+            status = np.full(shape, "", dtype=object)
+            message = np.full(shape, "", dtype=object)
+            attempts = np.zeros(shape, dtype=np.int64)
+            source = np.full(shape + (2,), -1, dtype=np.int64)
+            numbers = {name: np.full(shape, np.nan) for name in
+                       ("wall_time_s", "warm_iterations", "warm_solve_time_s", *METRICS)}
+            points, warm = sub.create_group("points"), sub.create_group("warm")
+            for (i, j), point in sorted(sweep.points.items()):
+                status[i, j], message[i, j] = point.status, point.message
+                attempts[i, j], source[i, j] = point.attempts, point.source
+                numbers["wall_time_s"][i, j] = point.wall_time
+                name = f"{i}_{j}"
+                if point.warm is not None:
+                    numbers["warm_iterations"][i, j] = point.warm.iterations
+                    numbers["warm_solve_time_s"][i, j] = point.warm.solve_time
+                _copy_point(point, points, warm, name)
+                if point.solution is not None and point.status != FAILED:
+                    for key, value in point_metrics(point.solution).items():
+                        numbers[key][i, j] = value
+            retry = sub.create_group("retry")
+            for (i, j), waiting in sorted(sweep.pending.items()):
+                entry = retry.create_group(f"{i}_{j}")
+                write_attrs(entry, {"candidate": waiting.candidate, "tries": waiting.tries,
+                               "spent_s": waiting.spent})
+                if waiting.last is not None:
+                    _write_point(entry.create_group("last"), waiting.last)
+            write_dataset(sub, "status", status.astype(str))
+            write_dataset(sub, "message", message.astype(str))
+            write_dataset(sub, "attempts", attempts)
+            write_dataset(sub, "source", source)
+            for key, values in numbers.items():
+                write_dataset(sub, key, values)
+
+    return new_image(command, build)
+
+
+def _write_point(group: h5py.Group, point: Any) -> None:
+    """One :class:`compare.library.Point` in its own group (a retry's last attempt)."""
+    write_attrs(group, {"status": point.status, "message": point.message,
+                   "source": np.asarray(point.source, dtype=np.int64),
+                   "attempts": point.attempts, "wall_time_s": point.wall_time})
+    _copy_point(point, group.create_group("points"), group.create_group("warm"), "0")
+
+
+def _read_point(group: h5py.Group) -> Any:
+    with reading(group.name):
+        a = group.attrs
+        status, message = as_text(a["status"]), as_text(a["message"])
+        source = tuple(int(v) for v in np.asarray(a["source"]))
+        attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
+        has_solution, has_warm = "0" in group["points"], "0" in group["warm"]
+    solution = read_item(subgroup(subgroup(group, "points"), "0"), SOLUTION) if has_solution else None
+    warm = read_item(subgroup(subgroup(group, "warm"), "0"), SOLUTION) if has_warm else solution
+    return Point(status, message, source, attempts, solution, warm, wall_time)
+
+
+def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
+    with reading(sub.name):
+        if "retry" not in sub:        # written before the retry state was kept
+            return {}
+    pending = {}
+    for name, entry in subgroups(subgroup(sub, "retry")):
+        with reading(entry.name):
+            i, j = (int(v) for v in name.split("_"))
+            a = entry.attrs
+            candidate, tries, spent = int(a["candidate"]), int(a["tries"]), float(a["spent_s"])
+            has_last = "last" in entry
+        last = _read_point(subgroup(entry, "last")) if has_last else None
+        pending[(i, j)] = Retry(candidate, tries, spent, last)
+    return pending
+
+
+def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
+    """Write a :class:`compare.library.Library` to one HDF5 file, atomically (as :func:`compare.save`).
+
+    Raises
+    ------
+    ValueError
+        No such folder (nothing written).
+    OSError
+        The file cannot be written; an older file at ``path`` is unchanged.
+    """
+    return atomic_write_bytes(target_in_existing_folder(path), library_image(library, command))
+
+
+def is_library(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a results file holding a ``library/`` group (``False`` if not HDF5)."""
+    return has_group(path, "library")
+
+
+def load_library(path: str | os.PathLike) -> Any:
+    """Read a library written by :func:`save_library` (checksums verified as by :func:`compare.load`).
+
+    Raises
+    ------
+    FileNotFoundError, PermissionError
+    NotOurFile
+        A folder, not a results file, damaged, or without a ``library/`` group.
+    """
+    source, image = verified_image(path)
+    handle = open_image(source, image)
+    try:
+        with handle:
+            read_results(source, handle)  # the format checks
+            if "library" not in handle:
+                raise NotOurFile(f"{str(source)!r} holds no gait library (no library/ group)")
+            group = subgroup(handle, "library")
+            with reading(group.name):
+                a = group.attrs
+                settings = Settings(as_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
+                                    int(a["dense_repair"]), json.loads(as_text(a["ipopt_options"])),
+                                    # files written before the graded repair bisected
+                                    as_text(a["repair"]) if "repair" in a else "bisect")
+                costs = json.loads(as_text(a["costs"]))
+                wall_time = float(a["wall_time_s"])
+            lengths, durations = read_array(group, "lengths"), read_array(group, "durations")
+            robot = read_item(subgroup(group, "robot"), ROBOT)
+            sweeps = {}
+            for cost in costs:
+                sub = subgroup(group, cost)
+                status, message = read_array(sub, "status"), read_array(sub, "message")
+                attempts, where, spent = (read_array(sub, "attempts"), read_array(sub, "source"),
+                                          read_array(sub, "wall_time_s"))
+                points_group, warm_group = subgroup(sub, "points"), subgroup(sub, "warm")
+                points = {}
+                for i in range(lengths.size):
+                    for j in range(durations.size):
+                        state = as_text(status[i, j])
+                        if not state:
+                            continue
+                        name = f"{i}_{j}"
+                        with reading(points_group.name):
+                            has_solution, has_warm = name in points_group, name in warm_group
+                        solution = read_item(subgroup(points_group, name), SOLUTION) \
+                            if has_solution else None
+                        warm = read_item(subgroup(warm_group, name), SOLUTION) if has_warm \
+                            else solution
+                        points[(i, j)] = Point(state, as_text(message[i, j]),
+                                               (int(where[i, j, 0]), int(where[i, j, 1])),
+                                               int(attempts[i, j]), solution, warm,
+                                               float(spent[i, j]))
+                sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub))
+            return Library(robot, settings, lengths, durations, sweeps, wall_time)
+    except Damaged as damage:
+        raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "
+                         f"({type(damage.error).__name__}: {damage.error})") from None
+
+
+def resume_library(path: str | os.PathLike, library: Any) -> Any:
+    """``library`` (empty, as a sweep begins) with the finished points of the file at ``path``.
+
+    Raises
+    ------
+    ValueError
+        The file holds a library of another grid, robot, settings or costs (naming what differs).
+    NotOurFile
+        Not a library file, or damaged.
+    """
+    stored = load_library(path)
+    differences = [name for name, same in (
+        ("lengths", np.array_equal(stored.lengths, library.lengths)),
+        ("durations", np.array_equal(stored.durations, library.durations)),
+        ("robot", stored.robot == library.robot),
+        ("settings", stored.settings == library.settings),
+        ("costs", list(stored.sweeps) == list(library.sweeps))) if not same]
+    if differences:
+        raise ValueError(f"out = {str(path)!r} holds another library (its "
+                         f"{', '.join(differences)} differ): resume with the same arguments, "
+                         f"or write to another file")
+    return stored

@@ -162,6 +162,7 @@ def test_a_crossvalidation_written_before_cmaes_still_loads(saved, tmp_path):
     shutil.copy(path, older)
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         for cost in f["crossval"]:
             del f[f"crossval/{cost}/cmaes"]
             del f[f"crossval/{cost}/metrics/cmaes"]
@@ -231,7 +232,7 @@ def test_the_layout_places_every_field():
 @pytest.mark.slow
 def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     """A GA run's ``preset``, a solution's ``converged`` and the comparison's
-    ``paper_best_height`` were not always stored."""
+    ``paper_best_height`` were not always stored in version-1 files."""
     best = dataclasses.replace(reproduction.runs[("ga", "energy")], preset="other")
     solution = reproduction.runs[("collocation", "energy")]
     table = dataclasses.replace(reproduction.comparison, paper_best_height=0.125)
@@ -247,6 +248,7 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     shutil.copy(path, older)
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         del f["runs/ga/energy"].attrs["preset"]
         del f["runs/ga/energy"].attrs["optimizer"]
         del f["runs/collocation/energy"].attrs["converged"]

@@ -427,5 +427,6 @@ def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_pat
     older.write_bytes(path.read_bytes())
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         del f["runs/ga/energy"].attrs["periodic_vertical_velocity"]
     assert compare.load(older).runs[("ga", "energy")].periodic_vertical_velocity is False

@@ -412,6 +412,28 @@ def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_librar
     assert store.load(path).robot == serial_library.robot     # a results file like the others
 
 
+def test_a_version_1_library_file_reads_what_it_lacks_as_its_writer_did(tmp_path,
+                                                                        serial_library):
+    """Written before the graded repair (no ``repair``: bisection) and before the retry state
+    was kept (no ``retry/``: nothing waits); a version-2 file without them is incomplete."""
+    path = lib.save_library(tmp_path / "library.h5", serial_library)
+    for version in (1, 2):
+        edited = tmp_path / f"v{version}.h5"
+        edited.write_bytes(path.read_bytes()[store.USERBLOCK_SIZE:])   # editable: no header
+        with h5py.File(edited, "r+") as f:
+            f.attrs["format_version"] = version
+            del f["library"].attrs["repair"]
+            del f["library/torque_change/retry"]
+        if version == 1:
+            back = lib.load_library(edited)
+            assert back.settings == dataclasses.replace(serial_library.settings, repair="bisect")
+            assert back.sweeps["torque_change"].pending == {}
+            _same(serial_library, back)
+        else:
+            with pytest.raises(store.NotOurFile, match="incomplete: cannot read /library"):
+                lib.load_library(edited)
+
+
 def test_a_results_file_without_a_library_is_not_one(tmp_path, paper_tc):
     path = store.save(tmp_path / "one.h5", paper_tc)
     assert not lib.is_library(path)

@@ -3,8 +3,10 @@ two writers of one file (compare.store, compare.atomic and the figures' PNG file
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import hashlib
+import math
 import os
 import signal
 import subprocess
@@ -20,7 +22,7 @@ from matplotlib.figure import Figure
 import compare
 import ocp
 from compare import figures_common, store
-from compare.store import layouts
+from compare.store import layouts, legacy
 from compare.cli import main
 
 SAMPLES = 51
@@ -291,7 +293,7 @@ def test_a_truncated_file_is_not_our_file(saved, keep):
 
 def _as_legacy(source: Path, target: Path) -> None:
     """Copy ``source`` as the writer before checksums did: HDF5 defaults, variable-length text,
-    no filter, no user block, no ``converged`` attribute."""
+    no filter, no user block, no ``converged`` attribute, format version 1."""
     def copy(src: h5py.Group, dst: h5py.Group) -> None:
         for key, value in src.attrs.items():
             if key != "converged":
@@ -309,6 +311,7 @@ def _as_legacy(source: Path, target: Path) -> None:
 
     with h5py.File(source, "r") as src, h5py.File(target, "w") as dst:
         copy(src, dst)
+        dst.attrs["format_version"] = 1
 
 
 def test_files_written_before_the_checksums_still_load(saved, reproduction, tmp_path):
@@ -398,3 +401,86 @@ def test_the_change_is_checked_at_rename_time(solution, tmp_path, monkeypatch):
         compare.save(path, solution, samples=SAMPLES, command="this run", unchanged_since=began)
     assert compare.load(path).attributes["command"] == "this run"
     assert sorted(tmp_path.iterdir()) == [path]
+
+
+# ---------------------------------------------------------------- format versions
+
+
+def _header_stripped(path: Path, version: int, deleted: dict[str, tuple[str, ...]]) -> Path:
+    """A copy of the file at ``path`` without the checksum header (so that it can be edited),
+    of ``format_version`` ``version``, without the attributes ``deleted`` (group -> names)."""
+    edited = path.with_name(f"v{version}_{path.name}")
+    edited.write_bytes(path.read_bytes()[store.USERBLOCK_SIZE:])
+    with h5py.File(edited, "r+") as f:
+        f.attrs["format_version"] = version
+        for group, names in deleted.items():
+            for name in names:
+                del f[group].attrs[name]
+    return edited
+
+
+ADDED_IN_VERSION_1 = {
+    "robot": ("contact_margin", "ankle_torque_max", "prismatic_torque_max"),
+    "runs/collocation/energy": ("converged",),
+    "runs/collocation/energy/robot": ("contact_margin", "ankle_torque_max",
+                                      "prismatic_torque_max")}
+"""Attributes that version-1 files written before they existed lack."""
+
+
+def test_files_are_written_as_format_version_2(solution, tmp_path):
+    path = compare.save(tmp_path / "results.h5", solution, samples=SAMPLES)
+    with h5py.File(path, "r") as f:
+        assert f.attrs["format_version"] == store.FORMAT_VERSION == 2
+    assert store.READ_VERSIONS == (1, 2)
+
+
+def test_a_version_1_file_loads_with_what_it_lacks_filled_in(solution, tmp_path):
+    path = compare.save(tmp_path / "results.h5", solution, samples=SAMPLES)
+    older = _header_stripped(path, 1, ADDED_IN_VERSION_1)
+    back = compare.load(older)
+    run = back.runs[("collocation", "energy")]
+    assert back.robot == run.robot == dataclasses.replace(
+        solution.robot, contact_margin=0.0, ankle_torque_max=math.inf,
+        prismatic_torque_max=math.inf)
+    assert run.converged == (solution.status == legacy.IPOPT_SUCCESS)
+    assert run.energy == solution.energy
+    # a version-1 file that holds every field reads as the version-2 file
+    assert compare.load(_header_stripped(path, 1, {})).robot == solution.robot
+
+
+def test_a_version_2_file_without_a_field_is_incomplete(solution, tmp_path):
+    path = compare.save(tmp_path / "results.h5", solution, samples=SAMPLES)
+    for group, names in ADDED_IN_VERSION_1.items():
+        damaged = _header_stripped(path, 2, {group: names[:1]})
+        with pytest.raises(compare.NotOurFile, match=rf"incomplete: cannot read /{group} "
+                                                     rf"\(KeyError"):
+            compare.load(damaged)
+        damaged.unlink()
+
+
+def test_files_of_other_versions_are_refused_naming_the_versions_read(solution, tmp_path):
+    path = compare.save(tmp_path / "results.h5", solution, samples=SAMPLES)
+    for version in (0, 3):
+        other = _header_stripped(path, version, {})
+        with pytest.raises(compare.NotOurFile, match=rf"has format_version {version}: this "
+                                                     rf"version of prismatic-biped reads 1 and 2"):
+            compare.load(other)
+
+
+def test_every_version_1_default_is_an_attribute_of_a_stored_class():
+    """Each entry of ``legacy.MISSING`` is used by the version-1 layouts (no stale entry)."""
+    used = set()
+    seen: set[int] = set()
+
+    def walk(table: store.Layout) -> store.Layout:
+        if id(table) not in seen:
+            seen.add(id(table))
+            for name, spec in table.specs.items():
+                if getattr(spec, "missing", None) is not None:
+                    used.add((table.cls, name))
+                spec.nested(walk)
+        return table
+
+    walk(legacy.layout_for(store.RESULTS, 1))
+    assert used == set(legacy.MISSING)
+    assert legacy.layout_for(store.RESULTS, 2) is store.RESULTS

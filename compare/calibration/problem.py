@@ -4,7 +4,7 @@ The paper's observables (``data/observables.toml``, :class:`Observable`) and the
 not publish (``data/calibration.toml``, :class:`Unknowns`); :func:`evaluate_set` runs the GA
 runs of the comparison for one set of those values, :func:`observed` turns them into the
 observables, and :func:`residuals` and :func:`distance` score them against the paper. The
-search over these sets is the study of ``compare/calibration.py``.
+search over these sets is the study of ``compare/calibration/study.py``.
 """
 
 from __future__ import annotations

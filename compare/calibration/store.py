@@ -24,8 +24,8 @@ from pathlib import Path
 import h5py
 
 from ..atomic import atomic_write_bytes
-from ..store import (FORMAT, READ_ERRORS, NotOurFile, has_group, new_image, open_image,
-                     target_in_existing_folder, verified_image)
+from ..store import (FORMAT, READ_ERRORS, NotOurFile, format_version, has_group, new_image,
+                     open_image, target_in_existing_folder, verified_image)
 from .problem import RAW_FIELDS
 from .result import Calibration
 
@@ -78,7 +78,8 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
     FileNotFoundError
         No such file.
     NotOurFile
-        A folder, not a prismatic-biped file, damaged (checksum), or without a ``calibration/``
+        A folder, not a prismatic-biped file, of a format version not read
+        (:data:`compare.store.READ_VERSIONS`), damaged (checksum), or without a ``calibration/``
         group.
     """
     source, image = verified_image(path)
@@ -87,6 +88,7 @@ def load_calibration(path: str | os.PathLike) -> Calibration:
             if str(handle.attrs.get("format", "")) != FORMAT or GROUP not in handle:
                 raise NotOurFile(f"{str(source)!r} is not a calibration file (no {GROUP}/ group "
                                  f"of a {FORMAT!r} file)")
+            format_version(source, handle)  # the group is the same in every version read
             group = handle[GROUP]
             lists = {name: tuple(json.loads(group.attrs[name])) for name in _LISTS}
             return Calibration(

@@ -72,7 +72,8 @@ class Settings:
         How a round refines the failing intervals: ``"graded"`` (split by the size of the
         violation, :func:`ocp.solver.graded_parts`) or ``"bisect"`` (what :func:`ocp.solve`
         does; with 6 rounds it left 28 of the 99 minimum-CE points of the default grid failing
-        the dense check by 1.2e-6 to 7.8e-6, and files written before this setting read so).
+        the dense check by 1.2e-6 to 7.8e-6; version-1 files without this setting read so,
+        :mod:`compare.store.legacy`).
     """
 
     preset: str = "paper"

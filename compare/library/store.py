@@ -34,8 +34,9 @@ import ocp
 from ..atomic import atomic_write_bytes
 from ..store.image import (LIBVER, NotOurFile, has_group, new_image, open_image,
                            target_in_existing_folder, verified_image)
-from ..store.layouts import ROBOT, SOLUTION, STEP, read_results
-from ..store.mapping import (Damaged, as_text, read_array, read_item, reading, subgroup,
+from ..store.layouts import ROBOT, SOLUTION, STEP, format_version, read_results
+from ..store.legacy import has_retries, layout_for, library_attribute
+from ..store.mapping import (Damaged, Layout, as_text, read_array, read_item, reading, subgroup,
                              subgroups, write_attrs, write_dataset, write_item)
 from .points import FAILED, METRICS, Library, Point, Retry, Settings, Sweep, point_metrics
 
@@ -141,21 +142,26 @@ def _write_point(group: h5py.Group, point: Any) -> None:
     _copy_point(point, group.create_group("points"), group.create_group("warm"), "0")
 
 
-def _read_point(group: h5py.Group) -> Any:
+def _read_point(group: h5py.Group, solutions: Layout) -> Any:
+    """The :class:`compare.library.Point` in ``group`` (a retry's last attempt), its solves read
+    by ``solutions`` (the file's version of ``SOLUTION``)."""
     with reading(group.name):
         a = group.attrs
         status, message = as_text(a["status"]), as_text(a["message"])
         source = tuple(int(v) for v in np.asarray(a["source"]))
         attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
         has_solution, has_warm = "0" in group["points"], "0" in group["warm"]
-    solution = read_item(subgroup(subgroup(group, "points"), "0"), SOLUTION) if has_solution else None
-    warm = read_item(subgroup(subgroup(group, "warm"), "0"), SOLUTION) if has_warm else solution
+    solution = read_item(subgroup(subgroup(group, "points"), "0"), solutions) \
+        if has_solution else None
+    warm = read_item(subgroup(subgroup(group, "warm"), "0"), solutions) if has_warm else solution
     return Point(status, message, source, attempts, solution, warm, wall_time)
 
 
-def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
+def _read_retries(sub: h5py.Group, version: int) -> dict[tuple[int, int], Any]:
+    """The points of the sweep in ``sub`` that wait for another attempt, in a file of format
+    ``version``."""
     with reading(sub.name):
-        if "retry" not in sub:        # written before the retry state was kept
+        if not has_retries(sub, version):
             return {}
     pending = {}
     for name, entry in subgroups(subgroup(sub, "retry")):
@@ -164,13 +170,15 @@ def _read_retries(sub: h5py.Group) -> dict[tuple[int, int], Any]:
             a = entry.attrs
             candidate, tries, spent = int(a["candidate"]), int(a["tries"]), float(a["spent_s"])
             has_last = "last" in entry
-        last = _read_point(subgroup(entry, "last")) if has_last else None
+        last = _read_point(subgroup(entry, "last"), layout_for(SOLUTION, version)) \
+            if has_last else None
         pending[(i, j)] = Retry(candidate, tries, spent, last)
     return pending
 
 
 def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
-    """Write a :class:`compare.library.Library` to one HDF5 file, atomically (as :func:`compare.save`).
+    """Write a :class:`compare.library.Library` to one HDF5 file, atomically (as
+    :func:`compare.save`).
 
     Raises
     ------
@@ -188,7 +196,8 @@ def is_library(path: str | os.PathLike) -> bool:
 
 
 def load_library(path: str | os.PathLike) -> Any:
-    """Read a library written by :func:`save_library` (checksums verified as by :func:`compare.load`).
+    """Read a library written by :func:`save_library` (checksums verified as by
+    :func:`compare.load`; a file of format version 1 as :mod:`compare.store.legacy` says).
 
     Raises
     ------
@@ -200,20 +209,22 @@ def load_library(path: str | os.PathLike) -> Any:
     handle = open_image(source, image)
     try:
         with handle:
-            read_results(source, handle)  # the format checks
+            version = format_version(source, handle)
+            read_results(source, handle)  # the root groups of any results file
             if "library" not in handle:
                 raise NotOurFile(f"{str(source)!r} holds no gait library (no library/ group)")
             group = subgroup(handle, "library")
             with reading(group.name):
                 a = group.attrs
                 settings = Settings(as_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
-                                    int(a["dense_repair"]), json.loads(as_text(a["ipopt_options"])),
-                                    # files written before the graded repair bisected
-                                    as_text(a["repair"]) if "repair" in a else "bisect")
+                                    int(a["dense_repair"]),
+                                    json.loads(as_text(a["ipopt_options"])),
+                                    as_text(library_attribute(a, "repair", version)))
                 costs = json.loads(as_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = read_array(group, "lengths"), read_array(group, "durations")
-            robot = read_item(subgroup(group, "robot"), ROBOT)
+            robot = read_item(subgroup(group, "robot"), layout_for(ROBOT, version))
+            solutions = layout_for(SOLUTION, version)
             sweeps = {}
             for cost in costs:
                 sub = subgroup(group, cost)
@@ -230,15 +241,15 @@ def load_library(path: str | os.PathLike) -> Any:
                         name = f"{i}_{j}"
                         with reading(points_group.name):
                             has_solution, has_warm = name in points_group, name in warm_group
-                        solution = read_item(subgroup(points_group, name), SOLUTION) \
+                        solution = read_item(subgroup(points_group, name), solutions) \
                             if has_solution else None
-                        warm = read_item(subgroup(warm_group, name), SOLUTION) if has_warm \
+                        warm = read_item(subgroup(warm_group, name), solutions) if has_warm \
                             else solution
                         points[(i, j)] = Point(state, as_text(message[i, j]),
                                                (int(where[i, j, 0]), int(where[i, j, 1])),
                                                int(attempts[i, j]), solution, warm,
                                                float(spent[i, j]))
-                sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub))
+                sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub, version))
             return Library(robot, settings, lengths, durations, sweeps, wall_time)
     except Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "

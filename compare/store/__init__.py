@@ -9,8 +9,9 @@ The modules: :mod:`compare.store.image` (the file as bytes: built in memory, the
 header, verified and opened; :class:`NotOurFile`), :mod:`compare.store.mapping` (the dataclass
 <-> HDF5 group mapping: :class:`Spec`, :class:`Layout`, :func:`layout`),
 :mod:`compare.store.layouts` (the layout of every result class, :func:`save`, :func:`load`),
-this one (their public names). The gait library's and the calibration's files are written and
-read in their rooms (:mod:`compare.library.store`, :mod:`compare.calibration.store`) on these.
+:mod:`compare.store.legacy` (reading files of the older format version 1), this one (their
+public names). The gait library's and the calibration's files are written and read in their
+rooms (:mod:`compare.library.store`, :mod:`compare.calibration.store`) on these.
 """
 
 from __future__ import annotations
@@ -18,16 +19,17 @@ from __future__ import annotations
 from .image import (CHECKSUM_MAGIC, FORMAT, FORMAT_VERSION, HDF5_SIGNATURE, LIBVER,
                     USERBLOCK_SIZE, Fingerprint, NotOurFile, ResultsFileChanged, fingerprint,
                     has_group, new_image, open_image, target_in_existing_folder, verified_image)
-from .layouts import (ATTR, COMPARISON, CROSSVAL, DATA, GA_RESULT, REFINED, REFINEMENT,
-                      REPRODUCTION, RESULTS, ROBOT, SENSITIVITY, SOLUTION, STEP, STORABLE,
-                      Results, load, method_of, run_name, save)
+from .layouts import (ATTR, COMPARISON, CROSSVAL, DATA, GA_RESULT, READ_VERSIONS, REFINED,
+                      REFINEMENT, REPRODUCTION, RESULTS, ROBOT, SENSITIVITY, SOLUTION, STEP,
+                      STORABLE, Results, format_version, load, method_of, run_name, save)
 from .mapping import (READ_ERRORS, Attr, Data, Each, Floats, Group, Inline, Layout, Skip, Spec,
                       Table, layout)
 
 __all__ = ["ATTR", "CHECKSUM_MAGIC", "COMPARISON", "CROSSVAL", "DATA", "FORMAT", "FORMAT_VERSION",
-           "GA_RESULT", "HDF5_SIGNATURE", "LIBVER", "READ_ERRORS", "REFINED", "REFINEMENT",
-           "REPRODUCTION", "RESULTS", "ROBOT", "SENSITIVITY", "SOLUTION", "STEP", "STORABLE",
-           "USERBLOCK_SIZE", "Attr", "Data", "Each", "Fingerprint", "Floats", "Group", "Inline",
-           "Layout", "NotOurFile", "Results", "ResultsFileChanged", "Skip", "Spec", "Table",
-           "fingerprint", "has_group", "layout", "load", "method_of", "new_image", "open_image",
-           "run_name", "save", "target_in_existing_folder", "verified_image"]
+           "GA_RESULT", "HDF5_SIGNATURE", "LIBVER", "READ_ERRORS", "READ_VERSIONS", "REFINED",
+           "REFINEMENT", "REPRODUCTION", "RESULTS", "ROBOT", "SENSITIVITY", "SOLUTION", "STEP",
+           "STORABLE", "USERBLOCK_SIZE", "Attr", "Data", "Each", "Fingerprint", "Floats", "Group",
+           "Inline", "Layout", "NotOurFile", "Results", "ResultsFileChanged", "Skip", "Spec",
+           "Table", "fingerprint", "format_version", "has_group", "layout", "load", "method_of",
+           "new_image", "open_image", "run_name", "save", "target_in_existing_folder",
+           "verified_image"]

@@ -29,7 +29,11 @@ import h5py
 from .mapping import READ_ERRORS, member_path, write_attrs
 
 FORMAT = "prismatic-biped results"
-FORMAT_VERSION = 1
+"""The root attribute ``format`` of every results file."""
+
+FORMAT_VERSION = 2
+"""The root attribute ``format_version`` written; version 1 is read by
+:mod:`compare.store.legacy`."""
 
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -130,8 +134,8 @@ def _locate_damage(image: bytes) -> str | None:
     """HDF5 path of the first object that fails to open or whose data fail their checksum.
 
     Only object headers and dataset data are read (all checksummed in files written by
-    :func:`compare.save`), never an attribute or variable-length data, whose parsing can go astray on
-    damaged bytes.
+    :func:`compare.save`), never an attribute or variable-length data, whose parsing can go astray
+    on damaged bytes.
     """
     def walk(group: h5py.Group) -> str | None:
         try:
@@ -163,9 +167,10 @@ def _locate_damage(image: bytes) -> str | None:
 def _verify(source: Path, image: bytes) -> None:
     """Check the SHA-256 and size of the user block; :class:`NotOurFile` if they do not match.
 
-    Files without a user block (written before the checksum header, or by another program)
-    pass. A file whose HDF5 data begin after a user block is one of ours: if its header does not
-    begin with :data:`CHECKSUM_MAGIC`, the header is damaged, and the file is refused.
+    Files without a user block (version-1 files written before the checksum header, files
+    rewritten by another program) pass. A file whose HDF5 data begin after a user block is one
+    of ours: if its header does not begin with :data:`CHECKSUM_MAGIC`, the header is damaged,
+    and the file is refused.
     """
     if not image.startswith(CHECKSUM_MAGIC):
         if image[USERBLOCK_SIZE:USERBLOCK_SIZE + 8] == HDF5_SIGNATURE:

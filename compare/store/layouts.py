@@ -15,10 +15,9 @@ layout (documented in docs/file-format.md):
 from __future__ import annotations
 
 import json
-import math
 import os
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,17 +32,14 @@ from ocp.checks import check_int
 from ..atomic import atomic_write_bytes
 from ..crossval import CrossValidation
 from ..reproduction import (METHODS, Comparison, Reductions, RefinedComparison, Reproduction,
-                            Sensitivity, comparison_preset, height_name)
+                            Sensitivity, height_name)
 from .image import (FORMAT, FORMAT_VERSION, Fingerprint, NotOurFile, ResultsFileChanged,
                     fingerprint, new_image, open_image, target_in_existing_folder,
                     verified_image)
-from .mapping import (Attr, Damaged, Data, Each, Floats, Group, Inline, Skip, Spec, Table, Values,
-                      as_text, element_of, layout, member_path, read_array, read_item, reading,
-                      subgroup, subgroups, write_attrs, write_dataset, write_item)
-
-_IPOPT_SUCCESS = "Solve_Succeeded"
-"""Ipopt's status of a converged solve (``Solution.converged`` of files that did not store it)."""
-
+from .legacy import OLDER_VERSIONS, layout_for
+from .mapping import (Attr, Damaged, Data, Each, Floats, Group, Inline, Layout, Skip, Spec, Table,
+                      Values, as_text, element_of, layout, member_path, read_array, read_item,
+                      reading, subgroup, subgroups, write_attrs, write_dataset, write_item)
 
 class _NotGiven:
     def __repr__(self) -> str:
@@ -100,10 +96,14 @@ class ByMethod(Values):
                 for method in METHODS}
 
 
+@dataclass(frozen=True)
 class Transcription(Spec):
     """The NLP of a :class:`ocp.Solution`: attributes ``scheme``, ``degree``, ``intervals``,
     ``constraint_points``, ``ipopt_options`` (JSON) and the dataset ``mesh``; read back as the
-    cached :func:`ocp.transcription` of that shape and the run's friction argument."""
+    cached :func:`ocp.transcription` of that shape and the run's friction argument, the run's
+    ``robot/`` read by ``robot``."""
+
+    robot: Layout
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         write_attrs(group, {"scheme": value.collocation.scheme, "degree": value.collocation.degree,
@@ -116,7 +116,7 @@ class Transcription(Spec):
 
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         mesh = read_array(group, "mesh")
-        robot = read_item(subgroup(group, "robot"), ROBOT)
+        robot = read_item(subgroup(group, "robot"), self.robot)
         phases = None
         if "phase_signs" in group:
             phases = ocp.collocation.Phases(
@@ -128,6 +128,9 @@ class Transcription(Spec):
                                      int(a["constraint_points"]),
                                      json.loads(as_text(a["ipopt_options"])),
                                      ocp.imposed_constraints(robot), phases)
+
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        return Transcription(change(self.robot))
 
 
 class GeneNames(Spec):
@@ -143,9 +146,12 @@ class GeneNames(Spec):
             return tuple(as_text(name) for name in group["genes"].attrs["names"])
 
 
+@dataclass(frozen=True)
 class Runs(Spec):
     """``dict`` of ``(method, name)`` to result: ``runs/<method>/<name>/`` by the method's layout
-    (:data:`RUN_LAYOUTS`)."""
+    in ``layouts`` (:data:`RUN_LAYOUTS`)."""
+
+    layouts: Mapping[str, Layout]
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         runs = group.require_group(key)
@@ -153,16 +159,19 @@ class Runs(Spec):
             if method_of(result) != method:
                 raise ValueError(f"runs[({method!r}, {name!r})] is a {type(result).__name__}: "
                                  f"method {method_of(result)!r}")
-            Group(RUN_LAYOUTS[method]).write(runs.require_group(method), name, result, samples)
+            Group(self.layouts[method]).write(runs.require_group(method), name, result, samples)
 
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         runs = {}
         for method, methods in subgroups(subgroup(group, key)):
             with reading(methods.name):
-                table = RUN_LAYOUTS[method]
+                table = self.layouts[method]
             for name, run in subgroups(methods):
                 runs[(method, name)] = read_item(run, table)
         return runs
+
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        return Runs({method: change(table) for method, table in self.layouts.items()})
 
 
 class RootAttributes(Spec):
@@ -179,22 +188,18 @@ class RootAttributes(Spec):
 
 ATTR, DATA = Attr(), Data()
 
-ROBOT = layout(ocp.Robot, rest=ATTR, contact_margin=Attr(missing=lambda group: 0.0),
-               ankle_torque_max=Attr(missing=lambda group: math.inf),
-               prismatic_torque_max=Attr(missing=lambda group: math.inf))
-"""``robot/``; files written before the ground-force margin and the actuator limits existed
-solved the paper's problem, which has neither (0 and ``inf``)."""
+ROBOT = layout(ocp.Robot, rest=ATTR)
+"""``robot/``."""
 STEP = layout(ocp.Step, rest=ATTR)
 
 SOLUTION = layout(
-    ocp.Solution, rest=ATTR, trajectory=True,
-    converged=Attr(missing=lambda group: as_text(group.attrs["status"]) == _IPOPT_SUCCESS),
-    solve_time=Attr("solve_time_s"), build_time=Attr("build_time_s"), stages=Table(ocp.Stage),
-    robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(), w=DATA, lam_w=DATA,
+    ocp.Solution, rest=ATTR, trajectory=True, solve_time=Attr("solve_time_s"),
+    build_time=Attr("build_time_s"), stages=Table(ocp.Stage),
+    robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(ROBOT), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
     derived=lambda s: {"wall_time_s": s.solve_time + s.build_time})
-"""``runs/collocation/<name>/``; files without ``converged`` take Ipopt's success status."""
+"""``runs/collocation/<name>/``."""
 
 GA_RESULT = layout(
     ga.Result, rest=ATTR, trajectory=True, genes=DATA, gene_names=GeneNames(),
@@ -203,43 +208,34 @@ GA_RESULT = layout(
     bounds=Inline(layout(ga.GeneBounds, lower=Data("bounds_lower"), upper=Data("bounds_upper"),
                          free=Data("bounds_free"))),
     population=DATA, population_costs=DATA,
-    periodic_vertical_velocity=Attr(missing=lambda group: False),
-    optimizer=Attr(missing=lambda group: "ga"),
     derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
                        "population_size": r.population.shape[0],
                        "generations": r.history.shape[0]})
-"""``runs/ga/<name>/``; files without ``preset`` were written from the paper's, files without
-``periodic_vertical_velocity`` by the GA that had only the cubic ``y`` (``False``), files
-without ``optimizer`` hold the paper's GA (``"ga"``; ``"cmaes"`` is CMA-ES on the same genes)."""
+"""``runs/ga/<name>/`` (``optimizer`` ``"ga"``, the paper's GA, or ``"cmaes"``, CMA-ES on the same
+genes)."""
 
 RUN_LAYOUTS = {"ga": GA_RESULT, "collocation": SOLUTION}
 """The layout of ``runs/<method>/``."""
 
 REFINEMENT = layout(ga.GeneRefinement, rest=ATTR, genes=Data(attrs={"names": list(ga.GENE_NAMES)}),
-                    constraint_max=DATA, solve_time=Attr("solve_time_s"),
-                    exact_sign=Attr(missing=lambda group: False),
-                    periodic_vertical_velocity=Attr(missing=lambda group: False))
-"""``refinement/`` of a cross-validation; files without ``exact_sign`` and
-``periodic_vertical_velocity`` come from the refinement that had neither (``False``)."""
+                    constraint_max=DATA, solve_time=Attr("solve_time_s"))
+"""``refinement/`` of a cross-validation."""
 
 CROSSVAL = layout(CrossValidation, rest=ATTR, values=Floats(), gaps=Floats(),
                   metrics=Each(Floats()), refinement=Group(REFINEMENT),
                   ga_result=Group(GA_RESULT, "ga"), free=Group(SOLUTION),
                   cmaes=Group(GA_RESULT))
-"""``crossval/<cost>/``; files written before CMA-ES was added have no ``cmaes/`` (read as
-``None``, and no ``cmaes`` entry in ``values``, ``gaps``, ``metrics``)."""
+"""``crossval/<cost>/``; a cross-validation without CMA-ES has no ``cmaes/`` (read as ``None``,
+and no ``cmaes`` entry in ``values``, ``gaps``, ``metrics``)."""
 
 COMPARISON = layout(
     Comparison, rest=ATTR, names=DATA,
-    paper_best_height=Attr(missing=lambda group: float(
-        comparison_preset("paper")["paper_best_height"])),
     energy=ByMethod(Data(attrs={"units": "N^2 m^2 s"})),
     torque_change=ByMethod(Data(attrs={"units": "N^2 m^2/s"})), success=ByMethod(DATA),
     reductions=ByMethod(Inline(layout(
         Reductions, vs_torque_change=Attr("reduction_vs_torque_change"),
         vs_constant_height=Attr("reduction_vs_constant_height"), best_height=ATTR))))
-"""``comparison/``, one subgroup per method; files without ``paper_best_height`` were shown
-with the paper preset's."""
+"""``comparison/``, one subgroup per method."""
 
 REFINED = layout(RefinedComparison, rest=ATTR, names=DATA,
                  energy=Data(attrs={"units": "N^2 m^2 s"}), success=DATA,
@@ -247,20 +243,20 @@ REFINED = layout(RefinedComparison, rest=ATTR, names=DATA,
                  reductions=Inline(layout(
                      Reductions, vs_torque_change=Attr("reduction_vs_torque_change"),
                      vs_constant_height=Attr("reduction_vs_constant_height"), best_height=ATTR)))
-"""``refined/``: the GA's runs refined by ``ga.refine`` and their reductions (files without it
-read ``None``)."""
+"""``refined/``: the GA's runs refined by ``ga.refine`` and their reductions (a reproduction
+without them has none: read ``None``)."""
 
 SENSITIVITY = layout(Sensitivity, rest=ByMethod(DATA), labels=DATA, friction=DATA,
                      pinion_radius=Data(attrs={"units": "m"}), gene_ranges=DATA)
 """``sensitivity/``, one subgroup per method."""
 
-CONSISTENT = layout(Reproduction, robot=Group(ROBOT), step=Group(STEP), runs=Runs(),
+CONSISTENT = layout(Reproduction, robot=Group(ROBOT), step=Group(STEP), runs=Runs(RUN_LAYOUTS),
                     comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
                     sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
                     consistent=Skip(), refined=Group(REFINED))
 """``consistent/``: the reproduction on the consistent problem, with its own robot and step."""
 
-REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(),
+REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(RUN_LAYOUTS),
                       comparison=Group(COMPARISON), crossval=Each(Group(CROSSVAL)),
                       sensitivity=Group(SENSITIVITY), wall_time=Attr("wall_time_s"),
                       consistent=Group(CONSISTENT), refined=Group(REFINED))
@@ -320,7 +316,8 @@ def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> by
             elif isinstance(item, CrossValidation):
                 Group(CROSSVAL).write(handle.require_group("crossval"), item.cost, item, samples)
             else:
-                Runs().write(handle, "runs", {(method_of(item), run_name(item)): item}, samples)
+                Runs(RUN_LAYOUTS).write(handle, "runs", {(method_of(item), run_name(item)): item},
+                                        samples)
 
     return new_image(command, build)
 
@@ -401,24 +398,43 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
 # ---------------------------------------------------------------- reading a file
 
 
-def read_results(source: Path, handle: h5py.File) -> Results:
+READ_VERSIONS = (*OLDER_VERSIONS, FORMAT_VERSION)
+"""The format versions :func:`load` reads (the older ones by :mod:`compare.store.legacy`)."""
+
+
+def format_version(source: Path, handle: h5py.File) -> int:
+    """The format version of the open results file ``handle`` (of ``source``), one of
+    :data:`READ_VERSIONS`.
+
+    Raises
+    ------
+    NotOurFile
+        Not a prismatic-biped results file, or of a format version this version does not read.
+    """
     with reading("/"):
         format_name, version = handle.attrs.get("format", ""), handle.attrs.get("format_version")
     if as_text(format_name) != FORMAT:
         raise NotOurFile(f"{str(source)!r} is not a prismatic-biped results file "
                          f"(no format attribute {FORMAT!r})")
-    if version != FORMAT_VERSION:
+    if version not in READ_VERSIONS:
         raise NotOurFile(f"{str(source)!r} has format_version {as_text(version)}: this version of "
-                         f"prismatic-biped reads {FORMAT_VERSION}")
-    return read_item(handle, RESULTS)
+                         f"prismatic-biped reads {' and '.join(map(str, READ_VERSIONS))}")
+    return int(version)
+
+
+def read_results(source: Path, handle: h5py.File) -> Results:
+    """The results in the open file ``handle`` (of ``source``), by the layouts of its format
+    version."""
+    return read_item(handle, layout_for(RESULTS, format_version(source, handle)))
 
 
 def load(path: str | os.PathLike) -> Results:
     """Read a file written by :func:`save` back into result objects.
 
     The file is read once into memory; its SHA-256 is checked before HDF5 parses it, and HDF5
-    checks the checksums of the metadata and data it reads (files written before checksums were
-    added load as before).
+    checks the checksums of the metadata and data it reads (a file without them, as a version-1
+    file written before them or one rewritten by another program, loads unchecked). Files of
+    format version 1 are read as :mod:`compare.store.legacy` says.
 
     Raises
     ------
@@ -427,9 +443,10 @@ def load(path: str | os.PathLike) -> Results:
     PermissionError
         The file cannot be read.
     NotOurFile
-        A folder; or the file is not HDF5, not a prismatic-biped results file, of another format
-        version, or damaged or incomplete (a failed checksum, an unreadable or missing object):
-        the message names the file and, where known, the HDF5 path of the damaged object.
+        A folder; or the file is not HDF5, not a prismatic-biped results file, of a format
+        version other than :data:`READ_VERSIONS`, or damaged or incomplete (a failed checksum, an
+        unreadable or missing object): the message names the file and, where known, the HDF5
+        path of the damaged object.
     """
     source, image = verified_image(path)
     handle = open_image(source, image)

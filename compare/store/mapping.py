@@ -141,6 +141,11 @@ class Spec:
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         raise NotImplementedError
 
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        """This spec with every layout it holds replaced by ``change(layout)`` (itself if it
+        holds none)."""
+        return self
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -247,7 +252,9 @@ def write_dataset(group: h5py.Group, name: str, data: Any) -> h5py.Dataset:
 class Attr(Spec):
     """An attribute of the group (``None`` stored as NaN).
 
-    ``missing(group)`` gives the value for files written before the field was stored.
+    ``missing(group)``, if given, is the value when the group has no such attribute (the
+    layouts of older format versions, :mod:`compare.store.legacy`); without it the attribute
+    must be there.
     """
 
     name: str | None = None
@@ -305,6 +312,9 @@ class Group(Spec):
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         return read_item(subgroup(group, key), self.table)
 
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        return dataclasses.replace(self, table=change(self.table))
+
 
 @dataclass(frozen=True)
 class Inline(Spec):
@@ -321,6 +331,9 @@ class Inline(Spec):
     def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
         return read_item(group, self.table)
 
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        return dataclasses.replace(self, table=change(self.table))
+
 
 @dataclass(frozen=True)
 class Values(Spec):
@@ -330,6 +343,9 @@ class Values(Spec):
 
     def check(self, annotation: str) -> None:
         self.spec.check(element_of(annotation))
+
+    def nested(self, change: Callable[[Layout], Layout]) -> Spec:
+        return dataclasses.replace(self, spec=self.spec.nested(change))
 
 
 @dataclass(frozen=True)

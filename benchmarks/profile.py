@@ -37,12 +37,12 @@ ROWS = [  # (module, function, row): the innermost measured call owns its time
     ("ga.compiled", "_compile", "GA kernel C compile (gcc)"),
     ("ga.api", "optimize", "GA runs besides the kernel (ga.optimize)"),
     ("ga.cmaes", "optimize_cmaes", "CMA-ES runs (ga.optimize_cmaes)"),
-    ("ga.gene_refinement", "refine", "GA refinement besides its NLP (ga.refine)"),
+    ("ga.gene_refinement", "refine_genes", "GA refinement besides its NLP (ga.refine_genes)"),
     ("compare.crossval", "crossvalidate", "cross-validation besides its solves"),
     ("compare.reproduction", "sensitivity", "sensitivity study (worker processes, wall)"),
     ("compare.reproduction", "refined_comparison", "refined GA rows (worker processes, wall)"),
     ("compare.store", "save", "results file (compare.save)"),
-    ("compare.store", "save_library", "library file (checkpoints and the end)"),
+    ("compare.library.store", "save_library", "library file (checkpoints and the end)"),
     ("compare.figures", "make_figures", "figures (compare.figures.make_figures)"),
 ]
 

@@ -1,10 +1,10 @@
-"""``ga.refine`` of the GA's minimum CE on the consistent problem: J, status and time per seed.
+"""``ga.refine_genes`` of the GA's minimum CE on the consistent problem: J, status and time per seed.
 
 Run: ``python benchmarks/refine.py [--seeds 0 1 2 3 4] [--preset consistent]`` from a checkout
 with ``PYTHONPATH=.`` (or after ``pip install .``).
 
 For each seed it runs the preset's GA (80 × 50, the exact sign in its ``J_CE`` on the consistent
-preset) and refines its best with ``ga.refine`` (the exact-sign phase NLP, docs/model.md §12),
+preset) and refines its best with ``ga.refine_genes`` (the exact-sign phase NLP, docs/model.md §12),
 and prints: the GA's ``J_CE``, the refined one (``objective``: the exact-friction problem's, the
 phase's sign also in the creep), the phase NLP's own value (``nlp_objective``), the GA's ``sgn``
 fitness of the refined genes (``fitness_objective``) and how far it is above (the creep's dips,

@@ -2,7 +2,7 @@
 
 For one cost and one step (docs/model.md §7): (a) the GA's best polynomial re-evaluated by the
 collocation's quadrature, (b) a gradient-based refinement over the same 8 genes started from the
-GA's best (:func:`ga.refine`), (c) the free collocation optimum warm-started from the GA's
+GA's best (:func:`ga.refine_genes`), (c) the free collocation optimum warm-started from the GA's
 trajectory. A polynomial is one point of the collocation's space, so the expected order is
 ``free <= refined <= GA`` up to the discretization error; anything else is reported loudly.
 

@@ -145,7 +145,7 @@ class Comparison:
 
 @dataclass(frozen=True, eq=False)
 class RefinedComparison:
-    """The GA's rows of the table after ``ga.refine`` (the local optimum of each run's genes).
+    """The GA's rows of the table after ``ga.refine_genes`` (the local optimum of each run's genes).
 
     Attributes
     ----------
@@ -215,7 +215,7 @@ class Reproduction:
         The same comparison and cross-validation on the physically consistent problem
         (``data/consistent.toml``), beside the paper's; ``None`` when not run.
     refined : RefinedComparison or None
-        The GA's rows refined by ``ga.refine``, with the preset's ``[comparison]
+        The GA's rows refined by ``ga.refine_genes``, with the preset's ``[comparison]
         refine_runs = true`` and the cross-validation; else ``None``.
     """
 
@@ -248,7 +248,7 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                        crossval: dict[str, CrossValidation], preset: str = "paper",
                        progress: Progress | None = None, workers: int | None = None
                        ) -> RefinedComparison:
-    """Refine the GA's minimum-CE and constant-height runs (``ga.refine``) and reduce again.
+    """Refine the GA's minimum-CE and constant-height runs (``ga.refine_genes``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
@@ -545,7 +545,7 @@ def table_text(comparison: Comparison) -> str:
 
 def refined_text(refined: RefinedComparison) -> str:
     """The refined GA rows and their reductions as plain text."""
-    lines = ["the GA's runs refined by gradient (ga.refine: the local optimum of each run's "
+    lines = ["the GA's runs refined by gradient (ga.refine_genes: the local optimum of each run's "
              "free genes), J_CE:"]
     for name, value, success in zip(refined.names, refined.energy, refined.success):
         label = "minimum CE" if name == "energy" else name.replace("height_", "y = ")

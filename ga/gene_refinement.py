@@ -12,7 +12,7 @@ instead of penalized. Derivatives are exact (SX graph, Ipopt with the exact Hess
 
 If the switch structure at the optimum differs from the start's (a switch appeared, vanished or
 two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` times. The reported
-``J`` is always re-evaluated with the GA's :class:`ga.Fitness` (same sign, same polynomials), so
+``J`` is always re-evaluated with the GA's :class:`ga.fitness.Fitness` (same sign, same polynomials), so
 the two numbers are comparable.
 
 **Exact sign.** For a result with ``exact_sign`` and the cost ``J_CE``, the NLP is not the

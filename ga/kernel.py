@@ -1,6 +1,6 @@
 """The whole fitness of one individual as one CasADi function, mapped over a batch in one call.
 
-:func:`kernel` builds, from one individual's polynomials, what :class:`ga.Fitness` integrates:
+:func:`kernel` builds, from one individual's polynomials, what :class:`ga.fitness.Fitness` integrates:
 
 1. the waypoint polynomials' coefficients are its input (:func:`ga.genes.polynomials` solves
    them in numpy, with pivoting: CasADi's symbolic ``solve`` loses up to 1e-10 relative here);

@@ -1,6 +1,6 @@
 """The exact-sign NLP of the gene refinement: phases of constant friction sign (docs/model.md §12).
 
-For a result whose ``J_CE`` uses ``sgn`` (:attr:`ga.Result.exact_sign`), :func:`ga.refine`
+For a result whose ``J_CE`` uses ``sgn`` (:attr:`ga.Result.exact_sign`), :func:`ga.refine_genes`
 minimizes that exact ``J_CE`` over the genes and the switch times, the collocation's finite
 elements with switch detection (docs/model.md §10) carried over to the gene space:
 

@@ -57,7 +57,7 @@ class Result:
     exact_sign : bool
         Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)``.
     bounds : GeneBounds
-        The gene box [SI]; its fixed genes stay fixed in :func:`ga.refine`.
+        The gene box [SI]; its fixed genes stay fixed in :func:`ga.refine_genes`.
     population, population_costs : ndarray
         Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
     preset : str

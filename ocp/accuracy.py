@@ -186,7 +186,7 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
 class MeshRefinement:
     """Result of :func:`refine`, the mesh refinement of a collocation solution.
 
-    (Not the GA's polish of its genes, ``ga.refine``.)
+    (Not the GA's polish of its genes, ``ga.refine_genes``.)
 
     Attributes
     ----------

@@ -1,6 +1,6 @@
 """One way to call Ipopt through CasADi: options checked first, interrupts raised, statuses named.
 
-Used by the collocation (:func:`ocp.solve`) and by the GA's gene refinement (``ga.refine``).
+Used by the collocation (:func:`ocp.solve`) and by the GA's gene refinement (``ga.refine_genes``).
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ import compare
 import ga
 import ocp
 from compare import store
+from compare.store import mapping
 from compare.cli import main
 from compare.reproduction import Reductions, comparison_preset, run_names
 
@@ -160,6 +161,7 @@ def test_a_crossvalidation_written_before_cmaes_still_loads(saved, tmp_path):
     shutil.copy(path, older)
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         for cost in f["crossval"]:
             del f[f"crossval/{cost}/cmaes"]
             del f[f"crossval/{cost}/metrics/cmaes"]
@@ -229,7 +231,7 @@ def test_the_layout_places_every_field():
 @pytest.mark.slow
 def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     """A GA run's ``preset``, a solution's ``converged`` and the comparison's
-    ``paper_best_height`` were not always stored."""
+    ``paper_best_height`` were not always stored in version-1 files."""
     best = dataclasses.replace(reproduction.runs[("ga", "energy")], preset="other")
     solution = reproduction.runs[("collocation", "energy")]
     table = dataclasses.replace(reproduction.comparison, paper_best_height=0.125)
@@ -245,6 +247,7 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     shutil.copy(path, older)
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         del f["runs/ga/energy"].attrs["preset"]
         del f["runs/ga/energy"].attrs["optimizer"]
         del f["runs/collocation/energy"].attrs["converged"]
@@ -382,14 +385,14 @@ def test_single_results_are_named_by_cost_and_height(reproduction, tmp_path):
 def test_interrupted_write_leaves_no_file(reproduction, tmp_path, monkeypatch):
     path = tmp_path / "results.h5"
 
-    write = store._write
+    write = mapping.write_item
 
     def broken(group, item, table, samples):  # Ctrl-C while the comparison is being written
         if isinstance(item, compare.Comparison):
             raise KeyboardInterrupt
         write(group, item, table, samples)
 
-    monkeypatch.setattr(store, "_write", broken)
+    monkeypatch.setattr(mapping, "write_item", broken)
     with pytest.raises(KeyboardInterrupt):
         compare.save(path, reproduction)
     assert list(tmp_path.iterdir()) == []

@@ -1,5 +1,5 @@
 """The physically consistent problem: ground-force margin and actuator limits in the one model,
-the preset that names the set, and what the collocation, the GA's fitness and ga.refine see."""
+the preset that names the set, and what the collocation, the GA's fitness and ga.refine_genes see."""
 
 import dataclasses
 import math

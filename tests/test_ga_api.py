@@ -1,4 +1,4 @@
-"""``ga.optimize`` input checks, constant height, torque change and ``ga.refine``."""
+"""``ga.optimize`` input checks, constant height, torque change and ``ga.refine_genes``."""
 
 import dataclasses
 

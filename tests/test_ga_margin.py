@@ -1,4 +1,4 @@
-"""The GA's fitness and ga.refine see the consistent problem's ground-force margin.
+"""The GA's fitness and ga.refine_genes see the consistent problem's ground-force margin.
 
 A gene vector of the consistent gene box whose least normal force is 0.77 m g: feasible for the
 consistent robot (δ = 0.1) and, with δ = 0.85, in violation of the force margin alone: every

@@ -1,5 +1,5 @@
 """The GA on the consistent problem: the quartic ``y`` with ``ẏ(0) = ẏ(T)``, its switch slots,
-the ``[problem]`` defaults of ``ga.optimize``, the ground-force margin in the fitness, ``ga.refine``
+the ``[problem]`` defaults of ``ga.optimize``, the ground-force margin in the fitness, ``ga.refine_genes``
 and the HDF5 field (docs/model.md §4, §9)."""
 
 import math
@@ -425,5 +425,6 @@ def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_pat
     older.write_bytes(path.read_bytes())
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
         del f["runs/ga/energy"].attrs["periodic_vertical_velocity"]
     assert compare.load(older).runs[("ga", "energy")].periodic_vertical_velocity is False

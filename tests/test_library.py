@@ -14,9 +14,10 @@ import pytest
 
 import ocp
 from compare import library as lib
-from compare import library_solve
+from compare.library import solve as library_solve
 from compare import store
-from compare.lookup import Lookup
+from compare.library import store as library_store
+from compare.library.lookup import Lookup
 from compare.workers import SerialExecutor, open_executor
 
 LENGTHS = [0.06, 0.07, 0.08]
@@ -132,8 +133,8 @@ def test_a_dask_local_cluster_gives_the_same_library(serial_library, tmp_path):
     with open_executor(2, "local") as executor:
         on_dask = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor)
     _same(serial_library, on_dask)
-    serial = store.save_library(tmp_path / "serial.h5", serial_library)
-    dask = store.save_library(tmp_path / "dask.h5", on_dask)
+    serial = lib.save_library(tmp_path / "serial.h5", serial_library)
+    dask = lib.save_library(tmp_path / "dask.h5", on_dask)
     assert _file_groups(dask) == _file_groups(serial)    # no warm group where serial has none
 
 
@@ -149,7 +150,7 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
     with pytest.raises(KeyboardInterrupt):
         lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0,
                   progress=stop_after_three)
-    partial = store.load_library(path)               # the checkpoint is a whole, valid file
+    partial = lib.load_library(path)               # the checkpoint is a whole, valid file
     assert 1 <= partial.counts()["torque_change"]["solved"] < 6
     assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]   # no temporary left
     starts = []
@@ -157,20 +158,20 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
                         progress=lambda done, failed, total: starts.append(done))
     assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
     _same(serial_library, resumed)
-    _same(serial_library, store.load_library(path))
+    _same(serial_library, lib.load_library(path))
 
 
 def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, monkeypatch):
     """One point at a time: a progress line after each, and with ``checkpoint_seconds = 0`` a
     file after each, the first one included."""
     seen, written = [], []
-    real_save = store.save_library
+    real_save = lib.save_library
 
     def counting_save(path, library, command=None):
         written.append(library.counts()["torque_change"]["solved"])
         return real_save(path, library, command)
 
-    monkeypatch.setattr(store, "save_library", counting_save)
+    monkeypatch.setattr(library_store, "save_library", counting_save)
     lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,
               progress=lambda done, failed, total: seen.append(done))
     assert seen[0] == 0 and seen[-1] == 6
@@ -205,8 +206,8 @@ def _file_groups(path) -> dict[str, list[str]]:
 def test_a_scheduler_that_serializes_apart_writes_the_serial_file(tmp_path, serial_library):
     apart = lib.sweep(LENGTHS, DURATIONS, TC, executor=_ResultsApart())
     _same(serial_library, apart)
-    serial = store.save_library(tmp_path / "serial.h5", serial_library)
-    other = store.save_library(tmp_path / "apart.h5", apart)
+    serial = lib.save_library(tmp_path / "serial.h5", serial_library)
+    other = lib.save_library(tmp_path / "apart.h5", apart)
     assert _file_groups(other) == _file_groups(serial)
     warm = [point.warm is point.solution
             for point in apart.sweeps["torque_change"].points.values()]
@@ -219,13 +220,13 @@ def test_the_root_step_is_the_grids_first_point_whatever_the_order(tmp_path, ser
     reordered = dataclasses.replace(serial_library, sweeps={"torque_change": dataclasses.replace(
         sweep, points=dict(reversed(list(sweep.points.items()))))})
     for name, library in (("first.h5", serial_library), ("second.h5", reordered)):
-        path = store.save_library(tmp_path / name, library)
+        path = lib.save_library(tmp_path / name, library)
         assert store.load(path).step == ocp.Step(LENGTHS[0], DURATIONS[0])
 
 
 def test_a_file_of_another_library_is_refused_before_any_solve(tmp_path, serial_library):
     path = tmp_path / "library.h5"
-    store.save_library(path, serial_library)
+    lib.save_library(path, serial_library)
     with pytest.raises(ValueError, match="durations"):
         lib.sweep(LENGTHS, [0.7, 0.9], TC, out=path)
 
@@ -316,7 +317,7 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     monkeypatch.setattr(library_solve, "solve_point", interrupted)
     with pytest.raises(KeyboardInterrupt):
         lib.sweep(LENGTHS, DURATIONS, TC, out=path, checkpoint_seconds=0.0)
-    pending = store.load_library(path).sweeps["torque_change"].pending
+    pending = lib.load_library(path).sweeps["torque_change"].pending
     assert list(pending) == [(2, 0)]
     retry = pending[(2, 0)]
     assert (retry.candidate, retry.tries) == (1, 1)
@@ -326,7 +327,7 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path)
     assert (target, second) in calls and (target, first) not in calls    # not tried again
     _same(uninterrupted, resumed)
-    _same(uninterrupted, store.load_library(path))
+    _same(uninterrupted, lib.load_library(path))
     assert resumed.sweeps["torque_change"].pending == {}
 
 
@@ -396,9 +397,9 @@ def test_bad_costs_and_settings_are_refused():
 
 
 def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_library):
-    path = store.save_library(tmp_path / "library.h5", serial_library, command="test")
-    assert store.is_library(path)
-    back = store.load_library(path)
+    path = lib.save_library(tmp_path / "library.h5", serial_library, command="test")
+    assert lib.is_library(path)
+    back = lib.load_library(path)
     _same(serial_library, back)
     for name in lib.METRICS:
         np.testing.assert_array_equal(back.sweeps["torque_change"].metric(name),
@@ -406,11 +407,33 @@ def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_librar
     assert store.load(path).robot == serial_library.robot     # a results file like the others
 
 
+def test_a_version_1_library_file_reads_what_it_lacks_as_its_writer_did(tmp_path,
+                                                                        serial_library):
+    """Written before the graded repair (no ``repair``: bisection) and before the retry state
+    was kept (no ``retry/``: nothing waits); a version-2 file without them is incomplete."""
+    path = lib.save_library(tmp_path / "library.h5", serial_library)
+    for version in (1, 2):
+        edited = tmp_path / f"v{version}.h5"
+        edited.write_bytes(path.read_bytes()[store.USERBLOCK_SIZE:])   # editable: no header
+        with h5py.File(edited, "r+") as f:
+            f.attrs["format_version"] = version
+            del f["library"].attrs["repair"]
+            del f["library/torque_change/retry"]
+        if version == 1:
+            back = lib.load_library(edited)
+            assert back.settings == dataclasses.replace(serial_library.settings, repair="bisect")
+            assert back.sweeps["torque_change"].pending == {}
+            _same(serial_library, back)
+        else:
+            with pytest.raises(store.NotOurFile, match="incomplete: cannot read /library"):
+                lib.load_library(edited)
+
+
 def test_a_results_file_without_a_library_is_not_one(tmp_path, paper_tc):
     path = store.save(tmp_path / "one.h5", paper_tc)
-    assert not store.is_library(path)
+    assert not lib.is_library(path)
     with pytest.raises(store.NotOurFile, match="no gait library"):
-        store.load_library(path)
+        lib.load_library(path)
 
 
 # ---------------------------------------------------------------- item 4: lookup
@@ -489,7 +512,7 @@ def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path,
     assert "library: 100% 4/4" in logged.splitlines()[-1] and "failed=0" in logged
     assert sorted(p.name for p in figures.iterdir()) == [
         "library_energy.png", "library_failures.png", "library_height.png"]
-    library = store.load_library(out)
+    library = lib.load_library(out)
     assert library.counts()["torque_change"]["solved"] == 4
     assert main(["show", str(out)]) == 0
     shown = capsys.readouterr().out
@@ -534,7 +557,7 @@ def test_point_metrics_are_computed_once_and_written_onto_nothing():
     and go when it goes."""
     import gc
 
-    from compare import library_points
+    from compare.library import points as library_points
 
     solution = ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "torque_change"), ocp.DirectCollocation(intervals=8))
     before = dict(vars(solution))

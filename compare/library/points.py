@@ -15,9 +15,9 @@ import numpy as np
 import ocp
 from ocp.parameters import problem_settings
 
-from .crossval import margins
-from .library_status import FAILED, SOLVED
+from ..crossval import margins
 from .lookup import table_of
+from .status import FAILED, SOLVED
 
 DEFAULT_LENGTHS = (0.02, 0.12, 11)
 """Default step lengths [m]: ``numpy.linspace(0.02, 0.12, 11)`` (the issue's range)."""
@@ -72,7 +72,8 @@ class Settings:
         How a round refines the failing intervals: ``"graded"`` (split by the size of the
         violation, :func:`ocp.solver.graded_parts`) or ``"bisect"`` (what :func:`ocp.solve`
         does; with 6 rounds it left 28 of the 99 minimum-CE points of the default grid failing
-        the dense check by 1.2e-6 to 7.8e-6, and files written before this setting read so).
+        the dense check by 1.2e-6 to 7.8e-6; version-1 files without this setting read so,
+        :mod:`compare.store.legacy`).
     """
 
     preset: str = "paper"
@@ -265,7 +266,7 @@ class Library:
     def trajectory(self, length: float, duration: float, cost: str | None = None):
         """The interpolated optimum at ``(length, duration)``, in well under a millisecond.
 
-        See :mod:`compare.lookup` (:class:`compare.lookup.Lookup`): a trajectory with
+        See :mod:`compare.library.lookup` (:class:`compare.library.lookup.Lookup`): a trajectory with
         ``states_at(t)`` and ``sample(n)``, exactly the stored optimum at a grid point.
 
         Parameters

@@ -157,9 +157,9 @@ def make_problem(problem: OcpProblem, settings: GASettings,
     -------
     Problem
     """
-    fitness = Fitness(problem.step, problem.robot, problem.cost, settings.quadrature,
+    fitness = Fitness(problem.step, problem.robot, problem.cost_name, settings.quadrature,
                       settings.penalty, problem.friction_sign == "exact",
-                      problem.periodic_vertical_velocity)
+                      problem.periodic_vertical_velocity, problem.terms)
     return Problem(settings.bounds_for(problem), fitness, executor)
 
 
@@ -201,7 +201,8 @@ def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
     best = bounds.expand(population[index])
     values = fitness(best[None, :])
     periodic = fitness.periodic_vertical_velocity
-    constraint_max = dense_constraints(best, step, robot, settings.dense_check, periodic)[0]
+    constraint_max = dense_constraints(best, step, robot, settings.dense_check, periodic,
+                                       terms=fitness.terms)[0]
     return Result(
         genes=best, gene_names=GENE_NAMES, cost=fitness.cost, value=float(costs[index]),
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
@@ -212,4 +213,6 @@ def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
         robot=robot, step=step, seed=int(seed), exact_sign=fitness.exact_sign, bounds=bounds,
         population=bounds.expand(population), population_costs=costs,
         preset=settings.name, periodic_vertical_velocity=periodic, optimizer=optimizer,
+        custom_cost=float(values.custom[0]) if fitness.terms.cost is not None else None,
+        terms=fitness.terms,
     )

@@ -24,6 +24,7 @@ from ocp.checks import check_flag, check_real
 from ocp.interrupts import stop_on_interrupt
 from ocp.model import JERK, STATE, Model, model
 from ocp.parameters import COSTS, Robot, Step, check_problem, objective_of
+from ocp.terms import NO_TERMS, Terms
 
 from .genes import GENE_NAMES, Polynomials, polynomials
 from .kernel import batch_kernel, derivative_coefficients, settings_vector
@@ -54,6 +55,8 @@ class FitnessValues:
         ``½ ∫ C dt`` on the fitness grid.
     violation : ndarray
         Largest constraint value ``max g`` on the fitness grid (``<= 0``: feasible there).
+    custom : ndarray
+        ``∫ L dt`` of the problem's own :class:`ocp.terms.Integrand` (zeros without one).
     """
 
     cost: np.ndarray
@@ -61,6 +64,7 @@ class FitnessValues:
     torque_change: np.ndarray
     penalty: np.ndarray
     violation: np.ndarray
+    custom: np.ndarray
 
     @classmethod
     def concatenate(cls, parts: list["FitnessValues"]) -> "FitnessValues":
@@ -145,8 +149,9 @@ class Fitness:
         Step length and time.
     robot : Robot
         Robot; ``robot.friction`` and ``robot.friction_smoothing`` select the model.
-    cost : {"energy", "torque_change"}
-        Minimize ``J_CE`` or ``J_TC``.
+    cost : str
+        Minimize ``J_CE`` (``"energy"``), ``J_TC`` (``"torque_change"``), a
+        :func:`ocp.parameters.weighted_cost`, or (named ``terms.cost.name``) the problem's own.
     rule : QuadratureRule
         The fitness grid.
     penalty : float
@@ -155,6 +160,9 @@ class Fitness:
         Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, docs/model.md §3).
     periodic_vertical_velocity : bool
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` instead of the cubic (docs/model.md §4).
+    terms : Terms
+        The problem's own cost (minimized when there is one) and path constraints (penalized
+        like the model's), :mod:`ocp.terms`.
     """
 
     step: Step
@@ -164,9 +172,11 @@ class Fitness:
     penalty: float
     exact_sign: bool = False
     periodic_vertical_velocity: bool = False
+    terms: Terms = NO_TERMS
 
     def __post_init__(self) -> None:
-        check_problem(self.step, self.robot, self.cost, None)
+        own = self.terms.cost is not None and self.cost == self.terms.cost.name
+        check_problem(self.step, self.robot, "energy" if own else self.cost, None)
         object.__setattr__(self, "penalty",
                            check_real("penalty", self.penalty, 0.0, np.inf, high_open=True))
         object.__setattr__(self, "exact_sign", check_flag("exact_sign", self.exact_sign))
@@ -259,20 +269,23 @@ class Fitness:
         with stop_on_interrupt():
             function = batch_kernel(self.robot.friction, self.exact_sign,
                                     self.periodic_vertical_velocity, self.rule.points,
-                                    self.rule.detect, genes.shape[0], compile_)
-            energy, torque_change, violated_time, violation = np.asarray(function(
+                                    self.rule.detect, genes.shape[0], compile_, self.terms)
+            rows = np.asarray(function(
                 derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
                 self._robot_vector, self._settings))
+        energy, torque_change, violated_time, violation = rows[:4]
+        custom = rows[4] if self.terms else np.zeros_like(energy)
         penalty = 0.5 * self.penalty * violated_time
         integrals = dict(zip(COSTS, (energy, torque_change)))
-        return FitnessValues(cost=objective_of(self.cost, energy, torque_change) + penalty,
-                             **integrals, penalty=penalty,
-                             violation=violation)
+        objective = (custom if self.terms.cost is not None
+                     else objective_of(self.cost, energy, torque_change))
+        return FitnessValues(cost=objective + penalty, **integrals, penalty=penalty,
+                             violation=violation, custom=custom)
 
 
 def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
                       periodic_vertical_velocity: bool = False, *, exact_sign: bool = False,
-                      ) -> np.ndarray:
+                      terms: Terms = NO_TERMS) -> np.ndarray:
     """Largest value of each constraint on ``samples`` equally spaced times (ends included).
 
     Parameters
@@ -287,17 +300,19 @@ def dense_constraints(genes: np.ndarray, step: Step, robot: Robot, samples: int,
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (:func:`ga.genes.polynomials`).
     exact_sign : bool
         The friction's sign in the motor-torque limits: ``sgn(v)``, else ``tanh(v / ε)``.
+    terms : Terms
+        The problem's own path constraints, checked after the model's (:mod:`ocp.terms`).
 
     Returns
     -------
-    ndarray, shape (P, 9)
+    ndarray, shape (P, 9 + own constraints)
         ``max_t g_i(t)`` in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s²,
-        m/s², m: docs/model.md §3); all ``<= 0`` means feasible.
+        m/s², m: docs/model.md §3), then the problem's own; all ``<= 0`` means feasible.
     """
     poly = polynomials(np.atleast_2d(genes), step, periodic_vertical_velocity)
     t = np.linspace(0.0, step.duration, samples)
     state, jerk = poly.states(t)
-    values = evaluate_model(model(robot.friction, exact_sign), state, jerk, robot,
+    values = evaluate_model(model(robot.friction, exact_sign, terms), state, jerk, robot,
                             ("constraints",))
     return values["constraints"].max(axis=2)
 

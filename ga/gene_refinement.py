@@ -341,11 +341,16 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     Raises
     ------
     ValueError
-        ``start`` is not a :class:`ga.Result`, ``cost`` is unknown, Ipopt rejects an option, or
+        ``start`` is not a :class:`ga.Result` or has the problem's own terms
+        (:mod:`ocp.terms`), ``cost`` is unknown, Ipopt rejects an option, or
         no preset of that name is in ``data/``.
     """
     if not isinstance(start, Result):
         raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
+    if start.terms:
+        raise ValueError(f"start = a result with the problem's own cost or path constraints "
+                         f"({start.cost!r}, {start.terms.constraint_names}) is not allowed: the "
+                         f"gene refinement minimizes the model's J_CE or J_TC only")
     cost = start.cost if cost is None else cost
     check_problem(start.step, start.robot, cost, start.height)
     ipopt_options = ipopt.check_options(ipopt_options)

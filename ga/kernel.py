@@ -29,6 +29,7 @@ import numpy as np
 
 from ocp.model import model
 from ocp.parameters import ROBOT_PARAMETERS
+from ocp.terms import NO_TERMS, Terms
 
 from .compiled import compiled
 from .genes import X_DEGREE, y_degree
@@ -192,7 +193,7 @@ def _switch_slots(trajectory: _Trajectory, friction: str, slots: int, detect: in
 
 @cache
 def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-           detect: int) -> ca.Function:
+           detect: int, terms: Terms = NO_TERMS) -> ca.Function:
     """The fitness of one individual (built once per argument set; numbers are inputs).
 
     Parameters
@@ -207,6 +208,10 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
         Gauss-Legendre points per interval (:attr:`ga.QuadratureRule.points`).
     detect : int
         Cells of the sign-change detection grid (:attr:`ga.QuadratureRule.detect`).
+    terms : Terms
+        The problem's own cost and path constraints (:mod:`ocp.terms`): their rows count in
+        ``violated_time`` and ``violation``, and the cost's integral (its rate with the smooth
+        sign) is a fifth row ``custom``. Without terms the kernel is the four-row one.
 
     Returns
     -------
@@ -241,9 +246,9 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
     breaks = _sort([ca.SX(0), duration]
                    + [ca.fmin(ca.fmax(b, 0.0), duration) for b in interior])
     nodes, weights = gauss_legendre(points)
-    smooth, exact = model(friction, False).point, model(friction, True).point
+    smooth, exact = model(friction, False, terms).point, model(friction, True).point
     names = list(smooth.name_out())
-    terms: dict[str, list[ca.SX]] = {output: [] for output in KERNEL_OUTPUTS[:3]}
+    parts: dict[str, list[ca.SX]] = {output: [] for output in KERNEL_OUTPUTS[:3] + ("custom",)}
     constraints = []
     for begin, end in zip(breaks[:-1], breaks[1:]):
         width = end - begin
@@ -254,17 +259,22 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
             values = dict(zip(names, smooth(state, jerk, robot)))
             energy_rate = (dict(zip(names, exact(state, jerk, robot)))["energy_rate"]
                            if exact_sign else values["energy_rate"])
-            terms["energy"].append(energy_rate * w)
-            terms["torque_change"].append(values["torque_change_rate"] * w)
-            terms["violated_time"].append(ca.sum1(values["constraints"] > 0) * w)
+            parts["energy"].append(energy_rate * w)
+            parts["torque_change"].append(values["torque_change_rate"] * w)
+            parts["violated_time"].append(ca.sum1(values["constraints"] > 0) * w)
+            parts["custom"].append(values["custom_rate"] * w)
             constraints.append(values["constraints"])
-    energy, torque_change, violated_time = (_pairwise_sum(terms[output])
+    energy, torque_change, violated_time = (_pairwise_sum(parts[output])
                                             for output in KERNEL_OUTPUTS[:3])
     violation = ca.mmax(ca.vertcat(*constraints))
     name = (f"ga_fitness_{friction}_{'sgn' if exact_sign else 'tanh'}_"
             f"{'quartic' if periodic_vertical_velocity else 'cubic'}_{points}x{detect}")
-    return ca.Function(name, [x, y, robot, settings],
-                       [ca.vertcat(energy, torque_change, violated_time, violation)],
+    rows = [energy, torque_change, violated_time, violation]
+    if terms:
+        name += f"_own_{terms.cost.name if terms.cost is not None else 'none'}_" \
+                f"{len(terms.constraints)}"
+        rows.append(_pairwise_sum(parts["custom"]))
+    return ca.Function(name, [x, y, robot, settings], [ca.vertcat(*rows)],
                        ["x", "y", "robot", "settings"], ["values"])
 
 
@@ -275,14 +285,15 @@ def settings_vector(duration: float, switch_width: float, max_window: float) -> 
 
 @cache
 def _single(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-            detect: int, compile_: bool) -> ca.Function:
-    function = kernel(friction, exact_sign, periodic_vertical_velocity, points, detect)
+            detect: int, compile_: bool, terms: Terms = NO_TERMS) -> ca.Function:
+    function = kernel(friction, exact_sign, periodic_vertical_velocity, points, detect, terms)
     return compiled(function) if compile_ else function
 
 
 @lru_cache(maxsize=512)
 def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-                 detect: int, count: int, compile_: bool = True) -> ca.Function:
+                 detect: int, count: int, compile_: bool = True, terms: Terms = NO_TERMS
+                 ) -> ca.Function:
     """:func:`kernel` mapped over ``count`` individuals, compiled when it can be (cached).
 
     Parameters
@@ -295,13 +306,17 @@ def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bo
     compile_ : bool
         ``True``: the compiled kernel of :func:`ga.compiled.compiled` (the VM if there is no
         compiler); ``False``: always CasADi's VM.
+    terms : Terms
+        As :func:`kernel` (the compiled library's key is its C code, so it keys on the user's
+        expressions too).
 
     Returns
     -------
     casadi.Function
-        Output ``values`` of shape ``(4, count)``, rows :data:`KERNEL_OUTPUTS`.
+        Output ``values`` of shape ``(4, count)``, rows :data:`KERNEL_OUTPUTS` (5 with terms).
     """
-    single = _single(friction, exact_sign, periodic_vertical_velocity, points, detect, compile_)
+    single = _single(friction, exact_sign, periodic_vertical_velocity, points, detect, compile_,
+                     terms)
     return single.map(f"{single.name()}_map{count}", "serial", count, [2, 3], [])
 
 

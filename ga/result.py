@@ -11,6 +11,7 @@ from ocp.checks import check_int, check_real
 from ocp.problem import Problem
 from ocp.parameters import Robot, Step, objective_of
 from ocp.solution import sample_trajectory
+from ocp.terms import NO_TERMS, Terms
 
 from .engine import HISTORY_COLUMNS
 from .genes import GENE_NAMES, GeneBounds, Polynomials, polynomials
@@ -95,6 +96,8 @@ class Result:
     preset: str = "paper"
     periodic_vertical_velocity: bool = False
     optimizer: str = "ga"
+    custom_cost: float | None = None
+    terms: Terms = field(default=NO_TERMS, repr=False)
 
     history_columns = HISTORY_COLUMNS
 
@@ -102,14 +105,18 @@ class Result:
     def problem(self) -> Problem:
         """The :class:`ocp.Problem` this run searched (robot, step, cost, height, periodicity,
         friction sign)."""
-        return Problem(self.robot, self.step, self.cost, self.height,
-                       self.periodic_vertical_velocity, "exact" if self.exact_sign else "smooth")
+        cost = (self.terms.cost if self.terms.cost is not None
+                and self.terms.cost.name == self.cost else self.cost)
+        return Problem(self.robot, self.step, cost, self.height, self.periodic_vertical_velocity,
+                       "exact" if self.exact_sign else "smooth", self.terms.constraints)
 
     @property
     def objective(self) -> float:
         """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s],
         :attr:`torque_change` [N² m²/s], or their weighted sum
         (:func:`ocp.parameters.weighted_cost`)."""
+        if self.custom_cost is not None:
+            return self.custom_cost
         return objective_of(self.cost, self.energy, self.torque_change)
 
     def genes_by_name(self) -> dict[str, float]:

@@ -22,12 +22,13 @@ from .problem import FrictionSign, Problem
 from .simulation import Gains, Simulation, simulate
 from .solution import SAMPLE_FIELDS, SAMPLE_UNITS, Solution, SolveError
 from .solver import solve
+from .terms import Integrand, PathConstraint
 from .trajectory import Trajectory
 
 __all__ = [
     "CONSTRAINTS", "COSTS", "FRICTION_MODELS", "FRICTION_SIGNS", "OUTPUTS", "SAMPLE_FIELDS",
     "SAMPLE_UNITS", "STATE", "ConstantTorqueWalk", "DirectCollocation", "FrictionSign", "Gains",
-    "Problem", "Robot", "Simulation", "Solution", "SolveError", "Step", "Trajectory",
+    "Integrand", "PathConstraint", "Problem", "Robot", "Simulation", "Solution", "SolveError", "Step", "Trajectory",
     "constant_torque_walk", "refine_mesh", "simulate", "solve",
 ]
 """The public names; the submodules are reached by their module names, not listed here."""

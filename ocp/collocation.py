@@ -24,13 +24,14 @@ import numpy as np
 from . import ipopt
 from .checks import check_choice, check_int
 from .model import CONSTRAINTS, JERK, STATE, model
+from .terms import NO_TERMS, Terms
 from .parameters import ROBOT_PARAMETERS, Robot
 
 SCHEMES = ("legendre", "radau")
 """Collocation point families."""
 
 PARAMETERS = ROBOT_PARAMETERS + ("step_length", "step_duration", "energy_weight",
-                                 "torque_change_weight")
+                                 "torque_change_weight", "custom_weight")
 """Order of the NLP parameter vector ``p``."""
 
 DEFAULT_IPOPT = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
@@ -325,6 +326,10 @@ class Transcription:
         Ipopt options (``"print_level"`` etc.), sorted.
     constraints : tuple of str
         The imposed rows of :data:`CONSTRAINTS`.
+    terms : Terms
+        The problem's own cost rate and path constraints (:mod:`ocp.terms`): the cost's
+        integral is ``custom`` of :attr:`costs`, weighted by the parameter ``custom_weight``; its
+        constraints are imposed after the model's.
     phases : Phases or None
         ``None``: the smooth friction sign ``tanh(v / ε)``. Otherwise exact Coulomb friction
         (docs/model.md §10): in phase ``p`` the friction is ``σ_p F_c`` and ``σ_p v ≥ 0`` is
@@ -335,16 +340,17 @@ class Transcription:
 
     def __init__(self, mesh: np.ndarray, scheme: str, degree: int, friction: str,
                  constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
-                 constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None
-                 ) -> None:
+                 constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None,
+                 terms: Terms = NO_TERMS) -> None:
         self.mesh = np.asarray(mesh, dtype=float)
+        self.terms = terms
         self.phases = phases
         self.constraints = tuple(constraints)
         self.collocation = collocation_coefficients(scheme, degree)
         self.friction = friction
         self.constraint_points = int(constraint_points)
         self.ipopt_options = dict(ipopt_options)
-        self.model = model(friction, exact_sign=False)
+        self.model = model(friction, exact_sign=False, terms=terms)
         n = self.mesh.size - 1
         d = degree
         if phases is not None and phases.nodes[-1] != n:
@@ -398,6 +404,7 @@ class Transcription:
         quadrature = colloc_steps * ca.repmat(ca.DM(coll.weights).T, 1, n)
         energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
         torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
+        custom = ca.sum2(at_colloc["custom_rate"] * quadrature)
 
         # Path constraints at every collocation point and at the mesh nodes (Radau's last root
         # is the interval end already, so only the first node is added there).
@@ -417,7 +424,8 @@ class Transcription:
         count = node_states.shape[1]
         at_nodes = evaluate(node_states, ca.DM.zeros(nu, count), node_signs)  # no jerk needed
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
-        path = path[[CONSTRAINTS.index(name) for name in self.constraints], :]
+        rows = self.model.constraint_names
+        path = path[[rows.index(name) for name in self.constraints + terms.constraint_names], :]
         self.path_points = path.shape[1]
         extra_rows = []
         if phases is not None:
@@ -449,11 +457,12 @@ class Transcription:
         w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), durations)
         g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), boundary, ca.vec(path),
                        *extra_rows)
-        objective = named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
+        objective = (named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
+                     + named["custom_weight"] * custom)
         self.n_equalities = collocation_eq.numel() + continuity.numel()
         self.n_constraints = g.numel()
-        self.costs = ca.Function("costs", [w, params], [energy, torque_change],
-                                 ["w", "p"], ["energy", "torque_change"])
+        self.costs = ca.Function("costs", [w, params], [energy, torque_change, custom],
+                                 ["w", "p"], ["energy", "torque_change", "custom"])
         self._nlp = {"x": w, "p": params, "f": objective, "g": g}
         self._solvers: dict[bool, ca.Function] = {}
 
@@ -613,15 +622,16 @@ PHASE_MIN_FRACTION = 1e-3
 @lru_cache(maxsize=64)
 def cached_transcription(mesh: tuple[float, ...], scheme: str, degree: int, friction: str,
             constraint_points: int, ipopt_options: tuple[tuple[str, Any], ...],
-            constraints: tuple[str, ...], phases: Phases | None) -> Transcription:
+            constraints: tuple[str, ...], phases: Phases | None, terms: Terms = NO_TERMS
+            ) -> Transcription:
     return Transcription(np.array(mesh), scheme, degree, friction, constraint_points,
-                         ipopt_options, constraints, phases)
+                         ipopt_options, constraints, phases, terms)
 
 
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
                   constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None,
-                  constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None
-                  ) -> Transcription:
+                  constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None,
+                  terms: Terms = NO_TERMS) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use).
 
     Parameters
@@ -644,6 +654,8 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
     phases : Phases, optional
         Exact Coulomb friction in phases of constant sign (:class:`Transcription`); ``None``:
         the smooth sign.
+    terms : Terms
+        The problem's own cost and path constraints (:mod:`ocp.terms`).
 
     Returns
     -------
@@ -660,4 +672,4 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
         raise ValueError("phases are not allowed with friction = 'none': there is no friction "
                          "sign to fix")
     return cached_transcription(tuple(float(v) for v in mesh), scheme, int(degree), friction,
-                   constraint_points, options, tuple(constraints), phases)
+                   constraint_points, options, tuple(constraints), phases, terms)

@@ -17,6 +17,7 @@ instances; all numbers are inputs, so one built function serves every robot.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 from dataclasses import dataclass
 from functools import cache, lru_cache
 
@@ -26,6 +27,7 @@ import numpy as np
 from .checks import check_choice
 from .interrupts import stop_on_interrupt
 from .parameters import FRICTION_MODELS, ROBOT_PARAMETERS, Robot
+from .terms import NO_TERMS, Terms
 
 STATE = ("x", "y", "xd", "yd", "xdd", "ydd")
 """Names of the state entries, in order."""
@@ -61,8 +63,10 @@ OUTPUTS = (
     "torque_change_rate",
     "constraints",
     "friction_velocity",
+    "custom_rate",
 )
-"""Outputs of :attr:`Model.point`, in order."""
+"""Outputs of :attr:`Model.point`, in order; ``custom_rate`` is the rate of the problem's own cost
+(:class:`ocp.terms.Integrand`, 0 without one)."""
 
 
 @dataclass(frozen=True)
@@ -79,7 +83,10 @@ class Model:
         ``True``: ``sgn(v)``; ``False``: ``tanh(v / ε)`` with ``ε = friction_smoothing``.
     point : casadi.Function
         ``(state[6], jerk[2], robot[11]) -> OUTPUTS``, named inputs ``state, jerk, robot`` and
-        outputs as in :data:`OUTPUTS`; ``constraints`` is a 9-vector (:data:`CONSTRAINTS`).
+        outputs as in :data:`OUTPUTS`; ``constraints`` has the rows :attr:`constraint_names`
+        (:data:`CONSTRAINTS`, then the problem's own).
+    terms : Terms
+        The problem's own cost and path constraints (:mod:`ocp.terms`).
     signed_point : casadi.Function
         The same outputs with the friction sign given: ``(state, jerk, robot, friction_sign)``,
         ``f_f = F_c · friction_sign`` (a constant ±1 per phase of the exact-friction collocation,
@@ -91,6 +98,13 @@ class Model:
     exact_sign: bool
     point: ca.Function
     signed_point: ca.Function
+    terms: Terms = NO_TERMS
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        """The rows of the ``constraints`` output: :data:`CONSTRAINTS`, then the problem's own
+        (:attr:`Terms.constraint_names`)."""
+        return CONSTRAINTS + self.terms.constraint_names
 
     def mapped(self, n: int) -> ca.Function:
         """:attr:`point` mapped over ``n`` columns of ``state`` and ``jerk`` (cached per ``n``).
@@ -166,7 +180,7 @@ def _symbols() -> tuple[ca.SX, ca.SX, ca.SX, dict[str, ca.SX]]:
 
 
 @cache
-def model(friction: str = "paper", exact_sign: bool = False) -> Model:
+def model(friction: str = "paper", exact_sign: bool = False, terms: Terms = NO_TERMS) -> Model:
     """The model's functions for a friction argument (built once per argument and sign).
 
     Parameters
@@ -178,12 +192,17 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
         Use ``sgn`` instead of ``tanh(v / ε)``. The exact sign has no useful derivative, so the
         torque-change rate then omits the friction switches (docs/model.md §3); gradient-based solvers
         need the smooth one.
+    terms : Terms
+        The problem's own cost rate (the output ``custom_rate``) and path constraints (rows
+        after :data:`CONSTRAINTS`), evaluated on the model's symbols.
 
     Returns
     -------
     Model
     """
     check_choice("friction", friction, FRICTION_MODELS)
+    if not isinstance(terms, Terms):
+        raise ValueError(f"terms = {terms!r} is not allowed: pass an ocp.terms.Terms")
     state, jerk, robot, s = _symbols()
     if friction == "none":
         def smooth_or_exact(velocity: ca.SX) -> ca.SX:
@@ -196,13 +215,42 @@ def model(friction: str = "paper", exact_sign: bool = False) -> Model:
             return ca.tanh(velocity / s["friction_smoothing"])
     name = f"biped_{friction}_{'sgn' if exact_sign else 'tanh'}"
     point = ca.Function(name, [state, jerk, robot],
-                        _outputs(state, s, friction, smooth_or_exact),
+                        _with_terms(_outputs(state, s, friction, smooth_or_exact), s, terms),
                         ["state", "jerk", "robot"], list(OUTPUTS))
     given = ca.SX.sym("friction_sign")
     signed = ca.Function(f"biped_{friction}_signed", [state, jerk, robot, given],
-                         _outputs(state, s, friction, lambda velocity: given),
+                         _with_terms(_outputs(state, s, friction, lambda velocity: given), s,
+                                     terms),
                          ["state", "jerk", "robot", "friction_sign"], list(OUTPUTS))
-    return Model(friction=friction, exact_sign=exact_sign, point=point, signed_point=signed)
+    return Model(friction=friction, exact_sign=exact_sign, point=point, signed_point=signed,
+                 terms=terms)
+
+
+def _term(kind: str, name: str, function: Callable[..., Any], q: dict[str, ca.SX]) -> ca.SX:
+    """One user expression on the symbols ``q``, checked to be a scalar CasADi expression."""
+    try:
+        value = function(q)
+    except KeyError as error:
+        raise ValueError(f"{kind} {name!r} reads {error}, which is not a name of the model: use "
+                         f"{sorted(q)}") from None
+    if isinstance(value, (int, float)):
+        value = ca.SX(value)
+    if not isinstance(value, (ca.SX, ca.MX, ca.DM)) or value.numel() != 1:
+        raise ValueError(f"{kind} {name!r} returned {value!r:.60}: expected one CasADi "
+                         f"expression (a scalar) of q")
+    return ca.SX(value) if isinstance(value, ca.DM) else value
+
+
+def _with_terms(outputs: list[ca.SX], s: dict[str, ca.SX], terms: Terms) -> list[ca.SX]:
+    """:data:`OUTPUTS` with the problem's own cost rate and constraint rows (:mod:`ocp.terms`)."""
+    q = {**s, **{name: value for name, value in zip(OUTPUTS, outputs) if name != "constraints"}}
+    rate = (ca.SX(0) if terms.cost is None
+            else _term("Integrand", terms.cost.name, terms.cost.rate, q))
+    rows = [_term("PathConstraint", c.name, c.function, q) for c in terms.constraints]
+    outputs = list(outputs)
+    outputs[OUTPUTS.index("constraints")] = ca.vertcat(outputs[OUTPUTS.index("constraints")],
+                                                       *rows)
+    return outputs + [rate]
 
 
 def _outputs(state: ca.SX, s: dict[str, ca.SX], friction: str,
@@ -270,6 +318,6 @@ def imposed_constraints(robot: Robot) -> tuple[str, ...]:
                             for key, limit in unlimited.items()))
 
 
-def for_robot(robot: Robot, exact_sign: bool = False) -> Model:
-    """The cached :class:`Model` for ``robot.friction``."""
-    return model(robot.friction, exact_sign)
+def for_robot(robot: Robot, exact_sign: bool = False, terms: Terms = NO_TERMS) -> Model:
+    """The cached :class:`Model` for ``robot.friction`` (and the problem's own ``terms``)."""
+    return model(robot.friction, exact_sign, terms)

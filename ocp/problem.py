@@ -18,13 +18,16 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from .checks import check_choice, check_flag
+from .model import model
 from .parameters import (COSTS, FRICTION_SIGNS, Robot, Step, check_problem, cost_weights,
                          problem_settings)
+from .terms import Integrand, PathConstraint, Terms
 
 FrictionSign = Literal["smooth", "exact"]
 """How the Coulomb friction's sign is treated (:data:`ocp.parameters.FRICTION_SIGNS`)."""
 
-PROBLEM_KEYWORDS = ("cost", "height", "periodic_vertical_velocity", "friction_sign")
+PROBLEM_KEYWORDS = ("cost", "height", "periodic_vertical_velocity", "friction_sign",
+                    "constraints")
 """The fields of :class:`Problem` besides the robot and the step (the keyword forms
 :func:`ocp.solver.solve_with` and :func:`ga.api.optimize_with` send them here)."""
 
@@ -39,8 +42,10 @@ class Problem:
         The robot; its fields include the friction argument and the actuator limits.
     step : Step
         Step length ``L`` [m] and time ``T`` [s].
-    cost : {"energy", "torque_change"}
-        Minimize ``J_CE`` or ``J_TC`` (both are reported either way).
+    cost : {"energy", "torque_change"}, a weighted cost, or Integrand
+        Minimize ``J_CE``, ``J_TC`` (both are reported either way), a
+        :func:`ocp.parameters.weighted_cost` of the two, or the user's own
+        :class:`ocp.terms.Integrand` (its value is ``Solution.custom_cost``).
     height : float or None
         ``y ≡ height`` [m], in ``[height_min, leg reach]`` (the paper's constant-height walks);
         ``None``: free.
@@ -49,6 +54,9 @@ class Problem:
     friction_sign : {"smooth", "exact"}
         ``"smooth"``: ``tanh(v / ε)``; ``"exact"``: phases of constant sign, ``f_f = ±F_c``
         (docs/model.md §10; in the GA, ``sgn`` in ``J_CE``).
+    constraints : tuple of PathConstraint
+        The user's own path constraints ``g(q) <= 0`` (:mod:`ocp.terms`), imposed and checked
+        with the model's.
 
     Raises
     ------
@@ -62,9 +70,21 @@ class Problem:
     height: float | None = None
     periodic_vertical_velocity: bool = False
     friction_sign: FrictionSign = "smooth"
+    constraints: tuple[PathConstraint, ...] = ()
 
     def __post_init__(self) -> None:
-        check_problem(self.step, self.robot, self.cost, self.height)
+        custom = isinstance(self.cost, Integrand)
+        check_problem(self.step, self.robot, "energy" if custom else self.cost, self.height)
+        if (not isinstance(self.constraints, (tuple, list))
+                or not all(isinstance(c, PathConstraint) for c in self.constraints)):
+            raise ValueError(f"constraints = {self.constraints!r:.80} is not allowed: a tuple of "
+                             f"ocp.terms.PathConstraint")
+        object.__setattr__(self, "constraints", tuple(self.constraints))
+        names = [c.name for c in self.constraints]
+        if len(set(names)) != len(names):
+            raise ValueError(f"constraints are named {names}: each name once")
+        if self.terms:
+            model(self.robot.friction, False, self.terms)   # the user's expressions, checked
         if self.height is not None:
             object.__setattr__(self, "height", float(self.height))
         object.__setattr__(self, "periodic_vertical_velocity",
@@ -112,9 +132,22 @@ class Problem:
                 and self.robot.friction_force != 0)
 
     @property
-    def weights(self) -> tuple[float, float]:
-        """``(w_CE, w_TC)`` of the objective ``w_CE J_CE + w_TC J_TC``."""
-        return cost_weights(self.cost)
+    def terms(self) -> Terms:
+        """The user's own cost (if the cost is an :class:`Integrand`) and path constraints."""
+        return Terms(self.cost if isinstance(self.cost, Integrand) else None, self.constraints)
+
+    @property
+    def cost_name(self) -> str:
+        """The cost by name: ``"energy"``, ``"torque_change"``, a weighted cost, or the
+        :class:`Integrand`'s name."""
+        return self.cost.name if isinstance(self.cost, Integrand) else self.cost
+
+    @property
+    def weights(self) -> tuple[float, float, float]:
+        """``(w_CE, w_TC, w_custom)`` of the objective ``w_CE J_CE + w_TC J_TC + w_custom J_custom``."""
+        if isinstance(self.cost, Integrand):
+            return 0.0, 0.0, 1.0
+        return (*cost_weights(self.cost), 0.0)
 
 
 __all__ = ["COSTS", "PROBLEM_KEYWORDS", "FrictionSign", "Problem"]

@@ -9,7 +9,7 @@ import numpy as np
 
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
-from .parameters import Robot, Step, load_preset
+from .parameters import Robot, Step, load_preset, objective_of
 from .problem import Problem
 from .trajectory import loopholes
 
@@ -90,7 +90,9 @@ class Solution:
     torque_change : float
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s], by the collocation quadrature.
     cost : str
-        The minimized cost, ``"energy"`` or ``"torque_change"``.
+        The minimized cost by name: ``"energy"``, ``"torque_change"``, a
+        :func:`ocp.parameters.weighted_cost`, or the name of the problem's own
+        :class:`ocp.terms.Integrand`.
     height : float or None
         The fixed height [m] of a constant-height solve, else ``None``.
     periodic_vertical_velocity : bool
@@ -138,6 +140,7 @@ class Solution:
     constraint_max: np.ndarray | None = field(default=None, repr=False)
     direction_max: float | None = field(default=None, repr=False)
     local_optima: tuple["LocalOptimum", ...] = field(default=(), repr=False)
+    custom_cost: float | None = None
 
     def __getstate__(self) -> dict:
         """Pickle by value: the NLP as the arguments that rebuild it (CasADi's symbols do not
@@ -148,7 +151,7 @@ class Solution:
             state["transcription_shape"] = (
                 tuple(problem.mesh), problem.collocation.scheme, problem.collocation.degree,
                 problem.friction, problem.constraint_points, dict(problem.ipopt_options),
-                problem.constraints, problem.phases)
+                problem.constraints, problem.phases, problem.terms)
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -163,9 +166,9 @@ class Solution:
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
         from .collocation import transcription   # the NLP stands above the solution
 
-        mesh, scheme, degree, friction, points, options, constraints, phases = shape
+        mesh, scheme, degree, friction, points, options, constraints, phases, terms = shape
         problem = transcription(np.array(mesh), scheme, degree, friction, points, options,
-                                constraints, phases)
+                                constraints, phases, terms)
         self.__dict__["transcription"] = problem
         del self.__dict__["transcription_shape"]
         return problem
@@ -179,7 +182,9 @@ class Solution:
         if self.constraint_max is None:
             return {}
         tolerance = dense_tolerance()
-        found = {name: float(value) for name, value in zip(CONSTRAINTS, self.constraint_max)
+        names = (CONSTRAINTS if len(self.constraint_max) == len(CONSTRAINTS)
+                 else self.transcription.model.constraint_names)
+        found = {name: float(value) for name, value in zip(names, self.constraint_max)
                  if not value <= tolerance}
         if self.direction_max is not None and not self.direction_max <= tolerance:
             found["friction_direction"] = float(self.direction_max)
@@ -187,9 +192,20 @@ class Solution:
 
     @property
     def problem(self) -> Problem:
-        """The :class:`ocp.Problem` this solves (robot, step, cost, height, periodicity, sign)."""
-        return Problem(self.robot, self.step, self.cost, self.height,
-                       self.periodic_vertical_velocity, self.friction_sign)
+        """The :class:`ocp.Problem` this solves (robot, step, cost, height, periodicity, sign,
+        the user's own cost and constraints)."""
+        terms = self.transcription.terms
+        cost = terms.cost if terms.cost is not None and terms.cost.name == self.cost else self.cost
+        return Problem(self.robot, self.step, cost, self.height,
+                       self.periodic_vertical_velocity, self.friction_sign, terms.constraints)
+
+    @property
+    def objective(self) -> float:
+        """``J`` of the minimized cost: :attr:`energy`, :attr:`torque_change`, their weighted
+        sum (:func:`ocp.parameters.weighted_cost`) or :attr:`custom_cost`."""
+        if self.custom_cost is not None:
+            return self.custom_cost
+        return objective_of(self.cost, self.energy, self.torque_change)
 
     @property
     def friction_sign(self) -> str:
@@ -284,7 +300,8 @@ class Solution:
         signs = self.transcription.interval_signs()
         point_signs = None if signs is None else np.repeat(signs, points)
         values = self.transcription.model.evaluate(state, jerk, self.robot, point_signs)
-        constraints = values["constraints"].reshape(len(CONSTRAINTS), *times.shape).max(axis=2)
+        rows = len(self.transcription.model.constraint_names)
+        constraints = values["constraints"].reshape(rows, *times.shape).max(axis=2)
         if signs is None:
             return constraints, np.zeros(times.shape[0])
         against = (-values["friction_velocity"] * point_signs).reshape(times.shape).max(axis=1)

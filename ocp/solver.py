@@ -14,7 +14,7 @@ from .collocation import MAX_INTERVALS, Phases, Transcription, split_intervals, 
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_flag, check_int, check_real
 from .method import MAX_DENSE_REPAIRS, DirectCollocation
-from .parameters import FRICTION_SIGNS, Robot, Step, cost_weights, leg_reach, objective_of
+from .parameters import FRICTION_SIGNS, Robot, Step, leg_reach
 from .problem import PROBLEM_KEYWORDS, Problem
 from .solution import (DENSE_CHECK_POINTS, LocalOptimum, SolveError, Solution, Stage,
                        dense_tolerance)
@@ -285,7 +285,7 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         labels.append(f"height {level:.3f} m")
     smooth = transcription(nodes, method.scheme, method.degree, robot.friction,
                            method.constraint_points, method.ipopt_options,
-                           imposed_constraints(robot))
+                           imposed_constraints(robot), terms=problem.terms)
     for guess in guesses[:starts]:  # a bad start fails here, before any solver runs
         _initial_guess(smooth, step, robot, height, guess,
                        (problem.cost, problem.periodic_vertical_velocity))
@@ -334,7 +334,7 @@ def spread_starts(step: Step, robot: Robot, height: float | None, count: int) ->
 def _best(ends: list[tuple[str, Solution]]) -> Solution:
     """The best of the starts' ends, with every end as a :class:`LocalOptimum` (best first)."""
     def objective(solution: Solution) -> float:
-        return objective_of(solution.cost, solution.energy, solution.torque_change)
+        return solution.objective
 
     def rank(item: tuple[str, Solution]) -> tuple[int, float]:
         solution = item[1]
@@ -484,7 +484,7 @@ class _Shape:
 
     @property
     def cost(self) -> str:
-        return self.problem.cost
+        return self.problem.cost_name
 
     @property
     def height(self) -> float | None:
@@ -518,7 +518,7 @@ def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial
     built = time.perf_counter()
     problem = transcription(nodes, shape.scheme, shape.degree, robot.friction,
                             shape.constraint_points, shape.options, imposed_constraints(robot),
-                            phases)
+                            phases, shape.problem.terms)
     w, lam_w, lam_g = _initial_guess(problem, step, robot, height, initial_guess,
                                      (shape.cost, shape.periodic_vertical_velocity))
     solver = problem.solver(warm=lam_w is not None)
@@ -527,7 +527,7 @@ def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial
     w = np.clip(w, lbx, ubx)
     lbg, ubg = problem.constraint_bounds(shape.periodic_vertical_velocity,
                                          height is not None and height >= robot.height_min)
-    weights = cost_weights(shape.cost)
+    weights = shape.problem.weights
 
     stages: list[Stage] = []
     for epsilon in smoothings:
@@ -546,13 +546,14 @@ def _solve_once(shape: _Shape, nodes: np.ndarray, phases: Phases | None, initial
         lam_g = np.asarray(result["lam_g"]).ravel()
 
     p = np.concatenate([robot.vector(), step.vector(), weights])
-    energy, torque_change = (float(v) for v in problem.costs(w, p))
+    energy, torque_change, custom = (float(v) for v in problem.costs(w, p))
     return checked(Solution(
         success=False,
         status=stages[-1].status,
         converged=stages[-1].status == ipopt.SUCCESS,
         energy=energy,
         torque_change=torque_change,
+        custom_cost=custom if shape.problem.terms.cost is not None else None,
         cost=shape.cost,
         height=height,
         periodic_vertical_velocity=shape.periodic_vertical_velocity,

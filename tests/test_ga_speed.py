@@ -50,7 +50,8 @@ def numpy_fitness(fitness, genes):
     violated = np.sum(rates["constraints"] > 0, axis=1)
     penalty = 0.5 * fitness.penalty * np.sum(violated * w, axis=1)
     return FitnessValues(cost=integrals[fitness.cost] + penalty, **integrals, penalty=penalty,
-                         violation=rates["constraints"].max(axis=(1, 2)))
+                         violation=rates["constraints"].max(axis=(1, 2)),
+                         custom=np.zeros_like(penalty))
 
 
 CASES = [(preset, exact, periodic) for preset in ("paper", "consistent")

@@ -207,7 +207,7 @@ GA_RESULT = layout(
     constraint_max=DATA, robot=Group(ROBOT), step=Group(STEP),
     bounds=Inline(layout(ga.GeneBounds, lower=Data("bounds_lower"), upper=Data("bounds_upper"),
                          free=Data("bounds_free"))),
-    population=DATA, population_costs=DATA,
+    population=DATA, population_costs=DATA, terms=Skip(),
     derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
                        "population_size": r.population.shape[0],
                        "generations": r.history.shape[0]})

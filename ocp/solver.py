@@ -655,10 +655,15 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     return tuple(run[0] for run in runs), np.array([0.0] + [run[2] for run in runs])
 
 
-def _phase_mesh(bounds: np.ndarray, intervals: int) -> tuple[np.ndarray, tuple[int, ...]]:
+def phase_mesh(bounds: np.ndarray, intervals: int) -> tuple[np.ndarray, tuple[int, ...]]:
     """``intervals`` shared among the phases by duration (at least :data:`PHASE_INTERVALS` each),
     graded within each phase as Chebyshev nodes, ``(1 − cos(π u)) / 2``: the junctions and
-    torque-limit arcs of exact friction sit at the phase ends (docs/model.md §10)."""
+    torque-limit arcs of exact friction sit at the phase ends (docs/model.md §10).
+
+    ``bounds``: the phase boundaries as fractions of the step, from 0 to 1 (as
+    :func:`detect_phases` gives them). Returns the normalized mesh (``intervals`` intervals, more
+    when the phases' :data:`PHASE_INTERVALS` need them) and the node indices where the phases
+    start and end (:attr:`ocp.collocation.Phases.nodes`)."""
     spans = np.diff(bounds)
     counts = np.maximum(PHASE_INTERVALS, np.floor(spans * intervals).astype(int))
     while counts.sum() < intervals:
@@ -714,7 +719,7 @@ def _solve_exact(shape: _Shape, intervals: int, source: Any, spent: Solution | N
         signs, bounds = detect_phases(source, shape.robot)
         if not signs:       # the joint never moves: no friction acts, the smooth solve is exact
             return source
-    mesh, nodes = _phase_mesh(bounds, intervals)
+    mesh, nodes = phase_mesh(bounds, intervals)
     solution = _solve_once(shape, mesh, Phases(signs, nodes), source,
                            [shape.robot.friction_smoothing])
     return _resolve_jumps(solution if spent is None else _after(spent, solution))
@@ -873,5 +878,5 @@ def resolve_on_mesh(solution: Solution, mesh: np.ndarray, guess: Any = None,
 
 
 __all__ = ["FRICTION_SIGNS", "SolveError", "acceleration_jumps", "default_continuation",
-           "detect_phases", "graded_parts", "is_warm_start", "repair_dense", "resolve_on_mesh",
-           "solve", "spread_starts"]
+           "detect_phases", "graded_parts", "is_warm_start", "phase_mesh", "repair_dense",
+           "resolve_on_mesh", "solve", "spread_starts"]

@@ -9,7 +9,7 @@ import pytest
 
 import ocp
 from ocp.collocation import Layout, Phases
-from ocp.solver import _phase_mesh, detect_phases
+from ocp.solver import detect_phases, phase_mesh
 
 STEP = ocp.Step.preset("consistent")
 ROBOT = ocp.Robot.consistent()
@@ -63,7 +63,7 @@ def test_a_flicker_shorter_than_the_shortest_phase_is_merged():
 
 
 def test_phase_mesh_keeps_each_phase_whole():
-    mesh, nodes = _phase_mesh(np.array([0.0, 0.1, 1.0]), 40)
+    mesh, nodes = phase_mesh(np.array([0.0, 0.1, 1.0]), 40)
     assert nodes[0] == 0 and nodes[-1] == mesh.size - 1 == 40
     np.testing.assert_allclose(mesh[list(nodes)], [0.0, 0.1, 1.0], atol=1e-15)
     assert nodes[1] >= 4                                    # at least PHASE_INTERVALS per phase

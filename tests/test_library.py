@@ -366,7 +366,7 @@ def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch,
     def no_rebuild(*args, **kwargs):
         raise AssertionError("the phase mesh was rebuilt")
 
-    monkeypatch.setattr(ocp.solver, "_phase_mesh", no_rebuild)
+    monkeypatch.setattr(ocp.solver, "phase_mesh", no_rebuild)
     warm = ocp.solve(step, robot, "energy", intervals=20, periodic_vertical_velocity=True,
                      friction_sign="exact", initial_guess=exact_seed, dense_repair=2)
     assert warm.success, warm.failure        # v keeps each phase's sign between the points too

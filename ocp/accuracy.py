@@ -24,7 +24,7 @@ from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
 from .trajectory import has_states, robot_of
-from .solver import resolve_on_mesh
+from .mesh_repair import resolve_on_mesh
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
 """The state whose error is estimated (the accelerations are the transcription's, not the robot's)."""

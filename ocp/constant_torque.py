@@ -41,7 +41,7 @@ from .interrupts import stop_on_interrupt
 from .model import CONSTRAINTS, for_robot, model
 from .parameters import ROBOT_PARAMETERS, Robot, Step, check_reachable
 from .solution import dense_tolerance, sample_trajectory
-from .solver import RESTING_VELOCITY
+from .exact import RESTING_VELOCITY
 
 UNKNOWNS = ("ankle_torque", "leg_force", "y0", "xd0", "yd0")
 """The decision variables, in order: ``τ`` [N m], ``F`` [N], ``y(0)`` [m], ``ẋ(0)``, ``ẏ(0)`` [m/s]."""

@@ -40,9 +40,6 @@ MAX_LINES = 600
 
 LONG_MODULES = {
     "compare/cli.py": "the biped command: its parser and one function per subcommand",
-    "ocp/collocation.py": "the transcription: mesh, scheme, constraints and the NLP built once",
-    "ocp/simulation.py": "the forward simulation and its event handling",
-    "ocp/solver.py": "ocp.solve: the continuations, the warm re-solve and the dense repair",
 }
 """The modules over :data:`MAX_LINES` lines, and what they hold."""
 

@@ -363,7 +363,7 @@ def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch,
     def no_rebuild(*args, **kwargs):
         raise AssertionError("the phase mesh was rebuilt")
 
-    monkeypatch.setattr(ocp.solver, "phase_mesh", no_rebuild)
+    monkeypatch.setattr(ocp.exact, "phase_mesh", no_rebuild)
     warm = ocp.solve(ocp.Problem(robot, step, "energy", periodic_vertical_velocity=True, friction_sign="exact"), ocp.DirectCollocation(intervals=20, dense_repair=2), initial_guess=exact_seed)
     assert warm.success, warm.failure        # v keeps each phase's sign between the points too
     assert warm.phase_signs == exact_seed.phase_signs

@@ -223,13 +223,13 @@ def test_contact_is_lost_at_the_known_time(robot):
 def test_the_integrators_reference_is_the_solution_polynomial(paper_solutions):
     # the ODE's reference is the collocation polynomial itself, to round-off, on the mesh nodes
     # (where the interval changes) and between them; beyond them it is not clipped
-    from ocp.simulation import _collocation_polynomials, _solution_reference
+    from ocp.reference import collocation_polynomials, solution_reference
 
     solution = paper_solutions["energy"]
     n, d = solution.intervals, solution.degree
-    data = _solution_reference(solution).data
+    data = solution_reference(solution).data
     mesh, nodes = data[:n + 1], data[n + 1:].reshape(len(ocp.STATE) * (d + 1), n, order="F")
-    function = _collocation_polynomials(n, solution.scheme, d).map(1000)
+    function = collocation_polynomials(n, solution.scheme, d).map(1000)
     t = np.concatenate([solution.mesh_times, solution.interval_times(9)[:, 1:-1].ravel(),
                         np.random.default_rng(0).uniform(0.0, solution.step.duration, 1000)])
     t = np.resize(t, 1000 * (t.size // 1000 + 1))

@@ -149,12 +149,12 @@ def test_guess_from_states_at_is_read_at_the_nlps_own_times(paper_solutions, ste
 
 
 def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, step, robot):
-    from ocp.solver import _initial_from_states
+    from ocp.one_mesh import initial_from_states
 
     solution = paper_solutions["height_100mm"]
     other = ocp.collocation.transcription(solution.transcription.mesh, "legendre", 3, robot.friction,
                               constraint_points=5)   # another NLP, the same polynomials
-    states, end, jerks = other.layout.unpack(_initial_from_states(other, step, StatesAt(solution)))
+    states, end, jerks = other.layout.unpack(initial_from_states(other, step, StatesAt(solution)))
     nodes, own_end, own_jerks = solution.transcription.layout.unpack(solution.w)
     np.testing.assert_allclose(states, nodes, rtol=0, atol=1e-14)
     # the collocation's own jerk, to the continuity Ipopt reached
@@ -164,13 +164,13 @@ def test_guess_from_states_at_on_the_same_mesh_is_the_solution(paper_solutions, 
 
 
 def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutions, step, robot):
-    from ocp.solver import _initial_from_states
+    from ocp.one_mesh import initial_from_states
 
     solution = paper_solutions["height_100mm"]
     shorter = step.replace(duration=0.6)
     problem = ocp.collocation.transcription(np.linspace(0, 1, 21), "legendre", 3, robot.friction)
     guess = StatesAt(solution)
-    w = _initial_from_states(problem, shorter, guess)
+    w = initial_from_states(problem, shorter, guess)
     np.testing.assert_allclose(guess.times[0][:problem.intervals * 4],
                                problem.node_times(0.8).ravel(), rtol=0, atol=1e-15)
     states, end, jerks = problem.layout.unpack(w)

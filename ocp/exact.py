@@ -1,0 +1,226 @@
+"""Exact Coulomb friction: phases of constant sign, their mesh, the exact solve and the rounds
+that split the intervals where the accelerations jump (docs/model.md §10)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .collocation import Phases
+from .model import STATE, for_robot, imposed_constraints
+from .checks import check_real
+from .parameters import Robot
+from .solution import Solution
+from .trajectory import Trajectory, duration_of
+
+from .mesh_repair import split_and_resolve
+from .one_mesh import SolveShape, after, is_warm_start, solve_on_mesh
+
+DETECTION_SAMPLES = 4001
+"""Samples of the friction velocity from which the phases of exact friction are read."""
+
+
+PHASE_INTERVALS = 4
+"""Fewest mesh intervals of one phase of exact friction."""
+
+
+JUMP_ROUNDS = 4
+"""Most rounds of splitting the intervals where the accelerations jump (exact friction)."""
+
+
+JUMP_SPLIT = 8
+"""Parts an interval holding an acceleration jump is split into, per round."""
+
+
+JUMP_WIDTH = 1e-4
+"""Intervals holding a jump are split while longer than this fraction of the step."""
+
+
+JUMP_FRACTION = 0.01
+"""An acceleration change across one interval above this fraction of the largest acceleration
+(and :data:`JUMP_RATIO` times the median change) is a jump that the mesh does not resolve."""
+
+
+JUMP_RATIO = 5.0
+"""See :data:`JUMP_FRACTION`."""
+
+
+RESTING_VELOCITY = 1e-9
+"""``|v|`` [m/s] at or below which a sample of the friction velocity counts as at rest (its sign
+is round-off, e.g. ``ẏ cos θ`` of a constant-height walk)."""
+
+
+SHORTEST_DETECTED_PHASE = 0.02
+"""A run of one sign shorter than this fraction of the step (read from the smooth solution) is
+merged into its neighbours: the smooth optimum's creep at ``|v| ≈ ε`` flickers in sign."""
+
+
+def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
+                  shortest: float = SHORTEST_DETECTED_PHASE) -> tuple[tuple[int, ...], np.ndarray]:
+    """The phases of constant friction sign of a trajectory (docs/model.md §10).
+
+    Parameters
+    ----------
+    trajectory : Solution or object with ``states_at(t)`` and ``.step``
+        Usually the smooth-sign optimum that starts the exact-friction solve.
+    robot : Robot, optional
+        The friction argument; default ``trajectory.robot``.
+    shortest : float
+        Runs of one sign shorter than this fraction of the step are merged into their
+        neighbours (0 to 0.5).
+
+    Returns
+    -------
+    signs : tuple of int
+        ``+1`` / ``−1`` per phase, first to last; empty when ``|v|`` never exceeds
+        :data:`RESTING_VELOCITY` (no friction acts: exact and smooth are the same).
+    bounds : ndarray, shape (P + 1,)
+        Phase boundaries as fractions of the step, from 0 to 1.
+    """
+    shortest = check_real("shortest", shortest, 0.0, 0.5)
+    robot = trajectory.robot if robot is None else robot
+    duration = duration_of(trajectory, "trajectory")
+    t = np.linspace(0.0, duration, DETECTION_SAMPLES)
+    state, jerk = trajectory.states_at(t)
+    velocity = for_robot(robot).evaluate(state, jerk, robot)["friction_velocity"]
+    moving = np.abs(velocity) > RESTING_VELOCITY
+    if not moving.any():
+        return (), np.array([0.0, 1.0])
+    # a sample at rest takes the sign of the last moving one (the first moving one at the start)
+    index = np.maximum.accumulate(np.where(moving, np.arange(velocity.size), -1))
+    index[index < 0] = np.flatnonzero(moving)[0]
+    sign = np.where(velocity[index] >= 0, 1, -1)
+    change = np.flatnonzero(np.diff(sign)) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [sign.size - 1]])
+    runs = [[int(sign[a]), t[a] / duration, t[b] / duration] for a, b in zip(starts, stops)]
+    runs[-1][2] = 1.0
+    while len(runs) > 1:
+        lengths = [stop - begin for _, begin, stop in runs]
+        index = int(np.argmin(lengths))
+        if lengths[index] >= shortest:
+            break
+        if index == 0:
+            runs[1][1] = 0.0
+        elif index == len(runs) - 1:
+            runs[-2][2] = 1.0
+        else:
+            runs[index - 1][2] = runs[index + 1][1] = (runs[index][1] + runs[index][2]) / 2
+        del runs[index]
+        merged = [runs[0]]
+        for run in runs[1:]:
+            if run[0] == merged[-1][0]:
+                merged[-1][2] = run[2]
+            else:
+                merged.append(run)
+        runs = merged
+    return tuple(run[0] for run in runs), np.array([0.0] + [run[2] for run in runs])
+
+
+def phase_mesh(bounds: np.ndarray, intervals: int) -> tuple[np.ndarray, tuple[int, ...]]:
+    """``intervals`` shared among the phases by duration (at least :data:`PHASE_INTERVALS` each),
+    graded within each phase as Chebyshev nodes, ``(1 − cos(π u)) / 2``: the junctions and
+    torque-limit arcs of exact friction sit at the phase ends (docs/model.md §10).
+
+    ``bounds``: the phase boundaries as fractions of the step, from 0 to 1 (as
+    :func:`detect_phases` gives them). Returns the normalized mesh (``intervals`` intervals, more
+    when the phases' :data:`PHASE_INTERVALS` need them) and the node indices where the phases
+    start and end (:attr:`ocp.collocation.Phases.nodes`)."""
+    spans = np.diff(bounds)
+    counts = np.maximum(PHASE_INTERVALS, np.floor(spans * intervals).astype(int))
+    while counts.sum() < intervals:
+        counts[np.argmax(spans * intervals - counts)] += 1
+    nodes = [0.0]
+    for begin, span, count in zip(bounds[:-1], spans, counts):
+        nodes.extend(begin + span * (1 - np.cos(np.pi * np.arange(1, count + 1) / count)) / 2)
+    nodes[-1] = 1.0
+    return np.array(nodes), tuple(int(v) for v in np.concatenate([[0], np.cumsum(counts)]))
+
+
+def acceleration_jumps(solution: Solution) -> np.ndarray:
+    """The mesh intervals inside which the accelerations of a solution jump, shape ``(N,)`` bool.
+
+    A jump of ``ẍ`` or ``ÿ`` (the end of a torque-limit arc, a junction onto ``v = 0``) that
+    falls inside an interval is spread over it by the constant jerk: the change across the
+    interval is then at least :data:`JUMP_FRACTION` of the largest acceleration and
+    :data:`JUMP_RATIO` times the median change, however short the interval.
+    """
+    _, _, jerks = solution.transcription.layout.unpack(solution.w)
+    mesh = solution.mesh_times
+    change = (np.abs(jerks) * np.diff(mesh)).max(axis=0)                 # (N,) [m/s²]
+    state, _ = solution.states_at(mesh)
+    scale = np.abs(state[[STATE.index("xdd"), STATE.index("ydd")]]).max()
+    return (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
+
+
+def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution | None
+                 ) -> Solution:
+    """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
+    smooth one), switch times free; then the intervals where the accelerations jump are split,
+    :func:`resolve_jumps`. ``spent``: the smooth solve of this call, whose stages, iterations
+    and times are added (``None`` for a start from an exact solution).
+
+    A converged exact ``source`` of the same robot and NLP options (:func:`reusable_phases`, a
+    neighbouring step in a sweep) is first re-solved on its own NLP: the same phases (signs
+    and mesh nodes) on the same normalized mesh, with its multipliers; the phase durations are
+    variables, so the step's new ``T`` and switch times need no new mesh, and nothing is built.
+    Only when that does not converge is the phase mesh rebuilt from ``source``'s switch times
+    (that solve's stages and times then count too)."""
+    if reusable_phases(shape, source):
+        problem = source.transcription
+        solution = solve_on_mesh(shape, problem.mesh, problem.phases, source,
+                               [shape.robot.friction_smoothing])
+        if solution.converged:
+            return resolve_jumps(solution)
+        spent = solution            # its stages and times count, then the phase mesh is rebuilt
+    if isinstance(source, Solution) and source.friction_sign == "exact":
+        signs = source.phase_signs
+        bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
+                  / source.step.duration)
+    else:
+        signs, bounds = detect_phases(source, shape.robot)
+        if not signs:       # the joint never moves: no friction acts, the smooth solve is exact
+            return source
+    mesh, nodes = phase_mesh(bounds, intervals)
+    solution = solve_on_mesh(shape, mesh, Phases(signs, nodes), source,
+                           [shape.robot.friction_smoothing])
+    return resolve_jumps(solution if spent is None else after(spent, solution))
+
+
+def reusable_phases(shape: SolveShape, source: Any) -> bool:
+    """Whether ``source`` is a converged exact-friction :class:`Solution` of this robot whose NLP
+    (collocation, constraint points, Ipopt options) this solve can take as it is."""
+    if not (is_warm_start(source, shape.robot) and source.friction_sign == "exact"):
+        return False
+    problem = source.transcription
+    return (problem.collocation.scheme == shape.scheme
+            and problem.collocation.degree == shape.degree
+            and problem.constraint_points == shape.constraint_points
+            and problem.ipopt_options == dict(shape.options)
+            and problem.constraints == imposed_constraints(shape.robot))
+
+
+def resolve_jumps(solution: Solution) -> Solution:
+    """Split every interval inside which the accelerations jump (:func:`acceleration_jumps`)
+    into :data:`JUMP_SPLIT` equal parts and solve again from the last solution (its states, not
+    its multipliers: the NLP is another), until none is left
+    that is longer than :data:`JUMP_WIDTH` ``T``, or for :data:`JUMP_ROUNDS` rounds. Each round
+    divides the width of the interval holding a jump, and with it the ``O(h)`` error the jump
+    leaves in ``J``, by :data:`JUMP_SPLIT`. A re-solve that fails keeps the last solution."""
+    for _ in range(JUMP_ROUNDS):
+        if not solution.converged:
+            break
+        widths = np.diff(solution.mesh_times) / solution.step.duration
+        split = acceleration_jumps(solution) & (widths > JUMP_WIDTH)
+        again = split_and_resolve(solution, split, JUMP_SPLIT) if split.any() else None
+        if again is None:
+            break
+        solution = again
+    return solution
+
+
+__all__ = ["DETECTION_SAMPLES", "JUMP_FRACTION", "JUMP_RATIO", "JUMP_ROUNDS", "JUMP_SPLIT",
+           "JUMP_WIDTH", "PHASE_INTERVALS", "RESTING_VELOCITY", "SHORTEST_DETECTED_PHASE",
+           "acceleration_jumps", "detect_phases", "phase_mesh", "resolve_jumps", "reusable_phases",
+           "solve_exact"]

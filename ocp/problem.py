@@ -26,6 +26,39 @@ from .terms import Integrand, PathConstraint, Terms
 FrictionSign = Literal["smooth", "exact"]
 """How the Coulomb friction's sign is treated (:data:`ocp.parameters.FRICTION_SIGNS`)."""
 
+FRICTION_ARGUMENTS = {"paper": "ydot cos(theta)", "joint": "ldot"}
+"""The friction velocity ``v`` of each friction argument, as :func:`friction_law` names it."""
+
+
+def friction_law(robot: Robot, friction_sign: str) -> str:
+    """The friction law of a robot and a sign treatment, in words.
+
+    Parameters
+    ----------
+    robot : Robot
+        Its ``friction``, ``friction_force`` ``F_c`` [N] and ``friction_smoothing`` ``ε`` [m/s].
+    friction_sign : {"smooth", "exact"}
+        How the sign is treated.
+
+    Returns
+    -------
+    str
+        ``"no friction"``; ``"Coulomb, smoothed: F_c tanh(v / eps), F_c = 12 N, eps = 0.001 m/s,
+        v = ydot cos(theta)"``; or ``"Coulomb with stiction: F_c sgn(v) while sliding, stiction
+        held at its bound +-F_c at rest (phases of constant sign), F_c = 12 N, v = ldot"``.
+    """
+    check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
+    if robot.friction == "none" or robot.friction_force == 0:
+        return "no friction"
+    velocity = FRICTION_ARGUMENTS[robot.friction]
+    if friction_sign == "smooth":
+        return (f"Coulomb, smoothed: F_c tanh(v / eps), F_c = {robot.friction_force:g} N, "
+                f"eps = {robot.friction_smoothing:g} m/s, v = {velocity}")
+    return (f"Coulomb with stiction: F_c sgn(v) while sliding, stiction held at its bound "
+            f"+-F_c at rest (phases of constant sign), F_c = {robot.friction_force:g} N, "
+            f"v = {velocity}")
+
+
 PROBLEM_KEYWORDS = ("cost", "height", "periodic_vertical_velocity", "friction_sign",
                     "constraints")
 """The fields of :class:`Problem` besides the robot and the step (the keyword forms
@@ -132,6 +165,13 @@ class Problem:
                 and self.robot.friction_force != 0)
 
     @property
+    def friction_law(self) -> str:
+        """The friction law of this problem in words (docs/model.md §2, §10): none; Coulomb with
+        a smoothed sign; or Coulomb with its exact sign while sliding and stiction held at the
+        phase's bound ``±F_c`` at rest."""
+        return friction_law(self.robot, self.friction_sign)
+
+    @property
     def terms(self) -> Terms:
         """The user's own cost (if the cost is an :class:`Integrand`) and path constraints."""
         return Terms(self.cost if isinstance(self.cost, Integrand) else None, self.constraints)
@@ -150,4 +190,5 @@ class Problem:
         return (*cost_weights(self.cost), 0.0)
 
 
-__all__ = ["COSTS", "PROBLEM_KEYWORDS", "FrictionSign", "Problem"]
+__all__ = ["COSTS", "FRICTION_ARGUMENTS", "PROBLEM_KEYWORDS", "FrictionSign", "Problem",
+           "friction_law"]

@@ -28,6 +28,7 @@ import numpy as np
 import ga
 import ocp
 from ocp.checks import check_int
+from ocp.resting import resting_share
 
 from ..atomic import atomic_write_bytes
 from ..crossval import CrossValidation
@@ -192,13 +193,25 @@ ROBOT = layout(ocp.Robot, rest=ATTR)
 """``robot/``."""
 STEP = layout(ocp.Step, rest=ATTR)
 
+def _friction_record(solution: ocp.Solution) -> dict[str, Any]:
+    """The friction law of a collocation run and, where its joint rests, what its friction at
+    rest saves (:func:`ocp.resting.resting_share`): attributes for the reader, not read back."""
+    share = resting_share(solution)
+    record = {"friction_law": ocp.problem.friction_law(solution.robot, solution.friction_sign),
+              "rest_fraction": share.rest_fraction}
+    if share.rest_fraction > 0:      # else the same walk, the same J_CE: nothing to price
+        record.update(rest_share_of_energy=share.share,
+                      energy_without_rest_friction=share.energy_without_rest_friction)
+    return record
+
+
 SOLUTION = layout(
     ocp.Solution, rest=ATTR, trajectory=True, solve_time=Attr("solve_time_s"),
     build_time=Attr("build_time_s"), stages=Table(ocp.solution.Stage),
     robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(ROBOT), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
-    derived=lambda s: {"wall_time_s": s.solve_time + s.build_time})
+    derived=lambda s: {"wall_time_s": s.solve_time + s.build_time, **_friction_record(s)})
 """``runs/collocation/<name>/``."""
 
 GA_RESULT = layout(

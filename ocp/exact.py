@@ -154,8 +154,8 @@ def acceleration_jumps(solution: Solution) -> np.ndarray:
     return (change > JUMP_FRACTION * scale) & (change > JUMP_RATIO * np.median(change))
 
 
-def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution | None
-                 ) -> Solution:
+def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution | None,
+                reuse: bool = True) -> Solution:
     """Exact friction: phases read from ``source`` (an exact Solution's own, or detected on a
     smooth one), switch times free; then the intervals where the accelerations jump are split,
     :func:`resolve_jumps`. ``spent``: the smooth solve of this call, whose stages, iterations
@@ -165,9 +165,10 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
     neighbouring step in a sweep) is first re-solved on its own NLP: the same phases (signs
     and mesh nodes) on the same normalized mesh, with its multipliers; the phase durations are
     variables, so the step's new ``T`` and switch times need no new mesh, and nothing is built.
-    Only when that does not converge is the phase mesh rebuilt from ``source``'s switch times
-    (that solve's stages and times then count too)."""
-    if reusable_phases(shape, source):
+    Only when that does not converge (or with ``reuse=False``: the phases carried to a mesh of
+    ``intervals``) is the phase mesh rebuilt from ``source``'s switch times (that solve's
+    stages and times then count too)."""
+    if reuse and reusable_phases(shape, source):
         problem = source.transcription
         solution = solve_on_mesh(shape, problem.mesh, problem.phases, source,
                                [shape.robot.friction_smoothing])

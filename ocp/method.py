@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import ipopt
-from .checks import check_choice, check_int, check_real
+from .checks import check_choice, check_flag, check_int, check_real
 from .collocation import MAX_CONSTRAINT_POINTS, SCHEMES, check_mesh, collocation_coefficients
 from .parameters import load_preset
 
@@ -71,6 +71,10 @@ class DirectCollocation:
         and solving again (0 to 10; 0 keeps the mesh as given).
     starts : int
         Solve from this many starts and return the best (1 to 50, :func:`ocp.solve`).
+    coarse_phases : bool
+        With exact friction, no initial guess and more than 40 equal intervals, one more start:
+        the phases of a 40-interval solve carried to this mesh (:func:`ocp.solve`); the best
+        end is returned and the other in ``Solution.local_optima``.
 
     Raises
     ------
@@ -89,6 +93,7 @@ class DirectCollocation:
     ipopt_options: Mapping[str, Any] = field(default_factory=dict)
     dense_repair: int = 2
     starts: int = 1
+    coarse_phases: bool = True
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -115,6 +120,7 @@ class DirectCollocation:
         set_(self, "dense_repair", check_int("dense_repair", self.dense_repair, 0,
                                              MAX_DENSE_REPAIRS))
         set_(self, "starts", check_int("starts", self.starts, 1, MAX_STARTS))
+        set_(self, "coarse_phases", check_flag("coarse_phases", self.coarse_phases))
 
     @property
     def nodes(self) -> np.ndarray:

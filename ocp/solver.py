@@ -23,7 +23,7 @@ from .solution import (LocalOptimum, SolveError, Solution)
 
 from .exact import (acceleration_jumps, detect_phases, phase_mesh, solve_exact)
 from .mesh_repair import graded_parts, repair_dense, resolve_on_mesh
-from .one_mesh import (SolveShape, default_samples, initial_guess_vector, is_warm_start,
+from .one_mesh import (SolveShape, after, default_samples, initial_guess_vector, is_warm_start,
                        solve_on_mesh)
 
 
@@ -97,7 +97,11 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         converged, else the first start). Start 1 is ``initial_guess`` (or the default walk);
         when ``initial_guess`` is a list or tuple, its entries are the first starts (a GA run's
         best individuals, say); the rest are walks at constant heights spread between
-        ``height_min`` and the leg's reach (:func:`spread_starts`). Every start's end is in
+        ``height_min`` and the leg's reach (:func:`spread_starts`). With exact friction, no
+        ``initial_guess`` and more than :data:`COARSE_INTERVALS` equal intervals, one more start
+        carries the phases of a :data:`COARSE_INTERVALS`-interval solve to the asked mesh
+        (``method.coarse_phases``): a fine smooth solve can settle on another sign sequence,
+        a local optimum the coarse one avoids. Every start's end is in
         :attr:`Solution.local_optima`, best first.
     initial_guess : Solution, object with ``states_at(t)``, mapping, or None
         A solution of the same NLP shape: its decision vector (and its multipliers for the same
@@ -172,6 +176,9 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
     ends = []
     for label, guess in zip(labels[:starts], guesses[:starts]):
         ends.append((label, _solve_start(shape, nodes, guess)))
+    if (problem.exact and method.coarse_phases and initial_guess is None
+            and method.mesh is None and method.intervals > COARSE_INTERVALS):
+        ends.append((f"phases of {COARSE_INTERVALS} intervals", _carried_start(shape, nodes)))
     solution = _best(ends)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
@@ -230,6 +237,24 @@ def _best(ends: list[tuple[str, Solution]]) -> Solution:
                    for label, end in ordered)
     best = ordered[0][1] if rank(ordered[0])[0] < 2 else ends[0][1]
     return dataclasses.replace(best, local_optima=optima)
+
+
+COARSE_INTERVALS = 40
+"""Intervals of the coarse exact-friction solve whose phases :func:`solve` carries to a finer
+mesh (``DirectCollocation.coarse_phases``)."""
+
+
+def _carried_start(shape: SolveShape, nodes: np.ndarray) -> Solution:
+    """Exact friction from the phases of a coarse solve: the default walk solved on
+    :data:`COARSE_INTERVALS` equal intervals, its phases (signs and switch times) carried to a
+    phase mesh of the asked intervals and solved there, then the dense repair. The coarse mesh
+    finds the optimum whose phases a finer smooth solve may miss (docs/model.md §10)."""
+    coarse_method = shape.method.replace(intervals=COARSE_INTERVALS)
+    coarse = _solve_start(SolveShape(shape.problem, coarse_method), coarse_method.nodes, None)
+    if not (coarse.converged and coarse.friction_sign == "exact"):
+        return coarse
+    solution = solve_exact(shape, nodes.size - 1, coarse, None, reuse=False)
+    return repair_dense(after(coarse, solution), shape.method.dense_repair)
 
 
 def _solve_start(shape: SolveShape, nodes: np.ndarray, initial_guess: Any) -> Solution:

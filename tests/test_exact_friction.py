@@ -237,3 +237,18 @@ def test_an_exact_guess_for_another_step_time(low_walk):
     assert shorter.success, shorter.failure
     assert shorter.mesh_times[-1] == pytest.approx(0.6)
     assert np.all(np.diff(shorter.mesh_times) > 0)
+
+
+def test_a_fine_exact_solve_also_carries_the_phases_of_a_coarse_one():
+    """Above 40 intervals, with no guess, one more start: the 40-interval solve's phases on the
+    asked mesh; the best end is returned and both are listed."""
+    robot = ocp.Robot.paper(friction="joint")
+    problem = ocp.Problem(robot, ocp.Step.paper(), height=0.125, friction_sign="exact")
+    solution = ocp.solve(problem, ocp.DirectCollocation(intervals=44))
+    labels = [optimum.start for optimum in solution.local_optima]
+    assert sorted(labels) == ["default", "phases of 40 intervals"]
+    best = min(o.objective for o in solution.local_optima if o.success)
+    assert solution.success and solution.objective == best
+    single = ocp.solve(problem, ocp.DirectCollocation(intervals=44, coarse_phases=False))
+    assert single.local_optima == ()
+    assert ocp.solve(problem, ocp.DirectCollocation(intervals=40)).local_optima == ()

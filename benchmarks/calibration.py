@@ -22,7 +22,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 import numpy as np  # noqa: E402
 
 from compare.calibration import calibrate, evaluate_set, load_unknowns  # noqa: E402
-from compare.reproduction import comparison_preset  # noqa: E402
+from compare.settings import Study  # noqa: E402
 from compare.workers import open_executor  # noqa: E402
 
 
@@ -34,12 +34,13 @@ def main() -> None:
     args = parser.parse_args()
 
     seeds = tuple(load_unknowns().study["seeds"])
-    heights = tuple(comparison_preset("paper")["heights"])
+    study = Study.preset("paper")
+    heights = study.comparison.heights
     values = {"pinion_radius": 0.04, "friction_smoothing": 1e-3, "friction": "paper",
               "friction_sign": "smooth", "y0_max": 0.25, "xd0_max": 6.0, "k_halfwidth": 0.4,
               "penalty": 1000.0, "population": 80}
     began = time.perf_counter()
-    raw = evaluate_set(values, seeds, heights)
+    raw = evaluate_set(study, values, seeds, heights)
     one = time.perf_counter() - began
     runs = raw["energy"].size
     print(f"one evaluation (preset values, seeds {list(seeds)}, {runs} GA runs): {one:.2f} s "

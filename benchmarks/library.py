@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 import ocp
 from compare import library as lib
 from compare.crossval import margins
+from compare.settings import Study
 from compare.workers import open_executor
 
 
@@ -263,7 +264,8 @@ def main() -> int:
         grid = args.consistent_grid
         print(f"\n5. consistent preset (exact friction), minimum CE, grid {grid[0]} m x {grid[1]} "
               f"s, dense_repair {args.consistent_repair}, 1 worker")
-        settings = lib.Settings(preset="consistent", dense_repair=args.consistent_repair)
+        settings = lib.Settings.of(Study.preset("consistent"),
+                                   dense_repair=args.consistent_repair)
         result, wall = _sweep(*grid, ("energy",), 1, settings=settings)
         sweep = result.sweeps["energy"]
         jobs = [p.wall_time for p in sweep.points.values()]

@@ -99,32 +99,32 @@ def _preset(args: argparse.Namespace) -> str:
     return "consistent" if getattr(args, "consistent", False) else "paper"
 
 
-def _periodic(args: argparse.Namespace) -> bool:
-    """``ẏ(0) = ẏ(T)``: asked for with ``--periodic``, or part of the preset's problem."""
-    from ocp.parameters import problem_settings
+def _study(args: argparse.Namespace):
+    """The command's :class:`compare.settings.Study`: its preset read once."""
+    from .settings import Study
 
-    asked = getattr(args, "periodic", False)
-    return bool(asked or problem_settings(_preset(args))["periodic_vertical_velocity"])
-
-
-def _friction_sign(args: argparse.Namespace) -> str:
-    """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the preset's problem."""
-    from ocp.parameters import problem_settings
-
-    return getattr(args, "friction_sign", None) or problem_settings(_preset(args))["friction_sign"]
+    return Study.preset(_preset(args))
 
 
-def _problem(args: argparse.Namespace):
-    import ocp
+def _periodic(args: argparse.Namespace, study: Any) -> bool:
+    """``ẏ(0) = ẏ(T)``: asked for with ``--periodic``, or part of the study's problem."""
+    return bool(getattr(args, "periodic", False) or study.problem.periodic_vertical_velocity)
 
+
+def _friction_sign(args: argparse.Namespace, study: Any) -> str:
+    """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the study's problem's."""
+    return getattr(args, "friction_sign", None) or study.problem.friction_sign
+
+
+def _problem(args: argparse.Namespace, study: Any):
     step_changes = {k: v for k, v in (("length", args.length), ("duration", args.duration))
                     if v is not None}
     robot_changes = {k: v for k, v in (("friction", args.friction),
                                        ("pinion_radius", args.pinion_radius),
                                        ("friction_smoothing", args.smoothing)) if v is not None}
-    preset = _preset(args)
     try:
-        return ocp.Step.preset(preset, **step_changes), ocp.Robot.preset(preset, **robot_changes)
+        return (study.problem.step.replace(**step_changes),
+                study.problem.robot.replace(**robot_changes))
     except ValueError as error:
         text = str(error)
         flag = next((f for name, f in _FIELD_FLAGS.items() if text.startswith(name)), None)
@@ -203,13 +203,14 @@ def _command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ocp
 
     out = _writable_file(args.out)
-    step, robot = _problem(args)
+    study = _study(args)
+    step, robot = _problem(args, study)
     from .progress import solve_progress
 
     with solve_progress("solve"):
         problem = ocp.Problem(robot, step, args.cost, args.height,
-                              periodic_vertical_velocity=_periodic(args),
-                              friction_sign=_friction_sign(args))
+                              periodic_vertical_velocity=_periodic(args, study),
+                              friction_sign=_friction_sign(args, study))
         solution = ocp.solve(problem, ocp.DirectCollocation(
             intervals=args.intervals, degree=args.degree, scheme=args.scheme, starts=args.starts))
     if args.tol is not None:
@@ -248,15 +249,15 @@ def _command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import ocp
 
     out = _writable_file(args.out)
-    step, robot = _problem(args)
-    preset = _preset(args)
+    study = _study(args)
+    step, robot = _problem(args, study)
     problem = ocp.Problem(robot, step, args.cost, args.height,
-                          periodic_vertical_velocity=_periodic(args),
-                          friction_sign=_friction_sign(args))
+                          periodic_vertical_velocity=_periodic(args, study),
+                          friction_sign=_friction_sign(args, study))
     counts = {name: value for name, value in (("population", args.population),
                                               ("generations", args.generations))
               if value is not None}
-    result = ga.optimize(problem, ga.GASettings.preset(preset, **counts), seed=args.seed)
+    result = ga.optimize(problem, study.ga.replace(**counts), seed=args.seed)
     print(f"GA: {result.evaluations} evaluations in {result.wall_time:.3f} s; best within 1 % "
           f"from generation {result.converged_generation()}")
     print("genes: " + ", ".join(f"{k}={v:.5g}" for k, v in result.genes_by_name().items()))
@@ -274,10 +275,11 @@ def _command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .crossval import STAGES, crossvalidate, summary
 
     out = _writable_file(args.out)
-    step, robot = _problem(args)
+    study = _study(args)
+    step, robot = _problem(args, study)
     with _job_bar(1 + len(STAGES), "crossval", time.perf_counter()) as say:
         report = crossvalidate(step, robot, cost=args.cost, seed=args.seed,
-                               intervals=args.intervals, preset=_preset(args), progress=say)
+                               intervals=args.intervals, preset=study, progress=say)
     print(summary(report))
     _save(out, report, argv=argv)
     return 0 if report.order_ok else 1
@@ -297,17 +299,22 @@ def _command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .reproduction import (progress_steps, refined_text, reproduce, sensitivity_text,
                                table_text)
 
+    from .settings import Study
+
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures")
-    step, robot = _problem(args)
+    study = _study(args)
+    step, robot = _problem(args, study)
     started = time.perf_counter()
+    consistent = (Study.preset("consistent") if not args.no_consistent and not args.consistent
+                  else None)
     options = dict(with_sensitivity=not args.no_sensitivity and not args.consistent,
-                   with_crossval=True,
-                   with_consistent=not args.no_consistent and not args.consistent)
-    total = progress_steps(_preset(args), **options)
+                   with_crossval=True)
+    total = progress_steps(study, consistent=consistent, **options)
     with _job_bar(total, "reproduce", started) as say:
         result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
-                           preset=_preset(args), progress=say, **options)
+                           preset=study, progress=say, with_consistent=consistent or False,
+                           **options)
     from .crossval import summary
 
     parts = [("the paper's problem" if not args.consistent else
@@ -365,7 +372,7 @@ def _command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     with evaluation_bar(args.budget, "calibrate", initial=min(done, args.budget)) as advance, \
             open_executor(args.workers, args.scheduler) as executor:
         study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
-                          progress=advance or False)
+                          preset=_study(args), progress=advance or False)
     print(table_text(study))
     print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
           f"this study, {time.perf_counter() - started:.1f} s this run")
@@ -451,7 +458,7 @@ def _show_library(path: str, library: Any) -> None:
     from .library import FAILED, SOLVED
 
     settings = library.settings
-    print(f"{path}: gait library, preset {settings.preset!r}, {settings.intervals} intervals "
+    print(f"{path}: gait library, preset {settings.name!r}, {settings.intervals} intervals "
           f"(degree {settings.degree}), {library.lengths.size} lengths "
           f"{library.lengths[0]:g}-{library.lengths[-1]:g} m x {library.durations.size} "
           f"durations {library.durations[0]:g}-{library.durations[-1]:g} s, "
@@ -503,16 +510,14 @@ def _check_grid_size(lengths: str, durations: str, confirmed: bool) -> None:
 
 
 def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from ocp.parameters import Robot
-
     from .library import FAILED, SOLVED, Settings, check_grid, sweep
     from .progress import count_bar
     from .workers import check_scheduler, check_workers, open_executor
 
     out = _writable_file(args.out)
     figures = writable_folder(args.figures, "--figures") if args.figures else None
-    preset = _preset(args)
-    robot = Robot.preset(preset)
+    study = _study(args)
+    robot = study.problem.robot
     _check_grid_size(args.lengths, args.durations, args.yes)
     try:
         lengths, durations = check_grid(args.lengths, args.durations, robot,
@@ -527,7 +532,7 @@ def _command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)) from None
     costs = (("energy", "torque_change") if args.cost == "both" else (args.cost,)) \
         if args.cost else (("energy",) if args.consistent else ("energy", "torque_change"))
-    settings = Settings(preset=preset, intervals=args.intervals)
+    settings = Settings.of(study, intervals=args.intervals)
     total = lengths.size * durations.size * len(costs)
     started = time.perf_counter()
     # a tqdm bar on a terminal, plain lines in a log

@@ -25,9 +25,10 @@ import ocp
 from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_int, check_real
 from ocp.collocation import MAX_CONSTRAINT_POINTS, check_mesh
-from ocp.parameters import check_problem, problem_settings
+from ocp.parameters import check_problem
 
 from .progress import silent
+from .settings import Study
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
 """The J values a cross-validation reports, in order (``cmaes`` absent from files written before
@@ -155,15 +156,6 @@ REFERENCE_DENSE_REPAIR = 10
 paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
 
 
-def preset_constraint_points(preset: str = "paper") -> int:
-    """The preset's ``[comparison] crossval_constraint_points`` (8 when absent), checked: the
-    interior points per interval where the cross-validation's free collocation imposes the path
-    constraints."""
-    value = ocp.parameters.load_preset(preset)["comparison"].get("crossval_constraint_points", 8)
-    return check_int(f"[comparison] crossval_constraint_points of preset {preset!r}", value, 0,
-                     MAX_CONSTRAINT_POINTS)
-
-
 STAGES = ("CMA-ES on the GA's budget", "the GA refined", "the free collocation")
 """The stages :func:`crossvalidate` announces to its ``progress`` after the GA."""
 
@@ -171,7 +163,7 @@ STAGES = ("CMA-ES on the GA's budget", "the GA refined", "the free collocation")
 def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
                   ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None,
-                  preset: str | None = None, known_optima: Sequence[Any] = (),
+                  preset: Study | str | None = None, known_optima: Sequence[Any] = (),
                   progress: Callable[[str], None] | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
@@ -192,19 +184,21 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Interior points per interval where (c) imposes the path constraints as well: the margins
         are compared on a dense sampling, so (c) is held to the constraints densely too; (c) also
         repairs its mesh up to :data:`REFERENCE_DENSE_REPAIR` times (``ocp.solve``'s
-        ``dense_repair``), as a reference should. Default: the preset's ``[comparison]
-        crossval_constraint_points`` (8 when absent).
+        ``dense_repair``), as a reference should. Default: the study's
+        ``comparison.crossval_constraint_points`` (8 when the preset has none).
     samples : int
         Dense sampling of the margins (at least 2).
     solve_options : dict, optional
-        More keyword arguments of :func:`ocp.solve` for (c). The preset's ``[problem]``
-        (:func:`ocp.parameters.problem_settings`) is passed too, and with ``[comparison] starts
-        = K > 1`` (c) is the best of K starts: the GA's best, its next distinct individuals
-        (:func:`distinct_individuals`), then spread heights.
-    preset : str, optional
-        Preset file in ``data/`` of the GA run and its refinement (``[ga]``, ``refine_tolerance``
-        included) and of the dense tolerance the free collocation is held to; default
-        ``ga_result.preset``, or ``"paper"`` without ``ga_result``.
+        More fields of :class:`ocp.DirectCollocation` for (c). Its problem is the study's
+        (periodicity and friction sign) with ``step``, ``robot`` and ``cost``, and with
+        ``comparison.starts = K > 1`` (c) is the best of K starts: the GA's best, its next
+        distinct individuals (:func:`distinct_individuals`), then spread heights.
+    preset : Study or str, optional
+        The study (:class:`compare.settings.Study`) of the GA run, CMA-ES and the refinement
+        (``study.ga``, its ``refine_tolerance`` included) and of the free collocation's problem,
+        constraint points and starts; or a preset's name, read here into one
+        (:meth:`Study.preset`). Default: the study of the preset ``ga_result.preset`` names, or
+        ``"paper"`` without ``ga_result``.
     known_optima : sequence of ocp.Solution
         Other free optima of the same step, robot and cost (e.g. the comparison's collocation
         run): (c) is the lowest ``J`` among its own solve and these, of those with ``success``
@@ -222,38 +216,39 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     check_int("samples", samples, 2)
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"
-    problem = problem_settings(preset)
-    exact = problem["friction_sign"] == "exact"
+    study = Study.of(preset)
+    problem = study.problem.replace(robot=robot, step=step, cost=cost, height=None)
     if constraint_points is None:
-        constraint_points = preset_constraint_points(preset)
+        constraint_points = study.comparison.crossval_constraint_points
     check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
     for known in known_optima:
         if (not isinstance(known, ocp.Solution) or known.step != step or known.robot != robot
                 or known.cost != cost or known.height is not None
-                or known.periodic_vertical_velocity != problem["periodic_vertical_velocity"]
-                or (known.transcription.interval_signs() is not None) != exact):
+                or known.periodic_vertical_velocity != problem.periodic_vertical_velocity
+                or ((known.transcription.interval_signs() is not None)
+                    != (problem.friction_sign == "exact"))):
             raise ValueError(f"known_optima = {known!r:.80} is not allowed: pass free "
                              f"ocp.Solution optima of this step, robot and cost {cost!r} and of "
-                             f"preset {preset!r}'s problem (periodic_vertical_velocity "
-                             f"{problem['periodic_vertical_velocity']}, friction_sign "
-                             f"{problem['friction_sign']!r})")
+                             f"preset {study.name!r}'s problem (periodic_vertical_velocity "
+                             f"{problem.periodic_vertical_velocity}, friction_sign "
+                             f"{problem.friction_sign!r})")
     say = progress or silent
     if ga_result is None:
         say("the GA")
     best = (ga_result if ga_result is not None
-            else ga.optimize(ocp.Problem.preset(preset, robot=robot, step=step, cost=cost),
-                             ga.GASettings.preset(preset), seed=seed))
+            else ga.optimize(problem, study.ga, seed=seed))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
-    if best.preset != preset:
-        raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = {preset!r}")
+    if best.preset != study.name:
+        raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = "
+                         f"{study.name!r}")
     say(STAGES[0])
-    peer = ga.optimize_cmaes(best.problem, ga.GASettings.preset(preset, bounds=best.bounds),
+    peer = ga.optimize_cmaes(best.problem, study.ga.replace(bounds=best.bounds),
                              evaluations=best.evaluations, seed=best.seed)
     say(STAGES[1])
-    refinement = ga.refine_genes(best, ga.GASettings.preset(preset))
+    refinement = ga.refine_genes(best, study.ga)
     say(STAGES[2])
-    starts = int(ocp.parameters.load_preset(preset)["comparison"].get("starts", 1))
+    starts = study.comparison.starts
     method = ocp.DirectCollocation(intervals=intervals, constraint_points=constraint_points,
                                    dense_repair=REFERENCE_DENSE_REPAIR, starts=starts,
                                    **(solve_options or {}))
@@ -261,7 +256,6 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         guesses = [best] + distinct_individuals(best, starts - 1)
     else:
         guesses = best
-    problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost)
     free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
                      initial_guess=guesses)
     if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
@@ -297,7 +291,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
-    tolerance = float(ocp.parameters.load_preset(preset)["ga"]["refine_tolerance"])
+    tolerance = float(study.ga.refinement["refine_tolerance"])
     if free.violations:
         worst = max(free.violations, key=free.violations.get)
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "

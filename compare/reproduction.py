@@ -21,11 +21,12 @@ import ga
 import ocp
 from ocp.checks import check_flag, check_int, check_seed
 from ocp.collocation import check_mesh
-from ocp.parameters import check_problem, problem_settings
+from ocp.parameters import check_problem
 
 from .crossval import STAGES as CROSSVAL_STAGES
-from .crossval import CrossValidation, crossvalidate, preset_constraint_points
+from .crossval import CrossValidation, crossvalidate
 from .progress import check_progress, message_bar, silent
+from .settings import Study, gene_ranges_with
 from .workers import run_in_processes
 
 METHODS = ("ga", "collocation")
@@ -34,40 +35,9 @@ METHODS = ("ga", "collocation")
 Progress = Callable[[str], None]
 
 
-def comparison_preset(preset: str = "paper") -> dict[str, Any]:
-    """The ``[comparison]`` section of a preset (heights, paper's reductions, sensitivity grid)."""
-    return ocp.parameters.load_preset(preset)["comparison"]
-
-
-TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial", "constant_torque")
-"""``[comparison] torque_change_baseline``: each method's own minimum-TC run (the paper's
-problem); the GA's minimum-TC polynomial for both; or, for both, the cheapest walk of zero
-torque change (:func:`ocp.constant_torque.constant_torque_walk`, docs/model.md §11: the
-well-posed minimum-TC reference of the consistent problem, whose free minimum TC is a family)."""
-
-
 BASELINE_TEXT = {"ga_polynomial": "the GA's minimum-TC polynomial",
                  "constant_torque": "the cheapest walk of zero torque change"}
 """How the tables name a shared TC baseline."""
-
-
-def torque_change_baseline(preset: str = "paper") -> str:
-    """The preset's ``[comparison] torque_change_baseline`` (``"own"`` when absent), checked."""
-    value = str(comparison_preset(preset).get("torque_change_baseline", "own"))
-    if value not in TORQUE_CHANGE_BASELINES:
-        raise ValueError(f"[comparison] torque_change_baseline = {value!r} is not allowed: "
-                         f"one of {', '.join(map(repr, TORQUE_CHANGE_BASELINES))}")
-    return value
-
-
-def crossval_costs(preset: str = "paper") -> tuple[str, ...]:
-    """The preset's ``[comparison] crossval_costs`` (both costs when absent), checked."""
-    costs = tuple(str(c) for c in comparison_preset(preset).get("crossval_costs", ocp.COSTS))
-    for cost in costs:
-        if cost not in ocp.COSTS:
-            raise ValueError(f"[comparison] crossval_costs of preset {preset!r} has {cost!r}: "
-                             f"allowed are {', '.join(map(repr, ocp.COSTS))}")
-    return costs
 
 
 def height_name(height: float) -> str:
@@ -240,25 +210,26 @@ def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]], workers
     return run_in_processes(function, jobs, min(workers, len(jobs)))
 
 
-def _refine(result: Any, preset: str) -> Any:
-    return ga.refine_genes(result, ga.GASettings.preset(preset))
+def _refine(result: Any, settings: ga.GASettings) -> Any:
+    return ga.refine_genes(result, settings)
 
 
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
-                       crossval: dict[str, CrossValidation], preset: str = "paper",
+                       crossval: dict[str, CrossValidation], settings: ga.GASettings,
                        progress: Progress | None = None, workers: int | None = None
                        ) -> RefinedComparison:
     """Refine the GA's minimum-CE and constant-height runs (``ga.refine_genes``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
-    cross-validation of TC, the minimum TC) are refined here, in ``workers`` processes
-    (default one per core; 1 runs in this process).
+    cross-validation of TC, the minimum TC) are refined here with the GA's ``settings`` (the
+    study's :attr:`Study.ga`), in ``workers`` processes (default one per core; 1 runs in this
+    process).
     """
     names = tuple(n for n in comparison.names if n != "torque_change")
     refinements = {name: crossval[name].refinement for name in names if name in crossval}
     todo = [name for name in names if name not in refinements]
-    outcomes = _outcomes(_refine, [(runs[("ga", name)], preset) for name in todo], workers)
+    outcomes = _outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
     for name, refinement in zip(todo, outcomes):
         refinements[name] = refinement
         if progress:
@@ -266,7 +237,7 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
     baseline = comparison.torque_change_baseline_energy
     if baseline is None:  # "own": the GA's own minimum-TC polynomial, refined
         tc = (crossval["torque_change"].refinement if "torque_change" in crossval
-              else ga.refine_genes(runs[("ga", "torque_change")], ga.GASettings.preset(preset)))
+              else ga.refine_genes(runs[("ga", "torque_change")], settings))
         baseline = float(tc.energy)
     energy = np.array([float(refinements[n].objective) for n in names])
     return RefinedComparison(names, energy, np.array([bool(refinements[n].success)
@@ -274,35 +245,40 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                              float(baseline), Reductions.of(dict(zip(names, energy)), baseline))
 
 
-def refine_runs(preset: str = "paper") -> bool:
-    """The preset's ``[comparison] refine_runs`` (``False`` when absent), checked."""
-    return check_flag("[comparison] refine_runs", comparison_preset(preset).get("refine_runs",
-                                                                                 False))
-
-
-def _gene_bounds(step: ocp.Step, height: float | None, ranges: dict[str, Any] | None,
-                 preset: str) -> ga.GeneBounds:
-    section = dict(ocp.parameters.load_preset(preset)["genes"])
-    section.update(ranges or {})
-    return ga.GeneBounds.from_preset(step, height, section=section)
-
-
-def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: int = 0,
+def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
              intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
-             preset: str = "paper", progress: Progress | None = None
-             ) -> dict[tuple[str, str], Any]:
-    """The runs of the comparison, by both methods."""
+             progress: Progress | None = None) -> dict[tuple[str, str], Any]:
+    """The runs of the comparison, by both methods.
+
+    Parameters
+    ----------
+    study : Study
+        The problem (its robot, step, periodicity and friction sign; the cost and height are
+        each run's), the GA's settings and ``[comparison] starts``.
+    heights : list of float, optional
+        The constant heights [m]; default the study's ``comparison.heights``.
+    seed, intervals
+        As in :func:`reproduce`.
+    gene_ranges : dict, optional
+        Entries replacing those of the GA's gene ranges (a sensitivity variant).
+    progress : callable, optional
+        Called with a message before each run.
+    """
     say = progress or silent
+    heights = list(study.comparison.heights) if heights is None else heights
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
-    starts = int(comparison_preset(preset).get("starts", 1))
+    starts = study.comparison.starts
+    section = gene_ranges_with(study.ga, gene_ranges)
+    step = study.problem.step
     runs: dict[tuple[str, str], Any] = {}
     for name, cost, height in cases:
         say(f"ga {name}")
-        problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost, height=height)
+        problem = study.problem.replace(cost=cost, height=height)
         best = runs[("ga", name)] = ga.optimize(
-            problem, ga.GASettings.preset(preset, bounds=_gene_bounds(step, height, gene_ranges,
-                                                                      preset)), seed=seed)
+            problem, study.ga.replace(bounds=ga.GeneBounds.from_preset(step, height,
+                                                                       section=section)),
+            seed=seed)
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
         several = starts > 1 and height is None
@@ -312,31 +288,32 @@ def run_both(step: ocp.Step, robot: ocp.Robot, heights: list[float], *, seed: in
     return runs
 
 
-def torque_change_reference(step: ocp.Step, robot: ocp.Robot, preset: str = "paper"
-                            ) -> ocp.constant_torque.ConstantTorqueWalk:
-    """The minimum-TC reference of a preset's problem: the cheapest walk of zero ``J_TC``
-    (:func:`ocp.constant_torque.constant_torque_walk` with the preset's end conditions)."""
-    periodic = problem_settings(preset)["periodic_vertical_velocity"]
-    return ocp.constant_torque.constant_torque_walk(step, robot,
-                                                    periodic_vertical_velocity=periodic)
+def torque_change_reference(problem: ocp.Problem) -> ocp.constant_torque.ConstantTorqueWalk:
+    """The minimum-TC reference of a problem: the cheapest walk of zero ``J_TC``
+    (:func:`ocp.constant_torque.constant_torque_walk` of its step and robot with its end
+    conditions, ``periodic_vertical_velocity``)."""
+    return ocp.constant_torque.constant_torque_walk(
+        problem.step, problem.robot,
+        periodic_vertical_velocity=problem.periodic_vertical_velocity)
 
 
-def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: str = "paper"
+def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], study: Study
                   ) -> Comparison:
-    """The table and the reductions of a set of runs.
+    """The table and the reductions of a set of runs of ``study``.
 
-    With ``[comparison] torque_change_baseline = "ga_polynomial"`` the reductions against TC of
+    With ``comparison.torque_change_baseline = "ga_polynomial"`` the reductions against TC of
     both methods use the GA's minimum-TC polynomial; with ``"constant_torque"`` (the consistent
-    preset) the cheapest walk of zero torque change, solved here for the runs' step and robot
-    (docs/model.md §11); with ``"own"`` each method's minimum-TC run."""
-    settings = comparison_preset(preset)
-    baseline = torque_change_baseline(preset)
+    preset) the cheapest walk of zero torque change, solved here for the problem of the
+    collocation's minimum-TC run (its step, robot and end conditions, docs/model.md §11); with
+    ``"own"`` each method's minimum-TC run. The table records ``study.name`` as its
+    ``preset``."""
+    settings = study.comparison
+    baseline = settings.torque_change_baseline
     baseline_energy, baseline_success = None, True
     if baseline == "ga_polynomial":
         baseline_energy = float(runs[("ga", "torque_change")].energy)
     elif baseline == "constant_torque":
-        reference = torque_change_reference(runs[("collocation", "torque_change")].step,
-                                            runs[("collocation", "torque_change")].robot, preset)
+        reference = torque_change_reference(runs[("collocation", "torque_change")].problem)
         baseline_energy, baseline_success = float(reference.energy), bool(reference.success)
     energy, torque, success, reductions = {}, {}, {}, {}
     for method in METHODS:
@@ -345,48 +322,49 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], preset: st
         success[method] = np.array([bool(runs[(method, n)].success) for n in names])
         reductions[method] = Reductions.of(dict(zip(names, energy[method])), baseline_energy)
     return Comparison(tuple(names), energy, torque, success, reductions,
-                      float(settings["paper_reduction_vs_torque_change"]),
-                      float(settings["paper_reduction_vs_constant_height"]),
-                      float(settings["paper_best_height"]), baseline, baseline_energy, preset,
+                      settings.paper_reduction_vs_torque_change,
+                      settings.paper_reduction_vs_constant_height,
+                      settings.paper_best_height, baseline, baseline_energy, study.name,
                       baseline_success)
 
 
-def _configuration_reductions(step: ocp.Step, robot: ocp.Robot, heights: list[float],
-                              ranges: dict[str, Any] | None, seed: int, intervals: int,
-                              preset: str) -> dict[str, Reductions]:
+def _configuration_reductions(study: Study, heights: list[float],
+                              ranges: dict[str, Any] | None, seed: int, intervals: int
+                              ) -> dict[str, Reductions]:
     """Both methods' reductions for one configuration (run in a worker process)."""
-    runs = run_both(step, robot, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
-                    preset=preset)
-    return comparison_of(runs, run_names(heights), preset).reductions
+    runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges)
+    return comparison_of(runs, run_names(heights), study).reductions
 
 
-def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: int = 40,
-                preset: str = "paper", workers: int | None = None,
-                progress: Progress | None = None) -> Sensitivity:
+def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
+                workers: int | None = None, progress: Progress | None = None) -> Sensitivity:
     """The reductions over friction argument × pinion radius, and over the gene-range variants.
 
     Parameters
     ----------
-    step, robot : ocp.Step, ocp.Robot
-        The base problem; each configuration changes the robot's friction and pinion radius, or
-        the gene ranges (``[comparison.gene_ranges]`` of the preset).
-    seed, intervals, preset
+    study : Study
+        The base problem (its step and robot) and settings; each configuration changes the
+        robot's friction and pinion radius (``comparison.sensitivity_friction`` ×
+        ``comparison.sensitivity_pinion_radius``), or the gene ranges
+        (``comparison.gene_ranges``).
+    seed, intervals
         As in :func:`reproduce`.
     workers : int, optional
         Worker processes, at least 1 (default: one per core; 1 runs in this process).
     progress : callable, optional
         Called with a message as each configuration finishes.
     """
-    settings = comparison_preset(preset)
-    heights = list(settings["heights"])
+    settings = study.comparison
+    robot = study.problem.robot
+    heights = list(settings.heights)
     configurations = [(friction, float(radius), "preset")
-                      for friction in settings["sensitivity_friction"]
-                      for radius in settings["sensitivity_pinion_radius"]]
+                      for friction in settings.sensitivity_friction
+                      for radius in settings.sensitivity_pinion_radius]
     configurations += [(robot.friction, robot.pinion_radius, variant)
-                       for variant in settings["gene_ranges"]]
+                       for variant in settings.gene_ranges]
     labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
-    jobs = [(step, robot.replace(friction=f, pinion_radius=r), heights,
-             None if v == "preset" else settings["gene_ranges"][v], seed, intervals, preset)
+    jobs = [(study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)), heights,
+             None if v == "preset" else settings.gene_ranges[v], seed, intervals)
             for f, r, v in configurations]
     outcomes = _outcomes(_configuration_reductions, jobs, workers)
     results: list[dict[str, Reductions]] = []
@@ -402,50 +380,51 @@ def sensitivity(step: ocp.Step, robot: ocp.Robot, *, seed: int = 0, intervals: i
         {m: tuple(r[m].best_height for r in results) for m in METHODS})
 
 
-def progress_steps(preset: str = "paper", *, with_crossval: bool = True,
-                   with_sensitivity: bool = True, with_consistent: bool = False) -> int:
+def progress_steps(study: Study, *, with_crossval: bool = True,
+                   with_sensitivity: bool = True, consistent: Study | None = None) -> int:
     """How many messages :func:`reproduce` sends to its ``progress`` (its job list's length):
     two runs per trajectory (GA, collocation), one per stage of each cross-validated cost
     (:data:`compare.crossval.STAGES`), one per sensitivity configuration, and those of the
-    consistent comparison."""
-    settings = comparison_preset(preset)
-    count = 2 * (2 + len(settings["heights"]))
-    count += len(crossval_costs(preset)) * len(CROSSVAL_STAGES) if with_crossval else 0
-    if with_crossval and refine_runs(preset):
-        count += len(settings["heights"]) + ("energy" not in crossval_costs(preset))
+    ``consistent`` study's comparison when one is given."""
+    settings = study.comparison
+    count = 2 * (2 + len(settings.heights))
+    count += len(settings.crossval_costs) * len(CROSSVAL_STAGES) if with_crossval else 0
+    if with_crossval and settings.refine_runs:
+        count += len(settings.heights) + ("energy" not in settings.crossval_costs)
     if with_sensitivity:
-        count += (len(settings["sensitivity_friction"]) * len(settings["sensitivity_pinion_radius"])
-                  + len(settings["gene_ranges"]))
-    if with_consistent:
-        count += progress_steps("consistent", with_crossval=with_crossval, with_sensitivity=False)
+        count += settings.sensitivity_configurations
+    if consistent is not None:
+        count += progress_steps(consistent, with_crossval=with_crossval, with_sensitivity=False)
     return count
 
 
 def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
               intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
-              preset: str = "paper", workers: int | None = None,
+              preset: Study | str = "paper", workers: int | None = None,
               progress: Progress | bool | None = None,
-              with_consistent: bool = False) -> Reproduction:
+              with_consistent: bool | Study = False) -> Reproduction:
     """Run the paper's comparison by both methods (docs/model.md §7), with cross-validation and the
     sensitivity study.
 
     Parameters
     ----------
     step, robot : ocp.Step, ocp.Robot, optional
-        Default: ``[step]`` and ``[robot]`` of ``preset``.
+        Default: the study's (``preset.problem``).
     seed : int
         Seed of every GA run.
     intervals : int
         Collocation mesh.
     with_sensitivity, with_crossval : bool
-        Include the sensitivity study and the cross-validation of the preset's
-        ``[comparison] crossval_costs`` (:func:`crossval_costs`; also on the consistent problem
-        with ``with_consistent``).
-    preset : str
-        Preset file in ``data/``: the heights, gene ranges, sensitivity grid and the paper's
-        numbers of the table (``[comparison]``), the GA's settings (``[ga]``, also of the
-        cross-validation's refinement) and the default step and robot. The collocation runs take
-        :func:`ocp.solve`'s own defaults.
+        Include the sensitivity study and the cross-validation of the study's
+        ``comparison.crossval_costs`` (also on the consistent problem with
+        ``with_consistent``).
+    preset : Study or str
+        The study (:class:`compare.settings.Study`), or the name of a preset file in ``data/``,
+        read once here into one (:meth:`Study.preset`): the heights, gene ranges, sensitivity
+        grid and the paper's numbers of the table (``comparison``), the GA's settings (``ga``,
+        also of the cross-validation's refinement) and the problem (the default step and robot,
+        the periodicity and friction sign). The collocation runs take
+        :class:`ocp.DirectCollocation`'s own defaults but ``intervals`` and ``starts``.
     workers : int, optional
         Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
         per core).
@@ -453,24 +432,27 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         A callable is called with a short message before each run; ``None`` (default) shows a
         bar of the runs when standard error is a terminal and nothing elsewhere, ``True``
         always, ``False`` never.
-    with_consistent : bool
+    with_consistent : bool or Study
         Also run the comparison and its cross-validation (minimum CE, ``crossval_costs``), not
-        the sensitivity study, on the physically consistent problem (``preset="consistent"``,
-        its own step and robot), as :attr:`Reproduction.consistent`.
+        the sensitivity study, on the physically consistent problem (``True``:
+        ``Study.preset("consistent")``, its own step and robot; or the study given), as
+        :attr:`Reproduction.consistent`.
     """
+    study = Study.of(preset)
+    consistent_study = (with_consistent if isinstance(with_consistent, Study)
+                        else Study.preset("consistent")
+                        if check_flag("with_consistent", with_consistent) else None)
     if not callable(check_progress(progress)):
-        total = progress_steps(preset, with_crossval=with_crossval,
-                               with_sensitivity=with_sensitivity, with_consistent=with_consistent)
+        total = progress_steps(study, with_crossval=with_crossval,
+                               with_sensitivity=with_sensitivity, consistent=consistent_study)
         with message_bar(total, "reproduce", progress) as say:
             return reproduce(step, robot, seed=seed, intervals=intervals,
                              with_sensitivity=with_sensitivity, with_crossval=with_crossval,
-                             preset=preset, workers=workers, progress=say or silent,
-                             with_consistent=with_consistent)
+                             preset=study, workers=workers, progress=say or silent,
+                             with_consistent=consistent_study or False)
     started = time.perf_counter()
-    check_flag("with_consistent", with_consistent)
-    settings = ocp.parameters.load_preset(preset)
-    step = step or ocp.Step(**settings["step"])
-    robot = robot or ocp.Robot(**settings["robot"])
+    step = step or study.problem.step
+    robot = robot or study.problem.robot
     check_mesh(intervals, "intervals")  # bad input fails before any run
     check_problem(step, robot, "energy", None)
     check_seed("seed", seed)
@@ -478,35 +460,31 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     check_flag("with_crossval", with_crossval)
     if workers is not None:
         check_int("workers", workers, 1)
-    heights = list(comparison_preset(preset)["heights"])
-    torque_change_baseline(preset)   # a bad baseline fails before any run
-    crossval_costs(preset)
-    refine_runs(preset)
-    preset_constraint_points(preset)
-    names = run_names(heights)
-    runs = run_both(step, robot, heights, seed=seed, intervals=intervals, preset=preset,
-                    progress=progress)
-    table = comparison_of(runs, names, preset)
+    study = study.with_problem(step=step, robot=robot)
+    settings = study.comparison       # its values were checked when it was built
+    names = run_names(list(settings.heights))
+    runs = run_both(study, seed=seed, intervals=intervals, progress=progress)
+    table = comparison_of(runs, names, study)
     crossval = {}
     if with_crossval:
-        for cost in crossval_costs(preset):
+        for cost in settings.crossval_costs:
             crossval[cost] = crossvalidate(
                 step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
-                preset=preset, known_optima=[runs[("collocation", cost)]],
+                preset=study, known_optima=[runs[("collocation", cost)]],
                 progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
                 if progress else None)
-    refined = (refined_comparison(runs, table, crossval, preset, progress, workers)
-               if with_crossval and refine_runs(preset) else None)
-    study = (sensitivity(step, robot, seed=seed, intervals=intervals, preset=preset,
-                         workers=workers, progress=progress) if with_sensitivity else None)
+    refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers)
+               if with_crossval and settings.refine_runs else None)
+    spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,
+                          progress=progress) if with_sensitivity else None)
     consistent = None
-    if with_consistent:
+    if consistent_study is not None:
         say = progress or silent
         consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                               with_crossval=with_crossval, preset="consistent",
+                               with_crossval=with_crossval, preset=consistent_study,
                                workers=workers,
                                progress=lambda message: say(f"consistent: {message}"))
-    return Reproduction(robot, step, runs, table, crossval, study,
+    return Reproduction(robot, step, runs, table, crossval, spread,
                         time.perf_counter() - started, consistent, refined)
 
 

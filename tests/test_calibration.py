@@ -13,6 +13,7 @@ from compare.calibration import (Observable, Unknown, calibrate, distance, latin
                                  load_observables, load_unknowns, observed, pareto_front,
                                  residuals, study_settings, table_text)
 from compare.calibration.store import is_calibration_file, load_calibration, save_calibration
+from compare.settings import Study
 from compare.store import NotOurFile
 from compare.workers import open_executor
 
@@ -166,10 +167,11 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
     stored = load_calibration(out)
     assert stored.parameters(0) == before
     assert table_text(stored) == shown
-    assert stored.settings["preset_digest"] == calibration.preset_digest("paper")
-    monkeypatch.setattr(calibration, "preset_digest", lambda preset: "another problem")
+    paper = Study.preset("paper")
+    assert stored.settings["preset_digest"] == paper.digest == paper.content_digest
     with pytest.raises(ValueError, match="preset_digest"):
-        calibrate(2, out=out, **TINY)
+        calibrate(2, out=out, preset=dataclasses.replace(paper, digest="another problem"),
+                  **TINY)
     assert study.evaluations == 2
 
 

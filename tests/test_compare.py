@@ -15,7 +15,8 @@ import ocp
 from compare import store
 from compare.store import mapping
 from compare.cli import main
-from compare.reproduction import Reductions, comparison_preset, run_names
+from compare.reproduction import Reductions, run_names
+from compare.settings import ComparisonSettings, Study
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +52,7 @@ def test_reductions_by_hand():
 
 @pytest.mark.slow
 def test_comparison_has_every_run_by_both_methods(reproduction):
-    names = run_names(comparison_preset()["heights"])
+    names = run_names(list(Study.preset().comparison.heights))
     assert reproduction.comparison.names == tuple(names)
     for method in ("ga", "collocation"):
         assert np.all(reproduction.comparison.success[method])
@@ -261,24 +262,17 @@ def test_older_files_without_the_newer_fields(reproduction, tmp_path):
     assert back.runs[("ga", "energy")].preset == "paper"
     assert back.runs[("ga", "energy")].optimizer == "ga"
     assert back.runs[("collocation", "energy")].converged == (solution.status == "Solve_Succeeded")
-    assert back.comparison.paper_best_height == comparison_preset("paper")["paper_best_height"]
+    assert back.comparison.paper_best_height == ComparisonSettings.preset("paper").paper_best_height
 
 
 @pytest.fixture
-def small_preset(monkeypatch, tmp_path):
-    """A preset ``small``: the paper's with a 10 x 3 GA, one height and another paper height."""
-    text = (ocp.parameters._preset_path("paper").read_text()
-            .replace("population = 80 ", "population = 10 ")
-            .replace("generations = 50 ", "generations = 3 ")
-            .replace("heights = [0.100, 0.125, 0.128, 0.140, 0.200, 0.250]", "heights = [0.1]")
-            .replace("paper_best_height = 0.100 ", "paper_best_height = 0.125 "))
-    path = tmp_path / "small.toml"
-    path.write_text(text)
-    original = ocp.parameters._preset_path
-    monkeypatch.setattr(ocp.parameters, "_preset_path",
-                        lambda name: path if name == "small" else original(name))
-    yield "small"
-    ocp.parameters._load_preset_cached.cache_clear()
+def small_preset():
+    """A study ``small``: the paper's with a 10 x 3 GA, one height and another paper height
+    (built from the objects, no preset file)."""
+    paper = Study.preset("paper")
+    return Study("small", paper.problem,
+                 paper.ga.replace(population=10, generations=3, name="small"),
+                 paper.comparison.replace(heights=[0.1], paper_best_height=0.125))
 
 
 def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
@@ -302,26 +296,19 @@ def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
             assert report.free.success and getattr(report.free, cost) <= getattr(table_run, cost)
     with pytest.raises(ValueError, match="known_optima = .* is not allowed: pass free"):
         compare.crossvalidate(step, robot, "energy", ga_result=result.runs[("ga", "energy")],
+                              preset=small_preset,
                               known_optima=[result.runs[("collocation", "torque_change")]])
 
 
 @pytest.mark.slow
 def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, small_preset,
-                                                                monkeypatch, tmp_path):
-    text = ocp.parameters._preset_path("small").read_text().replace(
-        "[comparison]\n", "[comparison]\nrefine_runs = true\n")
-    path = tmp_path / "small_refined.toml"
-    path.write_text(text)
-    original = ocp.parameters._preset_path
-    monkeypatch.setattr(ocp.parameters, "_preset_path",
-                        lambda name: path if name == "small_refined" else original(name))
-    assert compare.reproduction.refine_runs("small_refined") is True
-    assert compare.reproduction.refine_runs("paper") is False
+                                                                tmp_path):
+    study = small_preset.replace(comparison=small_preset.comparison.replace(refine_runs=True))
+    assert Study.preset("paper").comparison.refine_runs is False
     said = []
     result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
-                               preset="small_refined", progress=said.append)
-    assert len(said) == compare.reproduction.progress_steps("small_refined",
-                                                            with_sensitivity=False)
+                               preset=study, progress=said.append)
+    assert len(said) == compare.reproduction.progress_steps(study, with_sensitivity=False)
     refined = result.refined
     assert refined.names == ("energy", "height_100mm")
     # the minimum CE is the cross-validation's refinement; the height is refined here

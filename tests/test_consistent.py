@@ -143,10 +143,14 @@ def consistent_comparison():
     """The consistent comparison on a small grid: two heights, 20 intervals."""
     from compare.reproduction import comparison_of, run_both, run_names
 
-    step, robot = ocp.Step.preset("consistent"), ocp.Robot.consistent()
+    from compare.settings import Study
+
+    study = Study.preset("consistent")
+    assert (study.problem.step, study.problem.robot) == (ocp.Step.preset("consistent"),
+                                                         ocp.Robot.consistent())
     heights = [0.100, 0.398]
-    runs = run_both(step, robot, heights, intervals=20, preset="consistent")
-    return runs, comparison_of(runs, run_names(heights), "consistent")
+    runs = run_both(study, heights, intervals=20)
+    return runs, comparison_of(runs, run_names(heights), study)
 
 
 @pytest.mark.slow
@@ -190,16 +194,13 @@ def test_the_consistent_part_survives_the_results_file(consistent_comparison, tm
     assert loaded.local_optima == runs[("collocation", "energy")].local_optima
 
 
-@pytest.mark.slow
-def test_a_bad_torque_change_baseline_is_refused(consistent_comparison, monkeypatch):
-    from compare import reproduction
-    from compare.reproduction import comparison_of, run_names
+def test_a_bad_torque_change_baseline_is_refused():
+    from compare.settings import Study
 
-    runs, _ = consistent_comparison
-    settings = dict(reproduction.comparison_preset("consistent"), torque_change_baseline="best")
-    monkeypatch.setattr(reproduction, "comparison_preset", lambda preset="paper": settings)
-    with pytest.raises(ValueError, match="torque_change_baseline = 'best'"):
-        comparison_of(runs, run_names([0.100, 0.398]), "consistent")
+    comparison = Study.preset("consistent").comparison
+    with pytest.raises(ValueError, match="torque_change_baseline = 'best' is not allowed: use "
+                                         "one of \\('own', 'ga_polynomial', 'constant_torque'\\)"):
+        comparison.replace(torque_change_baseline="best")
 
 
 def test_cli_ga_consistent_runs_from_the_consistent_preset(tmp_path, capsys):

@@ -529,10 +529,11 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
     from types import SimpleNamespace
 
     from compare import reproduction
+    from compare.settings import Study
 
     def run(*args, cost="energy", height=None, **kwargs):
         return SimpleNamespace(energy=1.0 if height is None else 2.0 + (height or 0),
-                               torque_change=1.0, success=True, step=args[0], robot=args[1])
+                               torque_change=1.0, success=True, problem=args[0])
 
     monkeypatch.setattr(reproduction.ga, "optimize", run)
     monkeypatch.setattr(reproduction.ocp, "solve", run)
@@ -548,8 +549,11 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
                         lambda *a, **k: SimpleNamespace(energy=3.0, success=True))
     messages = []
     reproduction.reproduce(workers=1, progress=messages.append, **options)
-    assert len(messages) == reproduction.progress_steps("paper", **options)
-    assert len(messages) > 2 * len(reproduction.comparison_preset()["heights"])
+    consistent = Study.preset("consistent") if options["with_consistent"] else None
+    assert len(messages) == reproduction.progress_steps(
+        Study.preset("paper"), with_crossval=options["with_crossval"],
+        with_sensitivity=options["with_sensitivity"], consistent=consistent)
+    assert len(messages) > 2 * len(Study.preset("paper").comparison.heights)
 
 
 def test_point_metrics_are_computed_once_and_written_onto_nothing():

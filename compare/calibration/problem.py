@@ -20,6 +20,7 @@ import ga
 import ocp
 
 from ..reproduction import height_name
+from ..settings import Study
 
 RUN_COSTS = ("energy", "torque_change")
 """The free runs of an evaluation; the constant heights follow them."""
@@ -192,8 +193,8 @@ def k_halfwidth(values: dict[str, Any]) -> float:
     return min(float(values["k_halfwidth"]), RISE_MAX / float(values["y0_max"]))
 
 
-def _gene_section(values: dict[str, Any], preset: str) -> dict[str, Any]:
-    section = dict(ocp.parameters.load_preset(preset)["genes"])
+def _gene_section(values: dict[str, Any], gene_ranges: Any) -> dict[str, Any]:
+    section = dict(gene_ranges)
     section["y0"] = [section["y0"][0], values["y0_max"]]
     section["xd0"] = [section["xd0"][0], values["xd0_max"]]
     width = k_halfwidth(values)
@@ -201,12 +202,16 @@ def _gene_section(values: dict[str, Any], preset: str) -> dict[str, Any]:
     return section
 
 
-def evaluate_set(values: dict[str, Any], seeds: tuple[int, ...], heights: tuple[float, ...],
-                 generations: int | None = None, preset: str = "paper") -> dict[str, np.ndarray]:
+def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
+                 heights: tuple[float, ...], generations: int | None = None
+                 ) -> dict[str, np.ndarray]:
     """The GA runs of the comparison for one parameter set (a picklable worker job).
 
     Parameters
     ----------
+    study : Study
+        The problem the unknowns change (its step, robot and periodicity) and the GA's settings
+        (its gene ranges, the box the set's ``y0``, ``xd0`` and ``k`` ranges replace).
     values : dict
         A parameter set (:meth:`Unknowns.decode`): ``pinion_radius`` [m],
         ``friction_smoothing`` [m/s], ``y0_max`` [m], ``xd0_max`` [L/T], ``k_halfwidth``,
@@ -216,9 +221,7 @@ def evaluate_set(values: dict[str, Any], seeds: tuple[int, ...], heights: tuple[
     heights : tuple of float
         Constant heights [m].
     generations : int, optional
-        GA generations (default ``[ga] generations`` of the preset, the paper's 50).
-    preset : str
-        The problem the unknowns change.
+        GA generations (default the study's ``ga.generations``, the paper's 50).
 
     Returns
     -------
@@ -228,19 +231,20 @@ def evaluate_set(values: dict[str, Any], seeds: tuple[int, ...], heights: tuple[
         (½∫C dt), ``height_min``/``height_max`` [m] and ``peak_torque`` [N m] on 401 samples,
         ``converged_generation`` (1 % of the final best), ``success``, ``wall_time`` [s].
     """
-    step = ocp.Step.preset(preset)
-    robot = ocp.Robot.preset(preset, pinion_radius=values["pinion_radius"],
-                             friction=values["friction"],
-                             friction_smoothing=values["friction_smoothing"])
-    section = _gene_section(values, preset)
+    step = study.problem.step
+    robot = study.problem.robot.replace(pinion_radius=values["pinion_radius"],
+                                        friction=values["friction"],
+                                        friction_smoothing=values["friction_smoothing"])
+    section = _gene_section(values, study.ga.gene_ranges)
+    counts = {} if generations is None else {"generations": generations}
     cases = [(cost, None) for cost in RUN_COSTS] + [("energy", h) for h in heights]
     raw = {name: np.zeros((len(seeds), len(cases))) for name in RAW_FIELDS}
     for i, seed in enumerate(seeds):
         for j, (cost, height) in enumerate(cases):
-            problem = ocp.Problem.preset(preset, robot=robot, step=step, cost=cost, height=height,
-                                         friction_sign=values["friction_sign"])
-            settings = ga.GASettings.preset(
-                preset, population=int(values["population"]), generations=generations,
+            problem = study.problem.replace(robot=robot, cost=cost, height=height,
+                                            friction_sign=values["friction_sign"])
+            settings = study.ga.replace(
+                population=int(values["population"]), **counts,
                 bounds=ga.GeneBounds.from_preset(step, height, section=section),
                 penalty=float(values["penalty"]))
             result = ga.optimize(problem, settings, seed=int(seed))

@@ -31,7 +31,6 @@ after each batch of evaluations; an interrupted batch writes nothing.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -41,13 +40,13 @@ from typing import Any
 
 import numpy as np
 
-import ocp
 from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
 from ocp.parameters import GENERATIONS_RANGE
 
 from ..progress import check_progress, evaluation_bar, silent
-from ..reproduction import comparison_preset, height_name
+from ..reproduction import height_name
+from ..settings import Study
 from ..workers import SerialExecutor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, residuals)
@@ -72,13 +71,6 @@ def stored_observables(settings: dict[str, Any]) -> tuple[Observable, ...]:
                                       text.description if text else "",
                                       text.source if text else ""))
     return tuple(observables)
-
-
-def preset_digest(preset: str) -> str:
-    """SHA-256 of a preset's content (the problem the unknowns change): a study resumes only
-    on the same problem."""
-    text = json.dumps(ocp.parameters.load_preset(preset), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def latin_hypercube(count: int, dimensions: int, rng: np.random.Generator) -> np.ndarray:
@@ -117,9 +109,14 @@ def _check_settings(budget: Any, seed: Any, seeds: Any, heights: Any, generation
 
 def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
                    heights: Sequence[float] | None = None, generations: int | None = None,
-                   batch: int | None = None, preset: str = "paper",
+                   batch: int | None = None, preset: Study | str = "paper",
                    unknowns: str = "calibration") -> dict[str, Any]:
-    """The settings of a study (defaults from ``[study]`` and the preset's heights), checked.
+    """The settings of a study (defaults from ``[study]`` and the study's heights), checked.
+
+    ``preset`` is the problem the unknowns change (a :class:`compare.settings.Study`, or a
+    preset's name read into one); the settings record its name (``"preset"``) and its
+    content's digest (``"preset_digest"``, :attr:`Study.content_digest`): a study resumes only
+    on the same problem.
 
     Raises
     ------
@@ -128,9 +125,10 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
         ``heights`` without 0.1 m or with fewer than 2, ``generations`` or ``batch`` below 1;
         the message names the parameter.
     """
+    source = Study.of(preset)
     study = load_unknowns(unknowns).study
     seeds = [int(s) for s in study["seeds"]] if seeds is None else list(seeds)
-    heights = (list(comparison_preset(preset)["heights"]) if heights is None
+    heights = (list(source.comparison.heights) if heights is None
                else [float(h) for h in heights])
     batch = int(study["batch"]) if batch is None else batch
     _check_settings(budget, seed, seeds, heights, generations, batch)
@@ -139,8 +137,8 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
     return {"budget": int(budget), "seed": int(seed), "seeds": [int(s) for s in seeds],
             "heights": heights, "generations": 0 if generations is None else int(generations),
             "design_size": int(design), "batch": int(batch),
-            "local_sigma": float(study["local_sigma"]), "preset": preset, "unknowns": unknowns,
-            "preset_digest": preset_digest(preset),
+            "local_sigma": float(study["local_sigma"]), "preset": source.name,
+            "unknowns": unknowns, "preset_digest": source.content_digest,
             # what the points and distances mean: a study resumes only on the same data files
             "ranges": [[u.name, u.low, u.high, u.scale, u.integer] for u in space.continuous],
             "choices": [[key, list(values)] for key, values in space.discrete.items()],
@@ -151,9 +149,10 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
 class _Ledger:
     """The evaluations of a study so far, and the file they are written to."""
 
-    def __init__(self, settings: dict[str, Any], unknowns: Unknowns,
+    def __init__(self, study: Study, settings: dict[str, Any], unknowns: Unknowns,
                  observables: tuple[Observable, ...], stored: Calibration | None,
                  out: Path | None, progress: Callable[[int, float], None] | None) -> None:
+        self.study = study
         self.settings, self.unknowns, self.observables = settings, unknowns, observables
         self.names = ["energy", "torque_change"] + [height_name(h) for h in settings["heights"]]
         self.rows: list[dict[str, Any]] = []
@@ -196,9 +195,9 @@ class _Ledger:
             else:
                 fresh.append((point, combo))
         if fresh:
-            jobs = [(self.unknowns.decode(point, combo), tuple(self.settings["seeds"]),
-                     tuple(self.settings["heights"]), self.settings["generations"] or None,
-                     self.settings["preset"]) for point, combo in fresh]
+            jobs = [(self.study, self.unknowns.decode(point, combo),
+                     tuple(self.settings["seeds"]), tuple(self.settings["heights"]),
+                     self.settings["generations"] or None) for point, combo in fresh]
             began = time.perf_counter()
             for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
                                                                    executor)):
@@ -244,7 +243,7 @@ def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
-              out: str | Path | None = None, preset: str = "paper",
+              out: str | Path | None = None, preset: Study | str = "paper",
               progress: Callable[[int, float], None] | bool | None = None) -> Calibration:
     """Search the unpublished values for the set closest to the paper's observables.
 
@@ -257,9 +256,10 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     seeds : sequence of int, optional
         GA seeds of each evaluation (default ``[study] seeds``, two).
     heights : sequence of float, optional
-        Constant heights [m], holding 0.1 (default the preset's ``[comparison] heights``).
+        Constant heights [m], holding 0.1 (default the study's ``comparison.heights``).
     generations : int, optional
-        GA generations (default the preset's 50; fewer only for tests).
+        GA generations (default the study's ``ga.generations``, the paper's 50; fewer only for
+        tests).
     batch : int, optional
         Design evaluations between two writes of ``out`` (default ``[study] batch``); CMA-ES
         writes after each of its generations. Does not change the result.
@@ -269,8 +269,10 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     out : path-like, optional
         Results file (HDF5, ``calibration/`` group), written atomically after each batch. If it
         holds a study with the same settings, the study resumes from it.
-    preset : str
-        The problem the unknowns change (``data/<preset>.toml``).
+    preset : Study or str
+        The problem the unknowns change and the GA's settings (a
+        :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
+        read once here into one).
     progress : callable, bool or None
         A callable is called ``progress(evaluations_done, distance)`` after each new
         evaluation; ``None`` (default) shows a bar of the evaluations when standard error is a
@@ -286,8 +288,9 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         Bad settings (naming the parameter), or ``out`` holding a study with other settings
         (naming the first one that differs).
     """
+    study = Study.of(preset)
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
-                              generations=generations, batch=batch, preset=preset)
+                              generations=generations, batch=batch, preset=study)
     if executor is not None and not isinstance(executor, Executor):
         raise ValueError(f"executor = {executor!r} is not allowed: a "
                          f"concurrent.futures.Executor or None")
@@ -295,7 +298,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         with evaluation_bar(budget, "calibrate", progress) as advance:
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,
-                             preset=preset, progress=advance or silent)
+                             preset=study, progress=advance or silent)
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
     if out is not None and Path(out).exists():
@@ -306,7 +309,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
                 raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
                                  f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
                                  f"or the same settings to resume it")
-    ledger = _Ledger(settings, unknowns, observables, stored,
+    ledger = _Ledger(study, settings, unknowns, observables, stored,
                      None if out is None else Path(out), progress)
     executor = executor if executor is not None else SerialExecutor()
     rng = np.random.default_rng(settings["seed"])
@@ -365,19 +368,22 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
     return "\n".join(lines)
 
 
-def preset_observables(seeds: Sequence[int] = (0, 1), preset: str = "paper",
+def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "paper",
                        penalty_in_j: bool = False) -> dict[str, float]:
-    """The observables of the preset's own values (no search): the table's middle column."""
-    settings = ocp.parameters.load_preset(preset)
-    robot, genes, config = settings["robot"], settings["genes"], settings["ga"]
-    values = {"pinion_radius": robot["pinion_radius"],
-              "friction_smoothing": robot["friction_smoothing"], "friction": robot["friction"],
-              "friction_sign": settings.get("problem", {}).get("friction_sign", "smooth"),
+    """The observables of a study's own values (no search): the table's middle column.
+
+    ``preset`` is a :class:`compare.settings.Study`, or a preset's name read into one; its
+    robot, friction sign, gene ranges, penalty, population and heights are the values."""
+    study = Study.of(preset)
+    robot, genes, config = study.problem.robot, study.ga.gene_ranges, study.ga
+    values = {"pinion_radius": robot.pinion_radius,
+              "friction_smoothing": robot.friction_smoothing, "friction": robot.friction,
+              "friction_sign": study.problem.friction_sign,
               "y0_max": genes["y0"][1], "xd0_max": genes["xd0"][1],
-              "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config["penalty"],
-              "population": config["population"]}
-    heights = tuple(comparison_preset(preset)["heights"])
-    raw = evaluate_set(values, tuple(seeds), heights, preset=preset)
+              "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config.penalty,
+              "population": config.population}
+    heights = tuple(study.comparison.heights)
+    raw = evaluate_set(study, values, tuple(seeds), heights)
     return observed(raw, ["energy", "torque_change"] + [height_name(h) for h in heights],
                     penalty_in_j)
 

@@ -81,9 +81,10 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     costs : sequence of str
         Any of ``"energy"``, ``"torque_change"``.
     robot : ocp.Robot, optional
-        Default the preset's (``settings.preset``).
+        Default the settings' problem's (``settings.problem.robot``).
     settings : Settings, optional
-        Mesh, degree, repairs and Ipopt options; default :class:`Settings` (paper preset).
+        The problem (periodicity, friction sign, the seed's step), mesh, degree, repairs and
+        Ipopt options; default :class:`Settings` (the paper's problem).
     executor : concurrent.futures.Executor, optional
         Where the jobs run (:func:`compare.workers.open_executor`: a process pool, a Dask
         client's executor); default in this process.
@@ -126,7 +127,10 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     check_int("settings.intervals", settings.intervals, 1, 2000)
     check_int("settings.dense_repair", settings.dense_repair, 0, MAX_DENSE_REPAIRS)
     check_choice("settings.repair", settings.repair, REPAIRS)
-    robot = ocp.Robot.preset(settings.preset) if robot is None else robot
+    if not isinstance(settings.problem, ocp.Problem):
+        raise ValueError(f"settings.problem = {settings.problem!r:.80} is not allowed: pass an "
+                         f"ocp.Problem")
+    robot = settings.problem.robot if robot is None else robot
     if not isinstance(robot, ocp.Robot):
         raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
     lengths, durations = check_grid(lengths, durations, robot)
@@ -145,7 +149,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
                       {cost: Sweep(cost, lengths, durations, {}) for cost in costs})
     if out is not None and Path(out).exists():
         library = store.resume_library(out, library)
-    march = March(library, ocp.Step.preset(settings.preset), executor or SerialExecutor(),
+    march = March(library, settings.problem.step, executor or SerialExecutor(),
                   progress)
     started = time.perf_counter()
     last_write = -math.inf              # the first finished point is checkpointed at once

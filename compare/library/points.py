@@ -13,9 +13,9 @@ from typing import Any
 import numpy as np
 
 import ocp
-from ocp.parameters import problem_settings
 
 from ..crossval import margins
+from ..settings import Study
 from .lookup import table_of
 from .status import FAILED, SOLVED
 
@@ -53,9 +53,10 @@ class Settings:
 
     Attributes
     ----------
-    preset : str
-        The problem's file of ``data/`` (``"paper"``: smooth friction sign; ``"consistent"``:
-        exact sign, periodic ``ẏ``).
+    name : str
+        The name of the problem's preset, a label the library's file keeps (its ``preset``
+        attribute): ``"paper"`` (smooth friction sign) or ``"consistent"`` (exact sign,
+        periodic ``ẏ``); :meth:`of` sets it with :attr:`problem`.
     intervals : int
         Mesh intervals of the library's mesh (equal; the dense repair may refine a point's own).
     degree : int
@@ -74,24 +75,35 @@ class Settings:
         does; with 6 rounds it left 28 of the 99 minimum-CE points of the default grid failing
         the dense check by 1.2e-6 to 7.8e-6; version-1 files without this setting read so,
         :mod:`compare.store.legacy`).
+    problem : ocp.Problem
+        The problem of the preset ``name``: its robot (the sweep's default), step (the grid
+        point nearest it is the seed), periodicity and friction sign; each point sets its own
+        step and cost, the robot is the sweep's. Default ``ocp.Problem.paper()``.
     """
 
-    preset: str = "paper"
+    name: str = "paper"
     intervals: int = 40
     degree: int = 3
     dense_repair: int = 10
     ipopt_options: Mapping[str, Any] = field(default_factory=lambda: dict(LIBRARY_IPOPT))
     repair: str = "graded"
+    problem: ocp.Problem = field(default_factory=ocp.Problem.paper)
+
+    @classmethod
+    def of(cls, study: Study, **changes: Any) -> "Settings":
+        """The settings of a library of ``study``'s problem (its ``name`` and ``problem``);
+        keyword arguments set the other fields (``intervals=20`` ...)."""
+        return cls(name=study.name, problem=study.problem, **changes)
 
     @property
     def friction_sign(self) -> str:
-        """``"smooth"`` or ``"exact"``: the preset's ``[problem] friction_sign``."""
-        return problem_settings(self.preset)["friction_sign"]
+        """``"smooth"`` or ``"exact"``: the problem's ``friction_sign``."""
+        return self.problem.friction_sign
 
     @property
     def periodic(self) -> bool:
-        """The preset's ``[problem] periodic_vertical_velocity``."""
-        return bool(problem_settings(self.preset)["periodic_vertical_velocity"])
+        """The problem's ``periodic_vertical_velocity``."""
+        return self.problem.periodic_vertical_velocity
 
 
 @dataclass(frozen=True, eq=False)

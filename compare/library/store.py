@@ -87,7 +87,7 @@ def library_image(library: Any, command: str | None) -> bytes:
         handle.create_group("runs")
         group = handle.create_group("library")
         settings = library.settings
-        write_attrs(group, {"preset": settings.preset, "intervals": settings.intervals,
+        write_attrs(group, {"preset": settings.name, "intervals": settings.intervals,
                        "degree": settings.degree, "dense_repair": settings.dense_repair,
                        "repair": settings.repair,
                        "ipopt_options": json.dumps(dict(settings.ipopt_options)),
@@ -216,10 +216,12 @@ def load_library(path: str | os.PathLike) -> Any:
             group = subgroup(handle, "library")
             with reading(group.name):
                 a = group.attrs
-                settings = Settings(as_text(a["preset"]), int(a["intervals"]), int(a["degree"]),
+                name = as_text(a["preset"])    # the file's label: today's preset of that name
+                settings = Settings(name, int(a["intervals"]), int(a["degree"]),
                                     int(a["dense_repair"]),
                                     json.loads(as_text(a["ipopt_options"])),
-                                    as_text(library_attribute(a, "repair", version)))
+                                    as_text(library_attribute(a, "repair", version)),
+                                    ocp.Problem.preset(name))
                 costs = json.loads(as_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = read_array(group, "lengths"), read_array(group, "durations")

@@ -38,7 +38,8 @@ import h5py
 import ga
 import ocp
 
-from ..reproduction import Comparison, comparison_preset
+from ..reproduction import Comparison
+from ..settings import ComparisonSettings
 from .image import FORMAT_VERSION
 from .mapping import Attr, Layout, as_text
 
@@ -57,8 +58,8 @@ MISSING: dict[tuple[type, str], Callable[[h5py.Group], Any]] = {
     (ga.Result, "optimizer"): lambda group: "ga",
     (ga.GeneRefinement, "exact_sign"): lambda group: False,
     (ga.GeneRefinement, "periodic_vertical_velocity"): lambda group: False,
-    (Comparison, "paper_best_height"): lambda group: float(
-        comparison_preset("paper")["paper_best_height"]),
+    (Comparison, "paper_best_height"): lambda group: (
+        ComparisonSettings.preset("paper").paper_best_height),
 }
 """``(class, field)`` -> ``missing(group)``: the attributes a version-1 file may lack, and their
 value then."""

@@ -26,7 +26,9 @@ GA_FORBIDDEN = ("ocp.collocation", "ocp.solver", "ocp.accuracy", "ocp.simulation
 OCP_FORBIDDEN = ("ga", "compare")
 """``ocp`` is the bottom layer."""
 
-COMPARE_ABOVE_THE_ROOMS = ("compare.cli", "compare.simulate_command", "compare.command_errors",
+COMPARE_ABOVE_THE_ROOMS = ("compare.cli", "compare.command_parser", "compare.command_common",
+                           "compare.command_solve", "compare.command_studies",
+                           "compare.simulate_command", "compare.command_errors",
                            "compare.figures", "compare.figures_gait", "compare.figures_simulate")
 """The modules of ``compare`` that stand on its rooms: the ``biped`` command and the results'
 figures."""
@@ -39,7 +41,6 @@ MAX_LINES = 600
 """The longest a module of ``ocp``, ``ga`` and ``compare`` is, except :data:`LONG_MODULES`."""
 
 LONG_MODULES = {
-    "compare/cli.py": "the biped command: its parser and one function per subcommand",
     "ocp/collocation.py": "the transcription: mesh, scheme, constraints and the NLP built once",
     "ocp/simulation.py": "the forward simulation and its event handling",
     "ocp/solver.py": "ocp.solve: the continuations, the warm re-solve and the dense repair",

@@ -1,0 +1,187 @@
+"""What the ``biped`` commands share: the study a command's preset loads into (once), its
+problem with the command's flags, the flags' checks, the results file written at the end, the
+progress lines and the printout of one trajectory."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import shlex
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .atomic import can_write_in, is_read_only
+from .command_errors import CommandError
+
+PROGRAM = "biped"
+
+
+def timed_lines(started: float):
+    """A progress callback that prints each message on standard error with the time since
+    ``started`` [s]."""
+    def say(message: str) -> None:
+        print(f"[{time.perf_counter() - started:6.1f} s] {message}", file=sys.stderr, flush=True)
+    return say
+
+
+@dataclass(frozen=True)
+class OutFile:
+    """A results file to write at the end of a command, and what it was when the command began."""
+
+    path: Path
+    fingerprint: Any
+
+
+def writable_file(value: str | None) -> OutFile | None:
+    """Fail before any work when a results file cannot be written."""
+    if value is None:
+        return None
+    from .store import fingerprint
+
+    path = Path(value)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise CommandError(f"--out {value!r} is a folder, not a file")
+    if not folder.is_dir():
+        raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
+    if not can_write_in(folder):
+        raise CommandError(f"--out {value!r}: not writable (folder {str(folder)!r})")
+    if is_read_only(path):
+        raise CommandError(f"--out {value!r}: the file is read-only")
+    return OutFile(path, fingerprint(path))
+
+
+FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
+               "Robot.pinion_radius": "--pinion-radius", "Robot.friction_smoothing": "--smoothing"}
+"""The parameter behind each problem flag, to name the flag in an error."""
+
+
+def preset_name(args: argparse.Namespace) -> str:
+    """The preset file of ``data/`` the command's problem starts from."""
+    return "consistent" if getattr(args, "consistent", False) else "paper"
+
+
+def study_of(args: argparse.Namespace):
+    """The command's :class:`compare.settings.Study`: its preset (:func:`preset_name`) read
+    once, the edge below which every function takes the objects."""
+    from .settings import Study
+
+    return Study.preset(preset_name(args))
+
+
+def periodic(args: argparse.Namespace, study: Any) -> bool:
+    """``ẏ(0) = ẏ(T)``: asked for with ``--periodic``, or part of the study's problem."""
+    return bool(getattr(args, "periodic", False) or study.problem.periodic_vertical_velocity)
+
+
+def friction_sign(args: argparse.Namespace, study: Any) -> str:
+    """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the study's problem's."""
+    return getattr(args, "friction_sign", None) or study.problem.friction_sign
+
+
+def step_and_robot(args: argparse.Namespace, study: Any):
+    """The study's step and robot with the command's ``--length``, ``--duration``,
+    ``--friction``, ``--pinion-radius`` and ``--smoothing``; a bad value names its flag."""
+    step_changes = {k: v for k, v in (("length", args.length), ("duration", args.duration))
+                    if v is not None}
+    robot_changes = {k: v for k, v in (("friction", args.friction),
+                                       ("pinion_radius", args.pinion_radius),
+                                       ("friction_smoothing", args.smoothing)) if v is not None}
+    try:
+        return (study.problem.step.replace(**step_changes),
+                study.problem.robot.replace(**robot_changes))
+    except ValueError as error:
+        text = str(error)
+        flag = next((f for name, f in FIELD_FLAGS.items() if text.startswith(name)), None)
+        raise CommandError(f"{flag}: {text}" if flag else text) from None
+
+
+def problem_of(args: argparse.Namespace):
+    """The command's study (:func:`study_of`) and its ``ocp.Problem``: the study's with the
+    command's step and robot flags, ``--cost``, ``--height``, ``--periodic`` and
+    ``--friction-sign``."""
+    import ocp
+
+    study = study_of(args)
+    step, robot = step_and_robot(args, study)
+    return study, ocp.Problem(robot, step, args.cost, args.height,
+                              periodic_vertical_velocity=periodic(args, study),
+                              friction_sign=friction_sign(args, study))
+
+
+def check_flags(args: argparse.Namespace) -> None:
+    """Range checks of the numeric flags, naming the flag, before any work."""
+    from ocp.checks import check_int, check_real, check_seed
+    from ocp.parameters import GENERATIONS_RANGE, POPULATION_RANGE
+
+    checks = {
+        "tol": lambda v: check_real("--tol", v, 0.0, 1.0, low_open=True, high_open=True),
+        "max_rounds": lambda v: check_int("--max-rounds", v, 1, 100),
+        "intervals": lambda v: check_int("--intervals", v, 1, 2000),
+        "degree": lambda v: check_int("--degree", v, 1, 9),
+        "height": lambda v: check_real("--height", v, 0.0, low_open=True, unit="m"),
+        "seed": lambda v: check_seed("--seed", v),
+        "population": lambda v: check_int("--population", v, *POPULATION_RANGE),
+        "generations": lambda v: check_int("--generations", v, *GENERATIONS_RANGE),
+    }
+    try:
+        for name, check in checks.items():
+            value = getattr(args, name, None)
+            if value is not None:
+                check(value)
+        for value in getattr(args, "offset", None) or ():
+            check_real("--offset", value)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+
+
+def save_results(out: OutFile | None, *items: Any, argv: Sequence[str]) -> None:
+    if out is None:
+        return
+    from .store import ResultsFileChanged, save
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResultsFileChanged)
+        save(out.path, *items, command=shlex.join([PROGRAM, *argv]),
+             unchanged_since=out.fingerprint)
+    for warning in caught:
+        if issubclass(warning.category, ResultsFileChanged):
+            print(f"{PROGRAM}: warning: {warning.message}", file=sys.stderr)
+        else:
+            warnings.showwarning(warning.message, warning.category, warning.filename,
+                                 warning.lineno)
+    print(f"wrote {out.path}")
+
+
+def print_trajectory(name: str, result: Any) -> None:
+    from ocp.trajectory import loopholes
+
+    from .crossval import margins
+
+    samples = result.sample(2001)
+    metric = margins(samples, result.robot)
+    print(f"{name}: success={result.success}  J_CE={result.energy:.6g} N^2 m^2 s  "
+          f"J_TC={result.torque_change:.6g} N^2 m^2/s")
+    print(f"  y in [{1e3 * samples['y'].min():.1f}, {1e3 * samples['y'].max():.1f}] mm, ZMP margin "
+          f"{1e3 * metric['zmp_margin']:.2f} mm where the ground pushes, flight "
+          f"{100 * metric['flight_fraction']:.1f} % of the step, yd(0) - yd(T) = "
+          f"{metric['velocity_jump']:+.4f} m/s")
+    words = loopholes(result)
+    if words:
+        print("  LOOPHOLES of the paper's problem: it " + "; it ".join(words)
+              + " (a walk the robot could not make; see 'biped solve --consistent')")
+
+
+@contextlib.contextmanager
+def job_bar(total: int, description: str, started: float):
+    """A progress callback of messages before each job: a tqdm bar on a terminal (the message
+    as its postfix), else one timed line per message on standard error."""
+    from .progress import message_bar
+
+    with message_bar(total, description) as say:
+        yield say or timed_lines(started)

@@ -1,0 +1,227 @@
+"""The ``biped`` commands of studies and their files: ``calibrate``, ``library`` and ``show``."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+from .atomic import writable_folder
+from .command_common import PROGRAM, study_of, writable_file
+from .command_errors import CommandError
+
+if TYPE_CHECKING:                     # imported lazily where used: the command starts fast
+    from .crossval import CrossValidation
+
+
+def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped calibrate``: the calibration study of the unpublished values (issue 13)."""
+    from ocp.checks import check_int
+
+    from .calibration import calibrate, table_text
+    from .calibration.store import is_calibration_file, load_calibration
+    from .progress import evaluation_bar
+    from .workers import check_scheduler, check_workers, open_executor
+
+    try:
+        check_int("--budget", args.budget, 1, 100_000)
+        check_workers(args.workers)
+        check_scheduler(args.scheduler)
+    except ValueError as error:
+        raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)
+                           .replace("workers must", "--workers must", 1)) from None
+    out = writable_file(args.out)
+    figures = writable_folder(args.figures, "--figures") if args.figures else None
+    done = (load_calibration(out.path).evaluations
+            if out.path.exists() and is_calibration_file(out.path) else 0)
+    if out.path.exists() and not done and not is_calibration_file(out.path):
+        raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
+                           f"give a new file or a study to resume")
+    started = time.perf_counter()
+    with evaluation_bar(args.budget, "calibrate", initial=min(done, args.budget)) as advance, \
+            open_executor(args.workers, args.scheduler) as executor:
+        study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
+                          preset=study_of(args), progress=advance or False)
+    print(table_text(study))
+    print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
+          f"this study, {time.perf_counter() - started:.1f} s this run")
+    print(f"wrote {out.path}")
+    if figures is not None:
+        from .calibration.figures import make_calibration_figures
+
+        for path in make_calibration_figures(study, figures):
+            print(f"wrote {path}")
+    return 0
+
+
+def _show_calibration(path: str) -> int:
+    """``biped show`` of a calibration file: the observables table of its best set."""
+    from .calibration import table_text
+    from .calibration.store import load_calibration
+
+    study = load_calibration(path)
+    shown = {k: v for k, v in study.settings.items()
+             if k not in ("ranges", "choices", "observables")}   # the data files' content
+    print(f"{path}: calibration study, {study.evaluations} of {study.settings['budget']} "
+          f"evaluations, {study.wall_time:.1f} s evaluating; settings {shown}")
+    print(table_text(study))
+    return 0
+
+
+def command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped show``: the summary of a results, gait library or calibration file."""
+    from .calibration.store import is_calibration_file
+    from .library import is_library, load_library
+    from .reproduction import sensitivity_text, table_text
+    from .store import load
+
+    if is_calibration_file(args.file):
+        return _show_calibration(args.file)
+
+    if is_library(args.file):
+        _show_library(args.file, load_library(args.file))
+        return 0
+    results = load(args.file)
+    attributes = results.attributes
+    print(f"{args.file}: created {attributes.get('created')}, prismatic-biped "
+          f"{attributes.get('package_version')}, casadi {attributes.get('casadi_version')}")
+    print(f"command: {attributes.get('command')}")
+    print(f"step: L = {results.step.length:g} m, T = {results.step.duration:g} s; robot: "
+          f"friction {results.robot.friction!r}, r = {results.robot.pinion_radius:g} m, "
+          f"eps = {results.robot.friction_smoothing:g} m/s")
+    if results.comparison is not None:
+        print(table_text(results.comparison))
+    else:
+        print(f"{'run':<28} {'success':>8} {'J_CE':>10} {'J_TC':>10}   (N^2 m^2 s, N^2 m^2/s)")
+        for (method, name), run in sorted(results.runs.items()):
+            print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
+                  f"{run.torque_change:10.4g}")
+    _show_checks(results)
+    if results.sensitivity is not None:
+        print(sensitivity_text(results.sensitivity))
+    if results.consistent is not None:
+        print("\nthe physically consistent problem (consistent/):")
+        print(table_text(results.consistent.comparison))
+        _show_checks(results.consistent)
+    return 0
+
+
+def _show_checks(part: Any) -> None:
+    """The cross-validation lines and the refined GA rows of a results file or its part."""
+    from .reproduction import refined_text
+
+    for cost, report in part.crossval.items():
+        print(f"crossval {cost}: " + report.message + _cmaes_note(report))
+    if part.refined is not None:
+        print(refined_text(part.refined))
+
+
+def _cmaes_note(report: CrossValidation) -> str:
+    """``; CMA-ES J ... (N evaluations)`` for a cross-validation that has its CMA-ES run."""
+    if report.cmaes is None:                           # files written before CMA-ES was added
+        return ""
+    return (f"; CMA-ES J {report.values['cmaes']:.5g} at the GA's budget "
+            f"({report.cmaes.evaluations} evaluations)")
+
+
+def _show_library(path: str, library: Any) -> None:
+    from .library import FAILED, SOLVED
+
+    settings = library.settings
+    print(f"{path}: gait library, preset {settings.name!r}, {settings.intervals} intervals "
+          f"(degree {settings.degree}), {library.lengths.size} lengths "
+          f"{library.lengths[0]:g}-{library.lengths[-1]:g} m x {library.durations.size} "
+          f"durations {library.durations[0]:g}-{library.durations[-1]:g} s, "
+          f"{library.wall_time:.1f} s of sweeping")
+    for cost, sweep in library.sweeps.items():
+        counts = library.counts()[cost]
+        print(f"\n{cost}: {counts[SOLVED]} solved, {counts[FAILED]} failed, {counts['missing']} "
+              f"not yet solved (resume with the same 'biped library' command)")
+        values = sweep.metric(cost)
+        status = sweep.status()
+        unit = "N^2 m^2 s" if cost == "energy" else "N^2 m^2/s"
+        print(f"J_{'CE' if cost == 'energy' else 'TC'} [{unit}], rows L [m], columns T [s]:")
+        corner = "L \\ T"
+        print(f"{corner:>7} " + " ".join(f"{t:>9.3g}" for t in library.durations))
+        for i, length in enumerate(library.lengths):
+            cells = [f"{values[i, j]:9.4g}" if status[i, j] == SOLVED else
+                     f"{'FAILED' if status[i, j] == FAILED else '-':>9}"
+                     for j in range(library.durations.size)]
+            print(f"{length:7.3g} " + " ".join(cells))
+        reasons = sorted({p.message for p in sweep.points.values() if p.status == FAILED})
+        for reason in reasons:
+            print(f"  failed: {reason}")
+
+
+MAX_GRID_POINTS = 10_000
+"""Most points per cost a ``biped library`` sweeps without ``--yes`` (the Python API
+:func:`compare.library.sweep` has no such cap)."""
+
+
+def _axis_count(text: str) -> int | None:
+    """COUNT of a ``START:STOP:COUNT`` flag value; ``None`` when it has none (the grid check
+    names that)."""
+    parts = text.split(":")
+    try:
+        return int(parts[2]) if len(parts) == 3 else None
+    except ValueError:
+        return None
+
+
+def _check_grid_size(lengths: str, durations: str, confirmed: bool) -> None:
+    """Refuse a grid of more than :data:`MAX_GRID_POINTS` points per cost unless ``--yes`` is
+    given, before the grid is built."""
+    counts = (_axis_count(lengths), _axis_count(durations))
+    if confirmed or None in counts or counts[0] * counts[1] <= MAX_GRID_POINTS:
+        return
+    raise CommandError(f"the grid --lengths {lengths} x --durations {durations} has "
+                       f"{counts[0] * counts[1]:,} points per cost ({counts[0]} x {counts[1]}), "
+                       f"more than {MAX_GRID_POINTS:,}: pass --yes to sweep it")
+
+
+def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped library``: the gait library's sweep over a grid of steps (resumable)."""
+    from .library import FAILED, SOLVED, Settings, check_grid, sweep
+    from .progress import count_bar
+    from .workers import check_scheduler, check_workers, open_executor
+
+    out = writable_file(args.out)
+    figures = writable_folder(args.figures, "--figures") if args.figures else None
+    study = study_of(args)
+    robot = study.problem.robot
+    _check_grid_size(args.lengths, args.durations, args.yes)
+    try:
+        lengths, durations = check_grid(args.lengths, args.durations, robot,
+                                        ("--lengths", "--durations"))
+        check_workers(args.workers)
+    except ValueError as error:
+        text = str(error)
+        raise CommandError(text.replace("workers must", "--workers must", 1)) from None
+    try:
+        check_scheduler(args.scheduler)
+    except ValueError as error:
+        raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)) from None
+    costs = (("energy", "torque_change") if args.cost == "both" else (args.cost,)) \
+        if args.cost else (("energy",) if args.consistent else ("energy", "torque_change"))
+    settings = Settings.of(study, intervals=args.intervals)
+    total = lengths.size * durations.size * len(costs)
+    started = time.perf_counter()
+    # a tqdm bar on a terminal, plain lines in a log
+    with count_bar("library", lines=True) as show, \
+            open_executor(args.workers, args.scheduler, jobs=total) as executor:
+        library = sweep(lengths, durations, costs, robot=robot, settings=settings,
+                        executor=executor, out=out.path, progress=show,
+                        command=shlex.join([PROGRAM, *argv]))
+    failed = 0
+    for cost, counts in library.counts().items():
+        failed += counts[FAILED]
+        print(f"{cost}: {counts[SOLVED]} solved, {counts[FAILED]} failed of {total // len(costs)}")
+    print(f"wrote {out.path} ({time.perf_counter() - started:.1f} s)")
+    if figures is not None:
+        from .library.figures import library_figures
+
+        for path in library_figures(library, figures):
+            print(f"wrote {path}")
+    return 1 if failed else 0

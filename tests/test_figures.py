@@ -19,6 +19,7 @@ from compare.calibration import Calibration
 from compare.calibration import figures as calibration_figures
 from compare.library import figures as figures_library
 from compare.reproduction import comparison_of, run_both, run_names
+from compare.settings import Study
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 ALL_FIGURES = ["convergence.png", "torques.png", "paths.png", "zmp.png", "energy_bars.png",
@@ -45,8 +46,9 @@ def _sensitivity() -> compare.Sensitivity:
 def reproduction(step, robot) -> compare.Reproduction:
     """Both methods on min CE, min TC and two heights (a coarse mesh: about 5 s)."""
     heights = [0.100, 0.200]
-    runs = run_both(step, robot, heights, intervals=20)
-    return compare.Reproduction(robot, step, runs, comparison_of(runs, run_names(heights)),
+    study = Study.preset("paper").with_problem(step=step, robot=robot)
+    runs = run_both(study, heights, intervals=20)
+    return compare.Reproduction(robot, step, runs, comparison_of(runs, run_names(heights), study),
                                 sensitivity=_sensitivity())
 
 

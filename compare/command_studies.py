@@ -99,13 +99,40 @@ def command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
             print(f"{method + '/' + name:<28} {str(run.success):>8} {run.energy:10.5f} "
                   f"{run.torque_change:10.4g}")
     _show_checks(results)
+    _show_friction(results.runs)
     if results.sensitivity is not None:
         print(sensitivity_text(results.sensitivity))
     if results.consistent is not None:
         print("\nthe physically consistent problem (consistent/):")
         print(table_text(results.consistent.comparison))
         _show_checks(results.consistent)
+        _show_friction(results.consistent.runs)
     return 0
+
+
+def _show_friction(runs: dict[tuple[str, str], Any]) -> None:
+    """The friction law of the collocation runs, what friction at rest saves of each run's
+    ``J_CE`` (:func:`ocp.resting.resting_share`), and each run's local optima."""
+    import ocp
+    from ocp.resting import resting_share
+
+    solutions = {name: run for (method, name), run in sorted(runs.items())
+                 if method == "collocation"}
+    if not solutions:
+        return
+    laws = {ocp.problem.friction_law(run.robot, run.friction_sign) for run in solutions.values()}
+    print("friction: " + "; ".join(sorted(laws)))
+    print(f"{'collocation run':<22} {'at rest':>8} {'J_CE':>10} {'J_CE no friction at rest':>25} "
+          f"{'saved':>7}")
+    for name, run in solutions.items():
+        share = resting_share(run)
+        saved = f"{100 * share.share:6.1f} %" if share.rest_fraction > 0 else "      -"
+        print(f"{name:<22} {100 * share.rest_fraction:6.1f} % {share.energy:10.6f} "
+              f"{share.energy_without_rest_friction:25.6f} {saved:>7}")
+        for optimum in run.local_optima:
+            outcome = "success" if optimum.success else optimum.status
+            print(f"  local optimum from {optimum.start}: J {optimum.objective:.6g}, J_CE "
+                  f"{optimum.energy:.6g} ({outcome})")
 
 
 def _show_checks(part: Any) -> None:

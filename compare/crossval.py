@@ -87,7 +87,7 @@ class CrossValidation:
     free : ocp.Solution
     cmaes : ga.Result or None
         The CMA-ES run (``optimizer == "cmaes"``, ``evaluations`` its budget spent); ``None``
-        when read from a file written before it was added.
+        when read from a version-1 file without it.
     """
 
     cost: str

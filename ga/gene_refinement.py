@@ -125,8 +125,7 @@ class GeneRefinement:
         ``J`` of ``cost`` at :attr:`genes` by the GA's fitness (with ``sgn`` if
         :attr:`exact_sign`): the number the GA would give these genes. For an exact-sign
         ``J_CE`` it exceeds :attr:`objective` where ``sgn`` of the creep's dips of ~1e-8 m/s
-        reverses the friction (up to 1.2 % on the consistent comparison's runs); ``nan`` in
-        files written before it.
+        reverses the friction; ``nan`` when read from a version-1 file without it.
     """
 
     genes: np.ndarray

@@ -36,7 +36,8 @@ PARAMETERS = ROBOT_PARAMETERS + ("step_length", "step_duration", "energy_weight"
 DEFAULT_IPOPT = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
                  "mumps_permuting_scaling": 0}
 """Ipopt options used unless the caller overrides them. MUMPS's permuting scaling (its default)
-makes each factorization of these KKT systems up to ten times slower (measured at 160 intervals)."""
+is off: it makes each factorization of these KKT systems several times slower on fine meshes
+(benchmarks/solve.py)."""
 
 WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
                     "warm_start_mult_bound_push": 1e-9}

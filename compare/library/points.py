@@ -41,10 +41,8 @@ LIBRARY_IPOPT = {"fast_step_computation": "yes", "mumps_scaling": 0}
 """Ipopt options of a library's solves. A warm re-solve is about 10 Ipopt iterations, and three
 quarters of its time is the linear algebra of the KKT systems (Ipopt's timing statistics);
 these two skip the residual check of each step's linear solve and MUMPS's scaling of each
-factorization. Re-solving the 98 warm points of the default minimum-CE march from their stored
-neighbours (paper preset, quiet machine): median 50.5-53.8 ms with Ipopt's defaults, 43.4-46.3
-ms with these, the same median iterations (9.5); a point still succeeds only if Ipopt converged
-and the dense check holds."""
+factorization (their effect on the warm re-solve time: benchmarks/RESULTS.md, "Gait library").
+A point still succeeds only if Ipopt converged and the dense check holds."""
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ import numpy as np
 import ga
 import ocp
 from ocp.trajectory import FLIGHT_FRACTION
-from ocp.checks import check_int, check_real
+from ocp.checks import check_choice, check_int, check_real
 from ocp.collocation import MAX_CONSTRAINT_POINTS, check_mesh
 from ocp.parameters import check_problem
 
@@ -212,6 +212,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         Bad input (named), or ``ga_result`` of another cost or preset.
     """
     check_problem(step, robot, cost, None)
+    check_choice("cost", cost, ocp.COSTS)     # the table compares J_CE or J_TC by name
     check_mesh(intervals, "intervals")
     check_int("samples", samples, 2)
     if preset is None:

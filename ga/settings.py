@@ -11,6 +11,7 @@ Settings of the method, not of the problem (:class:`ocp.Problem`); validated on 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -95,6 +96,15 @@ class GASettings:
         if missing:
             raise ValueError(f"gene_ranges is missing {missing}: it needs one [low, high] per "
                              f"gene of {GENE_NAMES}")
+        for gene in GENE_NAMES:
+            pair = self.gene_ranges[gene]
+            try:
+                low, high = (float(v) for v in pair)
+            except (TypeError, ValueError):
+                low, high = math.nan, math.nan
+            if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+                raise ValueError(f"gene_ranges[{gene!r}] = {pair!r} is not allowed: a pair "
+                                 f"[low, high] of finite numbers with low <= high")
         set_(self, "dense_check", check_int("dense_check", self.dense_check, 2))
         unknown = sorted(set(self.refinement) - set(REFINE_KEYS))
         if unknown:

@@ -173,7 +173,7 @@ def constraint_violation(solution: Solution, points_per_interval: int = 51) -> n
 
     Returns
     -------
-    ndarray, shape (9, N)
+    ndarray, shape (9 + own constraints, N)
         Rows in the order of :data:`ocp.CONSTRAINTS`; a positive entry is a violation between the
         points where the NLP imposed the constraint (units of each constraint).
     """

@@ -264,7 +264,7 @@ class Transcription:
         else:
             phase = phases.of_interval()
             spans = np.diff(self.mesh[list(phases.nodes)])[phase]
-            steps = (durations[phase] * ca.DM(np.diff(self.mesh) / spans)).T
+            steps = (ca.vec(durations[phase]) * ca.DM(np.diff(self.mesh) / spans)).T
             signs = np.array(phases.signs, dtype=float)[phase]              # (N,)
         colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
 
@@ -295,22 +295,28 @@ class Transcription:
         # is the interval end already, so only the first node is added there).
         if scheme == "radau":
             node_states = start_states[:, 0]
+            node_jerks = jerks[:, 0]
             node_signs = None if signs is None else signs[:1]
         else:
             node_states = ca.horzcat(start_states, end)
+            node_jerks = ca.horzcat(jerks, jerks[:, -1])
             node_signs = None if signs is None else np.append(signs, signs[-1])
         if constraint_points:
             # Extra equally spaced interior points per interval, on the state polynomials.
             extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
             interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
             node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
+            node_jerks = ca.horzcat(node_jerks, ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(
+                1, constraint_points))))
             if signs is not None:
                 node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
         count = node_states.shape[1]
-        at_nodes = evaluate(node_states, ca.DM.zeros(nu, count), node_signs)  # no jerk needed
+        # the model's rows need no jerk; the user's own may (x⃛, y⃛, the torque-change rate)
+        at_nodes = evaluate(node_states, node_jerks if terms.constraints else ca.DM.zeros(nu, count),
+                            node_signs)
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
-        rows = self.model.constraint_names
-        path = path[[rows.index(name) for name in self.constraints + terms.constraint_names], :]
+        own = len(CONSTRAINTS) + np.arange(len(terms.constraints))       # the user's rows
+        path = path[[CONSTRAINTS.index(name) for name in self.constraints] + own.tolist(), :]
         self.path_points = path.shape[1]
         extra_rows = []
         if phases is not None:
@@ -472,7 +478,7 @@ class Transcription:
         first = self.n_equalities + self.n_boundary
         lower[first:] = -np.inf
         if height_holds and "height" in self.constraints:
-            rows = len(self.constraints)     # vec of (rows, points): point by point
+            rows = len(self.constraints) + len(self.terms.constraints)   # vec of (rows, points)
             height = first + self.constraints.index("height") + rows * np.arange(self.path_points)
             upper[height] = np.inf
         return lower, upper

@@ -138,7 +138,8 @@ class Model:
         Returns
         -------
         dict of str to ndarray
-            Each output of :data:`OUTPUTS` as shape ``(K,)``; ``constraints`` as ``(9, K)``.
+            Each output of :data:`OUTPUTS` as shape ``(K,)``; ``constraints`` as
+            ``(9 + own constraints, K)``.
         """
         state = np.atleast_2d(np.asarray(state, dtype=float))
         if state.shape[0] != len(STATE):
@@ -233,6 +234,9 @@ def _term(kind: str, name: str, function: Callable[..., Any], q: dict[str, ca.SX
     except KeyError as error:
         raise ValueError(f"{kind} {name!r} reads {error}, which is not a name of the model: use "
                          f"{sorted(q)}") from None
+    except Exception as error:     # the user's code: say whose it is
+        raise ValueError(f"{kind} {name!r} failed on the model's symbols: "
+                         f"{type(error).__name__}: {error}") from error
     if isinstance(value, (int, float)):
         value = ca.SX(value)
     if not isinstance(value, (ca.SX, ca.MX, ca.DM)) or value.numel() != 1:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from .checks import check_choice, check_flag
-from .model import model
+from .model import CONSTRAINTS, model
 from .parameters import (COSTS, FRICTION_SIGNS, Robot, Step, check_problem, cost_weights,
                          problem_settings)
 from .terms import Integrand, PathConstraint, Terms
@@ -116,6 +116,10 @@ class Problem:
         names = [c.name for c in self.constraints]
         if len(set(names)) != len(names):
             raise ValueError(f"constraints are named {names}: each name once")
+        taken = sorted(set(names) & set(CONSTRAINTS + ("friction_direction",)))
+        if taken:
+            raise ValueError(f"constraints named {taken} are not allowed: the model's own "
+                             f"constraints and friction_direction have those names")
         if self.terms:
             model(self.robot.friction, False, self.terms)   # the user's expressions, checked
         if self.height is not None:

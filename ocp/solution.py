@@ -110,7 +110,7 @@ class Solution:
     interval_error : ndarray, shape (N,), or None
         Estimated relative state error per mesh interval, set by :func:`ocp.refine_mesh` (``None``
         until estimated; see :mod:`ocp.accuracy`).
-    constraint_max : ndarray, shape (9,)
+    constraint_max : ndarray, shape (9 + own constraints,)
         Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
         dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
         entry above ``[collocation] dense_tolerance`` is a violation between the points where
@@ -286,7 +286,8 @@ class Solution:
         return mesh[:-1, None] + np.diff(mesh)[:, None] * fractions[None, :]
 
     def interval_constraints(self, points: int = DENSE_CHECK_POINTS) -> np.ndarray:
-        """Largest value of each path constraint per mesh interval on ``points`` times, (9, N).
+        """Largest value of each path constraint per mesh interval on ``points`` times,
+        ``(9 + own constraints, N)``.
 
         Rows in the order of :data:`ocp.CONSTRAINTS`, each in its own unit (m²/s², m/s², m, and 1 for the torque limits).
         """

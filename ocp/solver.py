@@ -178,7 +178,9 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         ends.append((label, _solve_start(shape, nodes, guess)))
     if (problem.exact and method.coarse_phases and initial_guess is None
             and method.mesh is None and method.intervals > COARSE_INTERVALS):
-        ends.append((f"phases of {COARSE_INTERVALS} intervals", _carried_start(shape, nodes)))
+        carried = _carried_start(shape, nodes)
+        if carried is not None:
+            ends.append((f"phases of {COARSE_INTERVALS} intervals", carried))
     solution = _best(ends)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
@@ -244,15 +246,16 @@ COARSE_INTERVALS = 40
 mesh (``DirectCollocation.coarse_phases``)."""
 
 
-def _carried_start(shape: SolveShape, nodes: np.ndarray) -> Solution:
+def _carried_start(shape: SolveShape, nodes: np.ndarray) -> Solution | None:
     """Exact friction from the phases of a coarse solve: the default walk solved on
     :data:`COARSE_INTERVALS` equal intervals, its phases (signs and switch times) carried to a
     phase mesh of the asked intervals and solved there, then the dense repair. The coarse mesh
-    finds the optimum whose phases a finer smooth solve may miss (docs/model.md §10)."""
+    finds the optimum whose phases a finer smooth solve may miss (docs/model.md §10). ``None``
+    when the coarse solve has no phases (the joint never slides, or it did not converge)."""
     coarse_method = shape.method.replace(intervals=COARSE_INTERVALS)
     coarse = _solve_start(SolveShape(shape.problem, coarse_method), coarse_method.nodes, None)
     if not (coarse.converged and coarse.friction_sign == "exact"):
-        return coarse
+        return None                  # no phases to carry: the default start is this one
     solution = solve_exact(shape, nodes.size - 1, coarse, None, reuse=False)
     return repair_dense(after(coarse, solution), shape.method.dense_repair)
 

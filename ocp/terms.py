@@ -66,8 +66,8 @@ class PathConstraint:
     Parameters
     ----------
     name : str
-        Its name (an identifier other than the model's constraint names), as it appears in
-        ``Solution.violations``.
+        Its name, as it appears in ``Solution.violations``: an identifier other than the model's
+        constraint names and ``friction_direction`` (:class:`ocp.Problem` refuses those).
     function : callable
         ``function(q) -> casadi.SX``, a scalar ``g`` in the user's unit (scale it to order 1:
         the dense check accepts ``g`` up to ``[collocation] dense_tolerance``).

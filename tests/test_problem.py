@@ -237,3 +237,57 @@ def test_the_gene_refinement_refuses_the_users_terms():
     result = ga.optimize(ocp.Problem.paper(height=0.125, constraints=(CAP,)), settings, seed=0)
     with pytest.raises(ValueError, match="start = a result with the problem's own cost"):
         ga.refine_genes(result)
+
+
+def test_a_constraint_may_not_take_a_name_of_the_model():
+    for name in ("zmp_front", "height", "friction_direction"):
+        clash = PathConstraint(name, _horizontal_force_rate)
+        with pytest.raises(ValueError, match=f"constraints named \\['{name}'\\] are not allowed"):
+            ocp.Problem.paper(constraints=(clash,))
+
+
+def test_at_a_constant_height_only_the_height_rows_are_freed_with_own_constraints():
+    problem = ocp.Problem.paper(height=0.125, constraints=(CAP,))
+    nlp = ocp.collocation.transcription(np.linspace(0, 1, 5), "legendre", 3, ROBOT.friction,
+                                        constraint_points=2, terms=problem.terms)
+    lower, upper = nlp.constraint_bounds(False, height_holds=True)
+    first = nlp.n_equalities + nlp.n_boundary
+    rows = len(nlp.constraints) + 1
+    freed = np.flatnonzero(np.isinf(upper[first:first + rows * nlp.path_points])) % rows
+    assert set(freed) == {nlp.constraints.index("height")}
+    assert freed.size == nlp.path_points
+
+
+def test_a_run_with_own_terms_is_not_saved(tmp_path):
+    import compare
+
+    settings = ga.GASettings.preset("paper", population=10, generations=2)
+    result = ga.optimize(ocp.Problem.paper(height=0.125, constraints=(CAP,)), settings, seed=0)
+    path = tmp_path / "own.h5"
+    with pytest.raises(ValueError, match="save: cannot store items\\[0\\], a run of a problem "
+                                         "with its own cost or path constraints"):
+        compare.save(path, result)
+    assert not path.exists()
+
+
+def test_crossvalidate_compares_the_two_costs_only():
+    import compare
+
+    with pytest.raises(ValueError, match="cost = '1.0\\*energy\\+0.01\\*torque_change' is not "
+                                         "allowed"):
+        compare.crossvalidate(STEP, ROBOT, cost=weighted_cost(1.0, 0.01))
+
+
+def test_exact_friction_with_one_phase_builds():
+    """One phase of one sign: the phase duration is the step's (a 1-phase NLP)."""
+    phases = ocp.collocation.Phases((1,), (0, 10))
+    nlp = ocp.collocation.transcription(np.linspace(0, 1, 11), "legendre", 3, "paper",
+                                        phases=phases)
+    assert nlp.layout.phases == 1
+
+
+@pytest.mark.parametrize("pair", [[1.0, 0.0], "a", [0.1], [0.1, float("nan")]])
+def test_gene_ranges_are_checked_when_the_settings_are_made(pair):
+    ranges = {**ga.GASettings.preset("paper").gene_ranges, "y0": pair}
+    with pytest.raises(ValueError, match="gene_ranges\\['y0'\\] = .* is not allowed"):
+        ga.GASettings.preset("paper", gene_ranges=ranges)

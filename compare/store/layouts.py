@@ -313,6 +313,14 @@ def _check_items(items: tuple[Any, ...]) -> None:
             kind = type(item).__name__
             raise ValueError(f"save: cannot store {kind} (argument {index + 2}, items[{index}]):"
                              f" pass ocp.Solution, ga.Result, CrossValidation or Reproduction")
+        terms = (item.transcription.terms if isinstance(item, ocp.Solution)
+                 else item.terms if isinstance(item, ga.Result) else None)
+        if terms:
+            raise ValueError(f"save: cannot store items[{index}], a run of a problem with its "
+                             f"own cost or path constraints (ocp.terms: {terms.constraint_names}"
+                             f"{', cost ' + repr(terms.cost.name) if terms.cost else ''}): a "
+                             f"results file cannot hold the functions; save its samples "
+                             f"(result.sample(n)) instead")
 
 
 def _file_image(items: tuple[Any, ...], command: str | None, samples: int) -> bytes:

@@ -12,6 +12,7 @@ from compare import cli
 from compare.calibration import (Observable, Unknown, calibrate, distance, latin_hypercube,
                                  load_observables, load_unknowns, observed, pareto_front,
                                  residuals, study_settings, table_text)
+from compare.calibration.problem import per_seed
 from compare.calibration.store import is_calibration_file, load_calibration, save_calibration
 from compare.settings import Study
 from compare.store import NotOurFile
@@ -106,6 +107,20 @@ def test_observed_on_a_hand_made_table():
     assert with_penalty["excess_of_100mm"] == pytest.approx(values["excess_of_100mm"])
     all_values = {o.name: 0.0 for o in load_observables()} | values
     assert np.isfinite(residuals(all_values, load_observables())).all()
+
+
+def test_the_observables_are_the_median_over_the_seeds():
+    """Three seeds whose reductions vs TC are 0.1, 0.3 and 0.9: the observable is 0.3 (the
+    median), not the mean 0.433; per_seed keeps the spread."""
+    names = ["energy", "torque_change", "height_100mm"]
+    raw = {"energy": np.array([[0.09, 0.10, 0.10], [0.07, 0.10, 0.10], [0.01, 0.10, 0.10]]),
+           "penalty": np.zeros((3, 3)), "height_min": np.full((3, 3), 0.1),
+           "height_max": np.full((3, 3), 0.2), "peak_torque": np.ones((3, 3)),
+           "converged_generation": np.full((3, 3), 10.0)}
+    spread = per_seed(raw, names, penalty_in_j=False)["reduction_vs_torque_change"]
+    assert spread == pytest.approx([0.1, 0.3, 0.9])
+    assert observed(raw, names, penalty_in_j=False)["reduction_vs_torque_change"] == \
+        pytest.approx(0.3)
 
 
 def test_latin_hypercube_fills_every_slice_and_the_pareto_front():

@@ -263,7 +263,20 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
 
 def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool
              ) -> dict[str, float]:
-    """The observables of one evaluation, the mean over its seeds.
+    """The observables of one evaluation, the median over its seeds (:func:`per_seed`).
+
+    Returns
+    -------
+    dict of str to float
+        One value per observable of ``data/observables.toml``.
+    """
+    return {name: float(np.median(value))
+            for name, value in per_seed(raw, names, penalty_in_j).items()}
+
+
+def per_seed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool
+             ) -> dict[str, np.ndarray]:
+    """The observables of one evaluation for each of its seeds (their spread over the seeds).
 
     Parameters
     ----------
@@ -276,8 +289,8 @@ def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
 
     Returns
     -------
-    dict of str to float
-        One value per observable of ``data/observables.toml``.
+    dict of str to ndarray, shape (seeds,)
+        One array per observable of ``data/observables.toml``.
     """
     j = raw["energy"] + (raw["penalty"] if penalty_in_j else 0.0)
     column = {name: k for k, name in enumerate(names)}
@@ -285,7 +298,7 @@ def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
     ce, tc = column["energy"], column["torque_change"]
     hundred = column[height_name(0.1)]
     by_height = j[:, heights]
-    per_seed = {
+    values = {
         "reduction_vs_torque_change": 1.0 - j[:, ce] / j[:, tc],
         "reduction_vs_100mm": 1.0 - j[:, ce] / j[:, hundred],
         "excess_of_100mm": j[:, hundred] / by_height.min(axis=1) - 1.0,
@@ -295,7 +308,7 @@ def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
         "peak_torque": np.maximum(raw["peak_torque"][:, ce], raw["peak_torque"][:, tc]),
         "converged_generation": raw["converged_generation"][:, ce],
     }
-    return {name: float(np.mean(value)) for name, value in per_seed.items()}
+    return {name: np.asarray(value, dtype=float) for name, value in values.items()}
 
 
 def residuals(values: dict[str, float], observables: Sequence[Observable]) -> np.ndarray:

@@ -49,7 +49,7 @@ from ..reproduction import height_name
 from ..settings import Study
 from ..workers import SerialExecutor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
-                      load_observables, load_unknowns, observed, residuals)
+                      load_observables, load_unknowns, observed, per_seed, residuals)
 from .result import Calibration
 from .store import load_calibration, save_calibration
 
@@ -348,19 +348,25 @@ def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
 
 
 def table_text(study: Calibration, preset_values: dict[str, float] | None = None) -> str:
-    """The observables table: paper, (optionally) our preset, and the best set found."""
+    """The observables table: paper, (optionally) our preset, and the best set found (the
+    median over its seeds, and their range)."""
     observables = {o.name: o for o in stored_observables(study.settings)}
     index, pen = study.best()
     best = study.observed[index, pen]
+    spread = per_seed({name: values[index] for name, values in study.raw.items()},
+                      study.run_names, bool(pen))
     header = f"{'observable':<28} {'paper':>9}" + (f" {'preset':>9}" if preset_values else "") \
-        + f" {'best set':>9} {'residual':>9}   source"
+        + f" {'best set':>9} {'seeds from':>10} {'to':>9} {'residual':>9}   source"
     lines = [header]
     for k, name in enumerate(study.observable_names):
         item = observables[name]
         r = residuals({name: best[k]}, [item])[0]
+        low, high = (float(np.min(spread[name])), float(np.max(spread[name]))) \
+            if name in spread else (np.nan, np.nan)
         lines.append(f"{name:<28} {item.paper:9.4g}"
                      + (f" {preset_values[name]:9.4g}" if preset_values else "")
-                     + f" {best[k]:9.4g} {r:+9.2f}   {item.source[:60]}")
+                     + f" {best[k]:9.4g} {low:10.4g} {high:9.4g} {r:+9.2f}   "
+                     + item.source[:48])
     lines.append(f"distance {study.distance[index, pen]:.3f} (evaluation {index} of "
                  f"{study.evaluations}, {PHASES[study.phase[index]]} phase)")
     lines.append("best set: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"

@@ -12,7 +12,8 @@ set is ``D = sqrt(Σ w_i r_i² / Σ w_i)``: ``D = 1`` is one tolerance off on av
 (:func:`residuals`, :func:`distance`).
 
 **Search.** One *evaluation* is the GA runs of the comparison (minimum CE, minimum TC and each
-constant height) for every seed of ``[study] seeds``: 16 GA runs with two seeds. The budget is
+constant height) for every seed of ``[study] seeds``: 8 GA runs a seed, scored on the median over
+the seeds (:func:`observed`; each seed's values are kept, :func:`per_seed`). The budget is
 spent in two phases: a Latin hypercube over the continuous unknowns, the discrete combinations
 (friction argument × sign) dealt to its points in turn, then CMA-ES (pycma) from the best design
 point, over the continuous unknowns of its discrete combination. We chose the design first

@@ -112,11 +112,12 @@ def test_observed_on_a_hand_made_table():
 def test_the_observables_are_the_median_over_the_seeds():
     """Three seeds whose reductions vs TC are 0.1, 0.3 and 0.9: the observable is 0.3 (the
     median), not the mean 0.433; per_seed keeps the spread."""
-    names = ["energy", "torque_change", "height_100mm"]
-    raw = {"energy": np.array([[0.09, 0.10, 0.10], [0.07, 0.10, 0.10], [0.01, 0.10, 0.10]]),
-           "penalty": np.zeros((3, 3)), "height_min": np.full((3, 3), 0.1),
-           "height_max": np.full((3, 3), 0.2), "peak_torque": np.ones((3, 3)),
-           "converged_generation": np.full((3, 3), 10.0)}
+    names = ["energy", "torque_change", "height_100mm", "height_125mm"]
+    raw = {"energy": np.array([[0.09, 0.10, 0.10, 0.11], [0.07, 0.10, 0.10, 0.11],
+                               [0.01, 0.10, 0.10, 0.11]]),
+           "penalty": np.zeros((3, 4)), "height_min": np.full((3, 4), 0.1),
+           "height_max": np.full((3, 4), 0.2), "peak_torque": np.ones((3, 4)),
+           "converged_generation": np.full((3, 4), 10.0)}
     spread = per_seed(raw, names, penalty_in_j=False)["reduction_vs_torque_change"]
     assert spread == pytest.approx([0.1, 0.3, 0.9])
     assert observed(raw, names, penalty_in_j=False)["reduction_vs_torque_change"] == \

@@ -277,8 +277,8 @@ class Fitness:
         custom = rows[4] if self.terms else np.zeros_like(energy)
         penalty = 0.5 * self.penalty * violated_time
         integrals = dict(zip(COSTS, (energy, torque_change)))
-        objective = (custom if self.terms.cost is not None
-                     else objective_of(self.cost, energy, torque_change))
+        objective = objective_of(self.cost, energy, torque_change,
+                                 custom if self.terms.cost is not None else None)
         return FitnessValues(cost=objective + penalty, **integrals, penalty=penalty,
                              violation=violation, custom=custom)
 

@@ -53,7 +53,7 @@ import numpy as np
 from ocp import ipopt
 from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem
-from ocp.parameters import objective_of as cost_objective
+from ocp.parameters import objective_of
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
@@ -217,7 +217,7 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     state, jerk = states(t_quad)
     values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
     names = list(model(friction, False).point.name_out())
-    rate = cost_objective(cost, values[names.index("energy_rate")],
+    rate = objective_of(cost, values[names.index("energy_rate")],
                         values[names.index("torque_change_rate")])
     objective = ca.dot(rate.T, ca.vertcat(*quadrature))
 
@@ -379,9 +379,9 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
 
     def fitness_of(genes: np.ndarray) -> float:
         values = fitness(genes[None, :])
-        return float(cost_objective(cost, values.energy, values.torque_change)[0])
+        return float(objective_of(cost, values.energy, values.torque_change)[0])
 
-    def objective_of(genes: np.ndarray) -> float:
+    def objective_at(genes: np.ndarray) -> float:
         # the exact-friction problem's J_CE: the phase's sign also where the walk creeps
         return phase_energy(genes, step, robot, periodic)[0] if phased else fitness_of(genes)
 
@@ -389,10 +389,10 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         return _structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
 
     genes = start.genes.copy()
-    start_objective = objective_of(genes)
+    start_objective = objective_at(genes)
     # The NLP's scale: the smooth J at the start (the phase NLP's too, for one scale per start).
     smooth = dataclasses.replace(fitness, exact_sign=False)(genes[None, :])
-    smooth_start = (float(cost_objective(cost, smooth.energy, smooth.torque_change)[0])
+    smooth_start = (float(objective_of(cost, smooth.energy, smooth.torque_change)[0])
                     if exact_sign else start_objective)
     scale = 1.0 / max(smooth_start, 1e-12)
     target = robot.friction_smoothing
@@ -439,7 +439,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         rounds, solve_time = rounds + phase.rounds, solve_time + phase.solve_time
         nlp_objective, verified = phase.nlp_objective, phase.verified
     values = fitness(genes[None, :])
-    objective = objective_of(genes)
+    objective = objective_at(genes)
     constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]),
                                        periodic, exact_sign=phased)[0]
     return GeneRefinement(
@@ -451,7 +451,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
                      and np.all(constraint_max <= float(config["refine_tolerance"]))),
         iterations=iterations, rounds=rounds, constraint_max=constraint_max,
         solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
-        fitness_objective=float(cost_objective(cost, values.energy, values.torque_change)[0]))
+        fitness_objective=float(objective_of(cost, values.energy, values.torque_change)[0]))
 
 
 __all__ = ["GeneRefinement", "refine_genes"]

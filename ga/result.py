@@ -115,9 +115,7 @@ class Result:
         """``J`` of the minimized cost without the penalty: :attr:`energy` [N² m² s],
         :attr:`torque_change` [N² m²/s], or their weighted sum
         (:func:`ocp.parameters.weighted_cost`)."""
-        if self.custom_cost is not None:
-            return self.custom_cost
-        return objective_of(self.cost, self.energy, self.torque_change)
+        return objective_of(self.cost, self.energy, self.torque_change, self.custom_cost)
 
     def genes_by_name(self) -> dict[str, float]:
         """``{gene name: value}`` [SI]."""

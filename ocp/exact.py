@@ -171,7 +171,7 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
     if reuse and reusable_phases(shape, source):
         problem = source.transcription
         solution = solve_on_mesh(shape, problem.mesh, problem.phases, source,
-                               [shape.robot.friction_smoothing])
+                                 [shape.robot.friction_smoothing])
         if solution.converged:
             return resolve_jumps(solution)
         spent = solution            # its stages and times count, then the phase mesh is rebuilt
@@ -185,7 +185,7 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
             return source
     mesh, nodes = phase_mesh(bounds, intervals)
     solution = solve_on_mesh(shape, mesh, Phases(signs, nodes), source,
-                           [shape.robot.friction_smoothing])
+                             [shape.robot.friction_smoothing])
     return resolve_jumps(solution if spent is None else after(spent, solution))
 
 

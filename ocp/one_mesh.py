@@ -187,8 +187,8 @@ class SolveShape:
         return dict(self.method.ipopt_options)
 
 
-def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None, initial_guess: Any,
-                smoothings: Sequence[float]) -> Solution:
+def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
+                  initial_guess: Any, smoothings: Sequence[float]) -> Solution:
     """Ipopt on one mesh, through the smoothing stages (one stage with exact friction)."""
     step, robot, height = shape.step, shape.robot, shape.height
     built = time.perf_counter()
@@ -196,7 +196,7 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None, i
                             shape.constraint_points, shape.options, imposed_constraints(robot),
                             phases, shape.problem.terms)
     w, lam_w, lam_g = initial_guess_vector(problem, step, robot, height, initial_guess,
-                                     (shape.cost, shape.periodic_vertical_velocity))
+                                           (shape.cost, shape.periodic_vertical_velocity))
     solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(height)

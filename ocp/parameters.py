@@ -85,9 +85,13 @@ def cost_weights(cost: str) -> tuple[float, float]:
     return weights
 
 
-def objective_of(cost: str, energy: Any, torque_change: Any) -> Any:
-    """``w_CE J_CE + w_TC J_TC`` of ``cost`` (:func:`cost_weights`): ``energy`` itself for
-    ``"energy"``, ``torque_change`` for ``"torque_change"``; arrays elementwise."""
+def objective_of(cost: str, energy: Any, torque_change: Any, custom: Any = None) -> Any:
+    """The minimized ``J`` of ``cost``: ``custom``, the integral of the problem's own
+    :class:`ocp.terms.Integrand`, when it is given; else ``w_CE J_CE + w_TC J_TC``
+    (:func:`cost_weights`), ``energy`` itself for ``"energy"``, ``torque_change`` for
+    ``"torque_change"``; arrays elementwise."""
+    if custom is not None:
+        return custom
     if cost in _COST_WEIGHTS:
         return energy if cost == "energy" else torque_change
     a, b = cost_weights(cost)

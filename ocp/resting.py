@@ -81,13 +81,14 @@ def resting_share(solution: Solution, rest_speed: float = REST_SPEED) -> Resting
     state, jerk = solution.states_at(times.ravel())
     robot = solution.robot
     model = for_robot(robot)
-    velocity = model.evaluate(state, jerk, robot)["friction_velocity"]
-    signs = solution.friction_sign_at(times.ravel())
-    if signs is None:                               # the smooth sign, as the model has it
-        signs = np.tanh(velocity / robot.friction_smoothing)
+    phase_signs = solution.friction_sign_at(times.ravel())       # None: the smooth sign
+    as_solved = model.evaluate(state, jerk, robot, phase_signs)
+    velocity = as_solved["friction_velocity"]
+    signs = (np.tanh(velocity / robot.friction_smoothing) if phase_signs is None
+             else phase_signs)
     resting = np.abs(velocity) <= rest_speed
     weights = (np.diff(mesh)[:, None] * coefficients.weights[None, :]).ravel()
-    priced = model.evaluate(state, jerk, robot, signs)["energy_rate"] @ weights
+    priced = as_solved["energy_rate"] @ weights
     without = model.evaluate(state, jerk, robot, np.where(resting, 0.0, signs))["energy_rate"]
     return RestingShare(float(priced), float(without @ weights),
                         float(weights[resting].sum() / weights.sum()), rest_speed)

@@ -203,9 +203,7 @@ class Solution:
     def objective(self) -> float:
         """``J`` of the minimized cost: :attr:`energy`, :attr:`torque_change`, their weighted
         sum (:func:`ocp.parameters.weighted_cost`) or :attr:`custom_cost`."""
-        if self.custom_cost is not None:
-            return self.custom_cost
-        return objective_of(self.cost, self.energy, self.torque_change)
+        return objective_of(self.cost, self.energy, self.torque_change, self.custom_cost)
 
     @property
     def friction_sign(self) -> str:

@@ -222,19 +222,16 @@ def spread_starts(step: Step, robot: Robot, height: float | None, count: int) ->
 
 def _best(ends: list[tuple[str, Solution]]) -> Solution:
     """The best of the starts' ends, with every end as a :class:`LocalOptimum` (best first)."""
-    def objective(solution: Solution) -> float:
-        return solution.objective
-
     def rank(item: tuple[str, Solution]) -> tuple[int, float]:
         solution = item[1]
         tier = 0 if solution.success else 1 if solution.converged else 2
-        value = objective(solution)
+        value = solution.objective
         return tier, value if np.isfinite(value) else np.inf
 
     ordered = sorted(ends, key=rank)
     if len(ends) == 1:
         return ends[0][1]
-    optima = tuple(LocalOptimum(label, objective(end), end.energy, end.torque_change,
+    optima = tuple(LocalOptimum(label, end.objective, end.energy, end.torque_change,
                                 end.success, end.status if not end.failure else end.failure)
                    for label, end in ordered)
     best = ordered[0][1] if rank(ordered[0])[0] < 2 else ends[0][1]

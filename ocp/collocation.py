@@ -14,7 +14,6 @@ new value re-solves it without rebuilding.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -26,6 +25,7 @@ from .checks import check_int
 from .model import CONSTRAINTS, JERK, STATE, model
 from .terms import NO_TERMS, Terms
 from .coefficients import SCHEMES, Collocation, collocation_coefficients
+from .phases import STICK, Layout, Phases, direction_conditions, friction_acceleration, interval_friction
 from .parameters import ROBOT_PARAMETERS, Robot
 
 
@@ -108,88 +108,6 @@ def split_intervals(mesh: np.ndarray, which: np.ndarray, parts: int = 2) -> np.n
     return np.sort(np.concatenate([mesh, added[np.asarray(which, dtype=bool)].ravel()]))
 
 
-@dataclass(frozen=True)
-class Layout:
-    """Where each named block sits in the decision vector ``w = [vec(S), X_end, vec(U)]``.
-
-    ``S`` has shape ``(6, N (d + 1))``: per interval, the state at the interval start and at the
-    ``d`` collocation points (column-major); ``X_end`` the final state; ``U`` the jerks, ``(2, N)``;
-    with exact friction (docs/model.md §10) the ``P`` phase durations ``D`` [s] follow.
-    """
-
-    intervals: int
-    degree: int
-    phases: int = 0
-
-    @property
-    def points(self) -> int:
-        """Columns of ``S``: ``N (d + 1)``."""
-        return self.intervals * (self.degree + 1)
-
-    @property
-    def size(self) -> int:
-        """Length of ``w``: ``6 (N (d + 1) + 1) + 2 N + P``."""
-        return len(STATE) * (self.points + 1) + len(JERK) * self.intervals + self.phases
-
-    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Split ``w`` into ``S`` (6, N, d + 1), ``X_end`` (6,), ``U`` (2, N)."""
-        w = np.asarray(w, dtype=float).ravel()
-        n_state = len(STATE) * self.points
-        states = w[:n_state].reshape((len(STATE), self.degree + 1, self.intervals),
-                                     order="F").transpose(0, 2, 1)
-        end = w[n_state:n_state + len(STATE)]
-        jerks = w[n_state + len(STATE):self.size - self.phases].reshape(
-            (len(JERK), self.intervals), order="F")
-        return states, end, jerks
-
-    def durations(self, w: np.ndarray) -> np.ndarray:
-        """The phase durations ``D`` [s] in ``w``, shape ``(P,)`` (empty with a smooth sign)."""
-        return np.asarray(w, dtype=float).ravel()[self.size - self.phases:]
-
-    def pack(self, states: np.ndarray, end: np.ndarray, jerks: np.ndarray,
-             durations: np.ndarray = ()) -> np.ndarray:
-        """Inverse of :meth:`unpack` (and :meth:`durations`)."""
-        by_column = np.asarray(states).transpose(0, 2, 1)             # (6, d + 1, N)
-        durations = np.asarray(durations, dtype=float).ravel()
-        if durations.size != self.phases:
-            raise ValueError(f"durations has {durations.size} entries: expected {self.phases}")
-        return np.concatenate([by_column.reshape(-1, order="F"), np.ravel(end),
-                               np.asarray(jerks).reshape(-1, order="F"), durations])
-
-
-@dataclass(frozen=True)
-class Phases:
-    """Phases of constant friction sign, for exact Coulomb friction (docs/model.md §10).
-
-    Attributes
-    ----------
-    signs : tuple of int
-        The sign of the friction velocity in each phase, ``+1`` or ``−1``, first to last.
-    nodes : tuple of int
-        Mesh-node indices where the phases start and end, ``0 = nodes[0] < ... < nodes[P] = N``.
-    """
-
-    signs: tuple[int, ...]
-    nodes: tuple[int, ...]
-
-    def __post_init__(self) -> None:
-        if not self.signs or any(sign not in (-1, 1) for sign in self.signs):
-            raise ValueError(f"phase signs = {self.signs!r}: expected one or more of +1, -1")
-        if (len(self.nodes) != len(self.signs) + 1 or self.nodes[0] != 0
-                or any(b <= a for a, b in zip(self.nodes, self.nodes[1:]))):
-            raise ValueError(f"phase nodes = {self.nodes!r}: expected {len(self.signs) + 1} "
-                             f"rising node indices from 0")
-
-    @property
-    def count(self) -> int:
-        """Number of phases ``P``."""
-        return len(self.signs)
-
-    def of_interval(self) -> np.ndarray:
-        """The phase of each mesh interval, shape ``(N,)``."""
-        return np.repeat(np.arange(self.count), np.diff(self.nodes))
-
-
 class Transcription:
     """The direct-collocation NLP of one step for one problem shape.
 
@@ -217,8 +135,10 @@ class Transcription:
         constraints are imposed after the model's.
     phases : Phases or None
         ``None``: the smooth friction sign ``tanh(v / ε)``. Otherwise exact Coulomb friction
-        (docs/model.md §10): in phase ``p`` the friction is ``σ_p F_c`` and ``σ_p v ≥ 0`` is
-        imposed; the phase durations ``D_p`` are variables (``Σ D_p = T``, each at least
+        (docs/model.md §10): in a sliding phase ``p`` the friction is ``σ_p F_c`` and
+        ``σ_p v ≥ 0`` is imposed; in a stick phase (``σ_p = 0``) ``v = 0`` at its mesh nodes
+        (:func:`ocp.phases.direction_conditions`), and the friction is a variable per
+        interval within ``±F_c``; the phase durations ``D_p`` are variables (``Σ D_p = T``, each at least
         :data:`PHASE_MIN_FRACTION` ``T``), and interval ``k`` of phase ``p`` lasts
         ``D_p (s_{k+1} − s_k) / (s_b − s_a)``, ``[s_a, s_b]`` the phase on the mesh.
     """
@@ -240,7 +160,8 @@ class Transcription:
         d = degree
         if phases is not None and phases.nodes[-1] != n:
             raise ValueError(f"phase nodes = {phases.nodes!r} must end at the mesh's last node {n}")
-        self.layout = Layout(n, d, 0 if phases is None else phases.count)
+        stuck = 0 if phases is None else phases.stuck_intervals().size
+        self.layout = Layout(n, d, 0 if phases is None else phases.count, stuck)
         nx, nu = len(STATE), len(JERK)
 
         states = ca.SX.sym("S", nx, n * (d + 1))
@@ -258,25 +179,29 @@ class Transcription:
         start_states = ca.mtimes(states, ca.kron(eye, first))            # (6, N)
         colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
         durations = ca.SX.sym("D", self.layout.phases)
+        frictions = ca.SX.sym("F", stuck)
         if phases is None:
             steps = named["step_duration"] * ca.DM(np.diff(self.mesh)).T  # (1, N) [s]
-            signs = None
+            signs = friction = None
         else:
             phase = phases.of_interval()
             spans = np.diff(self.mesh[list(phases.nodes)])[phase]
             steps = (ca.vec(durations[phase]) * ca.DM(np.diff(self.mesh) / spans)).T
-            signs = np.array(phases.signs, dtype=float)[phase]              # (N,)
+            signs = phases.interval_signs()                                  # (N,), 0: stick
+            friction = interval_friction(phases, frictions)                  # (1, N) of F_c
         colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
 
-        def evaluate(state_columns: ca.SX, jerk_columns: Any, point_signs: np.ndarray | None
+        def evaluate(state_columns: ca.SX, jerk_columns: Any, point_friction: Any
                      ) -> dict[str, ca.SX]:
             count = state_columns.shape[1]
-            if point_signs is None:
+            if point_friction is None:
                 return self.model.mapped(count)(state=state_columns, jerk=jerk_columns,
                                                 robot=robot)
             return self.model.signed_mapped(count)(
-                state=state_columns, jerk=jerk_columns, robot=robot,
-                friction_sign=ca.DM(point_signs).T)
+                state=state_columns, jerk=jerk_columns, robot=robot, friction_sign=point_friction)
+
+        def per_point(row: Any, points: int) -> Any:   # (1, N) per interval -> (1, N points)
+            return None if row is None else ca.mtimes(row, ca.kron(eye, ca.DM.ones(1, points)))
 
         rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
         collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
@@ -284,8 +209,7 @@ class Transcription:
         continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
                       - ca.horzcat(start_states[:, 1:], end))
 
-        at_colloc = evaluate(colloc_states, colloc_jerks,
-                             None if signs is None else np.repeat(signs, d))
+        at_colloc = evaluate(colloc_states, colloc_jerks, per_point(friction, d))
         quadrature = colloc_steps * ca.repmat(ca.DM(coll.weights).T, 1, n)
         energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
         torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
@@ -297,10 +221,12 @@ class Transcription:
             node_states = start_states[:, 0]
             node_jerks = jerks[:, 0]
             node_signs = None if signs is None else signs[:1]
+            node_friction = None if friction is None else friction[:, 0]
         else:
             node_states = ca.horzcat(start_states, end)
             node_jerks = ca.horzcat(jerks, jerks[:, -1])
             node_signs = None if signs is None else np.append(signs, signs[-1])
+            node_friction = None if friction is None else ca.horzcat(friction, friction[:, -1])
         if constraint_points:
             # Extra equally spaced interior points per interval, on the state polynomials.
             extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
@@ -310,32 +236,50 @@ class Transcription:
                 1, constraint_points))))
             if signs is not None:
                 node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
+                node_friction = ca.horzcat(node_friction, per_point(friction, constraint_points))
         count = node_states.shape[1]
         # the model's rows need no jerk; the user's own may (x⃛, y⃛, the torque-change rate)
         at_nodes = evaluate(node_states, node_jerks if terms.constraints else ca.DM.zeros(nu, count),
-                            node_signs)
+                            node_friction)
         path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
         own = len(CONSTRAINTS) + np.arange(len(terms.constraints))       # the user's rows
         path = path[[CONSTRAINTS.index(name) for name in self.constraints] + own.tolist(), :]
         self.path_points = path.shape[1]
-        extra_rows = []
+        extra_rows, rest_rows = [], ca.SX(0, 1)
         if phases is not None:
-            # The friction velocity keeps the phase's sign at every point where g is imposed,
-            # and each phase lasts at least PHASE_MIN_FRACTION T.
+            # The friction velocity keeps the phase's sign at every point where g is imposed
+            # (v = 0 at the mesh nodes of a stick phase), and each phase lasts at least
+            # PHASE_MIN_FRACTION T.
             point_signs = np.concatenate([np.repeat(signs, d), node_signs])
+            at_node = np.zeros(point_signs.size, bool)
+            if scheme == "radau":     # the first node, then each interval's last root
+                at_node[[n * d] + list(np.arange(1, n + 1) * d - 1)] = True
+            else:                     # the interval starts and the end
+                at_node[n * d:n * d + n + 1] = True
             velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
-            switches = list(phases.nodes[1:-1])
-            if switches:  # a switch node belongs to both phases: there v = 0
+            switches = np.array(phases.nodes[1:-1], dtype=int)
+            own_rows = (switches * d - 1 if scheme == "radau" else n * d + switches)
+            if switches.size:  # a switch node belongs to both phases: there v = 0
                 # Legendre imposes the later phase's sign at the node (an interval start) and
                 # Radau the earlier one's (its last root is the interval end): add the other
                 other = np.array(phases.signs[1:] if scheme == "radau" else phases.signs[:-1],
                                  dtype=float)
-                at_switches = evaluate(start_states[:, switches],
-                                       ca.DM.zeros(nu, len(switches)), other)
+                at_switches = evaluate(start_states[:, switches.tolist()],
+                                       ca.DM.zeros(nu, switches.size), ca.DM.zeros(1, switches.size))
                 velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
                 point_signs = np.concatenate([point_signs, other])
-            extra_rows = [ca.vec(-velocity * ca.DM(point_signs).T),
+                at_node = np.append(at_node, np.ones(switches.size, bool))
+            point_signs, kind = direction_conditions(
+                point_signs, at_node, point_signs.size - switches.size + np.arange(switches.size),
+                own_rows)
+            sliding, resting = np.flatnonzero(kind == 1), np.flatnonzero(kind == 0)
+            extra_rows = [ca.vec(-velocity[:, sliding.tolist()] * ca.DM(point_signs[sliding]).T),
                           PHASE_MIN_FRACTION * named["step_duration"] - durations]
+            starts = [a for a, sign in zip(phases.nodes, phases.signs) if sign == STICK]
+            rate = friction_acceleration(self.model.point, ca.horzcat(start_states, end)[
+                :, [k + step for k in starts for step in (0, 1)]], robot)
+            rest_rows = ca.vertcat(ca.vec(velocity[:, resting.tolist()]),
+                                   ca.vec(rate[:, 0::2] - rate[:, 1::2]))
 
         x0, xT = start_states[:, 0], end
         half = named["step_length"] / 2
@@ -345,12 +289,12 @@ class Transcription:
             boundary = ca.vertcat(boundary, ca.sum1(durations) - named["step_duration"])
         self.n_boundary = boundary.numel()
 
-        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), durations)
-        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), boundary, ca.vec(path),
-                       *extra_rows)
+        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), frictions, durations)
+        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), rest_rows, boundary,
+                       ca.vec(path), *extra_rows)
         objective = (named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
                      + named["custom_weight"] * custom)
-        self.n_equalities = collocation_eq.numel() + continuity.numel()
+        self.n_equalities = collocation_eq.numel() + continuity.numel() + rest_rows.numel()
         self.n_constraints = g.numel()
         self.costs = ca.Function("costs", [w, params], [energy, torque_change, custom],
                                  ["w", "p"], ["energy", "torque_change", "custom"])
@@ -403,11 +347,14 @@ class Transcription:
             return np.zeros(0)
         return np.diff(self.mesh[list(self.phases.nodes)]) * duration
 
-    def interval_signs(self) -> np.ndarray | None:
-        """The friction sign of each interval, shape ``(N,)``; ``None`` with a smooth sign."""
+    def interval_signs(self, w: np.ndarray | None = None) -> np.ndarray | None:
+        """The friction of each interval as a fraction of ``F_c``, shape ``(N,)``: the phase's
+        sign, and in a stick phase the interval's friction in ``w`` (a decision vector; 0
+        without one); ``None`` with a smooth sign."""
         if self.phases is None:
             return None
-        return np.array(self.phases.signs, dtype=float)[self.phases.of_interval()]
+        frictions = (np.zeros(self.layout.stuck) if w is None else self.layout.frictions(w))
+        return interval_friction(self.phases, frictions).ravel()
 
     def node_times(self, duration: float, durations: np.ndarray | None = None) -> np.ndarray:
         """Times of every column of ``S``, shape ``(N, d + 1)`` [s], for a step of ``duration`` [s]
@@ -417,7 +364,7 @@ class Transcription:
 
     def quadrature(self, states_at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
                    robot: Robot, duration: float, durations: np.ndarray | None = None,
-                   own_sign: bool = False) -> tuple[float, float]:
+                   own_sign: bool = False, w: np.ndarray | None = None) -> tuple[float, float]:
         """``J_CE`` and ``J_TC`` of any trajectory by this NLP's collocation quadrature.
 
         Parameters
@@ -435,6 +382,9 @@ class Transcription:
             With phases: the friction takes the trajectory's own ``sgn(v)`` at every node,
             not the phase's sign (for a trajectory other than this NLP's solution, e.g. a GA
             polynomial, whose switches are elsewhere).
+        w : ndarray, optional
+            With stick phases and not ``own_sign``: the decision vector whose stick frictions
+            to use (a solution's ``w``); default 0.
 
         Returns
         -------
@@ -444,7 +394,7 @@ class Transcription:
         """
         times = self.node_times(duration, durations)[:, 1:]                  # (N, d)
         state, jerk = states_at(times.ravel())
-        signs = self.interval_signs()
+        signs = self.interval_signs(w)
         if signs is not None and own_sign:
             rates = model(self.model.friction, exact_sign=True).evaluate(state, jerk, robot)
         else:
@@ -484,7 +434,7 @@ class Transcription:
         return lower, upper
 
     def variable_bounds(self, height: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """``lbx, ubx``: free, or ``y ≡ height``.
+        """``lbx, ubx``: free, or ``y ≡ height``; a stick interval's friction within ``±F_c``.
 
         Parameters
         ----------
@@ -501,7 +451,8 @@ class Transcription:
                 for name, fixed in (("y", height), ("yd", 0.0), ("ydd", 0.0)):
                     states[STATE.index(name), 0, 0] = fixed
                 jerks[JERK.index("yddd")] = 0.0
-            bounds.append(self.layout.pack(states, end, jerks, self.layout.durations(full)))
+            bounds.append(self.layout.pack(states, end, jerks, self.layout.durations(full),
+                                           np.sign(value) * np.ones(self.layout.stuck)))
         lower, upper = bounds
         return lower, upper
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .collocation import Phases
+from .phases import Phases
 from .model import STATE, for_robot, imposed_constraints
 from .checks import check_real
 from .parameters import Robot

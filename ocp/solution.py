@@ -178,7 +178,7 @@ class Solution:
         """Path constraints whose dense-check maximum exceeds :func:`dense_tolerance`, by name.
 
         With exact friction also ``friction_direction``: the largest ``−σ_p v`` [m/s], the
-        friction velocity against its phase's sign."""
+        friction velocity against its phase's sign, and in a stick phase the largest ``|v|``."""
         if self.constraint_max is None:
             return {}
         tolerance = dense_tolerance()
@@ -212,24 +212,28 @@ class Solution:
 
     @property
     def phase_signs(self) -> tuple[int, ...]:
-        """The friction sign of each phase (exact friction), first to last; empty when smooth."""
+        """The friction sign of each phase (exact friction), first to last: ``±1`` sliding,
+        ``0`` stuck (docs/model.md §10); empty when smooth."""
         phases = self.transcription.phases
         return () if phases is None else phases.signs
 
     @property
     def switch_times(self) -> np.ndarray:
-        """Times [s] where the friction changes sign (exact friction; the free phase ends)."""
+        """Times [s] where one phase of exact friction ends and the next begins (a change of
+        sign, or between sliding and sticking; the free phase ends)."""
         phases = self.transcription.phases
         if phases is None:
             return np.zeros(0)
         return self.mesh_times[list(phases.nodes[1:-1])]
 
     def friction_sign_at(self, t: np.ndarray) -> np.ndarray | None:
-        """The friction sign at times ``t`` [s] (``None`` with a smooth sign: the model's own).
+        """The friction at times ``t`` [s] as a fraction of ``F_c``: the phase's sign ``±1``
+        while sliding, in a stick phase the solved friction of the interval, in ``[−1, 1]``
+        (``None`` with a smooth sign: the model's own).
 
-        At a switch time the later phase's sign.
+        At a switch time the later phase's.
         """
-        signs = self.transcription.interval_signs()
+        signs = self.transcription.interval_signs(self.w)
         if signs is None:
             return None
         return signs[self._interval_of(np.atleast_1d(np.asarray(t, dtype=float)))]
@@ -292,18 +296,21 @@ class Solution:
         return self._interval_check(points)[0]
 
     def _interval_check(self, points: int = DENSE_CHECK_POINTS) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`interval_constraints` and, per interval, the largest ``−σ v`` [m/s] (zeros
-        with a smooth sign). Each interval is evaluated with its own phase's sign, ends included."""
+        """:meth:`interval_constraints` and, per interval, the largest ``−σ v`` [m/s], ``|v|`` in
+        a stick phase (zeros with a smooth sign). Each interval is evaluated with its own
+        phase's friction, ends included."""
         times = self.interval_times(points)
         state, jerk = self.states_at(times.ravel())
-        signs = self.transcription.interval_signs()
-        point_signs = None if signs is None else np.repeat(signs, points)
-        values = self.transcription.model.evaluate(state, jerk, self.robot, point_signs)
+        frictions = self.transcription.interval_signs(self.w)
+        point_frictions = None if frictions is None else np.repeat(frictions, points)
+        values = self.transcription.model.evaluate(state, jerk, self.robot, point_frictions)
         rows = len(self.transcription.model.constraint_names)
         constraints = values["constraints"].reshape(rows, *times.shape).max(axis=2)
-        if signs is None:
+        if frictions is None:
             return constraints, np.zeros(times.shape[0])
-        against = (-values["friction_velocity"] * point_signs).reshape(times.shape).max(axis=1)
+        velocity = values["friction_velocity"].reshape(times.shape)
+        signs = self.transcription.phases.interval_signs()[:, None]
+        against = np.where(signs == 0, np.abs(velocity), -velocity * signs).max(axis=1)
         return constraints, against
 
     def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

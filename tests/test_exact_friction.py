@@ -70,7 +70,7 @@ def test_phase_mesh_keeps_each_phase_whole():
 
 def test_bad_phases_and_signs_are_refused():
     with pytest.raises(ValueError, match="phase signs"):
-        Phases((1, 0), (0, 2, 4))
+        Phases((1, 2), (0, 2, 4))
     with pytest.raises(ValueError, match="phase nodes"):
         Phases((1, -1), (0, 3, 3))
     with pytest.raises(ValueError, match="friction = 'none'"):

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .phases import Phases
+from .phases import STICK, Phases
 from .model import STATE, for_robot, imposed_constraints
-from .checks import check_real
+from .checks import check_flag, check_real
 from .parameters import Robot
 from .solution import Solution
 from .trajectory import Trajectory, duration_of
@@ -51,14 +51,22 @@ RESTING_VELOCITY = 1e-9
 is round-off, e.g. ``ẏ cos θ`` of a constant-height walk)."""
 
 
+STICKING_SMOOTHING = 3.0
+"""``|v|`` at or below this many friction smoothings ``ε`` counts as at rest for the detection of
+stick phases: below it the smooth friction ``F_c tanh(v / ε)`` is off its bound (by more than
+0.5 %), the smoothed model's stiction."""
+
+
 SHORTEST_DETECTED_PHASE = 0.02
 """A run of one sign shorter than this fraction of the step (read from the smooth solution) is
 merged into its neighbours: the smooth optimum's creep at ``|v| ≈ ε`` flickers in sign."""
 
 
 def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
-                  shortest: float = SHORTEST_DETECTED_PHASE) -> tuple[tuple[int, ...], np.ndarray]:
-    """The phases of constant friction sign of a trajectory (docs/model.md §10).
+                  shortest: float = SHORTEST_DETECTED_PHASE, stick: bool = False,
+                  rest_speed: float | None = None) -> tuple[tuple[int, ...], np.ndarray]:
+    """The phases of constant friction sign of a trajectory, and with ``stick`` its stick
+    phases (docs/model.md §10).
 
     Parameters
     ----------
@@ -69,28 +77,45 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     shortest : float
         Runs of one sign shorter than this fraction of the step are merged into their
         neighbours (0 to 0.5).
+    stick : bool
+        Also stick phases (sign 0): where the joint rests (``|v| <= rest_speed``) and the
+        friction can hold the whole load along the leg, ``|f − f_f| < F_c``. Where the load is
+        larger, a stuck joint's friction would sit at its bound against the load, which a
+        sliding phase of that sign also gives at rest, and without forbidding motion; those
+        samples take the sign of their neighbours as without ``stick``.
+    rest_speed : float or None
+        ``|v|`` [m/s] at or below which the joint rests, for ``stick``; default
+        :data:`STICKING_SMOOTHING` ``ε`` (a smooth solution's stiction).
 
     Returns
     -------
     signs : tuple of int
-        ``+1`` / ``−1`` per phase, first to last; empty when ``|v|`` never exceeds
-        :data:`RESTING_VELOCITY` (no friction acts: exact and smooth are the same).
+        ``+1`` / ``−1`` per sliding phase and ``0`` per stick phase, first to last; empty when
+        nothing sticks and ``|v|`` never exceeds :data:`RESTING_VELOCITY` (no friction acts:
+        exact and smooth are the same).
     bounds : ndarray, shape (P + 1,)
         Phase boundaries as fractions of the step, from 0 to 1.
     """
     shortest = check_real("shortest", shortest, 0.0, 0.5)
+    stick = check_flag("stick", stick)
     robot = trajectory.robot if robot is None else robot
+    rest_speed = (STICKING_SMOOTHING * robot.friction_smoothing if rest_speed is None
+                  else check_real("rest_speed", rest_speed, 0.0, unit="m/s"))
     duration = duration_of(trajectory, "trajectory")
     t = np.linspace(0.0, duration, DETECTION_SAMPLES)
     state, jerk = trajectory.states_at(t)
-    velocity = for_robot(robot).evaluate(state, jerk, robot)["friction_velocity"]
-    moving = np.abs(velocity) > RESTING_VELOCITY
-    if not moving.any():
+    values = for_robot(robot).evaluate(state, jerk, robot)
+    velocity = values["friction_velocity"]
+    load = values["prismatic_force"] - values["friction_force"]          # along the leg [N]
+    stuck = stick and robot.friction != "none" and robot.friction_force > 0
+    stuck = stuck & (np.abs(velocity) <= rest_speed) & (np.abs(load) < robot.friction_force)
+    moving = (np.abs(velocity) > RESTING_VELOCITY) & ~stuck
+    if not moving.any() and not np.any(stuck):
         return (), np.array([0.0, 1.0])
     # a sample at rest takes the sign of the last moving one (the first moving one at the start)
     index = np.maximum.accumulate(np.where(moving, np.arange(velocity.size), -1))
-    index[index < 0] = np.flatnonzero(moving)[0]
-    sign = np.where(velocity[index] >= 0, 1, -1)
+    index[index < 0] = np.flatnonzero(moving)[0] if moving.any() else 0
+    sign = np.where(stuck, STICK, np.where(velocity[index] >= 0, 1, -1))
     change = np.flatnonzero(np.diff(sign)) + 1
     starts = np.concatenate([[0], change])
     stops = np.concatenate([change, [sign.size - 1]])
@@ -173,20 +198,51 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
         solution = solve_on_mesh(shape, problem.mesh, problem.phases, source,
                                  [shape.robot.friction_smoothing])
         if solution.converged:
-            return resolve_jumps(solution)
+            return stick_where_resting(shape, intervals, resolve_jumps(solution))
         spent = solution            # its stages and times count, then the phase mesh is rebuilt
     if isinstance(source, Solution) and source.friction_sign == "exact":
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
                   / source.step.duration)
     else:
-        signs, bounds = detect_phases(source, shape.robot)
+        signs, bounds = detect_phases(source, shape.robot, stick=shape.method.stick_phases)
         if not signs:       # the joint never moves: no friction acts, the smooth solve is exact
             return source
     mesh, nodes = phase_mesh(bounds, intervals)
     solution = solve_on_mesh(shape, mesh, Phases(signs, nodes), source,
                              [shape.robot.friction_smoothing])
-    return resolve_jumps(solution if spent is None else after(spent, solution))
+    return stick_where_resting(shape, intervals,
+                               resolve_jumps(solution if spent is None else after(spent, solution)))
+
+
+EXACT_REST_SPEED = 1e-6
+"""``|v|`` [m/s] at or below which the joint of an exact-friction solution rests, for
+:func:`stick_where_resting` (the dense check's tolerance on the friction direction)."""
+
+
+def stick_where_resting(shape: SolveShape, intervals: int, solution: Solution) -> Solution:
+    """With ``method.stick_phases``: where a converged exact solution rests (``|v| <=``
+    :data:`EXACT_REST_SPEED`) while the friction could hold the whole load along the leg (a
+    stick phase would need less motor force there, :func:`detect_phases` with ``stick``), its
+    phases are detected again with stick phases, solved from it, and the better of the two
+    kept (a success before a failure, then the lower objective; the stages and times of both
+    count). The smooth start creeps where the exact optimum rests, so this finds stick phases
+    that the first detection cannot. Otherwise ``solution`` as it is."""
+    if not (shape.method.stick_phases and solution.converged
+            and solution.friction_sign == "exact"):
+        return solution
+    signs, bounds = detect_phases(solution, shape.robot, stick=True, rest_speed=EXACT_REST_SPEED)
+    if STICK not in signs or signs == solution.phase_signs:
+        return solution
+    mesh, nodes = phase_mesh(bounds, intervals)
+    again = resolve_jumps(solve_on_mesh(shape, mesh, Phases(signs, nodes), solution,
+                                        [shape.robot.friction_smoothing]))
+
+    def rank(candidate: Solution) -> tuple[int, float]:
+        tier = 0 if candidate.success else 1 if candidate.converged else 2
+        return tier, candidate.objective
+
+    return after(solution, again) if rank(again) < rank(solution) else after(again, solution)
 
 
 def reusable_phases(shape: SolveShape, source: Any) -> bool:
@@ -222,6 +278,6 @@ def resolve_jumps(solution: Solution) -> Solution:
 
 
 __all__ = ["DETECTION_SAMPLES", "JUMP_FRACTION", "JUMP_RATIO", "JUMP_ROUNDS", "JUMP_SPLIT",
-           "JUMP_WIDTH", "PHASE_INTERVALS", "RESTING_VELOCITY", "SHORTEST_DETECTED_PHASE",
-           "acceleration_jumps", "detect_phases", "phase_mesh", "resolve_jumps", "reusable_phases",
-           "solve_exact"]
+           "JUMP_WIDTH", "PHASE_INTERVALS", "RESTING_VELOCITY", "SHORTEST_DETECTED_PHASE", "STICKING_SMOOTHING",
+           "EXACT_REST_SPEED", "acceleration_jumps", "detect_phases", "phase_mesh", "resolve_jumps", "reusable_phases",
+           "solve_exact", "stick_where_resting"]

@@ -75,6 +75,11 @@ class DirectCollocation:
         With exact friction, no initial guess and more than 40 equal intervals, one more start:
         the phases of a 40-interval solve carried to this mesh (:func:`ocp.solve`); the best
         end is returned and the other in ``Solution.local_optima``.
+    stick_phases : bool
+        With exact friction, phases of sign 0 where the smooth solution rests and the friction
+        can hold the leg's load (:func:`ocp.exact.detect_phases`): the joint stuck, its
+        friction anywhere within ``±F_c`` (docs/model.md §10). ``False``: sliding phases only,
+        whose friction stays at ``σ_p F_c`` at rest too.
 
     Raises
     ------
@@ -94,6 +99,7 @@ class DirectCollocation:
     dense_repair: int = 2
     starts: int = 1
     coarse_phases: bool = True
+    stick_phases: bool = True
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -121,6 +127,7 @@ class DirectCollocation:
                                              MAX_DENSE_REPAIRS))
         set_(self, "starts", check_int("starts", self.starts, 1, MAX_STARTS))
         set_(self, "coarse_phases", check_flag("coarse_phases", self.coarse_phases))
+        set_(self, "stick_phases", check_flag("stick_phases", self.stick_phases))
 
     @property
     def nodes(self) -> np.ndarray:

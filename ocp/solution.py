@@ -298,7 +298,11 @@ class Solution:
     def _interval_check(self, points: int = DENSE_CHECK_POINTS) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`interval_constraints` and, per interval, the largest ``−σ v`` [m/s], ``|v|`` in
         a stick phase (zeros with a smooth sign). Each interval is evaluated with its own
-        phase's friction, ends included."""
+        phase's friction, ends included. A phase of no positive duration (a failed solve can
+        end there) fails every row of every interval (``inf``)."""
+        if np.any(self.transcription.layout.durations(self.w) <= 0):
+            rows = len(self.transcription.model.constraint_names)
+            return np.full((rows, self.intervals), np.inf), np.full(self.intervals, np.inf)
         times = self.interval_times(points)
         state, jerk = self.states_at(times.ravel())
         frictions = self.transcription.interval_signs(self.w)

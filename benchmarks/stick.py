@@ -11,7 +11,8 @@ For every step ``(L, T)`` and Coulomb force ``F_c`` of the grid, the consistent 
 the friction stays at its phase's bound ``σ_p F_c``), then with ``stick_phases=True`` (the
 default) from that solution: its own NLP re-solved, then phases of sign 0 wherever it rests
 with the leg's load below ``F_c`` (``ocp.exact.stick_where_resting``, docs/model.md §10), so
-both columns belong to the same local optimum. Columns: ``L``, ``T``, ``F_c``,
+both columns belong to the same local optimum (where the solve without stick phases does not
+converge, the one with them starts from the default walk too). Columns: ``L``, ``T``, ``F_c``,
 ``J`` without and with stick phases, ``Δ = 1 − J_with / J_without`` in %, the phase signs of
 each, ``success`` of each (converged and the dense check), and for the solution without stick
 phases the share of the step at rest (``|v| ≤ 1e-6 m/s``) and the share at rest with the leg's
@@ -69,11 +70,12 @@ def main() -> None:
                 walls.append(time.perf_counter() - started)
                 started = time.perf_counter()
                 with_ = ocp.solve(problem, ocp.DirectCollocation(intervals=args.intervals),
-                                  initial_guess=without)
+                                  initial_guess=without if without.converged else None)
                 walls.append(time.perf_counter() - started)
                 rest, holdable = (resting(without) if without.converged
                                   else (float("nan"), float("nan")))
-                change = 100.0 * (1.0 - with_.energy / without.energy)
+                change = (100.0 * (1.0 - with_.energy / without.energy) if without.success
+                          else float("nan"))
                 print(f"{length:5.3f} {duration:4.2f} {force:5.1f} {without.energy:10.6f} "
                       f"{with_.energy:10.6f} {change:7.2f} {signs_text(without):>15} "
                       f"{signs_text(with_):>15} {str(without.success):>6} "

@@ -44,8 +44,9 @@ def friction_law(robot: Robot, friction_sign: str) -> str:
     -------
     str
         ``"no friction"``; ``"Coulomb, smoothed: F_c tanh(v / eps), F_c = 12 N, eps = 0.001 m/s,
-        v = ydot cos(theta)"``; or ``"Coulomb with stiction: F_c sgn(v) while sliding, stiction
-        held at its bound +-F_c at rest (phases of constant sign), F_c = 12 N, v = ldot"``.
+        v = ydot cos(theta)"``; or ``"Coulomb with stiction: F_c sgn(v) while sliding, at rest
+        any friction within +-F_c (stick phases where it holds the leg's load, else at its bound
+        against the load), F_c = 12 N, v = ldot"``.
     """
     check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
     if robot.friction == "none" or robot.friction_force == 0:
@@ -54,9 +55,9 @@ def friction_law(robot: Robot, friction_sign: str) -> str:
     if friction_sign == "smooth":
         return (f"Coulomb, smoothed: F_c tanh(v / eps), F_c = {robot.friction_force:g} N, "
                 f"eps = {robot.friction_smoothing:g} m/s, v = {velocity}")
-    return (f"Coulomb with stiction: F_c sgn(v) while sliding, stiction held at its bound "
-            f"+-F_c at rest (phases of constant sign), F_c = {robot.friction_force:g} N, "
-            f"v = {velocity}")
+    return (f"Coulomb with stiction: F_c sgn(v) while sliding, at rest any friction within "
+            f"+-F_c (stick phases where it holds the leg's load, else at its bound against the "
+            f"load), F_c = {robot.friction_force:g} N, v = {velocity}")
 
 
 PROBLEM_KEYWORDS = ("cost", "height", "periodic_vertical_velocity", "friction_sign",
@@ -171,8 +172,8 @@ class Problem:
     @property
     def friction_law(self) -> str:
         """The friction law of this problem in words (docs/model.md §2, §10): none; Coulomb with
-        a smoothed sign; or Coulomb with its exact sign while sliding and stiction held at the
-        phase's bound ``±F_c`` at rest."""
+        a smoothed sign; or Coulomb with its exact sign while sliding and stiction within
+        ``±F_c`` at rest (docs/model.md §10)."""
         return friction_law(self.robot, self.friction_sign)
 
     @property

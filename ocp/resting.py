@@ -1,9 +1,10 @@
 """What friction at rest is worth to a walk: the same walk priced with no friction where the
 joint rests (docs/model.md §10).
 
-With exact friction a phase keeps its friction at ``σ_p F_c`` also where the joint is at rest
-(stiction held at its bound); on the consistent optimum the joint rests most of the step while
-the friction carries most of the leg's load. :func:`resting_share` prices the same samples with
+With exact friction a sliding phase keeps its friction at ``σ_p F_c`` also where the joint is at
+rest (stiction at its bound against the load), a stick phase its solved friction within ``±F_c``;
+on the consistent optimum the joint rests most of the step while the friction carries most of
+the leg's load. :func:`resting_share` prices the same samples with
 ``f_f = 0`` wherever ``|v| <= rest_speed``: the ratio says how much of ``J_CE`` the friction at
 rest saves.
 """

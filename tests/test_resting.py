@@ -41,7 +41,7 @@ def test_a_walk_whose_friction_velocity_is_zero_rests_all_the_step(constant_heig
 def test_the_friction_law_is_named_in_words():
     assert ocp.Problem.paper().friction_law.startswith("Coulomb, smoothed: F_c tanh(v / eps)")
     law = ocp.Problem.consistent().friction_law
-    assert "stiction held at its bound" in law and "v = ldot" in law
+    assert "at rest any friction within +-F_c" in law and "v = ldot" in law
     none = ocp.Problem.paper(robot=ocp.Robot.paper(friction="none"))
     assert none.friction_law == "no friction"
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import compare
 import ocp
 from ocp.collocation import Layout, Phases
 from ocp.exact import (EXACT_REST_SPEED, detect_phases, phase_mesh, resolve_jumps)
@@ -163,3 +164,13 @@ def test_on_the_papers_step_a_stick_phase_where_the_joint_rests_gives_the_same_j
 
 def _slides_only(solution: ocp.Solution) -> bool:
     return 0 not in solution.phase_signs
+
+
+def test_a_results_file_keeps_the_stick_phase_and_its_friction(holding, tmp_path):
+    path = tmp_path / "stick.h5"
+    compare.save(path, holding)
+    (loaded,) = compare.load(path).runs.values()
+    assert loaded.phase_signs == (0,)
+    t = np.linspace(0.0, holding.step.duration, 101)
+    np.testing.assert_array_equal(loaded.friction_sign_at(t), holding.friction_sign_at(t))
+    assert loaded.energy == holding.energy and loaded.success == holding.success

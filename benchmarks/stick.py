@@ -2,7 +2,7 @@
 the consistent problem's minimum CE?
 
 Run: ``python benchmarks/stick.py [--lengths 0.05 0.07] [--durations 0.6 0.8]
-[--forces 4 8 12] [--intervals 40]`` from a checkout with ``PYTHONPATH=.`` (or after
+[--forces 4 8 12] [--intervals 40] [--prismatic-torque-max 1.2] [--dense-repair 2]`` from a checkout with ``PYTHONPATH=.`` (or after
 ``pip install .``).
 
 For every step ``(L, T)`` and Coulomb force ``F_c`` of the grid, the consistent minimum CE
@@ -52,9 +52,16 @@ def main() -> None:
     parser.add_argument("--forces", type=float, nargs="+", default=[4.0, 8.0, 12.0],
                         help="F_c [N]")
     parser.add_argument("--intervals", type=int, default=40)
+    parser.add_argument("--prismatic-torque-max", type=float, default=None,
+                        help="the prismatic motor's limit [N m] (default the preset's 1.2)")
+    parser.add_argument("--dense-repair", type=int, default=2,
+                        help="rounds of the dense repair (DirectCollocation.dense_repair)")
     args = parser.parse_args()
 
     base = ocp.Problem.consistent()
+    if args.prismatic_torque_max is not None:
+        base = base.replace(robot=base.robot.replace(
+            prismatic_torque_max=args.prismatic_torque_max))
     print(f"{'L m':>5} {'T s':>4} {'F_c N':>5} {'J without':>10} {'J with':>10} {'Δ %':>7} "
           f"{'phases without':>15} {'phases with':>15} {'ok w/o':>6} {'ok with':>7} "
           f"{'rest %':>6} {'holdable %':>10} {'s w/o':>6} {'s with':>6}")
@@ -63,13 +70,14 @@ def main() -> None:
             for force in args.forces:
                 problem = base.replace(robot=base.robot.replace(friction_force=force),
                                        step=ocp.Step(length, duration))
+                method = ocp.DirectCollocation(intervals=args.intervals,
+                                               dense_repair=args.dense_repair)
                 walls = []
                 started = time.perf_counter()
-                without = ocp.solve(problem, ocp.DirectCollocation(intervals=args.intervals,
-                                                                   stick_phases=False))
+                without = ocp.solve(problem, method.replace(stick_phases=False))
                 walls.append(time.perf_counter() - started)
                 started = time.perf_counter()
-                with_ = ocp.solve(problem, ocp.DirectCollocation(intervals=args.intervals),
+                with_ = ocp.solve(problem, method,
                                   initial_guess=without if without.converged else None)
                 walls.append(time.perf_counter() - started)
                 rest, holdable = (resting(without) if without.converged

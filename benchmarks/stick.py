@@ -2,8 +2,8 @@
 the consistent problem's minimum CE?
 
 Run: ``python benchmarks/stick.py [--lengths 0.05 0.07] [--durations 0.6 0.8]
-[--forces 4 8 12] [--intervals 40] [--prismatic-torque-max 1.2] [--dense-repair 2]`` from a checkout with ``PYTHONPATH=.`` (or after
-``pip install .``).
+[--forces 4 8 12] [--intervals 40] [--prismatic-torque-max 1.2] [--dense-repair 2]`` from a
+checkout with ``PYTHONPATH=.`` (or after ``pip install .``).
 
 For every step ``(L, T)`` and Coulomb force ``F_c`` of the grid, the consistent minimum CE
 (``ocp.Problem.consistent()``, exact friction) is solved with

@@ -25,7 +25,8 @@ from .checks import check_int
 from .model import CONSTRAINTS, JERK, STATE, model
 from .terms import NO_TERMS, Terms
 from .coefficients import SCHEMES, Collocation, collocation_coefficients
-from .phases import STICK, Layout, Phases, direction_conditions, friction_acceleration, interval_friction
+from .phases import (STICK, Layout, Phases, direction_conditions, friction_acceleration,
+                     interval_friction)
 from .parameters import ROBOT_PARAMETERS, Robot
 
 
@@ -138,8 +139,8 @@ class Transcription:
         (docs/model.md §10): in a sliding phase ``p`` the friction is ``σ_p F_c`` and
         ``σ_p v ≥ 0`` is imposed; in a stick phase (``σ_p = 0``) ``v = 0`` at its mesh nodes
         (:func:`ocp.phases.direction_conditions`), and the friction is a variable per
-        interval within ``±F_c``; the phase durations ``D_p`` are variables (``Σ D_p = T``, each at least
-        :data:`PHASE_MIN_FRACTION` ``T``), and interval ``k`` of phase ``p`` lasts
+        interval within ``±F_c``; the phase durations ``D_p`` are variables (``Σ D_p = T``,
+        each at least :data:`PHASE_MIN_FRACTION` ``T``), and interval ``k`` of phase ``p`` lasts
         ``D_p (s_{k+1} − s_k) / (s_b − s_a)``, ``[s_a, s_b]`` the phase on the mesh.
     """
 
@@ -265,7 +266,8 @@ class Transcription:
                 other = np.array(phases.signs[1:] if scheme == "radau" else phases.signs[:-1],
                                  dtype=float)
                 at_switches = evaluate(start_states[:, switches.tolist()],
-                                       ca.DM.zeros(nu, switches.size), ca.DM.zeros(1, switches.size))
+                                       ca.DM.zeros(nu, switches.size),
+                                       ca.DM.zeros(1, switches.size))
                 velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
                 point_signs = np.concatenate([point_signs, other])
                 at_node = np.append(at_node, np.ones(switches.size, bool))

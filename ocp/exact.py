@@ -277,7 +277,7 @@ def resolve_jumps(solution: Solution) -> Solution:
     return solution
 
 
-__all__ = ["DETECTION_SAMPLES", "JUMP_FRACTION", "JUMP_RATIO", "JUMP_ROUNDS", "JUMP_SPLIT",
-           "JUMP_WIDTH", "PHASE_INTERVALS", "RESTING_VELOCITY", "SHORTEST_DETECTED_PHASE", "STICKING_SMOOTHING",
-           "EXACT_REST_SPEED", "acceleration_jumps", "detect_phases", "phase_mesh", "resolve_jumps", "reusable_phases",
-           "solve_exact", "stick_where_resting"]
+__all__ = ["DETECTION_SAMPLES", "EXACT_REST_SPEED", "JUMP_FRACTION", "JUMP_RATIO", "JUMP_ROUNDS",
+           "JUMP_SPLIT", "JUMP_WIDTH", "PHASE_INTERVALS", "RESTING_VELOCITY",
+           "SHORTEST_DETECTED_PHASE", "STICKING_SMOOTHING", "acceleration_jumps", "detect_phases",
+           "phase_mesh", "resolve_jumps", "reusable_phases", "solve_exact", "stick_where_resting"]

@@ -218,6 +218,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     if preset is None:
         preset = ga_result.preset if ga_result is not None else "paper"
     study = Study.of(preset)
+    study.ga.require_integral_torque_change("compare.crossvalidate")
     problem = study.problem.replace(robot=robot, step=step, cost=cost, height=None)
     if constraint_points is None:
         constraint_points = study.comparison.crossval_constraint_points

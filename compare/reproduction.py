@@ -442,6 +442,9 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     consistent_study = (with_consistent if isinstance(with_consistent, Study)
                         else Study.preset("consistent")
                         if check_flag("with_consistent", with_consistent) else None)
+    for each in (study, consistent_study):
+        if each is not None:
+            each.ga.require_integral_torque_change("compare.reproduce")
     if not callable(check_progress(progress)):
         total = progress_steps(study, with_crossval=with_crossval,
                                with_sensitivity=with_sensitivity, consistent=consistent_study)

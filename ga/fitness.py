@@ -153,11 +153,13 @@ class Fitness:
         Minimize ``J_CE`` (``"energy"``), ``J_TC`` (``"torque_change"``), a
         :func:`ocp.parameters.weighted_cost`, or (named ``terms.cost.name``) the problem's own.
     rule : QuadratureRule
-        The fitness grid.
+        The fitness grid, and how ``J_TC`` is computed (its integral, or a finite difference:
+        :attr:`ga.QuadratureRule.torque_change_cells`).
     penalty : float
         ``c`` of ``C(t) = c × (violated constraints at t)`` [cost units per second].
     exact_sign : bool
-        Use ``sgn`` in ``J_CE`` (``J_TC`` always uses ``tanh(v / ε)``, docs/model.md §3).
+        Use ``sgn`` in ``J_CE`` (``J_TC``'s integral always uses ``tanh(v / ε)``, docs/model.md
+        §3; its finite difference takes ``J_CE``'s torques).
     periodic_vertical_velocity : bool
         ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` instead of the cubic (docs/model.md §4).
     terms : Terms
@@ -269,7 +271,8 @@ class Fitness:
         with stop_on_interrupt():
             function = batch_kernel(self.robot.friction, self.exact_sign,
                                     self.periodic_vertical_velocity, self.rule.points,
-                                    self.rule.detect, genes.shape[0], compile_, self.terms)
+                                    self.rule.detect, genes.shape[0], compile_, self.terms,
+                                    self.rule.torque_change_cells)
             rows = np.asarray(function(
                 derivative_coefficients(poly.x).T, derivative_coefficients(poly.y).T,
                 self._robot_vector, self._settings))

@@ -53,7 +53,7 @@ import numpy as np
 from ocp import ipopt
 from ocp.model import CONSTRAINTS, imposed_constraints, model
 from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem
-from ocp.parameters import objective_of
+from ocp.parameters import cost_weights, objective_of
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
@@ -356,6 +356,8 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     settings = GASettings.preset(start.preset) if settings is None else settings
     if not isinstance(settings, GASettings):
         raise ValueError(f"settings = {settings!r} is not allowed: pass a ga.GASettings or None")
+    if cost_weights(cost)[1]:
+        settings.require_integral_torque_change("ga.refine_genes of a cost with J_TC")
     config = {**settings.refinement, "dense_check": settings.dense_check}
     step, robot, bounds = start.step, start.robot, start.bounds
     periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)

@@ -193,7 +193,7 @@ def _switch_slots(trajectory: _Trajectory, friction: str, slots: int, detect: in
 
 @cache
 def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-           detect: int, terms: Terms = NO_TERMS) -> ca.Function:
+           detect: int, terms: Terms = NO_TERMS, torque_change_cells: int = 0) -> ca.Function:
     """The fitness of one individual (built once per argument set; numbers are inputs).
 
     Parameters
@@ -212,6 +212,10 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
         The problem's own cost and path constraints (:mod:`ocp.terms`): their rows count in
         ``violated_time`` and ``violation``, and the cost's integral (its rate with the smooth
         sign) is a fifth row ``custom``. Without terms the kernel is the four-row one.
+    torque_change_cells : int
+        ``0``: the row ``torque_change`` is the integral of ``J_TC``'s rate on the grid;
+        ``n >= 2``: the forward difference of the torques of ``J_CE`` on ``n`` equal cells
+        (:attr:`ga.QuadratureRule.torque_change_cells`).
 
     Returns
     -------
@@ -266,9 +270,14 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
             constraints.append(values["constraints"])
     energy, torque_change, violated_time = (_pairwise_sum(parts[output])
                                             for output in KERNEL_OUTPUTS[:3])
+    if torque_change_cells:
+        torque_change = _torque_difference(trajectory, exact if exact_sign else smooth, robot,
+                                           duration, torque_change_cells)
     violation = ca.mmax(ca.vertcat(*constraints))
     name = (f"ga_fitness_{friction}_{'sgn' if exact_sign else 'tanh'}_"
             f"{'quartic' if periodic_vertical_velocity else 'cubic'}_{points}x{detect}")
+    if torque_change_cells:
+        name += f"_tc_difference{torque_change_cells}"
     rows = [energy, torque_change, violated_time, violation]
     if terms:
         name += f"_own_{terms.cost.name if terms.cost is not None else 'none'}_" \
@@ -278,6 +287,21 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
                        ["x", "y", "robot", "settings"], ["values"])
 
 
+def _torque_difference(trajectory: "_Trajectory", point: ca.Function, robot: ca.SX,
+                       duration: ca.SX, cells: int) -> ca.SX:
+    """``½ Σ_i ((τ_{i+1} − τ_i)² + (τ_{f,i+1} − τ_{f,i})²) / h`` on ``cells`` equal cells."""
+    names = list(point.name_out())
+    ankle, prismatic = names.index("ankle_torque"), names.index("prismatic_torque")
+    torques = []
+    for i in range(cells + 1):
+        rows = trajectory.rows(duration * (i / cells))
+        values = point(ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:]), robot)
+        torques.append(ca.vertcat(values[ankle], values[prismatic]))
+    step = duration / cells
+    squares = [ca.sumsqr(after - before) for before, after in zip(torques[:-1], torques[1:])]
+    return 0.5 * _pairwise_sum(squares) / step
+
+
 def settings_vector(duration: float, switch_width: float, max_window: float) -> np.ndarray:
     """The kernel's ``settings`` input in the order of :data:`SETTINGS`."""
     return np.array([duration, switch_width, max_window], dtype=float)
@@ -285,15 +309,17 @@ def settings_vector(duration: float, switch_width: float, max_window: float) -> 
 
 @cache
 def _single(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-            detect: int, compile_: bool, terms: Terms = NO_TERMS) -> ca.Function:
-    function = kernel(friction, exact_sign, periodic_vertical_velocity, points, detect, terms)
+            detect: int, compile_: bool, terms: Terms = NO_TERMS, torque_change_cells: int = 0
+            ) -> ca.Function:
+    function = kernel(friction, exact_sign, periodic_vertical_velocity, points, detect, terms,
+                      torque_change_cells)
     return compiled(function) if compile_ else function
 
 
 @lru_cache(maxsize=512)
 def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
-                 detect: int, count: int, compile_: bool = True, terms: Terms = NO_TERMS
-                 ) -> ca.Function:
+                 detect: int, count: int, compile_: bool = True, terms: Terms = NO_TERMS,
+                 torque_change_cells: int = 0) -> ca.Function:
     """:func:`kernel` mapped over ``count`` individuals, compiled when it can be (cached).
 
     Parameters
@@ -309,6 +335,8 @@ def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bo
     terms : Terms
         As :func:`kernel` (the compiled library's key is its C code, so it keys on the user's
         expressions too).
+    torque_change_cells : int
+        As :func:`kernel`.
 
     Returns
     -------
@@ -316,7 +344,7 @@ def batch_kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bo
         Output ``values`` of shape ``(4, count)``, rows :data:`KERNEL_OUTPUTS` (5 with terms).
     """
     single = _single(friction, exact_sign, periodic_vertical_velocity, points, detect, compile_,
-                     terms)
+                     terms, torque_change_cells)
     return single.map(f"{single.name()}_map{count}", "serial", count, [2, 3], [])
 
 

@@ -72,6 +72,10 @@ def switch_slots(friction: str, y_degree: int = 3) -> int:
     return SWITCH_SLOTS[friction]
 
 
+TORQUE_CHANGE_CELLS_MAX = 100_000
+"""Most cells of the finite-difference ``J_TC`` (:attr:`QuadratureRule.torque_change_cells`)."""
+
+
 @dataclass(frozen=True)
 class QuadratureRule:
     """How the fitness grid is built.
@@ -86,16 +90,31 @@ class QuadratureRule:
         Upper limit of the window half-width, as a fraction of ``T`` [-].
     detect : int
         Cells of the uniform grid on which sign changes of ``v`` are detected.
+    torque_change_cells : int
+        How ``J_TC`` is computed. ``0``: the integral of its rate ``½ (τ̇² + τ̇_f²)`` (the torques
+        with ``tanh(v / ε)``) on this grid, the definition both methods share. ``n >= 2``: a
+        forward difference of the torques on ``n`` equal cells of the step,
+        ``½ Σ_i ((τ_{i+1} − τ_i)² + (τ_{f,i+1} − τ_{f,i})²) / h``, ``h = T / n``, with the
+        torques of ``J_CE`` (its sign): a reading of how the paper may have evaluated ``J_TC``
+        (docs/model.md §3), for the GA alone.
     """
 
     points: int
     switch_width: float
     max_window: float
     detect: int
+    torque_change_cells: int = 0
 
     def __post_init__(self) -> None:
         check_int("QuadratureRule.points", self.points, 1)
         check_int("QuadratureRule.detect", self.detect, 2)
+        cells = self.torque_change_cells
+        if not (isinstance(cells, (int, np.integer)) and not isinstance(cells, (bool, np.bool_))
+                and (cells == 0 or 2 <= cells <= TORQUE_CHANGE_CELLS_MAX)):
+            raise ValueError(f"QuadratureRule.torque_change_cells = {cells!r} is out of range: "
+                             f"allowed 0 (the integral) or integers 2 to "
+                             f"{TORQUE_CHANGE_CELLS_MAX} (a finite difference)")
+        object.__setattr__(self, "torque_change_cells", int(cells))
         check_real("QuadratureRule.switch_width", self.switch_width, 0.0, np.inf, low_open=True)
         check_real("QuadratureRule.max_window", self.max_window, 0.0, 0.5, low_open=True)
 
@@ -107,7 +126,7 @@ class QuadratureRule:
         ----------
         config : mapping
             Keys ``quadrature_points``, ``switch_width``, ``switch_max_window``,
-            ``switch_detect``.
+            ``switch_detect``, ``torque_change_cells``.
 
         Returns
         -------
@@ -116,7 +135,8 @@ class QuadratureRule:
         return cls(points=int(config["quadrature_points"]),
                    switch_width=float(config["switch_width"]),
                    max_window=float(config["switch_max_window"]),
-                   detect=int(config["switch_detect"]))
+                   detect=int(config["switch_detect"]),
+                   torque_change_cells=int(config["torque_change_cells"]))
 
 
 @cache

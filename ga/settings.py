@@ -140,6 +140,21 @@ class GASettings:
         """A copy with some settings changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    def require_integral_torque_change(self, where: str) -> None:
+        """Refuse settings whose ``J_TC`` is the finite difference, where the GA's ``J_TC``
+        must be the one the collocation integrates (``where`` names the caller).
+
+        Raises
+        ------
+        ValueError
+            ``quadrature.torque_change_cells`` is not 0.
+        """
+        cells = self.quadrature.torque_change_cells
+        if cells:
+            raise ValueError(f"quadrature.torque_change_cells = {cells} is not allowed in "
+                             f"{where}: it compares the GA's J_TC with the collocation's "
+                             f"integral; use 0 (the integral)")
+
     def bounds_for(self, problem: Problem) -> GeneBounds:
         """The gene box of ``problem``: :attr:`bounds`, or :attr:`gene_ranges` scaled to its step
         (``y0 = height``, ``k1 = k2 = 1`` fixed for a constant height)."""

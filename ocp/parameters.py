@@ -507,6 +507,7 @@ PRESET_KEYS: dict[str, dict[str, Any]] = {
            "penalty": _number(0.0), "quadrature_points": _count(1),
            "switch_width": _number(0.0, low_open=True),
            "switch_max_window": _number(0.0, low_open=True), "switch_detect": _count(2),
+           "torque_change_cells": _count(0),
            "dense_check": _count(2), "refine_constraint_points": _count(2),
            "refine_rounds": _count(0), "refine_max_iter": _count(1),
            "refine_ipopt_tol": _number(0.0, low_open=True),

@@ -50,7 +50,7 @@ def test_the_presets_own_values_lie_inside_the_honest_ranges():
         assert unknown.low <= own[unknown.name] <= unknown.high, unknown.name
         assert unknown.reason, unknown.name
     assert preset["robot"]["friction"] in unknowns.discrete["friction"]
-    assert len(unknowns.combinations()) == 4   # friction x sign; penalty_in_j is scored free
+    assert len(unknowns.combinations()) == 8   # friction x sign x J_TC; penalty_in_j scored free
 
 
 def test_unknown_values_on_log_linear_and_integer_scales():
@@ -227,6 +227,30 @@ def test_resumed_study_continues_where_it_stopped_and_equals_the_uninterrupted(t
         assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
     assert np.array_equal(load_calibration(out).distance, whole.distance)
     assert list(tmp_path.iterdir()) == [out]        # no temporary file left
+
+
+def test_a_study_extended_in_place_keeps_its_design_and_equals_one_extension(tmp_path):
+    """A larger budget on a stored study: the stored evaluations are kept (not run again), the
+    design is the stored one, CMA-ES goes on; 4 -> 6 -> 8 equals 4 -> 8."""
+    pytest.importorskip("cma")
+    first, second = tmp_path / "steps.h5", tmp_path / "once.h5"
+    small = calibrate(4, out=first, **TINY)              # design 2, CMA-ES 2
+    second.write_bytes(first.read_bytes())
+    ran = []
+    middle = calibrate(6, out=first, progress=lambda done, d: ran.append(done), **TINY)
+    assert ran == [5, 6]                                 # only the added evaluations ran
+    assert middle.settings["design_size"] == small.settings["design_size"] == 2
+    assert middle.settings["budget"] == 6
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(middle, name)[:4], getattr(small, name)), name
+    assert middle.phase[4:].tolist() == [1, 1]
+    steps = calibrate(8, out=first, **TINY)
+    once = calibrate(8, out=second, **TINY)
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(steps, name), getattr(once, name)), name
+    assert load_calibration(first).evaluations == 8
+    with pytest.raises(ValueError, match="budget = 5 is not allowed.*budget 8"):
+        calibrate(5, out=first, **TINY)
 
 
 def test_bad_settings_are_named_before_any_run(tmp_path):

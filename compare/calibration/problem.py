@@ -9,6 +9,7 @@ search over these sets is the study of ``compare/calibration/study.py``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -215,7 +216,9 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
     values : dict
         A parameter set (:meth:`Unknowns.decode`): ``pinion_radius`` [m],
         ``friction_smoothing`` [m/s], ``y0_max`` [m], ``xd0_max`` [L/T], ``k_halfwidth``,
-        ``penalty``, ``population``, ``friction``, ``friction_sign``.
+        ``penalty``, ``population``, ``friction``, ``friction_sign``, ``torque_change_cells``
+        (:attr:`ga.QuadratureRule.torque_change_cells`: 0 the integral of ``J_TC``, ``n`` its
+        finite difference on ``n`` cells).
     seeds : tuple of int
         GA seeds.
     heights : tuple of float
@@ -237,6 +240,8 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
                                         friction_smoothing=values["friction_smoothing"])
     section = _gene_section(values, study.ga.gene_ranges)
     counts = {} if generations is None else {"generations": generations}
+    quadrature = dataclasses.replace(study.ga.quadrature,
+                                     torque_change_cells=int(values["torque_change_cells"]))
     cases = [(cost, None) for cost in RUN_COSTS] + [("energy", h) for h in heights]
     raw = {name: np.zeros((len(seeds), len(cases))) for name in RAW_FIELDS}
     for i, seed in enumerate(seeds):
@@ -244,7 +249,7 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
             problem = study.problem.replace(robot=robot, cost=cost, height=height,
                                             friction_sign=values["friction_sign"])
             settings = study.ga.replace(
-                population=int(values["population"]), **counts,
+                population=int(values["population"]), **counts, quadrature=quadrature,
                 bounds=ga.GeneBounds.from_preset(step, height, section=section),
                 penalty=float(values["penalty"]))
             result = ga.optimize(problem, settings, seed=int(seed))

@@ -4,7 +4,7 @@ The paper's observables (``data/observables.toml``: the two reductions, 100 mm a
 constant height, the order of the heights, the ranges of y in Fig. 9, the torque scale of
 Fig. 8, convergence within 40 generations) are matched by searching the values it does not
 publish (``data/calibration.toml``: pinion radius, ε, gene ranges, penalty, population,
-friction argument and sign, whether the plotted J holds the penalty).
+friction argument and sign, how J_TC is computed, whether the plotted J holds the penalty).
 
 **Distance.** Each observable ``i`` has a residual ``r_i = (ours − paper) / tolerance`` (or
 ``max(ours − paper, 0) / tolerance`` for a bound the paper states); the distance of a parameter
@@ -15,7 +15,7 @@ set is ``D = sqrt(Σ w_i r_i² / Σ w_i)``: ``D = 1`` is one tolerance off on av
 constant height) for every seed of ``[study] seeds``: 8 GA runs a seed, scored on the median over
 the seeds (:func:`observed`; each seed's values are kept, :func:`per_seed`). The budget is
 spent in two phases: a Latin hypercube over the continuous unknowns, the discrete combinations
-(friction argument × sign) dealt to its points in turn, then CMA-ES (pycma) from the best design
+(friction argument × sign × J_TC's computation) dealt to its points in turn, then CMA-ES (pycma) from the best design
 point, over the continuous unknowns of its discrete combination. We chose the design first
 because the question is global (*does any* set match?): the design's points show the whole
 range of the two reductions (their Pareto front, :func:`pareto_front`), and the GA's noise
@@ -23,11 +23,13 @@ between seeds would mislead a local search started blind; CMA-ES then refines th
 with what is left. ``penalty_in_j`` changes only how the runs' J is reported, so both choices
 are scored on every evaluation.
 
-**Resume.** The points are a deterministic function of the settings and of the results before
-them (the design from ``seed``; CMA-ES from its seed and the told distances), so a run that
-finds its results file replays the stored evaluations instead of running them and goes on from
-the first missing one: the same result as an uninterrupted run. The file is written atomically
-after each batch of evaluations; an interrupted batch writes nothing.
+**Resume and extend.** The points are a deterministic function of the settings and of the
+results before them (the design from ``seed``; CMA-ES from its seed and the told distances), so
+a run that finds its results file replays the stored evaluations instead of running them and
+goes on from the first missing one: the same result as an uninterrupted run. A larger budget
+on a finished (or unfinished) study extends it: the stored design is kept and CMA-ES runs on
+for the new evaluations. The file is written atomically after each batch of evaluations; an
+interrupted batch writes nothing.
 """
 
 from __future__ import annotations
@@ -241,6 +243,27 @@ def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(settings))
 
 
+EXTENSIBLE = ("budget", "design_size")
+"""Settings a stored study may differ in and still be resumed: a larger budget extends it."""
+
+
+def _resumed_settings(settings: dict[str, Any], stored: dict[str, Any], out: str | Path
+                      ) -> dict[str, Any]:
+    """The settings to go on with from a stored study: the same, or a larger budget with the
+    stored design (an extension)."""
+    mine, theirs = _comparable(settings), _comparable(stored)
+    for key in mine:
+        if key not in EXTENSIBLE and mine[key] != theirs.get(key):
+            raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
+                             f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
+                             f"or the same settings to resume it")
+    if settings["budget"] < int(stored["budget"]):
+        raise ValueError(f"budget = {settings['budget']} is not allowed: out = {str(out)!r} "
+                         f"holds a study of budget {stored['budget']}; give {stored['budget']} "
+                         f"to resume it or more to extend it")
+    return {**settings, "design_size": int(stored["design_size"])}
+
+
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
@@ -269,7 +292,10 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         Dask cluster); default in this process.
     out : path-like, optional
         Results file (HDF5, ``calibration/`` group), written atomically after each batch. If it
-        holds a study with the same settings, the study resumes from it.
+        holds a study with the same settings, the study resumes from it; with the same settings
+        and a larger ``budget``, the study is extended in place: its design is kept and CMA-ES
+        goes on with the evaluations added (an extension in steps equals one to the same
+        budget).
     preset : Study or str
         The problem the unknowns change and the GA's settings (a
         :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
@@ -287,7 +313,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     ------
     ValueError
         Bad settings (naming the parameter), or ``out`` holding a study with other settings
-        (naming the first one that differs).
+        (naming the first one that differs) or a larger budget.
     """
     study = Study.of(preset)
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
@@ -304,12 +330,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     stored = None
     if out is not None and Path(out).exists():
         stored = load_calibration(out)
-        mine, theirs = _comparable(settings), _comparable(stored.settings)
-        for key in mine:
-            if mine[key] != theirs.get(key):
-                raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
-                                 f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
-                                 f"or the same settings to resume it")
+        settings = _resumed_settings(settings, stored.settings, out)
     ledger = _Ledger(study, settings, unknowns, observables, stored,
                      None if out is None else Path(out), progress)
     executor = executor if executor is not None else SerialExecutor()
@@ -388,7 +409,8 @@ def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "pap
               "friction_sign": study.problem.friction_sign,
               "y0_max": genes["y0"][1], "xd0_max": genes["xd0"][1],
               "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config.penalty,
-              "population": config.population}
+              "population": config.population,
+              "torque_change_cells": config.quadrature.torque_change_cells}
     heights = tuple(study.comparison.heights)
     raw = evaluate_set(study, values, tuple(seeds), heights)
     return observed(raw, ["energy", "torque_change"] + [height_name(h) for h in heights],

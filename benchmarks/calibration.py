@@ -33,14 +33,16 @@ def main() -> None:
     parser.add_argument("--scheduler", default=None)
     args = parser.parse_args()
 
-    seeds = tuple(load_unknowns().study["seeds"])
+    unknowns = load_unknowns()
+    seeds = tuple(unknowns.study["seeds"])
     study = Study.preset("paper")
     heights = study.comparison.heights
     values = {"pinion_radius": 0.04, "friction_smoothing": 1e-3, "friction": "paper",
               "friction_sign": "smooth", "y0_max": 0.25, "xd0_max": 6.0, "k_halfwidth": 0.4,
               "penalty": 1000.0, "population": 80}
     began = time.perf_counter()
-    raw = evaluate_set(study, values, seeds, heights)
+    raw = evaluate_set(study, values, seeds, heights,
+                       torque_change_cells=unknowns.torque_change_cells)
     one = time.perf_counter() - began
     runs = raw["energy"].size
     print(f"one evaluation (preset values, seeds {list(seeds)}, {runs} GA runs): {one:.2f} s "

@@ -50,7 +50,9 @@ def test_the_presets_own_values_lie_inside_the_honest_ranges():
         assert unknown.low <= own[unknown.name] <= unknown.high, unknown.name
         assert unknown.reason, unknown.name
     assert preset["robot"]["friction"] in unknowns.discrete["friction"]
-    assert len(unknowns.combinations()) == 8   # friction x sign x J_TC; penalty_in_j scored free
+    assert len(unknowns.combinations()) == 4   # friction x sign; the readings are scored free
+    assert unknowns.readings() == [{"torque_change_cells": c, "penalty_in_j": p}
+                                   for c in (0, 100) for p in (False, True)]
 
 
 def test_unknown_values_on_log_linear_and_integer_scales():
@@ -102,6 +104,17 @@ def test_observed_on_a_hand_made_table():
     assert values["height_order_discordance"] == pytest.approx(0.5)   # 100 -> 125 falls
     assert values["peak_torque"] == 1.3 and values["converged_generation"] == 30.0
     assert values["tc_height_max"] == 0.18
+    # the finite-difference minimum-TC run, read instead of the integral's
+    names_both = names[:2] + ["torque_change_difference100"] + names[2:]
+    raw_both = {key: np.insert(value, 2, value[:, 1] * [1.25], axis=1)
+                for key, value in raw.items()}
+    raw_both["energy"][0, 2] = 0.14
+    difference = observed(raw_both, names_both, penalty_in_j=False, torque_change_cells=100)
+    assert difference["reduction_vs_torque_change"] == pytest.approx(0.5)      # 1 - 0.07/0.14
+    assert observed(raw_both, names_both, False)["reduction_vs_torque_change"] == \
+        pytest.approx(0.3)
+    with pytest.raises(KeyError, match="torque_change_difference50"):
+        observed(raw_both, names_both, False, torque_change_cells=50)
     with_penalty = observed(raw, names, penalty_in_j=True)
     assert with_penalty["height_order_discordance"] == pytest.approx(0.5)
     assert with_penalty["excess_of_100mm"] == pytest.approx(values["excess_of_100mm"])
@@ -140,8 +153,13 @@ def test_tiny_calibration_runs_end_to_end_and_stores_its_result(tmp_path):
     out = tmp_path / "cal.h5"
     study = calibrate(2, out=out, **TINY)
     assert study.evaluations == 2 and study.complete
-    assert study.raw["energy"].shape == (2, 1, 4)       # seeds x (CE, TC, 2 heights)
+    # seeds x (CE, TC integral, TC difference on 100 cells, 2 heights); 4 readings
+    assert study.raw["energy"].shape == (2, 1, 5)
+    assert study.run_names[:3] == ("energy", "torque_change", "torque_change_difference100")
+    assert study.distance.shape == (2, 4)
     assert np.all(study.raw["energy"] > 0) and np.all(study.distance > 0)
+    # the two minimum-TC runs differ, and the CE run is read once for both
+    assert not np.array_equal(study.raw["energy"][:, :, 1], study.raw["energy"][:, :, 2])
     index, pen = study.best()
     assert study.distance[index, pen] == study.distance.min()
     stored = load_calibration(out)

@@ -25,12 +25,12 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 
 
 def reduction_columns(study: Calibration) -> tuple[np.ndarray, np.ndarray, int]:
-    """``(vs TC, vs 100 mm, penalty_in_j)`` of every evaluation, with the best set's
-    ``penalty_in_j`` choice."""
-    _, pen = study.best()
+    """``(vs TC, vs 100 mm, reading)`` of every evaluation, in the best set's reading
+    (:meth:`Calibration.reading`: ``penalty_in_j``, the way of computing ``J_TC``)."""
+    _, reading = study.best()
     names = list(study.observable_names)
-    return (study.observed[:, pen, names.index("reduction_vs_torque_change")],
-            study.observed[:, pen, names.index("reduction_vs_100mm")], pen)
+    return (study.observed[:, reading, names.index("reduction_vs_torque_change")],
+            study.observed[:, reading, names.index("reduction_vs_100mm")], reading)
 
 
 def calibration_figure(study: Calibration) -> Figure:
@@ -38,7 +38,8 @@ def calibration_figure(study: Calibration) -> Figure:
     observables = {o.name: o for o in stored_observables(study.settings)}
     paper_tc = observables["reduction_vs_torque_change"].paper
     paper_h = observables["reduction_vs_100mm"].paper
-    vs_tc, vs_h, pen = reduction_columns(study)
+    vs_tc, vs_h, reading = reduction_columns(study)
+    shown = ", ".join(f"{key} {value}" for key, value in study.reading(reading).items())
     figure = Figure(figsize=(12.0, 4.8), layout="constrained")
     left, right = figure.subplots(1, 2)
     for k, label in enumerate(study.combinations):
@@ -60,8 +61,8 @@ def calibration_figure(study: Calibration) -> Figure:
               markeredgecolor="white", zorder=10, label=f"smallest distance (evaluation {index})")
     left.set_xlabel("reduction of J_CE by minimum CE against minimum TC [%]")
     left.set_ylabel("reduction against y = 100 mm [%]")
-    left.set_title(f"{study.evaluations} parameter sets (GA, mean of seeds "
-                   f"{study.settings['seeds']}; penalty in J: {bool(pen)})")
+    left.set_title(f"{study.evaluations} parameter sets (GA, median of seeds "
+                   f"{study.settings['seeds']}; {shown})", fontsize="medium")
     left.grid(True, alpha=0.3)
     # below the panels: inside, the legend of up to 8 combinations would cover evaluated sets
     figure.legend(*left.get_legend_handles_labels(), loc="outside lower center", ncol=4,

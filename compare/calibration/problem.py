@@ -23,14 +23,30 @@ import ocp
 from ..reproduction import height_name
 from ..settings import Study
 
-RUN_COSTS = ("energy", "torque_change")
-"""The free runs of an evaluation; the constant heights follow them."""
-
 RAW_FIELDS = ("energy", "torque_change", "penalty", "height_min", "height_max", "peak_torque",
               "converged_generation", "success", "wall_time")
 """What an evaluation returns per seed and run (shape ``(seeds, runs)`` each)."""
 
 PHASES = ("design", "local")
+
+SCORED = ("torque_change_cells", "penalty_in_j")
+"""Discrete unknowns scored on every evaluation instead of searched: ``penalty_in_j`` changes
+only how the runs' J is read, ``torque_change_cells`` only the minimum-TC run (one run per
+choice). Each combination of their choices is a *reading* of the evaluation
+(:meth:`Unknowns.readings`, ``penalty_in_j`` the faster index)."""
+
+
+def torque_change_run(cells: int) -> str:
+    """The name of the minimum-TC run whose ``J_TC`` is the integral (``cells = 0``) or the
+    finite difference on ``cells`` cells (:attr:`ga.QuadratureRule.torque_change_cells`)."""
+    return "torque_change" if int(cells) == 0 else f"torque_change_difference{int(cells)}"
+
+
+def run_names(heights: Sequence[float], torque_change_cells: Sequence[int] = (0,)) -> list[str]:
+    """The runs of an evaluation, in order: minimum CE, minimum TC for each way of computing
+    ``J_TC``, then each constant height."""
+    return (["energy"] + [torque_change_run(c) for c in torque_change_cells]
+            + [height_name(h) for h in heights])
 
 
 # ---------------------------------------------------------------- the data files
@@ -133,18 +149,30 @@ class Unknowns:
         return tuple(u.name for u in self.continuous)
 
     def combinations(self) -> list[dict[str, Any]]:
-        """The discrete choices that change the GA runs (all but ``penalty_in_j``)."""
-        keys = [k for k in self.discrete if k != "penalty_in_j"]
-        combos: list[dict[str, Any]] = [{}]
-        for key in keys:
-            combos = [{**c, key: choice} for c in combos for choice in self.discrete[key]]
-        return combos
+        """The discrete choices that are searched (all but the :data:`SCORED` ones)."""
+        return _product([k for k in self.discrete if k not in SCORED], self.discrete)
+
+    def readings(self) -> list[dict[str, Any]]:
+        """The choices of the :data:`SCORED` unknowns scored on every evaluation."""
+        return _product([k for k in SCORED if k in self.discrete], self.discrete)
+
+    @property
+    def torque_change_cells(self) -> tuple[int, ...]:
+        """The ways of computing ``J_TC`` each evaluation runs (``(0,)``: the integral only)."""
+        return tuple(int(c) for c in self.discrete.get("torque_change_cells", (0,)))
 
     def decode(self, unit: Sequence[float], combination: int) -> dict[str, Any]:
         """The parameter set at ``unit`` (one coordinate per continuous unknown)."""
         values: dict[str, Any] = {u.name: u.value(x) for u, x in zip(self.continuous, unit)}
         values.update(self.combinations()[combination])
         return values
+
+
+def _product(keys: Sequence[str], choices: dict[str, tuple[Any, ...]]) -> list[dict[str, Any]]:
+    combos: list[dict[str, Any]] = [{}]
+    for key in keys:
+        combos = [{**c, key: choice} for c in combos for choice in choices[key]]
+    return combos
 
 
 _SCALES = ("linear", "log")
@@ -204,8 +232,8 @@ def _gene_section(values: dict[str, Any], gene_ranges: Any) -> dict[str, Any]:
 
 
 def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
-                 heights: tuple[float, ...], generations: int | None = None
-                 ) -> dict[str, np.ndarray]:
+                 heights: tuple[float, ...], generations: int | None = None,
+                 torque_change_cells: tuple[int, ...] = (0,)) -> dict[str, np.ndarray]:
     """The GA runs of the comparison for one parameter set (a picklable worker job).
 
     Parameters
@@ -216,20 +244,21 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
     values : dict
         A parameter set (:meth:`Unknowns.decode`): ``pinion_radius`` [m],
         ``friction_smoothing`` [m/s], ``y0_max`` [m], ``xd0_max`` [L/T], ``k_halfwidth``,
-        ``penalty``, ``population``, ``friction``, ``friction_sign``, ``torque_change_cells``
-        (:attr:`ga.QuadratureRule.torque_change_cells`: 0 the integral of ``J_TC``, ``n`` its
-        finite difference on ``n`` cells).
+        ``penalty``, ``population``, ``friction``, ``friction_sign``.
     seeds : tuple of int
         GA seeds.
     heights : tuple of float
         Constant heights [m].
     generations : int, optional
         GA generations (default the study's ``ga.generations``, the paper's 50).
+    torque_change_cells : tuple of int
+        One minimum-TC run for each: ``J_TC`` the integral (0) or the finite difference on that
+        many cells (:attr:`ga.QuadratureRule.torque_change_cells`).
 
     Returns
     -------
-    dict of str to ndarray, shape (len(seeds), 2 + len(heights))
-        :data:`RAW_FIELDS`, runs in the order minimum CE, minimum TC, the heights: ``energy``
+    dict of str to ndarray, shape (len(seeds), runs)
+        :data:`RAW_FIELDS`, runs in the order of :func:`run_names`: ``energy``
         [N² m² s] and ``torque_change`` [N² m²/s] of the best individual, its ``penalty``
         (½∫C dt), ``height_min``/``height_max`` [m] and ``peak_torque`` [N m] on 401 samples,
         ``converged_generation`` (1 % of the final best), ``success``, ``wall_time`` [s].
@@ -240,14 +269,14 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
                                         friction_smoothing=values["friction_smoothing"])
     section = _gene_section(values, study.ga.gene_ranges)
     counts = {} if generations is None else {"generations": generations}
-    quadrature = dataclasses.replace(study.ga.quadrature,
-                                     torque_change_cells=int(values["torque_change_cells"]))
-    cases = [(cost, None) for cost in RUN_COSTS] + [("energy", h) for h in heights]
+    cases = ([("energy", None, 0)] + [("torque_change", None, c) for c in torque_change_cells]
+             + [("energy", h, 0) for h in heights])
     raw = {name: np.zeros((len(seeds), len(cases))) for name in RAW_FIELDS}
     for i, seed in enumerate(seeds):
-        for j, (cost, height) in enumerate(cases):
+        for j, (cost, height, cells) in enumerate(cases):
             problem = study.problem.replace(robot=robot, cost=cost, height=height,
                                             friction_sign=values["friction_sign"])
+            quadrature = dataclasses.replace(study.ga.quadrature, torque_change_cells=int(cells))
             settings = study.ga.replace(
                 population=int(values["population"]), **counts, quadrature=quadrature,
                 bounds=ga.GeneBounds.from_preset(step, height, section=section),
@@ -266,8 +295,8 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
     return raw
 
 
-def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool
-             ) -> dict[str, float]:
+def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool,
+             torque_change_cells: int = 0) -> dict[str, float]:
     """The observables of one evaluation, the median over its seeds (:func:`per_seed`).
 
     Returns
@@ -276,11 +305,11 @@ def observed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
         One value per observable of ``data/observables.toml``.
     """
     return {name: float(np.median(value))
-            for name, value in per_seed(raw, names, penalty_in_j).items()}
+            for name, value in per_seed(raw, names, penalty_in_j, torque_change_cells).items()}
 
 
-def per_seed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool
-             ) -> dict[str, np.ndarray]:
+def per_seed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: bool,
+             torque_change_cells: int = 0) -> dict[str, np.ndarray]:
     """The observables of one evaluation for each of its seeds (their spread over the seeds).
 
     Parameters
@@ -288,9 +317,13 @@ def per_seed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
     raw : dict of str to ndarray, shape (seeds, runs)
         :func:`evaluate_set`'s result.
     names : sequence of str
-        The run names (``energy``, ``torque_change``, ``height_100mm`` ...), columns of ``raw``.
+        The run names (:func:`run_names`: ``energy``, ``torque_change``, ``height_100mm`` ...),
+        columns of ``raw``.
     penalty_in_j : bool
         Add each run's ½∫C dt to its J_CE (the paper's J of eq. 10).
+    torque_change_cells : int
+        Which minimum-TC run is the paper's: ``J_TC`` its integral (0) or its finite difference
+        on that many cells (the run :func:`torque_change_run` names).
 
     Returns
     -------
@@ -300,7 +333,7 @@ def per_seed(raw: dict[str, np.ndarray], names: Sequence[str], penalty_in_j: boo
     j = raw["energy"] + (raw["penalty"] if penalty_in_j else 0.0)
     column = {name: k for k, name in enumerate(names)}
     heights = [k for k, name in enumerate(names) if name.startswith("height_")]
-    ce, tc = column["energy"], column["torque_change"]
+    ce, tc = column["energy"], column[torque_change_run(torque_change_cells)]
     hundred = column[height_name(0.1)]
     by_height = j[:, heights]
     values = {
@@ -352,4 +385,6 @@ def distance(residual: Sequence[float], weights: Sequence[float]) -> float:
     return float(np.sqrt(np.sum(w * r**2) / np.sum(w)))
 
 
-__all__ = ["KINDS", "Observable", "PHASES", "RAW_FIELDS", "RISE_MAX", "RUN_COSTS", "Unknown", "Unknowns", "distance", "evaluate_set", "k_halfwidth", "load_observables", "load_unknowns", "observed", "residuals"]
+__all__ = ["KINDS", "Observable", "PHASES", "RAW_FIELDS", "RISE_MAX", "SCORED", "Unknown",
+           "Unknowns", "distance", "evaluate_set", "k_halfwidth", "load_observables",
+           "load_unknowns", "observed", "residuals", "run_names", "torque_change_run"]

@@ -36,9 +36,10 @@ class Calibration:
         0 design, 1 local (:data:`PHASES`).
     raw : dict of str to ndarray, shape (n, seeds, runs)
         :data:`RAW_FIELDS` of every evaluation.
-    observed : ndarray, shape (n, 2, observables)
-        The observables with ``penalty_in_j`` False (0) and True (1).
-    distance : ndarray, shape (n, 2)
+    observed : ndarray, shape (n, readings, observables)
+        The observables of each reading (:meth:`reading`: ``penalty_in_j`` False or True, and
+        with a ``torque_change_cells`` unknown each way of computing ``J_TC``).
+    distance : ndarray, shape (n, readings)
     wall_time : float
         [s] spent evaluating, summed over the runs of the study (a resumed run adds its own).
     """
@@ -67,15 +68,20 @@ class Calibration:
         return self.evaluations >= int(self.settings["budget"])
 
     def best(self) -> tuple[int, int]:
-        """``(evaluation, penalty_in_j)`` of the smallest distance."""
+        """``(evaluation, reading)`` of the smallest distance."""
         flat = int(np.argmin(self.distance))
         return divmod(flat, self.distance.shape[1])
 
-    def parameters(self, index: int, penalty_in_j: int = 0) -> dict[str, Any]:
-        """The parameter set of one evaluation, decoded."""
+    def reading(self, reading: int) -> dict[str, Any]:
+        """The choices of the scored unknowns (``penalty_in_j``, ``torque_change_cells``) of
+        column ``reading`` of :attr:`observed` and :attr:`distance`."""
+        return dict(unknowns_of(self.settings).readings()[reading])
+
+    def parameters(self, index: int, reading: int = 0) -> dict[str, Any]:
+        """The parameter set of one evaluation and reading, decoded."""
         values = dict(unknowns_of(self.settings).decode(self.unit[index],
                                                       int(self.combination[index])))
-        values["penalty_in_j"] = bool(penalty_in_j)
+        values.update(self.reading(reading))
         return values
 
 

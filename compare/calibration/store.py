@@ -8,8 +8,8 @@ the atomic write of :mod:`compare.store`) holding one group::
         unit             (n, d)   each point in the unit cube of the continuous unknowns
         combination      (n,)     index into combinations
         phase            (n,)     0 design, 1 local (CMA-ES)
-        observed         (n, 2, o) the observables, penalty_in_j False / True
-        distance         (n, 2)
+        observed         (n, r, o) the observables of each reading (penalty_in_j, J_TC's way)
+        distance         (n, r)
         raw/<field>      (n, seeds, runs) compare.calibration.RAW_FIELDS
 
 Floats are stored as float64, so a resumed study replays exactly what was computed.

@@ -15,13 +15,15 @@ set is ``D = sqrt(Σ w_i r_i² / Σ w_i)``: ``D = 1`` is one tolerance off on av
 constant height) for every seed of ``[study] seeds``: 8 GA runs a seed, scored on the median over
 the seeds (:func:`observed`; each seed's values are kept, :func:`per_seed`). The budget is
 spent in two phases: a Latin hypercube over the continuous unknowns, the discrete combinations
-(friction argument × sign × J_TC's computation) dealt to its points in turn, then CMA-ES (pycma) from the best design
+(friction argument × sign) dealt to its points in turn, then CMA-ES (pycma) from the best design
 point, over the continuous unknowns of its discrete combination. We chose the design first
 because the question is global (*does any* set match?): the design's points show the whole
 range of the two reductions (their Pareto front, :func:`pareto_front`), and the GA's noise
 between seeds would mislead a local search started blind; CMA-ES then refines the best corner
 with what is left. ``penalty_in_j`` changes only how the runs' J is reported, so both choices
-are scored on every evaluation.
+are scored on every evaluation, and so is each way of computing J_TC (``torque_change_cells``:
+one minimum-TC run each, the other runs shared): every evaluation has one distance per reading
+(:data:`SCORED`), and its distance is the smallest.
 
 **Resume and extend.** The points are a deterministic function of the settings and of the
 results before them (the design from ``seed``; CMA-ES from its seed and the told distances), so
@@ -48,11 +50,10 @@ from ocp.checks import SEED_MAX, check_int, check_seed
 from ocp.parameters import GENERATIONS_RANGE
 
 from ..progress import check_progress, evaluation_bar, silent
-from ..reproduction import height_name
 from ..settings import Study
 from ..workers import SerialExecutor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
-                      load_observables, load_unknowns, observed, per_seed, residuals)
+                      load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
 from .store import load_calibration, save_calibration
 
@@ -157,7 +158,8 @@ class _Ledger:
                  out: Path | None, progress: Callable[[int, float], None] | None) -> None:
         self.study = study
         self.settings, self.unknowns, self.observables = settings, unknowns, observables
-        self.names = ["energy", "torque_change"] + [height_name(h) for h in settings["heights"]]
+        self.names = run_names(settings["heights"], unknowns.torque_change_cells)
+        self.readings = unknowns.readings()
         self.rows: list[dict[str, Any]] = []
         self.stored = stored
         self.out, self.progress = out, progress
@@ -173,17 +175,18 @@ class _Ledger:
         return int(self.settings["budget"]) - self.done
 
     def score(self, raw: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        values = np.empty((2, len(self.observables)))
-        dist = np.empty(2)
-        for k in (0, 1):
-            obs = observed(raw, self.names, bool(k))
+        values = np.empty((len(self.readings), len(self.observables)))
+        dist = np.empty(len(self.readings))
+        for k, reading in enumerate(self.readings):
+            obs = observed(raw, self.names, bool(reading.get("penalty_in_j", False)),
+                           int(reading.get("torque_change_cells", 0)))
             values[k] = [obs[o.name] for o in self.observables]
             dist[k] = distance(residuals(obs, self.observables), self.weights)
         return values, dist
 
     def evaluate(self, points: np.ndarray, combos: Sequence[int], phase: int,
                  executor: Executor) -> np.ndarray:
-        """Distances (best ``penalty_in_j``) of a batch; stored rows are replayed, not run."""
+        """Distances (the best reading) of a batch; stored rows are replayed, not run."""
         start = self.done
         fresh = []
         for k, (point, combo) in enumerate(zip(points, combos)):
@@ -200,7 +203,8 @@ class _Ledger:
         if fresh:
             jobs = [(self.study, self.unknowns.decode(point, combo),
                      tuple(self.settings["seeds"]), tuple(self.settings["heights"]),
-                     self.settings["generations"] or None) for point, combo in fresh]
+                     self.settings["generations"] or None, self.unknowns.torque_change_cells)
+                    for point, combo in fresh]
             began = time.perf_counter()
             for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
                                                                    executor)):
@@ -218,7 +222,7 @@ class _Ledger:
             self.progress(self.done, float(dist.min()))
 
     def result(self) -> Calibration:
-        n, d = self.done, len(self.unknowns.continuous)
+        n, d, r = self.done, len(self.unknowns.continuous), len(self.readings)
         shape = (len(self.settings["seeds"]), len(self.names))
         combos = self.unknowns.combinations()
         return Calibration(
@@ -230,8 +234,8 @@ class _Ledger:
             np.array([r["phase"] for r in self.rows], dtype=int),
             {name: np.array([r["raw"][name] for r in self.rows]).reshape((n, *shape))
              for name in RAW_FIELDS},
-            np.array([r["observed"] for r in self.rows]).reshape(n, 2, len(self.observables)),
-            np.array([r["distance"] for r in self.rows]).reshape(n, 2), self.wall_time)
+            np.array([row["observed"] for row in self.rows]).reshape(n, r, len(self.observables)),
+            np.array([row["distance"] for row in self.rows]).reshape(n, r), self.wall_time)
 
     def write(self) -> None:
         if self.out is not None:
@@ -373,10 +377,12 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
     """The observables table: paper, (optionally) our preset, and the best set found (the
     median over its seeds, and their range)."""
     observables = {o.name: o for o in stored_observables(study.settings)}
-    index, pen = study.best()
-    best = study.observed[index, pen]
+    index, reading = study.best()
+    best = study.observed[index, reading]
+    choice = study.reading(reading)
     spread = per_seed({name: values[index] for name, values in study.raw.items()},
-                      study.run_names, bool(pen))
+                      study.run_names, bool(choice.get("penalty_in_j", False)),
+                      int(choice.get("torque_change_cells", 0)))
     header = f"{'observable':<28} {'paper':>9}" + (f" {'preset':>9}" if preset_values else "") \
         + f" {'best set':>9} {'seeds from':>10} {'to':>9} {'residual':>9}   source"
     lines = [header]
@@ -389,10 +395,10 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
                      + (f" {preset_values[name]:9.4g}" if preset_values else "")
                      + f" {best[k]:9.4g} {low:10.4g} {high:9.4g} {r:+9.2f}   "
                      + item.source[:48])
-    lines.append(f"distance {study.distance[index, pen]:.3f} (evaluation {index} of "
+    lines.append(f"distance {study.distance[index, reading]:.3f} (evaluation {index} of "
                  f"{study.evaluations}, {PHASES[study.phase[index]]} phase)")
     lines.append("best set: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
-                                           for k, v in study.parameters(index, pen).items()))
+                                           for k, v in study.parameters(index, reading).items()))
     return "\n".join(lines)
 
 
@@ -409,12 +415,10 @@ def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "pap
               "friction_sign": study.problem.friction_sign,
               "y0_max": genes["y0"][1], "xd0_max": genes["xd0"][1],
               "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config.penalty,
-              "population": config.population,
-              "torque_change_cells": config.quadrature.torque_change_cells}
-    heights = tuple(study.comparison.heights)
-    raw = evaluate_set(study, values, tuple(seeds), heights)
-    return observed(raw, ["energy", "torque_change"] + [height_name(h) for h in heights],
-                    penalty_in_j)
+              "population": config.population}
+    heights, cells = tuple(study.comparison.heights), config.quadrature.torque_change_cells
+    raw = evaluate_set(study, values, tuple(seeds), heights, torque_change_cells=(cells,))
+    return observed(raw, run_names(heights, (cells,)), penalty_in_j, cells)
 
 
 __all__ = ["Calibration", "Observable", "Unknown", "Unknowns", "calibrate", "distance",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
@@ -34,8 +35,13 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
                            .replace("workers must", "--workers must", 1)) from None
     out = writable_file(args.out)
     figures = writable_folder(args.figures, "--figures") if args.figures else None
-    done = (load_calibration(out.path).evaluations
-            if out.path.exists() and is_calibration_file(out.path) else 0)
+    stored = (load_calibration(out.path)
+              if out.path.exists() and is_calibration_file(out.path) else None)
+    done = stored.evaluations if stored is not None else 0
+    if stored is not None and int(stored.settings["budget"]) < args.budget:
+        print(f"extending the study of budget {stored.settings['budget']} in {out.path} to "
+              f"{args.budget}: its design of {stored.settings['design_size']} sets is kept, "
+              f"CMA-ES goes on", file=sys.stderr)
     if out.path.exists() and not done and not is_calibration_file(out.path):
         raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
                            f"give a new file or a study to resume")

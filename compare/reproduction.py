@@ -264,6 +264,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
     progress : callable, optional
         Called with a message before each run.
     """
+    study.ga.require_integral_torque_change("compare.reproduction.run_both")
     say = progress or silent
     heights = list(study.comparison.heights) if heights is None else heights
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
@@ -354,6 +355,7 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     progress : callable, optional
         Called with a message as each configuration finishes.
     """
+    study.ga.require_integral_torque_change("compare.sensitivity")
     settings = study.comparison
     robot = study.problem.robot
     heights = list(settings.heights)

@@ -214,5 +214,5 @@ def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
         population=bounds.expand(population), population_costs=costs,
         preset=settings.name, periodic_vertical_velocity=periodic, optimizer=optimizer,
         custom_cost=float(values.custom[0]) if fitness.terms.cost is not None else None,
-        terms=fitness.terms,
+        terms=fitness.terms, torque_change_cells=fitness.rule.torque_change_cells,
     )

@@ -357,7 +357,12 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     if not isinstance(settings, GASettings):
         raise ValueError(f"settings = {settings!r} is not allowed: pass a ga.GASettings or None")
     if cost_weights(cost)[1]:
-        settings.require_integral_torque_change("ga.refine_genes of a cost with J_TC")
+        where = "ga.refine_genes of a cost with J_TC"
+        settings.require_integral_torque_change(where)
+        if start.torque_change_cells:
+            raise ValueError(f"start = a result whose J_TC is the finite difference "
+                             f"(torque_change_cells = {start.torque_change_cells}) is not "
+                             f"allowed in {where}: its NLP integrates J_TC")
     config = {**settings.refinement, "dense_check": settings.dense_check}
     step, robot, bounds = start.step, start.robot, start.bounds
     periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from ocp.checks import check_choice, check_int, check_real
+from ocp.parameters import check_torque_change_cells
 
 from .genes import Polynomials
 
@@ -72,10 +73,6 @@ def switch_slots(friction: str, y_degree: int = 3) -> int:
     return SWITCH_SLOTS[friction]
 
 
-TORQUE_CHANGE_CELLS_MAX = 100_000
-"""Most cells of the finite-difference ``J_TC`` (:attr:`QuadratureRule.torque_change_cells`)."""
-
-
 @dataclass(frozen=True)
 class QuadratureRule:
     """How the fitness grid is built.
@@ -108,13 +105,8 @@ class QuadratureRule:
     def __post_init__(self) -> None:
         check_int("QuadratureRule.points", self.points, 1)
         check_int("QuadratureRule.detect", self.detect, 2)
-        cells = self.torque_change_cells
-        if not (isinstance(cells, (int, np.integer)) and not isinstance(cells, (bool, np.bool_))
-                and (cells == 0 or 2 <= cells <= TORQUE_CHANGE_CELLS_MAX)):
-            raise ValueError(f"QuadratureRule.torque_change_cells = {cells!r} is out of range: "
-                             f"allowed 0 (the integral) or integers 2 to "
-                             f"{TORQUE_CHANGE_CELLS_MAX} (a finite difference)")
-        object.__setattr__(self, "torque_change_cells", int(cells))
+        object.__setattr__(self, "torque_change_cells", check_torque_change_cells(
+            "QuadratureRule.torque_change_cells", self.torque_change_cells))
         check_real("QuadratureRule.switch_width", self.switch_width, 0.0, np.inf, low_open=True)
         check_real("QuadratureRule.max_window", self.max_window, 0.0, 0.5, low_open=True)
 
@@ -136,7 +128,7 @@ class QuadratureRule:
                    switch_width=float(config["switch_width"]),
                    max_window=float(config["switch_max_window"]),
                    detect=int(config["switch_detect"]),
-                   torque_change_cells=int(config["torque_change_cells"]))
+                   torque_change_cells=config["torque_change_cells"])
 
 
 @cache

@@ -34,7 +34,9 @@ class Result:
     energy : float
         ``J_CE = ½ ∫ (τ² + τ_f²) dt`` of the best [N² m² s], on the fitness quadrature.
     torque_change : float
-        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` of the best [N² m² / s], smooth friction.
+        ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` of the best [N² m² / s] with ``tanh(v / ε)`` friction, or,
+        when :attr:`torque_change_cells` is not 0, its finite difference on that many cells
+        (the torques of ``J_CE``, docs/model.md §3).
     penalty : float
         ``½ ∫ C dt`` of the best on the fitness grid, in the units of ``cost``'s ``J`` (0 when
         feasible there).
@@ -71,6 +73,13 @@ class Result:
         ``"ga"``: the paper's GA (:func:`ga.optimize`); ``"cmaes"``: CMA-ES on the same genes
         and fitness (:func:`ga.optimize_cmaes`), whose ``history`` rows are its iterations and whose
         ``population`` is its last sample.
+    custom_cost : float or None
+        The integral of the problem's own cost (:class:`ocp.Integrand`), if it has one.
+    terms : Terms
+        The problem's own cost and path constraints (:mod:`ocp.terms`).
+    torque_change_cells : int
+        How :attr:`torque_change` was computed (:attr:`ga.QuadratureRule.torque_change_cells`:
+        0 its integral); 0 for files from before the option.
     """
 
     genes: np.ndarray
@@ -98,6 +107,7 @@ class Result:
     optimizer: str = "ga"
     custom_cost: float | None = None
     terms: Terms = field(default=NO_TERMS, repr=False)
+    torque_change_cells: int = 0
 
     history_columns = HISTORY_COLUMNS
 

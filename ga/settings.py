@@ -151,9 +151,9 @@ class GASettings:
         """
         cells = self.quadrature.torque_change_cells
         if cells:
-            raise ValueError(f"quadrature.torque_change_cells = {cells} is not allowed in "
-                             f"{where}: it compares the GA's J_TC with the collocation's "
-                             f"integral; use 0 (the integral)")
+            raise ValueError(f"quadrature.torque_change_cells = {cells} (GA settings "
+                             f"{self.name!r}) is not allowed in {where}: it compares the GA's "
+                             f"J_TC with the collocation's integral; use 0 (the integral)")
 
     def bounds_for(self, problem: Problem) -> GeneBounds:
         """The gene box of ``problem``: :attr:`bounds`, or :attr:`gene_ranges` scaled to its step

@@ -441,6 +441,29 @@ Check = Callable[[str, Any], Any]
 """``check(name, value)``: raise ``ValueError`` naming ``name`` when ``value`` is not allowed."""
 
 
+TORQUE_CHANGE_CELLS_MAX = 2000
+"""Most cells of the GA's finite-difference ``J_TC`` (one model evaluation each, unrolled in
+the compiled kernel)."""
+
+
+def check_torque_change_cells(name: str, value: Any) -> int:
+    """``J_TC``'s way for the GA: 0 (its integral) or a cell count of its finite difference.
+
+    Raises
+    ------
+    ValueError
+        Not 0 and not an integer 2 to :data:`TORQUE_CHANGE_CELLS_MAX` (a bool or a float
+        included), naming ``name``.
+    """
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) \
+        and (value == 0 or 2 <= value <= TORQUE_CHANGE_CELLS_MAX)
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed 0 (the integral of "
+                         f"J_TC) or integers 2 to {TORQUE_CHANGE_CELLS_MAX} (its finite "
+                         f"difference on that many cells)")
+    return int(value)
+
+
 def _count(low: int, high: int | None = None) -> Check:
     """An integer in ``[low, high]``."""
     return lambda name, value: check_int(name, value, low, high)
@@ -507,7 +530,7 @@ PRESET_KEYS: dict[str, dict[str, Any]] = {
            "penalty": _number(0.0), "quadrature_points": _count(1),
            "switch_width": _number(0.0, low_open=True),
            "switch_max_window": _number(0.0, low_open=True), "switch_detect": _count(2),
-           "torque_change_cells": _count(0),
+           "torque_change_cells": check_torque_change_cells,
            "dense_check": _count(2), "refine_constraint_points": _count(2),
            "refine_rounds": _count(0), "refine_max_iter": _count(1),
            "refine_ipopt_tol": _number(0.0, low_open=True),

@@ -12,7 +12,7 @@ from compare import cli
 from compare.calibration import (Observable, Unknown, calibrate, distance, latin_hypercube,
                                  load_observables, load_unknowns, observed, pareto_front,
                                  residuals, study_settings, table_text)
-from compare.calibration.problem import per_seed
+from compare.calibration.problem import RAW_FIELDS, per_seed
 from compare.calibration.store import is_calibration_file, load_calibration, save_calibration
 from compare.settings import Study
 from compare.store import NotOurFile
@@ -201,12 +201,47 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
     stored = load_calibration(out)
     assert stored.parameters(0) == before
     assert table_text(stored) == shown
+    monkeypatch.undo()
     paper = Study.preset("paper")
     assert stored.settings["preset_digest"] == paper.digest == paper.content_digest
-    with pytest.raises(ValueError, match="preset_digest"):
+    with pytest.raises(ValueError, match="data/paper.toml .*changed since the study ran"):
         calibrate(2, out=out, preset=dataclasses.replace(paper, digest="another problem"),
                   **TINY)
     assert study.evaluations == 2
+
+
+def fake_evaluation(study, values, seeds, heights, generations=None, torque_change_cells=(0,)):
+    """A deterministic stand-in for the GA runs of a set (milliseconds), which also draws
+    from numpy's global generator as careless code in an evaluation might."""
+    np.random.rand()
+    runs = 1 + len(torque_change_cells) + len(heights)
+    key = [int(1e6 * v) for v in values.values() if isinstance(v, float)]
+    rng = np.random.default_rng(key)
+    raw = {name: rng.random((len(seeds), runs)) for name in RAW_FIELDS}
+    raw["energy"] += 0.1
+    return raw
+
+
+def test_an_extension_across_cma_es_generations_equals_one_run(tmp_path, monkeypatch):
+    """4 -> 12 -> 21 -> 30 equals 4 -> 30: the replays cross
+    CMA-ES generations (population 9) and their truncated ends; numpy's global state drawn
+    in the evaluations neither changes the points nor is changed for the caller."""
+    pytest.importorskip("cma")
+    from compare.calibration import study as calibration
+
+    monkeypatch.setattr(calibration, "evaluate_set", fake_evaluation)
+    steps, once = tmp_path / "steps.h5", tmp_path / "once.h5"
+    calibrate(4, out=steps, **TINY)
+    once.write_bytes(steps.read_bytes())
+    for budget in (12, 21, 30):
+        np.random.seed(123)
+        stepped = calibrate(budget, out=steps, **TINY)
+        assert np.random.rand() == np.random.RandomState(123).rand()   # the caller's state
+    direct = calibrate(30, out=once, **TINY)
+    assert stepped.evaluations == direct.evaluations == 30
+    assert (stepped.phase == 1).sum() == 28                   # 3 generations of 9 and more
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(stepped, name), getattr(direct, name)), name
 
 
 def test_the_k_box_keeps_the_papers_rise_of_0_1_m():
@@ -326,3 +361,31 @@ def test_show_of_a_calibration_file(tmp_path, capsys):
     assert cli.main(["show", str(out)]) == 0
     text = capsys.readouterr().out
     assert "calibration study, 1 of 1 evaluations" in text and "reduction_vs_100mm" in text
+
+
+@pytest.mark.parametrize("choices, named", [([0, 1], "choice = 1"), ([0, 100.5], "100.5"),
+                                            ([100, 100], "a choice twice")])
+def test_bad_torque_change_choices_are_named(monkeypatch, choices, named):
+    from compare.calibration import problem
+
+    real = ocp.parameters.load_preset
+
+    def edited(name):
+        table = real(name)
+        if name == "calibration":
+            table = {**table, "discrete": {**table["discrete"], "torque_change_cells": choices}}
+        return table
+
+    monkeypatch.setattr(problem.ocp.parameters, "load_preset", edited)
+    with pytest.raises(ValueError, match=f"torque_change_cells.*{named}|{named}"):
+        problem.load_unknowns()
+
+
+def test_the_package_exports_every_public_name_of_its_modules():
+    from compare import calibration
+    from compare.calibration import problem, result, store, study
+
+    for module in (problem, result, store, study):
+        assert set(module.__all__) <= set(calibration.__all__), module.__name__
+        for name in module.__all__:
+            assert getattr(calibration, name) is getattr(module, name)

@@ -7,13 +7,15 @@ import numpy as np
 import pytest
 
 import compare
+from compare.reproduction import run_both
 from compare.settings import Study
 import ga
 import ocp
 from ga.fitness import Fitness, evaluate_model
 from ga.genes import GeneBounds, polynomials
-from ga.quadrature import TORQUE_CHANGE_CELLS_MAX, QuadratureRule
+from ga.quadrature import QuadratureRule
 from ocp.model import model
+from ocp.parameters import TORQUE_CHANGE_CELLS_MAX
 
 
 def rule_with(cells):
@@ -54,8 +56,9 @@ def test_the_kernel_differences_the_models_torques(exact_sign):
                            kernel_value, rtol=1e-3)     # the setting does change the row
 
 
-def test_without_friction_the_difference_converges_to_the_integral():
-    """Smooth torques: J_TC,h → ∫ ½ |τ̇|² dt, its error at least halved with h (order >= 1)."""
+def test_without_friction_the_difference_is_a_lower_bound_converging_at_second_order():
+    """Smooth torques: J_TC,h is J_TC of the torques' linear interpolant, so J_TC,h <= J_TC
+    (Cauchy-Schwarz on each cell), and its error falls like h² (a quarter per halving)."""
     step = ocp.Step.paper()
     robot = ocp.Robot.paper().replace(friction="none")
     genes = genes_of(3, 5, step)
@@ -66,15 +69,16 @@ def test_without_friction_the_difference_converges_to_the_integral():
     weights = np.ones(fine.size)
     weights[1:-1:2], weights[2:-1:2] = 4.0, 2.0
     exact = rate @ weights * (fine[1] - fine[0]) / 3
-    errors = [np.abs(sampled_difference(genes, step, robot, n, False) - exact) / exact
-              for n in (400, 800, 1600)]
-    assert np.all(errors[2] < 1e-3), errors
+    errors = [(sampled_difference(genes, step, robot, n, False) - exact) / exact
+              for n in (50, 100, 200)]
+    for error in errors:
+        assert np.all(error < 0), errors
     for coarse, finer in zip(errors[:-1], errors[1:]):
-        assert np.all(coarse / finer > 1.6), errors
+        assert np.all((coarse / finer > 3.5) & (coarse / finer < 4.5)), errors
     # and the kernel computes that same sequence
-    kernel = Fitness(step, robot, "torque_change", rule_with(400), 0.0).evaluate(
+    kernel = Fitness(step, robot, "torque_change", rule_with(100), 0.0).evaluate(
         genes, compile_=False).torque_change
-    np.testing.assert_allclose(kernel, sampled_difference(genes, step, robot, 400, False),
+    np.testing.assert_allclose(kernel, sampled_difference(genes, step, robot, 100, False),
                                rtol=1e-10)
 
 
@@ -104,8 +108,14 @@ def test_the_collocation_side_refuses_the_difference():
     settings = ga.GASettings.preset("paper", population=10, generations=2,
                                     quadrature=rule_with(50))
     result = ga.optimize(ocp.Problem.paper(cost="torque_change"), settings, seed=0)
+    assert result.torque_change_cells == 50
     with pytest.raises(ValueError, match="torque_change_cells = 50 .*refine_genes"):
         ga.refine_genes(result, settings)
+    with pytest.raises(ValueError, match="start = .*torque_change_cells = 50.*refine_genes"):
+        ga.refine_genes(result)              # the preset's settings: the run says what it was
+    with pytest.raises(ValueError, match="ga_result = .*torque_change_cells = 50"):
+        compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), "torque_change",
+                              ga_result=result)
     study = Study.preset("paper").replace(ga=settings)
     with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.reproduce"):
         compare.reproduce(preset=study, with_sensitivity=False, with_crossval=False,
@@ -113,3 +123,14 @@ def test_the_collocation_side_refuses_the_difference():
     with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.crossvalidate"):
         compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(),
                               preset=study)
+    with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.sensitivity"):
+        compare.sensitivity(study)
+    with pytest.raises(ValueError, match="torque_change_cells = 50 .*run_both"):
+        run_both(study)
+
+
+def test_a_preset_names_a_bad_cell_count():
+    from ocp.parameters import check_preset
+    for bad in (1, 2.5, True, TORQUE_CHANGE_CELLS_MAX + 1):
+        with pytest.raises(ValueError, match=r"\[ga\] torque_change_cells of preset 'mine' = "):
+            check_preset("mine", {"ga": {"torque_change_cells": bad}})

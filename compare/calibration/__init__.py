@@ -14,16 +14,19 @@ matplotlib), this one (every public name of the others but the figures').
 
 from __future__ import annotations
 
-from .problem import (RAW_FIELDS, RISE_MAX, Observable, Unknown, Unknowns, distance,
-                      evaluate_set, k_halfwidth, load_observables, load_unknowns, observed,
-                      residuals)
-from .result import Calibration
+from .problem import (KINDS, PHASES, RAW_FIELDS, RISE_MAX, SCORED, Observable, Unknown,
+                      Unknowns, distance, evaluate_set, k_halfwidth, load_observables,
+                      load_unknowns, observed, per_seed, residuals, run_names,
+                      torque_change_run)
+from .result import Calibration, unknowns_of
 from .store import is_calibration_file, load_calibration, save_calibration
-from .study import (calibrate, latin_hypercube, pareto_front, preset_observables, study_settings,
-                    table_text)
+from .study import (EXTENSIBLE, calibrate, latin_hypercube, pareto_front, preset_observables,
+                    stored_observables, study_settings, table_text)
 
-__all__ = ["Calibration", "Observable", "RAW_FIELDS", "RISE_MAX", "Unknown", "Unknowns",
-           "calibrate", "distance", "evaluate_set", "is_calibration_file", "k_halfwidth",
-           "latin_hypercube", "load_calibration", "load_observables", "load_unknowns",
-           "observed", "pareto_front", "preset_observables", "residuals", "save_calibration",
-           "study_settings", "table_text"]
+__all__ = ["Calibration", "EXTENSIBLE", "KINDS", "Observable", "PHASES", "RAW_FIELDS",
+           "RISE_MAX", "SCORED", "Unknown", "Unknowns", "calibrate", "distance", "evaluate_set",
+           "is_calibration_file", "k_halfwidth", "latin_hypercube", "load_calibration",
+           "load_observables", "load_unknowns", "observed", "pareto_front", "per_seed",
+           "preset_observables", "residuals", "run_names", "save_calibration",
+           "stored_observables", "study_settings", "table_text", "torque_change_run",
+           "unknowns_of"]

@@ -19,7 +19,8 @@ from matplotlib.ticker import MaxNLocator
 
 from ..atomic import writable_folder
 from ..figures_common import save
-from .study import Calibration, stored_observables, pareto_front
+from .result import Calibration
+from .study import pareto_front, stored_observables
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 

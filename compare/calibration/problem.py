@@ -184,8 +184,9 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
     Raises
     ------
     ValueError
-        A range with ``low >= high``, a log range not above 0, an unknown scale, or a discrete
-        unknown without choices, naming it.
+        A range with ``low >= high``, a log range not above 0, an unknown scale, a discrete
+        unknown without choices or with one twice, or a ``torque_change_cells`` choice that is
+        not 0 or 2 to :data:`ocp.parameters.TORQUE_CHANGE_CELLS_MAX`, naming it.
     """
     table = ocp.parameters.load_preset(name)
     continuous = []
@@ -204,6 +205,11 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
     for key, choices in table["discrete"].items():
         if not isinstance(choices, list) or not choices:
             raise ValueError(f"[discrete] {key} = {choices!r} is not allowed: a list of choices")
+        if len(set(map(repr, choices))) < len(choices):
+            raise ValueError(f"[discrete] {key} = {choices!r} is not allowed: a choice twice")
+        if key == "torque_change_cells":
+            for choice in choices:
+                ocp.parameters.check_torque_change_cells(f"[discrete] {key} choice", choice)
         discrete[key] = tuple(choices)
     return Unknowns(tuple(continuous), discrete, dict(table["study"]))
 
@@ -387,4 +393,5 @@ def distance(residual: Sequence[float], weights: Sequence[float]) -> float:
 
 __all__ = ["KINDS", "Observable", "PHASES", "RAW_FIELDS", "RISE_MAX", "SCORED", "Unknown",
            "Unknowns", "distance", "evaluate_set", "k_halfwidth", "load_observables",
-           "load_unknowns", "observed", "residuals", "run_names", "torque_change_run"]
+           "load_unknowns", "observed", "per_seed", "residuals", "run_names",
+           "torque_change_run"]

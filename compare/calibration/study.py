@@ -52,7 +52,7 @@ from ocp.parameters import GENERATIONS_RANGE
 from ..progress import check_progress, evaluation_bar, silent
 from ..settings import Study
 from ..workers import SerialExecutor, run_in_processes
-from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
+from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
 from .store import load_calibration, save_calibration
@@ -194,8 +194,9 @@ class _Ledger:
             if self.stored is not None and index < self.stored.evaluations:
                 if not (np.array_equal(self.stored.unit[index], point)
                         and int(self.stored.combination[index]) == int(combo)):
-                    raise ValueError(f"the results file's evaluation {index} is another point: "
-                                     f"it was written by a different study")
+                    raise ValueError(f"the replay of the results file diverged at evaluation "
+                                     f"{index}: the study asks another point than the file "
+                                     f"holds (a file of another study or code version)")
                 raw = {name: self.stored.raw[name][index] for name in RAW_FIELDS}
                 self._add(point, combo, phase, raw, replayed=True)
             else:
@@ -256,11 +257,17 @@ def _resumed_settings(settings: dict[str, Any], stored: dict[str, Any], out: str
     """The settings to go on with from a stored study: the same, or a larger budget with the
     stored design (an extension)."""
     mine, theirs = _comparable(settings), _comparable(stored)
-    for key in mine:
-        if key not in EXTENSIBLE and mine[key] != theirs.get(key):
-            raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
-                             f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
-                             f"or the same settings to resume it")
+    # what the data files mean before their digest, so that an error names what changed
+    for key in sorted(mine, key=lambda k: k == "preset_digest"):
+        if key in EXTENSIBLE or mine[key] == theirs.get(key):
+            continue
+        if key == "preset_digest":
+            raise ValueError(f"out = {str(out)!r} holds a study of another preset "
+                             f"{settings['preset']!r}: data/{settings['preset']}.toml (or its "
+                             f"base) changed since the study ran; give another file")
+        raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
+                         f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
+                         f"or the same settings to resume it")
     if settings["budget"] < int(stored["budget"]):
         raise ValueError(f"budget = {settings['budget']} is not allowed: out = {str(out)!r} "
                          f"holds a study of budget {stored['budget']}; give {stored['budget']} "
@@ -299,7 +306,8 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         holds a study with the same settings, the study resumes from it; with the same settings
         and a larger ``budget``, the study is extended in place: its design is kept and CMA-ES
         goes on with the evaluations added (an extension in steps equals one to the same
-        budget).
+        budget). An extended study is not the study a fresh file of that budget gives: its
+        design is the first budget's share (``design_size`` in its settings).
     preset : Study or str
         The problem the unknowns change and the GA's settings (a
         :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
@@ -352,22 +360,37 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
 
 def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
                   executor: Executor) -> None:
-    """CMA-ES (pycma) from the best design point, in its discrete combination."""
+    """CMA-ES (pycma) from the best design point, in its discrete combination.
+
+    pycma draws from numpy's global generator: CMA-ES gets a state of its own, swapped in around
+    each of its calls, so what the evaluations between them draw (in this process) cannot change
+    its points, and the caller's state is left as it was."""
     import cma  # a runtime dependency; imported where CMA-ES runs
 
     best = int(np.argmin([row["distance"].min() for row in ledger.rows]))
     start, combo = ledger.rows[best]["unit"], ledger.rows[best]["combination"]
-    strategy = cma.CMAEvolutionStrategy(
-        np.clip(start, 0.01, 0.99), settings["local_sigma"],
-        {"bounds": [0.0, 1.0], "seed": pycma_seed(settings["seed"]), "verbose": -9,
-         "verb_log": 0, "verb_disp": 0})
-    while ledger.left > 0:
-        points = np.array(strategy.ask())
-        take = min(len(points), ledger.left)
-        scores = ledger.evaluate(points[:take], [combo] * take, 1, executor)
-        if take < len(points):
-            break
-        strategy.tell(list(points), scores.tolist())
+    caller = np.random.get_state()
+    try:
+        strategy = cma.CMAEvolutionStrategy(
+            np.clip(start, 0.01, 0.99), settings["local_sigma"],
+            {"bounds": [0.0, 1.0], "seed": pycma_seed(settings["seed"]), "verbose": -9,
+             "verb_log": 0, "verb_disp": 0})
+        own = np.random.get_state()
+        while ledger.left > 0:
+            np.random.set_state(own)
+            points = np.array(strategy.ask())
+            own = np.random.get_state()
+            np.random.set_state(caller)
+            take = min(len(points), ledger.left)
+            scores = ledger.evaluate(points[:take], [combo] * take, 1, executor)
+            if take < len(points):
+                break
+            np.random.set_state(own)
+            strategy.tell(list(points), scores.tolist())
+            own = np.random.get_state()
+            np.random.set_state(caller)
+    finally:
+        np.random.set_state(caller)
 
 
 # ---------------------------------------------------------------- text
@@ -421,6 +444,5 @@ def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "pap
     return observed(raw, run_names(heights, (cells,)), penalty_in_j, cells)
 
 
-__all__ = ["Calibration", "Observable", "Unknown", "Unknowns", "calibrate", "distance",
-           "evaluate_set", "latin_hypercube", "load_observables", "load_unknowns", "observed",
-           "pareto_front", "preset_observables", "residuals", "study_settings", "table_text"]
+__all__ = ["EXTENSIBLE", "calibrate", "latin_hypercube", "pareto_front", "preset_observables",
+           "stored_observables", "study_settings", "table_text"]

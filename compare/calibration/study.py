@@ -4,7 +4,7 @@ The paper's observables (``data/observables.toml``: the two reductions, 100 mm a
 constant height, the order of the heights, the ranges of y in Fig. 9, the torque scale of
 Fig. 8, convergence within 40 generations) are matched by searching the values it does not
 publish (``data/calibration.toml``: pinion radius, ε, gene ranges, penalty, population,
-friction argument and sign, whether the plotted J holds the penalty).
+friction argument and sign, how J_TC is computed, whether the plotted J holds the penalty).
 
 **Distance.** Each observable ``i`` has a residual ``r_i = (ours − paper) / tolerance`` (or
 ``max(ours − paper, 0) / tolerance`` for a bound the paper states); the distance of a parameter
@@ -21,13 +21,17 @@ because the question is global (*does any* set match?): the design's points show
 range of the two reductions (their Pareto front, :func:`pareto_front`), and the GA's noise
 between seeds would mislead a local search started blind; CMA-ES then refines the best corner
 with what is left. ``penalty_in_j`` changes only how the runs' J is reported, so both choices
-are scored on every evaluation.
+are scored on every evaluation, and so is each way of computing J_TC (``torque_change_cells``:
+one minimum-TC run each, the other runs shared): every evaluation has one distance per reading
+(:data:`SCORED`), and its distance is the smallest.
 
-**Resume.** The points are a deterministic function of the settings and of the results before
-them (the design from ``seed``; CMA-ES from its seed and the told distances), so a run that
-finds its results file replays the stored evaluations instead of running them and goes on from
-the first missing one: the same result as an uninterrupted run. The file is written atomically
-after each batch of evaluations; an interrupted batch writes nothing.
+**Resume and extend.** The points are a deterministic function of the settings and of the
+results before them (the design from ``seed``; CMA-ES from its seed and the told distances), so
+a run that finds its results file replays the stored evaluations instead of running them and
+goes on from the first missing one: the same result as an uninterrupted run. A larger budget
+on a finished (or unfinished) study extends it: the stored design is kept and CMA-ES runs on
+for the new evaluations. The file is written atomically after each batch of evaluations; an
+interrupted batch writes nothing.
 """
 
 from __future__ import annotations
@@ -46,11 +50,10 @@ from ocp.checks import SEED_MAX, check_int, check_seed
 from ocp.parameters import GENERATIONS_RANGE
 
 from ..progress import check_progress, evaluation_bar, silent
-from ..reproduction import height_name
 from ..settings import Study
 from ..workers import SerialExecutor, run_in_processes
-from .problem import (PHASES, RAW_FIELDS, Observable, Unknown, Unknowns, distance, evaluate_set,
-                      load_observables, load_unknowns, observed, per_seed, residuals)
+from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
+                      load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
 from .store import load_calibration, save_calibration
 
@@ -155,7 +158,8 @@ class _Ledger:
                  out: Path | None, progress: Callable[[int, float], None] | None) -> None:
         self.study = study
         self.settings, self.unknowns, self.observables = settings, unknowns, observables
-        self.names = ["energy", "torque_change"] + [height_name(h) for h in settings["heights"]]
+        self.names = run_names(settings["heights"], unknowns.torque_change_cells)
+        self.readings = unknowns.readings()
         self.rows: list[dict[str, Any]] = []
         self.stored = stored
         self.out, self.progress = out, progress
@@ -171,17 +175,18 @@ class _Ledger:
         return int(self.settings["budget"]) - self.done
 
     def score(self, raw: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        values = np.empty((2, len(self.observables)))
-        dist = np.empty(2)
-        for k in (0, 1):
-            obs = observed(raw, self.names, bool(k))
+        values = np.empty((len(self.readings), len(self.observables)))
+        dist = np.empty(len(self.readings))
+        for k, reading in enumerate(self.readings):
+            obs = observed(raw, self.names, bool(reading.get("penalty_in_j", False)),
+                           int(reading.get("torque_change_cells", 0)))
             values[k] = [obs[o.name] for o in self.observables]
             dist[k] = distance(residuals(obs, self.observables), self.weights)
         return values, dist
 
     def evaluate(self, points: np.ndarray, combos: Sequence[int], phase: int,
                  executor: Executor) -> np.ndarray:
-        """Distances (best ``penalty_in_j``) of a batch; stored rows are replayed, not run."""
+        """Distances (the best reading) of a batch; stored rows are replayed, not run."""
         start = self.done
         fresh = []
         for k, (point, combo) in enumerate(zip(points, combos)):
@@ -189,8 +194,9 @@ class _Ledger:
             if self.stored is not None and index < self.stored.evaluations:
                 if not (np.array_equal(self.stored.unit[index], point)
                         and int(self.stored.combination[index]) == int(combo)):
-                    raise ValueError(f"the results file's evaluation {index} is another point: "
-                                     f"it was written by a different study")
+                    raise ValueError(f"the replay of the results file diverged at evaluation "
+                                     f"{index}: the study asks another point than the file "
+                                     f"holds (a file of another study or code version)")
                 raw = {name: self.stored.raw[name][index] for name in RAW_FIELDS}
                 self._add(point, combo, phase, raw, replayed=True)
             else:
@@ -198,7 +204,8 @@ class _Ledger:
         if fresh:
             jobs = [(self.study, self.unknowns.decode(point, combo),
                      tuple(self.settings["seeds"]), tuple(self.settings["heights"]),
-                     self.settings["generations"] or None) for point, combo in fresh]
+                     self.settings["generations"] or None, self.unknowns.torque_change_cells)
+                    for point, combo in fresh]
             began = time.perf_counter()
             for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
                                                                    executor)):
@@ -216,7 +223,7 @@ class _Ledger:
             self.progress(self.done, float(dist.min()))
 
     def result(self) -> Calibration:
-        n, d = self.done, len(self.unknowns.continuous)
+        n, d, r = self.done, len(self.unknowns.continuous), len(self.readings)
         shape = (len(self.settings["seeds"]), len(self.names))
         combos = self.unknowns.combinations()
         return Calibration(
@@ -228,8 +235,8 @@ class _Ledger:
             np.array([r["phase"] for r in self.rows], dtype=int),
             {name: np.array([r["raw"][name] for r in self.rows]).reshape((n, *shape))
              for name in RAW_FIELDS},
-            np.array([r["observed"] for r in self.rows]).reshape(n, 2, len(self.observables)),
-            np.array([r["distance"] for r in self.rows]).reshape(n, 2), self.wall_time)
+            np.array([row["observed"] for row in self.rows]).reshape(n, r, len(self.observables)),
+            np.array([row["distance"] for row in self.rows]).reshape(n, r), self.wall_time)
 
     def write(self) -> None:
         if self.out is not None:
@@ -239,6 +246,33 @@ class _Ledger:
 def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
     """Settings as JSON would give them back (lists, not tuples), to compare a stored study."""
     return json.loads(json.dumps(settings))
+
+
+EXTENSIBLE = ("budget", "design_size")
+"""Settings a stored study may differ in and still be resumed: a larger budget extends it."""
+
+
+def _resumed_settings(settings: dict[str, Any], stored: dict[str, Any], out: str | Path
+                      ) -> dict[str, Any]:
+    """The settings to go on with from a stored study: the same, or a larger budget with the
+    stored design (an extension)."""
+    mine, theirs = _comparable(settings), _comparable(stored)
+    # what the data files mean before their digest, so that an error names what changed
+    for key in sorted(mine, key=lambda k: k == "preset_digest"):
+        if key in EXTENSIBLE or mine[key] == theirs.get(key):
+            continue
+        if key == "preset_digest":
+            raise ValueError(f"out = {str(out)!r} holds a study of another preset "
+                             f"{settings['preset']!r}: data/{settings['preset']}.toml (or its "
+                             f"base) changed since the study ran; give another file")
+        raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
+                         f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
+                         f"or the same settings to resume it")
+    if settings["budget"] < int(stored["budget"]):
+        raise ValueError(f"budget = {settings['budget']} is not allowed: out = {str(out)!r} "
+                         f"holds a study of budget {stored['budget']}; give {stored['budget']} "
+                         f"to resume it or more to extend it")
+    return {**settings, "design_size": int(stored["design_size"])}
 
 
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
@@ -269,7 +303,11 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         Dask cluster); default in this process.
     out : path-like, optional
         Results file (HDF5, ``calibration/`` group), written atomically after each batch. If it
-        holds a study with the same settings, the study resumes from it.
+        holds a study with the same settings, the study resumes from it; with the same settings
+        and a larger ``budget``, the study is extended in place: its design is kept and CMA-ES
+        goes on with the evaluations added (an extension in steps equals one to the same
+        budget). An extended study is not the study a fresh file of that budget gives: its
+        design is the first budget's share (``design_size`` in its settings).
     preset : Study or str
         The problem the unknowns change and the GA's settings (a
         :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
@@ -287,7 +325,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     ------
     ValueError
         Bad settings (naming the parameter), or ``out`` holding a study with other settings
-        (naming the first one that differs).
+        (naming the first one that differs) or a larger budget.
     """
     study = Study.of(preset)
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
@@ -304,12 +342,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     stored = None
     if out is not None and Path(out).exists():
         stored = load_calibration(out)
-        mine, theirs = _comparable(settings), _comparable(stored.settings)
-        for key in mine:
-            if mine[key] != theirs.get(key):
-                raise ValueError(f"out = {str(out)!r} holds a study with {key} = "
-                                 f"{theirs.get(key)!r}, not {mine[key]!r}: give another file "
-                                 f"or the same settings to resume it")
+        settings = _resumed_settings(settings, stored.settings, out)
     ledger = _Ledger(study, settings, unknowns, observables, stored,
                      None if out is None else Path(out), progress)
     executor = executor if executor is not None else SerialExecutor()
@@ -327,22 +360,37 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
 
 def _local_search(ledger: _Ledger, settings: dict[str, Any], dims: int,
                   executor: Executor) -> None:
-    """CMA-ES (pycma) from the best design point, in its discrete combination."""
+    """CMA-ES (pycma) from the best design point, in its discrete combination.
+
+    pycma draws from numpy's global generator: CMA-ES gets a state of its own, swapped in around
+    each of its calls, so what the evaluations between them draw (in this process) cannot change
+    its points, and the caller's state is left as it was."""
     import cma  # a runtime dependency; imported where CMA-ES runs
 
     best = int(np.argmin([row["distance"].min() for row in ledger.rows]))
     start, combo = ledger.rows[best]["unit"], ledger.rows[best]["combination"]
-    strategy = cma.CMAEvolutionStrategy(
-        np.clip(start, 0.01, 0.99), settings["local_sigma"],
-        {"bounds": [0.0, 1.0], "seed": pycma_seed(settings["seed"]), "verbose": -9,
-         "verb_log": 0, "verb_disp": 0})
-    while ledger.left > 0:
-        points = np.array(strategy.ask())
-        take = min(len(points), ledger.left)
-        scores = ledger.evaluate(points[:take], [combo] * take, 1, executor)
-        if take < len(points):
-            break
-        strategy.tell(list(points), scores.tolist())
+    caller = np.random.get_state()
+    try:
+        strategy = cma.CMAEvolutionStrategy(
+            np.clip(start, 0.01, 0.99), settings["local_sigma"],
+            {"bounds": [0.0, 1.0], "seed": pycma_seed(settings["seed"]), "verbose": -9,
+             "verb_log": 0, "verb_disp": 0})
+        own = np.random.get_state()
+        while ledger.left > 0:
+            np.random.set_state(own)
+            points = np.array(strategy.ask())
+            own = np.random.get_state()
+            np.random.set_state(caller)
+            take = min(len(points), ledger.left)
+            scores = ledger.evaluate(points[:take], [combo] * take, 1, executor)
+            if take < len(points):
+                break
+            np.random.set_state(own)
+            strategy.tell(list(points), scores.tolist())
+            own = np.random.get_state()
+            np.random.set_state(caller)
+    finally:
+        np.random.set_state(caller)
 
 
 # ---------------------------------------------------------------- text
@@ -352,10 +400,12 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
     """The observables table: paper, (optionally) our preset, and the best set found (the
     median over its seeds, and their range)."""
     observables = {o.name: o for o in stored_observables(study.settings)}
-    index, pen = study.best()
-    best = study.observed[index, pen]
+    index, reading = study.best()
+    best = study.observed[index, reading]
+    choice = study.reading(reading)
     spread = per_seed({name: values[index] for name, values in study.raw.items()},
-                      study.run_names, bool(pen))
+                      study.run_names, bool(choice.get("penalty_in_j", False)),
+                      int(choice.get("torque_change_cells", 0)))
     header = f"{'observable':<28} {'paper':>9}" + (f" {'preset':>9}" if preset_values else "") \
         + f" {'best set':>9} {'seeds from':>10} {'to':>9} {'residual':>9}   source"
     lines = [header]
@@ -368,10 +418,10 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
                      + (f" {preset_values[name]:9.4g}" if preset_values else "")
                      + f" {best[k]:9.4g} {low:10.4g} {high:9.4g} {r:+9.2f}   "
                      + item.source[:48])
-    lines.append(f"distance {study.distance[index, pen]:.3f} (evaluation {index} of "
+    lines.append(f"distance {study.distance[index, reading]:.3f} (evaluation {index} of "
                  f"{study.evaluations}, {PHASES[study.phase[index]]} phase)")
     lines.append("best set: " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
-                                           for k, v in study.parameters(index, pen).items()))
+                                           for k, v in study.parameters(index, reading).items()))
     return "\n".join(lines)
 
 
@@ -389,12 +439,10 @@ def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "pap
               "y0_max": genes["y0"][1], "xd0_max": genes["xd0"][1],
               "k_halfwidth": genes["k1"][1] - 1.0, "penalty": config.penalty,
               "population": config.population}
-    heights = tuple(study.comparison.heights)
-    raw = evaluate_set(study, values, tuple(seeds), heights)
-    return observed(raw, ["energy", "torque_change"] + [height_name(h) for h in heights],
-                    penalty_in_j)
+    heights, cells = tuple(study.comparison.heights), config.quadrature.torque_change_cells
+    raw = evaluate_set(study, values, tuple(seeds), heights, torque_change_cells=(cells,))
+    return observed(raw, run_names(heights, (cells,)), penalty_in_j, cells)
 
 
-__all__ = ["Calibration", "Observable", "Unknown", "Unknowns", "calibrate", "distance",
-           "evaluate_set", "latin_hypercube", "load_observables", "load_unknowns", "observed",
-           "pareto_front", "preset_observables", "residuals", "study_settings", "table_text"]
+__all__ = ["EXTENSIBLE", "calibrate", "latin_hypercube", "pareto_front", "preset_observables",
+           "stored_observables", "study_settings", "table_text"]

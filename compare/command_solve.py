@@ -36,7 +36,8 @@ def command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
           f"{solution.solve_time:.3f} s (build {solution.build_time:.3f} s), "
           f"{solution.intervals} intervals")
     if solution.friction_sign == "exact":
-        print("exact friction: phases of sign " + " ".join(f"{v:+d}" for v in solution.phase_signs)
+        print("exact friction: phases of sign "
+              + " ".join(f"{v:+d}" if v else "0 (stuck)" for v in solution.phase_signs)
               + ", switches at " + (", ".join(f"{t:.4f}" for t in solution.switch_times) or "none")
               + " s")
     for rank, optimum in enumerate(solution.local_optima, 1):

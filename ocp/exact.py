@@ -200,7 +200,8 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
         if solution.converged:
             return stick_where_resting(shape, intervals, resolve_jumps(solution))
         spent = solution            # its stages and times count, then the phase mesh is rebuilt
-    if isinstance(source, Solution) and source.friction_sign == "exact":
+    if isinstance(source, Solution) and source.friction_sign == "exact" and (
+            shape.method.stick_phases or STICK not in source.phase_signs):
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
                   / source.step.duration)
@@ -247,8 +248,11 @@ def stick_where_resting(shape: SolveShape, intervals: int, solution: Solution) -
 
 def reusable_phases(shape: SolveShape, source: Any) -> bool:
     """Whether ``source`` is a converged exact-friction :class:`Solution` of this robot whose NLP
-    (collocation, constraint points, Ipopt options) this solve can take as it is."""
+    (collocation, constraint points, Ipopt options; no stick phase where ``method.stick_phases``
+    is off) this solve can take as it is."""
     if not (is_warm_start(source, shape.robot) and source.friction_sign == "exact"):
+        return False
+    if not shape.method.stick_phases and STICK in source.phase_signs:
         return False
     problem = source.transcription
     return (problem.collocation.scheme == shape.scheme

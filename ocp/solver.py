@@ -118,7 +118,11 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         NLP). An exact-friction Solution gives its phases, and no smooth solve is made; when it
         converged for the same robot and NLP options, it is re-solved on its own NLP first (its
         mesh and phases as they are: nothing is built), and the phase mesh is rebuilt only if
-        that does not converge.
+        that does not converge (with ``method.stick_phases`` off, a guess's stick phases are
+        detected again as sliding ones). With ``method.stick_phases`` (the default) the
+        detection also makes stick phases, and a converged exact solution that rests with a
+        load the friction could hold is solved again with them
+        (:func:`ocp.exact.stick_where_resting`, docs/model.md §10).
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.

@@ -76,7 +76,8 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
         The friction argument; default ``trajectory.robot``.
     shortest : float
         Runs of one sign shorter than this fraction of the step are merged into their
-        neighbours (0 to 0.5).
+        neighbours (0 to 0.5), except a sliding run next to a stick phase (the motion between
+        two rests, say).
     stick : bool
         Also stick phases (sign 0): where the joint rests (``|v| <= rest_speed``) and the
         friction can hold the whole load along the leg, ``|f − f_f| < F_c``. Where the load is
@@ -122,7 +123,11 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     runs = [[int(sign[a]), t[a] / duration, t[b] / duration] for a, b in zip(starts, stops)]
     runs[-1][2] = 1.0
     while len(runs) > 1:
-        lengths = [stop - begin for _, begin, stop in runs]
+        # a sliding run next to a stick phase is motion, not creep: it is kept (merged into the
+        # stick phase it would force the joint to rest where it moves)
+        lengths = [np.inf if sign != STICK and STICK in [other[0] for other in
+                                                           runs[max(k - 1, 0):k + 2]]
+                   else stop - begin for k, (sign, begin, stop) in enumerate(runs)]
         index = int(np.argmin(lengths))
         if lengths[index] >= shortest:
             break

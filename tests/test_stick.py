@@ -58,6 +58,34 @@ def test_a_resting_joint_sticks_where_the_friction_can_hold_its_load():
     assert detect_phases(_Circle(CONSISTENT.robot), stick=True)[0] == ()
 
 
+class _Dip(_Circle):
+    """:class:`_Circle` with the leg shortened and extended again by 0.1 mm over 1 % of the step
+    at its middle: a short sink and rise between two rests."""
+
+    def position(self, t):
+        theta = self.angle + self.rate * t
+        phase = np.clip((t - 0.4) / 0.008, 0.0, 1.0)
+        length = REACH - 1e-4 * (1 - np.cos(2 * np.pi * phase)) / 2
+        return np.stack([length * np.sin(theta), length * np.cos(theta)])
+
+    def states_at(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        h = 1e-5
+        at = [self.position(t + k * h) for k in (-1, 0, 1)]
+        velocity = (at[2] - at[0]) / (2 * h)
+        acceleration = (at[2] - 2 * at[1] + at[0]) / h**2
+        return np.concatenate([at[1], velocity, acceleration]), np.zeros((2, t.size))
+
+
+def test_a_short_motion_between_two_rests_is_kept_as_its_own_phases():
+    signs, bounds = detect_phases(_Dip(HOLDING), stick=True)
+    assert signs == (0, -1, 1, 0)            # each sliding run 0.5 % of the step, kept
+    np.testing.assert_allclose(bounds[1:4], [0.5, 0.505, 0.51], atol=1e-3)
+    # without stick phases the rests take the signs of the motion next to them
+    signs, bounds = detect_phases(_Dip(HOLDING))
+    assert signs == (-1, 1) and bounds[1] == pytest.approx(0.505, abs=1e-3)
+
+
 @pytest.fixture(scope="module")
 def holding() -> ocp.Solution:
     """The minimum CE with F_c = 20 N (above the leg's load) and no periodic ẏ, one stick

@@ -202,3 +202,21 @@ def test_a_results_file_keeps_the_stick_phase_and_its_friction(holding, tmp_path
     t = np.linspace(0.0, holding.step.duration, 101)
     np.testing.assert_array_equal(loaded.friction_sign_at(t), holding.friction_sign_at(t))
     assert loaded.energy == holding.energy and loaded.success == holding.success
+
+
+@pytest.mark.slow
+def test_where_the_friction_can_hold_the_rest_a_stick_phase_lowers_j():
+    """F_c = 20 N, above the leg's load, and a 2 N m motor (so that the leg can still be
+    extended against the friction): the sliding optimum rests with the friction at −F_c, the
+    motor pulling the difference; stuck, the friction takes the load."""
+    robot = CONSISTENT.robot.replace(friction_force=20.0, prismatic_torque_max=2.0)
+    problem = CONSISTENT.replace(robot=robot)
+    sliding = ocp.solve(problem, ocp.DirectCollocation(stick_phases=False))
+    assert sliding.success and _slides_only(sliding)
+    stuck = ocp.solve(problem, initial_guess=sliding)
+    assert stuck.success, stuck.failure
+    assert 0 in stuck.phase_signs
+    assert stuck.energy < 0.7 * sliding.energy
+    t = np.linspace(0.0, stuck.step.duration, 2001)
+    fraction = stuck.friction_sign_at(t)
+    assert np.all(np.abs(fraction) <= 1.0) and np.any(np.abs(fraction) < 0.95)

@@ -63,7 +63,7 @@ def calibration_figure(study: Calibration) -> Figure:
     left.set_xlabel("reduction of J_CE by minimum CE against minimum TC [%]")
     left.set_ylabel("reduction against y = 100 mm [%]")
     left.set_title(f"{study.evaluations} parameter sets (GA, median of seeds "
-                   f"{study.settings['seeds']}; {shown})", fontsize="medium")
+                   f"{study.settings['seeds']})\nread with {shown}", fontsize="medium")
     left.grid(True, alpha=0.3)
     # below the panels: inside, the legend of up to 8 combinations would cover evaluated sets
     figure.legend(*left.get_legend_handles_labels(), loc="outside lower center", ncol=4,

@@ -6,8 +6,9 @@ Usage::
     python benchmarks/same_results.py BEFORE.h5 AFTER.h5 [--rtol 1e-6]
 
 Compares every run (both problems: the paper's and the consistent one), the cross-validations'
-values, the comparison's reductions and the refined rows; prints each quantity that differs
-beyond ``rtol`` and a last line ``same`` or ``N differences``. Exit status 0 when they agree.
+values, the comparison's reductions, the refined rows and the sensitivity study's reductions;
+prints each quantity that differs beyond ``rtol`` and a last line ``same`` or ``N differences``.
+Exit status 0 when they agree.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def _numbers(prefix: str, value: Any) -> dict[str, Any]:
 
 def _of(results: Any) -> dict[str, Any]:
     found: dict[str, Any] = {}
-    for part in ("runs", "comparison", "crossval", "refined"):
+    for part in ("runs", "comparison", "crossval", "refined", "sensitivity"):
         found.update(_numbers(part, getattr(results, part)))
     if results.consistent is not None:
         for part in ("runs", "comparison", "crossval", "refined"):

@@ -27,7 +27,7 @@ from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate
 from .progress import check_progress, message_bar, silent
 from .settings import Study, gene_ranges_with
-from .workers import run_in_processes
+from .workers import Beside, run_in_processes
 
 METHODS = ("ga", "collocation")
 """The two methods, as named in the results file."""
@@ -247,7 +247,8 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
 
 def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
              intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
-             progress: Progress | None = None) -> dict[tuple[str, str], Any]:
+             progress: Progress | None = None,
+             collocation_runs: dict[str, Any] | None = None) -> dict[tuple[str, str], Any]:
     """The runs of the comparison, by both methods.
 
     Parameters
@@ -263,6 +264,11 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         Entries replacing those of the GA's gene ranges (a sensitivity variant).
     progress : callable, optional
         Called with a message before each run.
+    collocation_runs : dict of str to ocp.Solution, optional
+        Collocation runs of this study's problems by name, already solved with this
+        ``intervals`` (another configuration's, of the same step and robot): taken as they are
+        where a run's collocation does not start from the GA (one start, or a constant
+        height), instead of being solved again; the same solve would give the same numbers.
     """
     say = progress or silent
     heights = list(study.comparison.heights) if heights is None else heights
@@ -282,6 +288,9 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
         several = starts > 1 and height is None
+        if not several and name in (collocation_runs or {}):
+            runs[("collocation", name)] = collocation_runs[name]
+            continue
         runs[("collocation", name)] = ocp.solve(
             problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1),
             initial_guess=[None, best] if several else None)
@@ -329,15 +338,18 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], study: Stu
 
 
 def _configuration_reductions(study: Study, heights: list[float],
-                              ranges: dict[str, Any] | None, seed: int, intervals: int
+                              ranges: dict[str, Any] | None, seed: int, intervals: int,
+                              collocation_runs: dict[str, Any] | None = None
                               ) -> dict[str, Reductions]:
     """Both methods' reductions for one configuration (run in a worker process)."""
-    runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges)
+    runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
+                    collocation_runs=collocation_runs)
     return comparison_of(runs, run_names(heights), study).reductions
 
 
 def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
-                workers: int | None = None, progress: Progress | None = None) -> Sensitivity:
+                workers: int | None = None, progress: Progress | None = None,
+                known_runs: dict[tuple[str, str], Any] | None = None) -> Sensitivity:
     """The reductions over friction argument × pinion radius, and over the gene-range variants.
 
     Parameters
@@ -353,6 +365,12 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         Worker processes, at least 1 (default: one per core; 1 runs in this process).
     progress : callable, optional
         Called with a message as each configuration finishes.
+    known_runs : dict, optional
+        The runs of ``study`` itself (:func:`run_both` with this ``seed`` and ``intervals``,
+        the comparison's): a configuration of the study's own robot and gene ranges is not run
+        again but reduced from them, and one of its robot with other gene ranges takes their
+        collocation runs where they do not start from the GA (``run_both``'s
+        ``collocation_runs``). Runs are deterministic, so the table is the same either way.
     """
     settings = study.comparison
     robot = study.problem.robot
@@ -363,13 +381,22 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     configurations += [(robot.friction, robot.pinion_radius, variant)
                        for variant in settings.gene_ranges]
     labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
-    jobs = [(study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)), heights,
-             None if v == "preset" else settings.gene_ranges[v], seed, intervals)
-            for f, r, v in configurations]
+    names = run_names(heights)
+    own = {name: known_runs[("collocation", name)] for name in names} if known_runs else None
+    known: dict[int, dict[str, Reductions]] = {}
+    jobs = []
+    for index, (f, r, v) in enumerate(configurations):
+        same_robot = own is not None and (f, r) == (robot.friction, robot.pinion_radius)
+        if same_robot and v == "preset":
+            known[index] = comparison_of(known_runs, names, study).reductions
+            continue
+        jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
+                     heights, None if v == "preset" else settings.gene_ranges[v], seed,
+                     intervals, own if same_robot else None))
     outcomes = _outcomes(_configuration_reductions, jobs, workers)
     results: list[dict[str, Reductions]] = []
-    for label, reductions in zip(labels, outcomes):
-        results.append(reductions)
+    for index, label in enumerate(labels):
+        results.append(known[index] if index in known else next(outcomes))
         if progress:
             progress(f"sensitivity: {label}")
     return Sensitivity(
@@ -427,7 +454,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         :class:`ocp.DirectCollocation`'s own defaults but ``intervals`` and ``starts``.
     workers : int, optional
         Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
-        per core).
+        per core). With more than one, the consistent problem's part runs in another process
+        beside the paper's (:class:`compare.workers.Beside`), its messages as they come.
     progress : callable, bool or None
         A callable is called with a short message before each run; ``None`` (default) shows a
         bar of the runs when standard error is a terminal and nothing elsewhere, ``True``
@@ -461,6 +489,35 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if workers is not None:
         check_int("workers", workers, 1)
     study = study.with_problem(step=step, robot=robot)
+    arguments = (seed, intervals, with_crossval, consistent_study, workers)
+    beside = (Beside(_consistent_part, arguments, progress) if consistent_study is not None
+              and (os.cpu_count() or 1) > 1 and workers != 1 else None)
+
+    def in_process() -> Reproduction | None:
+        return (None if consistent_study is None
+                else _consistent_part(*arguments, progress=progress or silent))
+    try:
+        return _paper_part(study, step, robot, seed, intervals, with_sensitivity, with_crossval,
+                           workers, progress, started, beside.result if beside else in_process)
+    except BaseException:
+        if beside is not None:
+            beside.cancel()
+        raise
+
+
+def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Study | None,
+                     workers: int | None, progress: Progress) -> Reproduction:
+    """:func:`reproduce`'s comparison on the consistent ``study``, messages marked as such."""
+    return reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
+                     with_crossval=with_crossval, preset=study, workers=workers,
+                     progress=lambda message: progress(f"consistent: {message}"))
+
+
+def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, intervals: int,
+                with_sensitivity: bool, with_crossval: bool, workers: int | None,
+                progress: Progress, started: float,
+                consistent_part: Callable[[], Reproduction | None]) -> Reproduction:
+    """:func:`reproduce` after its checks; ``consistent_part()`` gives the consistent one."""
     settings = study.comparison       # its values were checked when it was built
     names = run_names(list(settings.heights))
     runs = run_both(study, seed=seed, intervals=intervals, progress=progress)
@@ -476,14 +533,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers)
                if with_crossval and settings.refine_runs else None)
     spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,
-                          progress=progress) if with_sensitivity else None)
-    consistent = None
-    if consistent_study is not None:
-        say = progress or silent
-        consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                               with_crossval=with_crossval, preset=consistent_study,
-                               workers=workers,
-                               progress=lambda message: say(f"consistent: {message}"))
+                          progress=progress, known_runs=runs) if with_sensitivity else None)
+    consistent = consistent_part()
     return Reproduction(robot, step, runs, table, crossval, spread,
                         time.perf_counter() - started, consistent, refined)
 

@@ -19,6 +19,9 @@ pending jobs and ends the running workers on any exception, ``KeyboardInterrupt`
 from __future__ import annotations
 
 import contextlib
+import multiprocessing
+import queue as queues
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
@@ -213,3 +216,86 @@ def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...
         futures = [pool.submit(function, *job) for job in jobs]
         for future in futures:
             yield future.result()
+
+
+def _run_beside(messages: Any, function: Callable[..., Any], arguments: tuple[Any, ...]) -> None:
+    """The body of :class:`Beside`'s process: ``function(*arguments, progress=...)``, its
+    messages, then its result or its exception, on ``messages``."""
+    try:
+        result = function(*arguments, progress=lambda message: messages.put(("message", message)))
+    except BaseException as error:  # noqa: BLE001 - handed to the parent, which raises it
+        messages.put(("error", error))
+    else:
+        messages.put(("result", result))
+
+
+class Beside:
+    """``function(*arguments, progress=say)`` in another process, started at once, while this
+    process goes on with other work: two independent parts of one job on two cores.
+
+    The function's ``progress`` messages reach ``progress`` in this process as they are sent
+    (a thread relays them); :meth:`result` waits for the result and raises the function's
+    exception, if any. :meth:`cancel` ends the process (Ctrl-C in this one, say).
+
+    Parameters
+    ----------
+    function : callable
+        A module-level function taking a keyword ``progress`` (a callable of one message).
+    arguments : tuple
+        Its positional arguments (picklable).
+    progress : callable, optional
+        Called with each message here.
+    """
+
+    POLL = 0.5
+    """Seconds between two checks that the process is still alive while no message comes."""
+
+    def __init__(self, function: Callable[..., Any], arguments: tuple[Any, ...],
+                 progress: Callable[[str], None] | None = None) -> None:
+        context = multiprocessing.get_context()
+        self._messages = context.Queue()
+        self._process = context.Process(target=_run_beside,
+                                        args=(self._messages, function, arguments))
+        self._progress = progress
+        self._outcome: tuple[str, Any] | None = None
+        self._process.start()
+        self._relay = threading.Thread(target=self._listen, daemon=True)
+        self._relay.start()
+
+    def _listen(self) -> None:
+        while True:
+            try:
+                kind, value = self._messages.get(timeout=self.POLL)
+            except queues.Empty:
+                if not self._process.is_alive():
+                    self._outcome = ("error", RuntimeError(
+                        f"the process beside ended (exit code {self._process.exitcode}) "
+                        f"without a result"))
+                    return
+                continue
+            if kind == "message":
+                if self._progress is not None:
+                    self._progress(value)
+                continue
+            self._outcome = (kind, value)
+            return
+
+    def result(self) -> Any:
+        """The function's result (waits for it); its exception is raised here."""
+        try:
+            while self._relay.is_alive():
+                self._relay.join(self.POLL)
+        except BaseException:
+            self.cancel()
+            raise
+        self._process.join()
+        kind, value = self._outcome
+        if kind == "error":
+            raise value
+        return value
+
+    def cancel(self) -> None:
+        """End the process (its result is lost)."""
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()

@@ -57,8 +57,8 @@ from ocp.parameters import objective_of
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
-from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phases,
-                               symbolic_polynomials)
+from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phase_parameters,
+                               phases, symbolic_polynomials)
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
@@ -162,13 +162,25 @@ def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing
     return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
 
 
-@lru_cache(maxsize=16)
 def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-         fixed: tuple[float, ...], used: tuple[bool, ...], order: tuple[int, ...],
-         constraint_points: int, options: tuple[tuple[str, Any], ...],
-         constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False,
-         ) -> tuple[Any, int, int]:
-    """Build (once per structure) the Ipopt solver, its count of inequalities and of constraints.
+         used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
+         options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
+         periodic: bool = False) -> tuple[Any, int, int]:
+    """The Ipopt solver of a structure with ``options``, its count of inequalities and of
+    constraints. Its parameters are ``(scale, robot vector, fixed genes)``
+    (:func:`ga.phase_refinement.phase_parameters`); the NLP is built once per structure
+    (:func:`_graph`), whatever the fixed genes' values."""
+    nlp, inequalities, total = _graph(step, friction, cost, rule, free, used, order,
+                                      constraint_points, constraints, periodic)
+    return nlp.solver(dict(options)), inequalities, total
+
+
+@lru_cache(maxsize=16)
+def _graph(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
+           used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
+           constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False,
+           ) -> tuple[ipopt.SharedNLP, int, int]:
+    """Build (once per structure) the NLP, its count of inequalities and of constraints.
 
     ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.model.imposed_constraints`` of
     the robot: an unlimited torque adds none, so the paper's NLP is what it always was).
@@ -179,9 +191,10 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     scale = ca.SX.sym("scale")
     robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))       # ε varies in the continuation
     smoothing = robot_vector[ROBOT_PARAMETERS.index("friction_smoothing")]
+    fixed = ca.SX.sym("fixed", len(free) - free_count)
     genes, k = [], 0
-    for i, is_free in enumerate(free):
-        genes.append(w[k] if is_free else ca.SX(fixed[i]))
+    for is_free in free:
+        genes.append(w[k] if is_free else fixed[len(genes) - k])
         k += is_free
     states = symbolic_polynomials(genes, step, periodic)
 
@@ -228,10 +241,10 @@ def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple
     rows = [CONSTRAINTS.index(name) for name in constraints]
     path = ca.vec(path[names.index("constraints")][rows, :])                 # <= 0
     g = ca.vertcat(path, -ordering, *switch_equations)
-    solver = ipopt.build("refine_genes", {"x": w, "p": ca.vertcat(scale, robot_vector),
-                                    "f": objective * scale, "g": g}, dict(options))
+    nlp = ipopt.SharedNLP("refine_genes", {"x": w, "p": ca.vertcat(scale, robot_vector, fixed),
+                                           "f": objective * scale, "g": g})
     inequalities = path.numel() + ordering.numel()
-    return solver, inequalities, g.numel()
+    return nlp, inequalities, g.numel()
 
 
 def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds: Any,
@@ -269,8 +282,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
     step, robot, bounds = start.step, start.robot, start.bounds
     periodic = bool(start.periodic_vertical_velocity)
     free = tuple(bool(f) for f in bounds.free)
-    fixed = tuple(float(v) for v in bounds.lower)
-    parameters = np.concatenate([[scale], robot.vector()])
+    parameters = phase_parameters(scale, robot, bounds.lower, bounds.free)
     free_count = int(bounds.free.sum())
     status, nlp_objective, iterations, rounds, solve_time = "not run", float("nan"), 0, 0, 0.0
     signs: tuple[int, ...] | None = None
@@ -290,7 +302,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
                                           "ipopt.mu_strategy": "adaptive"}.items())))
         for attempt in attempts:
             solver, inequalities, total = phase_nlp(
-                step, robot.friction, cost, rule.points, free, fixed, signs,
+                step, robot.friction, cost, rule.points, free, signs,
                 int(config["refine_constraint_points"]), attempt, imposed_constraints(robot),
                 periodic)
             solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
@@ -372,7 +384,6 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
                     for k, v in (ipopt_options or {}).items()})
     frozen_options = tuple(sorted(options.items()))
     free = tuple(bool(f) for f in bounds.free)
-    fixed = tuple(float(v) for v in bounds.lower)
 
     phased = exact_sign and cost == "energy" and robot.friction != "none" \
         and robot.friction_force > 0
@@ -407,11 +418,11 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         stages = []
     for epsilon in stages:
         stage_robot = robot.replace(friction_smoothing=epsilon)
-        parameters = np.concatenate([[scale], stage_robot.vector()])
+        parameters = phase_parameters(scale, stage_robot, bounds.lower, bounds.free)
         structure = structure_at(genes, epsilon)
         for _ in range(int(config["refine_rounds"])):
             used, order, switch_times = structure
-            solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, fixed, used,
+            solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, used,
                                                order, int(config["refine_constraint_points"]),
                                                frozen_options, imposed_constraints(robot),
                                                periodic)

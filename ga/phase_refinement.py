@@ -227,25 +227,49 @@ def constraint_points_per_phase(total: int, phases_: int) -> int:
     return max(int(np.ceil(total / phases_)) + 1, 3)
 
 
-@lru_cache(maxsize=16)
 def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-              fixed: tuple[float, ...], signs: tuple[int, ...], constraint_points: int,
+              signs: tuple[int, ...], constraint_points: int,
               options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
               periodic: bool = False) -> tuple[Any, int, int]:
-    """Build (once per phase structure) the Ipopt solver, its count of inequalities and of rows.
+    """The Ipopt solver of a phase structure with ``options`` (``nlpsol`` options), its count
+    of inequalities and of rows.
 
     Variables: the free genes, then the ``len(signs) − 1`` switch times. Rows: the path
     constraints and the sign conditions (``<= 0``), the ordering (``<= 0``), then the switch
-    equations ``q(t_i) = 0``. Parameters: ``(scale, robot vector)``.
+    equations ``q(t_i) = 0``. Parameters: ``(scale, robot vector, fixed genes)``, the values
+    of the genes that are not free in gene order (:func:`phase_parameters`). The NLP is built
+    once per structure (:func:`phase_graph`), whatever the fixed genes' values; a solver of
+    other options shares its derivative functions.
     """
+    nlp, inequalities, total = phase_graph(step, friction, cost, points, free, signs,
+                                           constraint_points, constraints, periodic)
+    return nlp.solver(dict(options)), inequalities, total
+
+
+def phase_parameters(scale: float, robot: Any, genes: np.ndarray, free: np.ndarray
+                     ) -> np.ndarray:
+    """The parameter vector of :func:`phase_nlp`: ``scale``, ``robot.vector()``, then the
+    values of ``genes`` where ``free`` is ``False``."""
+    return np.concatenate([[scale], robot.vector(),
+                           np.asarray(genes, dtype=float)[~np.asarray(free, dtype=bool)]])
+
+
+@lru_cache(maxsize=16)
+def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+                signs: tuple[int, ...], constraint_points: int,
+                constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
+                ) -> tuple[ipopt.SharedNLP, int, int]:
+    """The NLP of :func:`phase_nlp` (built once per phase structure), its count of
+    inequalities and of rows."""
     duration = step.duration
     free_count, switch_count = sum(free), len(signs) - 1
     w = ca.SX.sym("w", free_count + switch_count)
     scale = ca.SX.sym("scale")
     robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    fixed = ca.SX.sym("fixed", len(free) - free_count)
     genes, k = [], 0
-    for i, is_free in enumerate(free):
-        genes.append(w[k] if is_free else ca.SX(fixed[i]))
+    for is_free in free:
+        genes.append(w[k] if is_free else fixed[len(genes) - k])
         k += is_free
     states = symbolic_polynomials(genes, step, periodic)
     switch_times = [w[free_count + j] for j in range(switch_count)]
@@ -289,10 +313,11 @@ def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[boo
         equations.append(friction_argument(*[state[i] for i in range(6)], friction)[0])
     inequalities = ca.vertcat(*path, *sign_rows, ordering)
     g = ca.vertcat(inequalities, *equations)
-    solver = ipopt.build("refine_phases", {"x": w, "p": ca.vertcat(scale, robot_vector),
-                                           "f": objective * scale, "g": g}, dict(options))
-    return solver, inequalities.numel(), g.numel()
+    nlp = ipopt.SharedNLP("refine_phases", {"x": w, "p": ca.vertcat(scale, robot_vector, fixed),
+                                            "f": objective * scale, "g": g})
+    return nlp, inequalities.numel(), g.numel()
 
 
 __all__ = ["COST_INTERVALS", "CREEP_VELOCITY", "DETECT_SAMPLES", "MERGE_TOLERANCE", "SIGN_POINTS",
-           "merged", "phase_energy", "phase_nlp", "phases", "symbolic_polynomials"]
+           "merged", "phase_energy", "phase_graph", "phase_nlp", "phase_parameters", "phases",
+           "symbolic_polynomials"]

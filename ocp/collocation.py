@@ -354,8 +354,8 @@ class Transcription:
         self.n_constraints = g.numel()
         self.costs = ca.Function("costs", [w, params], [energy, torque_change, custom],
                                  ["w", "p"], ["energy", "torque_change", "custom"])
-        self._nlp = {"x": w, "p": params, "f": objective, "g": g}
-        self._solvers: dict[bool, ca.Function] = {}
+        self._nlp = ipopt.SharedNLP("biped_collocation", {"x": w, "p": params, "f": objective,
+                                                          "g": g})
 
     def solver(self, warm: bool = False) -> ca.Function:
         """The Ipopt solver of this NLP (built on first use, then reused).
@@ -365,17 +365,15 @@ class Transcription:
         warm : bool
             The variant for a start from a converged neighbour: Ipopt's warm-start options
             (``warm_start_init_point``, small ``mu_init`` and bound pushes) on top of the rest.
+            The two variants share their derivative functions (:class:`ocp.ipopt.SharedNLP`).
         """
-        if warm not in self._solvers:
-            options = dict(DEFAULT_IPOPT)
-            if warm:
-                options.update(WARM_START_IPOPT)
-            options.update(self.ipopt_options)
-            self._solvers[warm] = ipopt.build(
-                "biped_collocation_warm" if warm else "biped_collocation", self._nlp,
-                {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}},
-                shown=self.ipopt_options)
-        return self._solvers[warm]
+        options = dict(DEFAULT_IPOPT)
+        if warm:
+            options.update(WARM_START_IPOPT)
+        options.update(self.ipopt_options)
+        return self._nlp.solver(
+            {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}},
+            shown=self.ipopt_options, name="biped_collocation_warm" if warm else None)
 
     @property
     def intervals(self) -> int:

@@ -58,8 +58,14 @@ def check_options(options: Any, name: str = "ipopt_options") -> dict[str, Any]:
     return dict(options)
 
 
+DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
+"""``nlpsol`` options that take a derivative function, and the name of the function an Ipopt
+solver built it as (``solver.get_function(name)``)."""
+
+
 def build(name: str, nlp: Mapping[str, Any], options: Mapping[str, Any],
-          shown: Mapping[str, Any] | None = None, parameter: str = "ipopt_options") -> ca.Function:
+          shown: Mapping[str, Any] | None = None, parameter: str = "ipopt_options",
+          like: ca.Function | None = None) -> ca.Function:
     """``casadi.nlpsol(name, "ipopt", nlp, options)``; an option Ipopt refuses is a ``ValueError``.
 
     Parameters
@@ -74,13 +80,63 @@ def build(name: str, nlp: Mapping[str, Any], options: Mapping[str, Any],
         The caller's own options, quoted in the error (default ``options``).
     parameter : str
         The caller's parameter name for them.
+    like : casadi.Function, optional
+        An Ipopt solver built from this same ``nlp`` (with other options): its gradient,
+        constraint Jacobian and Lagrangian Hessian functions (:data:`DERIVATIVES`) are taken as
+        they are instead of being generated again, most of a build's time. The functions are
+        the same, so are the solves' numbers.
     """
+    options = dict(options)
+    if like is not None:
+        for option, function in DERIVATIVES.items():
+            try:
+                options.setdefault(option, like.get_function(function))
+            except RuntimeError:   # not built by that solver (a quasi-Newton Hessian, say)
+                pass
     try:
-        return ca.nlpsol(name, "ipopt", dict(nlp), dict(options))
+        return ca.nlpsol(name, "ipopt", dict(nlp), options)
     except RuntimeError as error:
         reason = str(error).strip().splitlines()[-1][:300]
         raise ValueError(f"{parameter} = {dict(options if shown is None else shown)!r}: "
                          f"rejected ({reason})") from None
+
+
+class SharedNLP:
+    """One NLP and its Ipopt solvers, one per set of options, built on first use; the
+    derivative functions are generated for the first solver only and shared by the others
+    (:func:`build`'s ``like``).
+
+    Parameters
+    ----------
+    name : str
+        Name of the solver functions.
+    nlp : mapping
+        ``x``, ``p``, ``f``, ``g`` as ``nlpsol`` takes them.
+    """
+
+    def __init__(self, name: str, nlp: Mapping[str, Any]) -> None:
+        self.name = name
+        self.nlp = dict(nlp)
+        self._solvers: dict[tuple[tuple[str, Any], ...], ca.Function] = {}
+
+    def solver(self, options: Mapping[str, Any], shown: Mapping[str, Any] | None = None,
+               parameter: str = "ipopt_options", name: str | None = None) -> ca.Function:
+        """The solver of ``options`` (``nlpsol`` options, ``"ipopt.tol"`` ...), built once.
+
+        ``shown`` and ``parameter`` as in :func:`build`; ``name`` replaces the solver
+        function's name (default :attr:`name`).
+        """
+        key = tuple(sorted(options.items()))
+        if key not in self._solvers:
+            like = next(iter(self._solvers.values()), None)
+            self._solvers[key] = build(name or self.name, self.nlp, options, shown, parameter,
+                                       like=like)
+        return self._solvers[key]
+
+    @property
+    def built(self) -> int:
+        """How many solvers (option sets) have been built."""
+        return len(self._solvers)
 
 
 def run(solver: ca.Function, options: Mapping[str, Any] | None = None, name: str = "ipopt_options",

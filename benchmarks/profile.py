@@ -2,10 +2,12 @@
 
 Each measured function is wrapped for the run; its time is *exclusive* (minus the time of the
 measured functions it calls), so the rows add up to the job's wall time. Work that runs in
-worker processes (the sensitivity study, the refined rows of the consistent table) is one row of
-wall time: its own split needs a run of that part in this process.
+other processes (the sensitivity study, the refined rows of the consistent table, the consistent
+part beside the paper's) is a row of the wall time this process waits for it; ``--workers 1``
+runs everything in this process, for the split of all of it.
 
     python benchmarks/profile.py                      # biped reproduce, without figures' folder
+    python benchmarks/profile.py --workers 1          # the same, all in this process
     python benchmarks/profile.py --job library        # a 3 x 3 paper library, both costs
     python benchmarks/profile.py --job consistent     # biped solve --consistent (minimum CE)
     python benchmarks/profile.py --job reproduce --no-consistent --no-sensitivity
@@ -40,7 +42,9 @@ ROWS = [  # (module, function, row): the innermost measured call owns its time
     ("ga.gene_refinement", "refine_genes", "GA refinement besides its NLP (ga.refine_genes)"),
     ("compare.crossval", "crossvalidate", "cross-validation besides its solves"),
     ("compare.reproduction", "sensitivity", "sensitivity study (worker processes, wall)"),
-    ("compare.reproduction", "refined_comparison", "refined GA rows (worker processes, wall)"),
+    ("compare.reproduction", "refined_comparison",
+     "refined GA rows (worker processes, the wait after the cross-validation)"),
+    ("compare.workers", "Beside.result", "consistent part (the process beside, its wait)"),
     ("compare.store", "save", "results file (compare.save)"),
     ("compare.library.store", "save_library", "library file (checkpoints and the end)"),
     ("compare.figures", "make_figures", "figures (compare.figures.make_figures)"),
@@ -80,6 +84,11 @@ def install(ledger: Ledger) -> None:
     the names other modules imported from it."""
     for module_name, name, row in ROWS:
         module = importlib.import_module(module_name)
+        if "." in name:                                   # a method: wrapped on its class
+            owner, method = name.split(".")
+            setattr(getattr(module, owner), method,
+                    ledger.wrap(row, getattr(getattr(module, owner), method)))
+            continue
         original = getattr(module, name)
         wrapped = ledger.wrap(row, original)
         for other in list(sys.modules.values()):
@@ -96,7 +105,7 @@ def run_job(job: str, args: argparse.Namespace, folder: Path) -> None:
         import compare.figures
 
         everything = compare.reproduce(with_sensitivity=args.sensitivity,
-                                       with_consistent=args.consistent)
+                                       with_consistent=args.consistent, workers=args.workers)
         compare.save(folder / "results.h5", everything)
         compare.figures.make_figures(everything, folder / "figures")
     elif job == "library":
@@ -121,6 +130,8 @@ def main() -> None:
                         default="reproduce")
     parser.add_argument("--no-sensitivity", dest="sensitivity", action="store_false")
     parser.add_argument("--no-consistent", dest="consistent", action="store_false")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="processes of reproduce (default one per core; 1: all here)")
     args = parser.parse_args()
     import compare.figures  # noqa: F401  (imported before install: its names get wrapped)
     import compare.library  # noqa: F401

@@ -6,8 +6,8 @@
 >>> compare.save("results.h5", everything)                        # doctest: +SKIP
 >>> compare.load("results.h5").comparison.reductions              # doctest: +SKIP
 
-The modules (``compare.crossval``, ``compare.reproduction``, ``compare.store``,
-``compare.figures``, ``compare.cli``) hold the rest; only what a user calls or reads is exported
+The modules (``compare.crossval``, ``compare.reproduction``, ``compare.tables``,
+``compare.store``, ``compare.figures``, ``compare.cli``) hold the rest; only what a user calls or reads is exported
 here.
 """
 
@@ -19,7 +19,8 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "crossval": ("CrossValidation", "crossvalidate", "margins", "summary"),
     "reproduction": ("Comparison", "Reductions", "Reproduction", "Sensitivity", "reproduce",
-                     "sensitivity", "sensitivity_text", "table_text"),
+                     "sensitivity"),
+    "tables": ("sensitivity_text", "table_text"),
     "store": ("NotOurFile", "Results", "load", "save"),
 }
 """Where each exported name lives. They are imported on first use, so that ``compare.cli``
@@ -31,7 +32,8 @@ __all__ = sorted(name for names in _EXPORTS.values() for name in names)
 if TYPE_CHECKING:
     from .crossval import CrossValidation, crossvalidate, margins, summary
     from .reproduction import (Comparison, Reductions, Reproduction, Sensitivity, reproduce,
-                               sensitivity, sensitivity_text, table_text)
+                               sensitivity)
+    from .tables import sensitivity_text, table_text
     from .store import NotOurFile, Results, load, save
 
 

@@ -96,8 +96,8 @@ def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped reproduce``: the comparison, cross-validation, sensitivity, file and figures."""
-    from .reproduction import (progress_steps, refined_text, reproduce, sensitivity_text,
-                               table_text)
+    from .reproduction import progress_steps, reproduce
+    from .tables import refined_text, sensitivity_text, table_text
 
     from .settings import Study
 

@@ -74,7 +74,7 @@ def command_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped show``: the summary of a results, gait library or calibration file."""
     from .calibration.store import is_calibration_file
     from .library import is_library, load_library
-    from .reproduction import sensitivity_text, table_text
+    from .tables import sensitivity_text, table_text
     from .store import load
 
     if is_calibration_file(args.file):
@@ -137,7 +137,7 @@ def _show_friction(runs: dict[tuple[str, str], Any]) -> None:
 
 def _show_checks(part: Any) -> None:
     """The cross-validation lines and the refined GA rows of a results file or its part."""
-    from .reproduction import refined_text
+    from .tables import refined_text
 
     for cost, report in part.crossval.items():
         print(f"crossval {cost}: " + report.message + _cmaes_note(report))

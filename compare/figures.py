@@ -41,7 +41,7 @@ from .figures_common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS
                              problem_title, reference_name, run_label, runs_of, sample_runs, save)
 from .figures_gait import WHOLE_FIGURES
 from .library.figures import LIBRARY_FIGURES, library_figures
-from .reproduction import BASELINE_TEXT, METHODS, height_name
+from .tables import BASELINE_TEXT, METHODS, height_name
 
 __all__ = ["CONSISTENT_FIGURES", "FIGURES", "LIBRARY_FIGURES", "WHOLE_FIGURES",
            "convergence_figure", "energy_bars_figure", "library_figures", "make_figures",

@@ -19,7 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from .atomic import atomic_write_bytes
-from .reproduction import METHODS, height_name
+from .tables import METHODS, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""

@@ -12,6 +12,7 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,22 +28,11 @@ from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate
 from .progress import check_progress, message_bar, silent
 from .settings import Study, gene_ranges_with
-from .workers import Beside, run_in_processes
+from .tables import METHODS, height_name
+from .workers import Beside, open_executor, run_in_processes
 
-METHODS = ("ga", "collocation")
-"""The two methods, as named in the results file."""
 
 Progress = Callable[[str], None]
-
-
-BASELINE_TEXT = {"ga_polynomial": "the GA's minimum-TC polynomial",
-                 "constant_torque": "the cheapest walk of zero torque change"}
-"""How the tables name a shared TC baseline."""
-
-
-def height_name(height: float) -> str:
-    """``0.1 -> "height_100mm"``."""
-    return f"height_{round(height * 1000):d}mm"
 
 
 def run_names(heights: list[float]) -> list[str]:
@@ -216,20 +206,22 @@ def _refine(result: Any, settings: ga.GASettings) -> Any:
 
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                        crossval: dict[str, CrossValidation], settings: ga.GASettings,
-                       progress: Progress | None = None, workers: int | None = None
-                       ) -> RefinedComparison:
+                       progress: Progress | None = None, workers: int | None = None,
+                       pending: list[Future] | None = None) -> RefinedComparison:
     """Refine the GA's minimum-CE and constant-height runs (``ga.refine_genes``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
     cross-validation of TC, the minimum TC) are refined here with the GA's ``settings`` (the
     study's :attr:`Study.ga`), in ``workers`` processes (default one per core; 1 runs in this
-    process).
+    process); ``pending``: the futures of those refinements, already submitted in that order
+    (:func:`reproduce` starts them before the cross-validation, to run beside it).
     """
     names = tuple(n for n in comparison.names if n != "torque_change")
     refinements = {name: crossval[name].refinement for name in names if name in crossval}
     todo = [name for name in names if name not in refinements]
-    outcomes = _outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
+    outcomes = (_outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
+                if pending is None else (future.result() for future in pending))
     for name, refinement in zip(todo, outcomes):
         refinements[name] = refinement
         if progress:
@@ -523,78 +515,23 @@ def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, inter
     runs = run_both(study, seed=seed, intervals=intervals, progress=progress)
     table = comparison_of(runs, names, study)
     crossval = {}
-    if with_crossval:
-        for cost in settings.crossval_costs:
+    refining = with_crossval and settings.refine_runs
+    todo = [n for n in names if n != "torque_change" and n not in settings.crossval_costs]
+    count = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    # the constant heights' refinements start now, beside the cross-validation
+    with open_executor(count, jobs=len(todo) if refining else 1) as pool:
+        pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
+                   for name in (todo if refining else [])]
+        for cost in settings.crossval_costs if with_crossval else ():
             crossval[cost] = crossvalidate(
                 step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
                 preset=study, known_optima=[runs[("collocation", cost)]],
                 progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
                 if progress else None)
-    refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers)
-               if with_crossval and settings.refine_runs else None)
+        refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers,
+                                      pending) if refining else None)
     spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,
                           progress=progress, known_runs=runs) if with_sensitivity else None)
     consistent = consistent_part()
     return Reproduction(robot, step, runs, table, crossval, spread,
                         time.perf_counter() - started, consistent, refined)
-
-
-def table_text(comparison: Comparison) -> str:
-    """The J_CE table and the reductions as plain text."""
-    lines = ["J_CE = ½∫(τ² + τ_f²) dt [N² m² s] (the paper's 'J'); J_TC [N² m²/s]",
-             f"{'trajectory':<16} {'GA J_CE':>12} {'colloc J_CE':>16} "
-             f"{'GA J_TC':>10} {'colloc J_TC':>12}"]
-    for i, name in enumerate(comparison.names):
-        flags = ["" if comparison.success[m][i] else " (failed)" for m in METHODS]
-        lines.append(f"{name:<16} {comparison.energy['ga'][i]:12.5f}{flags[0]:<0} "
-                     f"{comparison.energy['collocation'][i]:16.5f}{flags[1]:<0} "
-                     f"{comparison.torque_change['ga'][i]:10.4g} "
-                     f"{comparison.torque_change['collocation'][i]:12.4g}")
-    lines.append("")
-    lines.append(f"{'reduction of J_CE by min CE':<36} {'GA':>8} {'colloc':>8} {'paper':>8}")
-    ga_r, co_r = comparison.reductions["ga"], comparison.reductions["collocation"]
-    lines.append(f"{'vs minimum TC':<36} {100 * ga_r.vs_torque_change:7.1f}% "
-                 f"{100 * co_r.vs_torque_change:7.1f}% "
-                 f"{100 * comparison.paper_reduction_vs_torque_change:7.1f}%")
-    lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
-                 f"{100 * co_r.vs_constant_height:7.1f}% "
-                 f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
-    if comparison.torque_change_baseline != "own":
-        what = BASELINE_TEXT[comparison.torque_change_baseline]
-        failed = "" if comparison.torque_change_baseline_success else " (FAILED)"
-        lines.append(f"  (TC baseline of both: {what}, J_CE "
-                     f"{comparison.torque_change_baseline_energy:.5f}{failed}; the free minimum "
-                     f"TC is a family, docs/model.md §11)")
-    paper_best = height_name(comparison.paper_best_height)
-    lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
-                 f"{co_r.best_height.removeprefix('height_'):>8} "
-                 f"{paper_best.removeprefix('height_'):>8}")
-    return "\n".join(lines)
-
-
-def refined_text(refined: RefinedComparison) -> str:
-    """The refined GA rows and their reductions as plain text."""
-    lines = ["the GA's runs refined by gradient (ga.refine_genes: the local optimum of each run's "
-             "free genes), J_CE:"]
-    for name, value, success in zip(refined.names, refined.energy, refined.success):
-        label = "minimum CE" if name == "energy" else name.replace("height_", "y = ")
-        lines.append(f"  {label:<14} {value:.5f}{'' if success else ' (FAILED)'}")
-    r = refined.reductions
-    lines.append(f"  reduction by the refined min CE: {100 * r.vs_torque_change:.1f} % vs TC "
-                 f"(J_CE {refined.torque_change_energy:.5f}), {100 * r.vs_constant_height:.1f} % "
-                 f"vs the best refined constant height ({r.best_height.removeprefix('height_')})")
-    return "\n".join(lines)
-
-
-def sensitivity_text(study: Sensitivity) -> str:
-    """The sensitivity table as plain text."""
-    lines = [f"{'configuration':<46} {'vs TC GA':>9} {'colloc':>8} {'vs h GA':>9} {'colloc':>8} "
-             f"{'best h GA':>12} {'colloc':>12}"]
-    for i, label in enumerate(study.labels):
-        lines.append(
-            f"{label:<46} {100 * study.reduction_vs_torque_change['ga'][i]:8.1f}% "
-            f"{100 * study.reduction_vs_torque_change['collocation'][i]:7.1f}% "
-            f"{100 * study.reduction_vs_constant_height['ga'][i]:8.1f}% "
-            f"{100 * study.reduction_vs_constant_height['collocation'][i]:7.1f}% "
-            f"{study.best_height['ga'][i]:>12} {study.best_height['collocation'][i]:>12}")
-    return "\n".join(lines)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import compare
+import compare.tables
 import ga
 import ocp
 from compare import store
@@ -321,7 +322,7 @@ def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, smal
         1 - refined.energy[0] / refined.torque_change_energy, rel=1e-12)
     assert refined.reductions.vs_constant_height == pytest.approx(
         1 - refined.energy[0] / refined.energy[1], rel=1e-12)
-    assert "reduction by the refined min CE" in compare.reproduction.refined_text(refined)
+    assert "reduction by the refined min CE" in compare.tables.refined_text(refined)
     back = compare.load(compare.save(tmp_path / "refined.h5", result)).refined
     assert back.names == refined.names and np.array_equal(back.energy, refined.energy)
     assert np.array_equal(back.success, refined.success)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import importlib.util
 import operator
+import os
 
 import pytest
 
-from compare.workers import (SerialExecutor, check_scheduler, open_executor,
+from compare.workers import (Beside, SerialExecutor, check_scheduler, open_executor,
                              run_in_processes)
 
 
@@ -65,3 +66,31 @@ def test_dask_local_cluster_gives_the_same_results():
         futures = [executor.submit(_fail_on_three, *job) for job in jobs[4:]]
         assert [future.result() for future in futures] == [16, 25]
     assert on_dask == [0, 1, 4]
+
+
+def _counting(count: int, *, progress) -> tuple[int, int]:
+    """Sends ``count`` messages, then returns its process id and ``count``."""
+    for index in range(count):
+        progress(f"message {index}")
+    return os.getpid(), count
+
+
+def _failing(value: int, *, progress) -> None:
+    progress("about to fail")
+    raise ValueError(f"value = {value} is not allowed")
+
+
+def test_beside_runs_in_another_process_and_relays_its_messages():
+    said: list[str] = []
+    beside = Beside(_counting, (3,), said.append)
+    pid, count = beside.result()
+    assert pid != os.getpid() and count == 3
+    assert said == ["message 0", "message 1", "message 2"]
+
+
+def test_beside_raises_the_functions_exception_here():
+    said: list[str] = []
+    beside = Beside(_failing, (7,), said.append)
+    with pytest.raises(ValueError, match="value = 7 is not allowed"):
+        beside.result()
+    assert said == ["about to fail"]

@@ -262,6 +262,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         where a run's collocation does not start from the GA (one start, or a constant
         height), instead of being solved again; the same solve would give the same numbers.
     """
+    study.ga.require_integral_torque_change("compare.reproduction.run_both")
     say = progress or silent
     heights = list(study.comparison.heights) if heights is None else heights
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
@@ -364,6 +365,7 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         collocation runs where they do not start from the GA (``run_both``'s
         ``collocation_runs``). Runs are deterministic, so the table is the same either way.
     """
+    study.ga.require_integral_torque_change("compare.sensitivity")
     settings = study.comparison
     robot = study.problem.robot
     heights = list(settings.heights)
@@ -462,6 +464,9 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     consistent_study = (with_consistent if isinstance(with_consistent, Study)
                         else Study.preset("consistent")
                         if check_flag("with_consistent", with_consistent) else None)
+    for each in (study, consistent_study):
+        if each is not None:
+            each.ga.require_integral_torque_change("compare.reproduce")
     if not callable(check_progress(progress)):
         total = progress_steps(study, with_crossval=with_crossval,
                                with_sensitivity=with_sensitivity, consistent=consistent_study)

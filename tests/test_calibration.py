@@ -12,7 +12,7 @@ from compare import cli
 from compare.calibration import (Observable, Unknown, calibrate, distance, latin_hypercube,
                                  load_observables, load_unknowns, observed, pareto_front,
                                  residuals, study_settings, table_text)
-from compare.calibration.problem import per_seed
+from compare.calibration.problem import RAW_FIELDS, per_seed
 from compare.calibration.store import is_calibration_file, load_calibration, save_calibration
 from compare.settings import Study
 from compare.store import NotOurFile
@@ -50,7 +50,9 @@ def test_the_presets_own_values_lie_inside_the_honest_ranges():
         assert unknown.low <= own[unknown.name] <= unknown.high, unknown.name
         assert unknown.reason, unknown.name
     assert preset["robot"]["friction"] in unknowns.discrete["friction"]
-    assert len(unknowns.combinations()) == 4   # friction x sign; penalty_in_j is scored free
+    assert len(unknowns.combinations()) == 4   # friction x sign; the readings are scored free
+    assert unknowns.readings() == [{"torque_change_cells": c, "penalty_in_j": p}
+                                   for c in (0, 100) for p in (False, True)]
 
 
 def test_unknown_values_on_log_linear_and_integer_scales():
@@ -102,6 +104,17 @@ def test_observed_on_a_hand_made_table():
     assert values["height_order_discordance"] == pytest.approx(0.5)   # 100 -> 125 falls
     assert values["peak_torque"] == 1.3 and values["converged_generation"] == 30.0
     assert values["tc_height_max"] == 0.18
+    # the finite-difference minimum-TC run, read instead of the integral's
+    names_both = names[:2] + ["torque_change_difference100"] + names[2:]
+    raw_both = {key: np.insert(value, 2, value[:, 1] * [1.25], axis=1)
+                for key, value in raw.items()}
+    raw_both["energy"][0, 2] = 0.14
+    difference = observed(raw_both, names_both, penalty_in_j=False, torque_change_cells=100)
+    assert difference["reduction_vs_torque_change"] == pytest.approx(0.5)      # 1 - 0.07/0.14
+    assert observed(raw_both, names_both, False)["reduction_vs_torque_change"] == \
+        pytest.approx(0.3)
+    with pytest.raises(KeyError, match="torque_change_difference50"):
+        observed(raw_both, names_both, False, torque_change_cells=50)
     with_penalty = observed(raw, names, penalty_in_j=True)
     assert with_penalty["height_order_discordance"] == pytest.approx(0.5)
     assert with_penalty["excess_of_100mm"] == pytest.approx(values["excess_of_100mm"])
@@ -140,8 +153,13 @@ def test_tiny_calibration_runs_end_to_end_and_stores_its_result(tmp_path):
     out = tmp_path / "cal.h5"
     study = calibrate(2, out=out, **TINY)
     assert study.evaluations == 2 and study.complete
-    assert study.raw["energy"].shape == (2, 1, 4)       # seeds x (CE, TC, 2 heights)
+    # seeds x (CE, TC integral, TC difference on 100 cells, 2 heights); 4 readings
+    assert study.raw["energy"].shape == (2, 1, 5)
+    assert study.run_names[:3] == ("energy", "torque_change", "torque_change_difference100")
+    assert study.distance.shape == (2, 4)
     assert np.all(study.raw["energy"] > 0) and np.all(study.distance > 0)
+    # the two minimum-TC runs differ, and the CE run is read once for both
+    assert not np.array_equal(study.raw["energy"][:, :, 1], study.raw["energy"][:, :, 2])
     index, pen = study.best()
     assert study.distance[index, pen] == study.distance.min()
     stored = load_calibration(out)
@@ -183,12 +201,47 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
     stored = load_calibration(out)
     assert stored.parameters(0) == before
     assert table_text(stored) == shown
+    monkeypatch.undo()
     paper = Study.preset("paper")
     assert stored.settings["preset_digest"] == paper.digest == paper.content_digest
-    with pytest.raises(ValueError, match="preset_digest"):
+    with pytest.raises(ValueError, match="data/paper.toml .*changed since the study ran"):
         calibrate(2, out=out, preset=dataclasses.replace(paper, digest="another problem"),
                   **TINY)
     assert study.evaluations == 2
+
+
+def fake_evaluation(study, values, seeds, heights, generations=None, torque_change_cells=(0,)):
+    """A deterministic stand-in for the GA runs of a set (milliseconds), which also draws
+    from numpy's global generator as careless code in an evaluation might."""
+    np.random.rand()
+    runs = 1 + len(torque_change_cells) + len(heights)
+    key = [int(1e6 * v) for v in values.values() if isinstance(v, float)]
+    rng = np.random.default_rng(key)
+    raw = {name: rng.random((len(seeds), runs)) for name in RAW_FIELDS}
+    raw["energy"] += 0.1
+    return raw
+
+
+def test_an_extension_across_cma_es_generations_equals_one_run(tmp_path, monkeypatch):
+    """4 -> 12 -> 21 -> 30 equals 4 -> 30: the replays cross
+    CMA-ES generations (population 9) and their truncated ends; numpy's global state drawn
+    in the evaluations neither changes the points nor is changed for the caller."""
+    pytest.importorskip("cma")
+    from compare.calibration import study as calibration
+
+    monkeypatch.setattr(calibration, "evaluate_set", fake_evaluation)
+    steps, once = tmp_path / "steps.h5", tmp_path / "once.h5"
+    calibrate(4, out=steps, **TINY)
+    once.write_bytes(steps.read_bytes())
+    for budget in (12, 21, 30):
+        np.random.seed(123)
+        stepped = calibrate(budget, out=steps, **TINY)
+        assert np.random.rand() == np.random.RandomState(123).rand()   # the caller's state
+    direct = calibrate(30, out=once, **TINY)
+    assert stepped.evaluations == direct.evaluations == 30
+    assert (stepped.phase == 1).sum() == 28                   # 3 generations of 9 and more
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(stepped, name), getattr(direct, name)), name
 
 
 def test_the_k_box_keeps_the_papers_rise_of_0_1_m():
@@ -227,6 +280,30 @@ def test_resumed_study_continues_where_it_stopped_and_equals_the_uninterrupted(t
         assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
     assert np.array_equal(load_calibration(out).distance, whole.distance)
     assert list(tmp_path.iterdir()) == [out]        # no temporary file left
+
+
+def test_a_study_extended_in_place_keeps_its_design_and_equals_one_extension(tmp_path):
+    """A larger budget on a stored study: the stored evaluations are kept (not run again), the
+    design is the stored one, CMA-ES goes on; 4 -> 6 -> 8 equals 4 -> 8."""
+    pytest.importorskip("cma")
+    first, second = tmp_path / "steps.h5", tmp_path / "once.h5"
+    small = calibrate(4, out=first, **TINY)              # design 2, CMA-ES 2
+    second.write_bytes(first.read_bytes())
+    ran = []
+    middle = calibrate(6, out=first, progress=lambda done, d: ran.append(done), **TINY)
+    assert ran == [5, 6]                                 # only the added evaluations ran
+    assert middle.settings["design_size"] == small.settings["design_size"] == 2
+    assert middle.settings["budget"] == 6
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(middle, name)[:4], getattr(small, name)), name
+    assert middle.phase[4:].tolist() == [1, 1]
+    steps = calibrate(8, out=first, **TINY)
+    once = calibrate(8, out=second, **TINY)
+    for name in ("unit", "combination", "phase", "distance"):
+        assert np.array_equal(getattr(steps, name), getattr(once, name)), name
+    assert load_calibration(first).evaluations == 8
+    with pytest.raises(ValueError, match="budget = 5 is not allowed.*budget 8"):
+        calibrate(5, out=first, **TINY)
 
 
 def test_bad_settings_are_named_before_any_run(tmp_path):
@@ -284,3 +361,31 @@ def test_show_of_a_calibration_file(tmp_path, capsys):
     assert cli.main(["show", str(out)]) == 0
     text = capsys.readouterr().out
     assert "calibration study, 1 of 1 evaluations" in text and "reduction_vs_100mm" in text
+
+
+@pytest.mark.parametrize("choices, named", [([0, 1], "choice = 1"), ([0, 100.5], "100.5"),
+                                            ([100, 100], "a choice twice")])
+def test_bad_torque_change_choices_are_named(monkeypatch, choices, named):
+    from compare.calibration import problem
+
+    real = ocp.parameters.load_preset
+
+    def edited(name):
+        table = real(name)
+        if name == "calibration":
+            table = {**table, "discrete": {**table["discrete"], "torque_change_cells": choices}}
+        return table
+
+    monkeypatch.setattr(problem.ocp.parameters, "load_preset", edited)
+    with pytest.raises(ValueError, match=f"torque_change_cells.*{named}|{named}"):
+        problem.load_unknowns()
+
+
+def test_the_package_exports_every_public_name_of_its_modules():
+    from compare import calibration
+    from compare.calibration import problem, result, store, study
+
+    for module in (problem, result, store, study):
+        assert set(module.__all__) <= set(calibration.__all__), module.__name__
+        for name in module.__all__:
+            assert getattr(calibration, name) is getattr(module, name)

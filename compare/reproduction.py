@@ -12,6 +12,7 @@ import itertools
 import os
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,22 +28,11 @@ from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate
 from .progress import check_progress, message_bar, silent
 from .settings import Study, gene_ranges_with
-from .workers import run_in_processes
+from .tables import METHODS, height_name
+from .workers import Beside, open_executor, run_in_processes
 
-METHODS = ("ga", "collocation")
-"""The two methods, as named in the results file."""
 
 Progress = Callable[[str], None]
-
-
-BASELINE_TEXT = {"ga_polynomial": "the GA's minimum-TC polynomial",
-                 "constant_torque": "the cheapest walk of zero torque change"}
-"""How the tables name a shared TC baseline."""
-
-
-def height_name(height: float) -> str:
-    """``0.1 -> "height_100mm"``."""
-    return f"height_{round(height * 1000):d}mm"
 
 
 def run_names(heights: list[float]) -> list[str]:
@@ -216,20 +206,22 @@ def _refine(result: Any, settings: ga.GASettings) -> Any:
 
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                        crossval: dict[str, CrossValidation], settings: ga.GASettings,
-                       progress: Progress | None = None, workers: int | None = None
-                       ) -> RefinedComparison:
+                       progress: Progress | None = None, workers: int | None = None,
+                       pending: list[Future] | None = None) -> RefinedComparison:
     """Refine the GA's minimum-CE and constant-height runs (``ga.refine_genes``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
     cross-validation of TC, the minimum TC) are refined here with the GA's ``settings`` (the
     study's :attr:`Study.ga`), in ``workers`` processes (default one per core; 1 runs in this
-    process).
+    process); ``pending``: the futures of those refinements, already submitted in that order
+    (:func:`reproduce` starts them before the cross-validation, to run beside it).
     """
     names = tuple(n for n in comparison.names if n != "torque_change")
     refinements = {name: crossval[name].refinement for name in names if name in crossval}
     todo = [name for name in names if name not in refinements]
-    outcomes = _outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
+    outcomes = (_outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
+                if pending is None else (future.result() for future in pending))
     for name, refinement in zip(todo, outcomes):
         refinements[name] = refinement
         if progress:
@@ -247,7 +239,8 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
 
 def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
              intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
-             progress: Progress | None = None) -> dict[tuple[str, str], Any]:
+             progress: Progress | None = None,
+             collocation_runs: dict[str, Any] | None = None) -> dict[tuple[str, str], Any]:
     """The runs of the comparison, by both methods.
 
     Parameters
@@ -263,6 +256,11 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         Entries replacing those of the GA's gene ranges (a sensitivity variant).
     progress : callable, optional
         Called with a message before each run.
+    collocation_runs : dict of str to ocp.Solution, optional
+        Collocation runs of this study's problems by name, already solved with this
+        ``intervals`` (another configuration's, of the same step and robot): taken as they are
+        where a run's collocation does not start from the GA (one start, or a constant
+        height), instead of being solved again; the same solve would give the same numbers.
     """
     study.ga.require_integral_torque_change("compare.reproduction.run_both")
     say = progress or silent
@@ -283,6 +281,9 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
         several = starts > 1 and height is None
+        if not several and name in (collocation_runs or {}):
+            runs[("collocation", name)] = collocation_runs[name]
+            continue
         runs[("collocation", name)] = ocp.solve(
             problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1),
             initial_guess=[None, best] if several else None)
@@ -330,15 +331,18 @@ def comparison_of(runs: dict[tuple[str, str], Any], names: list[str], study: Stu
 
 
 def _configuration_reductions(study: Study, heights: list[float],
-                              ranges: dict[str, Any] | None, seed: int, intervals: int
+                              ranges: dict[str, Any] | None, seed: int, intervals: int,
+                              collocation_runs: dict[str, Any] | None = None
                               ) -> dict[str, Reductions]:
     """Both methods' reductions for one configuration (run in a worker process)."""
-    runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges)
+    runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
+                    collocation_runs=collocation_runs)
     return comparison_of(runs, run_names(heights), study).reductions
 
 
 def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
-                workers: int | None = None, progress: Progress | None = None) -> Sensitivity:
+                workers: int | None = None, progress: Progress | None = None,
+                known_runs: dict[tuple[str, str], Any] | None = None) -> Sensitivity:
     """The reductions over friction argument × pinion radius, and over the gene-range variants.
 
     Parameters
@@ -354,6 +358,12 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         Worker processes, at least 1 (default: one per core; 1 runs in this process).
     progress : callable, optional
         Called with a message as each configuration finishes.
+    known_runs : dict, optional
+        The runs of ``study`` itself (:func:`run_both` with this ``seed`` and ``intervals``,
+        the comparison's): a configuration of the study's own robot and gene ranges is not run
+        again but reduced from them, and one of its robot with other gene ranges takes their
+        collocation runs where they do not start from the GA (``run_both``'s
+        ``collocation_runs``). Runs are deterministic, so the table is the same either way.
     """
     study.ga.require_integral_torque_change("compare.sensitivity")
     settings = study.comparison
@@ -365,13 +375,22 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     configurations += [(robot.friction, robot.pinion_radius, variant)
                        for variant in settings.gene_ranges]
     labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
-    jobs = [(study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)), heights,
-             None if v == "preset" else settings.gene_ranges[v], seed, intervals)
-            for f, r, v in configurations]
+    names = run_names(heights)
+    own = {name: known_runs[("collocation", name)] for name in names} if known_runs else None
+    known: dict[int, dict[str, Reductions]] = {}
+    jobs = []
+    for index, (f, r, v) in enumerate(configurations):
+        same_robot = own is not None and (f, r) == (robot.friction, robot.pinion_radius)
+        if same_robot and v == "preset":
+            known[index] = comparison_of(known_runs, names, study).reductions
+            continue
+        jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
+                     heights, None if v == "preset" else settings.gene_ranges[v], seed,
+                     intervals, own if same_robot else None))
     outcomes = _outcomes(_configuration_reductions, jobs, workers)
     results: list[dict[str, Reductions]] = []
-    for label, reductions in zip(labels, outcomes):
-        results.append(reductions)
+    for index, label in enumerate(labels):
+        results.append(known[index] if index in known else next(outcomes))
         if progress:
             progress(f"sensitivity: {label}")
     return Sensitivity(
@@ -429,7 +448,8 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
         :class:`ocp.DirectCollocation`'s own defaults but ``intervals`` and ``starts``.
     workers : int, optional
         Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
-        per core).
+        per core). With more than one, the consistent problem's part runs in another process
+        beside the paper's (:class:`compare.workers.Beside`), its messages as they come.
     progress : callable, bool or None
         A callable is called with a short message before each run; ``None`` (default) shows a
         bar of the runs when standard error is a terminal and nothing elsewhere, ``True``
@@ -466,89 +486,57 @@ def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, s
     if workers is not None:
         check_int("workers", workers, 1)
     study = study.with_problem(step=step, robot=robot)
+    arguments = (seed, intervals, with_crossval, consistent_study, workers)
+    beside = (Beside(_consistent_part, arguments, progress) if consistent_study is not None
+              and (os.cpu_count() or 1) > 1 and workers != 1 else None)
+
+    def in_process() -> Reproduction | None:
+        return (None if consistent_study is None
+                else _consistent_part(*arguments, progress=progress or silent))
+    try:
+        return _paper_part(study, step, robot, seed, intervals, with_sensitivity, with_crossval,
+                           workers, progress, started, beside.result if beside else in_process)
+    except BaseException:
+        if beside is not None:
+            beside.cancel()
+        raise
+
+
+def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Study | None,
+                     workers: int | None, progress: Progress) -> Reproduction:
+    """:func:`reproduce`'s comparison on the consistent ``study``, messages marked as such."""
+    return reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
+                     with_crossval=with_crossval, preset=study, workers=workers,
+                     progress=lambda message: progress(f"consistent: {message}"))
+
+
+def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, intervals: int,
+                with_sensitivity: bool, with_crossval: bool, workers: int | None,
+                progress: Progress, started: float,
+                consistent_part: Callable[[], Reproduction | None]) -> Reproduction:
+    """:func:`reproduce` after its checks; ``consistent_part()`` gives the consistent one."""
     settings = study.comparison       # its values were checked when it was built
     names = run_names(list(settings.heights))
     runs = run_both(study, seed=seed, intervals=intervals, progress=progress)
     table = comparison_of(runs, names, study)
     crossval = {}
-    if with_crossval:
-        for cost in settings.crossval_costs:
+    refining = with_crossval and settings.refine_runs
+    todo = [n for n in names if n != "torque_change" and n not in settings.crossval_costs]
+    count = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    # the constant heights' refinements start now, beside the cross-validation
+    with open_executor(count, jobs=len(todo) if refining else 1) as pool:
+        pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
+                   for name in (todo if refining else [])]
+        for cost in settings.crossval_costs if with_crossval else ():
             crossval[cost] = crossvalidate(
                 step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
                 preset=study, known_optima=[runs[("collocation", cost)]],
                 progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
                 if progress else None)
-    refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers)
-               if with_crossval and settings.refine_runs else None)
+        refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers,
+                                      pending) if refining else None)
     spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,
-                          progress=progress) if with_sensitivity else None)
-    consistent = None
-    if consistent_study is not None:
-        say = progress or silent
-        consistent = reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                               with_crossval=with_crossval, preset=consistent_study,
-                               workers=workers,
-                               progress=lambda message: say(f"consistent: {message}"))
+                          progress=progress, known_runs=runs) if with_sensitivity else None)
+    consistent = consistent_part()
     return Reproduction(robot, step, runs, table, crossval, spread,
                         time.perf_counter() - started, consistent, refined)
-
-
-def table_text(comparison: Comparison) -> str:
-    """The J_CE table and the reductions as plain text."""
-    lines = ["J_CE = ½∫(τ² + τ_f²) dt [N² m² s] (the paper's 'J'); J_TC [N² m²/s]",
-             f"{'trajectory':<16} {'GA J_CE':>12} {'colloc J_CE':>16} "
-             f"{'GA J_TC':>10} {'colloc J_TC':>12}"]
-    for i, name in enumerate(comparison.names):
-        flags = ["" if comparison.success[m][i] else " (failed)" for m in METHODS]
-        lines.append(f"{name:<16} {comparison.energy['ga'][i]:12.5f}{flags[0]:<0} "
-                     f"{comparison.energy['collocation'][i]:16.5f}{flags[1]:<0} "
-                     f"{comparison.torque_change['ga'][i]:10.4g} "
-                     f"{comparison.torque_change['collocation'][i]:12.4g}")
-    lines.append("")
-    lines.append(f"{'reduction of J_CE by min CE':<36} {'GA':>8} {'colloc':>8} {'paper':>8}")
-    ga_r, co_r = comparison.reductions["ga"], comparison.reductions["collocation"]
-    lines.append(f"{'vs minimum TC':<36} {100 * ga_r.vs_torque_change:7.1f}% "
-                 f"{100 * co_r.vs_torque_change:7.1f}% "
-                 f"{100 * comparison.paper_reduction_vs_torque_change:7.1f}%")
-    lines.append(f"{'vs best constant height':<36} {100 * ga_r.vs_constant_height:7.1f}% "
-                 f"{100 * co_r.vs_constant_height:7.1f}% "
-                 f"{100 * comparison.paper_reduction_vs_constant_height:7.1f}%")
-    if comparison.torque_change_baseline != "own":
-        what = BASELINE_TEXT[comparison.torque_change_baseline]
-        failed = "" if comparison.torque_change_baseline_success else " (FAILED)"
-        lines.append(f"  (TC baseline of both: {what}, J_CE "
-                     f"{comparison.torque_change_baseline_energy:.5f}{failed}; the free minimum "
-                     f"TC is a family, docs/model.md §11)")
-    paper_best = height_name(comparison.paper_best_height)
-    lines.append(f"{'  best constant height':<36} {ga_r.best_height.removeprefix('height_'):>8} "
-                 f"{co_r.best_height.removeprefix('height_'):>8} "
-                 f"{paper_best.removeprefix('height_'):>8}")
-    return "\n".join(lines)
-
-
-def refined_text(refined: RefinedComparison) -> str:
-    """The refined GA rows and their reductions as plain text."""
-    lines = ["the GA's runs refined by gradient (ga.refine_genes: the local optimum of each run's "
-             "free genes), J_CE:"]
-    for name, value, success in zip(refined.names, refined.energy, refined.success):
-        label = "minimum CE" if name == "energy" else name.replace("height_", "y = ")
-        lines.append(f"  {label:<14} {value:.5f}{'' if success else ' (FAILED)'}")
-    r = refined.reductions
-    lines.append(f"  reduction by the refined min CE: {100 * r.vs_torque_change:.1f} % vs TC "
-                 f"(J_CE {refined.torque_change_energy:.5f}), {100 * r.vs_constant_height:.1f} % "
-                 f"vs the best refined constant height ({r.best_height.removeprefix('height_')})")
-    return "\n".join(lines)
-
-
-def sensitivity_text(study: Sensitivity) -> str:
-    """The sensitivity table as plain text."""
-    lines = [f"{'configuration':<46} {'vs TC GA':>9} {'colloc':>8} {'vs h GA':>9} {'colloc':>8} "
-             f"{'best h GA':>12} {'colloc':>12}"]
-    for i, label in enumerate(study.labels):
-        lines.append(
-            f"{label:<46} {100 * study.reduction_vs_torque_change['ga'][i]:8.1f}% "
-            f"{100 * study.reduction_vs_torque_change['collocation'][i]:7.1f}% "
-            f"{100 * study.reduction_vs_constant_height['ga'][i]:8.1f}% "
-            f"{100 * study.reduction_vs_constant_height['collocation'][i]:7.1f}% "
-            f"{study.best_height['ga'][i]:>12} {study.best_height['collocation'][i]:>12}")
-    return "\n".join(lines)

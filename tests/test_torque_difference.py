@@ -106,26 +106,26 @@ def test_bad_cell_counts_are_refused(cells):
 
 def test_the_collocation_side_refuses_the_difference():
     settings = ga.GASettings.preset("paper", population=10, generations=2,
-                                    quadrature=rule_with(50))
+                                    quadrature=rule_with(2))
     result = ga.optimize(ocp.Problem.paper(cost="torque_change"), settings, seed=0)
-    assert result.torque_change_cells == 50
-    with pytest.raises(ValueError, match="torque_change_cells = 50 .*refine_genes"):
+    assert result.torque_change_cells == 2
+    with pytest.raises(ValueError, match="torque_change_cells = 2 .*refine_genes"):
         ga.refine_genes(result, settings)
-    with pytest.raises(ValueError, match="start = .*torque_change_cells = 50.*refine_genes"):
+    with pytest.raises(ValueError, match="start = .*torque_change_cells = 2.*refine_genes"):
         ga.refine_genes(result)              # the preset's settings: the run says what it was
-    with pytest.raises(ValueError, match="ga_result = .*torque_change_cells = 50"):
+    with pytest.raises(ValueError, match="ga_result = .*torque_change_cells = 2"):
         compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), "torque_change",
                               ga_result=result)
     study = Study.preset("paper").replace(ga=settings)
-    with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.reproduce"):
+    with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.reproduce"):
         compare.reproduce(preset=study, with_sensitivity=False, with_crossval=False,
                           with_consistent=False)
-    with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.crossvalidate"):
+    with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.crossvalidate"):
         compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(),
                               preset=study)
-    with pytest.raises(ValueError, match="torque_change_cells = 50 .*compare.sensitivity"):
+    with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.sensitivity"):
         compare.sensitivity(study)
-    with pytest.raises(ValueError, match="torque_change_cells = 50 .*run_both"):
+    with pytest.raises(ValueError, match="torque_change_cells = 2 .*run_both"):
         run_both(study)
 
 

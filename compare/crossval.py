@@ -219,10 +219,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         preset = ga_result.preset if ga_result is not None else "paper"
     study = Study.of(preset)
     study.ga.require_integral_torque_change("compare.crossvalidate")
-    if ga_result is not None and getattr(ga_result, "torque_change_cells", 0):
-        raise ValueError(f"ga_result = a run whose J_TC is the finite difference "
-                         f"(torque_change_cells = {ga_result.torque_change_cells}) is not "
-                         f"allowed in compare.crossvalidate: the collocation integrates J_TC")
+    if isinstance(ga_result, ga.Result):
+        ga_result.require_integral_torque_change("ga_result", "compare.crossvalidate")
     problem = study.problem.replace(robot=robot, step=step, cost=cost, height=None)
     if constraint_points is None:
         constraint_points = study.comparison.crossval_constraint_points

@@ -371,10 +371,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     if cost_weights(cost)[1]:
         where = "ga.refine_genes of a cost with J_TC"
         settings.require_integral_torque_change(where)
-        if start.torque_change_cells:
-            raise ValueError(f"start = a result whose J_TC is the finite difference "
-                             f"(torque_change_cells = {start.torque_change_cells}) is not "
-                             f"allowed in {where}: its NLP integrates J_TC")
+        start.require_integral_torque_change("start", where)
     config = {**settings.refinement, "dense_check": settings.dense_check}
     step, robot, bounds = start.step, start.robot, start.bounds
     periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)

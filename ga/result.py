@@ -111,6 +111,20 @@ class Result:
 
     history_columns = HISTORY_COLUMNS
 
+    def require_integral_torque_change(self, parameter: str, where: str) -> None:
+        """Refuse this run where its ``J_TC`` must be the integral an NLP computes (``parameter``
+        and ``where`` name the caller's argument and the caller).
+
+        Raises
+        ------
+        ValueError
+            :attr:`torque_change_cells` is not 0.
+        """
+        if self.torque_change_cells:
+            raise ValueError(f"{parameter} = a run whose J_TC is the finite difference "
+                             f"(torque_change_cells = {self.torque_change_cells}) is not allowed "
+                             f"in {where}: the NLP there integrates J_TC")
+
     @property
     def problem(self) -> Problem:
         """The :class:`ocp.Problem` this run searched (robot, step, cost, height, periodicity,

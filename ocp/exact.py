@@ -243,12 +243,7 @@ def stick_where_resting(shape: SolveShape, intervals: int, solution: Solution) -
     mesh, nodes = phase_mesh(bounds, intervals)
     again = resolve_jumps(solve_on_mesh(shape, mesh, Phases(signs, nodes), solution,
                                         [shape.robot.friction_smoothing]))
-
-    def rank(candidate: Solution) -> tuple[int, float]:
-        tier = 0 if candidate.success else 1 if candidate.converged else 2
-        return tier, candidate.objective
-
-    return after(solution, again) if rank(again) < rank(solution) else after(again, solution)
+    return after(solution, again) if again.rank < solution.rank else after(again, solution)
 
 
 def reusable_phases(shape: SolveShape, source: Any) -> bool:

@@ -206,6 +206,15 @@ class Solution:
         return objective_of(self.cost, self.energy, self.torque_change, self.custom_cost)
 
     @property
+    def rank(self) -> tuple[int, float]:
+        """How two ends of one problem compare, the lower the better: ``(0, J)`` a success,
+        ``(1, J)`` converged but failing the dense check, ``(2, J)`` not converged (``J``
+        :attr:`objective`, ``inf`` where it is not finite)."""
+        tier = 0 if self.success else 1 if self.converged else 2
+        value = self.objective
+        return tier, value if np.isfinite(value) else np.inf
+
+    @property
     def friction_sign(self) -> str:
         """``"smooth"`` (``tanh(v / ε)``) or ``"exact"`` (phases of constant sign, docs/model.md §10)."""
         return "smooth" if self.transcription.phases is None else "exact"

@@ -227,10 +227,7 @@ def spread_starts(step: Step, robot: Robot, height: float | None, count: int) ->
 def _best(ends: list[tuple[str, Solution]]) -> Solution:
     """The best of the starts' ends, with every end as a :class:`LocalOptimum` (best first)."""
     def rank(item: tuple[str, Solution]) -> tuple[int, float]:
-        solution = item[1]
-        tier = 0 if solution.success else 1 if solution.converged else 2
-        value = solution.objective
-        return tier, value if np.isfinite(value) else np.inf
+        return item[1].rank
 
     ordered = sorted(ends, key=rank)
     if len(ends) == 1:

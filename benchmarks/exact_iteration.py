@@ -60,7 +60,7 @@ def _solve(mesh, phases, smooth, robot, step, periodic, options) -> dict:
     lbg, ubg = problem.constraint_bounds(periodic)
     p = np.concatenate([robot.vector(), step.vector(), ocp.Problem(robot, step).weights])
     started = time.perf_counter()
-    result = solver(x0=_start(problem, smooth), p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    result = solver(x0=_start(problem, smooth), p=problem.parameters(p), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - started
     stats = solver.stats()
     energy = float(problem.costs(result["x"], p)[0])

@@ -28,6 +28,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -111,7 +113,8 @@ def run_job(job: str, args: argparse.Namespace, folder: Path) -> None:
     elif job == "library":
         import compare.library
 
-        compare.library.sweep((0.06, 0.08, 3), (0.7, 0.9, 3), ("energy", "torque_change"),
+        compare.library.sweep(np.linspace(0.06, 0.08, 3), np.linspace(0.7, 0.9, 3),
+                              ("energy", "torque_change"),
                               out=folder / "library.h5")
     elif job == "consistent":
         from ocp.parameters import problem_settings

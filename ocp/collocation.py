@@ -6,9 +6,12 @@ and the ``d`` collocation points ``τ_1..τ_d`` (Gauss-Legendre or Gauss-Radau r
 (the jerk) is constant per interval, so that for ``d >= 3`` the polynomials are the exact
 solution of the chain of integrators. Integrals use the collocation quadrature.
 
-The NLP is built once per *shape* (mesh, scheme, degree, friction argument, Ipopt options) and
-cached; robot, step, height and cost are inputs of the built NLP (parameters and bounds), so a
-new value re-solves it without rebuilding.
+The symbolic NLP is built once per *structure* (:class:`CollocationGraph`: interval count,
+scheme, degree, friction argument, constraint points, phase signs and nodes) and cached, its
+Ipopt solvers once per option set; the mesh itself (each interval's share of the step, or of its
+phase), robot, step, height and cost are inputs of the built NLP (parameters and bounds), so a
+new mesh of as many intervals, or a new value, re-solves it without rebuilding. A
+:class:`Transcription` is that NLP on one mesh.
 """
 
 from __future__ import annotations
@@ -47,6 +50,9 @@ WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start
 BOUNDARY = ("x_start", "x_end", "xd_periodic", "y_periodic", "yd_periodic")
 """Boundary equations of one step (docs/model.md §3), in order; ``yd_periodic`` is optional."""
 
+
+PHASE_MIN_FRACTION = 1e-3
+"""Shortest phase of exact friction, as a fraction of the step time."""
 
 MAX_INTERVALS = 2000
 """Most mesh intervals of one NLP."""
@@ -113,7 +119,9 @@ class Transcription:
     """The direct-collocation NLP of one step for one problem shape.
 
     Build with :func:`transcription` (cached). The NLP *has* an Ipopt solver, its cost function and
-    its layout; parameters (:data:`PARAMETERS`) and bounds are given per solve.
+    its layout, those of its structure's :class:`CollocationGraph` (shared by every mesh of as
+    many intervals and the same phase nodes); parameters (:meth:`parameters`: the
+    :data:`PARAMETERS`, then the mesh's) and bounds are given per solve.
 
     Parameters
     ----------
@@ -158,150 +166,33 @@ class Transcription:
         self.ipopt_options = dict(ipopt_options)
         self.model = model(friction, exact_sign=False, terms=terms)
         n = self.mesh.size - 1
-        d = degree
         if phases is not None and phases.nodes[-1] != n:
-            raise ValueError(f"phase nodes = {phases.nodes!r} must end at the mesh's last node {n}")
-        stuck = 0 if phases is None else phases.stuck_intervals().size
-        self.layout = Layout(n, d, 0 if phases is None else phases.count, stuck)
-        nx, nu = len(STATE), len(JERK)
+            raise ValueError(f"phases.nodes = {phases.nodes!r} must end at the mesh's last node {n}")
+        self._graph = collocation_graph(n, scheme, int(degree), friction, self.constraint_points,
+                                        self.constraints, phases, terms)
+        self.layout = self._graph.layout
+        self.path_points = self._graph.path_points
+        self.n_boundary = self._graph.n_boundary
+        self.n_equalities = self._graph.n_equalities
+        self.n_constraints = self._graph.n_constraints
+        steps = np.diff(self.mesh)
+        if phases is not None:     # an interval's share of its phase
+            steps = steps / np.diff(self.mesh[list(phases.nodes)])[phases.of_interval()]
+        self.mesh_parameters = steps
+        """The NLP's mesh parameters, shape ``(N,)``: each interval's fraction of the step
+        (smooth sign) or of its phase (exact friction); appended to :data:`PARAMETERS` in
+        :meth:`parameters`."""
 
-        states = ca.SX.sym("S", nx, n * (d + 1))
-        end = ca.SX.sym("X_end", nx)
-        jerks = ca.SX.sym("U", nu, n)
-        params = ca.SX.sym("p", len(PARAMETERS))
-        robot = params[: len(ROBOT_PARAMETERS)]
-        named = {name: params[i] for i, name in enumerate(PARAMETERS)}
+    def parameters(self, values: np.ndarray) -> np.ndarray:
+        """The NLP's parameter vector: ``values`` (:data:`PARAMETERS`, in order), then this
+        mesh's :attr:`mesh_parameters`. Every mesh of the same structure (interval count,
+        collocation, constraint points, phase signs and nodes, terms) solves one built NLP."""
+        return np.concatenate([np.asarray(values, dtype=float).ravel(), self.mesh_parameters])
 
-        eye = ca.DM.eye(n)
-        coll = self.collocation
-        select = ca.DM(np.vstack([np.zeros((1, d)), np.eye(d)]))
-        first = ca.DM(np.eye(d + 1)[:, [0]])
-        colloc_states = ca.mtimes(states, ca.kron(eye, select))          # (6, N d)
-        start_states = ca.mtimes(states, ca.kron(eye, first))            # (6, N)
-        colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
-        durations = ca.SX.sym("D", self.layout.phases)
-        frictions = ca.SX.sym("F", stuck)
-        if phases is None:
-            steps = named["step_duration"] * ca.DM(np.diff(self.mesh)).T  # (1, N) [s]
-            signs = friction = None
-        else:
-            phase = phases.of_interval()
-            spans = np.diff(self.mesh[list(phases.nodes)])[phase]
-            steps = (ca.vec(durations[phase]) * ca.DM(np.diff(self.mesh) / spans)).T
-            signs = phases.interval_signs()                                  # (N,), 0: stick
-            friction = interval_friction(phases, frictions)                  # (1, N) of F_c
-        colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
-
-        def evaluate(state_columns: ca.SX, jerk_columns: Any, point_friction: Any
-                     ) -> dict[str, ca.SX]:
-            count = state_columns.shape[1]
-            if point_friction is None:
-                return self.model.mapped(count)(state=state_columns, jerk=jerk_columns,
-                                                robot=robot)
-            return self.model.signed_mapped(count)(
-                state=state_columns, jerk=jerk_columns, robot=robot, friction_sign=point_friction)
-
-        def per_point(row: Any, points: int) -> Any:   # (1, N) per interval -> (1, N points)
-            return None if row is None else ca.mtimes(row, ca.kron(eye, ca.DM.ones(1, points)))
-
-        rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
-        collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
-                          - rates * ca.repmat(colloc_steps, nx, 1))
-        continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
-                      - ca.horzcat(start_states[:, 1:], end))
-
-        at_colloc = evaluate(colloc_states, colloc_jerks, per_point(friction, d))
-        quadrature = colloc_steps * ca.repmat(ca.DM(coll.weights).T, 1, n)
-        energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
-        torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
-        custom = ca.sum2(at_colloc["custom_rate"] * quadrature)
-
-        # Path constraints at every collocation point and at the mesh nodes (Radau's last root
-        # is the interval end already, so only the first node is added there).
-        if scheme == "radau":
-            node_states = start_states[:, 0]
-            node_jerks = jerks[:, 0]
-            node_signs = None if signs is None else signs[:1]
-            node_friction = None if friction is None else friction[:, 0]
-        else:
-            node_states = ca.horzcat(start_states, end)
-            node_jerks = ca.horzcat(jerks, jerks[:, -1])
-            node_signs = None if signs is None else np.append(signs, signs[-1])
-            node_friction = None if friction is None else ca.horzcat(friction, friction[:, -1])
-        if constraint_points:
-            # Extra equally spaced interior points per interval, on the state polynomials.
-            extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
-            interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
-            node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
-            node_jerks = ca.horzcat(node_jerks, ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(
-                1, constraint_points))))
-            if signs is not None:
-                node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
-                node_friction = ca.horzcat(node_friction, per_point(friction, constraint_points))
-        count = node_states.shape[1]
-        # the model's rows need no jerk; the user's own may (x⃛, y⃛, the torque-change rate)
-        at_nodes = evaluate(node_states, node_jerks if terms.constraints else ca.DM.zeros(nu, count),
-                            node_friction)
-        path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
-        own = len(CONSTRAINTS) + np.arange(len(terms.constraints))       # the user's rows
-        path = path[[CONSTRAINTS.index(name) for name in self.constraints] + own.tolist(), :]
-        self.path_points = path.shape[1]
-        extra_rows, rest_rows = [], ca.SX(0, 1)
-        if phases is not None:
-            # The friction velocity keeps the phase's sign at every point where g is imposed
-            # (v = 0 at the mesh nodes of a stick phase), and each phase lasts at least
-            # PHASE_MIN_FRACTION T.
-            point_signs = np.concatenate([np.repeat(signs, d), node_signs])
-            at_node = np.zeros(point_signs.size, bool)
-            if scheme == "radau":     # the first node, then each interval's last root
-                at_node[[n * d] + list(np.arange(1, n + 1) * d - 1)] = True
-            else:                     # the interval starts and the end
-                at_node[n * d:n * d + n + 1] = True
-            velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
-            switches = np.array(phases.nodes[1:-1], dtype=int)
-            own_rows = (switches * d - 1 if scheme == "radau" else n * d + switches)
-            if switches.size:  # a switch node belongs to both phases: there v = 0
-                # Legendre imposes the later phase's sign at the node (an interval start) and
-                # Radau the earlier one's (its last root is the interval end): add the other
-                other = np.array(phases.signs[1:] if scheme == "radau" else phases.signs[:-1],
-                                 dtype=float)
-                at_switches = evaluate(start_states[:, switches.tolist()],
-                                       ca.DM.zeros(nu, switches.size),
-                                       ca.DM.zeros(1, switches.size))
-                velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
-                point_signs = np.concatenate([point_signs, other])
-                at_node = np.append(at_node, np.ones(switches.size, bool))
-            point_signs, kind = direction_conditions(
-                point_signs, at_node, point_signs.size - switches.size + np.arange(switches.size),
-                own_rows)
-            sliding, resting = np.flatnonzero(kind == 1), np.flatnonzero(kind == 0)
-            extra_rows = [ca.vec(-velocity[:, sliding.tolist()] * ca.DM(point_signs[sliding]).T),
-                          PHASE_MIN_FRACTION * named["step_duration"] - durations]
-            starts = [a for a, sign in zip(phases.nodes, phases.signs) if sign == STICK]
-            rate = friction_acceleration(self.model.point, ca.horzcat(start_states, end)[
-                :, [k + step for k in starts for step in (0, 1)]], robot)
-            rest_rows = ca.vertcat(ca.vec(velocity[:, resting.tolist()]),
-                                   ca.vec(rate[:, 0::2] - rate[:, 1::2]))
-
-        x0, xT = start_states[:, 0], end
-        half = named["step_length"] / 2
-        boundary = ca.vertcat(x0[0] + half, xT[0] - half, x0[2] - xT[2], x0[1] - xT[1],
-                              x0[3] - xT[3])
-        if phases is not None:
-            boundary = ca.vertcat(boundary, ca.sum1(durations) - named["step_duration"])
-        self.n_boundary = boundary.numel()
-
-        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), frictions, durations)
-        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), rest_rows, boundary,
-                       ca.vec(path), *extra_rows)
-        objective = (named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
-                     + named["custom_weight"] * custom)
-        self.n_equalities = collocation_eq.numel() + continuity.numel() + rest_rows.numel()
-        self.n_constraints = g.numel()
-        self.costs = ca.Function("costs", [w, params], [energy, torque_change, custom],
-                                 ["w", "p"], ["energy", "torque_change", "custom"])
-        self._nlp = ipopt.SharedNLP("biped_collocation", {"x": w, "p": params, "f": objective,
-                                                          "g": g})
+    def costs(self, w: Any, values: np.ndarray) -> tuple[Any, Any, Any]:
+        """``J_CE`` [N² m² s], ``J_TC`` [N² m²/s] and the custom cost of the decision vector
+        ``w`` on this mesh, ``values`` the :data:`PARAMETERS`."""
+        return self._graph.costs(w, self.parameters(values))
 
     def solver(self, warm: bool = False) -> ca.Function:
         """The Ipopt solver of this NLP (built on first use, then reused).
@@ -317,7 +208,7 @@ class Transcription:
         if warm:
             options.update(WARM_START_IPOPT)
         options.update(self.ipopt_options)
-        return self._nlp.solver(
+        return self._graph.nlp.solver(
             {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}},
             shown=self.ipopt_options, name="biped_collocation_warm" if warm else None)
 
@@ -457,8 +348,179 @@ class Transcription:
         return lower, upper
 
 
-PHASE_MIN_FRACTION = 1e-3
-"""Shortest phase of exact friction, as a fraction of the step time."""
+class CollocationGraph:
+    """The symbolic NLP of one structure: interval count, collocation, friction argument,
+    constraint points, imposed rows, phase signs and nodes, terms (:func:`collocation_graph`).
+
+    The mesh is a parameter (each interval's share of the step, or with phases of its phase,
+    after :data:`PARAMETERS`), so every mesh of the structure re-solves one built NLP; the
+    Ipopt options are its solvers' (:class:`ocp.ipopt.SharedNLP`, one per option set).
+    """
+
+    def __init__(self, intervals: int, scheme: str, degree: int, friction: str,
+                 constraint_points: int, constraints: tuple[str, ...], phases: Phases | None,
+                 terms: Terms) -> None:
+        self.model = model(friction, exact_sign=False, terms=terms)
+        self.collocation = collocation_coefficients(scheme, degree)
+        self.constraints = tuple(constraints)
+        n, d = intervals, degree
+        stuck = 0 if phases is None else phases.stuck_intervals().size
+        self.layout = Layout(n, d, 0 if phases is None else phases.count, stuck)
+        nx, nu = len(STATE), len(JERK)
+
+        states = ca.SX.sym("S", nx, n * (d + 1))
+        end = ca.SX.sym("X_end", nx)
+        jerks = ca.SX.sym("U", nu, n)
+        params = ca.SX.sym("p", len(PARAMETERS))
+        fractions = ca.SX.sym("mesh", n)     # each interval's share of the step or its phase
+        robot = params[: len(ROBOT_PARAMETERS)]
+        named = {name: params[i] for i, name in enumerate(PARAMETERS)}
+
+        eye = ca.DM.eye(n)
+        coll = self.collocation
+        select = ca.DM(np.vstack([np.zeros((1, d)), np.eye(d)]))
+        first = ca.DM(np.eye(d + 1)[:, [0]])
+        colloc_states = ca.mtimes(states, ca.kron(eye, select))          # (6, N d)
+        start_states = ca.mtimes(states, ca.kron(eye, first))            # (6, N)
+        colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
+        durations = ca.SX.sym("D", self.layout.phases)
+        frictions = ca.SX.sym("F", stuck)
+        if phases is None:
+            scales = named["step_duration"] * ca.DM.ones(1, n)
+            steps = named["step_duration"] * fractions.T                      # (1, N) [s]
+            signs = friction = None
+        else:
+            phase = phases.of_interval()
+            scales = ca.vec(durations[phase]).T
+            steps = (ca.vec(durations[phase]) * fractions).T
+            signs = phases.interval_signs()                                  # (N,), 0: stick
+            friction = interval_friction(phases, frictions)                  # (1, N) of F_c
+        colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
+
+        def evaluate(state_columns: ca.SX, jerk_columns: Any, point_friction: Any
+                     ) -> dict[str, ca.SX]:
+            count = state_columns.shape[1]
+            if point_friction is None:
+                return self.model.mapped(count)(state=state_columns, jerk=jerk_columns,
+                                                robot=robot)
+            return self.model.signed_mapped(count)(
+                state=state_columns, jerk=jerk_columns, robot=robot, friction_sign=point_friction)
+
+        def per_point(row: Any, points: int) -> Any:   # (1, N) per interval -> (1, N points)
+            return None if row is None else ca.mtimes(row, ca.kron(eye, ca.DM.ones(1, points)))
+
+        rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
+        collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
+                          - rates * ca.repmat(colloc_steps, nx, 1))
+        continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
+                      - ca.horzcat(start_states[:, 1:], end))
+
+        at_colloc = evaluate(colloc_states, colloc_jerks, per_point(friction, d))
+        # (share × weight) × scale: the association of a mesh given as constants, which CasADi
+        # folds so, and so the same numbers whichever mesh this structure is solved on
+        spread = ca.kron(eye, ca.DM.ones(1, d))
+        quadrature = ca.mtimes(scales, spread) * (
+            ca.mtimes(fractions.T, spread) * ca.repmat(ca.DM(coll.weights).T, 1, n))
+        energy = ca.sum2(at_colloc["energy_rate"] * quadrature)
+        torque_change = ca.sum2(at_colloc["torque_change_rate"] * quadrature)
+        custom = ca.sum2(at_colloc["custom_rate"] * quadrature)
+
+        # Path constraints at every collocation point and at the mesh nodes (Radau's last root
+        # is the interval end already, so only the first node is added there).
+        if scheme == "radau":
+            node_states = start_states[:, 0]
+            node_jerks = jerks[:, 0]
+            node_signs = None if signs is None else signs[:1]
+            node_friction = None if friction is None else friction[:, 0]
+        else:
+            node_states = ca.horzcat(start_states, end)
+            node_jerks = ca.horzcat(jerks, jerks[:, -1])
+            node_signs = None if signs is None else np.append(signs, signs[-1])
+            node_friction = None if friction is None else ca.horzcat(friction, friction[:, -1])
+        if constraint_points:
+            # Extra equally spaced interior points per interval, on the state polynomials.
+            extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
+            interpolate = ca.DM(coll.basis(extra).T)                        # (d + 1, m)
+            node_states = ca.horzcat(node_states, ca.mtimes(states, ca.kron(eye, interpolate)))
+            node_jerks = ca.horzcat(node_jerks, ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(
+                1, constraint_points))))
+            if signs is not None:
+                node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
+                node_friction = ca.horzcat(node_friction, per_point(friction, constraint_points))
+        count = node_states.shape[1]
+        # the model's rows need no jerk; the user's own may (x⃛, y⃛, the torque-change rate)
+        at_nodes = evaluate(node_states, node_jerks if terms.constraints else ca.DM.zeros(nu, count),
+                            node_friction)
+        path = ca.horzcat(at_colloc["constraints"], at_nodes["constraints"])
+        own = len(CONSTRAINTS) + np.arange(len(terms.constraints))       # the user's rows
+        path = path[[CONSTRAINTS.index(name) for name in self.constraints] + own.tolist(), :]
+        self.path_points = path.shape[1]
+        extra_rows, rest_rows = [], ca.SX(0, 1)
+        if phases is not None:
+            # The friction velocity keeps the phase's sign at every point where g is imposed
+            # (v = 0 at the mesh nodes of a stick phase), and each phase lasts at least
+            # PHASE_MIN_FRACTION T.
+            point_signs = np.concatenate([np.repeat(signs, d), node_signs])
+            at_node = np.zeros(point_signs.size, bool)
+            if scheme == "radau":     # the first node, then each interval's last root
+                at_node[[n * d] + list(np.arange(1, n + 1) * d - 1)] = True
+            else:                     # the interval starts and the end
+                at_node[n * d:n * d + n + 1] = True
+            velocity = ca.horzcat(at_colloc["friction_velocity"], at_nodes["friction_velocity"])
+            switches = np.array(phases.nodes[1:-1], dtype=int)
+            own_rows = (switches * d - 1 if scheme == "radau" else n * d + switches)
+            if switches.size:  # a switch node belongs to both phases: there v = 0
+                # Legendre imposes the later phase's sign at the node (an interval start) and
+                # Radau the earlier one's (its last root is the interval end): add the other
+                other = np.array(phases.signs[1:] if scheme == "radau" else phases.signs[:-1],
+                                 dtype=float)
+                at_switches = evaluate(start_states[:, switches.tolist()],
+                                       ca.DM.zeros(nu, switches.size),
+                                       ca.DM.zeros(1, switches.size))
+                velocity = ca.horzcat(velocity, at_switches["friction_velocity"])
+                point_signs = np.concatenate([point_signs, other])
+                at_node = np.append(at_node, np.ones(switches.size, bool))
+            point_signs, kind = direction_conditions(
+                point_signs, at_node, point_signs.size - switches.size + np.arange(switches.size),
+                own_rows)
+            sliding, resting = np.flatnonzero(kind == 1), np.flatnonzero(kind == 0)
+            extra_rows = [ca.vec(-velocity[:, sliding.tolist()] * ca.DM(point_signs[sliding]).T),
+                          PHASE_MIN_FRACTION * named["step_duration"] - durations]
+            starts = [a for a, sign in zip(phases.nodes, phases.signs) if sign == STICK]
+            rate = friction_acceleration(self.model.point, ca.horzcat(start_states, end)[
+                :, [k + step for k in starts for step in (0, 1)]], robot)
+            rest_rows = ca.vertcat(ca.vec(velocity[:, resting.tolist()]),
+                                   ca.vec(rate[:, 0::2] - rate[:, 1::2]))
+
+        x0, xT = start_states[:, 0], end
+        half = named["step_length"] / 2
+        boundary = ca.vertcat(x0[0] + half, xT[0] - half, x0[2] - xT[2], x0[1] - xT[1],
+                              x0[3] - xT[3])
+        if phases is not None:
+            boundary = ca.vertcat(boundary, ca.sum1(durations) - named["step_duration"])
+        self.n_boundary = boundary.numel()
+
+        w = ca.vertcat(ca.vec(states), end, ca.vec(jerks), frictions, durations)
+        g = ca.vertcat(ca.vec(collocation_eq), ca.vec(continuity), rest_rows, boundary,
+                       ca.vec(path), *extra_rows)
+        objective = (named["energy_weight"] * energy + named["torque_change_weight"] * torque_change
+                     + named["custom_weight"] * custom)
+        self.n_equalities = collocation_eq.numel() + continuity.numel() + rest_rows.numel()
+        self.n_constraints = g.numel()
+        everything = ca.vertcat(params, fractions)
+        self.costs = ca.Function("costs", [w, everything], [energy, torque_change, custom],
+                                 ["w", "p"], ["energy", "torque_change", "custom"])
+        self.nlp = ipopt.SharedNLP("biped_collocation", {"x": w, "p": everything,
+                                                         "f": objective, "g": g})
+
+
+@lru_cache(maxsize=32)
+def collocation_graph(intervals: int, scheme: str, degree: int, friction: str,
+                      constraint_points: int, constraints: tuple[str, ...], phases: Phases | None,
+                      terms: Terms) -> CollocationGraph:
+    """The :class:`CollocationGraph` of a structure, built once per process."""
+    return CollocationGraph(intervals, scheme, degree, friction, constraint_points, constraints,
+                            phases, terms)
 
 
 @lru_cache(maxsize=64)
@@ -518,5 +580,6 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
 
 
 __all__ = ["MAX_CONSTRAINT_POINTS", "MAX_INTERVALS", "PARAMETERS", "PHASE_MIN_FRACTION", "SCHEMES",
-           "Collocation", "Layout", "Phases", "Transcription", "cached_transcription", "check_mesh",
+           "Collocation", "CollocationGraph", "Layout", "Phases", "Transcription",
+           "collocation_graph", "cached_transcription", "check_mesh",
            "collocation_coefficients", "split_intervals", "transcription"]

@@ -209,7 +209,8 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
     for epsilon in smoothings:
         stage_robot = robot.replace(friction_smoothing=float(epsilon))
         p = np.concatenate([stage_robot.vector(), step.vector(), weights])
-        arguments = {"x0": w, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        arguments = {"x0": w, "p": problem.parameters(p), "lbx": lbx, "ubx": ubx, "lbg": lbg,
+                     "ubg": ubg}
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
         started = time.perf_counter()

@@ -60,6 +60,68 @@ def test_the_collocation_variants_share_one_nlp(paper_solutions):
     assert warm.get_function("nlp_jac_g").__hash__() == cold.get_function("nlp_jac_g").__hash__()
 
 
+def _graded(intervals: int) -> np.ndarray:
+    """A mesh finer towards both ends of the step (as a repair makes them)."""
+    return 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, intervals + 1))
+
+
+def test_meshes_of_one_structure_share_one_built_nlp_and_keep_their_own_mesh():
+    uniform = ocp.collocation.transcription(np.linspace(0.0, 1.0, 21), "legendre", 3, "joint", 2)
+    graded = ocp.collocation.transcription(_graded(20), "legendre", 3, "joint", 2)
+    other = ocp.collocation.transcription(np.linspace(0.0, 1.0, 22), "legendre", 3, "joint", 2)
+    assert graded is not uniform and graded.solver() is uniform.solver()
+    assert other.solver() is not uniform.solver()
+    assert np.array_equal(uniform.parameters(np.zeros(3))[3:], np.diff(np.linspace(0.0, 1.0, 21)))
+    assert np.array_equal(graded.parameters(np.zeros(3))[3:], np.diff(_graded(20)))
+    shares = ocp.collocation.transcription(_graded(20), "legendre", 3, "joint", 2,
+                                           phases=ocp.collocation.Phases((1, -1), (0, 5, 20)))
+    within = shares.parameters(np.zeros(3))[3:]     # each interval's share of its phase
+    assert within[:5].sum() == pytest.approx(1.0, abs=1e-15)
+    assert within[5:].sum() == pytest.approx(1.0, abs=1e-15)
+
+
+def test_the_mesh_as_a_parameter_solves_as_the_nlp_with_the_mesh_written_in(step, robot):
+    """The shared NLP on a graded mesh solves as the NLP whose mesh is constants (what a build
+    per mesh is; its Hessian's round-off differs, so the two agree to Ipopt's tolerance), and
+    the mesh it solves on is the asked one."""
+    mesh = _graded(20)
+    problem = ocp.collocation.transcription(mesh, "legendre", 3, robot.friction, 2,
+                                            constraints=ocp.model.imposed_constraints(robot))
+    ocp.collocation.transcription(np.linspace(0.0, 1.0, 21), "legendre", 3, robot.friction, 2,
+                                  constraints=ocp.model.imposed_constraints(robot))
+    values = np.concatenate([robot.vector(), step.vector(),
+                             ocp.Problem(robot, step, "torque_change").weights])
+    symbolic = problem._graph.nlp.nlp
+    named = ca.SX.sym("values", values.size)
+    written_in = ca.vertcat(named, ca.DM(problem.mesh_parameters))
+    constants = {"x": symbolic["x"], "p": named,
+                 "f": ca.substitute(symbolic["f"], symbolic["p"], written_in),
+                 "g": ca.substitute(symbolic["g"], symbolic["p"], written_in)}
+    options = {"print_time": False, **{f"ipopt.{k}": v
+                                       for k, v in ocp.collocation.DEFAULT_IPOPT.items()}}
+    reference = ipopt.build("constants", constants, options)
+    lbx, ubx = problem.variable_bounds(None)
+    lbg, ubg = problem.constraint_bounds(False)
+    start = ocp.solver.initial_guess_vector(problem, step, robot, None, None,
+                                            ("torque_change", False))[0]
+    bounds = {"x0": start, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    shared = problem.solver()(p=problem.parameters(values), **bounds)
+    written = reference(p=values, **bounds)
+    assert reference.stats()["return_status"] == "Solve_Succeeded"
+    assert float(shared["f"]) == pytest.approx(float(written["f"]), rel=1e-6)
+    assert np.allclose(np.asarray(shared["x"]), np.asarray(written["x"]), rtol=1e-5, atol=1e-7)
+    # and that mesh is the one solved: the NLP's J_TC is this mesh's quadrature of its solution
+    w = np.asarray(shared["x"]).ravel()
+    times = problem.node_times(step.duration)
+    assert np.allclose(times[:, 0], mesh[:-1] * step.duration)
+    torque_change = float(problem.costs(w, values)[1])
+    assert float(shared["f"]) == pytest.approx(torque_change, rel=1e-12)
+    rescaled = ocp.collocation.transcription(np.linspace(0.0, 1.0, 21), "legendre", 3,
+                                             robot.friction, 2,
+                                             constraints=ocp.model.imposed_constraints(robot))
+    assert float(rescaled.costs(w, values)[1]) != pytest.approx(torque_change, rel=1e-6)
+
+
 @pytest.fixture(scope="module")
 def height_runs(step, robot):
     """GA runs of the paper's problem at two constant heights (a short GA)."""

@@ -249,10 +249,10 @@ def test_a_point_that_fails_is_tried_again_from_its_next_neighbour(monkeypatch, 
     target = ocp.Step(0.08, 0.7)          # grid (2, 0): candidates (1, 0), (2, 1), (1, 1)
     first = ocp.Step(0.07, 0.7)
 
-    def failing_from_the_first(step, robot, cost, settings, guess):
+    def failing_from_the_first(step, robot, cost, settings, guess, **keywords):
         if step == target and guess is not None and guess.step == first:
             settings = lib.Settings(ipopt_options={"max_iter": 0})
-        return real(step, robot, cost, settings, guess)
+        return real(step, robot, cost, settings, guess, **keywords)
 
     monkeypatch.setattr(library_solve, "solve_point", failing_from_the_first)
     retried = lib.sweep(LENGTHS, DURATIONS, TC)
@@ -267,10 +267,10 @@ def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(
     real = library_solve.solve_point
     target, first = ocp.Step(0.08, 0.7), ocp.Step(0.07, 0.7)
 
-    def crashing_from_the_first(step, robot, cost, settings, guess):
+    def crashing_from_the_first(step, robot, cost, settings, guess, **keywords):
         if step == target and guess is not None and guess.step == first:
             raise RuntimeError("worker lost")          # a crashed worker, a CasADi error ...
-        return real(step, robot, cost, settings, guess)
+        return real(step, robot, cost, settings, guess, **keywords)
 
     monkeypatch.setattr(library_solve, "solve_point", crashing_from_the_first)
     retried = lib.sweep(LENGTHS, DURATIONS, TC)
@@ -278,10 +278,10 @@ def test_a_job_that_raises_is_a_failed_attempt_retried_not_the_end_of_the_sweep(
     assert point.status == lib.SOLVED and point.attempts == 2 and point.source == (2, 1)
     assert retried.counts()["torque_change"] == {"solved": 6, "failed": 0, "missing": 0}
 
-    def always_crashing(step, robot, cost, settings, guess):
+    def always_crashing(step, robot, cost, settings, guess, **keywords):
         if step == target:
             raise RuntimeError("worker lost")
-        return real(step, robot, cost, settings, guess)
+        return real(step, robot, cost, settings, guess, **keywords)
 
     monkeypatch.setattr(library_solve, "solve_point", always_crashing)
     failed = lib.sweep(LENGTHS, DURATIONS, TC).sweeps["torque_change"].points[(2, 0)]
@@ -296,19 +296,19 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     target, first, second = ocp.Step(0.08, 0.7), ocp.Step(0.07, 0.7), ocp.Step(0.08, 0.8)
     calls = []
 
-    def lost_once(step, robot, cost, settings, guess):     # a worker lost once, from (1, 0)
+    def lost_once(step, robot, cost, settings, guess, **keywords):     # a worker lost once, from (1, 0)
         source = None if guess is None else guess.step
         calls.append((step, source))
         if step == target and source == first and calls.count((step, source)) == 1:
             raise RuntimeError("worker lost")
-        return real(step, robot, cost, settings, guess)
+        return real(step, robot, cost, settings, guess, **keywords)
 
     monkeypatch.setattr(library_solve, "solve_point", lost_once)
     uninterrupted = lib.sweep(LENGTHS, DURATIONS, TC)
     assert uninterrupted.sweeps["torque_change"].points[(2, 0)].attempts == 2
     calls.clear()
 
-    def interrupted(step, robot, cost, settings, guess):   # Ctrl-C during (2, 0)'s retry
+    def interrupted(step, robot, cost, settings, guess, **keywords):   # Ctrl-C during (2, 0)'s retry
         if step == target and guess is not None and guess.step == second:
             raise KeyboardInterrupt
         return lost_once(step, robot, cost, settings, guess)
@@ -336,6 +336,29 @@ def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess()
     excess = np.array([-1.0, 1e-6, 1.1e-6, 4e-6, 1e-4])
     # c Δ² / 8 above the bound: p parts divide it by p²; 1.5 √(v / tol) parts, 2 to 8
     np.testing.assert_array_equal(ocp.solver.graded_parts(excess, tolerance), [1, 1, 2, 3, 8])
+
+
+def test_a_point_is_solved_first_on_its_neighbour_s_repaired_mesh():
+    """The paper's minimum CE touches the ZMP bound between the library mesh's points: the seed
+    is repaired; its neighbour starts on that repaired mesh (warm from the seed's solution
+    there) and ends on it or on a refinement of it, its solve on the library's mesh the one
+    it makes without the repaired neighbour."""
+    settings = lib.Settings(intervals=20)
+    robot, step = ocp.Robot.paper(), ocp.Step.paper()
+    seed_warm, seed, _ = library_solve.solve_point(step, robot, "energy", settings, None)
+    seed_warm = seed if seed_warm is None else seed_warm
+    assert seed.success and seed.intervals > settings.intervals    # repaired
+    neighbour = step.replace(length=0.065)
+    warm, solution, _ = library_solve.solve_point(neighbour, robot, "energy", settings, seed_warm,
+                                                  repaired=seed)
+    assert solution.success, solution.failure
+    assert set(seed.transcription.mesh) <= set(solution.transcription.mesh)
+    alone = ocp.solve(ocp.Problem(robot, neighbour, "energy"),
+                      ocp.DirectCollocation(intervals=20, dense_repair=0,
+                                            ipopt_options=dict(settings.ipopt_options)),
+                      initial_guess=seed_warm)
+    assert warm.objective == alone.objective and warm.w.tobytes() == alone.w.tobytes()
+    assert not alone.success      # the library's mesh alone fails the dense check here
 
 
 @pytest.mark.slow

@@ -12,8 +12,11 @@ ordered list of *candidates*: its grid neighbours (the 8 around it) that are clo
 (in grid steps, ``|Δi| + |Δj|``), the nearest first. A point is submitted as soon as its first
 candidate is solved, warm-started from that candidate's solution (``ocp.solve``'s fast warm
 re-solve on the library's one mesh: no friction-smoothing continuation, the neighbour's
-multipliers, the NLP built once per mesh and cost and reused; docs in :func:`ocp.solve`), then
-its dense check is repaired (:attr:`Settings.repair`). A point that fails is tried again from
+multipliers, the NLP built once per mesh structure and reused; docs in :func:`ocp.solve`). Where
+that solve fails the dense check and the candidate's own repair refined the mesh, the point is
+solved next on the candidate's repaired mesh, warm from the candidate's solution there (with the
+smooth sign; :func:`compare.library.solve.solve_point`), and the dense check of what it ends
+with is repaired (:attr:`Settings.repair`). A point that fails is tried again from
 its next candidate; when none is left it is reported failed, with Ipopt's words, never dropped.
 A point whose solve on the library's mesh converged but which failed the dense check after the
 repair is reported failed too, yet still starts its neighbours (it is an Ipopt optimum on that

@@ -90,9 +90,11 @@ class March:
 
     def _submit(self, cost: str, index: tuple[int, int], source: tuple[int, int]) -> None:
         step = ocp.Step(float(self.lengths[index[0]]), float(self.durations[index[1]]))
-        guess = None if source == (-1, -1) else self.done[cost][source].warm
-        future = self.executor.submit(library_solve.solve_point, step, self.robot, cost,
-                                      self.settings, guess)
+        neighbour = None if source == (-1, -1) else self.done[cost][source]
+        future = self.executor.submit(
+            library_solve.solve_point, step, self.robot, cost, self.settings,
+            None if neighbour is None else neighbour.warm,
+            repaired=None if neighbour is None else neighbour.solution)
         self.running[future] = (cost, index, source)
 
     def _advance(self) -> None:

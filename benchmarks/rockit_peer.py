@@ -17,7 +17,11 @@ quadrature; the initial guess ``ocp.solve``'s default walk; Ipopt's options
 ``ocp.collocation.DEFAULT_IPOPT`` (cold) and with ``WARM_START_IPOPT`` (warm). Rockit
 evaluates the project's own model (``ocp.model.model(friction).point``), never its equations
 written again. The step length and the friction smoothing ``ε`` are rockit parameters, so
-neither the continuation nor the warm re-solve rebuilds rockit's NLP.
+neither the continuation nor the warm re-solve transcribes rockit's problem again (the warm
+re-solve rebuilds only its Ipopt solver, below). Where the two differ in form, not in the
+optimum: ours fixes the constant height's ``y(0), ẏ(0), ÿ(0), y⃛`` by variable bounds, rockit
+(``casadi.Opti``) by constraint rows; ours scales a collocation equation by the interval's
+length, rockit divides by it; the variables and rows are ordered differently.
 
 Sides:
 

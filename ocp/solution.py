@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -153,6 +155,14 @@ class Solution:
                 problem.friction, problem.constraint_points, dict(problem.ipopt_options),
                 problem.constraints, problem.phases, problem.terms)
         return state
+
+    def __dask_tokenize__(self) -> tuple[str, str]:
+        """A token for Dask's task keys: a digest of the solution's pickled state
+        (:meth:`__getstate__`: the numbers and the NLP's shape), so equal tokens mean the same
+        content (a copy read back from a pickle may get another). Without it Dask tokenizes the
+        dataclass field by field, and so pickles the built NLP, the CasADi solver, with every
+        task that carries the solution (a gait library's neighbour), in the scheduler's process."""
+        return ("ocp.Solution", hashlib.sha256(pickle.dumps(self.__getstate__())).hexdigest())
 
     def __setstate__(self, state: dict) -> None:
         """The inverse of :meth:`__getstate__`. The NLP is the cached one of that shape

@@ -86,6 +86,18 @@ def test_a_solution_pickles_by_value_onto_the_same_cached_nlp(paper_tc):
         (paper_tc.energy, paper_tc.torque_change, paper_tc.success)
 
 
+def test_dask_tokenizes_a_solution_by_its_numbers_without_building_or_pickling_its_nlp(paper_tc):
+    """A Dask task that carries a solution (a library neighbour) is tokenized in the
+    scheduler's process: by the solution's pickled numbers, not field by field (which would
+    rebuild a read-back solution's NLP there and pickle the CasADi solver with every task)."""
+    tokenize = pytest.importorskip("dask.base").tokenize
+    back = pickle.loads(pickle.dumps(paper_tc))
+    assert tokenize(back) == tokenize(back)
+    assert "transcription" not in back.__dict__          # its NLP was not rebuilt here
+    moved = dataclasses.replace(back, w=back.w + 1e-12)
+    assert tokenize(moved) != tokenize(back)
+
+
 # ---------------------------------------------------------------- item 2: the sweep
 
 

@@ -140,7 +140,7 @@ class Transcription:
         The imposed rows of :data:`CONSTRAINTS`.
     terms : Terms
         The problem's own cost rate and path constraints (:mod:`ocp.terms`): the cost's
-        integral is ``custom`` of :attr:`costs`, weighted by the parameter ``custom_weight``; its
+        integral is ``custom`` of :meth:`costs`, weighted by the parameter ``custom_weight``; its
         constraints are imposed after the model's.
     phases : Phases or None
         ``None``: the smooth friction sign ``tanh(v / ε)``. Otherwise exact Coulomb friction

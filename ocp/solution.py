@@ -159,9 +159,9 @@ class Solution:
     def __dask_tokenize__(self) -> tuple[str, str]:
         """A token for Dask's task keys: a digest of the solution's pickled state
         (:meth:`__getstate__`: the numbers and the NLP's shape), so equal tokens mean the same
-        content (a copy read back from a pickle may get another). Without it Dask tokenizes the
-        dataclass field by field, and so pickles the built NLP, the CasADi solver, with every
-        task that carries the solution (a gait library's neighbour), in the scheduler's process."""
+        content (a copy read back from a pickle may get another). The NLP itself, its CasADi
+        solver, is neither rebuilt nor pickled to tokenize a task that carries the solution (a
+        gait library's neighbour)."""
         return ("ocp.Solution", hashlib.sha256(pickle.dumps(self.__getstate__())).hexdigest())
 
     def __setstate__(self, state: dict) -> None:

@@ -323,7 +323,7 @@ def test_a_resumed_sweep_goes_on_from_the_retry_state_of_its_file(monkeypatch, t
     def interrupted(step, robot, cost, settings, guess, **keywords):   # Ctrl-C during (2, 0)'s retry
         if step == target and guess is not None and guess.step == second:
             raise KeyboardInterrupt
-        return lost_once(step, robot, cost, settings, guess)
+        return lost_once(step, robot, cost, settings, guess, **keywords)
 
     path = tmp_path / "library.h5"
     monkeypatch.setattr(library_solve, "solve_point", interrupted)
@@ -352,24 +352,23 @@ def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess()
 
 def test_a_point_is_solved_first_on_its_neighbour_s_repaired_mesh():
     """The paper's minimum CE touches the ZMP bound between the library mesh's points: the seed
-    is repaired; its neighbour starts on that repaired mesh (warm from the seed's solution
-    there) and ends on it or on a refinement of it, its solve on the library's mesh the one
-    it makes without the repaired neighbour."""
+    is repaired; the march starts its neighbour on that repaired mesh (warm from the seed's
+    solution there), so the neighbour ends on it or on a refinement of it, its solve on the
+    library's mesh the one it makes without the repaired neighbour."""
     settings = lib.Settings(intervals=20)
-    robot, step = ocp.Robot.paper(), ocp.Step.paper()
-    seed_warm, seed, _ = library_solve.solve_point(step, robot, "energy", settings, None)
-    seed_warm = seed if seed_warm is None else seed_warm
-    assert seed.success and seed.intervals > settings.intervals    # repaired
-    neighbour = step.replace(length=0.065)
-    warm, solution, _ = library_solve.solve_point(neighbour, robot, "energy", settings, seed_warm,
-                                                  repaired=seed)
-    assert solution.success, solution.failure
-    assert set(seed.transcription.mesh) <= set(solution.transcription.mesh)
-    alone = ocp.solve(ocp.Problem(robot, neighbour, "energy"),
+    swept = lib.sweep([0.065, 0.07], [0.8, 0.85], ("energy",), settings=settings, progress=False)
+    points = swept.sweeps["energy"].points
+    seed, neighbour = points[(1, 0)], points[(0, 0)]
+    assert neighbour.source == (1, 0) and seed.status == neighbour.status == lib.SOLVED
+    assert seed.solution.intervals > settings.intervals                   # repaired
+    assert set(seed.solution.transcription.mesh) <= set(neighbour.solution.transcription.mesh)
+    robot, step = ocp.Robot.paper(), ocp.Step(0.065, 0.8)
+    alone = ocp.solve(ocp.Problem(robot, step, "energy"),
                       ocp.DirectCollocation(intervals=20, dense_repair=0,
                                             ipopt_options=dict(settings.ipopt_options)),
-                      initial_guess=seed_warm)
-    assert warm.objective == alone.objective and warm.w.tobytes() == alone.w.tobytes()
+                      initial_guess=seed.warm)
+    assert neighbour.warm.objective == alone.objective
+    assert neighbour.warm.w.tobytes() == alone.w.tobytes()
     assert not alone.success      # the library's mesh alone fails the dense check here
 
 

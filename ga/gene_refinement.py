@@ -58,7 +58,7 @@ from ocp.parameters import cost_weights, objective_of
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
 from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phase_parameters,
-                               phases, symbolic_polynomials)
+                               phases, symbolic_genes, symbolic_polynomials)
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
@@ -191,11 +191,7 @@ def _graph(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tup
     scale = ca.SX.sym("scale")
     robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))       # ε varies in the continuation
     smoothing = robot_vector[ROBOT_PARAMETERS.index("friction_smoothing")]
-    fixed = ca.SX.sym("fixed", len(free) - free_count)
-    genes, k = [], 0
-    for is_free in free:
-        genes.append(w[k] if is_free else fixed[len(genes) - k])
-        k += is_free
+    genes, fixed = symbolic_genes(w, free)
     states = symbolic_polynomials(genes, step, periodic)
 
     # Break points as functions of the switch variables (ga.quadrature.break_points, as the grid).

@@ -246,6 +246,18 @@ def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[boo
     return nlp.solver(dict(options)), inequalities, total
 
 
+def symbolic_genes(w: ca.SX, free: tuple[bool, ...]) -> tuple[list[ca.SX], ca.SX]:
+    """The genes of a refinement NLP, in gene order: the free ones the first entries of the
+    variables ``w``, the others entries of the new parameter symbol ``fixed`` (returned too),
+    whose values :func:`phase_parameters` appends."""
+    fixed = ca.SX.sym("fixed", len(free) - sum(free))
+    genes, k = [], 0
+    for is_free in free:
+        genes.append(w[k] if is_free else fixed[len(genes) - k])
+        k += is_free
+    return genes, fixed
+
+
 def phase_parameters(scale: float, robot: Any, genes: np.ndarray, free: np.ndarray
                      ) -> np.ndarray:
     """The parameter vector of :func:`phase_nlp`: ``scale``, ``robot.vector()``, then the
@@ -266,11 +278,7 @@ def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[b
     w = ca.SX.sym("w", free_count + switch_count)
     scale = ca.SX.sym("scale")
     robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
-    fixed = ca.SX.sym("fixed", len(free) - free_count)
-    genes, k = [], 0
-    for is_free in free:
-        genes.append(w[k] if is_free else fixed[len(genes) - k])
-        k += is_free
+    genes, fixed = symbolic_genes(w, free)
     states = symbolic_polynomials(genes, step, periodic)
     switch_times = [w[free_count + j] for j in range(switch_count)]
     ends = [ca.SX(0.0)] + switch_times + [ca.SX(duration)]
@@ -320,4 +328,4 @@ def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[b
 
 __all__ = ["COST_INTERVALS", "CREEP_VELOCITY", "DETECT_SAMPLES", "MERGE_TOLERANCE", "SIGN_POINTS",
            "merged", "phase_energy", "phase_graph", "phase_nlp", "phase_parameters", "phases",
-           "symbolic_polynomials"]
+           "symbolic_genes", "symbolic_polynomials"]

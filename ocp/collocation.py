@@ -385,16 +385,14 @@ class CollocationGraph:
         colloc_jerks = ca.mtimes(jerks, ca.kron(eye, ca.DM.ones(1, d)))  # (2, N d)
         durations = ca.SX.sym("D", self.layout.phases)
         frictions = ca.SX.sym("F", stuck)
-        if phases is None:
+        if phases is None:      # each interval's step time or phase duration, (1, N) [s]
             scales = named["step_duration"] * ca.DM.ones(1, n)
-            steps = named["step_duration"] * fractions.T                      # (1, N) [s]
             signs = friction = None
         else:
-            phase = phases.of_interval()
-            scales = ca.vec(durations[phase]).T
-            steps = (ca.vec(durations[phase]) * fractions).T
+            scales = ca.vec(durations[phases.of_interval()]).T
             signs = phases.interval_signs()                                  # (N,), 0: stick
             friction = interval_friction(phases, frictions)                  # (1, N) of F_c
+        steps = scales * fractions.T                                         # (1, N) [s]
         colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
 
         def evaluate(state_columns: ca.SX, jerk_columns: Any, point_friction: Any

@@ -190,11 +190,16 @@ class Reproduction:
     refined: RefinedComparison | None = None
 
 
+def _worker_count(workers: int | None) -> int:
+    """``workers`` checked (at least 1), or one per core for ``None``."""
+    return check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+
+
 def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]], workers: int | None
               ) -> Iterator[Any]:
     """``function(*job)`` of every job, in order: in ``workers`` processes (at least 1, default
     one per core, never more than the jobs), in this process for one worker or one job."""
-    workers = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    workers = _worker_count(workers)
     if workers == 1 or len(jobs) < 2:
         return itertools.starmap(function, jobs)
     return run_in_processes(function, jobs, min(workers, len(jobs)))
@@ -522,7 +527,7 @@ def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, inter
     crossval = {}
     refining = with_crossval and settings.refine_runs
     todo = [n for n in names if n != "torque_change" and n not in settings.crossval_costs]
-    count = check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
+    count = _worker_count(workers)
     # the constant heights' refinements start now, beside the cross-validation
     with open_executor(count, jobs=len(todo) if refining else 1) as pool:
         pending = [pool.submit(_refine, runs[("ga", name)], study.ga)

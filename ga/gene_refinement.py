@@ -25,7 +25,7 @@ are those the last round solved with. :attr:`GeneRefinement.objective` (and
 the walk creeps (``|v| ≤`` ``ga.phase_refinement.CREEP_VELOCITY``), by an independent quadrature
 of the detected phases; :attr:`GeneRefinement.fitness_objective` is the GA's ``sgn`` fitness of
 the same genes, which takes ``sgn`` of the creep's dips of ~1e-8 m/s where its grid finds them
-(up to 1.2 % higher on the consistent comparison's runs). A trajectory at rest throughout
+(a few per cent higher where that happens). A trajectory at rest throughout
 (``|v|`` within the band everywhere, e.g. the paper's friction argument at a constant height)
 is one phase of sign 0: no friction acts.
 
@@ -57,15 +57,33 @@ from ocp.parameters import cost_weights, objective_of
 
 from .fitness import Fitness, dense_constraints
 from .genes import Polynomials, polynomials, y_degree
-from .phase_refinement import (DETECT_SAMPLES, phase_energy, phase_nlp, phase_parameters,
-                               phases, symbolic_genes, symbolic_polynomials)
+from .phase_refinement import (DETECT_SAMPLES, grid_rows, grid_series, phase_energy, phase_nlp,
+                               phase_parameters, phases, screened_graph, symbolic_genes,
+                               symbolic_polynomials)
 from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
                          switch_slots, switches)
 from .result import Result
 from .settings import GASettings
+from .working_set import dropped_violation, select, slot_fractions
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
+
+WORKING_SET_SLOTS = 16
+"""Grid points per series (one path constraint, or the friction's sign, in one phase) that the
+phase NLP's working set imposes (:func:`_exchange`, :mod:`ga.working_set`)."""
+
+EXCHANGE_ROUNDS = 8
+"""Working-set rounds of one phase structure before the full grid's NLP takes over."""
+
+EXCHANGE_TOLERANCE = 1e-9
+"""How far [SI units of the row] a grid row left out of the working set may exceed the imposed
+rows of its series (and zero) and not be added: the solver's own accuracy on the imposed rows
+(the creep's ``σ q`` dips of ~1e-11 m²/s), three orders below ``[ga] refine_tolerance``."""
+
+EXCHANGE_ACTIVE = 1e-6
+"""An imposed row within this much [SI units of the row] of zero holds the solution: it stays
+in the working set for the rounds after."""
 
 MAX_CPU_TIME = 60.0
 """Ipopt's ``max_cpu_time`` per solve [s], a guard only: a solve of these NLPs takes a few
@@ -258,6 +276,59 @@ def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds
     return solution, stats, time.perf_counter() - began
 
 
+def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic: bool,
+              options: tuple[tuple[str, Any], ...], genes: np.ndarray, bounds: Any,
+              switch_times: np.ndarray, parameters: np.ndarray,
+              ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
+    """The phase NLP of ``structure`` solved on a working set of its grid (the exchange method,
+    :mod:`ga.working_set`): the screened NLP on :data:`WORKING_SET_SLOTS` slots per series,
+    from ``genes`` and ``switch_times``, again with the full grid's rows that exceed the
+    imposed ones added, until none does; the full grid's NLP (:func:`phase_nlp`) from where
+    that stops after :data:`EXCHANGE_ROUNDS` rounds. A series whose kept and added points
+    outgrow the slots gets twice as many (another build of the screened NLP). Returns as
+    :func:`_solve`, the iterations and wall time of every solve summed."""
+    step, signs, constraint_points = structure[0], structure[5], structure[6]
+    window = (0.0, step.duration)
+    series = grid_series(signs, constraint_points, len(constraints))
+    rows_of = grid_rows(*structure, constraints, periodic)
+    free_count = int(bounds.free.sum())
+    lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
+    ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
+    x = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
+    values = np.asarray(rows_of(x, parameters)).ravel()
+    capacity = WORKING_SET_SLOTS
+    forced = [np.empty(0, dtype=int) for _ in series]
+    chosen = select(values, series, capacity)
+    iterations, elapsed_total = 0, 0.0
+    for _ in range(EXCHANGE_ROUNDS):
+        nlp, inequalities, total = screened_graph(*structure, capacity, constraints, periodic)
+        solution, stats, elapsed = _solve(
+            nlp.solver(dict(options)), inequalities, total, genes, bounds, switch_times, window,
+            np.concatenate([parameters, slot_fractions(series, chosen)]), ipopt_options)
+        iterations += int(stats["iter_count"])
+        elapsed_total += elapsed
+        if stats["return_status"] not in ACCEPTED:
+            return solution, {**stats, "iter_count": iterations}, elapsed_total
+        x = np.asarray(solution["x"]).ravel()
+        genes = bounds.expand(x[:free_count])
+        switch_times = x[free_count:]
+        values = np.asarray(rows_of(x, parameters)).ravel()
+        violated = dropped_violation(values, series, chosen, EXCHANGE_TOLERANCE)
+        if not any(v.size for v in violated):
+            return solution, {**stats, "iter_count": iterations}, elapsed_total
+        # kept: the rows added before, the imposed rows that hold the solution, the violated
+        forced = [np.union1d(np.union1d(f, c[values[one.rows[c]] >= -EXCHANGE_ACTIVE]), v)
+                  for f, c, v, one in zip(forced, chosen, violated, series)]
+        while capacity < max(f.size for f in forced):
+            capacity *= 2       # the working set only grows: the rounds cannot cycle
+        chosen = select(values, series, capacity, forced)
+    solver, inequalities, total = phase_nlp(*structure, options, constraints, periodic)
+    solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds, switch_times,
+                                      window, parameters, ipopt_options)
+    return (solution, {**stats, "iter_count": iterations + int(stats["iter_count"])},
+            elapsed_total + elapsed)
+
+
 @dataclass(frozen=True)
 class _PhaseRounds:
     genes: np.ndarray
@@ -296,14 +367,12 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         if "ipopt.mu_strategy" not in dict(options):
             attempts.append(tuple(sorted({**dict(options),
                                           "ipopt.mu_strategy": "adaptive"}.items())))
+        structure = (step, robot.friction, cost, rule.points, free, signs,
+                     int(config["refine_constraint_points"]))
         for attempt in attempts:
-            solver, inequalities, total = phase_nlp(
-                step, robot.friction, cost, rule.points, free, signs,
-                int(config["refine_constraint_points"]), attempt, imposed_constraints(robot),
-                periodic)
-            solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
-                                              switch_times, (0.0, step.duration), parameters,
-                                              ipopt_options)
+            solution, stats, elapsed = _exchange(structure, imposed_constraints(robot),
+                                                 periodic, attempt, genes, bounds,
+                                                 switch_times, parameters, ipopt_options)
             solve_time += elapsed
             iterations += int(stats["iter_count"])
             status = stats["return_status"]

@@ -17,6 +17,11 @@ elements with switch detection (docs/model.md §10) carried over to the gene spa
 - the path constraints (with the phase's sign in the motor torque) hold on points spread over
   every phase, as many in all as ``[ga] refine_constraint_points``.
 
+That grid's NLP is :func:`phase_graph`; :func:`screened_graph` is the same NLP on a working set
+of its grid points (slots whose phase fractions are parameters), which ``ga.refine_genes``
+solves first (:mod:`ga.working_set`, docs/model.md §12); :func:`grid_rows` evaluates the full
+grid's rows to choose and check the working set.
+
 No ``ε`` enters: there is no smoothing to continue from, and no stiffness. The smooth
 continuation's last stages (``tanh(v / 1e-3)``) made Ipopt's steps leave the switch equations
 and fall into its restoration phase, where 7220 inequality rows made every iteration cost
@@ -40,6 +45,7 @@ from ocp.parameters import ROBOT_PARAMETERS, Step
 from .fitness import evaluate_model
 from .genes import Polynomials, interpolation_conditions, polynomials
 from .quadrature import friction_argument, gauss_legendre
+from .working_set import Series, slot_counts
 
 DETECT_SAMPLES = 20000
 """Cells of the grid on which the phases of a gene vector are detected (:func:`phases`)."""
@@ -266,13 +272,10 @@ def phase_parameters(scale: float, robot: Any, genes: np.ndarray, free: np.ndarr
                            np.asarray(genes, dtype=float)[~np.asarray(free, dtype=bool)]])
 
 
-@lru_cache(maxsize=16)
-def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-                signs: tuple[int, ...], constraint_points: int,
-                constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-                ) -> tuple[ipopt.SharedNLP, int, int]:
-    """The NLP of :func:`phase_nlp` (built once per phase structure), its count of
-    inequalities and of rows."""
+def _phase_common(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+                  signs: tuple[int, ...], periodic: bool) -> dict[str, Any]:
+    """What the full grid's and the screened phase NLP share: variables, parameter symbols,
+    the polynomials, the phases' ends, the cost, the ordering and the switch equations."""
     duration = step.duration
     free_count, switch_count = sum(free), len(signs) - 1
     w = ca.SX.sym("w", free_count + switch_count)
@@ -282,50 +285,150 @@ def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[b
     states = symbolic_polynomials(genes, step, periodic)
     switch_times = [w[free_count + j] for j in range(switch_count)]
     ends = [ca.SX(0.0)] + switch_times + [ca.SX(duration)]
-
     signed = model(friction, False)
     names = list(signed.signed_point.name_out())
     nodes, weights = gauss_legendre(points)
     pieces = np.linspace(0.0, 1.0, COST_INTERVALS + 1)
-    per_phase = constraint_points_per_phase(constraint_points, len(signs))
-    rows = [CONSTRAINTS.index(name) for name in constraints]
-    objective, path, sign_rows = 0, [], []
-    inner = (np.arange(SIGN_POINTS) + 0.5) / SIGN_POINTS
-    for k, (left, right, sign) in enumerate(zip(ends[:-1], ends[1:], signs)):
+    fractions = np.concatenate([a + (b - a) * nodes for a, b in zip(pieces[:-1], pieces[1:])])
+    quadrature = np.concatenate([(b - a) * weights for a, b in zip(pieces[:-1], pieces[1:])])
+    objective = 0
+    for left, right, sign in zip(ends[:-1], ends[1:], signs):
         width = right - left
-        fractions = np.concatenate([a + (b - a) * nodes for a, b in zip(pieces[:-1], pieces[1:])])
-        quadrature = np.concatenate([(b - a) * weights for a, b in zip(pieces[:-1], pieces[1:])])
-        t_cost = left + width * ca.DM(fractions).T
-        state, jerk = states(t_cost)
+        state, jerk = states(left + width * ca.DM(fractions).T)
         values = signed.signed_mapped(fractions.size)(state, jerk, robot_vector,
                                                      ca.DM.ones(1, fractions.size) * sign)
         objective += width * ca.dot(values[names.index(f"{cost}_rate")].T, ca.DM(quadrature))
-        t_path = left + width * ca.DM(np.linspace(0.0, 1.0, per_phase)).T
-        state, jerk = states(t_path)
-        values = signed.signed_mapped(per_phase)(state, jerk, robot_vector,
-                                                 ca.DM.ones(1, per_phase) * sign)
-        path.append(ca.vec(values[names.index("constraints")][rows, :]))
-        # inside the phase, and at the step's ends (a switch end has q = 0 imposed already)
-        fractions = np.concatenate([[0.0] if k == 0 else [], inner,
-                                    [1.0] if k == len(signs) - 1 else []])
-        if sign == 0:       # at rest: no friction, no sign to keep (its v left the band
-            continue        # shows in the next round's detection)
-        t_sign = left + width * ca.DM(fractions).T
-        state, _ = states(t_sign)
-        q = friction_argument(*[state[i, :] for i in range(6)], friction)[0]
-        sign_rows.append(ca.vec(-sign * q))
     ordering = ca.vertcat(*[a - b for a, b in zip(switch_times[:-1], switch_times[1:])])
     equations = []
     for t_switch in switch_times:
         state, _ = states(t_switch)
         equations.append(friction_argument(*[state[i] for i in range(6)], friction)[0])
-    inequalities = ca.vertcat(*path, *sign_rows, ordering)
-    g = ca.vertcat(inequalities, *equations)
-    nlp = ipopt.SharedNLP("refine_phases", {"x": w, "p": ca.vertcat(scale, robot_vector, fixed),
-                                            "f": objective * scale, "g": g})
+    return {"w": w, "p": [scale, robot_vector, fixed], "states": states, "ends": ends,
+            "signed": signed, "names": names, "objective": objective * scale,
+            "ordering": ordering, "equations": equations}
+
+
+def sign_fractions(phase: int, phases_: int) -> np.ndarray:
+    """Where ``σ_k q ≥ 0`` is imposed in phase ``phase`` of ``phases_``, as fractions of it:
+    :data:`SIGN_POINTS` inside, and the step's ends (a switch end has ``q = 0`` imposed)."""
+    inner = (np.arange(SIGN_POINTS) + 0.5) / SIGN_POINTS
+    return np.concatenate([[0.0] if phase == 0 else [], inner,
+                           [1.0] if phase == phases_ - 1 else []])
+
+
+def _path_rows(common: dict[str, Any], left: Any, width: Any, fractions: Any, sign: int,
+               rows: list[int]) -> ca.SX:
+    """The path constraints ``rows`` at ``left + width * fractions`` (a row of times), the
+    phase's sign in the motor torque: a matrix, one row per constraint."""
+    count = fractions.shape[1]
+    state, jerk = common["states"](left + width * fractions)
+    values = common["signed"].signed_mapped(count)(state, jerk, common["p"][1],
+                                                  ca.DM.ones(1, count) * sign)
+    return values[common["names"].index("constraints")][rows, :]
+
+
+def _sign_rows(common: dict[str, Any], left: Any, width: Any, fractions: Any, sign: int,
+               friction: str) -> ca.SX:
+    """``−σ q`` at ``left + width * fractions`` (``<= 0``: the friction keeps the phase's sign)."""
+    state, _ = common["states"](left + width * fractions)
+    return -sign * friction_argument(*[state[i, :] for i in range(6)], friction)[0]
+
+
+def grid_series(signs: tuple[int, ...], constraint_points: int, constraint_count: int,
+                ) -> list[Series]:
+    """The full grid's inequality rows (:func:`phase_graph`, before the ordering), as series:
+    every phase's path constraints one by one, then every moving phase's sign condition."""
+    per_phase = constraint_points_per_phase(constraint_points, len(signs))
+    fractions = np.linspace(0.0, 1.0, per_phase)
+    series, offset = [], 0
+    for _ in signs:
+        for row in range(constraint_count):
+            series.append(Series(offset + row + constraint_count * np.arange(per_phase),
+                                 fractions))
+        offset += constraint_count * per_phase
+    for k, sign in enumerate(signs):
+        if sign != 0:
+            inside = sign_fractions(k, len(signs))
+            series.append(Series(offset + np.arange(inside.size), inside))
+            offset += inside.size
+    return series
+
+
+@lru_cache(maxsize=16)
+def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+                signs: tuple[int, ...], constraint_points: int,
+                constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
+                ) -> tuple[ipopt.SharedNLP, int, int]:
+    """The NLP of :func:`phase_nlp` (built once per phase structure), its count of
+    inequalities and of rows: every row on the full grid (:func:`grid_series`)."""
+    common = _phase_common(step, friction, cost, points, free, signs, periodic)
+    per_phase = constraint_points_per_phase(constraint_points, len(signs))
+    rows = [CONSTRAINTS.index(name) for name in constraints]
+    path, sign_rows = [], []
+    for k, (left, right, sign) in enumerate(zip(common["ends"][:-1], common["ends"][1:], signs)):
+        width = right - left
+        path.append(ca.vec(_path_rows(common, left, width,
+                                      ca.DM(np.linspace(0.0, 1.0, per_phase)).T, sign, rows)))
+        if sign == 0:       # at rest: no friction, no sign to keep (its v left the band
+            continue        # shows in the next round's detection)
+        sign_rows.append(ca.vec(_sign_rows(common, left, width,
+                                           ca.DM(sign_fractions(k, len(signs))).T, sign,
+                                           friction)))
+    inequalities = ca.vertcat(*path, *sign_rows, common["ordering"])
+    g = ca.vertcat(inequalities, *common["equations"])
+    nlp = ipopt.SharedNLP("refine_phases", {"x": common["w"], "p": ca.vertcat(*common["p"]),
+                                            "f": common["objective"], "g": g})
+    return nlp, inequalities.numel(), g.numel()
+
+
+@lru_cache(maxsize=16)
+def grid_rows(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+              signs: tuple[int, ...], constraint_points: int,
+              constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
+              ) -> ca.Function:
+    """``rows(w, p)``: the full grid's path and sign rows of :func:`phase_graph` (no
+    derivatives), to choose and check a working set (:mod:`ga.working_set`)."""
+    nlp = phase_graph(step, friction, cost, points, free, signs, constraint_points,
+                      constraints, periodic)[0].nlp
+    count = sum(one.rows.size for one in grid_series(signs, constraint_points, len(constraints)))
+    return ca.Function("grid_rows", [nlp["x"], nlp["p"]], [nlp["g"][:count]])
+
+
+@lru_cache(maxsize=16)
+def screened_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
+                   signs: tuple[int, ...], constraint_points: int, capacity: int,
+                   constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
+                   ) -> tuple[ipopt.SharedNLP, int, int]:
+    """The phase NLP on a working set: every series of :func:`grid_series` imposed on
+    ``capacity`` slots (all its points if fewer), whose phase fractions are parameters after
+    those of :func:`phase_parameters` (:func:`ga.working_set.slot_fractions`). The same cost,
+    ordering and switch equations as :func:`phase_graph`; built once per phase structure and
+    capacity, whatever the slots."""
+    common = _phase_common(step, friction, cost, points, free, signs, periodic)
+    rows = [CONSTRAINTS.index(name) for name in constraints]
+    counts = iter(slot_counts(grid_series(signs, constraint_points, len(rows)), capacity))
+    path, sign_rows, slots = [], [], []
+    for k, (left, right, sign) in enumerate(zip(common["ends"][:-1], common["ends"][1:], signs)):
+        width = right - left
+        for row in rows:
+            fractions = ca.SX.sym(f"path_{k}_{row}", 1, next(counts))
+            slots.append(fractions)
+            path.append(_path_rows(common, left, width, fractions, sign, [row]).T)
+    for k, (left, right, sign) in enumerate(zip(common["ends"][:-1], common["ends"][1:], signs)):
+        if sign == 0:
+            continue
+        fractions = ca.SX.sym(f"sign_{k}", 1, next(counts))
+        slots.append(fractions)
+        sign_rows.append(_sign_rows(common, left, right - left, fractions, sign, friction).T)
+    inequalities = ca.vertcat(*path, *sign_rows, common["ordering"])
+    g = ca.vertcat(inequalities, *common["equations"])
+    parameters = ca.vertcat(*common["p"], *[ca.vec(one) for one in slots])
+    nlp = ipopt.SharedNLP("refine_phases_screened", {"x": common["w"], "p": parameters,
+                                                     "f": common["objective"], "g": g})
     return nlp, inequalities.numel(), g.numel()
 
 
 __all__ = ["COST_INTERVALS", "CREEP_VELOCITY", "DETECT_SAMPLES", "MERGE_TOLERANCE", "SIGN_POINTS",
-           "merged", "phase_energy", "phase_graph", "phase_nlp", "phase_parameters", "phases",
-           "symbolic_genes", "symbolic_polynomials"]
+           "grid_rows", "grid_series", "merged", "phase_energy", "phase_graph", "phase_nlp",
+           "phase_parameters", "phases", "screened_graph", "sign_fractions", "symbolic_genes",
+           "symbolic_polynomials"]

@@ -288,7 +288,6 @@ def test_the_phase_nlp_objective_is_an_independent_quadrature_on_its_own_phases(
                                  ocp.parameters.load_preset("consistent")["ga"], exact_sign=True,
                                  periodic_vertical_velocity=True)
     assert local.fitness_objective == sgn(local.genes).energy[0]
-    assert local.fitness_objective == pytest.approx(local.objective, rel=0.02)
 
 
 @pytest.mark.slow

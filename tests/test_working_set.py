@@ -1,0 +1,98 @@
+"""The phase NLP's working set (ga/working_set.py) and the exchange rounds on it."""
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import ga
+import ocp
+from ga import gene_refinement
+from ga.phase_refinement import grid_series, phase_graph, screened_graph
+from ga.working_set import Series, dropped_violation, local_maxima, select, slot_fractions
+
+STEP = ocp.Step.paper()
+
+
+def _one_series(values):
+    return [Series(np.arange(len(values)), np.linspace(0.0, 1.0, len(values)))]
+
+
+def test_local_maxima_are_the_peaks_and_plateaus_highest_first():
+    assert list(local_maxima(np.array([0.0, 2.0, 1.0, 3.0, 3.0, -1.0]))) == [3, 4, 1]
+    assert list(local_maxima(np.array([5.0, 1.0, 2.0]))) == [0, 2]      # the ends count
+
+
+def test_select_keeps_the_forced_then_the_peaks_then_the_highest():
+    values = np.array([0.0, 2.0, 1.0, 3.0, 1.5, -1.0, -4.0])
+    series = _one_series(values)
+    assert list(select(values, series, 3)[0]) == [3, 1, 4]          # peaks 3, 1, then 1.5
+    assert list(select(values, series, 3, [np.array([6])])[0]) == [6, 3, 1]
+    assert select(values, series, 2, [np.array([0, 5, 6])]) is None    # more forced than slots
+    assert len(select(values, series, 20)[0]) == values.size           # a short series: all
+    chosen = select(values, series, 3)
+    assert np.array_equal(slot_fractions(series, chosen), series[0].fractions[[3, 1, 4]])
+
+
+def test_a_dropped_row_is_added_at_its_peak_and_only_above_the_imposed_rows():
+    values = np.array([-1.0, 0.5, 0.7, 0.6, -1.0, -2.0, 1e-10])
+    series = _one_series(values)
+    imposed = [np.array([4, 5])]
+    assert list(dropped_violation(values, series, imposed, 1e-9)[0]) == [2]   # one stretch, its peak
+    # the last point exceeds zero by less than the tolerance: not added
+    assert list(dropped_violation(values, series, [np.array([0, 1, 2, 3])], 1e-9)[0]) == []
+    # an imposed row above zero raises the bar: the solver holds the others as well as it
+    assert list(dropped_violation(values, series, [np.array([2, 5])], 0.0)[0]) == []
+
+
+def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
+    """Every slot row of the screened NLP equals its grid row of the full NLP, at any point."""
+    robot = ocp.Robot.consistent()
+    free, signs, constraints = (True,) * 8, (1, -1), ocp.model.imposed_constraints(robot)
+    key = (STEP, robot.friction, "energy", 3, free, signs, 41)
+    full, full_inequalities, _ = phase_graph(*key, constraints)
+    screened, inequalities, total = screened_graph(*key, 4, constraints)
+    series = grid_series(signs, 41, len(constraints))
+    rng = np.random.default_rng(1)
+    chosen = [rng.choice(one.rows.size, size=min(4, one.rows.size), replace=False)
+              for one in series]
+    w = np.concatenate([ga.GeneBounds.from_preset(STEP).lower + 0.01, [0.3]])
+    p = np.concatenate([[1.0], robot.vector()])
+    g_full = np.asarray(ca.Function("f", [full.nlp["x"], full.nlp["p"]],
+                                    [full.nlp["g"], full.nlp["f"]])(w, p)[0]).ravel()
+    g, f = ca.Function("s", [screened.nlp["x"], screened.nlp["p"]],
+                       [screened.nlp["g"], screened.nlp["f"]])(
+        w, np.concatenate([p, slot_fractions(series, chosen)]))
+    g = np.asarray(g).ravel()
+    rows = np.concatenate([one.rows[c] for one, c in zip(series, chosen)])
+    assert np.allclose(g[:rows.size], g_full[rows], rtol=1e-12, atol=1e-14)
+    # the ordering and the switch equations: the same rows after the slots
+    assert np.allclose(g[rows.size:], g_full[full_inequalities - (inequalities - rows.size):],
+                       rtol=1e-12, atol=1e-14)
+    assert total - inequalities == g_full.size - full_inequalities
+
+
+@pytest.fixture(scope="module")
+def exact_start():
+    problem = ocp.Problem(ocp.Robot.paper(), STEP, "energy", friction_sign="exact")
+    return ga.optimize(problem, ga.GASettings.preset("paper", population=10, generations=3),
+                       seed=0)
+
+
+def test_the_exchange_ends_at_an_optimum_of_the_full_grid(exact_start, monkeypatch):
+    """The working set's rounds end at a point the full grid's NLP keeps: a full-grid solve
+    started there stays (the exchange method's stopping rule: no grid row left out exceeds
+    the imposed ones, so its KKT point is the full grid's)."""
+    screened_graph.cache_clear()
+    exchanged = ga.refine_genes(exact_start)
+    assert screened_graph.cache_info().currsize >= 1            # the working set was solved
+    assert exchanged.success
+    tolerance = float(ga.GASettings.preset("paper").refinement["refine_tolerance"])
+    assert np.all(exchanged.constraint_max <= tolerance)
+    monkeypatch.setattr(gene_refinement, "EXCHANGE_ROUNDS", 0)   # straight to the full grid
+    full = ga.refine_genes(dataclasses.replace(exact_start, genes=exchanged.genes))
+    assert full.success
+    assert full.objective == pytest.approx(exchanged.objective, rel=1e-6)
+    # a flat optimum: Ipopt's tol of 1e-7 on J fixes the genes to about its square root
+    assert np.allclose(full.genes, exchanged.genes, rtol=1e-3, atol=1e-6)

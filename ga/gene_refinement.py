@@ -81,6 +81,12 @@ EXCHANGE_TOLERANCE = 1e-9
 rows of its series (and zero) and not be added: the solver's own accuracy on the imposed rows
 (the creep's ``σ q`` dips of ~1e-11 m²/s), three orders below ``[ga] refine_tolerance``."""
 
+EXCHANGE_MU_INIT = 1e-4
+"""Ipopt's ``mu_init`` in the working-set rounds after the first (the first keeps the start's
+warm ``1e-6``): such a round starts at the last round's optimum, where the rows just added are
+violated; from ``1e-6`` Ipopt's steps stall there (500 iterations without convergence on a
+short consistent GA run's best)."""
+
 EXCHANGE_ACTIVE = 1e-6
 """An imposed row within this much [SI units of the row] of zero holds the solution: it stays
 in the working set for the rounds after."""
@@ -300,10 +306,14 @@ def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic
     forced = [np.empty(0, dtype=int) for _ in series]
     chosen = select(values, series, capacity)
     iterations, elapsed_total = 0, 0.0
-    for _ in range(EXCHANGE_ROUNDS):
+    for round_ in range(EXCHANGE_ROUNDS):
         nlp, inequalities, total = screened_graph(*structure, capacity, constraints, periodic)
+        # a later round starts where the rows just added are violated: a wider barrier
+        later = round_ > 0 and not {"mu_init", "ipopt.mu_init"} & set(ipopt_options or {})
+        round_options = {**dict(options), **({"ipopt.mu_init": EXCHANGE_MU_INIT} if later
+                                             else {})}
         solution, stats, elapsed = _solve(
-            nlp.solver(dict(options)), inequalities, total, genes, bounds, switch_times, window,
+            nlp.solver(round_options), inequalities, total, genes, bounds, switch_times, window,
             np.concatenate([parameters, slot_fractions(series, chosen)]), ipopt_options)
         iterations += int(stats["iter_count"])
         elapsed_total += elapsed

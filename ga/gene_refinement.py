@@ -8,7 +8,10 @@ GA's) are solved symbolically (``casadi.solve`` on the same conditions as
 ``0, T, t_s ± Δ_s, t_s`` and Gauss-Legendre points, now functions of the variables, with
 ``q(t_s) = 0`` imposed and the break points kept in order), and the path constraints of
 ``ocp.CONSTRAINTS`` are imposed exactly on ``refine_constraint_points`` equally spaced times
-instead of penalized. Derivatives are exact (SX graph, Ipopt with the exact Hessian).
+instead of penalized (:mod:`ga.smooth_refinement`). Derivatives are exact (SX graph, Ipopt with
+the exact Hessian). Each NLP, smooth or with the exact sign, is solved on a working set of its
+grid first (:func:`_exchange`, :mod:`ga.working_set`, docs/model.md §12): the result is a KKT
+point of the full grid's NLP.
 
 If the switch structure at the optimum differs from the start's (a switch appeared, vanished or
 two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` times. The reported
@@ -44,27 +47,24 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import casadi as ca
 import numpy as np
 
 from ocp import ipopt
-from ocp.model import CONSTRAINTS, imposed_constraints, model
-from ocp.parameters import ROBOT_PARAMETERS, Step, check_problem
-from ocp.parameters import cost_weights, objective_of
+from ocp.model import imposed_constraints
+from ocp.parameters import check_problem, cost_weights, objective_of
 
 from .fitness import Fitness, dense_constraints
-from .genes import Polynomials, polynomials, y_degree
+from . import smooth_refinement as smooth_nlp
+from .genes import polynomials, y_degree
 from .phase_refinement import (DETECT_SAMPLES, grid_rows, grid_series, phase_energy, phase_nlp,
-                               phase_parameters, phases, screened_graph, symbolic_genes,
-                               symbolic_polynomials)
-from .quadrature import (QuadratureRule, break_points, friction_argument, gauss_legendre,
-                         switch_slots, switches)
+                               phase_parameters, phases, screened_graph)
+from .quadrature import QuadratureRule, switch_slots
 from .result import Result
 from .settings import GASettings
-from .working_set import dropped_violation, select, slot_fractions
+from .working_set import Series, dropped_violation, select, slot_fractions
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
@@ -175,98 +175,6 @@ class GeneRefinement:
         return 1.0 - self.objective / self.start_objective
 
 
-def _structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing: float,
-               ) -> tuple[tuple[bool, ...], tuple[int, ...], np.ndarray]:
-    """Used switch slots, the order of the break points, and the switch times at a point."""
-    times, rates, _ = switches(poly, friction, rule)
-    used = ~np.isnan(times[0])
-    interior = np.ravel(break_points(list(times.T), list(rates.T), smoothing, rule,
-                                     poly.duration))
-    order = np.argsort(interior, kind="stable")
-    return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
-
-
-def _nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-         used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
-         options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
-         periodic: bool = False) -> tuple[Any, int, int]:
-    """The Ipopt solver of a structure with ``options``, its count of inequalities and of
-    constraints. Its parameters are ``(scale, robot vector, fixed genes)``
-    (:func:`ga.phase_refinement.phase_parameters`); the NLP is built once per structure
-    (:func:`_graph`), whatever the fixed genes' values."""
-    nlp, inequalities, total = _graph(step, friction, cost, rule, free, used, order,
-                                      constraint_points, constraints, periodic)
-    return nlp.solver(dict(options)), inequalities, total
-
-
-@lru_cache(maxsize=16)
-def _graph(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-           used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
-           constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False,
-           ) -> tuple[ipopt.SharedNLP, int, int]:
-    """Build (once per structure) the NLP, its count of inequalities and of constraints.
-
-    ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.model.imposed_constraints`` of
-    the robot: an unlimited torque adds none, so the paper's NLP is what it always was).
-    ``periodic``: the quartic ``y`` with ``ẏ(0) = ẏ(T)`` (the start's polynomial class)."""
-    duration = step.duration
-    free_count, switch_count = sum(free), sum(used)
-    w = ca.SX.sym("w", free_count + switch_count)
-    scale = ca.SX.sym("scale")
-    robot_vector = ca.SX.sym("robot", len(ROBOT_PARAMETERS))       # ε varies in the continuation
-    smoothing = robot_vector[ROBOT_PARAMETERS.index("friction_smoothing")]
-    genes, fixed = symbolic_genes(w, free)
-    states = symbolic_polynomials(genes, step, periodic)
-
-    # Break points as functions of the switch variables (ga.quadrature.break_points, as the grid).
-    switch_times: list[Any] = []
-    switch_rates: list[Any] = []
-    switch_equations = []
-    j = 0
-    for slot_used in used:
-        if slot_used:
-            t_switch = w[free_count + j]
-            j += 1
-            state, _ = states(t_switch)
-            q, _, rate = friction_argument(*[state[i] for i in range(6)], friction)
-            switch_equations.append(q)
-            switch_times.append(t_switch)
-            switch_rates.append(ca.fabs(rate))
-        else:
-            switch_times.append(None)
-            switch_rates.append(None)
-    # Interior break points in the start's order; clipping to [0, T] keeps them ordered.
-    raw = break_points(switch_times, switch_rates, smoothing, rule, duration)
-    raw = [raw[i] for i in order]
-    ordering = ca.vertcat(*[b - a for a, b in zip(raw[:-1], raw[1:])])       # >= 0
-    breaks = [ca.SX(0.0)] + [ca.fmin(ca.fmax(b, 0.0), duration) for b in raw] + [ca.SX(duration)]
-    nodes, weights = gauss_legendre(rule.points)
-    times, quadrature = [], []
-    for left, right in zip(breaks[:-1], breaks[1:]):
-        for node, weight in zip(nodes, weights):
-            times.append(left + (right - left) * node)
-            quadrature.append((right - left) * weight)
-    t_quad = ca.horzcat(*times)
-    state, jerk = states(t_quad)
-    values = model(friction, False).mapped(t_quad.numel())(state, jerk, robot_vector)
-    names = list(model(friction, False).point.name_out())
-    rate = objective_of(cost, values[names.index("energy_rate")],
-                        values[names.index("torque_change_rate")])
-    objective = ca.dot(rate.T, ca.vertcat(*quadrature))
-
-    t_check = np.linspace(0.0, duration, constraint_points)
-    check_state, check_jerk = states(ca.DM(t_check).T)
-    path = model(friction, False).mapped(constraint_points)(check_state, check_jerk,
-                                                              robot_vector)
-    rows = [CONSTRAINTS.index(name) for name in constraints]
-    path = ca.vec(path[names.index("constraints")][rows, :])                 # <= 0
-    g = ca.vertcat(path, -ordering, *switch_equations)
-    nlp = ipopt.SharedNLP("refine_genes", {"x": w, "p": ca.vertcat(scale, robot_vector, fixed),
-                                           "f": objective * scale, "g": g})
-    inequalities = path.numel() + ordering.numel()
-    return nlp, inequalities, g.numel()
-
-
 def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds: Any,
            switch_times: np.ndarray, window: tuple[float, float], parameters: np.ndarray,
            ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
@@ -282,21 +190,20 @@ def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds
     return solution, stats, time.perf_counter() - began
 
 
-def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic: bool,
-              options: tuple[tuple[str, Any], ...], genes: np.ndarray, bounds: Any,
-              switch_times: np.ndarray, parameters: np.ndarray,
-              ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
-    """The phase NLP of ``structure`` solved on a working set of its grid (the exchange method,
-    :mod:`ga.working_set`): the screened NLP on :data:`WORKING_SET_SLOTS` slots per series,
-    from ``genes`` and ``switch_times``, again with the full grid's rows that exceed the
-    imposed ones added, until none does; the full grid's NLP (:func:`phase_nlp`) from where
-    that stops after :data:`EXCHANGE_ROUNDS` rounds. A series whose kept and added points
-    outgrow the slots gets twice as many (another build of the screened NLP). Returns as
-    :func:`_solve`, the iterations and wall time of every solve summed."""
-    step, signs, constraint_points = structure[0], structure[5], structure[6]
-    window = (0.0, step.duration)
-    series = grid_series(signs, constraint_points, len(constraints))
-    rows_of = grid_rows(*structure, constraints, periodic)
+def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
+              full: Callable[[], tuple[Any, int, int]], rows_of: ca.Function,
+              series: list[Series], options: tuple[tuple[str, Any], ...], genes: np.ndarray,
+              bounds: Any, switch_times: np.ndarray, window: tuple[float, float],
+              parameters: np.ndarray, ipopt_options: Mapping[str, Any] | None
+              ) -> tuple[Any, dict[str, Any], float]:
+    """A refinement NLP solved on a working set of its grid (the exchange method,
+    :mod:`ga.working_set`): ``screened(capacity)`` (the NLP on ``capacity`` slots per series of
+    ``series``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and ``switch_times``, again
+    with the grid rows (``rows_of(w, p)``) that exceed the imposed ones added, until none
+    does; ``full()``, the full grid's solver, from where that stops after
+    :data:`EXCHANGE_ROUNDS` rounds or from the last round's optimum when a round fails. A series whose kept and added points outgrow the slots
+    gets twice as many (another build of the screened NLP). Returns as :func:`_solve`, the
+    iterations and wall time of every solve summed."""
     free_count = int(bounds.free.sum())
     lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
     ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
@@ -307,7 +214,7 @@ def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic
     chosen = select(values, series, capacity)
     iterations, elapsed_total = 0, 0.0
     for round_ in range(EXCHANGE_ROUNDS):
-        nlp, inequalities, total = screened_graph(*structure, capacity, constraints, periodic)
+        nlp, inequalities, total = screened(capacity)
         # a later round starts where the rows just added are violated: a wider barrier
         later = round_ > 0 and not {"mu_init", "ipopt.mu_init"} & set(ipopt_options or {})
         round_options = {**dict(options), **({"ipopt.mu_init": EXCHANGE_MU_INIT} if later
@@ -318,7 +225,7 @@ def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic
         iterations += int(stats["iter_count"])
         elapsed_total += elapsed
         if stats["return_status"] not in ACCEPTED:
-            return solution, {**stats, "iter_count": iterations}, elapsed_total
+            break           # the full grid from the last round's optimum (or the start)
         x = np.asarray(solution["x"]).ravel()
         genes = bounds.expand(x[:free_count])
         switch_times = x[free_count:]
@@ -332,7 +239,7 @@ def _exchange(structure: tuple[Any, ...], constraints: tuple[str, ...], periodic
         while capacity < max(f.size for f in forced):
             capacity *= 2       # the working set only grows: the rounds cannot cycle
         chosen = select(values, series, capacity, forced)
-    solver, inequalities, total = phase_nlp(*structure, options, constraints, periodic)
+    solver, inequalities, total = full()
     solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds, switch_times,
                                       window, parameters, ipopt_options)
     return (solution, {**stats, "iter_count": iterations + int(stats["iter_count"])},
@@ -377,12 +284,16 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         if "ipopt.mu_strategy" not in dict(options):
             attempts.append(tuple(sorted({**dict(options),
                                           "ipopt.mu_strategy": "adaptive"}.items())))
-        structure = (step, robot.friction, cost, rule.points, free, signs,
-                     int(config["refine_constraint_points"]))
+        points = int(config["refine_constraint_points"])
+        structure = (step, robot.friction, cost, rule.points, free, signs, points)
+        constraints = imposed_constraints(robot)
         for attempt in attempts:
-            solution, stats, elapsed = _exchange(structure, imposed_constraints(robot),
-                                                 periodic, attempt, genes, bounds,
-                                                 switch_times, parameters, ipopt_options)
+            solution, stats, elapsed = _exchange(
+                lambda capacity: screened_graph(*structure, capacity, constraints, periodic),
+                lambda: phase_nlp(*structure, attempt, constraints, periodic),
+                grid_rows(*structure, constraints, periodic),
+                grid_series(signs, points, len(constraints)), attempt, genes, bounds,
+                switch_times, (0.0, step.duration), parameters, ipopt_options)
             solve_time += elapsed
             iterations += int(stats["iter_count"])
             status = stats["return_status"]
@@ -476,7 +387,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         return phase_energy(genes, step, robot, periodic)[0] if phased else fitness_of(genes)
 
     def structure_at(genes: np.ndarray, epsilon: float) -> tuple[Any, ...]:
-        return _structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
+        return smooth_nlp.structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
 
     genes = start.genes.copy()
     start_objective = objective_at(genes)
@@ -501,13 +412,15 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         structure = structure_at(genes, epsilon)
         for _ in range(int(config["refine_rounds"])):
             used, order, switch_times = structure
-            solver, inequalities, total = _nlp(step, robot.friction, cost, rule, free, used,
-                                               order, int(config["refine_constraint_points"]),
-                                               frozen_options, imposed_constraints(robot),
-                                               periodic)
-            solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds,
-                                              switch_times, (-margin, step.duration + margin),
-                                              parameters, ipopt_options)
+            points = int(config["refine_constraint_points"])
+            key = (step, robot.friction, cost, rule, free, used, order, points)
+            constraints = imposed_constraints(robot)
+            solution, stats, elapsed = _exchange(
+                lambda capacity: smooth_nlp.screened_graph(*key, capacity, constraints, periodic),
+                lambda: smooth_nlp.nlp(*key, frozen_options, constraints, periodic),
+                smooth_nlp.grid_rows(*key, constraints, periodic),
+                smooth_nlp.grid_series(points, len(constraints)), frozen_options, genes, bounds,
+                switch_times, (-margin, step.duration + margin), parameters, ipopt_options)
             solve_time += elapsed
             status, rounds = stats["return_status"], rounds + 1
             iterations += int(stats["iter_count"])

@@ -10,7 +10,7 @@ import ga
 import ocp
 from compare.reproduction import run_both, run_names
 from compare.settings import Study
-from ga import gene_refinement
+from ga import smooth_refinement
 from ocp import ipopt
 
 QUIET = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
@@ -137,13 +137,21 @@ def height_runs(step, robot):
 
 def test_constant_heights_share_the_refinement_nlp_and_it_solves_as_a_fresh_build(height_runs):
     runs, settings = height_runs
-    gene_refinement._graph.cache_clear()
+    caches = (smooth_refinement.graph, smooth_refinement.screened_graph)
+
+    def builds():
+        return [cache.cache_info().misses for cache in caches]
+
+    for cache in caches:
+        cache.cache_clear()
     first = ga.refine_genes(runs[0.1], settings)
-    built = gene_refinement._graph.cache_info().misses
+    built = builds()
+    assert built[1] >= 1                  # the working set's NLP (and the full grid's rows)
     shared = ga.refine_genes(runs[0.125], settings)
     # the fixed genes (y0, k1, k2) are parameters: the second height builds no NLP
-    assert gene_refinement._graph.cache_info().misses == built
-    gene_refinement._graph.cache_clear()
+    assert builds() == built
+    for cache in caches:
+        cache.cache_clear()
     fresh = ga.refine_genes(runs[0.125], settings)
     assert np.array_equal(shared.genes, fresh.genes) and shared.objective == fresh.objective
     assert shared.iterations == fresh.iterations and shared.status == fresh.status
@@ -155,7 +163,7 @@ def test_the_refinement_cache_keys_on_structure(height_runs, step, robot):
     """Another set of free genes is another NLP, with another number of variables."""
     runs, settings = height_runs
     rule = settings.quadrature
-    used, order, _ = gene_refinement._structure(
+    used, order, _ = smooth_refinement.structure(
         ga.genes.polynomials(runs[0.1].genes, step), robot.friction, rule,
         robot.friction_smoothing)
     every = (True,) * 8
@@ -163,12 +171,12 @@ def test_the_refinement_cache_keys_on_structure(height_runs, step, robot):
     assert sum(some) == 5
     arguments = (robot.friction, "energy", rule)
     tail = (used, order, 11)
-    wide, _, _ = gene_refinement._graph(step, *arguments, every, *tail)
-    narrow, _, _ = gene_refinement._graph(step, *arguments, some, *tail)
+    wide, _, _ = smooth_refinement.graph(step, *arguments, every, *tail)
+    narrow, _, _ = smooth_refinement.graph(step, *arguments, some, *tail)
     assert wide is not narrow
     assert wide.nlp["x"].numel() == 8 + sum(used) and narrow.nlp["x"].numel() == 5 + sum(used)
     assert wide.nlp["p"].numel() == narrow.nlp["p"].numel() - 3
-    assert gene_refinement._graph(step, *arguments, some, *tail)[0] is narrow
+    assert smooth_refinement.graph(step, *arguments, some, *tail)[0] is narrow
 
 
 def test_the_sensitivity_reuses_the_comparisons_own_runs(step, robot, monkeypatch):

@@ -8,7 +8,7 @@ import pytest
 
 import ga
 import ocp
-from ga import gene_refinement
+from ga import gene_refinement, smooth_refinement
 from ga.phase_refinement import grid_series, phase_graph, screened_graph
 from ga.working_set import Series, dropped_violation, local_maxima, select, slot_fractions
 
@@ -73,25 +73,51 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     assert total - inequalities == g_full.size - full_inequalities
 
 
-@pytest.fixture(scope="module")
-def exact_start():
-    problem = ocp.Problem(ocp.Robot.paper(), STEP, "energy", friction_sign="exact")
+def test_the_smooth_screened_nlp_is_the_full_grid_s_on_its_slots():
+    robot = ocp.Robot.paper()
+    rule = ga.GASettings.preset("paper").quadrature
+    genes = ga.GeneBounds.from_preset(STEP).lower + 0.02
+    used, order, switch_times = smooth_refinement.structure(
+        ga.genes.polynomials(genes, STEP), robot.friction, rule, robot.friction_smoothing)
+    constraints = ocp.model.imposed_constraints(robot)
+    key = (STEP, robot.friction, "energy", rule, (True,) * 8, used, order, 41)
+    full, full_inequalities, _ = smooth_refinement.graph(*key, constraints)
+    screened, inequalities, total = smooth_refinement.screened_graph(*key, 5, constraints)
+    series = smooth_refinement.grid_series(41, len(constraints))
+    chosen = [np.arange(0, 41, 10) for _ in series]
+    w = np.concatenate([genes, switch_times])
+    p = np.concatenate([[1.0], robot.vector()])
+    g_full = np.asarray(ca.Function("f", [full.nlp["x"], full.nlp["p"]], [full.nlp["g"]])(
+        w, p)).ravel()
+    g = np.asarray(ca.Function("s", [screened.nlp["x"], screened.nlp["p"]], [screened.nlp["g"]])(
+        w, np.concatenate([p, slot_fractions(series, chosen)]))).ravel()
+    rows = np.concatenate([one.rows[c] for one, c in zip(series, chosen)])
+    assert np.allclose(g[:rows.size], g_full[rows], rtol=1e-12, atol=1e-12)
+    assert np.array_equal(g[rows.size:], g_full[g_full.size - (g.size - rows.size):])
+    assert total - inequalities == g_full.size - full_inequalities
+
+
+@pytest.fixture(scope="module", params=["exact", "smooth"])
+def start(request):
+    problem = ocp.Problem(ocp.Robot.paper(), STEP, "energy", friction_sign=request.param)
     return ga.optimize(problem, ga.GASettings.preset("paper", population=10, generations=3),
                        seed=0)
 
 
-def test_the_exchange_ends_at_an_optimum_of_the_full_grid(exact_start, monkeypatch):
+def test_the_exchange_ends_at_an_optimum_of_the_full_grid(start, monkeypatch):
     """The working set's rounds end at a point the full grid's NLP keeps: a full-grid solve
     started there stays (the exchange method's stopping rule: no grid row left out exceeds
-    the imposed ones, so its KKT point is the full grid's)."""
-    screened_graph.cache_clear()
-    exchanged = ga.refine_genes(exact_start)
-    assert screened_graph.cache_info().currsize >= 1            # the working set was solved
+    the imposed ones, so its KKT point is the full grid's). Both refinement NLPs: the phase
+    NLP of an exact-sign start, the smooth NLP's ε stages of a smooth one."""
+    screened = screened_graph if start.exact_sign else smooth_refinement.screened_graph
+    screened.cache_clear()
+    exchanged = ga.refine_genes(start)
+    assert screened.cache_info().currsize >= 1                  # the working set was solved
     assert exchanged.success
     tolerance = float(ga.GASettings.preset("paper").refinement["refine_tolerance"])
     assert np.all(exchanged.constraint_max <= tolerance)
     monkeypatch.setattr(gene_refinement, "EXCHANGE_ROUNDS", 0)   # straight to the full grid
-    full = ga.refine_genes(dataclasses.replace(exact_start, genes=exchanged.genes))
+    full = ga.refine_genes(dataclasses.replace(start, genes=exchanged.genes))
     assert full.success
     assert full.objective == pytest.approx(exchanged.objective, rel=1e-6)
     # a flat optimum: Ipopt's tol of 1e-7 on J fixes the genes to about its square root

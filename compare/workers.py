@@ -90,6 +90,27 @@ def _client(distributed: Any, scheduler: str) -> Any:
                       f"{CONNECT_TIMEOUT:g} s ({error})") from None
 
 
+WORKER_ENVIRONMENT_UNSET = ("MALLOC_TRIM_THRESHOLD_",)
+"""Variables Dask's nanny sets in the worker processes it spawns
+(``distributed.nanny.pre-spawn-environ``) that a :func:`local_cluster` leaves unset. glibc's
+``malloc`` with ``MALLOC_TRIM_THRESHOLD_=65536`` (Dask's default) gives memory back to the
+system at every large ``free``: MUMPS allocates and frees its workspace at every factorization,
+and each Ipopt solve took about 1.4 times as long (benchmarks/RESULTS.md)."""
+
+
+def local_cluster(distributed: Any, workers: int) -> Any:
+    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes, their
+    environment without :data:`WORKER_ENVIRONMENT_UNSET` (unless this process's own
+    environment sets them)."""
+    import dask
+
+    unset = {f"distributed.nanny.pre-spawn-environ.{name}": None
+             for name in WORKER_ENVIRONMENT_UNSET}
+    with dask.config.set(unset):
+        return distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                        processes=True, dashboard_address=None)
+
+
 MAX_WORKERS = 1024
 """Most workers a command or a sweep accepts (local processes or Dask workers)."""
 
@@ -152,8 +173,7 @@ def open_executor(workers: int = 1, scheduler: str | None = None,
         distributed = _dask()
         cluster = None
         if scheduler == LOCAL_CLUSTER:
-            cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
-                                               processes=True, dashboard_address=None)
+            cluster = local_cluster(distributed, workers)
             client = distributed.Client(cluster)
         else:
             client = _client(distributed, scheduler)

@@ -61,11 +61,21 @@ def test_bad_scheduler_named(scheduler):
                     reason="Dask is the optional extra: pip install '.[distributed]'")
 def test_dask_local_cluster_gives_the_same_results():
     jobs = [(value,) for value in range(6)]
+    trim_before = os.environ.get("MALLOC_TRIM_THRESHOLD_")
     with open_executor(2, scheduler="local") as executor:
         on_dask = list(run_in_processes(_fail_on_three, jobs[:3], 1, executor=executor))
         futures = [executor.submit(_fail_on_three, *job) for job in jobs[4:]]
         assert [future.result() for future in futures] == [16, 25]
+        # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers (and in this process),
+        # which made every Ipopt solve slower; the local cluster leaves the setting as it was
+        trim = executor.submit(_environment, "MALLOC_TRIM_THRESHOLD_").result()
+        assert trim == trim_before == os.environ.get("MALLOC_TRIM_THRESHOLD_")
     assert on_dask == [0, 1, 4]
+
+
+def _environment(name: str) -> str | None:
+    """The variable ``name`` of the process that runs this."""
+    return os.environ.get(name)
 
 
 def _counting(count: int, *, progress) -> tuple[int, int]:

@@ -201,9 +201,10 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     ``series``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and ``switch_times``, again
     with the grid rows (``rows_of(w, p)``) that exceed the imposed ones added, until none
     does; ``full()``, the full grid's solver, from where that stops after
-    :data:`EXCHANGE_ROUNDS` rounds or from the last round's optimum when a round fails. A series whose kept and added points outgrow the slots
-    gets twice as many (another build of the screened NLP). Returns as :func:`_solve`, the
-    iterations and wall time of every solve summed."""
+    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails. A
+    series whose kept and added points outgrow the slots gets twice as many (another build of
+    the screened NLP). Returns as :func:`_solve`, the iterations and wall time of every solve
+    summed."""
     free_count = int(bounds.free.sum())
     lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
     ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])

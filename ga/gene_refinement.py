@@ -71,7 +71,8 @@ ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 
 WORKING_SET_SLOTS = 16
 """Grid points per series (one path constraint, or the friction's sign, in one phase) that the
-phase NLP's working set imposes (:func:`_exchange`, :mod:`ga.working_set`)."""
+working set of a refinement NLP (phase or smooth) imposes first (:func:`_exchange`,
+:mod:`ga.working_set`)."""
 
 EXCHANGE_ROUNDS = 8
 """Working-set rounds of one phase structure before the full grid's NLP takes over."""
@@ -201,9 +202,9 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     ``series``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and ``switch_times``, again
     with the grid rows (``rows_of(w, p)``) that exceed the imposed ones added, until none
     does; ``full()``, the full grid's solver, from where that stops after
-    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails. A
-    series whose kept and added points outgrow the slots gets twice as many (another build of
-    the screened NLP). Returns as :func:`_solve`, the iterations and wall time of every solve
+    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails. When
+    a series' kept and added points outgrow the slots, every series gets twice as many (another
+    build of the screened NLP). Returns as :func:`_solve`, the iterations and wall time of every solve
     summed."""
     free_count = int(bounds.free.sum())
     lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
@@ -238,7 +239,7 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
         forced = [np.union1d(np.union1d(f, c[values[one.rows[c]] >= -EXCHANGE_ACTIVE]), v)
                   for f, c, v, one in zip(forced, chosen, violated, series)]
         while capacity < max(f.size for f in forced):
-            capacity *= 2       # the working set only grows: the rounds cannot cycle
+            capacity *= 2       # the kept rows only grow: the rounds cannot cycle
         chosen = select(values, series, capacity, forced)
     solver, inequalities, total = full()
     solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds, switch_times,

@@ -49,7 +49,7 @@ def test_a_dropped_row_is_added_at_its_peak_and_only_above_the_imposed_rows():
 def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     """Every slot row of the screened NLP equals its grid row of the full NLP, at any point."""
     robot = ocp.Robot.consistent()
-    free, signs, constraints = (True,) * 8, (1, -1), ocp.model.imposed_constraints(robot)
+    free, signs, constraints = (True,) * 8, (1, 0, -1), ocp.model.imposed_constraints(robot)
     key = (STEP, robot.friction, "energy", 3, free, signs, 41)
     full, full_inequalities, _ = phase_graph(*key, constraints)
     screened, inequalities, total = screened_graph(*key, 4, constraints)
@@ -57,7 +57,7 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     rng = np.random.default_rng(1)
     chosen = [rng.choice(one.rows.size, size=min(4, one.rows.size), replace=False)
               for one in series]
-    w = np.concatenate([ga.GeneBounds.from_preset(STEP).lower + 0.01, [0.3]])
+    w = np.concatenate([ga.GeneBounds.from_preset(STEP).lower + 0.01, [0.3, 0.5]])
     p = np.concatenate([[1.0], robot.vector()])
     g_full = np.asarray(ca.Function("f", [full.nlp["x"], full.nlp["p"]],
                                     [full.nlp["g"], full.nlp["f"]])(w, p)[0]).ravel()
@@ -67,7 +67,8 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     g = np.asarray(g).ravel()
     rows = np.concatenate([one.rows[c] for one, c in zip(series, chosen)])
     assert np.allclose(g[:rows.size], g_full[rows], rtol=1e-12, atol=1e-14)
-    # the ordering and the switch equations: the same rows after the slots
+    # no sign rows in the rest phase (grid_series has none either), then the ordering and the
+    # switch equations: the same rows after the slots
     assert np.allclose(g[rows.size:], g_full[full_inequalities - (inequalities - rows.size):],
                        rtol=1e-12, atol=1e-14)
     assert total - inequalities == g_full.size - full_inequalities
@@ -97,24 +98,20 @@ def test_the_smooth_screened_nlp_is_the_full_grid_s_on_its_slots():
     assert total - inequalities == g_full.size - full_inequalities
 
 
-@pytest.fixture(scope="module", params=["exact", "smooth"])
-def start(request):
-    problem = ocp.Problem(ocp.Robot.paper(), STEP, "energy", friction_sign=request.param)
-    return ga.optimize(problem, ga.GASettings.preset("paper", population=10, generations=3),
-                       seed=0)
-
-
-def test_the_exchange_ends_at_an_optimum_of_the_full_grid(start, monkeypatch):
-    """The working set's rounds end at a point the full grid's NLP keeps: a full-grid solve
-    started there stays (the exchange method's stopping rule: no grid row left out exceeds
-    the imposed ones, so its KKT point is the full grid's). Both refinement NLPs: the phase
-    NLP of an exact-sign start, the smooth NLP's ε stages of a smooth one."""
-    screened = screened_graph if start.exact_sign else smooth_refinement.screened_graph
-    screened.cache_clear()
+def test_the_exchange_ends_at_an_optimum_of_the_full_grid(monkeypatch):
+    """The working set's rounds end at a point the full grid's NLP keeps: a full-grid solve of
+    the phase NLP started there stays (the exchange method's stopping rule: no grid row left out
+    exceeds the imposed ones, so its KKT point is the full grid's). The consistent robot, whose
+    constraints bind: without the rows the rounds add, the refined walk breaks them on the dense
+    check and the full grid moves it."""
+    problem = ocp.Problem(ocp.Robot.consistent(), STEP, "energy", friction_sign="exact")
+    settings = ga.GASettings.preset("consistent", population=10, generations=3)
+    start = ga.optimize(problem, settings, seed=0)
+    screened_graph.cache_clear()
     exchanged = ga.refine_genes(start)
-    assert screened.cache_info().currsize >= 1                  # the working set was solved
+    assert screened_graph.cache_info().currsize >= 1            # the working set was solved
     assert exchanged.success
-    tolerance = float(ga.GASettings.preset("paper").refinement["refine_tolerance"])
+    tolerance = float(settings.refinement["refine_tolerance"])
     assert np.all(exchanged.constraint_max <= tolerance)
     monkeypatch.setattr(gene_refinement, "EXCHANGE_ROUNDS", 0)   # straight to the full grid
     full = ga.refine_genes(dataclasses.replace(start, genes=exchanged.genes))

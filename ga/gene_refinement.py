@@ -176,14 +176,21 @@ class GeneRefinement:
         return 1.0 - self.objective / self.start_objective
 
 
+def _start(genes: np.ndarray, bounds: Any, switch_times: np.ndarray,
+           window: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The variables' start (the free genes, then the switch times, clipped into their box) and
+    their bounds ``lbx``, ``ubx`` (each switch bounded to ``window`` [s])."""
+    lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
+    ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
+    return np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx), lbx, ubx
+
+
 def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds: Any,
            switch_times: np.ndarray, window: tuple[float, float], parameters: np.ndarray,
            ipopt_options: Mapping[str, Any] | None) -> tuple[Any, dict[str, Any], float]:
-    """One Ipopt solve from ``genes`` and ``switch_times`` (each switch bounded to ``window``
-    [s]); rows ``g <= 0`` then ``g = 0``. Returns the solution, Ipopt's stats and the wall time."""
-    lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
-    ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
-    x0 = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
+    """One Ipopt solve from ``genes`` and ``switch_times`` (:func:`_start`); rows ``g <= 0``
+    then ``g = 0``. Returns the solution, Ipopt's stats and the wall time."""
+    x0, lbx, ubx = _start(genes, bounds, switch_times, window)
     lbg = np.concatenate([np.full(inequalities, -np.inf), np.zeros(total - inequalities)])
     began = time.perf_counter()
     solution, stats = ipopt.run(solver, ipopt_options, x0=x0, p=parameters, lbx=lbx, ubx=ubx,
@@ -204,13 +211,11 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     does; ``full()``, the full grid's solver, from where that stops after
     :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails. When
     a series' kept and added points outgrow the slots, every series gets twice as many (another
-    build of the screened NLP). Returns as :func:`_solve`, the iterations and wall time of every solve
-    summed."""
+    build of the screened NLP). Returns as :func:`_solve`, the iterations and wall time of
+    every solve summed."""
     free_count = int(bounds.free.sum())
-    lbx = np.concatenate([bounds.free_lower, np.full(len(switch_times), window[0])])
-    ubx = np.concatenate([bounds.free_upper, np.full(len(switch_times), window[1])])
-    x = np.clip(np.concatenate([genes[bounds.free], switch_times]), lbx, ubx)
-    values = np.asarray(rows_of(x, parameters)).ravel()
+    values = np.asarray(rows_of(_start(genes, bounds, switch_times, window)[0],
+                                parameters)).ravel()
     capacity = WORKING_SET_SLOTS
     forced = [np.empty(0, dtype=int) for _ in series]
     chosen = select(values, series, capacity)
@@ -270,6 +275,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
     free = tuple(bool(f) for f in bounds.free)
     parameters = phase_parameters(scale, robot, bounds.lower, bounds.free)
     free_count = int(bounds.free.sum())
+    points, constraints = int(config["refine_constraint_points"]), imposed_constraints(robot)
     status, nlp_objective, iterations, rounds, solve_time = "not run", float("nan"), 0, 0, 0.0
     signs: tuple[int, ...] | None = None
     for _ in range(int(config["refine_rounds"]) + 1):
@@ -286,9 +292,7 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         if "ipopt.mu_strategy" not in dict(options):
             attempts.append(tuple(sorted({**dict(options),
                                           "ipopt.mu_strategy": "adaptive"}.items())))
-        points = int(config["refine_constraint_points"])
         structure = (step, robot.friction, cost, rule.points, free, signs, points)
-        constraints = imposed_constraints(robot)
         for attempt in attempts:
             solution, stats, elapsed = _exchange(
                 lambda capacity: screened_graph(*structure, capacity, constraints, periodic),
@@ -405,6 +409,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     iterations, rounds, solve_time = 0, 0, 0.0
     status, nlp_objective = "not run", float("nan")
     slots = switch_slots(robot.friction, y_degree(periodic))
+    points, constraints = int(config["refine_constraint_points"]), imposed_constraints(robot)
     margin = rule.max_window * step.duration
     if phased:  # no ε: the exact phases only (ga/phase_refinement.py)
         stages = []
@@ -414,9 +419,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         structure = structure_at(genes, epsilon)
         for _ in range(int(config["refine_rounds"])):
             used, order, switch_times = structure
-            points = int(config["refine_constraint_points"])
             key = (step, robot.friction, cost, rule, free, used, order, points)
-            constraints = imposed_constraints(robot)
             solution, stats, elapsed = _exchange(
                 lambda capacity: smooth_nlp.screened_graph(*key, capacity, constraints, periodic),
                 lambda: smooth_nlp.nlp(*key, frozen_options, constraints, periodic),

@@ -8,6 +8,24 @@ import pytest
 import ocp
 
 
+LONGEST_FIRST = ("test_library.py", "test_figures.py", "test_working_set.py",
+                 "test_exact_friction.py", "test_solve.py", "test_simulate.py",
+                 "test_consistent.py", "test_accuracy.py", "test_reliability.py",
+                 "test_calibration.py", "test_ga_speed.py")
+"""The test files whose tests take longest in all (``pytest --durations=0``), longest first.
+Each file's tests run on one worker (``--dist loadfile``, files in the order collected with
+``--no-loadscope-reorder``); handing the longest files out first lets the workers end together
+(longest-processing-time-first), where a long file collected last keeps one worker busy while
+the other waits."""
+
+
+def pytest_collection_modifyitems(config, items):
+    """The files of :data:`LONGEST_FIRST` first, in its order; the others after them as
+    collected (the order of the tests within a file is kept)."""
+    rank = {name: position for position, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def pytest_configure(config):
     """Ctrl-C as in a terminal, in the test process and in every xdist worker: a suite started
     from a shell's background job (``cmd &``, nohup) inherits SIGINT ignored, and the tests of

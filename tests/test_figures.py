@@ -56,11 +56,26 @@ def _is_png(path) -> bool:
     return path.read_bytes()[:8] == PNG_SIGNATURE
 
 
-def test_writes_every_figure(reproduction, tmp_path):
+@pytest.fixture
+def unrendered(monkeypatch) -> list:
+    """``make_figures`` with each figure built and its file named but not rendered (Agg's
+    drawing is most of a figure's time; the consistent part's test renders every figure): the
+    figures it was given, in order."""
+    given = []
+
+    def save(figure, path):
+        given.append(figure)
+        path.write_bytes(b"")
+
+    monkeypatch.setattr(figures, "save", save)
+    return given
+
+
+def test_writes_every_figure(reproduction, tmp_path, unrendered):
     written = figures.make_figures(reproduction, tmp_path / "new" / "folder", samples=SAMPLES)
     assert [p.name for p in written] == ALL_FIGURES
-    assert all(p.is_file() and p.stat().st_size > 1000 and _is_png(p) for p in written)
-    assert plt.get_fignums() == []  # every figure closed
+    assert all(p.is_file() for p in written) and len(unrendered) == len(written)
+    assert plt.get_fignums() == []  # no pyplot figure left open
 
 
 def test_the_users_backend_and_pyplot_are_left_alone():
@@ -75,14 +90,15 @@ def test_the_users_backend_and_pyplot_are_left_alone():
     assert run.returncode == 0, run.stderr[-2000:]
 
 
-def test_missing_sensitivity_skips_its_figure(reproduction, tmp_path):
+def test_missing_sensitivity_skips_its_figure(reproduction, tmp_path, unrendered):
     results = dataclasses.replace(reproduction, sensitivity=None)
     written = figures.make_figures(results, tmp_path, samples=SAMPLES)
     assert [p.name for p in written] == [n for n in ALL_FIGURES if n != "sensitivity.png"]
     assert not (tmp_path / "sensitivity.png").exists()
+    assert len(unrendered) == len(written) and all(f.axes for f in unrendered)
 
 
-def test_runs_only_skip_the_tables(reproduction, tmp_path):
+def test_runs_only_skip_the_tables(reproduction, tmp_path, unrendered):
     """Duck typing: an object with robot, step and runs only gives the trajectory figures."""
     results = types.SimpleNamespace(robot=reproduction.robot, step=reproduction.step,
                                     runs={k: v for k, v in reproduction.runs.items()
@@ -90,7 +106,7 @@ def test_runs_only_skip_the_tables(reproduction, tmp_path):
     written = figures.make_figures(results, tmp_path, samples=SAMPLES)
     assert [p.name for p in written] == ["convergence.png", "torques.png", "paths.png",
                                          "zmp.png", "gait.png", "forces.png"]
-    assert all(_is_png(p) for p in written)
+    assert len(unrendered) == len(written) and all(f.axes for f in unrendered)
 
 
 def test_no_runs_writes_nothing(reproduction, tmp_path):
@@ -152,7 +168,7 @@ def test_a_consistent_part_adds_its_figures_and_a_row_of_gait_and_forces(reprodu
     results = dataclasses.replace(reproduction, consistent=consistent)
     written = figures.make_figures(results, tmp_path, samples=SAMPLES)
     assert [p.name for p in written] == [*ALL_FIGURES[:6], *CONSISTENT, "gait.png", "forces.png"]
-    assert all(_is_png(p) for p in written)
+    assert all(p.stat().st_size > 1000 and _is_png(p) for p in written)   # every figure drawn
     gait = figures_gait.gait_figure(results)
     titles = [a.get_title() for a in gait.axes if a.get_title()]
     assert len(titles) == 6                       # two problems × (min CE, min TC, best height)

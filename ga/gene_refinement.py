@@ -74,8 +74,10 @@ WORKING_SET_SLOTS = 16
 working set of a refinement NLP (phase or smooth) imposes first (:func:`_exchange`,
 :mod:`ga.working_set`)."""
 
-EXCHANGE_ROUNDS = 8
-"""Working-set rounds of one phase structure before the full grid's NLP takes over."""
+EXCHANGE_ROUNDS = 16
+"""Working-set rounds of one phase structure before the full grid's NLP takes over. The sign
+condition's violated stretches shrink by 5 to 10 times a round (one row added at each peak):
+from a short GA run's best, 9 rounds (docs/model.md §12)."""
 
 EXCHANGE_TOLERANCE = 1e-9
 """How far [SI units of the row] a grid row left out of the working set may exceed the imposed
@@ -86,7 +88,8 @@ EXCHANGE_MU_INIT = 1e-4
 """Ipopt's ``mu_init`` in the working-set rounds after the first (the first keeps the start's
 warm ``1e-6``): such a round starts at the last round's optimum, where the rows just added are
 violated; from ``1e-6`` Ipopt's steps stall there (500 iterations without convergence on a
-short consistent GA run's best)."""
+short consistent GA run's best). A first round that fails from ``1e-6`` is solved again with
+it, on the same slots from the same start."""
 
 EXCHANGE_ACTIVE = 1e-6
 """An imposed row within this much [SI units of the row] of zero holds the solution: it stays
@@ -209,7 +212,8 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     ``series``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and ``switch_times``, again
     with the grid rows (``rows_of(w, p)``) that exceed the imposed ones added, until none
     does; ``full()``, the full grid's solver, from where that stops after
-    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails. When
+    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails (a
+    failed first round is solved again first, with :data:`EXCHANGE_MU_INIT`). When
     a series' kept and added points outgrow the slots, every series gets twice as many (another
     build of the screened NLP). Returns as :func:`_solve`, the iterations and wall time of
     every solve summed."""
@@ -220,10 +224,11 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     forced = [np.empty(0, dtype=int) for _ in series]
     chosen = select(values, series, capacity)
     iterations, elapsed_total = 0, 0.0
+    own_barrier = bool({"mu_init", "ipopt.mu_init"} & set(ipopt_options or {}))
     for round_ in range(EXCHANGE_ROUNDS):
         nlp, inequalities, total = screened(capacity)
         # a later round starts where the rows just added are violated: a wider barrier
-        later = round_ > 0 and not {"mu_init", "ipopt.mu_init"} & set(ipopt_options or {})
+        later = round_ > 0 and not own_barrier
         round_options = {**dict(options), **({"ipopt.mu_init": EXCHANGE_MU_INIT} if later
                                              else {})}
         solution, stats, elapsed = _solve(
@@ -232,6 +237,8 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
         iterations += int(stats["iter_count"])
         elapsed_total += elapsed
         if stats["return_status"] not in ACCEPTED:
+            if round_ == 0 and not own_barrier:
+                continue    # the same slots from the same start, with the wider barrier
             break           # the full grid from the last round's optimum (or the start)
         x = np.asarray(solution["x"]).ravel()
         genes = bounds.expand(x[:free_count])

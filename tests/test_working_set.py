@@ -119,3 +119,56 @@ def test_the_exchange_ends_at_an_optimum_of_the_full_grid(monkeypatch):
     assert full.objective == pytest.approx(exchanged.objective, rel=1e-6)
     # a flat optimum: Ipopt's tol of 1e-7 on J fixes the genes to about its square root
     assert np.allclose(full.genes, exchanged.genes, rtol=1e-3, atol=1e-6)
+
+
+class _Screened:
+    """A stand-in for the screened NLP of :func:`gene_refinement._exchange`: its "solver" is
+    the options it was asked for."""
+
+    def solver(self, options):
+        return dict(options)
+
+
+def _exchange_with(monkeypatch, statuses, ipopt_options=None):
+    """``_exchange`` on one series whose grid rows all hold, every solve a stand-in that ends
+    with the next of ``statuses`` at its start; the solves' options and starts, and whether the
+    full grid was solved."""
+    bounds = ga.GeneBounds.from_preset(STEP)
+    genes = (bounds.lower + bounds.upper) / 2
+    solves, full = [], []
+    outcomes = iter(statuses)
+
+    def solve(solver, inequalities, total, genes, bounds, switch_times, window, parameters,
+              ipopt_options):
+        solves.append((solver, genes.copy()))
+        x = gene_refinement._start(genes, bounds, switch_times, window)[0]
+        return {"x": x}, {"return_status": next(outcomes), "iter_count": 3}, 0.0
+
+    def full_grid():
+        full.append(True)
+        return "full grid", 4, 4
+
+    monkeypatch.setattr(gene_refinement, "_solve", solve)
+    series = [Series(np.arange(4), np.linspace(0.0, 1.0, 4))]
+    gene_refinement._exchange(lambda capacity: (_Screened(), 4, 4), full_grid,
+                              lambda w, p: -np.ones(4), series, (("ipopt.mu_init", 1e-6),),
+                              genes, bounds, np.empty(0), (0.0, STEP.duration), np.zeros(1),
+                              ipopt_options)
+    return solves, bool(full)
+
+
+def test_a_failed_first_round_is_solved_again_with_the_wider_barrier(monkeypatch):
+    solves, full = _exchange_with(monkeypatch, ["Infeasible_Problem_Detected", ocp.ipopt.SUCCESS])
+    assert [options["ipopt.mu_init"] for options, _ in solves] == [
+        1e-6, gene_refinement.EXCHANGE_MU_INIT]
+    assert np.array_equal(solves[0][1], solves[1][1])      # from the same start
+    assert not full                                        # every grid row holds: done
+
+
+def test_a_failed_later_round_or_the_callers_barrier_hands_over_to_the_full_grid(monkeypatch):
+    solves, full = _exchange_with(monkeypatch, ["Error_In_Step_Computation",
+                                                "Infeasible_Problem_Detected", "unused"])
+    assert len(solves) == 3 and full                      # the second try failed too
+    solves, full = _exchange_with(monkeypatch, ["Infeasible_Problem_Detected", "unused"],
+                                  ipopt_options={"mu_init": 1e-2})
+    assert len(solves) == 2 and solves[1][0] == "full grid" and full

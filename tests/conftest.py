@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import ocp
+from ga.compiled import CACHE_VARIABLE
 
 
 LONGEST_FIRST = ("test_library.py", "test_figures.py", "test_working_set.py",
@@ -45,6 +46,15 @@ class StatesAt:
     def states_at(self, t):
         self.times.append(np.array(t, dtype=float))
         return self.solution.states_at(t)
+
+
+@pytest.fixture
+def interpreted_fitness(monkeypatch):
+    """The GA's fitness in CasADi's virtual machine (``PRISMATIC_BIPED_CACHE=off``), for the
+    tests whose fitness kernels (a user's terms, a differenced J_TC) no other test compiles: on
+    a cold cache each would cost 5 to 12 s of gcc beside the other worker. The VM and the
+    compiled kernel agree to 1e-12 (tests/test_ga_speed.py)."""
+    monkeypatch.setenv(CACHE_VARIABLE, "off")
 
 
 @pytest.fixture(scope="session")

@@ -173,6 +173,7 @@ def test_bad_terms_are_refused_when_the_problem_is_made(make, message):
         make()
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_a_constant_rate_integrates_to_the_step_time_by_both_methods():
     """∫_0^T 1 dt = T: the collocation's quadrature and the GA's grid, each exactly."""
     problem = ocp.Problem.paper(cost=UNIT, height=0.125)
@@ -189,6 +190,7 @@ def test_a_constant_rate_integrates_to_the_step_time_by_both_methods():
     assert float(transcription.costs(w, p)[2]) == pytest.approx(STEP.duration, rel=1e-12)
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_the_users_integrand_is_the_weighted_cost_in_both_methods():
     weighted = ocp.Problem.paper(cost=weighted_cost(1.0, 0.01), height=0.125)
     own = weighted.replace(cost=MIXED)
@@ -205,6 +207,7 @@ def test_the_users_integrand_is_the_weighted_cost_in_both_methods():
     assert second.problem.cost is MIXED
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_both_methods_respect_the_users_path_constraint():
     free = ocp.Problem.paper(height=0.125)
     capped = free.replace(constraints=(CAP,))

@@ -104,6 +104,7 @@ def test_bad_cell_counts_are_refused(cells):
         QuadratureRule(10, 6.0, 0.1, 64, cells)
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_the_collocation_side_refuses_the_difference():
     settings = ga.GASettings.preset("paper", population=10, generations=2,
                                     quadrature=rule_with(2))

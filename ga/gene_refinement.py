@@ -88,8 +88,9 @@ EXCHANGE_MU_INIT = 1e-4
 """Ipopt's ``mu_init`` in the working-set rounds after the first (the first keeps the start's
 warm ``1e-6``): such a round starts at the last round's optimum, where the rows just added are
 violated; from ``1e-6`` Ipopt's steps stall there (500 iterations without convergence on a
-short consistent GA run's best). A first round that fails from ``1e-6`` is solved again with
-it, on the same slots from the same start."""
+short consistent GA run's best). A first round that fails from ``1e-6`` with Ipopt's
+monotone barrier (its default; the adaptive one ignores ``mu_init``) is solved again with it,
+on the same slots from the same start."""
 
 EXCHANGE_ACTIVE = 1e-6
 """An imposed row within this much [SI units of the row] of zero holds the solution: it stays
@@ -225,6 +226,9 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     chosen = select(values, series, capacity)
     iterations, elapsed_total = 0, 0.0
     own_barrier = bool({"mu_init", "ipopt.mu_init"} & set(ipopt_options or {}))
+    # mu_init sets the monotone barrier only (Ipopt's adaptive one ignores it): only there
+    # is a failed first round worth solving again with the wider one
+    retry = not own_barrier and dict(options).get("ipopt.mu_strategy", "monotone") == "monotone"
     for round_ in range(EXCHANGE_ROUNDS):
         nlp, inequalities, total = screened(capacity)
         # a later round starts where the rows just added are violated: a wider barrier
@@ -237,7 +241,7 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
         iterations += int(stats["iter_count"])
         elapsed_total += elapsed
         if stats["return_status"] not in ACCEPTED:
-            if round_ == 0 and not own_barrier:
+            if round_ == 0 and retry:
                 continue    # the same slots from the same start, with the wider barrier
             break           # the full grid from the last round's optimum (or the start)
         x = np.asarray(solution["x"]).ravel()

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import ocp
+from ga import kernel
 from ga.compiled import CACHE_VARIABLE
 
 
@@ -50,11 +51,18 @@ class StatesAt:
 
 @pytest.fixture
 def interpreted_fitness(monkeypatch):
-    """The GA's fitness in CasADi's virtual machine (``PRISMATIC_BIPED_CACHE=off``), for the
-    tests whose fitness kernels (a user's terms, a differenced J_TC) no other test compiles: on
+    """The GA's fitness in CasADi's virtual machine (``PRISMATIC_BIPED_CACHE=off``) for one
+    test, whose fitness kernels (a user's terms, a differenced J_TC) no other test compiles: on
     a cold cache each would cost 5 to 12 s of gcc beside the other worker. The VM and the
-    compiled kernel agree to 1e-12 (tests/test_ga_speed.py)."""
+    compiled kernel agree to 1e-12 (tests/test_ga_speed.py). The kernels are cached per
+    process, so they are dropped before and after it: no VM kernel outlives the test, and the
+    next test loads its compiled ones again."""
+    kernel._single.cache_clear()
+    kernel.batch_kernel.cache_clear()
     monkeypatch.setenv(CACHE_VARIABLE, "off")
+    yield
+    kernel._single.cache_clear()
+    kernel.batch_kernel.cache_clear()
 
 
 @pytest.fixture(scope="session")

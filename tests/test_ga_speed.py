@@ -80,8 +80,9 @@ def test_compiled_and_interpreted_fitness_agree_to_1e_12(preset, exact, periodic
         from ga.kernel import _single
 
         # the "compiled" side must be machine code, or the comparison is the VM with itself
+        # (every argument as the fitness passes them: the cache keys them as given)
         assert _single(robot.friction, exact, periodic, fitness.rule.points, fitness.rule.detect,
-                       True).is_a("External")
+                       True, fitness.terms, fitness.rule.torque_change_cells).is_a("External")
     machine, virtual = fitness.evaluate(genes, compile_=True), fitness.evaluate(genes, False)
     for name in ("energy", "torque_change", "penalty", "cost"):
         a, b = getattr(machine, name), getattr(virtual, name)

@@ -129,7 +129,7 @@ class _Screened:
         return dict(options)
 
 
-def _exchange_with(monkeypatch, statuses, ipopt_options=None):
+def _exchange_with(monkeypatch, statuses, ipopt_options=None, options=()):
     """``_exchange`` on one series whose grid rows all hold, every solve a stand-in that ends
     with the next of ``statuses`` at its start; the solves' options and starts, and whether the
     full grid was solved."""
@@ -151,7 +151,8 @@ def _exchange_with(monkeypatch, statuses, ipopt_options=None):
     monkeypatch.setattr(gene_refinement, "_solve", solve)
     series = [Series(np.arange(4), np.linspace(0.0, 1.0, 4))]
     gene_refinement._exchange(lambda capacity: (_Screened(), 4, 4), full_grid,
-                              lambda w, p: -np.ones(4), series, (("ipopt.mu_init", 1e-6),),
+                              lambda w, p: -np.ones(4), series,
+                              (("ipopt.mu_init", 1e-6), *options),
                               genes, bounds, np.empty(0), (0.0, STEP.duration), np.zeros(1),
                               ipopt_options)
     return solves, bool(full)
@@ -165,10 +166,14 @@ def test_a_failed_first_round_is_solved_again_with_the_wider_barrier(monkeypatch
     assert not full                                        # every grid row holds: done
 
 
-def test_a_failed_later_round_or_the_callers_barrier_hands_over_to_the_full_grid(monkeypatch):
+def test_a_failed_later_round_or_a_barrier_mu_init_cannot_widen_hands_over(monkeypatch):
     solves, full = _exchange_with(monkeypatch, ["Error_In_Step_Computation",
                                                 "Infeasible_Problem_Detected", "unused"])
     assert len(solves) == 3 and full                      # the second try failed too
     solves, full = _exchange_with(monkeypatch, ["Infeasible_Problem_Detected", "unused"],
                                   ipopt_options={"mu_init": 1e-2})
+    assert len(solves) == 2 and solves[1][0] == "full grid" and full
+    # Ipopt's adaptive barrier ignores mu_init: a second try would be the first again
+    solves, full = _exchange_with(monkeypatch, ["Infeasible_Problem_Detected", "unused"],
+                                  options=(("ipopt.mu_strategy", "adaptive"),))
     assert len(solves) == 2 and solves[1][0] == "full grid" and full

@@ -235,6 +235,7 @@ def test_both_methods_respect_the_users_path_constraint():
     assert checked.shape == (32, len(ocp.CONSTRAINTS) + 1)
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_the_gene_refinement_refuses_the_users_terms():
     settings = ga.GASettings.preset("paper", population=10, generations=2)
     result = ga.optimize(ocp.Problem.paper(height=0.125, constraints=(CAP,)), settings, seed=0)
@@ -261,6 +262,7 @@ def test_at_a_constant_height_only_the_height_rows_are_freed_with_own_constraint
     assert freed.size == nlp.path_points
 
 
+@pytest.mark.usefixtures("interpreted_fitness")
 def test_a_run_with_own_terms_is_not_saved(tmp_path):
     import compare
 

@@ -76,6 +76,10 @@ def test_writes_every_figure(reproduction, tmp_path, unrendered):
     assert [p.name for p in written] == ALL_FIGURES
     assert all(p.is_file() for p in written) and len(unrendered) == len(written)
     assert plt.get_fignums() == []  # no pyplot figure left open
+    # the gait and the forces of one problem (one row of panels) are drawn here only
+    for figure, path in zip(unrendered[-2:], written[-2:]):
+        figures_common.save(figure, path)
+        assert path.stat().st_size > 1000 and _is_png(path)
 
 
 def test_the_users_backend_and_pyplot_are_left_alone():

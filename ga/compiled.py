@@ -20,7 +20,7 @@ process removes such files.
 
 Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
 cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
-virtual machine (the same numbers, ``tests/test_ga_speed.py``; about 3× slower).
+virtual machine (the same numbers, ``tests/test_ga_speed.py``; 5 to 10× slower).
 
 Environment:
 
@@ -59,8 +59,8 @@ OFF = ("", "0", "off", "none", "false", "no")
 """Values of :data:`CACHE_VARIABLE` (case-insensitive) that switch compilation off."""
 
 FLAGS = ("-O1", "-ffp-contract=off", "-shared", "-fPIC")
-"""Compiler flags: ``-O1`` compiles the GA's kernel in about 2 s (``-O2``: 4 s) and runs within
-10 % of ``-O2`` (benchmarks/ga.py); ``-ffp-contract=off`` forbids fused multiply-adds, so the
+"""Compiler flags: ``-O1`` compiles the GA's kernel in about half the time of ``-O2`` and runs
+it within 20 % of ``-O2``'s speed; ``-ffp-contract=off`` forbids fused multiply-adds, so the
 compiled kernel gives the VM's numbers bit for bit whatever optimisation ``$CC`` asks for."""
 
 COMPILE_TIMEOUT = 600.0

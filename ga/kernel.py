@@ -13,6 +13,12 @@
 4. the model of :mod:`ocp.model` at every node (its ``point`` function called on symbols, so the
    equations are those of the one model) and the integrals.
 
+Each step is a small SX function and the kernel an MX function that calls them, mapping the
+per-slot Newton steps, the per-cell slot selection and the per-interval quadrature over their
+slots, cells and intervals. Its C code therefore holds each piece once, in a loop, and compiles
+in one to two seconds (unrolled over every node, 4 to 9 s); the operations are those of the
+numpy reference, so the numbers are the same bit for bit.
+
 The numbers (coefficients, robot, ``T``, ``κ``, window limit) are inputs, so one function serves
 every problem of a friction argument, sign, degree of ``y`` and grid size;
 :func:`ga.compiled.compiled` turns it into machine code once. The numpy functions of
@@ -134,67 +140,14 @@ def _sort(values: list[ca.SX]) -> list[ca.SX]:
     return values
 
 
-def _switch_slots(trajectory: _Trajectory, friction: str, slots: int, detect: int,
-                  duration: ca.SX, max_window: ca.SX) -> tuple[list[ca.SX], list[ca.SX],
-                                                             list[ca.SX]]:
-    """Times, ``|v̇|`` and a used flag of each switch slot (:func:`ga.quadrature.switches`)."""
-    margin = max_window * duration
-    start, stop = -margin, duration + margin
-    spacing = (stop - start) / detect
-    grid = [start + i * spacing for i in range(detect)] + [stop]          # as np.linspace
-    q = [friction_argument(*trajectory.rows(t)[:6], friction)[0] for t in grid]
-    positive = [value > 0 for value in q]
-    change = [ca.ne(positive[i], positive[i + 1]) for i in range(detect)]
-    centre = [(grid[i] + grid[i + 1]) / 2 for i in range(detect)]
-    outside = [ca.logic_or(c < 0, c > duration) for c in centre]
-    inside_change = [ca.logic_and(change[i], ca.logic_not(outside[i])) for i in range(detect)]
-    outside_change = [ca.logic_and(change[i], outside[i]) for i in range(detect)]
-    # Rank of each cell in a stable sort by priority (inside change, outside change, no change).
-    inside_total = ca.sum1(ca.vertcat(*inside_change))
-    outside_total = ca.sum1(ca.vertcat(*outside_change))
-    before = [ca.SX(0)] * 3
-    selected = []
-    for i in range(detect):
-        rank = ca.if_else(inside_change[i], before[0],
-                          ca.if_else(outside_change[i], inside_total + before[1],
-                                     inside_total + outside_total + before[2]))
-        selected.append(rank < slots)
-        before = [before[0] + inside_change[i], before[1] + outside_change[i],
-                  before[2] + ca.logic_not(change[i])]
-    # The selected cells in cell order fill the slots.
-    position = ca.SX(0)
-    picks = [[] for _ in range(slots)]
-    for i in range(detect):
-        for k in range(slots):
-            picks[k].append(ca.logic_and(selected[i], position == k))
-        position = position + selected[i]
-
-    def pick(k: int, values: list[ca.SX]) -> ca.SX:
-        return sum((ca.if_else(flag, value, 0) for flag, value in zip(picks[k], values)),
-                   ca.SX(0))
-
-    times, rates, used = [], [], []
-    for k in range(slots):
-        is_used = pick(k, change)
-        low, high = pick(k, grid[:-1]), pick(k, grid[1:])
-        q_low, q_high = pick(k, q[:-1]), pick(k, q[1:])
-        denominator = ca.if_else(is_used, q_low - q_high, 1.0)
-        fraction = ca.fmin(ca.fmax(ca.if_else(is_used, q_low / denominator, 0.5), 0.0), 1.0)
-        time = low + (high - low) * fraction
-        for _ in range(3):                                                # safeguarded Newton
-            value, slope, _ = friction_argument(*trajectory.rows(time)[:6], friction)
-            time = ca.fmin(ca.fmax(time - ca.if_else(slope != 0, value / slope, 0), low), high)
-        rate = friction_argument(*trajectory.rows(time)[:6], friction)[2]
-        times.append(time)
-        rates.append(ca.fabs(rate))
-        used.append(is_used)
-    return times, rates, used
-
-
 @cache
 def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, points: int,
            detect: int, terms: Terms = NO_TERMS, torque_change_cells: int = 0) -> ca.Function:
     """The fitness of one individual (built once per argument set; numbers are inputs).
+
+    An MX function of small SX ones: the intervals of one individual (:func:`_breaks`), one
+    interval's weighted rates and largest constraint (:func:`_interval`) mapped over the
+    ``1 + 3 R`` intervals, and the sums (:func:`_totals`).
 
     Parameters
     ----------
@@ -226,80 +179,277 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
         ``settings`` as :data:`SETTINGS`.
     """
     degree = y_degree(periodic_vertical_velocity)
-    x = ca.SX.sym("x", 4 * (X_DEGREE + 1) - 6)
-    y = ca.SX.sym("y", 4 * (degree + 1) - 6)
-    robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
-    settings = ca.SX.sym("settings", len(SETTINGS))
-    duration, switch_width, max_window = (settings[i] for i in range(len(SETTINGS)))
-    trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
-
-    slots = switch_slots(friction, degree)
-    interior: list[ca.SX] = []
-    if slots:
-        times, rates, used = _switch_slots(trajectory, friction, slots, detect, duration,
-                                           max_window)
-        spare = [duration * (k + 1) / (slots + 1) for k in range(slots)]    # spare_slots
-        spare_half = duration / (4 * (slots + 1))
-        limit = max_window * duration
-        smoothing = robot[ROBOT_PARAMETERS.index("friction_smoothing")]
-        centres = [ca.if_else(used[k], times[k], spare[k]) for k in range(slots)]
-        halves = [ca.if_else(used[k], ca.fmin(switch_width * smoothing / rates[k], limit),
-                             spare_half) for k in range(slots)]
-        interior = ([c - h for c, h in zip(centres, halves)] + centres
-                    + [c + h for c, h in zip(centres, halves)])
-    breaks = _sort([ca.SX(0), duration]
-                   + [ca.fmin(ca.fmax(b, 0.0), duration) for b in interior])
-    nodes, weights = gauss_legendre(points)
-    smooth, exact = model(friction, False, terms).point, model(friction, True).point
-    names = list(smooth.name_out())
-    parts: dict[str, list[ca.SX]] = {output: [] for output in KERNEL_OUTPUTS[:3] + ("custom",)}
-    constraints = []
-    for begin, end in zip(breaks[:-1], breaks[1:]):
-        width = end - begin
-        for node, weight in zip(nodes, weights):
-            rows = trajectory.rows(begin + width * float(node))
-            w = width * float(weight)
-            state, jerk = ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:])
-            values = dict(zip(names, smooth(state, jerk, robot)))
-            energy_rate = (dict(zip(names, exact(state, jerk, robot)))["energy_rate"]
-                           if exact_sign else values["energy_rate"])
-            parts["energy"].append(energy_rate * w)
-            parts["torque_change"].append(values["torque_change_rate"] * w)
-            parts["violated_time"].append(ca.sum1(values["constraints"] > 0) * w)
-            parts["custom"].append(values["custom_rate"] * w)
-            constraints.append(values["constraints"])
-    energy, torque_change, violated_time = (_pairwise_sum(parts[output])
-                                            for output in KERNEL_OUTPUTS[:3])
-    if torque_change_cells:
-        torque_change = _torque_difference(trajectory, exact if exact_sign else smooth, robot,
-                                           duration, torque_change_cells)
-    violation = ca.mmax(ca.vertcat(*constraints))
     name = (f"ga_fitness_{friction}_{'sgn' if exact_sign else 'tanh'}_"
             f"{'quartic' if periodic_vertical_velocity else 'cubic'}_{points}x{detect}")
     if torque_change_cells:
         name += f"_tc_difference{torque_change_cells}"
-    rows = [energy, torque_change, violated_time, violation]
     if terms:
         name += f"_own_{terms.cost.name if terms.cost is not None else 'none'}_" \
                 f"{len(terms.constraints)}"
-        rows.append(_pairwise_sum(parts["custom"]))
-    return ca.Function(name, [x, y, robot, settings], [ca.vertcat(*rows)],
+    x = ca.MX.sym("x", 4 * (X_DEGREE + 1) - 6)
+    y = ca.MX.sym("y", 4 * (degree + 1) - 6)
+    robot = ca.MX.sym("robot", len(ROBOT_PARAMETERS))
+    settings = ca.MX.sym("settings", len(SETTINGS))
+    begins, widths = _breaks(friction, degree, detect, x, y, settings, robot)
+    intervals = 1 + 3 * switch_slots(friction, degree)
+    interval = _interval(friction, exact_sign, degree, terms, points)
+    rates, violations = interval.map(f"{interval.name()}_map", "serial", intervals,
+                                     [0, 1, 2, 3], [])(x, y, robot, settings[0], begins, widths)
+    inputs = [rates, violations]
+    if torque_change_cells:
+        torques = _cell_torques(friction, exact_sign, degree, torque_change_cells)
+        inputs.append(torques(x, y, robot, settings[0]))
+    totals = _totals(intervals, points, torque_change_cells, bool(terms))
+    return ca.Function(name, [x, y, robot, settings], [totals(*inputs, settings[0])],
                        ["x", "y", "robot", "settings"], ["values"])
 
 
-def _torque_difference(trajectory: "_Trajectory", point: ca.Function, robot: ca.SX,
-                       duration: ca.SX, cells: int) -> ca.SX:
-    """``½ Σ_i ((τ_{i+1} − τ_i)² + (τ_{f,i+1} − τ_{f,i})²) / h`` on ``cells`` equal cells."""
+def _coefficients(degree: int, kind: type = ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Symbols of the :func:`derivative_coefficients` of ``x`` and of a ``y`` of ``degree``."""
+    return kind.sym("x", 4 * (X_DEGREE + 1) - 6), kind.sym("y", 4 * (degree + 1) - 6)
+
+
+@cache
+def _friction_at(friction: str, degree: int) -> ca.Function:
+    """``(x, y, T, t) -> (q, q_rate, v_rate)`` of :func:`ga.quadrature.friction_argument`."""
+    x, y = _coefficients(degree)
+    duration, time = ca.SX.sym("duration"), ca.SX.sym("time")
+    trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
+    return ca.Function(f"ga_friction_{friction}_{degree}", [x, y, duration, time],
+                       list(friction_argument(*trajectory.rows(time)[:6], friction)))
+
+
+@cache
+def _grid(friction: str, degree: int, detect: int) -> ca.Function:
+    """``(x, y, settings) -> (grid, q)``: the detection grid and ``q`` on it.
+
+    ``grid`` holds the ``detect + 1`` times [s] of ``np.linspace(-max_window T,
+    T + max_window T, detect + 1)``, ``q`` the sign function of the friction argument there
+    (:func:`ga.quadrature.friction_argument`).
+    """
+    x, y = _coefficients(degree)
+    settings = ca.SX.sym("settings", len(SETTINGS))
+    duration, max_window = settings[0], settings[2]
+    trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
+    margin = max_window * duration
+    start, stop = -margin, duration + margin
+    spacing = (stop - start) / detect
+    grid = [start + i * spacing for i in range(detect)] + [stop]
+    q = [friction_argument(*trajectory.rows(t)[:6], friction)[0] for t in grid]
+    return ca.Function(f"ga_grid_{friction}_{degree}_{detect}", [x, y, settings],
+                       [ca.horzcat(*grid), ca.horzcat(*q)])
+
+
+@cache
+def _cells(detect: int) -> ca.Function:
+    """Which detection cells fill the switch slots, in the order of :func:`ga.quadrature.switches`.
+
+    ``(T, grid, q, slots) -> (change, selected, position)``: whether ``q`` changes sign on each
+    of the ``detect`` cells of ``grid`` (:func:`_grid`), whether the cell is among the first
+    ``slots`` of a stable sort by priority (a change inside ``[0, T]``, a change in the margins,
+    no change) and how many selected cells precede it.
+    """
+    duration = ca.SX.sym("duration")
+    grid = ca.SX.sym("grid", 1, detect + 1)
+    q = ca.SX.sym("q", 1, detect + 1)
+    slots = ca.SX.sym("slots")
+    positive = [q[i] > 0 for i in range(detect + 1)]
+    change = [ca.ne(positive[i], positive[i + 1]) for i in range(detect)]
+    centre = [(grid[i] + grid[i + 1]) / 2 for i in range(detect)]
+    outside = [ca.logic_or(c < 0, c > duration) for c in centre]
+    inside_change = [ca.logic_and(change[i], ca.logic_not(outside[i])) for i in range(detect)]
+    outside_change = [ca.logic_and(change[i], outside[i]) for i in range(detect)]
+    # Rank of each cell in a stable sort by priority (inside change, outside change, no change).
+    inside_total = ca.sum1(ca.vertcat(*inside_change))
+    outside_total = ca.sum1(ca.vertcat(*outside_change))
+    before = [ca.SX(0)] * 3
+    selected, positions, position = [], [], ca.SX(0)
+    for i in range(detect):
+        rank = ca.if_else(inside_change[i], before[0],
+                          ca.if_else(outside_change[i], inside_total + before[1],
+                                     inside_total + outside_total + before[2]))
+        selected.append(rank < slots)
+        positions.append(position)
+        position = position + selected[i]
+        before = [before[0] + inside_change[i], before[1] + outside_change[i],
+                  before[2] + ca.logic_not(change[i])]
+    return ca.Function(f"ga_cells_{detect}", [duration, grid, q, slots],
+                       [ca.horzcat(*change), ca.horzcat(*selected), ca.horzcat(*positions)])
+
+
+@cache
+def _pick(slots: int) -> ca.Function:
+    """One detection cell's share of the slots: its values in the column of its slot, else 0.
+
+    ``(selected, position, values[5]) -> shares[5, slots]``; summed over the cells (each slot
+    gets one cell), the columns are the slots' change flag, cell ends and ``q`` there.
+    """
+    selected, position = ca.SX.sym("selected"), ca.SX.sym("position")
+    values = ca.SX.sym("values", 5)
+    shares = [[ca.if_else(ca.logic_and(selected, position == k), values[row], 0)
+               for k in range(slots)] for row in range(5)]
+    return ca.Function(f"ga_pick_{slots}", [selected, position, values],
+                       [ca.vertcat(*[ca.horzcat(*row) for row in shares])])
+
+
+@cache
+def _slot(friction: str, degree: int) -> ca.Function:
+    """One slot's switch: ``(x, y, T, cell[5]) -> (time, |v̇|)`` by safeguarded Newton steps.
+
+    ``cell`` is the slot's change flag, cell ends and ``q`` there (:func:`_pick`).
+    """
+    x, y = _coefficients(degree)
+    duration, cell = ca.SX.sym("duration"), ca.SX.sym("cell", 5)
+    at = _friction_at(friction, degree)
+    is_used, low, high, q_low, q_high = (cell[i] for i in range(5))
+    denominator = ca.if_else(is_used, q_low - q_high, 1.0)
+    fraction = ca.fmin(ca.fmax(ca.if_else(is_used, q_low / denominator, 0.5), 0.0), 1.0)
+    time = low + (high - low) * fraction
+    for _ in range(3):                                                    # safeguarded Newton
+        value, slope, _ = at(x, y, duration, time)
+        time = ca.fmin(ca.fmax(time - ca.if_else(slope != 0, value / slope, 0), low), high)
+    rate = at(x, y, duration, time)[2]
+    return ca.Function(f"ga_slot_{friction}_{degree}", [x, y, duration, cell],
+                       [time, ca.fabs(rate)])
+
+
+@cache
+def _intervals(slots: int) -> ca.Function:
+    """``(settings, robot, times, rates, used) -> (begins, widths)`` of the ``1 + 3 R`` intervals.
+
+    The sorted break points of :func:`ga.quadrature.break_points` (spare slots where there is
+    no switch).
+    """
+    settings = ca.SX.sym("settings", len(SETTINGS))
+    robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    times, rates, used = (ca.SX.sym(name, 1, slots) for name in ("times", "rates", "used"))
+    duration, switch_width, max_window = (settings[i] for i in range(len(SETTINGS)))
+    spare = [duration * (k + 1) / (slots + 1) for k in range(slots)]        # spare_slots
+    spare_half = duration / (4 * (slots + 1))
+    limit = max_window * duration
+    smoothing = robot[ROBOT_PARAMETERS.index("friction_smoothing")]
+    centres = [ca.if_else(used[k], times[k], spare[k]) for k in range(slots)]
+    halves = [ca.if_else(used[k], ca.fmin(switch_width * smoothing / rates[k], limit),
+                         spare_half) for k in range(slots)]
+    interior = ([c - h for c, h in zip(centres, halves)] + centres
+                + [c + h for c, h in zip(centres, halves)])
+    breaks = _sort([ca.SX(0), duration]
+                   + [ca.fmin(ca.fmax(b, 0.0), duration) for b in interior])
+    begins, ends = ca.horzcat(*breaks[:-1]), ca.horzcat(*breaks[1:])
+    return ca.Function(f"ga_intervals_{slots}", [settings, robot, times, rates, used],
+                       [begins, ends - begins])
+
+
+def _breaks(friction: str, degree: int, detect: int, x: ca.MX, y: ca.MX, settings: ca.MX,
+            robot: ca.MX) -> tuple[ca.MX, ca.MX]:
+    """The start and width [s] of each quadrature interval (``1 × (1 + 3 R)``) of one individual.
+
+    The switches exactly as :func:`ga.quadrature.switches` finds them: sign changes of ``q`` on
+    the ``detect`` cells (:func:`_cells`), the first ``R`` of them with those inside ``[0, T]``
+    first (:func:`_pick`), three safeguarded Newton steps and ``|v̇|`` there (:func:`_slot`);
+    then :func:`_intervals`.
+    """
+    slots = switch_slots(friction, degree)
+    duration = settings[0]
+    if not slots:
+        times = rates = used = ca.MX(1, 0)
+    else:
+        grid, q = _grid(friction, degree, detect)(x, y, settings)
+        change, selected, position = _cells(detect)(duration, grid, q, slots)
+        cell = ca.vertcat(change, grid[:, :-1], grid[:, 1:], q[:, :-1], q[:, 1:])
+        pick = _pick(slots).map(f"ga_pick_{slots}_map{detect}", "serial", detect, [], [0])
+        chosen = pick(selected, position, cell)
+        slot = _slot(friction, degree).map(f"ga_slot_{friction}_{degree}_map", "serial",
+                                           slots, [0, 1, 2], [])
+        times, rates = slot(x, y, duration, chosen)
+        used = chosen[0, :]
+    return _intervals(slots)(settings, robot, times, rates, used)
+
+
+@cache
+def _interval(friction: str, exact_sign: bool, degree: int, terms: Terms, points: int
+              ) -> ca.Function:
+    """One quadrature interval: ``(x, y, robot, T, begin, width) -> (rates, max g)``.
+
+    ``rates`` (4 × ``points``) are, at each Gauss-Legendre node ``t = begin + width node`` of
+    the interval, the weighted ``J_CE`` rate (with ``sgn`` if ``exact_sign``), ``J_TC`` rate,
+    count of violated constraints and the problem's own cost rate, each times
+    ``width weight``; ``max g`` the largest constraint at the interval's nodes.
+    """
+    x, y = _coefficients(degree)
+    robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    duration, begin, width = (ca.SX.sym(name) for name in ("duration", "begin", "width"))
+    trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
+    smooth, exact = model(friction, False, terms).point, model(friction, True).point
+    names = list(smooth.name_out())
+    nodes, weights = gauss_legendre(points)
+    rates, constraints = [], []
+    for node, weight in zip(nodes, weights):
+        rows = trajectory.rows(begin + width * float(node))
+        w = width * float(weight)
+        state, jerk = ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:])
+        values = dict(zip(names, smooth(state, jerk, robot)))
+        energy_rate = (dict(zip(names, exact(state, jerk, robot)))["energy_rate"]
+                       if exact_sign else values["energy_rate"])
+        rates.append(ca.vertcat(energy_rate * w, values["torque_change_rate"] * w,
+                                ca.sum1(values["constraints"] > 0) * w,
+                                values["custom_rate"] * w))
+        constraints.append(values["constraints"])
+    return ca.Function(f"ga_interval_{friction}_{'sgn' if exact_sign else 'tanh'}_{degree}_"
+                       f"{points}", [x, y, robot, duration, begin, width],
+                       [ca.horzcat(*rates), ca.mmax(ca.vertcat(*constraints))],
+                       ["x", "y", "robot", "duration", "begin", "width"],
+                       ["rates", "violation"])
+
+
+@cache
+def _cell_torques(friction: str, exact_sign: bool, degree: int, cells: int) -> ca.Function:
+    """``(x, y, robot, T) -> torques[2, cells + 1]``: ankle and joint torques at ``i T / n``."""
+    x = ca.SX.sym("x", 4 * (X_DEGREE + 1) - 6)
+    y = ca.SX.sym("y", 4 * (degree + 1) - 6)
+    robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
+    duration, fraction = ca.SX.sym("duration"), ca.SX.sym("fraction")
+    trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
+    point = model(friction, exact_sign).point
     names = list(point.name_out())
-    ankle, prismatic = names.index("ankle_torque"), names.index("prismatic_torque")
-    torques = []
-    for i in range(cells + 1):
-        rows = trajectory.rows(duration * (i / cells))
-        values = point(ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:]), robot)
-        torques.append(ca.vertcat(values[ankle], values[prismatic]))
-    step = duration / cells
-    squares = [ca.sumsqr(after - before) for before, after in zip(torques[:-1], torques[1:])]
-    return 0.5 * _pairwise_sum(squares) / step
+    rows = trajectory.rows(duration * fraction)
+    values = point(ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:]), robot)
+    torque = ca.Function(f"ga_torques_{friction}_{'sgn' if exact_sign else 'tanh'}_{degree}",
+                         [x, y, robot, duration, fraction],
+                         [ca.vertcat(values[names.index("ankle_torque")],
+                                     values[names.index("prismatic_torque")])])
+    fractions = ca.DM([i / cells for i in range(cells + 1)]).T
+    xm = ca.MX.sym("x", x.shape[0])
+    ym = ca.MX.sym("y", y.shape[0])
+    robotm, durationm = ca.MX.sym("robot", robot.shape[0]), ca.MX.sym("duration")
+    mapped = torque.map(f"{torque.name()}_map", "serial", cells + 1, [0, 1, 2, 3], [])
+    return ca.Function(f"{torque.name()}_{cells}", [xm, ym, robotm, durationm],
+                       [mapped(xm, ym, robotm, durationm, fractions)])
+
+
+@cache
+def _totals(intervals: int, points: int, torque_change_cells: int, custom: bool
+            ) -> ca.Function:
+    """The integrals (pairwise sums in node order, as ``np.sum``) and ``max g``."""
+    nodes = intervals * points
+    rates = ca.SX.sym("rates", 4, nodes)
+    violations = ca.SX.sym("violations", 1, intervals)
+    duration = ca.SX.sym("duration")
+    inputs = [rates, violations]
+    energy, torque_change, violated_time, own = (
+        _pairwise_sum([rates[row, k] for k in range(nodes)]) for row in range(4))
+    if torque_change_cells:
+        torques = ca.SX.sym("torques", 2, torque_change_cells + 1)
+        inputs.append(torques)
+        step = duration / torque_change_cells
+        squares = [ca.sumsqr(torques[:, i + 1] - torques[:, i])
+                   for i in range(torque_change_cells)]
+        torque_change = 0.5 * _pairwise_sum(squares) / step
+    violation = ca.mmax(violations)
+    rows = [energy, torque_change, violated_time, violation] + ([own] if custom else [])
+    return ca.Function(f"ga_totals_{intervals}x{points}_{torque_change_cells}"
+                       f"{'_own' if custom else ''}", [*inputs, duration],
+                       [ca.vertcat(*rows)])
 
 
 def settings_vector(duration: float, switch_width: float, max_window: float) -> np.ndarray:

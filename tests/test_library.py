@@ -17,6 +17,7 @@ from compare import library as lib
 from compare.library import solve as library_solve
 from compare import store
 from compare.library import store as library_store
+from compare.library.grid import check_grid
 from compare.library.lookup import Lookup
 from compare.workers import SerialExecutor, open_executor
 
@@ -414,10 +415,24 @@ def test_an_exact_neighbour_is_re_solved_on_its_own_phases_and_mesh(monkeypatch,
     ([0.06, 0.06], [0.7, 0.8], "lengths .* rise strictly"),
     ([0.06, 0.07], [0.7, 11.0], "durations: Step.duration"),
     ([0.06, 0.9], [0.7, 0.8], "lengths: Step.length"),
+    ((0.02, 0.12, 1), "0.7:0.8:2", r"lengths = \(0.02, 0.12, 1\): COUNT = 1 is not allowed"),
+    ("0.02:0.12:3", (1.2, 0.4, 9), r"durations = \(1.2, 0.4, 9\): STOP must be above START"),
+    (("a", 0.12, 3), "0.7:0.8:2", r"\(start, stop, count\) needs numbers"),
 ])
 def test_a_bad_grid_is_refused_naming_it(lengths, durations, message):
     with pytest.raises(ValueError, match=message):
         lib.sweep(lengths, durations, TC)
+
+
+def test_the_default_axes_are_the_documented_linspaces():
+    robot = ocp.Robot.preset("paper")
+    lengths, durations = check_grid(lib.DEFAULT_LENGTHS, lib.DEFAULT_DURATIONS, robot)
+    assert np.array_equal(lengths, np.linspace(0.02, 0.12, 11))
+    assert np.array_equal(durations, np.linspace(0.4, 1.2, 9))
+    # a tuple of three numbers whose last is a float is three values, not (start, stop, count)
+    assert np.array_equal(check_grid((0.05, 0.06, 0.07), [0.7, 0.8], robot)[0],
+                          [0.05, 0.06, 0.07])
+    assert np.array_equal(check_grid("0.02:0.12:11", "0.4:1.2:9", robot)[0], lengths)
 
 
 def test_bad_costs_and_settings_are_refused():

@@ -19,7 +19,9 @@ def grid_values(name: str, value: Any, unit: str) -> np.ndarray:
     ----------
     name : str
         The parameter (or flag) named in an error.
-    value : tuple or sequence of float or str ``"START:STOP:COUNT"``
+    value : tuple, sequence of float or str
+        ``(start, stop, count)`` (a tuple whose third item is an ``int``) or ``"START:STOP:COUNT"``
+        for ``numpy.linspace(start, stop, count)``; any other sequence is the values themselves.
     unit : str
         Unit for the error message.
 
@@ -28,6 +30,7 @@ def grid_values(name: str, value: Any, unit: str) -> np.ndarray:
     ndarray
         At least 2 finite values, rising strictly.
     """
+    given = value
     if isinstance(value, str):
         parts = value.split(":")
         try:
@@ -37,20 +40,34 @@ def grid_values(name: str, value: Any, unit: str) -> np.ndarray:
         except ValueError:
             raise ValueError(f"{name} = {value!r} is not allowed: write START:STOP:COUNT, e.g. "
                              f"0.02:0.12:11") from None
-        if count < 2:
-            raise ValueError(f"{name} = {value!r}: COUNT = {count} is not allowed, at least 2")
-        if not stop > start:
-            raise ValueError(f"{name} = {value!r}: STOP must be above START [{unit}]")
-        value = np.linspace(start, stop, count)
+        value = _linspace(name, value, start, stop, count, unit)
+    elif (isinstance(value, tuple) and len(value) == 3
+          and isinstance(value[2], (int, np.integer)) and not isinstance(value[2], bool)):
+        try:
+            start, stop = float(value[0]), float(value[1])
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} = {value!r} is not allowed: (start, stop, count) needs "
+                             f"numbers [{unit}]") from None
+        value = _linspace(name, value, start, stop, int(value[2]), unit)
     try:
         values = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
         values = np.array([np.nan])
     if values.size < 2 or not np.all(np.isfinite(values)):
-        raise ValueError(f"{name} = {value!r} is not allowed: at least 2 finite values [{unit}]")
+        raise ValueError(f"{name} = {given!r} is not allowed: at least 2 finite values [{unit}]")
     if np.any(np.diff(values) <= 0):
-        raise ValueError(f"{name} = {value!r} is not allowed: values must rise strictly [{unit}]")
+        raise ValueError(f"{name} = {given!r} is not allowed: values must rise strictly [{unit}]")
     return values
+
+
+def _linspace(name: str, value: Any, start: float, stop: float, count: int, unit: str
+              ) -> np.ndarray:
+    """``numpy.linspace(start, stop, count)`` of an axis given as ``value``, checked."""
+    if count < 2:
+        raise ValueError(f"{name} = {value!r}: COUNT = {count} is not allowed, at least 2")
+    if not stop > start:
+        raise ValueError(f"{name} = {value!r}: STOP must be above START [{unit}]")
+    return np.linspace(start, stop, count)
 
 
 def check_grid(lengths: Any, durations: Any, robot: ocp.Robot,

@@ -15,6 +15,7 @@ at its budget; it is not part of the order check (either may be lower).
 from __future__ import annotations
 
 import dataclasses
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -164,7 +165,8 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
                   ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
                   samples: int = 2001, solve_options: dict[str, Any] | None = None,
                   preset: Study | str | None = None, known_optima: Sequence[Any] = (),
-                  progress: Callable[[str], None] | None = None) -> CrossValidation:
+                  progress: Callable[[str], None] | None = None,
+                  executor: Executor | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
@@ -205,6 +207,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         (the best known optimum, not the first found).
     progress : callable, optional
         Called with a short message before each of its :data:`STAGES`.
+    executor : concurrent.futures.Executor, optional
+        Where (c) solves its starts after the first (``ocp.solve``'s ``executor``); default in
+        this process.
 
     Raises
     ------
@@ -261,9 +266,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     else:
         guesses = best
     free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
-                     initial_guess=guesses)
+                     initial_guess=guesses, executor=executor)
     if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
-        again = ocp.solve(problem, method, initial_guess=guesses)
+        again = ocp.solve(problem, method, initial_guess=guesses, executor=executor)
         if again.success or not free.converged:
             free = again
     for known in known_optima:

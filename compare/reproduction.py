@@ -528,8 +528,11 @@ def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, inter
     refining = with_crossval and settings.refine_runs
     todo = [n for n in names if n != "torque_change" and n not in settings.crossval_costs]
     count = _worker_count(workers)
-    # the constant heights' refinements start now, beside the cross-validation
-    with open_executor(count, jobs=len(todo) if refining else 1) as pool:
+    # the constant heights' refinements start now, beside the cross-validation; the pool
+    # solves the free collocation's later starts as well
+    later_starts = settings.starts - 1 if with_crossval and settings.crossval_costs else 0
+    with open_executor(count, jobs=max(1, (len(todo) if refining else 0) + later_starts)
+                       ) as pool:
         pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
                    for name in (todo if refining else [])]
         for cost in settings.crossval_costs if with_crossval else ():
@@ -537,7 +540,7 @@ def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, inter
                 step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
                 preset=study, known_optima=[runs[("collocation", cost)]],
                 progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
-                if progress else None)
+                if progress else None, executor=pool)
         refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers,
                                       pending) if refining else None)
     spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from concurrent.futures import Executor
 from typing import Any
 
 import numpy as np
@@ -66,7 +67,8 @@ def default_continuation(robot: Robot, method: DirectCollocation | None = None) 
 
 
 def solve(problem: Problem, method: DirectCollocation | None = None, *,
-          initial_guess: Any = None, raise_on_failure: bool = False) -> Solution:
+          initial_guess: Any = None, raise_on_failure: bool = False,
+          executor: Executor | None = None) -> Solution:
     """Solve one step as an optimal-control problem by direct collocation and Ipopt.
 
     States ``x, y, ẋ, ẏ, ẍ, ÿ``, controls the jerks (constant per interval); boundary conditions
@@ -126,6 +128,10 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
     raise_on_failure : bool
         Raise :class:`SolveError` (carrying the failed solution) instead of returning a solution
         with ``success=False``.
+    executor : concurrent.futures.Executor, optional
+        Where the starts after the first are solved (a process pool, say) while this process
+        solves the first; default every start in this process, one after the other. Each start
+        is solved on its own, so the ends, and the result, are the same either way.
 
     Returns
     -------
@@ -153,6 +159,9 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         raise ValueError(f"method = {method!r} is not allowed: pass an ocp.DirectCollocation "
                          f"or None")
     raise_on_failure = check_flag("raise_on_failure", raise_on_failure)
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor = {executor!r} is not allowed: pass a "
+                         f"concurrent.futures.Executor or None")
     step, robot, height = problem.step, problem.robot, problem.height
     _check_continuation(method.continuation, robot)
     nodes = method.nodes
@@ -177,9 +186,7 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
     for guess in guesses[:starts]:  # a bad start fails here, before any solver runs
         initial_guess_vector(smooth, step, robot, height, guess,
                        (problem.cost, problem.periodic_vertical_velocity))
-    ends = []
-    for label, guess in zip(labels[:starts], guesses[:starts]):
-        ends.append((label, _solve_start(shape, nodes, guess)))
+    ends = _solve_starts(shape, nodes, list(zip(labels[:starts], guesses[:starts])), executor)
     if (problem.exact and method.coarse_phases and initial_guess is None
             and method.mesh is None and method.intervals > COARSE_INTERVALS):
         carried = _carried_start(shape, nodes)
@@ -256,6 +263,23 @@ def _carried_start(shape: SolveShape, nodes: np.ndarray) -> Solution | None:
         return None                  # no phases to carry: the default start is this one
     solution = solve_exact(shape, nodes.size - 1, coarse, None, reuse=False)
     return repair_dense(after(coarse, solution), shape.method.dense_repair)
+
+
+def _solve_starts(shape: SolveShape, nodes: np.ndarray, starts: list[tuple[str, Any]],
+                  executor: Executor | None) -> list[tuple[str, Solution]]:
+    """Every start's end, labelled, in the order of ``starts``: the first solved here, the
+    others on ``executor`` meanwhile (here after the first without one)."""
+    if executor is None:
+        return [(label, _solve_start(shape, nodes, guess)) for label, guess in starts]
+    pending = [(label, executor.submit(_solve_start, shape, nodes, guess))
+               for label, guess in starts[1:]]
+    try:
+        first = [(starts[0][0], _solve_start(shape, nodes, starts[0][1]))]
+        return first + [(label, future.result()) for label, future in pending]
+    except BaseException:
+        for _, future in pending:
+            future.cancel()
+        raise
 
 
 def _solve_start(shape: SolveShape, nodes: np.ndarray, initial_guess: Any) -> Solution:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -187,6 +188,30 @@ def test_given_starts_come_first():
     first = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20))
     solution = ocp.solve(ocp.Problem(robot, ocp.Step.paper()), ocp.DirectCollocation(intervals=20, starts=2), initial_guess=[first, None])
     assert sorted(o.start for o in solution.local_optima) == ["guess 1", "guess 2"]
+
+
+class RecordingPool(ProcessPoolExecutor):
+    """A process pool that counts the jobs submitted to it."""
+
+    def __init__(self, workers):
+        super().__init__(workers)
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.submitted += 1
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_starts_solved_on_a_process_pool_end_as_in_this_process():
+    problem = ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "torque_change")
+    method = ocp.DirectCollocation(intervals=20, starts=3)
+    here = ocp.solve(problem, method)
+    with RecordingPool(2) as pool:
+        there = ocp.solve(problem, method, executor=pool)
+    assert pool.submitted == 2                     # the second and third starts went to the pool
+    assert there.local_optima == here.local_optima          # every start's end, bit for bit
+    assert len(here.local_optima) == 3
+    assert there.objective == here.objective and np.array_equal(there.w, here.w)
 
 
 def test_exact_solution_survives_the_results_file(tmp_path, low_walk):

@@ -241,6 +241,7 @@ def test_continuation_stages_end_at_the_robot_smoothing(paper_solutions, robot):
     ({"initial_guess": {"t": [0, 1]}}, "initial guess is missing"),
     ({"ipopt_options": ["tol"]}, "ipopt_options = .*mapping"),
     ({"periodic_vertical_velocity": "yes"}, "periodic_vertical_velocity = 'yes'"),
+    ({"executor": 2}, "executor = 2 is not allowed: pass a concurrent.futures.Executor"),
 ])
 def test_solve_rejects_bad_input_before_solving(step, robot, kwargs, message):
     with pytest.raises(ValueError, match=message):

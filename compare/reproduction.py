@@ -531,7 +531,7 @@ def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, inter
     # the constant heights' refinements start now, beside the cross-validation; the pool
     # solves the free collocation's later starts as well
     later_starts = settings.starts - 1 if with_crossval and settings.crossval_costs else 0
-    with open_executor(count, jobs=max(1, (len(todo) if refining else 0) + later_starts)
+    with open_executor(count, jobs=max(1, len(todo) if refining else 0) + later_starts
                        ) as pool:
         pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
                    for name in (todo if refining else [])]

@@ -14,10 +14,10 @@
    equations are those of the one model) and the integrals.
 
 Each step is a small SX function and the kernel an MX function that calls them, mapping the
-per-slot Newton steps, the per-cell slot selection and the per-interval quadrature over their
-slots, cells and intervals. Its C code therefore holds each piece once, in a loop, and compiles
-in one to two seconds (unrolled over every node, 4 to 9 s); the operations are those of the
-numpy reference, so the numbers are the same bit for bit.
+per-cell slot selection, the per-slot Newton steps and the per-interval quadrature over their
+cells, slots and intervals, so its C code holds each piece once, in a loop, and stays short to
+compile. The operations are those of the numpy reference, so the numbers are the same bit for
+bit (for finite values: CasADi's ``fmax`` skips a NaN that numpy's ``max`` would return).
 
 The numbers (coefficients, robot, ``T``, ``κ``, window limit) are inputs, so one function serves
 every problem of a friction argument, sign, degree of ``y`` and grid size;
@@ -204,9 +204,9 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
                        ["x", "y", "robot", "settings"], ["values"])
 
 
-def _coefficients(degree: int, kind: type = ca.SX) -> tuple[ca.SX, ca.SX]:
+def _coefficients(degree: int) -> tuple[ca.SX, ca.SX]:
     """Symbols of the :func:`derivative_coefficients` of ``x`` and of a ``y`` of ``degree``."""
-    return kind.sym("x", 4 * (X_DEGREE + 1) - 6), kind.sym("y", 4 * (degree + 1) - 6)
+    return ca.SX.sym("x", 4 * (X_DEGREE + 1) - 6), ca.SX.sym("y", 4 * (degree + 1) - 6)
 
 
 @cache
@@ -224,8 +224,8 @@ def _grid(friction: str, degree: int, detect: int) -> ca.Function:
     """``(x, y, settings) -> (grid, q)``: the detection grid and ``q`` on it.
 
     ``grid`` holds the ``detect + 1`` times [s] of ``np.linspace(-max_window T,
-    T + max_window T, detect + 1)``, ``q`` the sign function of the friction argument there
-    (:func:`ga.quadrature.friction_argument`).
+    T + max_window T, detect + 1)``, ``q`` there a function with the sign of the friction
+    argument (:func:`ga.quadrature.friction_argument`).
     """
     x, y = _coefficients(degree)
     settings = ca.SX.sym("settings", len(SETTINGS))
@@ -405,8 +405,7 @@ def _interval(friction: str, exact_sign: bool, degree: int, terms: Terms, points
 @cache
 def _cell_torques(friction: str, exact_sign: bool, degree: int, cells: int) -> ca.Function:
     """``(x, y, robot, T) -> torques[2, cells + 1]``: ankle and joint torques at ``i T / n``."""
-    x = ca.SX.sym("x", 4 * (X_DEGREE + 1) - 6)
-    y = ca.SX.sym("y", 4 * (degree + 1) - 6)
+    x, y = _coefficients(degree)
     robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
     duration, fraction = ca.SX.sym("duration"), ca.SX.sym("fraction")
     trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)

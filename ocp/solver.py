@@ -130,8 +130,12 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         with ``success=False``.
     executor : concurrent.futures.Executor, optional
         Where the starts after the first are solved (a process pool, say) while this process
-        solves the first; default every start in this process, one after the other. Each start
-        is solved on its own, so the ends, and the result, are the same either way.
+        solves the first; a start the executor has not begun by then is solved here. Default:
+        every start in this process, one after the other. Each start is solved on its own, so
+        the ends, and the result, are the same either way. A process pool needs the problem and
+        the guesses to pickle (a user's terms written as lambdas do not). On an error or Ctrl-C
+        here the starts not yet begun are cancelled; those running go on until the executor's
+        owner stops its workers (``compare.workers.open_executor`` does).
 
     Returns
     -------
@@ -268,16 +272,21 @@ def _carried_start(shape: SolveShape, nodes: np.ndarray) -> Solution | None:
 def _solve_starts(shape: SolveShape, nodes: np.ndarray, starts: list[tuple[str, Any]],
                   executor: Executor | None) -> list[tuple[str, Solution]]:
     """Every start's end, labelled, in the order of ``starts``: the first solved here, the
-    others on ``executor`` meanwhile (here after the first without one)."""
+    others on ``executor`` meanwhile; one the executor has not begun when the first is done is
+    taken back and solved here (so it never waits in the executor's queue)."""
     if executor is None:
         return [(label, _solve_start(shape, nodes, guess)) for label, guess in starts]
-    pending = [(label, executor.submit(_solve_start, shape, nodes, guess))
-               for label, guess in starts[1:]]
+    pending: list[tuple[str, Any, Any]] = []
     try:
-        first = [(starts[0][0], _solve_start(shape, nodes, starts[0][1]))]
-        return first + [(label, future.result()) for label, future in pending]
+        for label, guess in starts[1:]:
+            pending.append((label, guess, executor.submit(_solve_start, shape, nodes, guess)))
+        ends = [(starts[0][0], _solve_start(shape, nodes, starts[0][1]))]
+        for label, guess, future in pending:
+            ends.append((label, _solve_start(shape, nodes, guess) if future.cancel()
+                         else future.result()))
+        return ends
     except BaseException:
-        for _, future in pending:
+        for _, _, future in pending:
             future.cancel()
         raise
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -212,6 +212,27 @@ def test_starts_solved_on_a_process_pool_end_as_in_this_process():
     assert there.local_optima == here.local_optima          # every start's end, bit for bit
     assert len(here.local_optima) == 3
     assert there.objective == here.objective and np.array_equal(there.w, here.w)
+    # an executor that never begins its jobs: they are taken back and solved here, not awaited
+    idle = IdleExecutor()
+    taken_back = ocp.solve(problem, method, executor=idle)
+    assert len(idle.futures) == 2 and all(future.cancelled() for future in idle.futures)
+    assert taken_back.local_optima == here.local_optima
+
+
+class NeverBegun(Future):
+    def result(self, timeout=None):
+        raise AssertionError("awaited a job the executor never began")
+
+
+class IdleExecutor:
+    """Accepts jobs and never runs them."""
+
+    def __init__(self):
+        self.futures = []
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.futures.append(NeverBegun())
+        return self.futures[-1]
 
 
 def test_exact_solution_survives_the_results_file(tmp_path, low_walk):

@@ -10,10 +10,10 @@ from ga import kernel
 from ga.compiled import CACHE_VARIABLE
 
 
-LONGEST_FIRST = ("test_library.py", "test_figures.py", "test_working_set.py",
-                 "test_exact_friction.py", "test_solve.py", "test_simulate.py",
-                 "test_consistent.py", "test_accuracy.py", "test_reliability.py",
-                 "test_calibration.py", "test_ga_speed.py")
+LONGEST_FIRST = ("test_library.py", "test_figures.py", "test_solve.py", "test_simulate.py",
+                 "test_exact_friction.py", "test_accuracy.py", "test_consistent.py",
+                 "test_reliability.py", "test_calibration.py", "test_store_reliability.py",
+                 "test_compare.py", "test_nlp_reuse.py")
 """The test files whose tests take longest in all (``pytest --durations=0``), longest first.
 Each file's tests run on one worker (``--dist loadfile``, files in the order collected with
 ``--no-loadscope-reorder``); handing the longest files out first lets the workers end together

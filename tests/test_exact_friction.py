@@ -285,6 +285,7 @@ def test_an_exact_guess_for_another_step_time(low_walk):
     assert np.all(np.diff(shorter.mesh_times) > 0)
 
 
+@pytest.mark.slow
 def test_a_fine_exact_solve_also_carries_the_phases_of_a_coarse_one():
     """Above 40 intervals, with no guess, one more start: the 40-interval solve's phases on the
     asked mesh; the best end is returned and both are listed."""

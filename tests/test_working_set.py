@@ -98,6 +98,7 @@ def test_the_smooth_screened_nlp_is_the_full_grid_s_on_its_slots():
     assert total - inequalities == g_full.size - full_inequalities
 
 
+@pytest.mark.slow
 def test_the_exchange_ends_at_an_optimum_of_the_full_grid(monkeypatch):
     """The working set's rounds end at a point the full grid's NLP keeps: a full-grid solve of
     the phase NLP started there stays (the exchange method's stopping rule: no grid row left out

@@ -21,10 +21,19 @@ Each file's tests run on one worker (``--dist loadfile``, files in the order col
 the other waits."""
 
 
+LONGEST_FIRST_SLOW = ("test_exact_friction.py", "test_stick.py", "test_consistent.py",
+                      "test_library.py", "test_ga_periodic.py", "test_compare.py",
+                      "test_working_set.py", "test_ga_margin.py", "test_constant_torque.py")
+"""The same for the slow part (``pytest -m slow``), whose long files are others."""
+
+
 def pytest_collection_modifyitems(config, items):
-    """The files of :data:`LONGEST_FIRST` first, in its order; the others after them as
-    collected (the order of the tests within a file is kept)."""
-    rank = {name: position for position, name in enumerate(LONGEST_FIRST)}
+    """The files of :data:`LONGEST_FIRST` (:data:`LONGEST_FIRST_SLOW` for ``-m slow``) first,
+    in its order; the others after them as collected (the order of the tests within a file is
+    kept)."""
+    slow = config.getoption("markexpr", "").strip() == "slow"
+    rank = {name: position for position, name in
+            enumerate(LONGEST_FIRST_SLOW if slow else LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 

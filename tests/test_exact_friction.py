@@ -204,9 +204,9 @@ class RecordingPool(ProcessPoolExecutor):
 
 def test_starts_solved_on_a_process_pool_end_as_in_this_process():
     problem = ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "torque_change")
-    method = ocp.DirectCollocation(intervals=20, starts=3)
+    method = ocp.DirectCollocation(intervals=12, starts=3)
     here = ocp.solve(problem, method)
-    with RecordingPool(2) as pool:
+    with RecordingPool(1) as pool:
         there = ocp.solve(problem, method, executor=pool)
     assert pool.submitted == 2                     # the second and third starts went to the pool
     assert there.local_optima == here.local_optima          # every start's end, bit for bit

@@ -186,8 +186,7 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
     if terms:
         name += f"_own_{terms.cost.name if terms.cost is not None else 'none'}_" \
                 f"{len(terms.constraints)}"
-    x = ca.MX.sym("x", 4 * (X_DEGREE + 1) - 6)
-    y = ca.MX.sym("y", 4 * (degree + 1) - 6)
+    x, y = _coefficients(degree, ca.MX)
     robot = ca.MX.sym("robot", len(ROBOT_PARAMETERS))
     settings = ca.MX.sym("settings", len(SETTINGS))
     begins, widths = _breaks(friction, degree, detect, x, y, settings, robot)
@@ -197,16 +196,19 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
                                      [0, 1, 2, 3], [])(x, y, robot, settings[0], begins, widths)
     inputs = [rates, violations]
     if torque_change_cells:
-        torques = _cell_torques(friction, exact_sign, degree, torque_change_cells)
-        inputs.append(torques(x, y, robot, settings[0]))
+        torque = _torques(friction, exact_sign, degree)
+        fractions = ca.DM([i / torque_change_cells for i in range(torque_change_cells + 1)]).T
+        inputs.append(torque.map(f"{torque.name()}_map", "serial", torque_change_cells + 1,
+                                 [0, 1, 2, 3], [])(x, y, robot, settings[0], fractions))
     totals = _totals(intervals, points, torque_change_cells, bool(terms))
     return ca.Function(name, [x, y, robot, settings], [totals(*inputs, settings[0])],
                        ["x", "y", "robot", "settings"], ["values"])
 
 
-def _coefficients(degree: int) -> tuple[ca.SX, ca.SX]:
-    """Symbols of the :func:`derivative_coefficients` of ``x`` and of a ``y`` of ``degree``."""
-    return ca.SX.sym("x", 4 * (X_DEGREE + 1) - 6), ca.SX.sym("y", 4 * (degree + 1) - 6)
+def _coefficients(degree: int, kind: type = ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Symbols (``kind``: ``casadi.SX`` or ``casadi.MX``) of the :func:`derivative_coefficients`
+    of ``x`` and of a ``y`` of ``degree``."""
+    return kind.sym("x", 4 * (X_DEGREE + 1) - 6), kind.sym("y", 4 * (degree + 1) - 6)
 
 
 @cache
@@ -403,8 +405,8 @@ def _interval(friction: str, exact_sign: bool, degree: int, terms: Terms, points
 
 
 @cache
-def _cell_torques(friction: str, exact_sign: bool, degree: int, cells: int) -> ca.Function:
-    """``(x, y, robot, T) -> torques[2, cells + 1]``: ankle and joint torques at ``i T / n``."""
+def _torques(friction: str, exact_sign: bool, degree: int) -> ca.Function:
+    """``(x, y, robot, T, fraction) -> (τ, τ_f)``: ankle and joint torques at ``t = fraction T``."""
     x, y = _coefficients(degree)
     robot = ca.SX.sym("robot", len(ROBOT_PARAMETERS))
     duration, fraction = ca.SX.sym("duration"), ca.SX.sym("fraction")
@@ -413,17 +415,10 @@ def _cell_torques(friction: str, exact_sign: bool, degree: int, cells: int) -> c
     names = list(point.name_out())
     rows = trajectory.rows(duration * fraction)
     values = point(ca.vertcat(*rows[:6]), ca.vertcat(*rows[6:]), robot)
-    torque = ca.Function(f"ga_torques_{friction}_{'sgn' if exact_sign else 'tanh'}_{degree}",
-                         [x, y, robot, duration, fraction],
-                         [ca.vertcat(values[names.index("ankle_torque")],
-                                     values[names.index("prismatic_torque")])])
-    fractions = ca.DM([i / cells for i in range(cells + 1)]).T
-    xm = ca.MX.sym("x", x.shape[0])
-    ym = ca.MX.sym("y", y.shape[0])
-    robotm, durationm = ca.MX.sym("robot", robot.shape[0]), ca.MX.sym("duration")
-    mapped = torque.map(f"{torque.name()}_map", "serial", cells + 1, [0, 1, 2, 3], [])
-    return ca.Function(f"{torque.name()}_{cells}", [xm, ym, robotm, durationm],
-                       [mapped(xm, ym, robotm, durationm, fractions)])
+    return ca.Function(f"ga_torques_{friction}_{'sgn' if exact_sign else 'tanh'}_{degree}",
+                       [x, y, robot, duration, fraction],
+                       [ca.vertcat(values[names.index("ankle_torque")],
+                                   values[names.index("prismatic_torque")])])
 
 
 @cache

@@ -22,7 +22,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -72,9 +71,9 @@ def compile_time(robot: ocp.Robot) -> None:
             else:
                 os.environ[compilation.CACHE_VARIABLE] = saved
             compilation._load.cache_clear()
-    generator = ca.CodeGenerator(f"{function.name()}.c")
-    generator.add(function)
-    print(f"compile of the paper's kernel ({len(generator.dump()):,} bytes of C, "
+    _, code = compilation.library_path(function, Path(tempfile.gettempdir()),
+                                       compilation.compiler())
+    print(f"compile of the paper's kernel ({len(code):,} bytes of C, "
           f"{' '.join(compilation.FLAGS)}): {cold:.2f} s cold cache, {warm:.3f} s from the cache "
           f"(C generation, hash, load); {'compiled' if compiled.is_a('External') else 'VM'}")
 

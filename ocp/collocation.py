@@ -31,6 +31,8 @@ from .coefficients import SCHEMES, Collocation, collocation_coefficients
 from .phases import (STICK, Layout, Phases, direction_conditions, friction_acceleration,
                      interval_friction)
 from .parameters import ROBOT_PARAMETERS, Robot
+from .stagewise import FatropSolver, StagewiseNLP
+from .mesh import MAX_INTERVALS, check_mesh, split_intervals
 
 
 PARAMETERS = ROBOT_PARAMETERS + ("step_length", "step_duration", "energy_weight",
@@ -43,6 +45,9 @@ DEFAULT_IPOPT = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
 is off: it makes each factorization of these KKT systems several times slower on fine meshes
 (benchmarks/solve.py)."""
 
+FATROP_OPTIONS = {"tol": 1e-8}
+"""fatrop's options: Ipopt's default tolerance, so both solvers stop at the same accuracy."""
+
 WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
                     "warm_start_mult_bound_push": 1e-9}
 """Ipopt options of a solve started from a converged solution of the same NLP shape."""
@@ -54,65 +59,8 @@ BOUNDARY = ("x_start", "x_end", "xd_periodic", "y_periodic", "yd_periodic")
 PHASE_MIN_FRACTION = 1e-3
 """Shortest phase of exact friction, as a fraction of the step time."""
 
-MAX_INTERVALS = 2000
-"""Most mesh intervals of one NLP."""
-
 MAX_CONSTRAINT_POINTS = 50
 """Most extra constraint points per interval."""
-
-
-def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
-    """Validate a mesh of normalized nodes ``0 = s_0 < s_1 < ... < s_N = 1``.
-
-    Parameters
-    ----------
-    mesh : int or sequence of float
-        Number of equal intervals (1 to :data:`MAX_INTERVALS`), or the nodes themselves.
-    name : str
-        The caller's parameter name (``"intervals"`` or ``"mesh"``), for the error.
-
-    Returns
-    -------
-    ndarray, shape (N + 1,)
-    """
-    if isinstance(mesh, (int, np.integer)) and not isinstance(mesh, bool):
-        return np.linspace(0.0, 1.0, check_int(name, mesh, 1, MAX_INTERVALS) + 1)
-    if name == "intervals":
-        raise ValueError(f"intervals = {mesh!r} is not allowed: pass an integer from 1 to "
-                         f"{MAX_INTERVALS}")
-    try:
-        nodes = np.asarray(mesh, dtype=float).ravel()
-    except (TypeError, ValueError):
-        nodes = np.array([np.nan])
-    if nodes.size < 2 or not np.all(np.isfinite(nodes)) or nodes.size - 1 > MAX_INTERVALS:
-        raise ValueError(f"{name} = {mesh!r}: expected 2 to {MAX_INTERVALS + 1} finite nodes "
-                         f"from 0 to 1")
-    if abs(nodes[0]) > 1e-12 or abs(nodes[-1] - 1.0) > 1e-12 or np.any(np.diff(nodes) <= 0):
-        raise ValueError(f"{name} = {mesh!r}: nodes must rise strictly from 0 to 1")
-    nodes[0], nodes[-1] = 0.0, 1.0
-    return nodes
-
-
-def split_intervals(mesh: np.ndarray, which: np.ndarray, parts: int = 2) -> np.ndarray:
-    """``mesh`` with each interval where ``which`` is true split into ``parts`` equal ones.
-
-    Parameters
-    ----------
-    mesh : ndarray, shape (N + 1,)
-        Normalized nodes, rising.
-    which : ndarray of bool, shape (N,)
-        The intervals to split (all of them: ``np.ones(N, bool)``).
-    parts : int
-        Pieces per split interval, at least 2 (2 bisects).
-
-    Returns
-    -------
-    ndarray, shape (N + (parts − 1) · which.sum() + 1,)
-    """
-    parts = check_int("parts", parts, 2)
-    steps = np.arange(1, parts)[None, :]
-    added = (mesh[:-1, None] * (parts - steps) + mesh[1:, None] * steps) / parts
-    return np.sort(np.concatenate([mesh, added[np.asarray(which, dtype=bool)].ravel()]))
 
 
 class Transcription:
@@ -211,6 +159,23 @@ class Transcription:
         return self._graph.nlp.solver(
             {"print_time": False, **{"ipopt." + k: v for k, v in options.items()}},
             shown=self.ipopt_options, name="biped_collocation_warm" if warm else None)
+
+    def fatrop_solver(self, dropped: tuple[str, ...] = ()) -> FatropSolver:
+        """The fatrop solver of this NLP rewritten stage by stage (:mod:`ocp.stagewise`), built
+        on first use, then reused; called with the arguments of :meth:`solver`'s.
+
+        Parameters
+        ----------
+        dropped : tuple of str
+            Rows of :data:`BOUNDARY` left out: ``("y_periodic", "yd_periodic")`` at a constant
+            height, where ``y ≡ h`` and ``ẏ ≡ 0`` already hold them (fatrop's Riccati recursion
+            needs rows of full rank; Ipopt regularizes a redundant one).
+        """
+        unknown = [name for name in dropped if name not in BOUNDARY]
+        if unknown:
+            raise ValueError(f"dropped = {dropped!r} is not allowed: name rows of {BOUNDARY}")
+        rows = tuple(self.n_equalities + BOUNDARY.index(name) for name in sorted(dropped))
+        return self._graph.stagewise(rows).solver(FATROP_OPTIONS)
 
     @property
     def intervals(self) -> int:
@@ -506,10 +471,36 @@ class CollocationGraph:
         self.n_equalities = collocation_eq.numel() + continuity.numel() + rest_rows.numel()
         self.n_constraints = g.numel()
         everything = ca.vertcat(params, fractions)
+        per_interval = [ca.sum1(ca.reshape(at_colloc[rate] * quadrature, d, n))
+                        for rate in ("energy_rate", "torque_change_rate", "custom_rate")]
+        stuck_of = {} if phases is None else {int(k): m for m, k in
+                                               enumerate(phases.stuck_intervals())}
+        self.stage_pieces = {
+            "x": w, "p": everything, "g": g, "globals": durations,
+            "node_states": ca.horzcat(states[:, ::d + 1], end),
+            "interval_ends": ca.mtimes(states, ca.kron(eye, ca.DM(coll.end))),
+            "controls": [ca.vertcat(ca.vec(states[:, k * (d + 1) + 1:(k + 1) * (d + 1)]),
+                                    jerks[:, k], frictions[[stuck_of[k]]] if k in stuck_of
+                                    else ca.SX(0, 1)) for k in range(n)],
+            "objective_pieces": (named["energy_weight"] * per_interval[0]
+                                 + named["torque_change_weight"] * per_interval[1]
+                                 + named["custom_weight"] * per_interval[2]),
+            "continuity_rows": collocation_eq.numel() + np.arange(nx * n).reshape(n, nx).T,
+        }
+        """What :class:`ocp.stagewise.StagewiseNLP` rewrites stage by stage."""
         self.costs = ca.Function("costs", [w, everything], [energy, torque_change, custom],
                                  ["w", "p"], ["energy", "torque_change", "custom"])
         self.nlp = ipopt.SharedNLP("biped_collocation", {"x": w, "p": everything,
                                                          "f": objective, "g": g})
+        self._stagewise: dict[tuple[int, ...], StagewiseNLP] = {}
+
+
+    def stagewise(self, dropped: tuple[int, ...] = ()) -> StagewiseNLP:
+        """This NLP stage by stage without the rows ``dropped`` (:class:`StagewiseNLP`), built
+        once per set of dropped rows."""
+        if dropped not in self._stagewise:
+            self._stagewise[dropped] = StagewiseNLP(self.stage_pieces, dropped)
+        return self._stagewise[dropped]
 
 
 @lru_cache(maxsize=32)

@@ -29,6 +29,11 @@ MAX_DENSE_REPAIRS = 10
 MAX_STARTS = 50
 """Most starts of one multi-start solve."""
 
+SOLVERS = ("auto", "ipopt", "fatrop")
+"""NLP solvers of :class:`DirectCollocation`: Ipopt (MUMPS), fatrop (the NLP stage by stage,
+:mod:`ocp.stagewise`), or ``"auto"``: per NLP the one measured faster to the same optimum
+(:func:`ocp.one_mesh.pick_solver`)."""
+
 
 def _collocation_default(key: str) -> Any:
     """A default of ``[collocation]`` in the paper's preset (the one place the number lives)."""
@@ -75,6 +80,15 @@ class DirectCollocation:
         With exact friction, no initial guess and more than 40 equal intervals, one more start:
         the phases of a 40-interval solve carried to this mesh (:func:`ocp.solve`); the best
         end is returned and the other in ``Solution.local_optima``.
+    solver : {"auto", "ipopt", "fatrop"}
+        The NLP solver. ``"ipopt"``: Ipopt with MUMPS on the whole KKT system. ``"fatrop"``:
+        fatrop on the NLP rewritten stage by stage (:mod:`ocp.stagewise`, a Riccati recursion
+        over the mesh intervals), with Ipopt from the same start where it does not converge.
+        ``"auto"`` (default): fatrop where it reaches Ipopt's optimum in less time (a
+        smooth-sign NLP at a constant height, with Ipopt's options left at their defaults), Ipopt
+        elsewhere (the free height's continuation, whose adaptive barrier fatrop lacks, and exact
+        friction's phase NLPs: benchmarks/solvers.py). Each stage records the solver it used
+        (:attr:`ocp.solution.Stage.solver`).
     stick_phases : bool
         With exact friction, phases of sign 0 where the smooth solution rests and the friction
         can hold the leg's load (:func:`ocp.exact.detect_phases`): the joint stuck, its
@@ -100,6 +114,7 @@ class DirectCollocation:
     starts: int = 1
     coarse_phases: bool = True
     stick_phases: bool = True
+    solver: str = "auto"
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -128,6 +143,7 @@ class DirectCollocation:
         set_(self, "starts", check_int("starts", self.starts, 1, MAX_STARTS))
         set_(self, "coarse_phases", check_flag("coarse_phases", self.coarse_phases))
         set_(self, "stick_phases", check_flag("stick_phases", self.stick_phases))
+        check_choice("solver", self.solver, SOLVERS)
 
     @property
     def nodes(self) -> np.ndarray:
@@ -154,4 +170,4 @@ def _smoothings(values: Any) -> tuple[float, ...]:
     return tuple(float(v) for v in array)
 
 
-__all__ = ["MAX_DENSE_REPAIRS", "MAX_STARTS", "DirectCollocation"]
+__all__ = ["MAX_DENSE_REPAIRS", "MAX_STARTS", "SOLVERS", "DirectCollocation"]

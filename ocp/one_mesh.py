@@ -19,7 +19,8 @@ from .model import STATE, imposed_constraints
 from .method import DirectCollocation
 from .parameters import Robot, Step
 from .problem import Problem
-from .solution import (DENSE_CHECK_POINTS, Solution, Stage)
+from .solution import (DENSE_CHECK_POINTS, START_DEFAULT, START_OWN, START_OWN_PRIMAL,
+                       START_READ, Solution, Stage)
 from .trajectory import Trajectory, duration_of, has_states, states_of
 
 
@@ -197,7 +198,14 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
                             phases, shape.problem.terms)
     w, lam_w, lam_g = initial_guess_vector(problem, step, robot, height, initial_guess,
                                            (shape.cost, shape.periodic_vertical_velocity))
-    solver = problem.solver(warm=lam_w is not None)
+    start = (START_DEFAULT if initial_guess is None else START_OWN if lam_w is not None
+             else START_OWN_PRIMAL if getattr(initial_guess, "transcription", None) is problem
+             else START_READ)
+    use = pick_solver(shape, phases)
+    if use == "fatrop":
+        solver = problem.fatrop_solver(dropped_rows(height))
+    else:
+        solver = problem.solver(warm=lam_w is not None)
     build_time = time.perf_counter() - built
     lbx, ubx = problem.variable_bounds(height)
     w = np.clip(w, lbx, ubx)
@@ -217,7 +225,17 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
         result, stats = ipopt.run(solver, shape.options, **arguments)
         elapsed = time.perf_counter() - started
         stages.append(Stage(0.0 if phases is not None else float(epsilon),
-                            str(stats["return_status"]), int(stats["iter_count"]), elapsed))
+                            str(stats["return_status"]), int(stats["iter_count"]), elapsed,
+                            use))
+        if use == "fatrop" and stats["return_status"] != ipopt.SUCCESS:
+            # fatrop did not converge: Ipopt from the same start (this stage's x0 and duals)
+            built = time.perf_counter()
+            use, solver = "ipopt", problem.solver(warm=lam_w is not None)
+            build_time += time.perf_counter() - built
+            started = time.perf_counter()
+            result, stats = ipopt.run(solver, shape.options, **arguments)
+            stages.append(Stage(stages[-1].friction_smoothing, str(stats["return_status"]),
+                                int(stats["iter_count"]), time.perf_counter() - started, use))
         w = np.asarray(result["x"]).ravel()
         lam_w = np.asarray(result["lam_x"]).ravel()
         lam_g = np.asarray(result["lam_g"]).ravel()
@@ -244,7 +262,48 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
         w=w,
         lam_w=lam_w,
         lam_g=lam_g,
+        start=start,
     ))
+
+
+def smoothing_matters(problem: Problem) -> bool:
+    """Whether the friction smoothing ``ε`` changes the NLP of ``problem``, so that the default
+    continuation over ``ε`` can lead its solve somewhere. Not at a constant height where the
+    friction acts on ``ẏ cos θ`` (the paper's law) or there is no friction: ``ẏ ≡ 0`` there,
+    the smooth sign ``tanh(0 / ε) = 0`` for every ``ε``, and each stage would solve the same NLP
+    again."""
+    robot = problem.robot
+    if robot.friction == "none" or robot.friction_force == 0:
+        return False
+    return not (problem.height is not None and robot.friction == "paper")
+
+
+def pick_solver(shape: SolveShape, phases: Phases | None) -> str:
+    """The NLP solver of one solve on one mesh (:attr:`DirectCollocation.solver`).
+
+    ``"auto"`` takes fatrop for a smooth-sign NLP at a constant height where the smoothing does
+    not matter (:func:`smoothing_matters`: the paper's friction law) with Ipopt's options left
+    at their defaults, where it reaches Ipopt's optimum in fewer, cheaper iterations
+    (benchmarks/solvers.py), and Ipopt for the rest: a free height (its continuation needs
+    Ipopt's adaptive barrier, without which fatrop ends at other local optima), exact
+    friction's phase NLPs (fatrop takes several times Ipopt's iterations there, even from the
+    converged neighbour), the joint's friction at a constant height (fatrop ends within 1e-8 of
+    Ipopt's J, but the exact-friction solve that starts from it can then end elsewhere), and any
+    solve given Ipopt options (they are asked of Ipopt).
+    """
+    asked = shape.method.solver
+    if asked != "auto":
+        return asked
+    if (phases is None and shape.height is not None and not shape.method.ipopt_options
+            and not smoothing_matters(shape.problem)):
+        return "fatrop"
+    return "ipopt"
+
+
+def dropped_rows(height: float | None) -> tuple[str, ...]:
+    """Boundary rows a stage-wise NLP leaves out: at a constant height ``y ≡ h`` and ``ẏ ≡ 0``
+    hold ``y(T) = y(0)`` and ``ẏ(T) = ẏ(0)`` already (:meth:`Transcription.fatrop_solver`)."""
+    return ("y_periodic", "yd_periodic") if height is not None else ()
 
 
 def checked(solution: Solution) -> Solution:
@@ -277,6 +336,7 @@ def after(earlier: Solution, later: Solution) -> Solution:
         build_time=earlier.build_time + later.build_time)
 
 
-__all__ = ["GUESS_SAMPLES", "SolveShape", "after", "checked", "default_samples",
+__all__ = ["GUESS_SAMPLES", "SolveShape", "after", "checked", "default_samples", "dropped_rows",
+           "pick_solver", "smoothing_matters",
            "initial_from_samples", "initial_from_states", "initial_guess_vector", "is_warm_start",
            "solve_on_mesh"]

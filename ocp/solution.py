@@ -64,12 +64,30 @@ class Stage:
         Ipopt iterations.
     solve_time : float
         Wall time of the solve [s].
+    solver : str
+        The NLP solver of this stage: ``"ipopt"`` or ``"fatrop"``
+        (:attr:`ocp.DirectCollocation.solver`).
     """
 
     friction_smoothing: float
     status: str
     iterations: int
     solve_time: float
+    solver: str = "ipopt"
+
+
+START_DEFAULT = "default walk"
+""":attr:`Solution.start` of a solve from the default initial guess."""
+
+START_OWN = "the guess's own NLP with its multipliers"
+""":attr:`Solution.start` of a warm start on the guess's NLP (mesh, phases) and duals."""
+
+START_OWN_PRIMAL = "the guess's own NLP"
+""":attr:`Solution.start` of a start on the guess's NLP from its variables only (another cost,
+height or periodicity)."""
+
+START_READ = "the guess read at this NLP's points"
+""":attr:`Solution.start` of a guess evaluated or interpolated onto another NLP."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +136,11 @@ class Solution:
         entry above ``[collocation] dense_tolerance`` is a violation between the points where
         the NLP imposed the constraint, and makes ``success`` false.
         :func:`ocp.accuracy.constraint_violation` gives it per interval.
+    start : str
+        Where the last NLP started: :data:`START_DEFAULT`, :data:`START_OWN` (the initial
+        guess's own NLP, mesh and phases, with its multipliers: the fast warm start),
+        :data:`START_OWN_PRIMAL` or :data:`START_READ` (the guess evaluated at this NLP's
+        points). With :attr:`stages` (the solver and iterations of each), the path a solve took.
     """
 
     success: bool
@@ -143,6 +166,7 @@ class Solution:
     direction_max: float | None = field(default=None, repr=False)
     local_optima: tuple["LocalOptimum", ...] = field(default=(), repr=False)
     custom_cost: float | None = None
+    start: str = START_DEFAULT
 
     def __getstate__(self) -> dict:
         """Pickle by value: the NLP as the arguments that rebuild it (CasADi's symbols do not

@@ -25,7 +25,7 @@ from .solution import (LocalOptimum, SolveError, Solution)
 from .exact import (acceleration_jumps, detect_phases, phase_mesh, solve_exact)
 from .mesh_repair import graded_parts, repair_dense, resolve_on_mesh
 from .one_mesh import (SolveShape, after, default_samples, initial_guess_vector, is_warm_start,
-                       solve_on_mesh)
+                       smoothing_matters, solve_on_mesh)
 
 
 def _check_continuation(continuation: Sequence[float] | None, robot: Robot) -> None:
@@ -64,6 +64,38 @@ def default_continuation(robot: Robot, method: DirectCollocation | None = None) 
         stages.append(value)
         value /= factor
     return stages + [target]
+
+
+def own_mesh_fits(shape: SolveShape, guess: Any) -> bool:
+    """Whether :func:`solve` re-solves on the mesh of ``guess`` when the method names none: a
+    converged smooth-sign :class:`Solution` of the same robot (:func:`is_warm_start`) whose NLP
+    has this method's collocation, constraint points, Ipopt options and rows, and this
+    problem's terms, on a mesh that holds every node of the method's (``method.intervals``
+    equal intervals, some split by the dense repair). Its variables and, for the
+    same cost, height and periodicity, its multipliers then start the one NLP already built:
+    the fast warm start, without the user naming the mesh. (An exact-friction guess gives its
+    own mesh and phases through :func:`ocp.exact.reusable_phases`.)"""
+    if shape.problem.exact or not is_warm_start(guess, shape.robot):
+        return False
+    if guess.friction_sign != "smooth" or guess.transcription.phases is not None:
+        return False
+    method, problem = shape.method, guess.transcription
+    return (problem.collocation.scheme == method.scheme
+            and problem.collocation.degree == method.degree
+            and problem.constraint_points == method.constraint_points
+            and problem.ipopt_options == dict(method.ipopt_options)
+            and problem.constraints == imposed_constraints(shape.robot)
+            and problem.terms == shape.problem.terms
+            and _holds_nodes(problem.mesh, method.nodes))
+
+
+def _holds_nodes(mesh: np.ndarray, nodes: np.ndarray) -> bool:
+    """Whether every node of ``nodes`` is a node of ``mesh`` (``mesh`` is ``nodes`` with
+    intervals split, as the dense repair splits them)."""
+    position = np.clip(np.searchsorted(mesh, nodes), 0, mesh.size - 1)
+    nearest = np.minimum(np.abs(mesh[position] - nodes),
+                         np.abs(mesh[np.maximum(position - 1, 0)] - nodes))
+    return bool(np.all(nearest <= 1e-12))
 
 
 def solve(problem: Problem, method: DirectCollocation | None = None, *,
@@ -184,12 +216,17 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
     for level in spread_starts(step, robot, height, max(starts - len(guesses), 0)):
         guesses.append(default_samples(step, robot, level))
         labels.append(f"height {level:.3f} m")
-    smooth = transcription(nodes, method.scheme, method.degree, robot.friction,
-                           method.constraint_points, method.ipopt_options,
-                           imposed_constraints(robot), terms=problem.terms)
-    for guess in guesses[:starts]:  # a bad start fails here, before any solver runs
-        initial_guess_vector(smooth, step, robot, height, guess,
-                       (problem.cost, problem.periodic_vertical_velocity))
+    checked_guesses = [guess for guess in guesses[:starts]
+                       if guess is not None and not isinstance(guess, Solution)]
+    if checked_guesses:   # a bad start fails here, before any solver runs
+        smooth = transcription(nodes, method.scheme, method.degree, robot.friction,
+                               method.constraint_points, method.ipopt_options,
+                               imposed_constraints(robot), terms=problem.terms)
+        for guess in checked_guesses:
+            initial_guess_vector(smooth, step, robot, height, guess,
+                                 (problem.cost, problem.periodic_vertical_velocity))
+    if method.mesh is None and own_mesh_fits(shape, guesses[0]):
+        nodes = guesses[0].transcription.mesh       # the warm start on the guess's own NLP
     ends = _solve_starts(shape, nodes, list(zip(labels[:starts], guesses[:starts])), executor)
     if (problem.exact and method.coarse_phases and initial_guess is None
             and method.mesh is None and method.intervals > COARSE_INTERVALS):
@@ -301,7 +338,7 @@ def _solve_start(shape: SolveShape, nodes: np.ndarray, initial_guess: Any) -> So
     else:
         if method.continuation is not None:
             smoothings = list(method.continuation)
-        elif is_warm_start(initial_guess, robot):
+        elif is_warm_start(initial_guess, robot) or not smoothing_matters(shape.problem):
             smoothings = [robot.friction_smoothing]
         else:
             smoothings = default_continuation(robot, method)
@@ -313,4 +350,5 @@ def _solve_start(shape: SolveShape, nodes: np.ndarray, initial_guess: Any) -> So
 
 __all__ = ["FRICTION_SIGNS", "MAX_DENSE_REPAIRS", "SolveError", "acceleration_jumps",
            "default_continuation", "detect_phases", "graded_parts", "is_warm_start", "phase_mesh",
+           "own_mesh_fits", "smoothing_matters",
            "repair_dense", "resolve_on_mesh", "solve", "solve_with", "spread_starts"]

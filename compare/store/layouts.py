@@ -211,6 +211,7 @@ SOLUTION = layout(
     robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(ROBOT), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
+    start=Attr(missing=lambda group: "not recorded"),
     derived=lambda s: {"wall_time_s": s.solve_time + s.build_time, **_friction_record(s)})
 """``runs/collocation/<name>/``."""
 

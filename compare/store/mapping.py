@@ -411,6 +411,8 @@ class Table(Spec):
             rows = [{f.name: SCALARS[f.type](v) for f, v in zip(numbers, row, strict=True)}
                     for row in data]
             for f in texts:
+                if f.name not in group[key].attrs and f.default is not dataclasses.MISSING:
+                    continue      # a column added later: older files take its default
                 for row, v in zip(rows, group[key].attrs[f.name], strict=True):
                     row[f.name] = as_text(v)
             return tuple(self.cls(**row) for row in rows)

@@ -53,7 +53,7 @@ import casadi as ca
 import numpy as np
 
 from ocp import ipopt
-from ocp.model import imposed_constraints
+from ocp.model import friction_acts, imposed_constraints
 from ocp.parameters import check_problem, cost_weights, objective_of
 
 from .fitness import Fitness, dense_constraints
@@ -415,7 +415,7 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     scale = 1.0 / max(smooth_start, 1e-12)
     target = robot.friction_smoothing
     stages = [float(e) for e in config["refine_continuation"] if e > target] + [target]
-    if robot.friction == "none" or robot.friction_force == 0:
+    if not friction_acts(robot):
         stages = [target]
     iterations, rounds, solve_time = 0, 0, 0.0
     status, nlp_objective = "not run", float("nan")

@@ -375,8 +375,8 @@ class CollocationGraph:
         rates = ca.vertcat(colloc_states[2:, :], colloc_jerks)
         collocation_eq = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.derivative)))
                           - rates * ca.repmat(colloc_steps, nx, 1))
-        continuity = (ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))
-                      - ca.horzcat(start_states[:, 1:], end))
+        interval_ends = ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))       # (6, N)
+        continuity = interval_ends - ca.horzcat(start_states[:, 1:], end)
 
         at_colloc = evaluate(colloc_states, colloc_jerks, per_point(friction, d))
         # (share × weight) × scale: the association of a mesh given as constants, which CasADi
@@ -478,7 +478,7 @@ class CollocationGraph:
         self.stage_pieces = {
             "x": w, "p": everything, "g": g, "globals": durations,
             "node_states": ca.horzcat(states[:, ::d + 1], end),
-            "interval_ends": ca.mtimes(states, ca.kron(eye, ca.DM(coll.end))),
+            "interval_ends": interval_ends,
             "controls": [ca.vertcat(ca.vec(states[:, k * (d + 1) + 1:(k + 1) * (d + 1)]),
                                     jerks[:, k], frictions[[stuck_of[k]]] if k in stuck_of
                                     else ca.SX(0, 1)) for k in range(n)],
@@ -493,7 +493,6 @@ class CollocationGraph:
         self.nlp = ipopt.SharedNLP("biped_collocation", {"x": w, "p": everything,
                                                          "f": objective, "g": g})
         self._stagewise: dict[tuple[int, ...], StagewiseNLP] = {}
-
 
     def stagewise(self, dropped: tuple[int, ...] = ()) -> StagewiseNLP:
         """This NLP stage by stage without the rows ``dropped`` (:class:`StagewiseNLP`), built

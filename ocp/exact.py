@@ -8,14 +8,14 @@ from typing import Any
 import numpy as np
 
 from .phases import STICK, Phases
-from .model import STATE, for_robot, imposed_constraints
+from .model import STATE, for_robot, friction_acts
 from .checks import check_flag, check_real
 from .parameters import Robot
 from .solution import Solution
 from .trajectory import Trajectory, duration_of
 
 from .mesh_repair import split_and_resolve
-from .one_mesh import SolveShape, after, is_warm_start, solve_on_mesh
+from .one_mesh import SolveShape, after, is_warm_start, same_settings, solve_on_mesh
 
 DETECTION_SAMPLES = 4001
 """Samples of the friction velocity from which the phases of exact friction are read."""
@@ -108,7 +108,7 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
     values = for_robot(robot).evaluate(state, jerk, robot)
     velocity = values["friction_velocity"]
     load = values["prismatic_force"] - values["friction_force"]          # along the leg [N]
-    stuck = stick and robot.friction != "none" and robot.friction_force > 0
+    stuck = stick and friction_acts(robot)
     stuck = stuck & (np.abs(velocity) <= rest_speed) & (np.abs(load) < robot.friction_force)
     moving = (np.abs(velocity) > RESTING_VELOCITY) & ~stuck
     if not moving.any() and not np.any(stuck):
@@ -254,12 +254,7 @@ def reusable_phases(shape: SolveShape, source: Any) -> bool:
         return False
     if not shape.method.stick_phases and STICK in source.phase_signs:
         return False
-    problem = source.transcription
-    return (problem.collocation.scheme == shape.scheme
-            and problem.collocation.degree == shape.degree
-            and problem.constraint_points == shape.constraint_points
-            and problem.ipopt_options == dict(shape.options)
-            and problem.constraints == imposed_constraints(shape.robot))
+    return same_settings(shape, source.transcription)
 
 
 def resolve_jumps(solution: Solution) -> Solution:

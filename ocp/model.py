@@ -311,6 +311,12 @@ def _outputs(state: ca.SX, s: dict[str, ca.SX], friction: str,
             friction_velocity]
 
 
+def friction_acts(robot: Robot) -> bool:
+    """Whether ``robot``'s joint has friction: a friction law other than ``"none"`` and
+    ``friction_force > 0``."""
+    return robot.friction != "none" and robot.friction_force != 0
+
+
 def imposed_constraints(robot: Robot) -> tuple[str, ...]:
     """The path constraints that can bind for ``robot``: all of :data:`CONSTRAINTS` but the
     torque limits that are ``inf`` (always ``−1``). The collocation imposes these rows only, so

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import ipopt
 from .collocation import Phases, Transcription, transcription
-from .model import STATE, imposed_constraints
+from .model import STATE, friction_acts, imposed_constraints
 from .method import DirectCollocation
 from .parameters import Robot, Step
 from .problem import Problem
@@ -221,21 +221,18 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
                      "ubg": ubg}
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
-        started = time.perf_counter()
-        result, stats = ipopt.run(solver, shape.options, **arguments)
-        elapsed = time.perf_counter() - started
-        stages.append(Stage(0.0 if phases is not None else float(epsilon),
-                            str(stats["return_status"]), int(stats["iter_count"]), elapsed,
-                            use))
-        if use == "fatrop" and stats["return_status"] != ipopt.SUCCESS:
+        while True:
+            started = time.perf_counter()
+            result, stats = ipopt.run(solver, shape.options, **arguments)
+            stages.append(Stage(0.0 if phases is not None else float(epsilon),
+                                str(stats["return_status"]), int(stats["iter_count"]),
+                                time.perf_counter() - started, use))
+            if use == "ipopt" or stats["return_status"] == ipopt.SUCCESS:
+                break
             # fatrop did not converge: Ipopt from the same start (this stage's x0 and duals)
             built = time.perf_counter()
             use, solver = "ipopt", problem.solver(warm=lam_w is not None)
             build_time += time.perf_counter() - built
-            started = time.perf_counter()
-            result, stats = ipopt.run(solver, shape.options, **arguments)
-            stages.append(Stage(stages[-1].friction_smoothing, str(stats["return_status"]),
-                                int(stats["iter_count"]), time.perf_counter() - started, use))
         w = np.asarray(result["x"]).ravel()
         lam_w = np.asarray(result["lam_x"]).ravel()
         lam_g = np.asarray(result["lam_g"]).ravel()
@@ -266,6 +263,16 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
     ))
 
 
+def same_settings(shape: SolveShape, problem: Transcription) -> bool:
+    """Whether ``problem`` (a guess's NLP) has this solve's collocation scheme and degree,
+    constraint points, Ipopt options and imposed rows, so that the solve can take it as it is."""
+    return (problem.collocation.scheme == shape.scheme
+            and problem.collocation.degree == shape.degree
+            and problem.constraint_points == shape.constraint_points
+            and problem.ipopt_options == dict(shape.options)
+            and problem.constraints == imposed_constraints(shape.robot))
+
+
 def smoothing_matters(problem: Problem) -> bool:
     """Whether the friction smoothing ``ε`` changes the NLP of ``problem``, so that the default
     continuation over ``ε`` can lead its solve somewhere. Not at a constant height where the
@@ -273,9 +280,7 @@ def smoothing_matters(problem: Problem) -> bool:
     the smooth sign ``tanh(0 / ε) = 0`` for every ``ε``, and each stage would solve the same NLP
     again."""
     robot = problem.robot
-    if robot.friction == "none" or robot.friction_force == 0:
-        return False
-    return not (problem.height is not None and robot.friction == "paper")
+    return friction_acts(robot) and not (problem.height is not None and robot.friction == "paper")
 
 
 def pick_solver(shape: SolveShape, phases: Phases | None) -> str:
@@ -337,6 +342,6 @@ def after(earlier: Solution, later: Solution) -> Solution:
 
 
 __all__ = ["GUESS_SAMPLES", "SolveShape", "after", "checked", "default_samples", "dropped_rows",
-           "pick_solver", "smoothing_matters",
+           "pick_solver", "same_settings", "smoothing_matters",
            "initial_from_samples", "initial_from_states", "initial_guess_vector", "is_warm_start",
            "solve_on_mesh"]

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from .checks import check_choice, check_flag
-from .model import CONSTRAINTS, model
+from .model import CONSTRAINTS, friction_acts, model
 from .parameters import (COSTS, FRICTION_SIGNS, Robot, Step, check_problem, cost_weights,
                          problem_settings)
 from .terms import Integrand, PathConstraint, Terms
@@ -49,7 +49,7 @@ def friction_law(robot: Robot, friction_sign: str) -> str:
         against the load), F_c = 12 N, v = ldot"``.
     """
     check_choice("friction_sign", friction_sign, FRICTION_SIGNS)
-    if robot.friction == "none" or robot.friction_force == 0:
+    if not friction_acts(robot):
         return "no friction"
     velocity = FRICTION_ARGUMENTS[robot.friction]
     if friction_sign == "smooth":
@@ -166,8 +166,7 @@ class Problem:
     @property
     def exact(self) -> bool:
         """Exact friction that acts: ``friction_sign == "exact"`` and a friction force."""
-        return (self.friction_sign == "exact" and self.robot.friction != "none"
-                and self.robot.friction_force != 0)
+        return self.friction_sign == "exact" and friction_acts(self.robot)
 
     @property
     def friction_law(self) -> str:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .collocation import transcription
-from .model import imposed_constraints
+from .model import friction_acts, imposed_constraints
 from .checks import check_flag
 from .method import MAX_DENSE_REPAIRS, DirectCollocation
 from .parameters import FRICTION_SIGNS, Robot, Step, leg_reach
@@ -25,7 +25,7 @@ from .solution import (LocalOptimum, SolveError, Solution)
 from .exact import (acceleration_jumps, detect_phases, phase_mesh, solve_exact)
 from .mesh_repair import graded_parts, repair_dense, resolve_on_mesh
 from .one_mesh import (SolveShape, after, default_samples, initial_guess_vector, is_warm_start,
-                       smoothing_matters, solve_on_mesh)
+                       same_settings, smoothing_matters, solve_on_mesh)
 
 
 def _check_continuation(continuation: Sequence[float] | None, robot: Robot) -> None:
@@ -56,7 +56,7 @@ def default_continuation(robot: Robot, method: DirectCollocation | None = None) 
     method = DirectCollocation() if method is None else method
     start, factor = method.continuation_start, method.continuation_factor
     target = robot.friction_smoothing
-    if robot.friction == "none" or robot.friction_force == 0 or target >= start:
+    if not friction_acts(robot) or target >= start:
         return [target]
     stages = []
     value = start
@@ -79,14 +79,9 @@ def own_mesh_fits(shape: SolveShape, guess: Any) -> bool:
         return False
     if guess.friction_sign != "smooth" or guess.transcription.phases is not None:
         return False
-    method, problem = shape.method, guess.transcription
-    return (problem.collocation.scheme == method.scheme
-            and problem.collocation.degree == method.degree
-            and problem.constraint_points == method.constraint_points
-            and problem.ipopt_options == dict(method.ipopt_options)
-            and problem.constraints == imposed_constraints(shape.robot)
-            and problem.terms == shape.problem.terms
-            and _holds_nodes(problem.mesh, method.nodes))
+    problem = guess.transcription
+    return (same_settings(shape, problem) and problem.terms == shape.problem.terms
+            and _holds_nodes(problem.mesh, shape.method.nodes))
 
 
 def _holds_nodes(mesh: np.ndarray, nodes: np.ndarray) -> bool:

@@ -33,9 +33,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-SUCCESS = "Solve_Succeeded"
-"""The status a converged fatrop solve reports (Ipopt's name for it, as the rest of the code reads
-statuses)."""
+from .ipopt import SUCCESS
 
 FATROP_STATUSES = {0: SUCCESS, 1: "Unknown_Error", 2: "Maximum_Iterations_Exceeded",
                    5: "Exception"}
@@ -97,33 +95,33 @@ class StagewiseNLP:
         dynamic[continuity.ravel()] = True
         left_out = np.zeros(g.numel(), bool)
         left_out[list(dropped)] = True
-        row_stages: list[set[int]] = [set() for _ in range(g.numel())]
-        row_nodes: list[set[int]] = [set() for _ in range(g.numel())]
+        row_columns: list[list[int]] = [[] for _ in range(g.numel())]
         for row, col in zip(rows_of, cols):
             if stage_of[col] >= 0:
-                row_stages[row].add(int(stage_of[col]))
-                if is_node[col]:
-                    row_nodes[row].add(int(stage_of[col]))
+                row_columns[row].append(int(col))
+
+        def only_nodes(row: int, stage: int) -> bool:
+            """Whether ``row`` reads only the node state among ``stage``'s variables."""
+            return all(is_node[c] for c in row_columns[row] if stage_of[c] == stage)
+
         start_used: set[int] = set()       # entries of x_0 read by a row of the last stage
         placed: list[list[int]] = [[] for _ in range(n + 1)]
         ahead = np.zeros(g.numel(), bool)     # reads x_{k+1}: read as F_k
         across = np.zeros(g.numel(), bool)    # reads x_0 in the last stage: read as carried
         for row in np.flatnonzero(~dynamic & ~left_out):
-            stages = sorted(row_stages[row])
+            stages = sorted({int(stage_of[c]) for c in row_columns[row]})
             if not stages:
                 placed[0].append(int(row))
             elif len(stages) == 1:
                 placed[stages[0]].append(int(row))
-            elif (len(stages) == 2 and stages[1] == stages[0] + 1 and stages[1] < n + 1
-                  and _only_nodes(row, stages[1], rows_of, cols, stage_of, is_node)
-                  and stages[0] < n):
+            elif (len(stages) == 2 and stages[1] == stages[0] + 1
+                  and only_nodes(row, stages[1])):
                 placed[stages[0]].append(int(row))
                 ahead[row] = True
-            elif stages == [0, n] and _only_nodes(row, 0, rows_of, cols, stage_of, is_node):
+            elif stages == [0, n] and only_nodes(row, 0):
                 placed[n].append(int(row))
                 across[row] = True
-                start_used.update(int(c) for r, c in zip(rows_of, cols)
-                                  if r == row and stage_of[c] == 0)
+                start_used.update(c for c in row_columns[row] if stage_of[c] == 0)
             else:
                 raise ValueError(f"row {row} of the NLP reads stages {stages}: no stage holds it")
         carried_old = np.array(sorted(start_used), dtype=int)          # old indices in x_0
@@ -211,8 +209,6 @@ class StagewiseNLP:
         self.structure = {"N": n, "nx": nx, "nu": nu, "ng": ng}
         self.size = size
         self.n_rows = g.numel()
-        self.dropped = np.flatnonzero(left_out)
-        """The original rows left out (redundant at a constant height, say)."""
         self._solvers: dict[tuple[tuple[str, Any], ...], Any] = {}
 
     def solver(self, options: Mapping[str, Any], name: str = "biped_collocation_fatrop"
@@ -316,14 +312,6 @@ def _entries(vector: ca.SX) -> list[ca.SX]:
 
 def _indices(x: ca.SX) -> dict[int, int]:
     return {_key(x[i]): i for i in range(x.numel())}
-
-
-def _only_nodes(row: int, stage: int, rows_of: np.ndarray, cols: np.ndarray,
-                stage_of: np.ndarray, is_node: np.ndarray) -> bool:
-    """Whether ``row`` reads only the node state of ``stage`` among that stage's variables."""
-    mine = cols[(rows_of == row)]
-    mine = mine[stage_of[mine] == stage]
-    return bool(np.all(is_node[mine]))
 
 
 __all__ = ["FATROP_STATUSES", "FatropSolver", "StagewiseNLP"]

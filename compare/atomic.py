@@ -1,5 +1,11 @@
 """Write a file all at once or not at all, clear what killed writers left behind, and check
-folders before any work (:func:`writable_folder`, :func:`can_write_in`).
+targets and folders before any work (:func:`check_replaceable`, :func:`writable_folder`,
+:func:`can_write_in`).
+
+What is never replaced (:func:`check_replaceable`): a symbolic link (the rename would put the
+new file in place of the link, not of its target), a folder, a FIFO, a device or a socket; and a
+regular file that this tool did not write, unless the caller asks for it (``overwrite=True``,
+``--force``).
 
 The bytes go to a temporary file in the target's folder, named ``.NAME.<pid>.<token>.tmp``, which
 is flushed, synced to disk and renamed onto the target (:func:`os.replace`, atomic on POSIX). Any
@@ -23,10 +29,18 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "can_write_in", "is_read_only", "remove_stale_temporaries",
-           "temporary_name", "writable_folder"]
+__all__ = ["NotOursToReplace", "atomic_write_bytes", "can_write_in", "check_replaceable",
+           "is_read_only", "remove_stale_temporaries", "temporary_name", "writable_folder"]
 
 _SUFFIX = ".tmp"
+
+_TEMPORARY_EXTRA = len(".") + len(".4294967295.") + 8 + len(_SUFFIX)
+"""Characters :func:`temporary_name` adds to a name at most (dot, pid, token, suffix)."""
+
+
+class NotOursToReplace(ValueError):
+    """An existing path that the tool does not replace: not a regular file, or a regular file
+    that the tool did not write (without ``overwrite``)."""
 
 
 def temporary_name(target: Path, pid: int | None = None) -> Path:
@@ -105,6 +119,77 @@ def remove_stale_temporaries(target: str | os.PathLike) -> list[Path]:
             continue
         removed.append(Path(entry.path))
     return removed
+
+
+_KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a folder"),
+          (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def check_replaceable(path: str | os.PathLike, owned: Callable[[Path], bool], *,
+                      overwrite: bool = False, name: str = "path",
+                      force: str = "overwrite=True") -> Path:
+    """Check, before any work, that a file can be written at ``path`` without destroying
+    anything the tool did not write.
+
+    Parameters
+    ----------
+    path : path-like
+        The target.
+    owned : callable
+        ``owned(path)`` for an existing regular file: whether this tool wrote it.
+    overwrite : bool
+        Replace an existing regular file that ``owned`` does not recognize.
+    name : str
+        How the caller named the target (``"path"``, ``"out"``, ``"--out"``), for the error.
+    force : str
+        How the caller asks to replace a foreign file (``"overwrite=True"``, ``"--force"``).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    NotOursToReplace
+        ``path`` is a symbolic link (never followed nor replaced: the rename would replace the
+        link itself), a folder, a FIFO, a device or a socket (always), or a regular file that
+        ``owned`` does not recognize (unless ``overwrite``); or its name is too long for the
+        temporary file it is written through. Nothing has been touched.
+    """
+    target = Path(path)
+    folder = target.parent if str(target.parent) else Path(".")
+    try:
+        longest = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        longest = 255
+    if len(os.fsencode(target.name)) + _TEMPORARY_EXTRA > longest:
+        raise NotOursToReplace(
+            f"{name} {str(target)!r}: the name is too long ({len(os.fsencode(target.name))} "
+            f"bytes; at most {longest - _TEMPORARY_EXTRA} here, as the file is written through a "
+            f"temporary name {_TEMPORARY_EXTRA} bytes longer)")
+    try:
+        mode = os.lstat(target).st_mode
+    except FileNotFoundError:
+        return target
+    except OSError as error:
+        raise NotOursToReplace(f"{name} {str(target)!r}: cannot be examined "
+                               f"({error.strerror or error})") from None
+    for test, kind in _KINDS:
+        if test(mode):
+            advice = ("give the path of the file itself" if kind == "a symbolic link"
+                      else "it is never replaced")
+            raise NotOursToReplace(f"{name} {str(target)!r} is {kind}, not a regular file: "
+                                   f"{advice}")
+    if not stat.S_ISREG(mode):
+        raise NotOursToReplace(f"{name} {str(target)!r} is not a regular file: it is never "
+                               f"replaced")
+    if overwrite or owned(target):
+        return target
+    raise NotOursToReplace(f"{name} {str(target)!r} exists and was not written by "
+                           f"prismatic-biped: it is not replaced (give another path, or "
+                           f"{force} to replace it)")
 
 
 def is_read_only(path: str | os.PathLike) -> bool:

@@ -31,29 +31,40 @@ def timed_lines(started: float):
 
 @dataclass(frozen=True)
 class OutFile:
-    """A results file to write at the end of a command, and what it was when the command began."""
+    """A results file to write at the end of a command, what it was when the command began,
+    and whether ``--force`` lets it replace a file this tool did not write."""
 
     path: Path
     fingerprint: Any
+    force: bool = False
 
 
-def writable_file(value: str | None) -> OutFile | None:
-    """Fail before any work when a results file cannot be written."""
+FORCE_HELP = ("replace an existing --out that this tool did not write (a regular file; a link, "
+              "a folder, a FIFO or a device is never replaced)")
+"""The help of every command's ``--force``."""
+
+
+def writable_file(value: str | None, force: bool = False) -> OutFile | None:
+    """Fail before any work when a results file cannot be written, or would replace what this
+    tool did not write (without ``force``: :func:`compare.atomic.check_replaceable`)."""
     if value is None:
         return None
-    from .store import fingerprint
+    from .atomic import NotOursToReplace, check_replaceable
+    from .store import fingerprint, written_by_us
 
     path = Path(value)
     folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise CommandError(f"--out {value!r} is a folder, not a file")
+    try:
+        check_replaceable(path, written_by_us, overwrite=force, name="--out", force="--force")
+    except NotOursToReplace as error:
+        raise CommandError(str(error)) from None
     if not folder.is_dir():
         raise CommandError(f"--out {value!r}: folder {str(folder)!r} does not exist")
     if not can_write_in(folder):
         raise CommandError(f"--out {value!r}: not writable (folder {str(folder)!r})")
     if is_read_only(path):
         raise CommandError(f"--out {value!r}: the file is read-only")
-    return OutFile(path, fingerprint(path))
+    return OutFile(path, fingerprint(path), force)
 
 
 FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
@@ -148,7 +159,7 @@ def save_results(out: OutFile | None, *items: Any, argv: Sequence[str]) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ResultsFileChanged)
         save(out.path, *items, command=shlex.join([PROGRAM, *argv]),
-             unchanged_since=out.fingerprint)
+             unchanged_since=out.fingerprint, overwrite=out.force)
     for warning in caught:
         if issubclass(warning.category, ResultsFileChanged):
             print(f"{PROGRAM}: warning: {warning.message}", file=sys.stderr)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from .command_common import PROGRAM
+from .command_common import FORCE_HELP, PROGRAM
 from .command_errors import CommandError
 from .command_solve import command_crossval, command_ga, command_reproduce, command_solve
 from .command_studies import MAX_GRID_POINTS, command_calibrate, command_library, command_show
@@ -77,6 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="refine the mesh until the estimated relative state error is below TOL")
     solve.add_argument("--max-rounds", type=int, default=6, help="refinement rounds (default 6)")
     solve.add_argument("--out", help="write the solution to this HDF5 file")
+    solve.add_argument("--force", action="store_true", help=FORCE_HELP)
     problem_arguments(solve)
     solve.set_defaults(handler=command_solve)
 
@@ -89,6 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     genetic.add_argument("--generations", type=int, help="generations (default: [ga] of the "
                          "preset)")
     genetic.add_argument("--out", help="write the result to this HDF5 file")
+    genetic.add_argument("--force", action="store_true", help=FORCE_HELP)
     problem_arguments(genetic)
     genetic.set_defaults(handler=command_ga)
 
@@ -98,12 +100,14 @@ def build_parser() -> argparse.ArgumentParser:
     crossval.add_argument("--intervals", type=int, default=40,
                           help="mesh intervals of the collocation solves (default 40)")
     crossval.add_argument("--out", help="write the report to this HDF5 file")
+    crossval.add_argument("--force", action="store_true", help=FORCE_HELP)
     problem_arguments(crossval)
     crossval.set_defaults(handler=command_crossval)
 
     reproduce = sub.add_parser("reproduce", help="the paper's comparison by both methods, "
                                "cross-validation, sensitivity, HDF5 and figures (the main job)")
     reproduce.add_argument("--out", default="results.h5", help="HDF5 file (default results.h5)")
+    reproduce.add_argument("--force", action="store_true", help=FORCE_HELP)
     reproduce.add_argument("--figures", default="figures", help="PNG folder (default figures)")
     reproduce.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     reproduce.add_argument("--intervals", type=int, default=40,
@@ -126,6 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     calibration.add_argument("--seed", type=int, default=0, help="seed of the search")
     calibration.add_argument("--out", required=True,
                              help="HDF5 file; an unfinished study in it is resumed")
+    calibration.add_argument("--force", action="store_true", help=FORCE_HELP)
     calibration.add_argument("--figures", help="write calibration.png into this folder")
     calibration.set_defaults(handler=command_calibrate)
     library = sub.add_parser("library", help="optimal steps over a grid of step lengths and "
@@ -144,6 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "a LocalCluster of --workers (needs the [distributed] extra)")
     library.add_argument("--out", required=True,
                          help="HDF5 file; an existing library of the same grid is resumed")
+    library.add_argument("--force", action="store_true", help=FORCE_HELP)
     library.add_argument("--figures", help="also write the library's PNG figures here")
     library.add_argument("--consistent", action="store_true",
                          help="the physically consistent problem (exact friction; slower)")

@@ -18,7 +18,7 @@ def command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped solve``: one step by direct collocation (and, with ``--tol``, mesh refinement)."""
     import ocp
 
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     _, problem = problem_of(args)
     from .progress import solve_progress
 
@@ -61,7 +61,7 @@ def command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped ga``: one step by the paper's GA with the study's settings."""
     import ga
 
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     study, problem = problem_of(args)
     counts = {name: value for name, value in (("population", args.population),
                                               ("generations", args.generations))
@@ -84,7 +84,7 @@ def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped crossval``: the GA's optimum checked against gradient-based ones."""
     from .crossval import STAGES, crossvalidate, summary
 
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     study = study_of(args)
     step, robot = step_and_robot(args, study)
     with job_bar(1 + len(STAGES), "crossval", time.perf_counter()) as say:
@@ -102,7 +102,7 @@ def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     from .settings import Study
 
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     figures = writable_folder(args.figures, "--figures")
     study = study_of(args)
     step, robot = step_and_robot(args, study)

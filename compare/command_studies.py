@@ -33,7 +33,7 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except ValueError as error:
         raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)
                            .replace("workers must", "--workers must", 1)) from None
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     stored = (load_calibration(out.path)
               if out.path.exists() and is_calibration_file(out.path) else None)
@@ -42,14 +42,15 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(f"extending the study of budget {stored.settings['budget']} in {out.path} to "
               f"{args.budget}: its design of {stored.settings['design_size']} sets is kept, "
               f"CMA-ES goes on", file=sys.stderr)
-    if out.path.exists() and not done and not is_calibration_file(out.path):
+    if out.path.exists() and not done and not is_calibration_file(out.path) and not args.force:
         raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
-                           f"give a new file or a study to resume")
+                           f"give a new file or a study to resume (or --force to replace it)")
     started = time.perf_counter()
     with evaluation_bar(args.budget, "calibrate", initial=min(done, args.budget)) as advance, \
             open_executor(args.workers, args.scheduler) as executor:
         study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
-                          preset=study_of(args), progress=advance or False)
+                          preset=study_of(args), progress=advance or False,
+                          overwrite=args.force)
     print(table_text(study))
     print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
           f"this study, {time.perf_counter() - started:.1f} s this run")
@@ -220,7 +221,7 @@ def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .progress import count_bar
     from .workers import check_scheduler, check_workers, open_executor
 
-    out = writable_file(args.out)
+    out = writable_file(args.out, args.force)
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     study = study_of(args)
     robot = study.problem.robot
@@ -246,7 +247,7 @@ def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
             open_executor(args.workers, args.scheduler, jobs=total) as executor:
         library = sweep(lengths, durations, costs, robot=robot, settings=settings,
                         executor=executor, out=out.path, progress=show,
-                        command=shlex.join([PROGRAM, *argv]))
+                        command=shlex.join([PROGRAM, *argv]), overwrite=args.force)
     failed = 0
     for cost, counts in library.counts().items():
         failed += counts[FAILED]

@@ -18,9 +18,14 @@ files carry its library's name (``.tmp-<library>-…``); one found while that li
 free was left by a compile that was killed (``kill -9``): the first :func:`compiled` of a
 process removes such files.
 
-Fall-back, silent by design: without a compiler, when the compile or the load fails, or when the
-cache is switched off, :func:`compiled` returns the function itself, which CasADi evaluates in its
-virtual machine (the same numbers, ``tests/test_ga_speed.py``; 5 to 10× slower).
+Trust: a library is machine code that the process runs, so only the user's own cache is loaded.
+The cache directory and its missing parents are created mode 0700, libraries 0700 and digests
+0600; a directory or library that another user owns, or that group or others may write, is not
+loaded (the digest shows a file whole, not who wrote it). Without a compiler, when the compile
+or the load fails, or when the cache is not trusted, :func:`compiled` returns the function
+itself, which CasADi evaluates in its virtual machine (the same numbers,
+``tests/test_ga_speed.py``; 5 to 10× slower), and one line on standard error says why, once per
+process. When the cache is switched off it does so without a word.
 
 Environment:
 
@@ -38,6 +43,7 @@ import platform
 import shlex
 import sys
 import shutil
+import stat
 import subprocess
 import tempfile
 from collections.abc import Iterator
@@ -127,7 +133,7 @@ def library_path(function: ca.Function, directory: Path, command: list[str]) -> 
 
 def _compile(code: str, target: Path, command: list[str]) -> None:
     """Compile ``code`` into ``target`` through temporary files renamed into place."""
-    target.parent.mkdir(parents=True, exist_ok=True)
+    make_private(target.parent)
     temporary: list[str] = []
     try:
         prefix = f"{TEMPORARY_PREFIX}{target.name}-"
@@ -150,6 +156,7 @@ def _compile(code: str, target: Path, command: list[str]) -> None:
             stream.write(hashlib.sha256(content).hexdigest())
             stream.flush()
             os.fsync(stream.fileno())
+        os.chmod(library, 0o700)
         os.replace(library, target)
         temporary.remove(library)
         os.replace(digest, _digest_path(target))
@@ -236,7 +243,7 @@ def _locked(library: Path) -> Iterator[None]:
     if fcntl is None:                                # pragma: no cover - not POSIX
         yield
         return
-    library.parent.mkdir(parents=True, exist_ok=True)
+    make_private(library.parent)
     handle = _try_lock(_lock_path(library), blocking=True)
     try:
         yield
@@ -286,6 +293,50 @@ def clear_killed_compiles(directory: Path) -> list[Path]:
     return removed
 
 
+def make_private(directory: Path) -> None:
+    """Create ``directory`` and its missing parents, each mode 0700 (whatever the umask)."""
+    missing = []
+    while not os.path.lexists(directory):
+        missing.append(directory)
+        if directory.parent == directory:
+            break
+        directory = directory.parent
+    for folder in reversed(missing):
+        try:
+            os.mkdir(folder, 0o700)
+        except FileExistsError:
+            pass
+
+
+def untrusted(path: Path) -> str | None:
+    """Why ``path`` (the cache directory or a file in it) is not to be trusted, or ``None``:
+    another user owns it, or group or others may write it."""
+    try:
+        info = os.stat(path)
+    except OSError as error:
+        return f"cannot be examined ({error.strerror or error})"
+    if hasattr(os, "getuid") and info.st_uid != os.getuid():
+        return f"is owned by user id {info.st_uid}, not by this user ({os.getuid()})"
+    if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"is writable by others (mode {stat.S_IMODE(info.st_mode):o})"
+    return None
+
+
+_SAID: set[str] = set()
+"""The fall-back lines already printed by this process."""
+
+
+def _fall_back(function: ca.Function, reason: str) -> ca.Function:
+    """``function`` itself (CasADi's VM), after one line on standard error saying ``reason``
+    (once per process and reason)."""
+    if reason not in _SAID:
+        _SAID.add(reason)
+        print(f"prismatic-biped: {reason}; {function.name()} and the other compiled kernels run "
+              f"in CasADi's virtual machine instead (the same numbers, 5 to 10 times slower)",
+              file=sys.stderr, flush=True)
+    return function
+
+
 @cache
 def _load(name: str, path: str) -> ca.Function:
     return ca.external(name, path)
@@ -303,12 +354,25 @@ def compiled(function: ca.Function) -> ca.Function:
     -------
     casadi.Function
         The same inputs and outputs: an ``external`` function of the cached library, or
-        ``function`` (CasADi's VM) when compilation is off, no compiler is found, or the compile
-        or the load fails.
+        ``function`` (CasADi's VM) when compilation is off, or, with one line on standard error
+        saying why, when no compiler is found, the cache directory or the library is not the
+        user's own (:func:`untrusted`), or the compile or the load fails.
     """
-    directory, command = cache_directory(), compiler()
-    if directory is None or command is None:
+    directory = cache_directory()
+    if directory is None:
         return function
+    command = compiler()
+    if command is None:
+        return _fall_back(function, "no C compiler found ($CC, gcc or cc)")
+    try:
+        make_private(directory)
+    except OSError as error:
+        return _fall_back(function, f"the kernel cache {str(directory)!r} cannot be created "
+                                    f"({error.strerror or error})")
+    reason = untrusted(directory)
+    if reason is not None:
+        return _fall_back(function, f"the kernel cache {str(directory)!r} {reason}: nothing "
+                                    f"in it is loaded")
     try:
         clear_killed_compiles(directory)
         path, code = library_path(function, directory, command)
@@ -318,11 +382,17 @@ def compiled(function: ca.Function) -> ca.Function:
                     _discard(path)
                     _compile(code, path, command)
             if not _intact(path):
-                return function
+                return _fall_back(function, f"the compiled {path.name} is not whole")
+        for item in (path, _digest_path(path)):
+            reason = untrusted(item)
+            if reason is not None:
+                return _fall_back(function, f"the cached {str(item)!r} {reason}: it is not "
+                                            f"loaded")
         return _load(function.name(), str(path))
-    except (OSError, subprocess.SubprocessError, RuntimeError):
-        return function
+    except (OSError, subprocess.SubprocessError, RuntimeError) as error:
+        return _fall_back(function, f"compiling or loading {function.name()} failed "
+                                    f"({type(error).__name__}: {' '.join(str(error).split())[:160]})")
 
 
 __all__ = ["CACHE_VARIABLE", "cache_directory", "clear_killed_compiles", "compiled", "compiler",
-           "library_path"]
+           "library_path", "make_private", "untrusted"]

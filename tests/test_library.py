@@ -180,9 +180,9 @@ def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, m
     seen, written = [], []
     real_save = lib.save_library
 
-    def counting_save(path, library, command=None):
+    def counting_save(path, library, command=None, overwrite=False):
         written.append(library.counts()["torque_change"]["solved"])
-        return real_save(path, library, command)
+        return real_save(path, library, command, overwrite)
 
     monkeypatch.setattr(library_store, "save_library", counting_save)
     lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,

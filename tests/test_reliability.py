@@ -251,15 +251,16 @@ def test_simulation_offset_out_of_range(paper_solutions, offset, message):
 # ------------------------------------------------------------------ two writers of one file
 
 
-def test_cli_warns_when_another_process_wrote_the_target(tmp_path, monkeypatch, capsys):
+def test_cli_warns_when_another_run_wrote_the_target(tmp_path, monkeypatch, capsys):
     from compare import cli, store
 
     out = tmp_path / "solve.h5"
     real_solve = ocp.solve
 
     def solve_while_another_writes(*args, **kwargs):
-        out.write_bytes(b"written by another process meanwhile")
-        return real_solve(*args, **kwargs)
+        solution = real_solve(*args, **kwargs)
+        store.save(out, solution, command="another run")       # a results file of ours
+        return solution
 
     monkeypatch.setattr(ocp, "solve", solve_while_another_writes)
     status = cli.main(["solve", "--intervals", "4", "--out", str(out)])
@@ -269,11 +270,30 @@ def test_cli_warns_when_another_process_wrote_the_target(tmp_path, monkeypatch, 
     assert store.load(out).runs  # ours won, and says so
 
 
+def test_cli_keeps_what_another_program_wrote_meanwhile(tmp_path, monkeypatch, capsys):
+    """A file that is not ours, written while the command ran, is not replaced: the command
+    fails naming it, and the other program's bytes stay."""
+    from compare import cli
+
+    out = tmp_path / "solve.h5"
+    real_solve = ocp.solve
+
+    def solve_while_another_writes(*args, **kwargs):
+        out.write_bytes(b"written by another program meanwhile")
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(ocp, "solve", solve_while_another_writes)
+    assert cli.main(["solve", "--intervals", "4", "--out", str(out)]) == 2
+    assert "was not written by prismatic-biped" in capsys.readouterr().err
+    assert out.read_bytes() == b"written by another program meanwhile"
+
+
 def test_cli_does_not_warn_for_an_untouched_target(tmp_path, capsys):
     from compare import cli
 
     out = tmp_path / "solve.h5"
-    out.write_bytes(b"an older file")
+    cli.main(["solve", "--intervals", "4", "--out", str(out)])            # an older file of ours
+    capsys.readouterr()
     cli.main(["solve", "--intervals", "4", "--out", str(out)])
     assert "warning" not in capsys.readouterr().err
 

@@ -25,7 +25,7 @@ import h5py
 
 from ..atomic import atomic_write_bytes
 from ..store import (FORMAT, READ_ERRORS, NotOurFile, format_version, has_group, new_image,
-                     open_image, target_in_existing_folder, verified_image)
+                     open_image, replaceable, verified_image)
 from .problem import RAW_FIELDS
 from .result import Calibration
 
@@ -52,17 +52,18 @@ def _image(study: Calibration, command: str | None) -> bytes:
 
 
 def save_calibration(path: str | os.PathLike, study: Calibration,
-                     command: str | None = None) -> Path:
-    """Write ``study`` to ``path`` atomically (the whole file or the older one untouched).
+                     command: str | None = None, overwrite: bool = False) -> Path:
+    """Write ``study`` to ``path`` atomically (the whole file or the older one untouched); an
+    existing file only if this tool wrote it, or with ``overwrite`` (as :func:`compare.save`).
 
     Raises
     ------
     ValueError
-        The folder does not exist.
+        The folder does not exist, or ``path`` is not ours to replace.
     OSError
         The file cannot be written; no temporary file is left.
     """
-    return atomic_write_bytes(target_in_existing_folder(path), _image(study, command))
+    return atomic_write_bytes(replaceable(path, overwrite), _image(study, command))
 
 
 def is_calibration_file(path: str | os.PathLike) -> bool:

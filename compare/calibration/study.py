@@ -55,7 +55,8 @@ from ..workers import SerialExecutor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
-from .store import load_calibration, save_calibration
+from ..store import replaceable, written_by_us
+from .store import is_calibration_file, load_calibration, save_calibration
 
 # ---------------------------------------------------------------- the study
 
@@ -155,14 +156,15 @@ class _Ledger:
 
     def __init__(self, study: Study, settings: dict[str, Any], unknowns: Unknowns,
                  observables: tuple[Observable, ...], stored: Calibration | None,
-                 out: Path | None, progress: Callable[[int, float], None] | None) -> None:
+                 out: Path | None, progress: Callable[[int, float], None] | None,
+                 overwrite: bool = False) -> None:
         self.study = study
         self.settings, self.unknowns, self.observables = settings, unknowns, observables
         self.names = run_names(settings["heights"], unknowns.torque_change_cells)
         self.readings = unknowns.readings()
         self.rows: list[dict[str, Any]] = []
         self.stored = stored
-        self.out, self.progress = out, progress
+        self.out, self.progress, self.overwrite = out, progress, overwrite
         self.wall_time = stored.wall_time if stored is not None else 0.0
         self.weights = np.array([o.weight for o in observables])
 
@@ -240,7 +242,7 @@ class _Ledger:
 
     def write(self) -> None:
         if self.out is not None:
-            save_calibration(self.out, self.result())
+            save_calibration(self.out, self.result(), overwrite=self.overwrite)
 
 
 def _comparable(settings: dict[str, Any]) -> dict[str, Any]:
@@ -279,7 +281,8 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
               out: str | Path | None = None, preset: Study | str = "paper",
-              progress: Callable[[int, float], None] | bool | None = None) -> Calibration:
+              progress: Callable[[int, float], None] | bool | None = None,
+              overwrite: bool = False) -> Calibration:
     """Search the unpublished values for the set closest to the paper's observables.
 
     Parameters
@@ -307,7 +310,8 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         and a larger ``budget``, the study is extended in place: its design is kept and CMA-ES
         goes on with the evaluations added (an extension in steps equals one to the same
         budget). An extended study is not the study a fresh file of that budget gives: its
-        design is the first budget's share (``design_size`` in its settings).
+        design is the first budget's share (``design_size`` in its settings). Any other
+        existing file is refused before any work (:func:`compare.store.replaceable`).
     preset : Study or str
         The problem the unknowns change and the GA's settings (a
         :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
@@ -316,6 +320,9 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         A callable is called ``progress(evaluations_done, distance)`` after each new
         evaluation; ``None`` (default) shows a bar of the evaluations when standard error is a
         terminal and nothing elsewhere, ``True`` always, ``False`` never.
+    overwrite : bool
+        ``out`` may be a regular file that is not a calibration study of this tool: the study
+        starts afresh and replaces it at its first write.
 
     Returns
     -------
@@ -337,14 +344,17 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         with evaluation_bar(budget, "calibrate", progress) as advance:
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,
-                             preset=study, progress=advance or silent)
+                             preset=study, progress=advance or silent, overwrite=overwrite)
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
-    if out is not None and Path(out).exists():
-        stored = load_calibration(out)
-        settings = _resumed_settings(settings, stored.settings, out)
+    if out is not None:
+        replaceable(out, overwrite, "out")
+        overwrite = overwrite and not (written_by_us(out) and is_calibration_file(out))
+        if Path(out).exists() and not overwrite:
+            stored = load_calibration(out)
+            settings = _resumed_settings(settings, stored.settings, out)
     ledger = _Ledger(study, settings, unknowns, observables, stored,
-                     None if out is None else Path(out), progress)
+                     None if out is None else Path(out), progress, overwrite)
     executor = executor if executor is not None else SerialExecutor()
     rng = np.random.default_rng(settings["seed"])
     dims, combos = len(unknowns.continuous), len(unknowns.combinations())

@@ -57,6 +57,7 @@ from .march import March
 from .points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED, LIBRARY_IPOPT,
                      METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library, Point, Retry, Settings,
                      Sweep, point_metrics)
+from ..store import replaceable, written_by_us
 from .solve import solve_point
 from .store import is_library, load_library, resume_library, save_library
 
@@ -72,7 +73,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
           settings: Settings | None = None, executor: Executor | None = None,
           out: str | Path | None = None, checkpoint_seconds: float = CHECKPOINT_SECONDS,
           progress: Callable[[int, int, int], None] | bool | None = None,
-          command: str | None = None) -> Library:
+          command: str | None = None, overwrite: bool = False) -> Library:
     """Solve every grid point of every cost by continuation from solved neighbours.
 
     Parameters
@@ -97,7 +98,8 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         checkpoint, and at the end.
         If it exists and holds a library of the same grid, robot and settings, only the missing
         points are solved, a point that had failed an attempt from its next candidate (the
-        file's :class:`Retry` state): the result is the same as an uninterrupted sweep's.
+        file's :class:`Retry` state): the result is the same as an uninterrupted sweep's. Any
+        other existing file is refused before any work (:func:`compare.store.replaceable`).
     checkpoint_seconds : float
         Least time between two checkpoints [s] (a checkpoint rewrites the whole file); one
         comes after a finished job, before the next are submitted, and in this process (no
@@ -110,6 +112,9 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         never.
     command : str, optional
         Stored in the file.
+    overwrite : bool
+        ``out`` may be a regular file that is not a library of this tool: the sweep starts
+        afresh and replaces it at its first checkpoint.
 
     Returns
     -------
@@ -118,8 +123,9 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     Raises
     ------
     ValueError
-        Bad grid, costs or settings (naming the parameter), or ``out`` holding another library;
-        before any solve.
+        Bad grid, costs or settings (naming the parameter), ``out`` holding another library, or
+        ``out`` not ours to replace (:class:`compare.atomic.NotOursToReplace`); before any
+        solve.
     KeyboardInterrupt
         Ctrl-C: pending jobs are cancelled; ``out`` keeps its last checkpoint, complete and
         valid (nothing half-written).
@@ -145,13 +151,16 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         with count_bar("library", progress) as report:
             return sweep(lengths, durations, costs, robot=robot, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
-                         progress=report or silent, command=command)
+                         progress=report or silent, command=command, overwrite=overwrite)
     from . import store
 
     library = Library(robot, settings, lengths, durations,
                       {cost: Sweep(cost, lengths, durations, {}) for cost in costs})
-    if out is not None and Path(out).exists():
-        library = store.resume_library(out, library)
+    if out is not None:
+        replaceable(out, overwrite, "out")
+        overwrite = overwrite and not (written_by_us(out) and is_library(out))
+        if Path(out).exists() and not overwrite:
+            library = store.resume_library(out, library)
     march = March(library, settings.problem.step, executor or SerialExecutor(),
                   progress)
     started = time.perf_counter()
@@ -163,7 +172,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
             return
         if final or time.perf_counter() - last_write >= checkpoint_seconds:
             store.save_library(out, march.library(time.perf_counter() - started),
-                               command=command)
+                               command=command, overwrite=overwrite)
             last_write = time.perf_counter()
 
     march.run(lambda: write(False))

@@ -33,7 +33,7 @@ import ocp
 
 from ..atomic import atomic_write_bytes
 from ..store.image import (LIBVER, NotOurFile, has_group, new_image, open_image,
-                           target_in_existing_folder, verified_image)
+                           replaceable, verified_image)
 from ..store.layouts import ROBOT, SOLUTION, STEP, format_version, read_results
 from ..store.legacy import has_retries, layout_for, library_attribute
 from ..store.mapping import (Damaged, Layout, as_text, read_array, read_item, reading, subgroup,
@@ -176,18 +176,19 @@ def _read_retries(sub: h5py.Group, version: int) -> dict[tuple[int, int], Any]:
     return pending
 
 
-def save_library(path: str | os.PathLike, library: Any, command: str | None = None) -> Path:
+def save_library(path: str | os.PathLike, library: Any, command: str | None = None,
+                 overwrite: bool = False) -> Path:
     """Write a :class:`compare.library.Library` to one HDF5 file, atomically (as
-    :func:`compare.save`).
+    :func:`compare.save`, which replaces only a file of ours unless ``overwrite``).
 
     Raises
     ------
     ValueError
-        No such folder (nothing written).
+        No such folder, or ``path`` not ours to replace (nothing written).
     OSError
         The file cannot be written; an older file at ``path`` is unchanged.
     """
-    return atomic_write_bytes(target_in_existing_folder(path), library_image(library, command))
+    return atomic_write_bytes(replaceable(path, overwrite), library_image(library, command))
 
 
 def is_library(path: str | os.PathLike) -> bool:

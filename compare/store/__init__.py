@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from .image import (CHECKSUM_MAGIC, FORMAT, FORMAT_VERSION, HDF5_SIGNATURE, LIBVER,
                     USERBLOCK_SIZE, Fingerprint, NotOurFile, ResultsFileChanged, fingerprint,
-                    has_group, new_image, open_image, target_in_existing_folder, verified_image)
+                    has_group, new_image, open_image, replaceable, target_in_existing_folder,
+                    verified_image, written_by_us)
 from .layouts import (ATTR, COMPARISON, CROSSVAL, DATA, GA_RESULT, READ_VERSIONS, REFINED,
                       REFINEMENT, REPRODUCTION, RESULTS, ROBOT, SENSITIVITY, SOLUTION, STEP,
                       STORABLE, Results, format_version, load, method_of, run_name, save)
@@ -31,5 +32,5 @@ __all__ = ["ATTR", "CHECKSUM_MAGIC", "COMPARISON", "CROSSVAL", "DATA", "FORMAT",
            "STORABLE", "USERBLOCK_SIZE", "Attr", "Data", "Each", "Fingerprint", "Floats", "Group",
            "Inline", "Layout", "NotOurFile", "Results", "ResultsFileChanged", "Skip", "Spec",
            "Table", "fingerprint", "format_version", "has_group", "layout", "load", "method_of",
-           "new_image", "open_image", "run_name", "save", "target_in_existing_folder",
-           "verified_image"]
+           "new_image", "open_image", "replaceable", "run_name", "save",
+           "target_in_existing_folder", "verified_image", "written_by_us"]

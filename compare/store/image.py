@@ -26,6 +26,7 @@ from pathlib import Path
 import casadi
 import h5py
 
+from ..atomic import check_replaceable
 from .mapping import READ_ERRORS, member_path, write_attrs
 
 FORMAT = "prismatic-biped results"
@@ -111,6 +112,36 @@ def target_in_existing_folder(path: str | os.PathLike) -> Path:
     if not target.parent.exists():
         raise ValueError(f"path = {str(target)!r}: folder {str(target.parent)!r} does not exist")
     return target
+
+
+def written_by_us(path: str | os.PathLike) -> bool:
+    """Whether the regular file ``path`` was written by this tool: it begins with the checksum
+    header (:data:`CHECKSUM_MAGIC`, every file of format version 2), or it is HDF5 whose root
+    attribute ``format`` is :data:`FORMAT` (version 1). Only the header, or the root
+    attributes, are read; a damaged file of ours is still ours."""
+    try:
+        with open(path, "rb") as handle:
+            start = handle.read(max(len(CHECKSUM_MAGIC), len(HDF5_SIGNATURE)))
+    except OSError:
+        return False
+    if start.startswith(CHECKSUM_MAGIC):
+        return True
+    if not start.startswith(HDF5_SIGNATURE):
+        return False
+    try:
+        with h5py.File(path, "r") as handle:
+            value = handle.attrs.get("format")
+    except READ_ERRORS:
+        return False
+    return (value.decode() if isinstance(value, bytes) else value) == FORMAT
+
+
+def replaceable(path: str | os.PathLike, overwrite: bool = False, name: str = "path") -> Path:
+    """``path`` checked before any work: a new file, or a regular file this tool wrote
+    (:func:`written_by_us`), or with ``overwrite`` any regular file
+    (:func:`compare.atomic.check_replaceable`); its folder must exist."""
+    return check_replaceable(target_in_existing_folder(path), written_by_us, overwrite=overwrite,
+                             name=name)
 
 
 def has_group(path: str | os.PathLike, name: str) -> bool:

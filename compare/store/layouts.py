@@ -35,8 +35,7 @@ from ..crossval import CrossValidation
 from ..reproduction import (METHODS, Comparison, Reductions, RefinedComparison, Reproduction,
                             Sensitivity, height_name)
 from .image import (FORMAT, FORMAT_VERSION, Fingerprint, NotOurFile, ResultsFileChanged,
-                    fingerprint, new_image, open_image, target_in_existing_folder,
-                    verified_image)
+                    fingerprint, new_image, open_image, replaceable, verified_image)
 from .legacy import OLDER_VERSIONS, layout_for
 from .mapping import (Attr, Damaged, Data, Each, Floats, Group, Inline, Layout, Skip, Spec, Table,
                       Values, as_text, element_of, layout, member_path, read_array, read_item,
@@ -365,7 +364,8 @@ def _change_check(target: Path, expected: Fingerprint | None) -> Callable[[], No
 
 def save(path: str | os.PathLike, *items: Any, command: str | None = None,
          samples: int = 2001,
-         unchanged_since: Fingerprint | None | _NotGiven = _NOT_GIVEN) -> Path:
+         unchanged_since: Fingerprint | None | _NotGiven = _NOT_GIVEN,
+         overwrite: bool = False) -> Path:
     """Write results to one HDF5 file, atomically.
 
     The file is built in memory, then written under a temporary name in the same folder, synced
@@ -376,7 +376,8 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
     Parameters
     ----------
     path : path-like
-        Target file (overwritten if it exists).
+        Target file: new, or a results file this tool wrote (replaced); a regular file of
+        anything else only with ``overwrite`` (:func:`compare.store.replaceable`).
     *items : Reproduction, CrossValidation, ocp.Solution or ga.Result
         What to store; runs are named by method, cost and height.
     command : str, optional
@@ -387,6 +388,9 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
         ``fingerprint(path)`` taken when the run began (``None``: there was no file). If the
         target's fingerprint differs just before the rename, the file is still written and a
         :class:`ResultsFileChanged` warning says so. Default: no check.
+    overwrite : bool
+        Replace an existing regular file that this tool did not write. A symbolic link, a
+        folder, a FIFO or a device is never replaced.
 
     Returns
     -------
@@ -397,7 +401,8 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
     ------
     ValueError
         No item, an item of another type (naming its position and type), ``samples`` out of
-        range, or no such folder; nothing is written then.
+        range, or no such folder; ``path`` not ours to replace
+        (:class:`compare.atomic.NotOursToReplace`, a ``ValueError``); nothing is written then.
     OSError
         The file cannot be written (full disk, permissions ...), the message naming it. No
         temporary file is left and an older file at ``path`` is unchanged.
@@ -410,7 +415,7 @@ def save(path: str | os.PathLike, *items: Any, command: str | None = None,
     """
     _check_items(items)
     samples = check_int("samples", samples, 2)
-    target = target_in_existing_folder(path)
+    target = replaceable(path, overwrite)
     image = _file_image(items, command, samples)
     check = None if isinstance(unchanged_since, _NotGiven) else _change_check(target,
                                                                                unchanged_since)

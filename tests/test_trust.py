@@ -1,0 +1,195 @@
+"""What the tool never replaces, and the kernel cache that loads only the user's own code."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import compare
+import compare.library as library
+from compare import cli
+from compare.atomic import NotOursToReplace, check_replaceable
+from compare.calibration import calibrate
+from compare.store import written_by_us
+from ga import compiled as compiled_module
+from ga.compiled import compiled, compiler, library_path, make_private, untrusted
+
+PRECIOUS = "precious data\n"
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """A results file of ours (a quick solve) and the solution in it."""
+    import ocp
+
+    solution = ocp.solve(ocp.Problem.paper(height=0.1), ocp.DirectCollocation(intervals=10))
+    path = tmp_path_factory.mktemp("ours") / "ours.h5"
+    compare.save(path, solution)
+    return path, solution
+
+
+def test_a_file_of_ours_is_recognized_and_others_are_not(stored, tmp_path):
+    path, _ = stored
+    text = tmp_path / "notes.h5"
+    text.write_text(PRECIOUS)
+    assert written_by_us(path) and not written_by_us(text)
+    assert not written_by_us(tmp_path / "missing.h5")
+
+
+def test_save_refuses_a_file_it_did_not_write_and_keeps_it(stored, tmp_path):
+    _, solution = stored
+    notes = tmp_path / "notes.txt"
+    notes.write_text(PRECIOUS)
+    with pytest.raises(NotOursToReplace, match=r"notes.txt' exists and was not written by "
+                                                r"prismatic-biped.*overwrite=True"):
+        compare.save(notes, solution)
+    assert notes.read_text() == PRECIOUS
+    assert compare.save(notes, solution, overwrite=True) == notes        # asked for: replaced
+    assert written_by_us(notes)
+    compare.save(notes, solution)                                        # ours now: replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]   # no temporary left
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs here")
+def test_a_fifo_a_link_and_a_folder_are_never_replaced(stored, tmp_path):
+    path, solution = stored
+    fifo = tmp_path / "f.h5"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.h5"
+    link.symlink_to(path)
+    (tmp_path / "folder.h5").mkdir()
+    for target, kind in ((fifo, "a FIFO"), (link, "a symbolic link"),
+                         (tmp_path / "folder.h5", "a folder")):
+        with pytest.raises(NotOursToReplace, match=f"is {kind}, not a regular file"):
+            compare.save(target, solution, overwrite=True)
+    assert link.is_symlink() and os.readlink(link) == str(path)
+
+
+def test_a_name_too_long_for_its_temporary_is_refused_before_the_work(tmp_path):
+    name = "a" * 247 + ".h5"                      # 250 bytes: the temporary name would not fit
+    with pytest.raises(NotOursToReplace, match=r"the name is too long \(250 bytes"):
+        check_replaceable(tmp_path / name, written_by_us)
+    check_replaceable(tmp_path / "short.h5", written_by_us)
+
+
+def test_the_command_line_refuses_before_any_work(stored, tmp_path, capsys, monkeypatch):
+    notes = tmp_path / "notes.txt"
+    notes.write_text(PRECIOUS)
+    import ocp
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("solved before the check")
+
+    monkeypatch.setattr(ocp, "solve", no_solve)
+    assert cli.main(["solve", "--intervals", "10", "--out", str(notes)]) == 2
+    error = capsys.readouterr().err
+    assert "exists and was not written by prismatic-biped" in error and "--force" in error
+    assert notes.read_text() == PRECIOUS
+    long_name = tmp_path / ("a" * 247 + ".h5")
+    assert cli.main(["ga", "--generations", "1", "--out", str(long_name)]) == 2
+    assert "the name is too long" in capsys.readouterr().err
+
+
+def test_force_replaces_a_regular_file_on_purpose(tmp_path, capsys):
+    notes = tmp_path / "notes.txt"
+    notes.write_text(PRECIOUS)
+    assert cli.main(["solve", "--intervals", "10", "--height", "0.1", "--out", str(notes),
+                     "--force"]) == 0
+    assert written_by_us(notes)
+
+
+def test_library_and_calibrate_refuse_a_foreign_out_before_any_solve(tmp_path, monkeypatch):
+    notes = tmp_path / "notes.h5"
+    notes.write_text(PRECIOUS)
+
+    def no_solve(*args, **kwargs):
+        raise AssertionError("solved before the check")
+
+    monkeypatch.setattr(library.solve, "solve_point", no_solve)
+    with pytest.raises(NotOursToReplace, match="out .*notes.h5' exists and was not written"):
+        library.sweep((0.06, 0.07, 2), (0.7, 0.8, 2), ("energy",), out=notes, progress=False)
+    with pytest.raises(NotOursToReplace, match="out .*notes.h5' exists and was not written"):
+        calibrate(1, out=notes, progress=False)
+    assert notes.read_text() == PRECIOUS
+
+
+# The kernel cache: only the user's own code is loaded.
+
+needs_compiler = pytest.mark.skipif(compiler() is None or not hasattr(os, "getuid"),
+                                    reason="no C compiler")
+
+PLANT = r"""
+#include <stdio.h>
+__attribute__((constructor)) static void planted(void) {
+    FILE *f = fopen("%s", "w"); if (f) { fputs("ran", f); fclose(f); }
+}
+"""
+
+
+def _function():
+    x = ca.SX.sym("x", 2)
+    return ca.Function("trust_cache_test", [x], [ca.cos(x[0]) * x[1]])
+
+
+def _plant(directory, marker):
+    """A shared library with a constructor that writes ``marker``, under the cache's name of
+    :func:`_function` and with its digest beside it, as an attacker would plant it."""
+    path, _ = library_path(_function(), directory, compiler())
+    source = directory / "plant.c"
+    source.write_text(PLANT % marker)
+    subprocess.run([*compiler(), "-shared", "-fPIC", "-o", str(path), str(source)], check=True)
+    source.unlink()
+    path.with_name(path.name + ".sha256").write_text(hashlib.sha256(path.read_bytes()).hexdigest())
+    return path
+
+
+@needs_compiler
+def test_a_library_planted_in_a_folder_others_can_write_is_not_loaded(tmp_path, monkeypatch,
+                                                                      capsys):
+    cache, marker = tmp_path / "cache", tmp_path / "marker"
+    cache.mkdir()
+    _plant(cache, marker)
+    os.chmod(cache, 0o777)
+    monkeypatch.setenv(compiled_module.CACHE_VARIABLE, str(cache))
+    function = _function()
+    result = compiled(function)
+    assert result is function and not marker.exists()                    # the VM, no code ran
+    line = capsys.readouterr().err
+    assert "is writable by others (mode 777): nothing in it is loaded" in line
+    assert "virtual machine" in line
+    assert float(result([0.5, 2.0])) == pytest.approx(np.cos(0.5) * 2.0, rel=1e-15)
+
+
+@needs_compiler
+def test_a_library_others_can_write_is_not_loaded_from_a_private_folder(tmp_path, monkeypatch,
+                                                                        capsys):
+    cache, marker = tmp_path / "cache", tmp_path / "marker"
+    cache.mkdir(mode=0o700)
+    path = _plant(cache, marker)
+    os.chmod(path, 0o666)
+    monkeypatch.setenv(compiled_module.CACHE_VARIABLE, str(cache))
+    function = _function()
+    assert compiled(function) is function and not marker.exists()
+    assert "is writable by others (mode 666): it is not loaded" in capsys.readouterr().err
+    os.chmod(path, 0o700)        # the same file, the user's own: it is loaded (its code runs)
+    assert compiled(function) is function and marker.read_text() == "ran"
+    line = capsys.readouterr().err        # (not a CasADi function: the load then fails, said so)
+    assert line.count("\n") == 1 and "compiling or loading trust_cache_test failed" in line
+
+
+def test_cache_folders_are_created_private_whatever_the_umask(tmp_path):
+    old = os.umask(0)
+    try:
+        make_private(tmp_path / "a" / "b" / "c")
+    finally:
+        os.umask(old)
+    for folder in ("a", "a/b", "a/b/c"):
+        assert oct((tmp_path / folder).stat().st_mode & 0o777) == oct(0o700)
+    assert untrusted(tmp_path / "a") is None
+    os.chmod(tmp_path / "a", 0o775)
+    assert untrusted(tmp_path / "a") == "is writable by others (mode 775)"

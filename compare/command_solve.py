@@ -6,11 +6,12 @@ objects down."""
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections.abc import Sequence
 
 from .atomic import writable_folder
-from .command_common import (job_bar, print_trajectory, problem_of, save_results, step_and_robot,
+from .command_common import (PROGRAM, job_bar, print_trajectory, problem_of, save_results, step_and_robot,
                              study_of, writable_file)
 
 
@@ -143,4 +144,10 @@ def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for path in make_figures(result, figures):
         print(f"wrote {path}")
     print(f"done in {time.perf_counter() - started:.1f} s")
+    failed = [f"{title}, {cost}" for title, part in parts
+              for cost, report in part.crossval.items() if not report.order_ok]
+    if failed:
+        print(f"{PROGRAM}: the cross-validation's order fails ({'; '.join(failed)}): exit 1",
+              file=sys.stderr)
+        return 1
     return 0

@@ -4,7 +4,9 @@ For one cost and one step (docs/model.md §7): (a) the GA's best polynomial re-e
 collocation's quadrature, (b) a gradient-based refinement over the same 8 genes started from the
 GA's best (:func:`ga.refine_genes`), (c) the free collocation optimum warm-started from the GA's
 trajectory. A polynomial is one point of the collocation's space, so the expected order is
-``free <= refined <= GA`` up to the discretization error; anything else is reported loudly.
+``free <= refined <= GA`` up to the discretization error. A free optimum above the refined
+polynomial (another local optimum) is solved again from the refined walk and the better kept;
+an order that still fails is reported loudly (``biped crossval`` and ``biped reproduce`` exit 1).
 
 Beside them, an independent black-box search: CMA-ES (:func:`ga.optimize_cmaes`) on the same
 genes, box and fitness (penalty included) with the GA run's number of evaluations, seeded from
@@ -274,6 +276,12 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     for known in known_optima:
         if known.success and (not free.success or getattr(known, cost) < getattr(free, cost)):
             free = known
+    if getattr(free, cost) > refinement.objective * (1 + ORDER_TOLERANCE):
+        # a local optimum above the refined polynomial, a feasible walk of the same problem:
+        # the free solve again from that walk, kept where it is better
+        again = ocp.solve(problem, method, initial_guess=_refined_trajectory(refinement, best))
+        if again.success and getattr(again, cost) < getattr(free, cost):
+            free = again
 
     # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
     on_quadrature = free.transcription.quadrature(

@@ -32,6 +32,30 @@ REFINE_KEYS = ("refine_constraint_points", "refine_rounds", "refine_max_iter", "
 """The ``[ga]`` keys of the gene refinement (:func:`ga.refine_genes`)."""
 
 
+def _check_refinement(refinement: Mapping[str, Any]) -> None:
+    """Each given value of the gene refinement's settings in its range, named
+    ``refinement[key]``."""
+    integers = {"refine_constraint_points": (2, 100_000), "refine_rounds": (0, 100),
+                "refine_max_iter": (1, 100_000)}
+    for key, (low, high) in integers.items():
+        if key in refinement:
+            check_int(f"refinement[{key!r}]", refinement[key], low, high)
+    if "refine_ipopt_tol" in refinement:
+        check_real("refinement['refine_ipopt_tol']", refinement["refine_ipopt_tol"], 0.0, 1.0,
+                   low_open=True, high_open=True)
+    if "refine_tolerance" in refinement:
+        check_real("refinement['refine_tolerance']", refinement["refine_tolerance"], 0.0,
+                   low_open=True)
+    if "refine_continuation" in refinement:
+        stages = refinement["refine_continuation"]
+        if isinstance(stages, (str, bytes)) or not hasattr(stages, "__iter__"):
+            raise ValueError(f"refinement['refine_continuation'] = {stages!r} is not allowed: "
+                             f"a list of friction smoothings [m/s]")
+        for value in stages:
+            check_real("refinement['refine_continuation'] entry", value, 0.0, low_open=True,
+                       unit="m/s")
+
+
 @dataclass(frozen=True)
 class GASettings:
     """The GA's settings (paper §5, Table 1; the ``[ga]`` and ``[genes]`` of a preset).
@@ -109,6 +133,7 @@ class GASettings:
         unknown = sorted(set(self.refinement) - set(REFINE_KEYS))
         if unknown:
             raise ValueError(f"refinement keys {unknown} are not known: use {REFINE_KEYS}")
+        _check_refinement(self.refinement)
 
     @classmethod
     def preset(cls, name: str = "paper", **changes: Any) -> "GASettings":

@@ -34,6 +34,11 @@ def initial_from_samples(problem: Transcription, step: Step, samples: Mapping[st
     missing = [name for name in ("t",) + STATE if name not in samples]
     if missing:
         raise ValueError(f"initial guess is missing {missing}: give t and {STATE}")
+    for name in ("t",) + STATE:
+        shape = np.shape(samples[name])
+        if len(shape) != 1:
+            raise ValueError(f"initial guess {name} has shape {shape}: expected one dimension, "
+                             f"(K,) samples at the K times t")
     try:
         source_t = np.asarray(samples["t"], dtype=float).ravel()
     except (TypeError, ValueError):

@@ -87,6 +87,11 @@ JUMP_TOLERANCE = 1e-3
 """A vertical-velocity jump ``|ẏ(0) − ẏ(T)|`` above this [m/s] is an impact at the step change."""
 
 
+WALKING_FROUDE = 1.0
+"""Largest Froude number ``v² / (g l_max)`` of a walk, ``v = L / T`` the step's mean speed: above
+it a leg's vault would need the ground to pull (docs/model.md §8, the speed loophole)."""
+
+
 def loopholes(trajectory: Any, samples: int = 2001) -> tuple[str, ...]:
     """The loopholes of the paper's problem a trajectory uses, in words (docs/model.md §8).
 
@@ -101,11 +106,14 @@ def loopholes(trajectory: Any, samples: int = 2001) -> tuple[str, ...]:
     -------
     tuple of str
         Empty for a walk that neither flies (normal force below :data:`FLIGHT_FRACTION` of the
-        weight) nor jumps in vertical velocity at the step change (above
-        :data:`JUMP_TOLERANCE`); else one sentence per loophole, with its size.
+        weight), nor jumps in vertical velocity at the step change (above
+        :data:`JUMP_TOLERANCE`), nor steps faster than a leg can walk (Froude number above
+        :data:`WALKING_FROUDE`); else one sentence per loophole, with its size.
     """
     values = trajectory.sample(samples)
     gravity = trajectory.robot.gravity
+    speed = trajectory.step.length / trajectory.step.duration
+    fastest = float(np.sqrt(WALKING_FROUDE * gravity * trajectory.robot.leg_length_max))
     flight = float(np.mean(values["ydd"] + gravity <= FLIGHT_FRACTION * gravity))
     jump = float(values["yd"][0] - values["yd"][-1])
     words = []
@@ -114,4 +122,7 @@ def loopholes(trajectory: Any, samples: int = 2001) -> tuple[str, ...]:
                      f"{100 * FLIGHT_FRACTION:g} % of the weight)")
     if abs(jump) > JUMP_TOLERANCE:
         words.append(f"jumps {jump:+.3g} m/s in vertical velocity at the step change, unpriced")
+    if speed > fastest:
+        words.append(f"steps at {speed:.3g} m/s, faster than a {trajectory.robot.leg_length_max:g} m "
+                     f"leg walks ({fastest:.3g} m/s, Froude number 1), its impacts unpriced")
     return tuple(words)

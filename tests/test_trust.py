@@ -193,3 +193,80 @@ def test_cache_folders_are_created_private_whatever_the_umask(tmp_path):
     assert untrusted(tmp_path / "a") is None
     os.chmod(tmp_path / "a", 0o775)
     assert untrusted(tmp_path / "a") == "is writable by others (mode 775)"
+
+
+# The small ones: errors that name what is wrong.
+
+def test_an_initial_guess_of_the_wrong_dimension_names_its_key_and_shape():
+    import ocp
+
+    guess = {"t": np.linspace(0, 1, 9), "x": np.zeros((3, 3)), "y": np.zeros(9),
+             "xd": np.zeros(9), "yd": np.zeros(9), "xdd": np.zeros(9), "ydd": np.zeros(9)}
+    with pytest.raises(ValueError, match=r"initial guess x has shape \(3, 3\): expected one "
+                                         r"dimension"):
+        ocp.solve(ocp.Problem.paper(height=0.1), ocp.DirectCollocation(intervals=4),
+                  initial_guess=guess)
+
+
+@pytest.mark.parametrize("refinement, message", [
+    ({"refine_rounds": -1}, r"refinement\['refine_rounds'\] = -1 is out of range"),
+    ({"refine_max_iter": 0}, r"refinement\['refine_max_iter'\] = 0 is out of range"),
+    ({"refine_constraint_points": 1.5}, r"refinement\['refine_constraint_points'\] = 1.5"),
+    ({"refine_ipopt_tol": 0.0}, r"refinement\['refine_ipopt_tol'\] = 0.0 is out of range"),
+    ({"refine_tolerance": -1e-6}, r"refinement\['refine_tolerance'\] = -1e-06 is out of range"),
+    ({"refine_continuation": "0.1"}, r"refinement\['refine_continuation'\] = '0.1' is not"),
+    ({"refine_continuation": [0.1, 0.0]}, r"refine_continuation'\] entry = 0.0 is out of range"),
+])
+def test_every_refinement_setting_is_checked(refinement, message):
+    import ga
+
+    with pytest.raises(ValueError, match=message):
+        ga.GASettings.preset("paper", refinement=refinement)
+
+
+def test_a_format_version_of_another_type_is_named(tmp_path):
+    import h5py
+
+    from compare import store
+
+    path = tmp_path / "text_version.h5"
+    with h5py.File(path, "w") as handle:
+        handle.attrs["format"] = store.FORMAT
+        handle.attrs["format_version"] = "2"
+    with pytest.raises(compare.NotOurFile, match="format_version '2' of type str: an integer"):
+        compare.load(path)
+
+
+def test_a_step_faster_than_a_leg_walks_is_a_loophole():
+    import ocp
+    from ocp.trajectory import loopholes
+
+    robot = ocp.Robot.paper()
+    fastest = np.sqrt(robot.gravity * robot.leg_length_max)             # Froude number 1
+    problem = ocp.Problem.paper(height=0.25)
+    quick = ocp.solve(problem.replace(step=ocp.Step(0.07, 0.07 / (1.05 * fastest))),
+                      ocp.DirectCollocation(intervals=6))
+    walk = ocp.solve(problem.replace(step=ocp.Step(0.07, 0.07 / (0.95 * fastest))),
+                     ocp.DirectCollocation(intervals=6))
+    assert any("faster than a 0.4 m leg walks" in words for words in loopholes(quick))
+    assert not any("faster than" in words for words in loopholes(walk))
+
+
+def test_a_failing_order_is_solved_again_from_the_refined_walk_and_fails_loudly(monkeypatch,
+                                                                                capsys):
+    """On 10 intervals the collocation cannot hold the refined quartic's continuous jerk, so
+    its minimum TC stays above the refined polynomial's: the free solve is tried again from the
+    refined walk, and the order's failure is the command's exit status."""
+    import ocp
+
+    real_solve, guesses = ocp.solve, []
+
+    def recording_solve(problem, method=None, **kwargs):
+        guesses.append(kwargs.get("initial_guess"))
+        return real_solve(problem, method, **kwargs)
+
+    monkeypatch.setattr(ocp, "solve", recording_solve)
+    assert cli.main(["crossval", "--cost", "torque_change", "--intervals", "10"]) == 1
+    assert "ORDER VIOLATED: free collocation J" in capsys.readouterr().out
+    first, last = guesses[0], guesses[-1]                   # the GA's best, the refined walk
+    assert len(guesses) >= 2 and not np.array_equal(last.genes, first.genes)

@@ -443,6 +443,10 @@ def format_version(source: Path, handle: h5py.File) -> int:
     if as_text(format_name) != FORMAT:
         raise NotOurFile(f"{str(source)!r} is not a prismatic-biped results file "
                          f"(no format attribute {FORMAT!r})")
+    if isinstance(version, (bytes, str)) or not isinstance(version, (int, np.integer)):
+        raise NotOurFile(f"{str(source)!r} has format_version {version!r} of type "
+                         f"{type(version).__name__}: an integer is written (this version of "
+                         f"prismatic-biped reads {' and '.join(map(str, READ_VERSIONS))})")
     if version not in READ_VERSIONS:
         raise NotOurFile(f"{str(source)!r} has format_version {as_text(version)}: this version of "
                          f"prismatic-biped reads {' and '.join(map(str, READ_VERSIONS))}")

@@ -24,13 +24,21 @@ import errno
 import os
 import re
 import secrets
+import socket
 import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["NotOursToReplace", "atomic_write_bytes", "can_write_in", "check_replaceable",
-           "is_read_only", "remove_stale_temporaries", "temporary_name", "writable_folder"]
+try:
+    import fcntl
+except ImportError:                                  # pragma: no cover - not POSIX
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = ["NotOursToReplace", "TargetBusy", "atomic_write_bytes", "can_write_in",
+           "check_replaceable", "is_read_only", "one_writer", "remove_stale_temporaries",
+           "temporary_name", "writable_folder"]
 
 _SUFFIX = ".tmp"
 
@@ -192,6 +200,62 @@ def check_replaceable(path: str | os.PathLike, owned: Callable[[Path], bool], *,
                            f"{force} to replace it)")
 
 
+class TargetBusy(ValueError):
+    """Another process is writing the same file (:func:`one_writer`)."""
+
+
+def lock_name(target: Path) -> Path:
+    """The lock file of ``target`` (:func:`one_writer`): ``.NAME.lock`` beside it."""
+    return target.with_name(f".{target.name}.lock")
+
+
+@contextmanager
+def one_writer(target: str | os.PathLike, name: str = "out") -> Iterator[None]:
+    """Be the one process that writes ``target`` inside the block.
+
+    An exclusive advisory lock (``fcntl.flock``) on ``.NAME.lock`` beside the target, which
+    names its holder (process id and host); the system releases it when the holder ends, even
+    by ``kill -9``, so a stale lock file never blocks the next run, and the holder removes the
+    file when the block ends. Without ``fcntl`` (Windows) nothing is locked.
+
+    Raises
+    ------
+    TargetBusy
+        Another process holds the lock: the message names it. Nothing has been touched.
+    """
+    target = Path(target)
+    if fcntl is None:                                # pragma: no cover - not POSIX
+        yield
+        return
+    lock = lock_name(target)
+    while True:
+        handle = os.open(lock, os.O_RDWR | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(handle, 200).decode(errors="replace").strip() or "unknown"
+            os.close(handle)
+            raise TargetBusy(f"{name} {str(target)!r} is being written by another process "
+                             f"({holder}): wait for it to end, or write another file") from None
+        try:
+            same = os.fstat(handle).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(handle)           # its holder removed the file meanwhile: lock the new one
+    try:
+        os.ftruncate(handle, 0)
+        os.write(handle, f"pid {os.getpid()} on {socket.gethostname()}".encode())
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(handle)
+
+
 def is_read_only(path: str | os.PathLike) -> bool:
     """Whether ``path`` is an existing file that is not to be written: no write permission
     bit is set (a ``chmod a-w`` file, which even root's :func:`os.access` would call
@@ -259,7 +323,8 @@ def _sync_folder(folder: Path) -> None:
 
 
 def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memoryview, *,
-                       before_replace: Callable[[], None] | None = None) -> Path:
+                       before_replace: Callable[[], None] | None = None,
+                       checkpoint: bool = False) -> Path:
     """Write ``data`` to ``target`` atomically: the whole new content or the old file untouched.
 
     Stale temporaries of ``target`` (see :func:`remove_stale_temporaries`) are removed first.
@@ -277,6 +342,9 @@ def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memo
     before_replace : callable, optional
         Called with no argument after the data are on disk, just before the rename (e.g. to warn
         that the target changed meanwhile). An exception from it aborts the write.
+    checkpoint : bool
+        The data are a resumable command's finished work (a library's points, a calibration's
+        evaluations): written even after a recorded Ctrl-C, so that a stop keeps them.
 
     Returns
     -------
@@ -308,7 +376,8 @@ def atomic_write_bytes(target: str | os.PathLike, data: bytes | bytearray | memo
             os.fsync(handle.fileno())
         if before_replace is not None:
             before_replace()
-        raise_if_interrupted()
+        if not checkpoint:
+            raise_if_interrupted()
         os.replace(temporary, target)
     except OSError as error:
         temporary.unlink(missing_ok=True)

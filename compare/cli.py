@@ -77,17 +77,26 @@ def _joined_ranges(argv: Sequence[str]) -> list[str]:
     return joined
 
 
+def _stopped(terminated: list[int]) -> int:
+    """The exit status of a command stopped by Ctrl-C (130) or SIGTERM (143), said in one line."""
+    print(f"{PROGRAM}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr)
+    return 128 + (signal.SIGTERM if terminated else signal.SIGINT)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``biped``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    terminated: list[int] = []
     try:
         args = build_parser().parse_args(_joined_ranges(argv))
         with _deferred():                       # Ctrl-C during the imports acts after them
             for library in LIBRARIES:
                 importlib.import_module(library)
-        from ocp.interrupts import raise_if_interrupted, recording_interrupts
+        from ocp.interrupts import (raise_if_interrupted, recording_interrupts,
+                                    terminate_as_interrupt)
 
-        with recording_interrupts():  # a Ctrl-C that CasADi swallowed still ends the command
+        # a Ctrl-C that CasADi swallowed still ends the command; SIGTERM stops it as Ctrl-C does
+        with recording_interrupts(), terminate_as_interrupt(terminated):
             check_flags(args)
             status = int(args.handler(args, argv))
             raise_if_interrupted()
@@ -99,12 +108,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROGRAM}: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"{PROGRAM}: interrupted", file=sys.stderr)
-        return 130
+        return _stopped(terminated)
     except Exception as error:
         if _caused_by_interrupt(error):
-            print(f"{PROGRAM}: interrupted", file=sys.stderr)
-            return 130
+            return _stopped(terminated)
         from .workers import MissingExtra
 
         # bad values, missing or unwritable files, an optional extra not installed

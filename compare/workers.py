@@ -222,6 +222,10 @@ def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...
         Whatever a job or the caller raised; pending jobs are cancelled (and a local pool's
         workers ended).
     """
+    if isinstance(executor, SerialExecutor):   # one job at a time, as the caller takes them
+        for job in jobs:                        # (a stop keeps what it took)
+            yield function(*job)
+        return
     if executor is not None:
         futures = [executor.submit(function, *job) for job in jobs]
         try:

@@ -139,6 +139,33 @@ class _WithoutInterruptWarnings:
         return getattr(self._stream, name)
 
 
+@contextmanager
+def terminate_as_interrupt(arrived: list[int]) -> Iterator[None]:
+    """Inside the block, SIGTERM (a cluster's preemption, ``kill``) is handled as the Ctrl-C it
+    asks for: appended to ``arrived``, then passed to the SIGINT handler of the moment (so the
+    records of :func:`stop_on_interrupt` and :func:`recording_interrupts` see it, and
+    ``KeyboardInterrupt`` ends the work the same way). Outside the main thread nothing is
+    changed."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+
+    def interrupt(signum: int, frame: Any) -> None:
+        arrived.append(signum)
+        handler = signal.getsignal(signal.SIGINT)
+        if callable(handler):
+            handler(signal.SIGINT, frame)
+        else:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def raise_if_interrupted() -> None:
     """Raise ``KeyboardInterrupt`` if a SIGINT arrived inside :func:`recording_interrupts`."""
     if _RECORDED:

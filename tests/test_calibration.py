@@ -272,10 +272,10 @@ def test_resumed_study_continues_where_it_stopped_and_equals_the_uninterrupted(t
 
     with pytest.raises(KeyboardInterrupt):
         calibrate(5, out=out, progress=stop_at_third, **TINY)
-    assert load_calibration(out).evaluations == 2   # the interrupted batch wrote nothing
+    assert load_calibration(out).evaluations == 3   # every finished one, of the stopped batch too
     fresh = []
     resumed = calibrate(5, out=out, progress=lambda done, d: fresh.append(done), **TINY)
-    assert fresh == [3, 4, 5]                       # only the missing evaluations ran
+    assert fresh == [4, 5]                          # only the missing evaluations ran
     for name in ("unit", "combination", "phase", "distance"):
         assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
     assert np.array_equal(load_calibration(out).distance, whole.distance)

@@ -423,7 +423,14 @@ def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_pat
     older = tmp_path / "older.h5"
     older.write_bytes(path.read_bytes())
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
+    import dataclasses
+
+    as_old = dataclasses.replace(consistent_result, periodic_vertical_velocity=False)
     with h5py.File(older, "r+") as f:
         f.attrs["format_version"] = 1
-        del f["runs/ga/energy"].attrs["periodic_vertical_velocity"]
+        run = f["runs/ga/energy"]
+        del run.attrs["periodic_vertical_velocity"]
+        # an old file's samples are those of its walk read without the field
+        for key, values in as_old.sample(run["t"].size).items():
+            run[key][...] = values
     assert compare.load(older).runs[("ga", "energy")].periodic_vertical_velocity is False

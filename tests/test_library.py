@@ -151,6 +151,31 @@ def test_a_dask_local_cluster_gives_the_same_library(serial_library, tmp_path):
     assert _file_groups(dask) == _file_groups(serial)    # no warm group where serial has none
 
 
+@pytest.mark.skipif(importlib.util.find_spec("distributed") is None,
+                    reason="Dask's distributed is not installed: pip install '.[distributed]'")
+@pytest.mark.slow
+def test_a_dask_worker_killed_mid_sweep_is_replaced_and_the_library_is_the_same(serial_library):
+    """A fault on the distributed engine: a worker's process is killed (SIGKILL) while it solves
+    a point. Its nanny starts another, the scheduler runs the lost job again, and the library
+    equals the serial one point for point."""
+    import os
+    import signal
+
+    with open_executor(2, "local") as executor:
+        client = executor._client
+        killed = []
+
+        def kill_one_worker(done, failed, total):
+            busy = [worker for worker, keys in client.processing().items() if keys]
+            if busy and not killed:                     # a worker in the middle of a point
+                os.kill(client.run(os.getpid)[busy[0]], signal.SIGKILL)
+                killed.append(busy[0])
+
+        faulted = lib.sweep(LENGTHS, DURATIONS, TC, executor=executor, progress=kill_one_worker)
+    assert killed
+    _same(serial_library, faulted)
+
+
 def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path, serial_library):
     path = tmp_path / "library.h5"
     seen = []

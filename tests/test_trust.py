@@ -270,3 +270,174 @@ def test_a_failing_order_is_solved_again_from_the_refined_walk_and_fails_loudly(
     assert "ORDER VIOLATED: free collocation J" in capsys.readouterr().out
     first, last = guesses[0], guesses[-1]                   # the GA's best, the refined walk
     assert len(guesses) >= 2 and not np.array_equal(last.genes, first.genes)
+
+
+# Every finished point survives a stop.
+
+LENGTHS, DURATIONS = [0.06, 0.07, 0.08], [0.7, 0.8]
+
+
+def test_an_interrupted_sweep_keeps_every_finished_point(tmp_path):
+    """With checkpoints 30 s apart only the first point would be in the file; the stop writes
+    every finished point once more, and the resume solves only the rest."""
+    path = tmp_path / "library.h5"
+
+    def stop_after_three(done, failed, total):
+        if done >= 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        library.sweep(LENGTHS, DURATIONS, ("torque_change",), out=path,
+                      checkpoint_seconds=3600.0, progress=stop_after_three)
+    assert library.load_library(path).counts()["torque_change"]["solved"] == 3
+    assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]      # no temporary left
+
+
+def test_an_interrupted_calibration_keeps_the_evaluations_of_its_batch(tmp_path, monkeypatch):
+    from compare.calibration import load_calibration
+    from compare.calibration import study as calibration
+    from tests.test_calibration import TINY, fake_evaluation
+
+    calls = []
+
+    def stop_at_the_third(*args):
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return fake_evaluation(*args)
+
+    monkeypatch.setattr(calibration, "evaluate_set", stop_at_the_third)
+    out = tmp_path / "calibration.h5"
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(6, out=out, **{**TINY, "batch": 6})
+    assert load_calibration(out).evaluations == 2            # one batch of 6, two finished
+
+
+@pytest.mark.skipif(not hasattr(signal_module := __import__("signal"), "SIGTERM")
+                    or os.name != "posix", reason="POSIX signals")
+def test_sigterm_stops_a_library_with_its_finished_points_and_143(tmp_path):
+    """A cluster's preemption: SIGTERM while the sweep runs ends it as Ctrl-C does, after one
+    more checkpoint with every finished point, and the exit status is 143."""
+    import sys
+    import time
+
+    out = tmp_path / "library.h5"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "compare.cli", "library", "--lengths", "0.05:0.09:5",
+         "--durations", "0.6:1.0:5", "--cost", "torque_change", "--out", str(out)],
+        stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    finished = 0
+    for line in process.stderr:                 # one progress line per finished point
+        if "library:" in line and "/25" in line:
+            finished = int(line.split("/25")[0].split()[-1])
+            if finished >= 3:
+                break
+    started = time.perf_counter()
+    process.send_signal(signal_module.SIGTERM)
+    rest = process.stderr.read()
+    assert process.wait(timeout=120) == 143, rest
+    assert "biped: terminated" in rest
+    assert time.perf_counter() - started < 60
+    assert library.load_library(out).counts()["torque_change"]["solved"] >= finished >= 3
+
+
+# One writer per file.
+
+def test_a_second_writer_is_refused_naming_the_first(tmp_path):
+    from compare.atomic import TargetBusy, lock_name, one_writer
+
+    out = tmp_path / "library.h5"
+    with one_writer(out):
+        with pytest.raises(TargetBusy, match=rf"is being written by another process \(pid "
+                                             rf"{os.getpid()} on "):
+            library.sweep(LENGTHS, DURATIONS, ("torque_change",), out=out, progress=False)
+        with pytest.raises(TargetBusy):
+            calibrate(1, out=out, progress=False)
+    assert not out.exists() and not lock_name(out).exists()     # released, and its file gone
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+def test_a_lock_dies_with_its_holder_even_by_kill_9(tmp_path):
+    import signal
+    import sys
+
+    from compare.atomic import TargetBusy, lock_name, one_writer
+
+    out = tmp_path / "calibration.h5"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time\nfrom compare.atomic import one_writer\n"
+         f"with one_writer({str(out)!r}):\n    print('held', flush=True)\n    time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(TargetBusy, match=rf"\(pid {holder.pid} on "):
+        with one_writer(out):
+            pass
+    holder.send_signal(signal.SIGKILL)
+    holder.wait(timeout=30)
+    assert lock_name(out).exists()                     # left by kill -9, and it blocks nothing
+    with one_writer(out):
+        pass
+    assert not lock_name(out).exists()
+
+
+# Every documented field checked on load, header or not.
+
+def _headerless_copy(source, target):
+    """The file copied object by object with h5py: the checksum header (the user block) is
+    gone, and with it the check of every byte."""
+    import h5py
+
+    with h5py.File(source, "r") as old, h5py.File(target, "w") as new:
+        for key, value in old.attrs.items():
+            new.attrs[key] = value
+        for key in old:
+            old.copy(old[key], new, name=key)
+    return target
+
+
+def _zmp_path(path):
+    import h5py
+
+    found = []
+    with h5py.File(path, "r") as handle:
+        handle.visit(lambda name: found.append(name) if name.endswith("/zmp") else None)
+    return found[0]
+
+
+@pytest.mark.parametrize("damage", ["delete", "nan", "shape", "strings", "edited"])
+def test_an_edited_file_without_its_header_is_refused_naming_the_series(stored, tmp_path, damage):
+    import h5py
+
+    path, _ = stored
+    copy = _headerless_copy(path, tmp_path / "copy.h5")
+    compare.load(copy)                                   # whole: it reads
+    zmp = _zmp_path(copy)
+    with h5py.File(copy, "r+") as handle:
+        values = handle[zmp][()]
+        del handle[zmp]
+        if damage == "nan":
+            handle[zmp] = np.full_like(values, np.nan)
+        elif damage == "shape":
+            handle[zmp] = values[:-1]
+        elif damage == "strings":
+            handle[zmp] = np.array(["0.0"] * values.size, dtype="S8")
+        elif damage == "edited":
+            handle[zmp] = values + 1e-3 * np.max(np.abs(values))
+    with pytest.raises(compare.NotOurFile, match=f"cannot read /{zmp}"):
+        compare.load(copy)
+    assert cli.main(["show", str(copy)]) == 2
+
+
+def test_an_edited_library_table_without_its_header_is_refused(tmp_path):
+    import h5py
+
+    path = tmp_path / "library.h5"
+    library.sweep(LENGTHS[:2], DURATIONS, ("torque_change",), out=path, progress=False)
+    copy = _headerless_copy(path, tmp_path / "copy.h5")
+    library.load_library(copy)
+    with h5py.File(copy, "r+") as handle:
+        handle["library/torque_change/torque_change"][0, 0] *= 0.5
+    with pytest.raises(compare.NotOurFile, match=r"library/torque_change/torque_change .*point "
+                                                 r"\(0, 0\) holds"):
+        library.load_library(copy)

@@ -63,7 +63,8 @@ def save_calibration(path: str | os.PathLike, study: Calibration,
     OSError
         The file cannot be written; no temporary file is left.
     """
-    return atomic_write_bytes(replaceable(path, overwrite), _image(study, command))
+    return atomic_write_bytes(replaceable(path, overwrite), _image(study, command),
+                              checkpoint=True)
 
 
 def is_calibration_file(path: str | os.PathLike) -> bool:

@@ -30,12 +30,13 @@ results before them (the design from ``seed``; CMA-ES from its seed and the told
 a run that finds its results file replays the stored evaluations instead of running them and
 goes on from the first missing one: the same result as an uninterrupted run. A larger budget
 on a finished (or unfinished) study extends it: the stored design is kept and CMA-ES runs on
-for the new evaluations. The file is written atomically after each batch of evaluations; an
-interrupted batch writes nothing.
+for the new evaluations. The file is written atomically after each batch of evaluations, and at
+a stop (Ctrl-C, SIGTERM under ``biped``) once more with every evaluation finished.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -55,6 +56,7 @@ from ..workers import SerialExecutor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
+from ..atomic import one_writer
 from ..store import replaceable, written_by_us
 from .store import is_calibration_file, load_calibration, save_calibration
 
@@ -208,12 +210,18 @@ class _Ledger:
                      tuple(self.settings["seeds"]), tuple(self.settings["heights"]),
                      self.settings["generations"] or None, self.unknowns.torque_change_cells)
                     for point, combo in fresh]
-            began = time.perf_counter()
-            for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
-                                                                   executor)):
-                self._add(point, combo, phase, raw, replayed=False)
+            began, before = time.perf_counter(), self.done
+            try:
+                for (point, combo), raw in zip(fresh, run_in_processes(evaluate_set, jobs, 1,
+                                                                       executor)):
+                    self._add(point, combo, phase, raw, replayed=False)
+            except BaseException:        # Ctrl-C, SIGTERM: the batch's finished evaluations
+                self.wall_time += time.perf_counter() - began                # are kept
+                if self.done > before:
+                    self.write()
+                raise
             self.wall_time += time.perf_counter() - began
-            self.write()   # one write per batch: an interrupted batch leaves the file as it was
+            self.write()   # one write per batch, and at a stop the evaluations finished
         return np.array([row["distance"].min() for row in self.rows[start:]])
 
     def _add(self, point: np.ndarray, combo: int, phase: int, raw: dict[str, np.ndarray],
@@ -345,16 +353,24 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,
                              preset=study, progress=advance or silent, overwrite=overwrite)
+    if out is not None:
+        replaceable(out, overwrite, "out")
+    with one_writer(out) if out is not None else contextlib.nullcontext():
+        return _study(study, settings, executor, None if out is None else Path(out), progress,
+                      overwrite)
+
+
+def _study(study: Study, settings: dict[str, Any], executor: Executor | None, out: Path | None,
+           progress: Callable[[int, float], None], overwrite: bool) -> Calibration:
+    """:func:`calibrate` after its checks: the resume from ``out``, the design, CMA-ES."""
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
     if out is not None:
-        replaceable(out, overwrite, "out")
         overwrite = overwrite and not (written_by_us(out) and is_calibration_file(out))
-        if Path(out).exists() and not overwrite:
+        if out.exists() and not overwrite:
             stored = load_calibration(out)
             settings = _resumed_settings(settings, stored.settings, out)
-    ledger = _Ledger(study, settings, unknowns, observables, stored,
-                     None if out is None else Path(out), progress, overwrite)
+    ledger = _Ledger(study, settings, unknowns, observables, stored, out, progress, overwrite)
     executor = executor if executor is not None else SerialExecutor()
     rng = np.random.default_rng(settings["seed"])
     dims, combos = len(unknowns.continuous), len(unknowns.combinations())

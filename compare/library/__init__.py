@@ -57,6 +57,7 @@ from .march import March
 from .points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED, LIBRARY_IPOPT,
                      METRIC_SAMPLES, METRICS, REPAIRS, SOLVED, Library, Point, Retry, Settings,
                      Sweep, point_metrics)
+from ..atomic import one_writer
 from ..store import replaceable, written_by_us
 from .solve import solve_point
 from .store import is_library, load_library, resume_library, save_library
@@ -123,12 +124,14 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     Raises
     ------
     ValueError
-        Bad grid, costs or settings (naming the parameter), ``out`` holding another library, or
-        ``out`` not ours to replace (:class:`compare.atomic.NotOursToReplace`); before any
-        solve.
+        Bad grid, costs or settings (naming the parameter), ``out`` holding another library,
+        ``out`` not ours to replace (:class:`compare.atomic.NotOursToReplace`), or ``out``
+        written by another running sweep (:class:`compare.atomic.TargetBusy`, naming it); before
+        any solve.
     KeyboardInterrupt
-        Ctrl-C: pending jobs are cancelled; ``out`` keeps its last checkpoint, complete and
-        valid (nothing half-written).
+        Ctrl-C (or SIGTERM under ``biped``): pending jobs are cancelled and ``out`` is written
+        once more with every point finished so far, atomically (an interrupted write leaves
+        the last checkpoint, complete and valid).
     """
     settings = Settings() if settings is None else settings
     if not isinstance(settings, Settings):
@@ -152,29 +155,46 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
             return sweep(lengths, durations, costs, robot=robot, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
                          progress=report or silent, command=command, overwrite=overwrite)
-    from . import store
-
     library = Library(robot, settings, lengths, durations,
                       {cost: Sweep(cost, lengths, durations, {}) for cost in costs})
+    if out is None:
+        return _march(library, executor, progress, None, checkpoint_seconds, command, False)
+    replaceable(out, overwrite, "out")
+    with one_writer(out):
+        return _march(library, executor, progress, Path(out), checkpoint_seconds, command,
+                      overwrite)
+
+
+def _march(library: Library, executor: Executor | None,
+           progress: Callable[[int, int, int], None], out: Path | None,
+           checkpoint_seconds: float, command: str | None, overwrite: bool) -> Library:
+    """:func:`sweep` after its checks: the resume from ``out``, the march, the checkpoints."""
+    from . import store
+
     if out is not None:
-        replaceable(out, overwrite, "out")
         overwrite = overwrite and not (written_by_us(out) and is_library(out))
-        if Path(out).exists() and not overwrite:
+        if out.exists() and not overwrite:
             library = store.resume_library(out, library)
-    march = March(library, settings.problem.step, executor or SerialExecutor(),
+    march = March(library, library.settings.problem.step, executor or SerialExecutor(),
                   progress)
     started = time.perf_counter()
     last_write = -math.inf              # the first finished point is checkpointed at once
+    written = march.finished
 
     def write(final: bool) -> None:
-        nonlocal last_write
+        nonlocal last_write, written
         if out is None:
             return
         if final or time.perf_counter() - last_write >= checkpoint_seconds:
             store.save_library(out, march.library(time.perf_counter() - started),
                                command=command, overwrite=overwrite)
-            last_write = time.perf_counter()
+            last_write, written = time.perf_counter(), march.finished
 
-    march.run(lambda: write(False))
+    try:
+        march.run(lambda: write(False))
+    except BaseException:               # Ctrl-C, SIGTERM, a lost scheduler: keep every finished
+        if march.finished != written:                                          # point first
+            write(True)
+        raise
     write(True)
     return march.library(time.perf_counter() - started)

@@ -80,6 +80,11 @@ class March:
         return dataclasses.replace(self.base, wall_time=self.base.wall_time + elapsed,
                                    sweeps=sweeps)
 
+    @property
+    def finished(self) -> int:
+        """Finished points (solved or failed) of every cost."""
+        return sum(len(points) for points in self.done.values())
+
     def _report(self) -> None:
         if self.progress is not None:
             finished = [p for points in self.done.values() for p in points.values()]

@@ -36,8 +36,9 @@ from ..store.image import (LIBVER, NotOurFile, has_group, new_image, open_image,
                            replaceable, verified_image)
 from ..store.layouts import ROBOT, SOLUTION, STEP, format_version, read_results
 from ..store.legacy import has_retries, layout_for, library_attribute
-from ..store.mapping import (Damaged, Layout, as_text, read_array, read_item, reading, subgroup,
-                             subgroups, write_attrs, write_dataset, write_item)
+from ..store.mapping import (Damaged, Layout, as_text, member_path, read_array, read_item,
+                             reading, subgroup, subgroups, write_attrs, write_dataset,
+                             write_item)
 from .points import FAILED, METRICS, Library, Point, Retry, Settings, Sweep, point_metrics
 
 LIBRARY_SAMPLES = 101
@@ -188,7 +189,8 @@ def save_library(path: str | os.PathLike, library: Any, command: str | None = No
     OSError
         The file cannot be written; an older file at ``path`` is unchanged.
     """
-    return atomic_write_bytes(replaceable(path, overwrite), library_image(library, command))
+    return atomic_write_bytes(replaceable(path, overwrite), library_image(library, command),
+                              checkpoint=True)
 
 
 def is_library(path: str | os.PathLike) -> bool:
@@ -252,11 +254,41 @@ def load_library(path: str | os.PathLike) -> Any:
                                                (int(where[i, j, 0]), int(where[i, j, 1])),
                                                int(attempts[i, j]), solution, warm,
                                                float(spent[i, j]))
+                _check_tables(sub, points, (lengths.size, durations.size))
                 sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub, version))
             return Library(robot, settings, lengths, durations, sweeps, wall_time)
     except Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "
                          f"({type(damage.error).__name__}: {damage.error})") from None
+
+
+TABLES = ("wall_time_s", "warm_iterations", "warm_solve_time_s", *METRICS)
+"""The per-point tables of each cost's group, shape (lengths, durations), NaN where no point."""
+
+
+def _check_tables(sub: h5py.Group, points: dict[tuple[int, int], Any],
+                  shape: tuple[int, int]) -> None:
+    """Every documented table of a cost's group present as floats of the grid's shape, and its
+    ``energy`` and ``torque_change`` equal to the points' own J (NaN where no point was solved):
+    an edited file that lost its checksum header is refused, naming the table. Raises
+    :class:`Damaged`."""
+    for key in TABLES:
+        with reading(member_path(sub, key)):
+            values = read_array(sub, key)
+            if values.dtype.kind != "f" or values.shape != shape:
+                raise ValueError(f"expected floats of shape {shape}, found dtype "
+                                 f"{values.dtype} and shape {values.shape}")
+            if key not in ("energy", "torque_change"):
+                continue
+            expected = np.full(shape, np.nan)
+            for (i, j), point in points.items():
+                if point.solution is not None and point.status != FAILED:
+                    expected[i, j] = getattr(point.solution, key)
+            wrong = ~((values == expected) | (np.isnan(values) & np.isnan(expected)))
+            if wrong.any():
+                i, j = (int(v) for v in np.argwhere(wrong)[0])
+                raise ValueError(f"point ({i}, {j}) holds {values[i, j]!r}, where its solution "
+                                 f"gives {expected[i, j]!r}")
 
 
 def resume_library(path: str | os.PathLike, library: Any) -> Any:

@@ -224,7 +224,49 @@ def read_item(group: h5py.Group, table: Layout) -> Any:
             continue
         values[f.name] = spec.read(group, key, f.type)
     with reading(group.name):
-        return table.cls(**values)
+        item = table.cls(**values)
+    if table.trajectory:
+        check_samples(group, item)
+    return item
+
+
+SAMPLE_TOLERANCE = 1e-9
+"""A stored sample series must equal its recomputation from the stored decision variables to
+this fraction of the series' largest magnitude (:func:`check_samples`)."""
+
+
+def check_samples(group: h5py.Group, item: Any) -> None:
+    """Every sample series of a stored trajectory (:data:`ocp.SAMPLE_UNITS`) present, one float
+    value per time of ``t``, and equal to ``item.sample`` at as many times, ``item`` rebuilt
+    from the file (to :data:`SAMPLE_TOLERANCE` of the series' scale; NaN where it is NaN):
+    a file whose checksum header was dropped (a copy by h5py) and then edited is refused, naming
+    the first series that fails. Raises :class:`Damaged`."""
+    stored = {}
+    for key in ocp.SAMPLE_UNITS:
+        where = member_path(group, key)
+        with reading(where):
+            dataset = _member(group, key, h5py.Dataset)
+            if dataset.dtype.kind != "f" or dataset.ndim != 1:
+                raise ValueError(f"expected a 1-D float series, found dtype {dataset.dtype} "
+                                 f"and shape {dataset.shape}")
+            stored[key] = dataset[()]
+    count = stored["t"].size
+    for key, values in stored.items():
+        if values.size != count or count < 2:
+            raise Damaged(member_path(group, key), ValueError(
+                f"{values.size} samples where t has {count}"))
+    with reading(group.name):
+        fresh = item.sample(count)
+    for key, values in stored.items():
+        expected = np.asarray(fresh[key], dtype=float)
+        scale = float(np.nanmax(np.abs(expected))) if np.any(np.isfinite(expected)) else 1.0
+        same = np.isclose(values, expected, rtol=0.0, atol=SAMPLE_TOLERANCE * max(scale, 1e-300),
+                          equal_nan=True)
+        if not np.all(same):
+            first = int(np.flatnonzero(~same)[0])
+            raise Damaged(member_path(group, key), ValueError(
+                f"sample {first} is {values[first]!r}, where the stored solution gives "
+                f"{expected[first]!r}"))
 
 
 def write_attrs(group: h5py.Group, values: dict[str, Any]) -> None:

@@ -16,6 +16,7 @@ is dropped from ``sys.stderr``: the ``KeyboardInterrupt`` that follows reports i
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -144,14 +145,20 @@ def terminate_as_interrupt(arrived: list[int]) -> Iterator[None]:
     """Inside the block, SIGTERM (a cluster's preemption, ``kill``) is handled as the Ctrl-C it
     asks for: appended to ``arrived``, then passed to the SIGINT handler of the moment (so the
     records of :func:`stop_on_interrupt` and :func:`recording_interrupts` see it, and
-    ``KeyboardInterrupt`` ends the work the same way). Outside the main thread nothing is
+    ``KeyboardInterrupt`` ends the work the same way). A process forked inside the block (a
+    pool's worker) keeps SIGTERM's default action. Outside the main thread nothing is
     changed."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     previous = signal.getsignal(signal.SIGTERM)
+    owner = os.getpid()
 
     def interrupt(signum: int, frame: Any) -> None:
+        if os.getpid() != owner:     # a forked worker: ended as SIGTERM ends it, in silence
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
+            return
         arrived.append(signum)
         handler = signal.getsignal(signal.SIGINT)
         if callable(handler):

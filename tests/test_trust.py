@@ -441,3 +441,23 @@ def test_an_edited_library_table_without_its_header_is_refused(tmp_path):
     with pytest.raises(compare.NotOurFile, match=r"library/torque_change/torque_change .*point "
                                                  r"\(0, 0\) holds"):
         library.load_library(copy)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="fork")
+def test_a_forked_worker_keeps_sigterms_default_action():
+    """A pool's worker forked while ``biped`` handles SIGTERM as Ctrl-C is still ended by
+    SIGTERM at once and in silence (the pool ends its workers so), not by a KeyboardInterrupt."""
+    import multiprocessing
+    import signal
+    import time
+
+    from ocp.interrupts import terminate_as_interrupt
+
+    context = multiprocessing.get_context("fork")
+    with terminate_as_interrupt([]):
+        child = context.Process(target=time.sleep, args=(30,))
+        child.start()
+        time.sleep(0.2)
+        child.terminate()                                   # SIGTERM, as a pool's shutdown
+        child.join(timeout=10)
+    assert child.exitcode == -signal.SIGTERM

@@ -190,26 +190,35 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
                   progress=stop_after_three)
     partial = lib.load_library(path)               # the checkpoint is a whole, valid file
     assert 1 <= partial.counts()["torque_change"]["solved"] < 6
-    assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]   # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".library.h5.journal", "library.h5"]
+    assert not list(tmp_path.rglob("*.tmp"))                # no temporary left
     starts = []
     resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path,
                         progress=lambda done, failed, total: starts.append(done))
     assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
     _same(serial_library, resumed)
     _same(serial_library, lib.load_library(path))
+    assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]   # the journal compacted
 
 
 def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, monkeypatch):
     """One point at a time: a progress line after each, and with ``checkpoint_seconds = 0`` a
-    file after each, the first one included."""
+    checkpoint after each, the first one included (the file whole, then a journal entry with
+    the one new point)."""
     seen, written = [], []
-    real_save = lib.save_library
+    real_save, real_append = lib.save_library, library_store.append_journal
 
     def counting_save(path, library, command=None, overwrite=False):
         written.append(library.counts()["torque_change"]["solved"])
         return real_save(path, library, command, overwrite)
 
+    def counting_append(path, library, finished, command=None):
+        written.append(library.counts()["torque_change"]["solved"])
+        assert len(finished["torque_change"]) == 1               # only the point since
+        return real_append(path, library, finished, command)
+
     monkeypatch.setattr(library_store, "save_library", counting_save)
+    monkeypatch.setattr(library_store, "append_journal", counting_append)
     lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,
               progress=lambda done, failed, total: seen.append(done))
     assert seen[0] == 0 and seen[-1] == 6

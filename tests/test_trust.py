@@ -277,6 +277,11 @@ def test_a_failing_order_is_solved_again_from_the_refined_walk_and_fails_loudly(
 LENGTHS, DURATIONS = [0.06, 0.07, 0.08], [0.7, 0.8]
 
 
+@pytest.fixture(scope="module")
+def serial_library_tc():
+    return library.sweep(LENGTHS, DURATIONS, ("torque_change",), progress=False)
+
+
 def test_an_interrupted_sweep_keeps_every_finished_point(tmp_path):
     """With checkpoints 30 s apart only the first point would be in the file; the stop writes
     every finished point once more, and the resume solves only the rest."""
@@ -290,7 +295,7 @@ def test_an_interrupted_sweep_keeps_every_finished_point(tmp_path):
         library.sweep(LENGTHS, DURATIONS, ("torque_change",), out=path,
                       checkpoint_seconds=3600.0, progress=stop_after_three)
     assert library.load_library(path).counts()["torque_change"]["solved"] == 3
-    assert [p.name for p in tmp_path.iterdir()] == ["library.h5"]      # no temporary left
+    assert not list(tmp_path.rglob("*.tmp"))                            # no temporary left
 
 
 def test_an_interrupted_calibration_keeps_the_evaluations_of_its_batch(tmp_path, monkeypatch):
@@ -461,3 +466,52 @@ def test_a_forked_worker_keeps_sigterms_default_action():
         child.terminate()                                   # SIGTERM, as a pool's shutdown
         child.join(timeout=10)
     assert child.exitcode == -signal.SIGTERM
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+def test_kill_9_loses_only_the_points_since_the_last_checkpoint(tmp_path, serial_library_tc):
+    """Checkpoints are journal entries (one a point here): after kill -9 the file and its
+    journal hold every point checkpointed, and the resume finishes the same library."""
+    import signal
+    import sys
+
+    out = tmp_path / "library.h5"
+    script = ("import sys\nimport compare.library as library\n"
+              "def say(done, failed, total):\n    print(done, flush=True)\n"
+              f"library.sweep({LENGTHS}, {DURATIONS}, ('torque_change',), out={str(out)!r}, "
+              "checkpoint_seconds=0.0, progress=say)\n")
+    process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
+                               env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    for line in process.stdout:     # a point is reported, then checkpointed
+        if int(line) >= 4:
+            break
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=60)
+    kept = library.load_library(out).counts()["torque_change"]["solved"]
+    assert kept >= 3                               # every checkpointed point (one a point)
+    resumed = library.sweep(LENGTHS, DURATIONS, ("torque_change",), out=out, progress=False)
+    assert {index: point.solution.objective for index, point in
+            resumed.sweeps["torque_change"].points.items()} == {
+        index: point.solution.objective for index, point in
+        serial_library_tc.sweeps["torque_change"].points.items()}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["library.h5"]   # compacted
+
+
+def test_a_damaged_journal_entry_is_refused_by_name(tmp_path):
+    from compare.library.store import journal_entries
+
+    out = tmp_path / "library.h5"
+
+    def stop_after_two(done, failed, total):
+        if done >= 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        library.sweep(LENGTHS, DURATIONS, ("torque_change",), out=out, checkpoint_seconds=0.0,
+                      progress=stop_after_two)
+    entry = journal_entries(out)[-1]
+    data = bytearray(entry.read_bytes())
+    data[-100] ^= 0xFF
+    entry.write_bytes(bytes(data))
+    with pytest.raises(compare.NotOurFile, match=rf"journal/{entry.name}' is damaged"):
+        library.load_library(out)

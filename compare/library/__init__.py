@@ -94,15 +94,18 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         Where the jobs run (:func:`compare.workers.open_executor`: a process pool, a Dask
         client's executor); default in this process.
     out : path, optional
-        The library's HDF5 file, written atomically as a checkpoint after the first finished
-        point, then after the first finished point ``checkpoint_seconds`` after the last
-        checkpoint, and at the end.
+        The library's HDF5 file, written atomically and whole after the first finished point
+        and at the end; in between, after the first finished point ``checkpoint_seconds`` after
+        the last checkpoint, a checkpoint appends the points finished since to the file's
+        journal (``.NAME.journal/`` beside it, one checksummed entry each; its cost does not grow
+        with the points stored), which :func:`load_library` reads with the file and the end
+        removes.
         If it exists and holds a library of the same grid, robot and settings, only the missing
         points are solved, a point that had failed an attempt from its next candidate (the
         file's :class:`Retry` state): the result is the same as an uninterrupted sweep's. Any
         other existing file is refused before any work (:func:`compare.store.replaceable`).
     checkpoint_seconds : float
-        Least time between two checkpoints [s] (a checkpoint rewrites the whole file); one
+        Least time between two checkpoints [s]; one
         comes after a finished job, before the next are submitted, and in this process (no
         executor) every job is one point, so that a checkpoint is at most ``checkpoint_seconds``
         plus one point's solve old.
@@ -180,21 +183,34 @@ def _march(library: Library, executor: Executor | None,
     started = time.perf_counter()
     last_write = -math.inf              # the first finished point is checkpointed at once
     written = march.finished
+    in_file: dict[str, set[tuple[int, int]]] | None = None   # once the file is written whole
 
-    def write(final: bool) -> None:
-        nonlocal last_write, written
-        if out is None:
+    def write(kind: str) -> None:
+        """``"checkpoint"`` (at most every ``checkpoint_seconds``), ``"stop"`` or ``"final"``:
+        the whole file the first time and at the end (then the journal is cleared), else a
+        journal entry with the points finished since (:func:`store.append_journal`)."""
+        nonlocal last_write, written, in_file
+        if out is None or (kind == "checkpoint"
+                           and time.perf_counter() - last_write < checkpoint_seconds):
             return
-        if final or time.perf_counter() - last_write >= checkpoint_seconds:
-            store.save_library(out, march.library(time.perf_counter() - started),
-                               command=command, overwrite=overwrite)
-            last_write, written = time.perf_counter(), march.finished
+        now = march.library(time.perf_counter() - started)
+        if kind == "final" or in_file is None:
+            store.save_library(out, now, command=command, overwrite=overwrite)
+            store.clear_journal(out)
+            in_file = {cost: set(points) for cost, points in march.done.items()}
+        else:
+            new = {cost: {index: point for index, point in points.items()
+                          if index not in in_file[cost]} for cost, points in march.done.items()}
+            store.append_journal(out, now, new, command=command)
+            for cost, points in new.items():
+                in_file[cost].update(points)
+        last_write, written = time.perf_counter(), march.finished
 
     try:
-        march.run(lambda: write(False))
+        march.run(lambda: write("checkpoint"))
     except BaseException:               # Ctrl-C, SIGTERM, a lost scheduler: keep every finished
         if march.finished != written:                                          # point first
-            write(True)
+            write("stop")
         raise
-    write(True)
+    write("final")
     return march.library(time.perf_counter() - started)

@@ -1,6 +1,7 @@
 """The gait library's file: a results file holding the group ``library/``, written atomically
-(:func:`save_library`, a checkpoint of a running sweep too) and read back (:func:`load_library`,
-:func:`resume_library`).
+(:func:`save_library`: a sweep's first checkpoint and its end), its journal (the checkpoints
+between, :func:`append_journal`, whose cost does not grow with the points stored), read back
+with its journal (:func:`load_library`, :func:`resume_library`).
 
 A file written by :func:`save_library` holds the root attributes, ``robot/`` and ``step/`` (the
 grid's first point) like any results file (:mod:`compare.store`), and the group ``library/``
@@ -32,7 +33,7 @@ import numpy as np
 import ocp
 
 from ..atomic import atomic_write_bytes
-from ..store.image import (LIBVER, NotOurFile, has_group, new_image, open_image,
+from ..store.image import (FORMAT_VERSION, LIBVER, NotOurFile, has_group, new_image, open_image,
                            replaceable, verified_image)
 from ..store.layouts import ROBOT, SOLUTION, STEP, format_version, read_results
 from ..store.legacy import has_retries, layout_for, library_attribute
@@ -118,13 +119,7 @@ def library_image(library: Any, command: str | None) -> bytes:
                 if point.solution is not None and point.status != FAILED:
                     for key, value in point_metrics(point.solution).items():
                         numbers[key][i, j] = value
-            retry = sub.create_group("retry")
-            for (i, j), waiting in sorted(sweep.pending.items()):
-                entry = retry.create_group(f"{i}_{j}")
-                write_attrs(entry, {"candidate": waiting.candidate, "tries": waiting.tries,
-                               "spent_s": waiting.spent})
-                if waiting.last is not None:
-                    _write_point(entry.create_group("last"), waiting.last)
+            _write_retries(sub, sweep.pending)
             write_dataset(sub, "status", status.astype(str))
             write_dataset(sub, "message", message.astype(str))
             write_dataset(sub, "attempts", attempts)
@@ -133,6 +128,17 @@ def library_image(library: Any, command: str | None) -> bytes:
                 write_dataset(sub, key, values)
 
     return new_image(command, build)
+
+
+def _write_retries(sub: h5py.Group, pending: dict[tuple[int, int], Any]) -> None:
+    """``sub/retry/<i>_<j>/``: the points waiting for another attempt (their :class:`Retry`)."""
+    retry = sub.create_group("retry")
+    for (i, j), waiting in sorted(pending.items()):
+        entry = retry.create_group(f"{i}_{j}")
+        write_attrs(entry, {"candidate": waiting.candidate, "tries": waiting.tries,
+                            "spent_s": waiting.spent})
+        if waiting.last is not None:
+            _write_point(entry.create_group("last"), waiting.last)
 
 
 def _write_point(group: h5py.Group, point: Any) -> None:
@@ -200,13 +206,16 @@ def is_library(path: str | os.PathLike) -> bool:
 
 def load_library(path: str | os.PathLike) -> Any:
     """Read a library written by :func:`save_library` (checksums verified as by
-    :func:`compare.load`; a file of format version 1 as :mod:`compare.store.legacy` says).
+    :func:`compare.load`; a file of format version 1 as :mod:`compare.store.legacy` says), with
+    the points of its journal (:func:`append_journal`, a running or stopped sweep's checkpoints
+    since the file was last written whole) added in order.
 
     Raises
     ------
     FileNotFoundError, PermissionError
     NotOurFile
-        A folder, not a results file, damaged, or without a ``library/`` group.
+        A folder, not a results file, damaged, or without a ``library/`` group; or a damaged
+        journal entry (named).
     """
     source, image = verified_image(path)
     handle = open_image(source, image)
@@ -256,10 +265,11 @@ def load_library(path: str | os.PathLike) -> Any:
                                                float(spent[i, j]))
                 _check_tables(sub, points, (lengths.size, durations.size))
                 sweeps[cost] = Sweep(cost, lengths, durations, points, _read_retries(sub, version))
-            return Library(robot, settings, lengths, durations, sweeps, wall_time)
+            stored = Library(robot, settings, lengths, durations, sweeps, wall_time)
     except Damaged as damage:
         raise NotOurFile(f"{str(source)!r} is damaged or incomplete: cannot read {damage.where} "
                          f"({type(damage.error).__name__}: {damage.error})") from None
+    return _replay_journal(source, stored)
 
 
 TABLES = ("wall_time_s", "warm_iterations", "warm_solve_time_s", *METRICS)
@@ -289,6 +299,102 @@ def _check_tables(sub: h5py.Group, points: dict[tuple[int, int], Any],
                 i, j = (int(v) for v in np.argwhere(wrong)[0])
                 raise ValueError(f"point ({i}, {j}) holds {values[i, j]!r}, where its solution "
                                  f"gives {expected[i, j]!r}")
+
+
+def journal_folder(path: str | os.PathLike) -> Path:
+    """The journal of a library file: ``.NAME.journal/`` beside it (:func:`append_journal`)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.journal")
+
+
+def journal_entries(path: str | os.PathLike) -> list[Path]:
+    """The journal's entries of a library file, oldest first (none without a journal)."""
+    folder = journal_folder(path)
+    try:
+        names = sorted(entry.name for entry in os.scandir(folder)
+                       if entry.name.endswith(".h5") and entry.name[:-3].isdigit())
+    except FileNotFoundError:
+        return []
+    return [folder / name for name in names]
+
+
+def append_journal(path: str | os.PathLike, library: Any,
+                   finished: dict[str, dict[tuple[int, int], Any]],
+                   command: str | None = None) -> Path:
+    """A checkpoint of a running sweep that costs what changed, not what is stored: one entry
+    in the journal beside ``path`` (a checksummed results image, written atomically) with the
+    points ``finished`` since the file or the last entry was written, the waiting points'
+    :class:`Retry` state and the wall time. :func:`load_library` reads the file and then every
+    entry in order; :func:`clear_journal` removes them once the file holds them all.
+
+    Parameters
+    ----------
+    path : path-like
+        The library's file (already written whole once by :func:`save_library`).
+    library : Library
+        The sweep's library now (its pending retries and wall time are stored).
+    finished : dict
+        Per cost, the points to add, by grid index.
+    """
+    entries = journal_entries(path)
+    sequence = int(entries[-1].name[:-3]) + 1 if entries else 1
+    folder = journal_folder(path)
+    folder.mkdir(mode=0o700, exist_ok=True)
+
+    def build(handle: h5py.File) -> None:
+        handle.attrs["library_wall_time_s"] = library.wall_time
+        for cost, sweep in library.sweeps.items():
+            sub = handle.create_group(cost)
+            points = sub.create_group("points")
+            for (i, j), point in sorted(finished.get(cost, {}).items()):
+                _write_point(points.create_group(f"{i}_{j}"), point)
+            _write_retries(sub, sweep.pending)
+
+    return atomic_write_bytes(folder / f"{sequence:08d}.h5", new_image(command, build),
+                              checkpoint=True)
+
+
+def _replay_journal(path: Path, library: Any) -> Any:
+    """``library`` (read from ``path``) with every journal entry applied, oldest first."""
+    import dataclasses
+
+    sweeps = {cost: (dict(sweep.points), dict(sweep.pending))
+              for cost, sweep in library.sweeps.items()}
+    wall_time = library.wall_time
+    solutions = layout_for(SOLUTION, FORMAT_VERSION)
+    for entry in journal_entries(path):
+        source, image = verified_image(entry)
+        try:
+            with open_image(source, image) as handle:
+                format_version(source, handle)
+                with reading("/"):
+                    wall_time = float(handle.attrs["library_wall_time_s"])
+                for cost, (points, pending) in sweeps.items():
+                    sub = subgroup(handle, cost)
+                    for name, group in subgroups(subgroup(sub, "points")):
+                        i, j = (int(v) for v in name.split("_"))
+                        points[(i, j)] = _read_point(group, solutions)
+                    pending.clear()
+                    pending.update({index: retry for index, retry in
+                                    _read_retries(sub, FORMAT_VERSION).items()
+                                    if index not in points})
+        except Damaged as damage:
+            raise NotOurFile(f"{str(source)!r} (a journal entry of {str(path)!r}) is damaged: "
+                             f"cannot read {damage.where} ({type(damage.error).__name__}: "
+                             f"{damage.error})") from None
+    return dataclasses.replace(library, wall_time=wall_time, sweeps={
+        cost: dataclasses.replace(library.sweeps[cost], points=points, pending=pending)
+        for cost, (points, pending) in sweeps.items()})
+
+
+def clear_journal(path: str | os.PathLike) -> None:
+    """Remove the journal of ``path`` (its file now holds every entry's points)."""
+    for entry in journal_entries(path):
+        entry.unlink(missing_ok=True)
+    try:
+        journal_folder(path).rmdir()
+    except OSError:               # not there, or something else in it: leave it
+        pass
 
 
 def resume_library(path: str | os.PathLike, library: Any) -> Any:

@@ -187,7 +187,7 @@ def main() -> int:
               f"{time.perf_counter() - started:.2f} s, {len(image) / 1e6:.1f} MB")
 
     print("\n3. lookup on held-out points (cell centres)")
-    for cost, sweep in ({} if args.no_lookup else serial.sweeps).items():
+    for cost in ({} if args.no_lookup else serial.sweeps):
         l_mid = (serial.lengths[:-1] + serial.lengths[1:]) / 2
         t_mid = (serial.durations[:-1] + serial.durations[1:]) / 2
         print(f"  {cost}: {'L [m]':>7} {'T [s]':>6} {'call [us]':>9} {'J lookup':>10} "
@@ -249,7 +249,7 @@ def main() -> int:
     print(f"  measured {per_point:.3f} s per point serially ({points} points in "
           f"{serial_wall:.1f} s); 101 x 81 x 2 = {fine} points: {fine * per_point / 3600:.2f} h "
           f"serially")
-    for label, (result, wall) in runs.items():
+    for label, (_, wall) in runs.items():
         if label.startswith("1 "):
             continue
         speedup = serial_wall / wall

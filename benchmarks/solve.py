@@ -64,7 +64,7 @@ def main() -> None:
         for k in range(args.runs):
             new_step = step.replace(length=step.length * (1.01 + 0.01 * k))
             runs: list[dict] = []
-            with ocp.ipopt.observing(lambda name, stats: runs.append(stats)):
+            with ocp.ipopt.observing(lambda name, stats, runs=runs: runs.append(stats)):
                 started = time.perf_counter()
                 again = ocp.solve(problem.replace(step=new_step), own_mesh,
                                   initial_guess=solution)

@@ -103,7 +103,8 @@ def gait_figure(results: Any, samples: int = 2001) -> Figure | None:
     runs. ``samples`` is not used: the snapshots are :data:`SNAPSHOTS`."""
     rows = [(title, part, [key for key in (_preferred(part, "energy"),
                                            _preferred(part, "torque_change"),
-                                           _preferred(part, lambda m: best_height(part, m)))
+                                           _preferred(part, lambda m, part=part:
+                                                      best_height(part, m)))
                            if key is not None])
             for title, part in problems(results)]
     rows = [row for row in rows if row[2]]

@@ -306,8 +306,10 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         structure = (step, robot.friction, cost, rule.points, free, signs, points)
         for attempt in attempts:
             solution, stats, elapsed = _exchange(
-                lambda capacity: screened_graph(*structure, capacity, constraints, periodic),
-                lambda: phase_nlp(*structure, attempt, constraints, periodic),
+                lambda capacity, structure=structure: screened_graph(*structure, capacity,
+                                                                     constraints, periodic),
+                lambda structure=structure, attempt=attempt: phase_nlp(*structure, attempt,
+                                                                       constraints, periodic),
                 grid_rows(*structure, constraints, periodic),
                 grid_series(signs, points, len(constraints)), attempt, genes, bounds,
                 switch_times, (0.0, step.duration), parameters, ipopt_options)
@@ -432,8 +434,9 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
             used, order, switch_times = structure
             key = (step, robot.friction, cost, rule, free, used, order, points)
             solution, stats, elapsed = _exchange(
-                lambda capacity: smooth_nlp.screened_graph(*key, capacity, constraints, periodic),
-                lambda: smooth_nlp.nlp(*key, frozen_options, constraints, periodic),
+                lambda capacity, key=key: smooth_nlp.screened_graph(*key, capacity, constraints,
+                                                                    periodic),
+                lambda key=key: smooth_nlp.nlp(*key, frozen_options, constraints, periodic),
                 smooth_nlp.grid_rows(*key, constraints, periodic),
                 smooth_nlp.grid_series(points, len(constraints)), frozen_options, genes, bounds,
                 switch_times, (-margin, step.duration + margin), parameters, ipopt_options)

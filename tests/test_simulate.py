@@ -377,10 +377,12 @@ def test_bad_inputs_raise_value_error_naming_the_parameter(robot, arguments, mes
         simulate(arguments.pop("trajectory"), arguments.pop("robot"), **arguments)
 
 
+PAPER_STEP = ocp.Step(0.07, 0.8)
+
+
 class BadStatesAt:
-    def __init__(self, shape=(6, 2), value=0.1, step=None):
-        self.shape, self.value = shape, value
-        self.step = ocp.Step(0.07, 0.8) if step is None else step
+    def __init__(self, shape=(6, 2), value=0.1, step=PAPER_STEP):
+        self.shape, self.value, self.step = shape, value, step
 
     def states_at(self, t):
         return np.full(self.shape, self.value), np.zeros((2, np.size(t)))

@@ -182,9 +182,12 @@ def test_guess_for_another_step_time_is_read_at_the_same_fractions(paper_solutio
                                rtol=1e-9, atol=1e-9 * np.abs(own_jerks).max())
 
 
+PAPER_STEP = ocp.Step.paper()
+
+
 class BadGuess:
-    def __init__(self, step=None, rows=6):
-        self.step, self.rows = ocp.Step.paper() if step is None else step, rows
+    def __init__(self, step=PAPER_STEP, rows=6):
+        self.step, self.rows = step, rows
 
     def states_at(self, t):
         return np.zeros((self.rows, np.size(t))), np.zeros((2, np.size(t)))

@@ -389,3 +389,21 @@ def test_the_package_exports_every_public_name_of_its_modules():
         assert set(module.__all__) <= set(calibration.__all__), module.__name__
         for name in module.__all__:
             assert getattr(calibration, name) is getattr(module, name)
+
+
+def test_an_interrupted_calibration_keeps_the_evaluations_of_its_batch(tmp_path, monkeypatch):
+    from compare.calibration import study as calibration
+
+    calls = []
+
+    def stop_at_the_third(*args):
+        calls.append(args)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return fake_evaluation(*args)
+
+    monkeypatch.setattr(calibration, "evaluate_set", stop_at_the_third)
+    out = tmp_path / "calibration.h5"
+    with pytest.raises(KeyboardInterrupt):
+        calibrate(6, out=out, **{**TINY, "batch": 6})
+    assert load_calibration(out).evaluations == 2            # one batch of 6, two finished

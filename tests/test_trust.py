@@ -298,26 +298,6 @@ def test_an_interrupted_sweep_keeps_every_finished_point(tmp_path):
     assert not list(tmp_path.rglob("*.tmp"))                            # no temporary left
 
 
-def test_an_interrupted_calibration_keeps_the_evaluations_of_its_batch(tmp_path, monkeypatch):
-    from compare.calibration import load_calibration
-    from compare.calibration import study as calibration
-    from tests.test_calibration import TINY, fake_evaluation
-
-    calls = []
-
-    def stop_at_the_third(*args):
-        calls.append(args)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return fake_evaluation(*args)
-
-    monkeypatch.setattr(calibration, "evaluate_set", stop_at_the_third)
-    out = tmp_path / "calibration.h5"
-    with pytest.raises(KeyboardInterrupt):
-        calibrate(6, out=out, **{**TINY, "batch": 6})
-    assert load_calibration(out).evaluations == 2            # one batch of 6, two finished
-
-
 @pytest.mark.skipif(not hasattr(signal_module := __import__("signal"), "SIGTERM")
                     or os.name != "posix", reason="POSIX signals")
 def test_sigterm_stops_a_library_with_its_finished_points_and_143(tmp_path):

@@ -44,9 +44,11 @@ FORCE_HELP = ("replace an existing --out that this tool did not write (a regular
 """The help of every command's ``--force``."""
 
 
-def writable_file(value: str | None, force: bool = False) -> OutFile | None:
+def writable_file(value: str | None, force: bool = False,
+                  owned: Any = None) -> OutFile | None:
     """Fail before any work when a results file cannot be written, or would replace what this
-    tool did not write (without ``force``: :func:`compare.atomic.check_replaceable`)."""
+    tool did not write (without ``force``: :func:`compare.atomic.check_replaceable`; ``owned``
+    tells this tool's files, default :func:`compare.store.written_by_us`)."""
     if value is None:
         return None
     from .atomic import NotOursToReplace, check_replaceable
@@ -55,7 +57,8 @@ def writable_file(value: str | None, force: bool = False) -> OutFile | None:
     path = Path(value)
     folder = path.parent if str(path.parent) else Path(".")
     try:
-        check_replaceable(path, written_by_us, overwrite=force, name="--out", force="--force")
+        check_replaceable(path, owned or written_by_us, overwrite=force, name="--out",
+                          force="--force")
     except NotOursToReplace as error:
         raise CommandError(str(error)) from None
     if not folder.is_dir():

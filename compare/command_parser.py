@@ -8,6 +8,8 @@ from .command_common import FORCE_HELP, PROGRAM
 from .command_errors import CommandError
 from .command_solve import command_crossval, command_ga, command_reproduce, command_solve
 from .command_studies import MAX_GRID_POINTS, command_calibrate, command_library, command_show
+from .command_export import command_export
+from .version import package_version
 from .simulate_command import command_simulate
 
 
@@ -55,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``biped`` and its subcommands."""
     parser = Parser(prog=PROGRAM, description="Optimal walking of a prismatic-joint biped "
                      "(Capi et al. 2002): the paper's GA and direct collocation on one model.")
+    parser.add_argument("--version", action="version",
+                        version=f"{PROGRAM} (prismatic-biped) {package_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
 
@@ -162,6 +166,21 @@ def build_parser() -> argparse.ArgumentParser:
     show = sub.add_parser("show", help="the summary table of a results file")
     show.add_argument("file", help="a results, gait library or calibration file (HDF5)")
     show.set_defaults(handler=command_show)
+
+    export = sub.add_parser("export", help="one stored walk (or a library's walk at a step) as "
+                            "CSV: joint angles and rates, torques, forces, ZMP at --rate")
+    export.add_argument("file", help="a results file (HDF5) or a gait library")
+    export.add_argument("--run", help="the walk, as METHOD/NAME (e.g. collocation/energy), or "
+                        "consistent/METHOD/NAME")
+    export.add_argument("--step", type=float, nargs=2, metavar=("L", "T"),
+                        help="a gait library's walk at step length L [m] and duration T [s]")
+    export.add_argument("--cost", choices=("energy", "torque_change"),
+                        help="a library's sweep (default: its only one, else energy)")
+    export.add_argument("--rate", type=float, default=1000.0,
+                        help="samples a second [Hz] (default 1000)")
+    export.add_argument("--out", required=True, help="the CSV file")
+    export.add_argument("--force", action="store_true", help=FORCE_HELP)
+    export.set_defaults(handler=command_export)
 
     simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
                               "the paper's ZMP controller")

@@ -20,13 +20,13 @@ import io
 import os
 import sys
 from collections.abc import Callable
-from importlib import metadata
 from pathlib import Path
 
 import casadi
 import h5py
 
 from ..atomic import check_replaceable
+from ..version import package_version
 from .mapping import READ_ERRORS, member_path, write_attrs
 
 FORMAT = "prismatic-biped results"
@@ -83,13 +83,6 @@ def fingerprint(path: str | os.PathLike) -> Fingerprint | None:
     return (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns)
 
 
-def _version() -> str:
-    try:
-        return metadata.version("prismatic-biped")
-    except metadata.PackageNotFoundError:  # a source checkout
-        return "0+source"
-
-
 def new_image(command: str | None, build: Callable[[h5py.File], None]) -> bytes:
     """A complete results file built in memory: the root attributes, ``build(handle)``, the
     checksum user block (no disk is touched; every ``save*`` writes such an image atomically)."""
@@ -97,7 +90,7 @@ def new_image(command: str | None, build: Callable[[h5py.File], None]) -> bytes:
     with h5py.File(buffer, "w", libver=LIBVER, userblock_size=USERBLOCK_SIZE) as handle:
         write_attrs(handle, {"format": FORMAT, "format_version": FORMAT_VERSION,
                         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(),
-                        "package_version": _version(), "casadi_version": casadi.__version__,
+                        "package_version": package_version(), "casadi_version": casadi.__version__,
                         "command": command if command is not None else " ".join(sys.argv)})
         build(handle)
     image = bytearray(buffer.getbuffer())

@@ -1,0 +1,61 @@
+"""``biped export``: one stored walk (or a gait library's walk at a step) as CSV at a rate."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from typing import Any
+
+from .command_common import writable_file
+from .command_errors import CommandError
+
+
+def _walk_of_results(results: Any, run: str | None, file: str) -> Any:
+    """The run ``METHOD/NAME`` of a results file (``consistent/METHOD/NAME`` in its consistent
+    part)."""
+    parts = [("", results.runs)]
+    if results.consistent is not None:
+        parts.append(("consistent/", results.consistent.runs))
+    choices = [f"{prefix}{method}/{name}" for prefix, runs in parts for method, name in sorted(runs)]
+    if run is None:
+        raise CommandError(f"--run is needed for {file}: choose from " + ", ".join(choices))
+    prefix, key = ("consistent/", run[len("consistent/"):]) if run.startswith("consistent/") \
+        else ("", run)
+    method, _, name = key.partition("/")
+    for where, runs in parts:
+        if where == prefix and (method, name) in runs:
+            return runs[method, name]
+    raise CommandError(f"--run {run!r} is not in {file}: choose from " + ", ".join(choices))
+
+
+def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped export``: the walk's joint trajectories, torques, forces and ZMP at ``--rate``."""
+    from .export import MAX_RATE, is_export, walk_table, write_csv
+    from .library import is_library, load_library
+    from .store import load
+    from ocp.checks import check_real
+
+    out = writable_file(args.out, args.force, owned=is_export)
+    try:
+        check_real("--rate", args.rate, 0.0, MAX_RATE, low_open=True, unit="Hz")
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    if is_library(args.file):
+        if args.step is None:
+            raise CommandError(f"{args.file} is a gait library: give --step L T, the step to "
+                               f"look up")
+        length, duration = args.step
+        library = load_library(args.file)
+        try:
+            walk = library.trajectory(length, duration, args.cost)
+        except ValueError as error:
+            raise CommandError(str(error)) from None
+        label = f"the library's walk at L = {length:g} m, T = {duration:g} s"
+    else:
+        walk = _walk_of_results(load(args.file), args.run, args.file)
+        label = f"{args.run}"
+    table = walk_table(walk, args.rate)
+    write_csv(out.path, table, overwrite=True)   # --out checked before (written_by_us, --force)
+    print(f"wrote {out.path}: {label}, {table['t'].size} rows at {args.rate:g} Hz, "
+          f"{len(table)} columns")
+    return 0

@@ -1,0 +1,56 @@
+"""Every script of examples/ runs as a user runs it, and says what it should."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+pytestmark = pytest.mark.skipif(not EXAMPLES.is_dir(), reason="no examples/ beside the tests")
+
+
+def run(name: str, *arguments: str, cwd: Path) -> str:
+    """The script's standard output; it must exit 0."""
+    done = subprocess.run([sys.executable, str(EXAMPLES / name), *arguments], cwd=cwd,
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MPLBACKEND": "Agg",
+                               "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_every_example_has_a_test():
+    tested = {"solve_your_step.py", "own_cost.py", "library_lookup.py"}
+    assert {path.name for path in EXAMPLES.glob("*.py")} == tested
+
+
+def test_solve_your_step(tmp_path):
+    out = run("solve_your_step.py", "--paper", "--length", "0.07", "--duration", "0.8",
+              "--figure", "step.png", cwd=tmp_path)
+    energy = float(re.search(r"J_CE = ([0-9.]+) N\^2 m\^2 s, success = True", out).group(1))
+    assert 0.02 < energy < 0.05                        # the paper's free minimum CE, ~0.031
+    assert "loopholes: flies" in out                   # the paper's problem lets it fly
+    assert (tmp_path / "step.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_own_cost_by_both_methods(tmp_path):
+    out = run("own_cost.py", "--generations", "5", cwd=tmp_path)
+    collocation = float(re.search(r"collocation: J = ([0-9.]+), success = True", out).group(1))
+    genetic = float(re.search(r"GA: +J = ([0-9.]+)", out).group(1))
+    assert 0 < collocation < genetic                   # the collocation's space holds the GA's
+
+
+def test_library_lookup(tmp_path):
+    out = run("library_lookup.py", "--out", "library.h5", cwd=tmp_path)
+    assert "library: 9 of 9 points solved" in out
+    looked_up = re.search(r"T: ([0-9., ]+) m", out).group(1)
+    solved = re.search(r"solved directly: +([0-9., ]+) m", out).group(1)
+    for a, b in zip(looked_up.split(","), solved.split(",")):
+        assert float(a) == pytest.approx(float(b), abs=2e-3)     # interpolated against solved
+    assert (tmp_path / "library.h5").exists()

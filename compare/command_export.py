@@ -1,4 +1,5 @@
-"""``biped export``: one stored walk (or a gait library's walk at a step) as CSV at a rate."""
+"""``biped export`` and ``biped animate``: one stored walk (or a gait library's walk at a step)
+as CSV at a rate, or walks side by side as an animated GIF."""
 
 from __future__ import annotations
 
@@ -58,4 +59,29 @@ def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     write_csv(out.path, table, overwrite=True)   # --out checked before (written_by_us, --force)
     print(f"wrote {out.path}: {label}, {table['t'].size} rows at {args.rate:g} Hz, "
           f"{len(table)} columns")
+    return 0
+
+
+def command_animate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``biped animate``: up to three runs of a results file side by side, as a GIF."""
+    from .animation import is_animation, write_gif
+    from .store import load
+
+    from ocp.checks import check_int
+
+    out = writable_file(args.out, args.force, owned=is_animation)
+    runs = args.run or []
+    if not 1 <= len(runs) <= 3:
+        raise CommandError(f"give one to three --run, not {len(runs)}")
+    try:
+        check_int("--frames", args.frames, 2, 400)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    results = load(args.file)
+    walks = [(run, _walk_of_results(results, run, args.file)) for run in runs]
+    try:
+        write_gif(out.path, walks, frames=args.frames, overwrite=True)
+    except ValueError as error:
+        raise CommandError(str(error)) from None
+    print(f"wrote {out.path}: {', '.join(runs)}, {args.frames} frames")
     return 0

@@ -8,7 +8,7 @@ from .command_common import FORCE_HELP, PROGRAM
 from .command_errors import CommandError
 from .command_solve import command_crossval, command_ga, command_reproduce, command_solve
 from .command_studies import MAX_GRID_POINTS, command_calibrate, command_library, command_show
-from .command_export import command_export
+from .command_export import command_animate, command_export
 from .version import package_version
 from .simulate_command import command_simulate
 
@@ -181,6 +181,17 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--out", required=True, help="the CSV file")
     export.add_argument("--force", action="store_true", help=FORCE_HELP)
     export.set_defaults(handler=command_export)
+
+    animate = sub.add_parser("animate", help="stored walks side by side as an animated GIF: "
+                             "the leg, the sole, the ZMP, the hip's path, the joint's state")
+    animate.add_argument("file", help="a results file (HDF5)")
+    animate.add_argument("--run", action="append", help="a walk, METHOD/NAME or "
+                         "consistent/METHOD/NAME; up to three --run side by side")
+    animate.add_argument("--frames", type=int, default=40, help="frames over the step "
+                         "(default 40, 20 a second)")
+    animate.add_argument("--out", required=True, help="the GIF file")
+    animate.add_argument("--force", action="store_true", help=FORCE_HELP)
+    animate.set_defaults(handler=command_animate)
 
     simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
                               "the paper's ZMP controller")

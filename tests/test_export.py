@@ -104,3 +104,30 @@ def test_the_version_and_the_packaging_files(capsys):
         assert "MIT License" in (root / "LICENSE").read_text()
         for package in ("ocp", "ga", "compare"):
             assert (root / package / "py.typed").exists()
+
+
+def test_an_animation_has_its_frames_and_stays_small(walk, tmp_path, capsys):
+    from PIL import Image
+
+    from compare.animation import COMMENT, is_animation, write_gif
+
+    path = write_gif(tmp_path / "walk.gif", [("min CE", walk), ("again", walk)], frames=12)
+    with Image.open(path) as image:
+        assert image.n_frames == 12 and image.info["comment"] == COMMENT
+        assert image.size == (480, 240)                    # two panels side by side
+    assert is_animation(path) and path.stat().st_size < 500_000
+    results = compare.save(tmp_path / "walk.h5", walk)
+    out = tmp_path / "cli.gif"
+    assert cli.main(["animate", str(results), "--run", "collocation/height_200mm", "--frames",
+                     "5", "--out", str(out)]) == 0
+    assert cli.main(["animate", str(results), "--run", "collocation/height_200mm", "--frames",
+                     "5", "--out", str(out)]) == 0            # its own animation: replaced
+    capsys.readouterr()
+    assert cli.main(["animate", str(results), "--run", "collocation/height_200mm", "--frames",
+                     "1", "--out", str(out)]) == 2
+    assert "--frames = 1 is out of range" in capsys.readouterr().err
+    notes = tmp_path / "notes.gif"
+    notes.write_bytes(b"GIF89a mine")
+    assert cli.main(["animate", str(results), "--run", "collocation/height_200mm", "--out",
+                     str(notes)]) == 2
+    assert notes.read_bytes() == b"GIF89a mine"

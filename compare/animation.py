@@ -18,8 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ocp.model import for_robot
-from ocp.trajectory import duration_of
+from ocp.trajectory import duration_of, outputs_at
 
 FRAMES = 40
 """Frames per step, at equal time spacing from ``t = 0`` to ``T``."""
@@ -35,10 +34,7 @@ COMMENT = b"prismatic-biped walk"
 
 
 def _frames_of(walk: Any, times: np.ndarray) -> dict[str, np.ndarray]:
-    state, jerk = walk.states_at(times)
-    sign_at = getattr(walk, "friction_sign_at", None)
-    values = for_robot(walk.robot).evaluate(state, jerk, walk.robot,
-                                            sign_at(times) if callable(sign_at) else None)
+    state, _, values = outputs_at(walk, times)
     return {"x": state[0], "y": state[1], "zmp": values["zmp"],
             "joint_velocity": values["joint_velocity"]}
 

@@ -70,6 +70,41 @@ def writable_file(value: str | None, force: bool = False,
     return OutFile(path, fingerprint(path), force)
 
 
+def run_parts(results: Any) -> list[tuple[str, str, dict[tuple[str, str], Any]]]:
+    """``(title, group, runs)`` of each part of a results file that holds runs: its own
+    (``""``, ``"runs/"``), then its consistent part's (``"the physically consistent problem"``,
+    ``"consistent/"``)."""
+    parts = [("", "runs/", results.runs)]
+    if results.consistent is not None and results.consistent.runs:
+        parts.append(("the physically consistent problem", "consistent/",
+                      results.consistent.runs))
+    return [part for part in parts if part[2]]
+
+
+def run_choices(parts: list[tuple[str, str, dict[tuple[str, str], Any]]]) -> str:
+    """How ``--run`` names every run of ``parts``: ``METHOD/NAME``, ``consistent/METHOD/NAME``."""
+    return ", ".join(f"{'' if group == 'runs/' else group}{method}/{name}"
+                     for _, group, runs in parts for method, name in sorted(runs))
+
+
+def chosen_runs(results: Any, run: str | None, file: str
+                ) -> list[tuple[str, str, dict[tuple[str, str], Any]]]:
+    """:func:`run_parts` with only the run ``--run`` names: ``METHOD/NAME`` in every part that
+    holds it, ``consistent/METHOD/NAME`` in the consistent part only; every run without
+    ``run``. A :class:`CommandError` naming the choices when no part holds it."""
+    parts = run_parts(results)
+    if run is None:
+        return parts
+    where, _, key = run.partition("/") if run.startswith("consistent/") else ("", "", run)
+    method, _, name = key.partition("/")
+    chosen = [(title, group, {(method, name): runs[method, name]})
+              for title, group, runs in parts
+              if (method, name) in runs and (not where or group == "consistent/")]
+    if not chosen:
+        raise CommandError(f"--run {run!r} is not in {file}: choose from {run_choices(parts)}")
+    return chosen
+
+
 FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
                "Robot.pinion_radius": "--pinion-radius", "Robot.friction_smoothing": "--smoothing"}
 """The parameter behind each problem flag, to name the flag in an error."""

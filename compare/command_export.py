@@ -7,26 +7,18 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
-from .command_common import writable_file
+from .command_common import chosen_runs, run_choices, run_parts, writable_file
 from .command_errors import CommandError
 
 
 def _walk_of_results(results: Any, run: str | None, file: str) -> Any:
-    """The run ``METHOD/NAME`` of a results file (``consistent/METHOD/NAME`` in its consistent
-    part)."""
-    parts = [("", results.runs)]
-    if results.consistent is not None:
-        parts.append(("consistent/", results.consistent.runs))
-    choices = [f"{prefix}{method}/{name}" for prefix, runs in parts for method, name in sorted(runs)]
+    """The run ``--run`` names in a results file (:func:`compare.command_common.chosen_runs`;
+    ``METHOD/NAME`` in the file's own runs first)."""
     if run is None:
-        raise CommandError(f"--run is needed for {file}: choose from " + ", ".join(choices))
-    prefix, key = ("consistent/", run[len("consistent/"):]) if run.startswith("consistent/") \
-        else ("", run)
-    method, _, name = key.partition("/")
-    for where, runs in parts:
-        if where == prefix and (method, name) in runs:
-            return runs[method, name]
-    raise CommandError(f"--run {run!r} is not in {file}: choose from " + ", ".join(choices))
+        raise CommandError(f"--run is needed for {file}: choose from "
+                           f"{run_choices(run_parts(results))}")
+    _, _, runs = chosen_runs(results, run, file)[0]
+    return next(iter(runs.values()))
 
 
 def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from ocp.checks import check_real
-from ocp.model import STATE, for_robot
-from ocp.trajectory import duration_of
+from ocp.model import STATE
+from ocp.trajectory import duration_of, outputs_at
 
 COLUMNS = {
     "t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "m/s^2", "ydd": "m/s^2",
@@ -71,18 +71,14 @@ def walk_table(trajectory: Any, rate: float) -> dict[str, np.ndarray]:
     t = np.arange(count) / rate
     if duration - t[-1] > 1e-12 * duration:
         t = np.append(t, duration)
-    state, jerk = trajectory.states_at(t)
-    robot = trajectory.robot
-    sign_at = getattr(trajectory, "friction_sign_at", None)
-    sign = sign_at(t) if callable(sign_at) else None
-    values = for_robot(robot).evaluate(state, jerk, robot, sign)
+    state, _, values = outputs_at(trajectory, t)
     x, y, xd, yd = (state[STATE.index(name)] for name in ("x", "y", "xd", "yd"))
-    length = np.hypot(x, y)
+    length = values["leg_length"]
     table = {"t": t}
     table.update({name: np.asarray(state[i], dtype=float) for i, name in enumerate(STATE)})
     table.update({
         "leg_angle": np.arctan2(x, y), "leg_angle_rate": (xd * y - x * yd) / length**2,
-        "leg_length": length, "leg_length_rate": (x * xd + y * yd) / length,
+        "leg_length": length, "leg_length_rate": values["joint_velocity"],
         "ankle_torque": values["ankle_torque"], "prismatic_force": values["prismatic_force"],
         "prismatic_torque": values["prismatic_torque"], "friction_force": values["friction_force"],
         "zmp": values["zmp"],

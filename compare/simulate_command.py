@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from .atomic import can_write_in, is_read_only
+from .command_common import chosen_runs
 from .command_errors import CommandError
 
 SIMULATE_COLUMNS = (
@@ -150,22 +151,8 @@ def _simulated_parts(results: Any, run: str | None, file: str) -> list[_Simulate
     """The tables to simulate: the file's runs and those of its consistent part, if any, each
     with the runs ``--run`` picks (``METHOD/NAME`` in every part, ``consistent/METHOD/NAME``
     only there)."""
-    parts = [_SimulatedPart("", "runs/", results.runs, [])]
-    if results.consistent is not None and results.consistent.runs:
-        parts.append(_SimulatedPart("the physically consistent problem", "consistent/",
-                                    results.consistent.runs, []))
-    if run is None:
-        return [part for part in parts if part.runs]
-    where, _, key = run.partition("/") if run.startswith("consistent/") else ("", "", run)
-    method, _, name = key.partition("/")
-    chosen = [_SimulatedPart(part.title, part.where, {(method, name): part.runs[method, name]}, [])
-              for part in parts if (method, name) in part.runs
-              and (not where or part.where == "consistent/")]
-    if not chosen:
-        choices = [f"{prefix}{m}/{n}" for part in parts for m, n in sorted(part.runs)
-                   for prefix in (("",) if part.where == "runs/" else ("consistent/",))]
-        raise CommandError(f"--run {run!r} is not in {file}: choose from " + ", ".join(choices))
-    return chosen
+    return [_SimulatedPart(title, group, runs, [])
+            for title, group, runs in chosen_runs(results, run, file)]
 
 
 def _figure_file(value: str | None) -> Path | None:

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .checks import check_real
-from .model import STATE
+from .model import STATE, for_robot
 from .parameters import Robot, Step
 
 
@@ -69,6 +69,21 @@ def states_of(trajectory: Any, t: np.ndarray, name: str) -> np.ndarray:
         raise ValueError(f"{name}.states_at(t) returned a state of shape {state.shape}: expected "
                          f"finite values, ({len(STATE)}, {t.size}) for {t.size} times")
     return state
+
+
+def outputs_at(trajectory: Any, t: npt.ArrayLike
+               ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The state ``(6, K)``, the jerk ``(2, K)`` and the model's outputs
+    (:data:`ocp.model.OUTPUTS`) of ``trajectory`` at times ``t`` [s], with the trajectory's own
+    friction sign where it has one (``friction_sign_at``: an exact-friction
+    :class:`ocp.Solution`), else the model's smooth sign."""
+    t = np.asarray(t, dtype=float)
+    state, jerk = trajectory.states_at(t)
+    sign_at = getattr(trajectory, "friction_sign_at", None)
+    robot = trajectory.robot
+    values = for_robot(robot).evaluate(state, jerk, robot, sign_at(t) if callable(sign_at)
+                                       else None)
+    return state, jerk, values
 
 
 def robot_of(trajectory: Any, robot: Robot | None) -> Robot:

@@ -21,6 +21,7 @@ grid's first point) like any results file (:mod:`compare.store`), and the group 
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import os
@@ -356,8 +357,6 @@ def append_journal(path: str | os.PathLike, library: Any,
 
 def _replay_journal(path: Path, library: Any) -> Any:
     """``library`` (read from ``path``) with every journal entry applied, oldest first."""
-    import dataclasses
-
     sweeps = {cost: (dict(sweep.points), dict(sweep.pending))
               for cost, sweep in library.sweeps.items()}
     wall_time = library.wall_time

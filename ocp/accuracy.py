@@ -24,6 +24,7 @@ from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
 from .trajectory import has_states, robot_of
+from .mesh import MAX_INTERVALS
 from .mesh_repair import resolve_on_mesh
 
 MECHANICAL_STATE = ("x", "y", "xd", "yd")
@@ -209,7 +210,7 @@ class MeshRefinement:
 
 
 def refine_mesh(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8,
-           max_intervals: int = 2000) -> MeshRefinement:
+           max_intervals: int = MAX_INTERVALS // 2) -> MeshRefinement:
     """Refine the mesh until the estimated relative state error is below ``tolerance``.
 
     Each round estimates the error per interval (:func:`estimate_error`), splits every interval
@@ -225,7 +226,8 @@ def refine_mesh(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8
     max_rounds : int
         Most refinement rounds.
     max_intervals : int
-        Stop before a mesh would exceed this many intervals.
+        Stop before a mesh would exceed this many intervals, from 1 to ``MAX_INTERVALS // 2``
+        (1000): the error estimate of a mesh re-solves it on twice its intervals.
 
     Returns
     -------
@@ -235,7 +237,10 @@ def refine_mesh(solution: Solution, tolerance: float = 1e-6, max_rounds: int = 8
     _check_solution(solution)
     tolerance = check_real("tolerance", tolerance, 0.0, 1.0, low_open=True, high_open=True)
     check_int("max_rounds", max_rounds, 1)
-    check_int("max_intervals", max_intervals, 1)
+    check_int("max_intervals", max_intervals, 1, MAX_INTERVALS // 2)
+    if solution.intervals > MAX_INTERVALS // 2:
+        raise ValueError(f"solution has {solution.intervals} intervals: refine_mesh estimates the "
+                         f"error on twice the intervals, so at most {MAX_INTERVALS // 2}")
     history = []
     # the estimate compares two optima: solve this one as tightly as its reference will be
     current = resolve_on_mesh(solution, solution.transcription.mesh,

@@ -36,10 +36,10 @@ def check_mesh(mesh: Any, name: str = "mesh") -> np.ndarray:
     except (TypeError, ValueError):
         nodes = np.array([np.nan])
     if nodes.size < 2 or not np.all(np.isfinite(nodes)) or nodes.size - 1 > MAX_INTERVALS:
-        raise ValueError(f"{name} = {mesh!r}: expected 2 to {MAX_INTERVALS + 1} finite nodes "
-                         f"from 0 to 1")
+        raise ValueError(f"{name} = {_shown(mesh, nodes)}: expected 2 to {MAX_INTERVALS + 1} "
+                         f"finite nodes from 0 to 1")
     if abs(nodes[0]) > 1e-12 or abs(nodes[-1] - 1.0) > 1e-12 or np.any(np.diff(nodes) <= 0):
-        raise ValueError(f"{name} = {mesh!r}: nodes must rise strictly from 0 to 1")
+        raise ValueError(f"{name} = {_shown(mesh, nodes)}: nodes must rise strictly from 0 to 1")
     nodes[0], nodes[-1] = 0.0, 1.0
     return nodes
 
@@ -67,3 +67,10 @@ def split_intervals(mesh: np.ndarray, which: np.ndarray, parts: int = 2) -> np.n
 
 
 __all__ = ["MAX_INTERVALS", "check_mesh", "split_intervals"]
+
+
+def _shown(mesh: Any, nodes: np.ndarray) -> str:
+    """A mesh as an error message shows it: whole when short, its size and ends when long."""
+    if nodes.size <= 8:
+        return repr(mesh)
+    return f"<{nodes.size} nodes from {nodes[0]:g} to {nodes[-1]:g}>"

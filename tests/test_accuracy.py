@@ -74,12 +74,24 @@ def test_dense_constraint_check(paper_solutions, robot):
 @pytest.mark.parametrize("call, message", [
     (lambda s: refine_mesh(s, tolerance=0.0), r"tolerance = 0.0 is out of range: allowed \(0, 1\)"),
     (lambda s: refine_mesh(s, tolerance=1e-6, max_rounds=0), "max_rounds = 0 is out of range"),
+    (lambda s: refine_mesh(s, max_intervals=1001), r"max_intervals = 1001 is out of range"),
     (lambda s: estimate_error(s, points_per_interval=1), "points_per_interval = 1"),
     (lambda s: estimate_error(3.0), "solution = float"),
 ])
 def test_accuracy_errors(paper_solutions, call, message):
     with pytest.raises(ValueError, match=message):
         call(paper_solutions["height_100mm"])
+
+
+def test_a_long_mesh_is_named_by_its_size_in_its_error():
+    from ocp.mesh import check_mesh
+
+    with pytest.raises(ValueError) as error:
+        check_mesh(np.linspace(0.0, 1.0, 2561))
+    message = str(error.value)
+    assert message == "mesh = <2561 nodes from 0 to 1>: expected 2 to 2001 finite nodes from 0 to 1"
+    with pytest.raises(ValueError, match=r"mesh = \(0.0, 0.5, 0.4\): nodes must rise"):
+        check_mesh((0.0, 0.5, 0.4))
 
 
 class Still:

@@ -26,7 +26,8 @@ def run(name: str, *arguments: str, cwd: Path) -> str:
 
 
 def test_every_example_has_a_test():
-    tested = {"solve_your_step.py", "own_cost.py", "library_lookup.py"}
+    tested = {"solve_your_step.py", "own_cost.py", "library_lookup.py",
+              "ga_against_collocation.py", "replay_a_walk.py"}
     assert {path.name for path in EXAMPLES.glob("*.py")} == tested
 
 
@@ -54,3 +55,32 @@ def test_library_lookup(tmp_path):
     for a, b in zip(looked_up.split(","), solved.split(",")):
         assert float(a) == pytest.approx(float(b), abs=2e-3)     # interpolated against solved
     assert (tmp_path / "library.h5").exists()
+
+
+def test_ga_against_collocation_on_a_robot_of_your_own(tmp_path):
+    out = run("ga_against_collocation.py", "--mass", "2.5", "--sole", "0.03",
+              "--generations", "10", cwd=tmp_path)
+    assert "robot: m = 2.5 kg, sole ±0.03 m" in out
+    for cost in ("energy", "torque_change"):
+        block = out.split(f"minimum {cost}:")[1]
+        genetic = float(re.search(r"GA: +J = ([0-9.e+-]+)", block).group(1))
+        collocation = float(re.search(r"collocation: J = ([0-9.e+-]+)", block).group(1))
+        assert 0 < collocation <= genetic        # started from the GA's walk, it ends below it
+        success = re.search(r"collocation: .* success = (True|False)", block).group(1)
+        # a failure says why, a success says nothing more
+        assert (success == "False") == ("not a success:" in block.split("minimum")[0])
+
+
+def test_replay_a_walk(tmp_path):
+    out = run("replay_a_walk.py", "--push", "0.005", cwd=tmp_path)
+    assert "success = True" in out.splitlines()[0]
+    rows = {tuple(part.strip() for part in line.split(":")[0].split(",")): line
+            for line in out.splitlines()[1:]}
+    on_plan = rows[("feed-forward", "plan's start")]
+    pushed = rows[("feed-forward", "pushed 5 mm")]
+    error = [float(re.search(r"tracking error +([0-9.]+) mm", row).group(1))
+             for row in (on_plan, pushed)]
+    assert error[0] < 1e-3 and error[1] == pytest.approx(5.0, abs=1e-3)  # exact, then the push
+    assert on_plan.endswith("foot flat = True") and pushed.endswith("foot flat = True")
+    # the paper's law without the plan's accelerations lets the ZMP leave the sole
+    assert rows[("paper's law", "plan's start")].endswith("foot flat = False")

@@ -105,6 +105,78 @@ def chosen_runs(results: Any, run: str | None, file: str
     return chosen
 
 
+def wrapped(first: str, rest: str, text: str, width: int = 110) -> list[str]:
+    """``text`` wrapped to ``width``, the first line after ``first``, the others after ``rest``."""
+    import textwrap
+
+    return textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest)
+
+
+def robot_text(robots: set[Any]) -> str:
+    """The robot of a table, as its differences from the paper's (``data/paper.toml``)."""
+    import dataclasses
+
+    from ocp.parameters import Robot
+
+    if len(robots) != 1:
+        return f"each run its own robot ({len(robots)} different)"
+    robot, paper = next(iter(robots)), Robot.paper()
+    changes = []
+    for spec in dataclasses.fields(robot):
+        value = getattr(robot, spec.name)
+        if value != getattr(paper, spec.name):
+            unit = spec.metadata.get("unit", "1")
+            text = repr(value) if isinstance(value, str) else f"{value:g}"
+            changes.append(f"{spec.name} = {text}{'' if unit == '1' else ' ' + unit}")
+    if not changes:
+        return "the paper's robot of data/paper.toml"
+    source = " of data/consistent.toml" if robot == Robot.consistent() else ""
+    return f"its own robot{source}: the paper's but " + ", ".join(changes)
+
+
+def problem_title(robots: set[Any]) -> str:
+    from ocp.parameters import Robot
+
+    if robots == {Robot.paper()}:
+        return "the paper's problem"
+    if robots == {Robot.consistent()}:
+        return "the physically consistent problem"
+    return "the file's problem"
+
+
+def figure_file(value: str | None) -> Path | None:
+    """Fail before any work when ``--figure`` cannot be written as a PNG."""
+    if value is None:
+        return None
+    path = Path(value)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.suffix.lower() != ".png":
+        raise CommandError(f"--figure {value!r}: the figure is a PNG, name it NAME.png")
+    if path.is_dir():
+        raise CommandError(f"--figure {value!r} is a folder, not a file")
+    if not folder.is_dir():
+        raise CommandError(f"--figure {value!r}: folder {str(folder)!r} does not exist")
+    if not can_write_in(folder) or is_read_only(path):
+        raise CommandError(f"--figure {value!r}: not writable")
+    return path
+
+
+def results_with_walks(file: str, purpose: str) -> Any:
+    """The results file ``file`` loaded, or a :class:`CommandError` when it is a library, a
+    calibration study or a results file without runs: it holds no walks to ``purpose``."""
+    from .calibration.store import is_calibration_file
+    from .library import is_library
+    from .store import load
+
+    kind = ("a calibration study" if is_calibration_file(file) else
+            "a gait library" if is_library(file) else None)
+    results = load(file) if kind is None else None
+    if kind is not None or not (results.runs or (results.consistent and results.consistent.runs)):
+        raise CommandError(f"{file} is {kind or 'a results file without runs'}: it holds no "
+                           f"walks to {purpose} (see 'biped show {file}')")
+    return results
+
+
 FIELD_FLAGS = {"Step.length": "--length", "Step.duration": "--duration",
                "Robot.pinion_radius": "--pinion-radius", "Robot.friction_smoothing": "--smoothing"}
 """The parameter behind each problem flag, to name the flag in an error."""

@@ -10,6 +10,7 @@ from .command_solve import command_crossval, command_ga, command_reproduce, comm
 from .command_studies import MAX_GRID_POINTS, command_calibrate, command_library, command_show
 from .command_export import command_animate, command_export
 from .version import package_version
+from .command_mujoco import command_mujoco
 from .simulate_command import command_simulate
 
 
@@ -195,10 +196,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     simulate = sub.add_parser("simulate", help="track the trajectories of a results file with "
                               "the paper's ZMP controller")
-    simulate.add_argument("file", help="a results file with runs (HDF5); the runs of its "
-                          "consistent part are simulated too, with their own robot")
-    simulate.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy) in "
-                          "each problem of the file, or consistent/METHOD/NAME")
+    _walks_arguments(simulate, "simulated")
     simulate.add_argument("--figure", metavar="PATH.png",
                           help="also write tracking error and ZMP against the sole over time "
                                "(PNG)")
@@ -207,4 +205,25 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--offset", type=float, nargs=4, metavar=("DX", "DY", "DXD", "DYD"),
                           help="perturbed start [m, m, m/s, m/s]")
     simulate.set_defaults(handler=command_simulate)
+
+    engine = sub.add_parser("mujoco", help="replay the walks of a results file in the MuJoCo "
+                            "physics engine: foot, floor, joint friction with stiction")
+    _walks_arguments(engine, "replayed")
+    engine.add_argument("--feedback", choices=("pd", "none"), default="pd",
+                        help="joint-space PD on the plan's torques (default), or the torques "
+                             "alone")
+    engine.add_argument("--floor-friction", type=float, default=1.0,
+                        help="the floor's friction coefficient (default 1)")
+    engine.add_argument("--figure", metavar="PATH.png",
+                        help="also write the plan against the engine over time and the "
+                             "engine's gait, for one to three walks (PNG)")
+    engine.set_defaults(handler=command_mujoco)
     return parser
+
+
+def _walks_arguments(command: argparse.ArgumentParser, done: str) -> None:
+    """The ``FILE`` and ``--run`` of a command that takes the walks of a results file."""
+    command.add_argument("file", help=f"a results file with runs (HDF5); the runs of its "
+                         f"consistent part are {done} too, with their own robot")
+    command.add_argument("--run", help="one run, as METHOD/NAME (e.g. collocation/energy) in "
+                         "each problem of the file, or consistent/METHOD/NAME")

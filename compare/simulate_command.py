@@ -7,11 +7,10 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from .atomic import can_write_in, is_read_only
-from .command_common import chosen_runs
+from .command_common import (chosen_runs, figure_file, problem_title, results_with_walks,
+                             robot_text, wrapped)
 from .command_errors import CommandError
 
 SIMULATE_COLUMNS = (
@@ -40,45 +39,6 @@ class _SimulatedPart:
     simulations: list[tuple[tuple[str, str], Any]]
 
 
-def _wrapped(first: str, rest: str, text: str, width: int = 110) -> list[str]:
-    """``text`` wrapped to ``width``, the first line after ``first``, the others after ``rest``."""
-    import textwrap
-
-    return textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest)
-
-
-def _robot_text(robots: set[Any]) -> str:
-    """The robot of a table, as its differences from the paper's (``data/paper.toml``)."""
-    import dataclasses
-
-    from ocp.parameters import Robot
-
-    if len(robots) != 1:
-        return f"each run its own robot ({len(robots)} different)"
-    robot, paper = next(iter(robots)), Robot.paper()
-    changes = []
-    for spec in dataclasses.fields(robot):
-        value = getattr(robot, spec.name)
-        if value != getattr(paper, spec.name):
-            unit = spec.metadata.get("unit", "1")
-            text = repr(value) if isinstance(value, str) else f"{value:g}"
-            changes.append(f"{spec.name} = {text}{'' if unit == '1' else ' ' + unit}")
-    if not changes:
-        return "the paper's robot of data/paper.toml"
-    source = " of data/consistent.toml" if robot == Robot.consistent() else ""
-    return f"its own robot{source}: the paper's but " + ", ".join(changes)
-
-
-def _problem_title(robots: set[Any]) -> str:
-    from ocp.parameters import Robot
-
-    if robots == {Robot.paper()}:
-        return "the paper's problem"
-    if robots == {Robot.consistent()}:
-        return "the physically consistent problem"
-    return "the file's problem"
-
-
 def _simulate_header(parts: list[_SimulatedPart], feed_forward: bool,
                      offset: tuple[float, ...] | None) -> list[str]:
     """What ``biped simulate`` computed, each column and what its values mean."""
@@ -97,29 +57,29 @@ def _simulate_header(parts: list[_SimulatedPart], feed_forward: bool,
            "ẋ - ẋ_ref, ẏ - ẏ_ref" if feed_forward else
            "paper = eqs. 8-9 as published: PD on the position error, damping on ẋ, ẏ "
            "themselves, no feed-forward")
-    lines = _wrapped("", "  ", f"biped simulate: each walk tracked in closed loop by the "
+    lines = wrapped("", "  ", f"biped simulate: each walk tracked in closed loop by the "
                                f"paper's ZMP controller (eqs. 6-9, docs/model.md §6) {start} "
                                f"over its step; sole |ZMP| <= {sole} mm.")
-    lines += _wrapped("law ", "  ", f"{law}; gains (ω = {DEFAULT_FREQUENCY:g} rad/s, "
+    lines += wrapped("law ", "  ", f"{law}; gains (ω = {DEFAULT_FREQUENCY:g} rad/s, "
                                     f"ζ = {DEFAULT_DAMPING:g}) {gains}.")
     for title, _, text in SIMULATE_COLUMNS:
-        lines += _wrapped(f"  {title:<18}", " " * 20, text.format(sole=sole))
+        lines += wrapped(f"  {title:<18}", " " * 20, text.format(sole=sole))
     if feed_forward and offset is not None:
-        lines += _wrapped("", "", f"With feed-forward the start error decays as a damped "
+        lines += wrapped("", "", f"With feed-forward the start error decays as a damped "
                                   f"oscillator (ω = {DEFAULT_FREQUENCY:g} rad/s, ζ = "
                                   f"{DEFAULT_DAMPING:g}); while it does, the correcting force "
                                   f"moves the ZMP off the plan's, and out of the sole when the "
                                   f"margin is negative.")
         return lines
     if feed_forward:
-        lines += _wrapped("", "", "With feed-forward the tracking from the exact start is "
+        lines += wrapped("", "", "With feed-forward the tracking from the exact start is "
                                   "exact and the ZMP is the plan's own: a negative margin is "
                                   "then the plan's, where it barely loads the foot (N ≈ 0 makes "
                                   "ZMP = x - y F / N round-off: a free min-CE plan's flight, "
                                   "docs/model.md §8). Without it, the paper's law loses balance "
                                   "on these walks from t = 0.")
         return lines
-    lines += _wrapped("", "", "A negative margin means the ZMP left the support polygon: from "
+    lines += wrapped("", "", "A negative margin means the ZMP left the support polygon: from "
                               "the exact start the paper's law loses balance. That is a finding "
                               "of this project, not a bug: the law damps ẋ itself (not ẋ - "
                               "ẋ_ref) and feeds no acceleration forward, so at t = 0 it brakes "
@@ -155,41 +115,16 @@ def _simulated_parts(results: Any, run: str | None, file: str) -> list[_Simulate
             for title, group, runs in chosen_runs(results, run, file)]
 
 
-def _figure_file(value: str | None) -> Path | None:
-    """Fail before any work when ``--figure`` cannot be written as a PNG."""
-    if value is None:
-        return None
-    path = Path(value)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.suffix.lower() != ".png":
-        raise CommandError(f"--figure {value!r}: the figure is a PNG, name it NAME.png")
-    if path.is_dir():
-        raise CommandError(f"--figure {value!r} is a folder, not a file")
-    if not folder.is_dir():
-        raise CommandError(f"--figure {value!r}: folder {str(folder)!r} does not exist")
-    if not can_write_in(folder) or is_read_only(path):
-        raise CommandError(f"--figure {value!r}: not writable")
-    return path
-
-
 def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped simulate FILE``: every walk of a results file tracked by the ZMP controller."""
     import dataclasses
 
     import ocp
 
-    from .calibration.store import is_calibration_file
-    from .library import is_library
     from .progress import progress_bar
-    from .store import load
 
-    figure = _figure_file(args.figure)
-    kind = ("a calibration study" if is_calibration_file(args.file) else
-            "a gait library" if is_library(args.file) else None)
-    results = load(args.file) if kind is None else None
-    if kind is not None or not (results.runs or (results.consistent and results.consistent.runs)):
-        raise CommandError(f"{args.file} is {kind or 'a results file without runs'}: it holds no "
-                           f"walks to simulate (see 'biped show {args.file}')")
+    figure = figure_file(args.figure)
+    results = results_with_walks(args.file, "simulate")
     offset = tuple(args.offset) if args.offset else None
     parts = []
     chosen = _simulated_parts(results, args.run, args.file)
@@ -203,7 +138,7 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
                         part.runs[key], feed_forward=args.feed_forward, initial_offset=offset)))
                     bar.update(1)
                 robots = {simulation.robot for _, simulation in simulations}
-                parts.append(dataclasses.replace(part, title=part.title or _problem_title(robots),
+                parts.append(dataclasses.replace(part, title=part.title or problem_title(robots),
                                                  simulations=simulations))
     except ValueError as error:
         raise CommandError(str(error).replace("initial_offset", "--offset", 1)) from None
@@ -215,8 +150,8 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
                           for length, duration in sorted(steps)))
         robots = {simulation.robot for _, simulation in part.simulations}
         print()
-        for line in _wrapped("", "  ", f"{part.title} ({part.where}; {step}; "
-                                       f"{_robot_text(robots)}):"):
+        for line in wrapped("", "  ", f"{part.title} ({part.where}; {step}; "
+                                       f"{robot_text(robots)}):"):
             print(line)
         print(" ".join(f"{title:<{width}}" if k < 2 else f"{title:>{width}}"
                        for k, (title, width, _) in enumerate(SIMULATE_COLUMNS)))

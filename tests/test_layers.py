@@ -28,9 +28,10 @@ OCP_FORBIDDEN = ("ga", "compare")
 
 COMPARE_ABOVE_THE_ROOMS = ("compare.cli", "compare.command_parser", "compare.command_common",
                            "compare.command_solve", "compare.command_studies",
-                           "compare.command_export",
+                           "compare.command_export", "compare.command_mujoco",
                            "compare.simulate_command", "compare.command_errors",
-                           "compare.figures", "compare.figures_gait", "compare.figures_simulate")
+                           "compare.figures", "compare.figures_gait", "compare.figures_simulate",
+                           "compare.figures_mujoco")
 """The modules of ``compare`` that stand on its rooms: the ``biped`` command and the results'
 figures."""
 

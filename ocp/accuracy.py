@@ -23,7 +23,7 @@ from .collocation import split_intervals
 from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
-from .trajectory import has_states, robot_of
+from .trajectory import has_states, outputs_at, robot_of
 from .mesh import MAX_INTERVALS
 from .mesh_repair import resolve_on_mesh
 
@@ -123,14 +123,12 @@ def walk_integrals(trajectory: Any, points: int = WALK_POINTS) -> tuple[float, f
     half = np.diff(nodes)[:, None] / 2
     t = ((nodes[:-1, None] + nodes[1:, None]) / 2 + half * roots).ravel()
     w = (half * weights).ravel()
-    state, jerk = (np.asarray(value, dtype=float) for value in trajectory.states_at(t))
-    model = for_robot(robot)
-    sign_at = getattr(trajectory, "friction_sign_at", None)
-    rates = model.evaluate(state, jerk, robot, sign_at(t) if callable(sign_at) else None)
+    _, _, rates = outputs_at(trajectory, t)
     energy_rate = rates["energy_rate"]
-    if getattr(trajectory, "exact_sign", False):     # the GA's J_CE with sgn(v)
-        signs = np.sign(rates["friction_velocity"])
-        energy_rate = model.evaluate(state, jerk, robot, signs)["energy_rate"]
+    if getattr(trajectory, "exact_sign", False) is True:   # the GA's J_TC keeps the smooth sign
+        state, jerk = trajectory.states_at(t)
+        smooth = for_robot(robot).evaluate(state, jerk, robot, None)
+        rates = {"torque_change_rate": smooth["torque_change_rate"]}
     return float(w @ energy_rate), float(w @ rates["torque_change_rate"])
 
 

@@ -75,14 +75,17 @@ def outputs_at(trajectory: Any, t: npt.ArrayLike
                ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """The state ``(6, K)``, the jerk ``(2, K)`` and the model's outputs
     (:data:`ocp.model.OUTPUTS`) of ``trajectory`` at times ``t`` [s], with the trajectory's own
-    friction sign where it has one (``friction_sign_at``: an exact-friction
-    :class:`ocp.Solution`), else the model's smooth sign."""
+    friction law: its ``friction_sign_at`` where it has one (an exact-friction
+    :class:`ocp.Solution`), ``sgn`` of the friction velocity where it has ``exact_sign`` (a GA
+    result of exact friction, whose ``J_CE`` uses it), else the model's smooth sign."""
     t = np.asarray(t, dtype=float)
     state, jerk = trajectory.states_at(t)
     sign_at = getattr(trajectory, "friction_sign_at", None)
     robot = trajectory.robot
-    values = for_robot(robot).evaluate(state, jerk, robot, sign_at(t) if callable(sign_at)
-                                       else None)
+    model = for_robot(robot)
+    values = model.evaluate(state, jerk, robot, sign_at(t) if callable(sign_at) else None)
+    if not callable(sign_at) and getattr(trajectory, "exact_sign", False) is True:
+        values = model.evaluate(state, jerk, robot, np.sign(values["friction_velocity"]))
     return state, jerk, values
 
 

@@ -12,7 +12,9 @@ import pytest
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-pytestmark = pytest.mark.skipif(not EXAMPLES.is_dir(), reason="no examples/ beside the tests")
+# each script starts its own Python and solves: end-to-end checks, run by `pytest -m slow`
+pytestmark = [pytest.mark.skipif(not EXAMPLES.is_dir(), reason="no examples/ beside the tests"),
+              pytest.mark.slow]
 
 
 def run(name: str, *arguments: str, cwd: Path) -> str:

@@ -4,7 +4,7 @@ Run: ``python benchmarks/walk_integrals.py results.h5`` from a checkout with ``P
 (or after ``pip install .``), on a file of ``biped reproduce``.
 
 For each run (both problems, collocation and GA) it prints the reported ``J_CE`` and ``J_TC``,
-the integrals of the walk's own trajectory (``ocp.accuracy.walk_integrals``: Gauss-Legendre,
+the integrals of the walk's own trajectory (``ocp.integrals.walk_integrals``: Gauss-Legendre,
 64 points on each mesh interval of a collocation solution, whose exact-friction switches are
 mesh nodes, or on 400 equal pieces of a GA walk; each walk with its own friction law) and
 the relative gap ``reported / integral − 1``; a gap above ``INTEGRAL_TOLERANCE`` (1e-4) is
@@ -21,7 +21,7 @@ if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
     sys.path.pop(0)          # benchmarks/ga.py must not shadow the ga package
 
 import compare  # noqa: E402
-from ocp.accuracy import INTEGRAL_TOLERANCE, walk_integrals  # noqa: E402
+from ocp.integrals import INTEGRAL_TOLERANCE, walk_integrals  # noqa: E402
 
 
 def main() -> None:

@@ -205,8 +205,9 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         ``"paper"`` without ``ga_result``.
     known_optima : sequence of ocp.Solution
         Other free optima of the same step, robot and cost (e.g. the comparison's collocation
-        run): (c) is the lowest ``J`` among its own solve and these, of those with ``success``
-        (the best known optimum, not the first found).
+        run): (c) is the lowest ``J`` among its own solve and these, of those converged with
+        every constraint holding between the points (the best known optimum, not the first
+        found; its ``success`` also says whether its J is its walk's integral).
     progress : callable, optional
         Called with a short message before each of its :data:`STAGES`.
     executor : concurrent.futures.Executor, optional
@@ -269,18 +270,21 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         guesses = best
     free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
                      initial_guess=guesses, executor=executor)
-    if not free.success:  # from the GA's trajectory at the final ε directly: try the continuation
+    # the free optimum is the lowest feasible end (converged, every constraint holding between
+    # the points): the order is about walks; a J that is not its walk's integral is still
+    # reported, by its run's success and failure
+    if not _feasible(free):  # from the GA's trajectory at the final ε directly: the continuation
         again = ocp.solve(problem, method, initial_guess=guesses, executor=executor)
-        if again.success or not free.converged:
+        if _feasible(again) or not free.converged:
             free = again
     for known in known_optima:
-        if known.success and (not free.success or getattr(known, cost) < getattr(free, cost)):
+        if _feasible(known) and (not _feasible(free) or getattr(known, cost) < getattr(free, cost)):
             free = known
     if getattr(free, cost) > refinement.objective * (1 + ORDER_TOLERANCE):
         # a local optimum above the refined polynomial, a feasible walk of the same problem:
         # the free solve again from that walk, kept where it is better
         again = ocp.solve(problem, method, initial_guess=_refined_trajectory(refinement, best))
-        if again.success and getattr(again, cost) < getattr(free, cost):
+        if _feasible(again) and getattr(again, cost) < getattr(free, cost):
             free = again
 
     # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
@@ -322,6 +326,11 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
     return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free,
                            peer)
+
+
+def _feasible(solution: Any) -> bool:
+    """Converged, with every path constraint holding on the dense check."""
+    return bool(solution.converged and not solution.violations)
 
 
 def summary(report: CrossValidation) -> str:

@@ -26,6 +26,8 @@ def main() -> None:
     best = ga.optimize(problem, ga.GASettings.preset("paper", generations=args.generations),
                        seed=0)
     print(f"collocation: J = {solution.custom_cost:.6f}, success = {solution.success}")
+    if not solution.success:
+        print(f"  not a success: {solution.failure}")
     print(f"GA:          J = {best.custom_cost:.6f}, success = {best.success}, "
           f"largest g of the cap {best.constraint_max[-1]:.3g}")
     print(f"the collocation's optimum is {100 * (1 - solution.custom_cost / best.custom_cost):.1f} %"

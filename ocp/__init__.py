@@ -12,7 +12,8 @@ and never imports the collocation, the solver, the accuracy tools or the simulat
 module (``ocp.model``, ``ocp.collocation``, ``ocp.accuracy``, ``ocp.parameters`` ...).
 """
 
-from . import accuracy, collocation, constant_torque, model, parameters, simulation, solver
+from . import (accuracy, collocation, constant_torque, integrals, model, parameters, simulation,
+               solver)
 from .accuracy import refine_mesh
 from .constant_torque import ConstantTorqueWalk, constant_torque_walk
 from .method import DirectCollocation

@@ -23,7 +23,7 @@ from .collocation import split_intervals
 from .model import STATE, for_robot
 from .parameters import Robot
 from .solution import Solution
-from .trajectory import has_states, outputs_at, robot_of
+from .trajectory import has_states, robot_of
 from .mesh import MAX_INTERVALS
 from .mesh_repair import resolve_on_mesh
 
@@ -83,65 +83,6 @@ def independent_quadrature(trajectory: Any, n: int = 20001, robot: Robot | None 
     rates = for_robot(robot).evaluate(state, jerk, robot, signs)
     return (float(np.trapezoid(rates["energy_rate"], t)),
             float(np.trapezoid(rates["torque_change_rate"], t)))
-
-
-WALK_POINTS = 64
-"""Gauss-Legendre points per piece of :func:`walk_integrals`."""
-
-WALK_PIECES = 400
-"""Equal pieces of the step for a trajectory without a mesh (a GA result)."""
-
-INTEGRAL_TOLERANCE = 1e-4
-"""A reported ``J`` agrees with its walk's integral to this relative difference."""
-
-
-def walk_integrals(trajectory: Any, points: int = WALK_POINTS) -> tuple[float, float]:
-    """``J_CE`` and ``J_TC`` of a walk as the integrals of its own trajectory, by Gauss-Legendre
-    quadrature of ``points`` points on each mesh interval (a :class:`Solution`, whose exact
-    friction switches fall on mesh nodes) or on :data:`WALK_PIECES` equal pieces (any other
-    trajectory with ``states_at``, such as a GA result).
-
-    Each walk is integrated with its own friction law: a Solution's exact-friction phases
-    (``friction_sign_at``), a GA result's ``sgn`` in ``J_CE`` when it has ``exact_sign``, the
-    model's ``tanh(v / ε)`` otherwise.
-
-    Returns
-    -------
-    energy : float
-        ``½ ∫ (τ² + τ_f²) dt`` [N² m² s].
-    torque_change : float
-        ``½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s].
-    """
-    points = check_int("points", points, 2, 1000)
-    robot = robot_of(trajectory, None)
-    if not has_states(trajectory):
-        raise ValueError(f"trajectory = {type(trajectory).__name__}: pass an object with "
-                         f"states_at(t) and .step")
-    nodes = (np.asarray(trajectory.mesh_times, dtype=float) if isinstance(trajectory, Solution)
-             else np.linspace(0.0, trajectory.step.duration, WALK_PIECES + 1))
-    roots, weights = np.polynomial.legendre.leggauss(points)
-    half = np.diff(nodes)[:, None] / 2
-    t = ((nodes[:-1, None] + nodes[1:, None]) / 2 + half * roots).ravel()
-    w = (half * weights).ravel()
-    _, _, rates = outputs_at(trajectory, t)
-    energy_rate = rates["energy_rate"]
-    if getattr(trajectory, "exact_sign", False) is True:   # the GA's J_TC keeps the smooth sign
-        state, jerk = trajectory.states_at(t)
-        smooth = for_robot(robot).evaluate(state, jerk, robot, None)
-        rates = {"torque_change_rate": smooth["torque_change_rate"]}
-    return float(w @ energy_rate), float(w @ rates["torque_change_rate"])
-
-
-def integral_gap(trajectory: Any, points: int = WALK_POINTS) -> dict[str, float]:
-    """The relative difference of a walk's reported ``energy`` and ``torque_change`` from the
-    integrals of its own trajectory (:func:`walk_integrals`): ``reported / integral − 1`` by
-    name; ``nan`` where the integral is 0."""
-    energy, torque_change = walk_integrals(trajectory, points)
-    gaps = {}
-    for name, integral in (("energy", energy), ("torque_change", torque_change)):
-        reported = float(getattr(trajectory, name))
-        gaps[name] = reported / integral - 1.0 if integral != 0 else float("nan")
-    return gaps
 
 
 def state_scale(solution: Solution) -> np.ndarray:

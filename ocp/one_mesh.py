@@ -15,6 +15,7 @@ import numpy as np
 
 from . import ipopt
 from .collocation import Phases, Transcription, transcription
+from .integrals import GAP_NAMES, integral_failures, integral_gap
 from .model import STATE, friction_acts, imposed_constraints
 from .method import DirectCollocation
 from .parameters import Robot, Step
@@ -328,13 +329,18 @@ def checked(solution: Solution) -> Solution:
     Returns
     -------
     Solution
-        A copy: ``success`` means Ipopt converged and no constraint is violated on the check.
+        A copy: ``success`` means Ipopt converged, no constraint is violated on the check, and
+        the reported J are the walk's integrals (:attr:`Solution.integral_gap`).
     """
     constraints, against = solution._interval_check(DENSE_CHECK_POINTS)
     solution = dataclasses.replace(
         solution, constraint_max=constraints.max(axis=1),
         direction_max=None if solution.friction_sign == "smooth" else float(against.max()))
-    return dataclasses.replace(solution, success=solution.converged and not solution.violations)
+    gaps = (np.array([integral_gap(solution)[name] for name in GAP_NAMES])
+            if solution.converged else None)
+    return dataclasses.replace(solution, integral_gap=gaps,
+                               success=(solution.converged and not solution.violations
+                                        and not integral_failures(gaps)))
 
 
 def after(earlier: Solution, later: Solution) -> Solution:

@@ -13,6 +13,7 @@ from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
 from .parameters import Robot, Step, load_preset, objective_of
 from .problem import Problem
+from .integrals import integral_failures
 from .trajectory import loopholes
 
 if TYPE_CHECKING:
@@ -99,8 +100,10 @@ class Solution:
     success : bool
         ``True`` only when Ipopt converged (:attr:`converged`) AND every path constraint holds
         on the dense check between the points where the NLP imposed it (:attr:`constraint_max`
-        within :func:`dense_tolerance`). ``Solved_To_Acceptable_Level`` or any failure is
-        ``False``; :attr:`failure` says why in words.
+        within :func:`dense_tolerance`) AND :attr:`energy` and :attr:`torque_change` are the
+        integrals of the solved walk to :data:`ocp.integrals.INTEGRAL_TOLERANCE` relative
+        (:attr:`integral_gap`). ``Solved_To_Acceptable_Level`` or any failure is ``False``;
+        :attr:`failure` says why in words.
     status : str
         Ipopt's return status of the last solve, in its own words.
     converged : bool
@@ -136,6 +139,11 @@ class Solution:
         entry above ``[collocation] dense_tolerance`` is a violation between the points where
         the NLP imposed the constraint, and makes ``success`` false.
         :func:`ocp.accuracy.constraint_violation` gives it per interval.
+    integral_gap : ndarray, shape (2,), or None
+        ``reported / integral − 1`` of :attr:`energy` and :attr:`torque_change` (the order of
+        :data:`ocp.integrals.GAP_NAMES`) against the solved walk's own integrals
+        (:func:`ocp.integrals.walk_integrals`: 64 Gauss points on each mesh interval), filled in
+        with the dense check; ``None`` before it (and in files written before it).
     start : str
         Where the last NLP started: :data:`START_DEFAULT`, :data:`START_OWN` (the initial
         guess's own NLP, mesh and phases, with its multipliers: the fast warm start),
@@ -167,6 +175,7 @@ class Solution:
     local_optima: tuple["LocalOptimum", ...] = field(default=(), repr=False)
     custom_cost: float | None = None
     start: str = START_DEFAULT
+    integral_gap: np.ndarray | None = field(default=None, repr=False)
 
     def __getstate__(self) -> dict:
         """Pickle by value: the NLP as the arguments that rebuild it (CasADi's symbols do not
@@ -301,6 +310,14 @@ class Solution:
             worst = ", ".join(f"{name} g = {value:.3g}" for name, value in self.violations.items())
             return (f"Ipopt converged, but the dense check fails between the imposed points: "
                     f"{worst} > {dense_tolerance():g}")
+        off = integral_failures(self.integral_gap)
+        if off:
+            words = ", ".join(f"{'J_CE' if name == 'energy' else 'J_TC'} by {100 * gap:+.3g} %"
+                              for name, gap in off.items())
+            return (f"Ipopt converged and the constraints hold, but the reported J is not the "
+                    f"integral of the walk: {words} (the collocation's quadrature misses what "
+                    f"changes fast inside an interval, such as a smoothed friction's switch: "
+                    f"docs/model.md §5)")
         return ""
 
     @property

@@ -136,23 +136,23 @@ def test_independent_quadrature_of_samples_agrees_with_states_at(paper_solutions
 
 def test_walk_integrals_of_a_known_trajectory(robot, step):
     still = Still(robot, step, 0.2)
-    energy, torque_change = ocp.accuracy.walk_integrals(still, points=4)
+    energy, torque_change = ocp.integrals.walk_integrals(still, points=4)
     weight_torque = robot.mass * robot.gravity * robot.pinion_radius
     assert energy == pytest.approx(0.5 * weight_torque**2 * step.duration, rel=1e-13)
     assert torque_change == 0.0
     with pytest.raises(ValueError, match="points = 1 is out of range"):
-        ocp.accuracy.walk_integrals(still, points=1)
+        ocp.integrals.walk_integrals(still, points=1)
 
 
 def test_every_reported_J_against_the_integral_of_its_walk(paper_solutions):
     # a walk of smooth friction that never switches: its J are its integrals
-    gaps = ocp.accuracy.integral_gap(paper_solutions["height_100mm"])
+    gaps = ocp.integrals.integral_gap(paper_solutions["height_100mm"])
     assert abs(gaps["energy"]) < 1e-8 and abs(gaps["torque_change"]) < 1e-6
     # Gauss on the mesh intervals is the trapezoid of 200,001 points, where both resolve
     dense = ocp.accuracy.independent_quadrature(paper_solutions["torque_change"], n=200001)
-    walk = ocp.accuracy.walk_integrals(paper_solutions["torque_change"])
+    walk = ocp.integrals.walk_integrals(paper_solutions["torque_change"])
     assert walk == pytest.approx(dense, rel=1e-6)
     # the paper's free minimum CE: the collocation's quadrature misses the smoothed friction's
     # sharp switches inside its intervals, so its reported J is not its walk's (docs/model.md §5)
-    free = ocp.accuracy.integral_gap(paper_solutions["energy"])
+    free = ocp.integrals.integral_gap(paper_solutions["energy"])
     assert free["energy"] < -1e-3 and free["torque_change"] > 0.1

@@ -91,7 +91,10 @@ def test_limits_are_positive_or_inf(robot, field):
 
 def test_consistent_minimum_energy_walks(consistent_energy, consistent):
     solution = consistent_energy
-    assert solution.success, solution.failure
+    assert solution.converged and not solution.violations, solution.failure
+    # the smooth sign switches within ε inside an interval: its J is not the walk's (exact
+    # friction's is, docs/results.md)
+    assert not solution.success and "not the integral of the walk" in solution.failure
     samples = solution.sample(4001)
     state, jerk = solution.states_at(samples["t"])
     constraints = ocp.model.for_robot(consistent).evaluate(state, jerk, consistent)["constraints"]

@@ -169,9 +169,11 @@ def test_multi_start_returns_the_best_of_its_starts():
     optima = solution.local_optima
     assert [o.start for o in optima if o.start == "default"] == ["default"]
     assert len(optima) == 3
+    assert solution.energy == optima[0].energy                 # best first
     objectives = [o.objective for o in optima if o.success]
-    assert solution.energy == min(objectives)
     assert objectives == sorted(objectives)
+    if objectives:                                             # the best success, if any
+        assert solution.energy == min(objectives)
     levels = ocp.solver.spread_starts(ocp.Step.paper(), robot, None, 2)
     np.testing.assert_allclose(levels, 0.1 + (np.sqrt(0.4**2 - 0.035**2) - 0.1) * np.array(
         [0.25, 0.75]))

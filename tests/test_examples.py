@@ -36,15 +36,19 @@ def test_every_example_has_a_test():
 def test_solve_your_step(tmp_path):
     out = run("solve_your_step.py", "--paper", "--length", "0.07", "--duration", "0.8",
               "--figure", "step.png", cwd=tmp_path)
-    energy = float(re.search(r"J_CE = ([0-9.]+) N\^2 m\^2 s, success = True", out).group(1))
+    energy = float(re.search(r"J_CE = ([0-9.]+) N\^2 m\^2 s, success = False", out).group(1))
     assert 0.02 < energy < 0.05                        # the paper's free minimum CE, ~0.031
+    # feasible, but its J is its quadrature's and not its walk's: the script says so
+    assert "not a success: Ipopt converged and the constraints hold, but the reported J" in out
     assert "loopholes: flies" in out                   # the paper's problem lets it fly
     assert (tmp_path / "step.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_own_cost_by_both_methods(tmp_path):
     out = run("own_cost.py", "--generations", "5", cwd=tmp_path)
-    collocation = float(re.search(r"collocation: J = ([0-9.]+), success = True", out).group(1))
+    found = re.search(r"collocation: J = ([0-9.]+), success = (True|False)", out)
+    collocation = float(found.group(1))
+    assert (found.group(2) == "False") == ("  not a success: " in out)   # a failure says why
     genetic = float(re.search(r"GA: +J = ([0-9.]+)", out).group(1))
     assert 0 < collocation < genetic                   # the collocation's space holds the GA's
 
@@ -77,7 +81,7 @@ def test_replay_a_walk(tmp_path):
     out = run("replay_a_walk.py", "--push", "0.005", cwd=tmp_path)
     assert "success = True" in out.splitlines()[0]
     rows = {tuple(part.strip() for part in line.split(":")[0].split(",")): line
-            for line in out.splitlines()[1:]}
+            for line in out.splitlines()[1:] if not line.startswith("MuJoCo")}
     on_plan = rows[("feed-forward", "plan's start")]
     pushed = rows[("feed-forward", "pushed 5 mm")]
     error = [float(re.search(r"tracking error +([0-9.]+) mm", row).group(1))
@@ -86,3 +90,7 @@ def test_replay_a_walk(tmp_path):
     assert on_plan.endswith("foot flat = True") and pushed.endswith("foot flat = True")
     # the paper's law without the plan's accelerations lets the ZMP leave the sole
     assert rows[("paper's law", "plan's start")].endswith("foot flat = False")
+    # the physics engine walks it (the test extra installs MuJoCo)
+    engine = re.search(r"MuJoCo: passes = True, hip ([0-9.]+) mm off the plan.* energy "
+                       r"([0-9.]+) of J_CE", out)
+    assert float(engine.group(1)) < 0.5 and abs(float(engine.group(2)) - 1) < 0.01

@@ -53,7 +53,8 @@ def test_dense_repair_bisects_the_failing_intervals(step, robot):
 
 def test_every_success_meets_the_dense_check(paper_solutions):
     for solution in paper_solutions.values():
-        assert solution.success == (solution.converged and not solution.violations)
+        assert solution.success == (solution.converged and not solution.violations
+                                    and not ocp.integrals.integral_failures(solution.integral_gap))
         if solution.success:
             assert np.all(solution.constraint_max <= dense_tolerance())
             assert solution.failure == ""

@@ -14,7 +14,11 @@ CONTACT_TOLERANCE = 1e-6  # m/s², idem
 @pytest.mark.parametrize("name", ["energy", "torque_change", "height_100mm"])
 def test_paper_step_converges_and_keeps_constraints_between_knots(paper_solutions, robot, name):
     solution = paper_solutions[name]
-    assert solution.success and solution.status == "Solve_Succeeded"
+    assert solution.converged and not solution.violations and solution.status == "Solve_Succeeded"
+    # the free minimum CE's J is its quadrature's, not its walk's (docs/model.md §5): no success
+    assert solution.success == (name != "energy")
+    if name == "energy":
+        assert "the reported J is not the integral of the walk: J_CE by -0." in solution.failure
     samples = solution.sample(2001)
     assert samples["t"].size == 2001
     normal = samples["ydd"] + robot.gravity
@@ -306,8 +310,12 @@ def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
 
 def test_radau_degree_one_energy_matches_the_samples(step, robot):
     solution = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(scheme="radau", degree=1, intervals=80))
-    assert solution.success
+    assert solution.converged and not solution.violations
     assert solution.energy == pytest.approx(ocp.accuracy.independent_quadrature(solution)[0], rel=2e-2)
+    # a one-point quadrature is not its walk's integral to 1e-4: success says so
+    gap = ocp.integrals.integral_gap(solution)
+    assert solution.success == (max(abs(g) for g in gap.values()) <= 1e-4)
+    assert solution.success or "not the integral of the walk" in solution.failure
 
 
 def test_continuation_must_end_at_the_robot_smoothing(step, robot):

@@ -211,6 +211,7 @@ SOLUTION = layout(
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
     start=Attr(missing=lambda group: "not recorded"),
+    integral_gap=Data(attrs={"names": list(ocp.integrals.GAP_NAMES)}),
     derived=lambda s: {"wall_time_s": s.solve_time + s.build_time, **_friction_record(s)})
 """``runs/collocation/<name>/``."""
 

@@ -245,7 +245,8 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
 def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
              intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
              progress: Progress | None = None,
-             collocation_runs: dict[str, Any] | None = None) -> dict[tuple[str, str], Any]:
+             collocation_runs: dict[str, Any] | None = None,
+             free_paths: bool = True) -> dict[tuple[str, str], Any]:
     """The runs of the comparison, by both methods.
 
     Parameters
@@ -266,6 +267,10 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         ``intervals`` (another configuration's, of the same step and robot): taken as they are
         where a run's collocation does not start from the GA (one start, or a constant
         height), instead of being solved again; the same solve would give the same numbers.
+    free_paths : bool
+        Solve each free collocation run along ``[comparison] free_continuation_paths`` too
+        (default); ``False`` (the sensitivity study's configurations) keeps the default path:
+        its configurations' free runs along every path would double the reproduction's time.
     """
     study.ga.require_integral_torque_change("compare.reproduction.run_both")
     say = progress or silent
@@ -273,6 +278,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
     starts = study.comparison.starts
+    paths = study.comparison.free_continuation_paths if free_paths else ()
     section = gene_ranges_with(study.ga, gene_ranges)
     step = study.problem.step
     runs: dict[tuple[str, str], Any] = {}
@@ -284,13 +290,16 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
                                                                        section=section)),
             seed=seed)
         say(f"collocation {name}")
-        # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights
+        # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights,
+        # and the further continuation paths from the default walk
         several = starts > 1 and height is None
-        if not several and name in (collocation_runs or {}):
+        free_paths = paths if height is None else ()
+        if not several and not free_paths and name in (collocation_runs or {}):
             runs[("collocation", name)] = collocation_runs[name]
             continue
         runs[("collocation", name)] = ocp.solve(
-            problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1),
+            problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1,
+                                           continuation_paths=free_paths),
             initial_guess=[None, best] if several else None)
     return runs
 
@@ -341,7 +350,7 @@ def _configuration_reductions(study: Study, heights: list[float],
                               ) -> dict[str, Reductions]:
     """Both methods' reductions for one configuration (run in a worker process)."""
     runs = run_both(study, heights, seed=seed, intervals=intervals, gene_ranges=ranges,
-                    collocation_runs=collocation_runs)
+                    collocation_runs=collocation_runs, free_paths=False)
     return comparison_of(runs, run_names(heights), study).reductions
 
 

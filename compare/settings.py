@@ -96,6 +96,9 @@ class ComparisonSettings:
     starts : int
         Starts of each free collocation run, at least 1 (the default walk, the GA's optimum,
         then spread heights).
+    free_continuation_paths : sequence of sequences of float
+        Further continuations on ``ε`` [m/s] of each free collocation run
+        (:attr:`ocp.DirectCollocation.continuation_paths`), each ending at the robot's ``ε``.
     torque_change_baseline : {"own", "ga_polynomial", "constant_torque"}
         The baseline of the reductions against TC (:data:`TORQUE_CHANGE_BASELINES`).
     crossval_costs : sequence of {"energy", "torque_change"}
@@ -125,6 +128,7 @@ class ComparisonSettings:
     paper_best_height: float
     starts: int = 1
     torque_change_baseline: str = "own"
+    free_continuation_paths: tuple[tuple[float, ...], ...] = ()
     crossval_costs: tuple[str, ...] = COSTS
     crossval_constraint_points: int = 8
     sensitivity_friction: tuple[str, ...] = ()
@@ -142,6 +146,9 @@ class ComparisonSettings:
         set_(self, "paper_best_height", check_real("paper_best_height", self.paper_best_height,
                                                    0.0, low_open=True, unit="m"))
         set_(self, "starts", check_int("starts", self.starts, 1))
+        set_(self, "free_continuation_paths",
+             tuple(_numbers(f"free_continuation_paths[{k}]", path)
+                   for k, path in enumerate(self.free_continuation_paths)))
         check_choice("torque_change_baseline", self.torque_change_baseline,
                      TORQUE_CHANGE_BASELINES)
         set_(self, "crossval_costs", _choices("crossval_costs", self.crossval_costs, COSTS))

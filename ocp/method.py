@@ -89,6 +89,12 @@ class DirectCollocation:
         elsewhere (the free height's continuation, whose adaptive barrier fatrop lacks, and exact
         friction's phase NLPs: benchmarks/solvers.py). Each stage records the solver it used
         (:attr:`ocp.solution.Stage.solver`).
+    continuation_paths : sequence of sequences of float
+        Further continuations on ``ε`` [m/s], each solved from the default walk, every end a
+        start of the multi-start (its label ``"ε 0.01→0.001"``, in
+        ``Solution.local_optima``); each must end at the robot's ``ε``. Default none: the
+        paper's free problem ends at another local optimum from each path
+        (benchmarks/free_optima.py).
     stick_phases : bool
         With exact friction, phases of sign 0 where the smooth solution rests and the friction
         can hold the leg's load (:func:`ocp.exact.detect_phases`): the joint stuck, its
@@ -115,6 +121,7 @@ class DirectCollocation:
     coarse_phases: bool = True
     stick_phases: bool = True
     solver: str = "auto"
+    continuation_paths: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -144,6 +151,21 @@ class DirectCollocation:
         set_(self, "coarse_phases", check_flag("coarse_phases", self.coarse_phases))
         set_(self, "stick_phases", check_flag("stick_phases", self.stick_phases))
         check_choice("solver", self.solver, SOLVERS)
+        try:
+            paths = tuple(self.continuation_paths)
+        except TypeError:
+            raise ValueError(f"continuation_paths = {self.continuation_paths!r}: expected a "
+                             f"sequence of continuations") from None
+        if len(paths) > MAX_STARTS:
+            raise ValueError(f"continuation_paths has {len(paths)} paths: at most {MAX_STARTS}")
+        checked = []
+        for k, path in enumerate(paths):
+            try:
+                checked.append(_smoothings(path))
+            except ValueError as error:
+                raise ValueError(str(error).replace("continuation =",
+                                                    f"continuation_paths[{k}] =", 1)) from None
+        set_(self, "continuation_paths", tuple(checked))
 
     @property
     def nodes(self) -> np.ndarray:

@@ -541,6 +541,7 @@ PRESET_KEYS: dict[str, dict[str, Any]] = {
                    "paper_reduction_vs_constant_height": _number(),
                    "paper_best_height": _number(0.0, low_open=True),
                    "starts": _count(1), "torque_change_baseline": _text,
+                   "free_continuation_paths": _list_of(_list_of(_number(0.0, low_open=True))),
                    "crossval_costs": _list_of(_choice(COSTS)),
                    "crossval_constraint_points": _count(0),
                    "sensitivity_friction": _list_of(_choice(FRICTION_MODELS)),

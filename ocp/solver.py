@@ -195,6 +195,12 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
                          f"concurrent.futures.Executor or None")
     step, robot, height = problem.step, problem.robot, problem.height
     _check_continuation(method.continuation, robot)
+    for k, path in enumerate(method.continuation_paths):
+        try:
+            _check_continuation(path, robot)
+        except ValueError as error:
+            raise ValueError(str(error).replace("continuation[-1]",
+                                                f"continuation_paths[{k}][-1]", 1)) from None
     nodes = method.nodes
     shape = SolveShape(problem, method)
     guesses = (list(initial_guess) if isinstance(initial_guess, (list, tuple))
@@ -228,6 +234,9 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
         carried = _carried_start(shape, nodes)
         if carried is not None:
             ends.append((f"phases of {COARSE_INTERVALS} intervals", carried))
+    for path in method.continuation_paths:      # further continuations from the default walk
+        end = solve(problem, method.replace(continuation=path, starts=1, continuation_paths=()))
+        ends.append((f"ε {'→'.join(f'{value:g}' for value in path)}", end))
     solution = _best(ends)
     if raise_on_failure and not solution.success:
         raise SolveError(solution)
@@ -278,7 +287,7 @@ def _best(ends: list[tuple[str, Solution]]) -> Solution:
     optima = tuple(LocalOptimum(label, end.objective, end.energy, end.torque_change,
                                 end.success, end.status if not end.failure else end.failure)
                    for label, end in ordered)
-    best = ordered[0][1] if rank(ordered[0])[0] < 2 else ends[0][1]
+    best = ordered[0][1] if rank(ordered[0])[0] < 3 else ends[0][1]
     return dataclasses.replace(best, local_optima=optima)
 
 

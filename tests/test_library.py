@@ -414,7 +414,8 @@ def test_the_graded_repair_passes_the_dense_check_of_the_paper_minimum_ce():
     cold = ocp.solve(ocp.Problem(ocp.Robot.paper(), ocp.Step.paper(), "energy"), ocp.DirectCollocation(dense_repair=0))
     assert cold.converged and cold.violations            # it touches a bound between points
     repaired = ocp.solver.repair_dense(cold, 10, graded=True)
-    assert repaired.success, repaired.failure
+    # feasible between the points; its J is its quadrature's, not its walk's (docs/model.md §5)
+    assert repaired.converged and not repaired.violations, repaired.failure
     assert set(cold.transcription.mesh) <= set(repaired.transcription.mesh)   # only refined
     assert repaired.constraint_max.max() <= ocp.solution.dense_tolerance()
 

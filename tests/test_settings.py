@@ -64,6 +64,8 @@ def test_a_study_is_loaded_once_and_its_digest_is_the_preset_content():
     ({"paper_best_height": 0.0}, r"^paper_best_height = 0.0 is out of range: allowed "
                                  r"\(0, inf\) m"),
     ({"starts": 0}, r"^starts = 0 is out of range: allowed integers >= 1"),
+    ({"free_continuation_paths": [[0.01, 0.0]]}, r"^free_continuation_paths\[0\]\[1\] = 0.0 is "
+                                                 r"out of range"),
     ({"torque_change_baseline": "best"}, r"^torque_change_baseline = 'best' is not allowed: use "
                                          r"one of \('own', 'ga_polynomial', 'constant_torque'\)"),
     ({"crossval_costs": ["energy", "speed"]}, r"^crossval_costs\[1\] = 'speed' is not allowed"),

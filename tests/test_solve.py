@@ -351,3 +351,37 @@ def test_dense_check_after_every_solve(paper_solutions):
             assert np.all(dense <= 1e-7), (name, dense)
     # the free minimum-CE step rides its constraints: the check sees values at zero, not below
     assert np.max(paper_solutions["energy"].constraint_max) > -1e-5
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: ocp.DirectCollocation(continuation_paths=((0.01, -1.0),)),
+     r"continuation_paths\[0\] = \(0.01, -1.0\): expected positive friction smoothings"),
+    (lambda: ocp.DirectCollocation(continuation_paths=3), "continuation_paths = 3: expected a"),
+    (lambda: ocp.solve(ocp.Problem.paper(), ocp.DirectCollocation(continuation_paths=((0.01,),))),
+     r"continuation_paths\[0\]\[-1\] = 0.01 must equal robot.friction_smoothing = 0.001"),
+])
+def test_bad_continuation_paths_are_refused_before_any_solve(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_a_feasible_end_ranks_before_an_infeasible_one(paper_solutions):
+    import dataclasses
+
+    free = paper_solutions["energy"]               # feasible, its J not its walk's integral
+    success = paper_solutions["height_100mm"]
+    infeasible = dataclasses.replace(free, constraint_max=free.constraint_max + 1.0)
+    stopped = dataclasses.replace(free, converged=False)
+    assert [s.rank[0] for s in (success, free, infeasible, stopped)] == [0, 1, 2, 3]
+
+
+@pytest.mark.slow
+def test_a_continuation_path_is_one_more_start_of_the_multi_start():
+    problem = ocp.Problem.paper(cost="energy")
+    solution = ocp.solve(problem, ocp.DirectCollocation(continuation_paths=((0.01, 0.001),)))
+    labels = [optimum.start for optimum in solution.local_optima]
+    assert sorted(labels) == ["default", "ε 0.01→0.001"]
+    # the best feasible end is returned, every end kept: on the paper's free problem the path
+    # ends at a lower minimum CE than the default continuation (docs/results.md)
+    assert solution.energy == min(optimum.energy for optimum in solution.local_optima)
+    assert solution.converged and not solution.violations

@@ -10,7 +10,8 @@ default walk, the others constant-height walks spread between ``height_min`` and
 reach, ``ocp.solver.spread_starts``), from the best walk of the paper's GA with each of
 ``--seeds`` seeds, both with Ipopt and the default continuation on ``ε`` (0.1, 0.01, 0.001 m/s),
 and from the default walk along other continuation paths (:data:`PATHS`) with Ipopt and with
-fatrop; it prints every end (J, success, time), the spread of the successes and the best.
+fatrop; it prints every end (J; success, feasible with a J that is not its walk's integral, or
+infeasible; time) and the best feasible one.
 """
 
 from __future__ import annotations
@@ -32,6 +33,16 @@ PATHS = ((1.0, 0.1, 0.01, 0.001), (0.1, 0.001), (0.01, 0.001), (0.001,))
 the paper's 1e-3 m/s."""
 
 
+def _verdict(end) -> str:
+    """``success``, ``feasible, J not the walk's integral`` or ``infeasible`` (a Solution or a
+    LocalOptimum, whose status holds the failure in words)."""
+    if end.success:
+        return "success"
+    failure = getattr(end, "failure", None) or end.status
+    return ("feasible, J not the walk's integral" if "not the integral" in failure
+            else "infeasible")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--starts", type=int, default=8, help="starts of ocp.solve")
@@ -44,13 +55,13 @@ def main() -> None:
         best = ocp.solve(problem, ocp.DirectCollocation(starts=args.starts, solver="ipopt"))
         elapsed = time.perf_counter() - began
         for optimum in best.local_optima:
-            ends.append((optimum.start, optimum.objective, optimum.success, elapsed / args.starts))
+            ends.append((optimum.start, optimum.objective, _verdict(optimum), elapsed / args.starts))
         for seed in range(args.seeds):
             walk = ga.optimize(problem, seed=seed)
             began = time.perf_counter()
             solution = ocp.solve(problem, ocp.DirectCollocation(solver="ipopt"),
                                  initial_guess=walk)
-            ends.append((f"GA seed {seed}", solution.objective, solution.success,
+            ends.append((f"GA seed {seed}", solution.objective, _verdict(solution),
                          time.perf_counter() - began))
         for solver in ("ipopt", "fatrop"):
             for path in ((0.1, 0.01, 0.001),) + PATHS:
@@ -60,16 +71,15 @@ def main() -> None:
                 solution = ocp.solve(problem, ocp.DirectCollocation(solver=solver,
                                                                     continuation=path))
                 ends.append((f"{solver} ε {'→'.join(f'{e:g}' for e in path)}",
-                             solution.objective, solution.success,
+                             solution.objective, _verdict(solution),
                              time.perf_counter() - began))
         print(f"\nminimum {cost} of the paper's free problem (N = 40):")
-        for name, value, success, seconds in sorted(ends, key=lambda end: end[1]):
-            print(f"  {name:<26} J = {value:.6g}  success = {success}  ({seconds:.1f} s)")
-        good = [value for _, value, success, _ in ends if success]
+        for name, value, verdict, seconds in sorted(ends, key=lambda end: end[1]):
+            print(f"  {name:<26} J = {value:<10.6g} {verdict:<40} ({seconds:.1f} s)")
+        good = [value for _, value, verdict, _ in ends if verdict != "infeasible"]
         if good:
-            print(f"  {len(good)} of {len(ends)} successes, J from {min(good):.6g} to "
-                  f"{max(good):.6g} ({100 * (max(good) / min(good) - 1):.1f} % spread); best "
-                  f"{min(good):.6g}")
+            print(f"  {len(good)} of {len(ends)} feasible, J from {min(good):.6g} to "
+                  f"{max(good):.6g}; best {min(good):.6g}")
 
 
 if __name__ == "__main__":

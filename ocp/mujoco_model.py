@@ -30,7 +30,7 @@ from typing import Any
 from .checks import check_int, check_real
 from .parameters import Robot
 
-INSTALL_HINT = "pip install 'prismatic-biped[mujoco]'  (or: pip install mujoco)"
+INSTALL_HINT = "pip install mujoco (from a checkout of this project: pip install '.[mujoco]')"
 """How to get the optional physics engine."""
 
 

@@ -139,11 +139,12 @@ def test_bad_input_is_refused_before_the_engine_runs(call, message):
 
 def test_without_mujoco_one_line_says_how_to_install_it(monkeypatch, tmp_path, capsys):
     monkeypatch.setitem(sys.modules, "mujoco", None)
-    with pytest.raises(ImportError, match=r"pip install 'prismatic-biped\[mujoco\]'"):
+    with pytest.raises(ImportError, match=r"needs the mujoco package: pip install mujoco \(from a "
+                                          r"checkout of this project: pip install '.\[mujoco\]'\)"):
         replay(Still(ocp.Robot.paper(), 0.0, 0.2))
     assert main(["mujoco", str(tmp_path / "none.h5")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "pip install 'prismatic-biped[mujoco]'" in err[0]
+    assert len(err) == 1 and "pip install '.[mujoco]'" in err[0]
 
 
 def test_biped_mujoco_replays_a_results_file(tmp_path, capsys):

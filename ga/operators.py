@@ -59,9 +59,15 @@ class Operator(Protocol):
         Whether it reads ``context.costs`` (the engine then evaluates the parents first).
     """
 
-    name: str
-    arity: int
-    reads_costs: bool
+    # read-only members: the operators below hold them as class variables
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def arity(self) -> int: ...
+
+    @property
+    def reads_costs(self) -> bool: ...
 
     def __call__(self, rng: np.random.Generator, parents: np.ndarray, context: Context,
                  ) -> np.ndarray:

@@ -14,7 +14,8 @@ from .command_errors import CommandError
 MUJOCO_COLUMNS = (
     ("run", 26, "METHOD/NAME of the results file"),
     ("pass", 5, "yes: the foot stayed flat (pitch <= {pitch:g} rad) and put (slip and lift <= "
-                "{slip:g} mm) and the hip within {hip:g} mm of the plan"),
+                "{slip:g} mm), the hip within {hip:g} mm of the plan and the engine did not "
+                "diverge; a flight (below) does not fail a walk"),
     ("pitch [mrad]", 12, "largest pitch of the foot"),
     ("slip [mm]", 10, "largest horizontal travel of the foot"),
     ("load [%]", 9, "smallest share of the weight m g the hip puts on the floor (the floor's "

@@ -293,13 +293,13 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights,
         # and the further continuation paths from the default walk
         several = starts > 1 and height is None
-        free_paths = paths if height is None else ()
-        if not several and not free_paths and name in (collocation_runs or {}):
+        run_paths = paths if height is None else ()
+        if not several and not run_paths and name in (collocation_runs or {}):
             runs[("collocation", name)] = collocation_runs[name]
             continue
         runs[("collocation", name)] = ocp.solve(
             problem, ocp.DirectCollocation(intervals=intervals, starts=starts if several else 1,
-                                           continuation_paths=free_paths),
+                                           continuation_paths=run_paths),
             initial_guess=[None, best] if several else None)
     return runs
 

@@ -84,6 +84,9 @@ class EngineReplay:
     (``nan`` where the plan loads the floor with less than :data:`LOADED_SHARE` of its weight);
     the joint's ``leg_velocity`` against ``plan_leg_velocity``; the actuators' ``ankle_torque``
     [N m] and ``prismatic_torque`` (``r`` times the leg force) [N m] against the plan's.
+    ``diverged_at`` is the time [s] where MuJoCo's integration diverged (its accelerations,
+    velocities or positions blew up; the series are ``nan`` from there), else ``None``: such a
+    replay does not pass.
     """
 
     t: np.ndarray
@@ -109,21 +112,22 @@ class EngineReplay:
     feedback: str
     settings: EngineSettings = field(default_factory=EngineSettings)
     tolerances: Tolerances = field(default_factory=Tolerances)
+    diverged_at: float | None = None
 
     @property
     def max_pitch(self) -> float:
         """Largest ``|pitch|`` of the foot [rad]."""
-        return float(np.max(np.abs(self.foot_pitch)))
+        return float(np.nanmax(np.abs(self.foot_pitch)))
 
     @property
     def max_slip(self) -> float:
         """Largest ``|x|`` travel of the foot [m]."""
-        return float(np.max(np.abs(self.foot_x - self.foot_x[0])))
+        return float(np.nanmax(np.abs(self.foot_x - self.foot_x[0])))
 
     @property
     def max_lift(self) -> float:
         """Largest rise of the foot above where it started [m]."""
-        return float(np.max(self.foot_z - self.foot_z[0]))
+        return float(np.nanmax(self.foot_z - self.foot_z[0]))
 
     def _settled(self) -> np.ndarray:
         """The steps after the contact's settling (:data:`SETTLING_TIME_CONSTANTS`)."""
@@ -138,14 +142,14 @@ class EngineReplay:
     def min_normal_force(self) -> float:
         """Smallest normal force of the floor on the foot once settled [N], the foot's own
         weight (``foot_mass g``) included."""
-        return float(np.min(self.normal_force[self._settled()]))
+        return float(np.nanmin(self.normal_force[self._settled()]))
 
     @property
     def min_load(self) -> float:
         """Smallest share of the robot's weight ``m g`` that the hip puts on the floor once
         settled (the normal force less the foot's weight); near 0 the hip flies."""
         load = self.normal_force - self.settings.foot_mass * self.robot.gravity
-        return float(np.min(load[self._settled()]) / (self.robot.mass * self.robot.gravity))
+        return float(np.nanmin(load[self._settled()]) / (self.robot.mass * self.robot.gravity))
 
     @property
     def flight_time(self) -> float:
@@ -157,7 +161,7 @@ class EngineReplay:
                                       * self.robot.gravity)
         edges = np.diff(np.concatenate(([0], unloaded.astype(np.int8), [0])))
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-        longest = int(np.max(ends - starts)) if starts.size else 0
+        longest = int(np.nanmax(ends - starts)) if starts.size else 0
         return float(longest * self.settings.timestep)
 
     @property
@@ -170,14 +174,14 @@ class EngineReplay:
     @property
     def max_hip_error(self) -> float:
         """Largest distance of the hip from the plan [m]."""
-        return float(np.max(np.hypot(self.hip_x - self.plan_x, self.hip_y - self.plan_y)))
+        return float(np.nanmax(np.hypot(self.hip_x - self.plan_x, self.hip_y - self.plan_y)))
 
     @property
     def max_cop_error(self) -> float:
         """Largest distance of the hip load's centre of pressure from the planned ZMP where
         the hip loads the floor [m]."""
         loaded = self._loaded() & np.isfinite(self.plan_zmp)
-        return (float(np.max(np.abs(self.cop_x - self.plan_zmp)[loaded])) if loaded.any()
+        return (float(np.nanmax(np.abs(self.cop_x - self.plan_zmp)[loaded])) if loaded.any()
                 else math.nan)
 
     @property
@@ -186,7 +190,7 @@ class EngineReplay:
         switches between rest and sliding) make the floor's force ring for a few steps, which
         the largest distance shows and this one averages."""
         loaded = self._loaded() & np.isfinite(self.plan_zmp)
-        return (float(np.sqrt(np.mean((self.cop_x - self.plan_zmp)[loaded] ** 2)))
+        return (float(np.sqrt(np.nanmean((self.cop_x - self.plan_zmp)[loaded] ** 2)))
                 if loaded.any() else math.nan)
 
     @property
@@ -194,29 +198,29 @@ class EngineReplay:
         """The smallest floor friction coefficient the walk needs: the largest ``|F_t| / N``
         where the hip loads the floor."""
         loaded = self._loaded()
-        return float(np.max(np.abs(self.tangential_force[loaded]) / self.normal_force[loaded])
+        return float(np.nanmax(np.abs(self.tangential_force[loaded]) / self.normal_force[loaded])
                      ) if loaded.any() else math.nan
 
     @property
     def plan_rest_share(self) -> float:
         """Share of the step where the plan's joint rests (``|l̇| <`` :data:`REST_SPEED`)."""
-        return float(np.mean(np.abs(self.plan_leg_velocity) < REST_SPEED))
+        return float(np.nanmean(np.abs(self.plan_leg_velocity) < REST_SPEED))
 
     @property
     def engine_rest_share(self) -> float:
         """Share of the step where the engine's joint rests."""
-        return float(np.mean(np.abs(self.leg_velocity) < REST_SPEED))
+        return float(np.nanmean(np.abs(self.leg_velocity) < REST_SPEED))
 
     @property
     def rest_agreement(self) -> float:
         """Share of the step where the engine's joint rests exactly when the plan's does."""
         plan = np.abs(self.plan_leg_velocity) < REST_SPEED
-        return float(np.mean(plan == (np.abs(self.leg_velocity) < REST_SPEED)))
+        return float(np.nanmean(plan == (np.abs(self.leg_velocity) < REST_SPEED)))
 
     @property
     def energy(self) -> float:
         """``½ ∫ (τ² + τ_f²) dt`` of the engine's actuators [N² m² s]."""
-        return float(0.5 * np.sum(self.ankle_torque ** 2 + self.prismatic_torque ** 2)
+        return float(0.5 * np.nansum(self.ankle_torque ** 2 + self.prismatic_torque ** 2)
                      * self.settings.timestep)
 
     @property
@@ -227,13 +231,16 @@ class EngineReplay:
                   ("foot slips", self.max_slip, tol.foot_slip, "m"),
                   ("foot lifts", self.max_lift, tol.foot_lift, "m"),
                   ("hip leaves the plan", self.max_hip_error, tol.hip_error, "m"))
+        if self.diverged_at is not None:
+            return (f"the engine diverged at t = {self.diverged_at:.4f} s",)
         words = tuple(f"{name} ({value:.3g} {unit} > {limit:g})"
                       for name, value, limit, unit in checks if not value <= limit)
         return words
 
     @property
     def passed(self) -> bool:
-        """The foot stayed flat and put and the hip followed the plan (:class:`Tolerances`)."""
+        """The foot stayed flat and put and the hip followed the plan (:class:`Tolerances`),
+        without divergence; a flight (:attr:`flies`) does not fail it: it is reported apart."""
         return not self.failures
 
 
@@ -297,9 +304,33 @@ def replay(trajectory: Any, *, feedback: str = "pd", settings: EngineSettings | 
                                                                             "states_at", None)):
         raise ValueError(f"trajectory = {type(trajectory).__name__}: pass a walk with "
                          f"states_at(t), .step and .robot (an ocp.Solution or a ga.Result)")
+    shortest = 2 * SETTLING_TIME_CONSTANTS * settings.contact_time_constant
+    if step.duration < shortest:
+        raise ValueError(f"step.duration = {step.duration!r} s is too short to replay: at least "
+                         f"{shortest:g} s (twice the contact's settling, "
+                         f"{SETTLING_TIME_CONSTANTS} × EngineSettings.contact_time_constant)")
+    if robot.friction == "paper" and robot.friction_force > 0:
+        stable = 2 * robot.mass * robot.friction_smoothing / robot.friction_force
+        if settings.timestep >= stable:
+            raise ValueError(f"EngineSettings.timestep = {settings.timestep!r} s is out of range "
+                             f"for the paper's friction law, applied explicitly with the slope "
+                             f"F_c / ε: allowed below 2 m ε / F_c = {stable:.3g} s")
     mujoco = import_mujoco()
     model = build_model(robot, settings)
     data = mujoco.MjData(model)
+    # MuJoCo's own warning handler prints and appends to MUJOCO_LOG.TXT in the working folder;
+    # the replay reads the warnings' counters instead (divergence) and writes no file
+    handler = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda message: None)
+    try:
+        return _run(mujoco, model, data, trajectory, step, robot, feedback, settings, tolerances)
+    finally:
+        mujoco.set_mju_user_warning(handler)
+
+
+def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: Robot,
+         feedback: str, settings: EngineSettings, tolerances: Tolerances) -> EngineReplay:
+    """The replay's loop and its record (:func:`replay`, whose arguments these are)."""
     dt = model.opt.timestep
     steps = max(1, round(step.duration / dt))
     t = np.arange(steps) * dt
@@ -319,8 +350,10 @@ def replay(trajectory: Any, *, feedback: str = "pd", settings: EngineSettings | 
     data.qvel[:] = [0.0, 0.0, 0.0, angle_rate[0], length_rate[0]]
     mujoco.mj_forward(model, data)
     paper_friction = robot.friction == "paper" and robot.friction_force > 0
-    hip = model.body("hip").id
-    rows = np.empty((steps, 11))
+    unstable = [int(getattr(mujoco.mjtWarning, name)) for name in
+                ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")]
+    diverged_at = None
+    rows = np.full((steps, 11), math.nan)
     buffer = np.zeros(6)
     for k in range(steps):
         slide_rate = data.qvel[slide_dof]
@@ -336,15 +369,18 @@ def replay(trajectory: Any, *, feedback: str = "pd", settings: EngineSettings | 
             data.qfrc_applied[slide_dof] = -robot.friction_force * math.tanh(
                 _hip_vertical_velocity(data, lean) * math.cos(lean) / robot.friction_smoothing)
         data.ctrl[:] = (torque, force)
-        rows[k, :5] = (data.xpos[hip][0], data.xpos[hip][2], data.qpos[0], data.qpos[1],
-                       data.qpos[2])
+        # the hip from the joints at t_k (data.xpos would be the kinematics of the last step)
+        rows[k, :5] = (data.qpos[0] + data.qpos[slide_dof] * math.sin(lean),
+                       data.qpos[1] + data.qpos[slide_dof] * math.cos(lean),
+                       data.qpos[0], data.qpos[1], data.qpos[2])
         rows[k, 5] = slide_rate
         mujoco.mj_step(model, data)          # forces and contacts of the state at t_k
+        if any(data.warning[code].number for code in unstable):
+            diverged_at = float(t[k])        # MuJoCo resets a diverging state: stop here
+            rows[k] = math.nan
+            break
         rows[k, 6:8] = (data.actuator_force[0], data.actuator_force[1] * robot.pinion_radius)
         rows[k, 8:11] = _contact(mujoco, model, data, buffer)
-        if not np.all(np.isfinite(data.qpos)):
-            rows[k + 1:] = math.nan
-            break
     zmp = np.where(ref_out["normal_acceleration"] > LOADED_SHARE * robot.gravity,
                    ref_out["zmp"], math.nan)
     # the centre of pressure of the hip's load: the floor's, less the foot's weight at its middle
@@ -360,7 +396,7 @@ def replay(trajectory: Any, *, feedback: str = "pd", settings: EngineSettings | 
         ankle_torque=rows[:, 6], prismatic_torque=rows[:, 7],
         plan_ankle_torque=ref_out["ankle_torque"], plan_prismatic_torque=ref_out["prismatic_torque"],
         plan_energy=float(getattr(trajectory, "energy", math.nan)), robot=robot,
-        feedback=feedback, settings=settings, tolerances=tolerances)
+        feedback=feedback, settings=settings, tolerances=tolerances, diverged_at=diverged_at)
 
 
 def _hip_vertical_velocity(data: Any, lean: float) -> float:

@@ -394,9 +394,10 @@ def test_a_point_is_solved_first_on_its_neighbour_s_repaired_mesh():
     swept = lib.sweep([0.065, 0.07], [0.8, 0.85], ("energy",), settings=settings, progress=False)
     points = swept.sweeps["energy"].points
     seed, neighbour = points[(1, 0)], points[(0, 0)]
-    assert neighbour.source == (1, 0) and seed.status == neighbour.status
+    assert neighbour.source == (1, 0) and seed.status == neighbour.status == lib.SOLVED
     for point in (seed, neighbour):    # feasible; their J_CE is their quadrature's, not the walk's
         assert point.solution.converged and not point.solution.violations
+        assert point.solution.success or "not the integral" in point.message
     assert seed.solution.intervals > settings.intervals                   # repaired
     assert set(seed.solution.transcription.mesh) <= set(neighbour.solution.transcription.mesh)
     robot, step = ocp.Robot.paper(), ocp.Step(0.065, 0.8)

@@ -105,6 +105,25 @@ def test_a_walk_with_a_flight_phase_is_reported_as_leaving_the_floor(paper_solut
     assert walk.flight_time == pytest.approx(planned * free.step.duration, rel=0.1)
 
 
+def test_the_hip_is_recorded_at_its_own_time(paper_solutions):
+    walk = replay(paper_solutions["height_100mm"])
+    # the first sample is the plan's start; the next one has moved by the plan's speed
+    assert walk.hip_x[0] == pytest.approx(walk.plan_x[0], abs=1e-12)
+    travel = abs(walk.plan_x[1] - walk.plan_x[0])            # one engine step's, at the start
+    assert abs(walk.hip_x[1] - walk.hip_x[0]) == pytest.approx(travel, rel=0.05)
+    # a record one step late would be off the plan by a step's travel at the start
+    assert walk.max_hip_error < 0.5 * travel
+
+
+def test_a_diverging_engine_is_reported_and_fails():
+    # a foot 17,500 times lighter than the hip: MuJoCo's soft contact blows up at once
+    walk = replay(Still(ocp.Robot.consistent(), 0.02, 0.15),
+                  settings=EngineSettings(foot_mass=1e-4))
+    assert walk.diverged_at is not None and walk.diverged_at < 0.1
+    assert not walk.passed and walk.failures[0].startswith("the engine diverged at t = ")
+    assert np.isnan(walk.hip_x[-1])          # nothing recorded after the divergence
+
+
 def test_the_model_is_generated_from_the_robot():
     robot = ocp.Robot.consistent().replace(mass=2.5, zmp_limit=0.03)
     model = build_model(robot, EngineSettings(floor_friction=0.4))
@@ -131,6 +150,11 @@ def test_the_model_is_generated_from_the_robot():
     (lambda: EngineSettings(noslip_iterations=-1), "EngineSettings.noslip_iterations = -1"),
     (lambda: Tolerances(hip_error=0.0), "Tolerances.hip_error = 0.0 is out of range"),
     (lambda: mujoco_xml("robot"), "robot = 'robot'"),
+    (lambda: replay(Still(ocp.Robot.paper(), 0.0, 0.2, duration=0.005)),
+     r"step.duration = 0.005 s is too short to replay: at least 0.01 s"),
+    (lambda: replay(Still(ocp.Robot.paper(), 0.0, 0.2),
+                    settings=EngineSettings(timestep=5e-4)),
+     r"EngineSettings.timestep = 0.0005 s is out of range for the paper's friction law"),
 ])
 def test_bad_input_is_refused_before_the_engine_runs(call, message):
     with pytest.raises(ValueError, match=message):

@@ -111,9 +111,11 @@ class Point:
     Attributes
     ----------
     status : str
-        :data:`SOLVED` (``solution.success``) or :data:`FAILED`.
+        :data:`SOLVED` (the solution converged and every constraint holds between the points:
+        a walk the robot can make) or :data:`FAILED`.
     message : str
-        Why it failed, in words (empty when solved).
+        Why it failed, in words; for a solved point whose J is not its walk's integral
+        (:attr:`ocp.Solution.integral_gap`), that (``solution.failure``); else empty.
     source : tuple of int
         Grid index ``(i, j)`` of the neighbour the last attempt started from; ``(-1, -1)``: cold
         (the seed) or none (no candidate was solved).

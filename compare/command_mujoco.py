@@ -38,9 +38,12 @@ def _header(settings: Any, tolerances: Any, feedback: str) -> list[str]:
     """What ``biped mujoco`` computed and what each column is."""
     from .command_common import wrapped
 
-    law = ("the plan's torques as feed-forward with joint-space PD on top (ω = 25 rad/s, "
-           "ζ = 1, on the leg's angle from the vertical and the joint's length)"
-           if feedback == "pd" else "the plan's torques alone, no feedback")
+    law = {"pd": "the plan's torques as feed-forward with joint-space PD on top (ω = 25 rad/s, "
+                 "ζ = 1, on the leg's angle from the vertical and the joint's length)",
+           "zmp": "the paper's ZMP law with the plan's accelerations fed forward (ω = 25 rad/s, "
+                  "ζ = 1, docs/model.md §6), its forces on the hip made by the ankle and the "
+                  "leg, with the plan's joint friction",
+           "none": "the plan's torques alone, no feedback"}[feedback]
     lines = wrapped("", "  ", f"biped mujoco: each walk replayed in MuJoCo (docs/model.md "
                                f"§13) from its state at t = 0, foot flat on a floor of friction "
                                f"{settings.floor_friction:g}, timestep "

@@ -209,8 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
     engine = sub.add_parser("mujoco", help="replay the walks of a results file in the MuJoCo "
                             "physics engine: foot, floor, joint friction with stiction")
     _walks_arguments(engine, "replayed")
-    engine.add_argument("--feedback", choices=("pd", "none"), default="pd",
-                        help="joint-space PD on the plan's torques (default), or the torques "
+    engine.add_argument("--feedback", choices=("pd", "zmp", "none"), default="pd",
+                        help="joint-space PD on the plan's torques (default), the paper's ZMP "
+                             "law with the plan's accelerations fed forward, or the torques "
                              "alone")
     engine.add_argument("--floor-friction", type=float, default=1.0,
                         help="the floor's friction coefficient (default 1)")

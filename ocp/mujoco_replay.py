@@ -28,11 +28,12 @@ import numpy as np
 from .checks import check_choice, check_real
 from .mujoco_model import EngineSettings, build_model, import_mujoco
 from .parameters import Robot
-from .simulation import DEFAULT_DAMPING, DEFAULT_FREQUENCY
+from .simulation import DEFAULT_DAMPING, DEFAULT_FREQUENCY, Gains
 from .trajectory import FLIGHT_FRACTION, outputs_at
 
-FEEDBACKS = ("pd", "none")
-"""The replay's feedback: joint-space PD on the feed-forward, or the feed-forward alone."""
+FEEDBACKS = ("pd", "zmp", "none")
+"""The replay's feedback: joint-space PD on the feed-forward, the paper's ZMP law with the plan's
+accelerations fed forward, or the feed-forward alone."""
 
 REST_SPEED = 1e-3
 """A joint slower than this [m/s] rests (the plan's and the engine's; MuJoCo's stiction is soft)."""
@@ -270,8 +271,11 @@ def replay(trajectory: Any, *, feedback: str = "pd", settings: EngineSettings | 
     trajectory : Solution, ga.Result, or object with ``states_at(t)``, ``.step``, ``.robot``
         The plan: its state, torques and forces over ``[0, step.duration]``, with its own
         friction sign where it has one.
-    feedback : {"pd", "none"}
-        Joint-space PD on the feed-forward (default), or the feed-forward alone.
+    feedback : {"pd", "zmp", "none"}
+        Joint-space PD on the feed-forward (default); the paper's ZMP law with the plan's
+        accelerations fed forward (``ocp.simulate(feed_forward=True)``'s law, gains
+        ``Gains.tuned``), its forces on the hip made by the ankle and the leg; or the
+        feed-forward alone.
     settings : EngineSettings, optional
         The engine's timestep, floor friction, contact and stiction softness, foot.
     tolerances : Tolerances, optional
@@ -345,6 +349,9 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
 
     omega, zeta, m = DEFAULT_FREQUENCY, DEFAULT_DAMPING, robot.mass
     pd = feedback == "pd"
+    gains = Gains.tuned(robot)
+    accelerations = (ref[4], ref[5])
+    friction = ref_out["friction_force"]
     slide_dof, ankle_dof = 4, 3
     data.qpos[:] = [0.0, 0.0, 0.0, angle[0], length[0]]
     data.qvel[:] = [0.0, 0.0, 0.0, angle_rate[0], length_rate[0]]
@@ -365,6 +372,9 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
                                  * (angle_rate[k] - data.qvel[2] - data.qvel[ankle_dof]))
             force += m * (omega ** 2 * (length[k] - data.qpos[slide_dof])
                           + 2 * zeta * omega * (length_rate[k] - slide_rate))
+        elif feedback == "zmp":   # the law's forces on the hip, made by the ankle and the leg
+            torque, force = _zmp_law(data, lean, k, x, y, xd, yd, accelerations, gains, robot,
+                                     friction[k])
         if paper_friction:     # the paper's friction of ẏ cos θ, from the engine's state
             data.qfrc_applied[slide_dof] = -robot.friction_force * math.tanh(
                 _hip_vertical_velocity(data, lean) * math.cos(lean) / robot.friction_smoothing)
@@ -397,6 +407,27 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
         plan_ankle_torque=ref_out["ankle_torque"], plan_prismatic_torque=ref_out["prismatic_torque"],
         plan_energy=float(getattr(trajectory, "energy", math.nan)), robot=robot,
         feedback=feedback, settings=settings, tolerances=tolerances, diverged_at=diverged_at)
+
+
+def _zmp_law(data: Any, lean: float, k: int, x: np.ndarray, y: np.ndarray, xd: np.ndarray,
+             yd: np.ndarray, accelerations: tuple[np.ndarray, np.ndarray], gains: Gains,
+             robot: Robot, friction: float) -> tuple[float, float]:
+    """The ankle torque and leg force that make the paper's ZMP law with feed-forward
+    (:func:`ocp.simulate` with ``feed_forward=True``, docs/model.md §6) act on the hip: the
+    law's horizontal force ``F = m ẍ_ref − k_px e_x − k_vx ė_x`` and normal force
+    ``N = m (g + ÿ_ref) − k_py e_y − k_vy ė_y``, from the hip's position over the ankle and its
+    velocity as the joints give them, become ``τ = y F − x N`` and ``f = F sin θ + N cos θ`` plus
+    the plan's joint friction."""
+    length, rate = data.qpos[4], data.qvel[2] + data.qvel[3]
+    hip_x, hip_y = length * math.sin(lean), length * math.cos(lean)
+    hip_xd = data.qvel[4] * math.sin(lean) + length * math.cos(lean) * rate
+    hip_yd = data.qvel[4] * math.cos(lean) - length * math.sin(lean) * rate
+    horizontal = (robot.mass * accelerations[0][k] - gains.k_px * (hip_x - x[k])
+                  - gains.k_vx * (hip_xd - xd[k]))
+    normal = (robot.mass * (robot.gravity + accelerations[1][k]) - gains.k_py * (hip_y - y[k])
+              - gains.k_vy * (hip_yd - yd[k]))
+    return (hip_y * horizontal - hip_x * normal,
+            horizontal * math.sin(lean) + normal * math.cos(lean) + friction)
 
 
 def _hip_vertical_velocity(data: Any, lean: float) -> float:

@@ -90,6 +90,10 @@ def test_the_100mm_walk_replayed_with_feed_forward_follows_the_plan(paper_soluti
     assert walk.rms_cop_error < 1e-3                    # the ZMP the plan asks for
     assert walk.friction_needed < 1.0                   # the floor's friction suffices
     assert walk.energy == pytest.approx(walk.plan_energy, rel=0.01)
+    # the paper's ZMP law with feed-forward, made by the joints, walks it too
+    law = replay(paper_solutions["height_100mm"], feedback="zmp")
+    assert law.passed and law.max_hip_error < 5e-4
+    assert law.energy == pytest.approx(walk.energy, rel=0.01)
     # the torques alone: the inverted pendulum drifts away from the plan
     alone = replay(paper_solutions["height_100mm"], feedback="none")
     assert alone.max_hip_error > 10 * walk.max_hip_error

@@ -18,7 +18,7 @@ if TYPE_CHECKING:                     # imported lazily where used: the command 
 
 
 def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """``biped calibrate``: the calibration study of the unpublished values (issue 13)."""
+    """``biped calibrate``: the calibration study of the unpublished values."""
     from ocp.checks import check_int
 
     from .calibration import calibrate, table_text

@@ -27,7 +27,7 @@ from .result import Result
 from .settings import GASettings
 
 POPULATION = 16
-"""Default samples per iteration (pycma's own default for 8 genes is 10; 16 as in issue 11)."""
+"""Default samples per iteration (pycma's own default for 8 genes is 10)."""
 
 SIGMA = 0.3
 """Default initial step size in the unit box (a third of each gene's range)."""

@@ -22,12 +22,10 @@ of its grid points (slots whose phase fractions are parameters), which ``ga.refi
 solves first (:mod:`ga.working_set`, docs/model.md §12); :func:`grid_rows` evaluates the full
 grid's rows to choose and check the working set.
 
-No ``ε`` enters: there is no smoothing to continue from, and no stiffness. The smooth
-continuation's last stages (``tanh(v / 1e-3)``) made Ipopt's steps leave the switch equations
-and fall into its restoration phase, where 7220 inequality rows made every iteration cost
-seconds (the consistent minimum CE from the GA's best: 41 s for 77 iterations, then the CPU
-cap). A switch that reaches ``0`` or ``T``, or two that meet, leave the phase structure: the
-round is then solved again without them (:func:`merged`).
+No ``ε`` enters: there is no smoothing to continue from, and no stiffness (docs/model.md §12
+says why the smooth continuation is not used here). A switch that reaches ``0`` or ``T``, or
+two that meet, leave the phase structure: the round is then solved again without them
+(:func:`merged`).
 """
 
 from __future__ import annotations

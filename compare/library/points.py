@@ -20,7 +20,7 @@ from .lookup import table_of
 from .status import FAILED, SOLVED
 
 DEFAULT_LENGTHS = (0.02, 0.12, 11)
-"""Default step lengths [m]: ``numpy.linspace(0.02, 0.12, 11)`` (the issue's range)."""
+"""Default step lengths [m]: ``numpy.linspace(0.02, 0.12, 11)``."""
 
 DEFAULT_DURATIONS = (0.4, 1.2, 9)
 """Default step durations [s]: ``numpy.linspace(0.4, 1.2, 9)``."""

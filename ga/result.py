@@ -129,10 +129,9 @@ class Result:
     def problem(self) -> Problem:
         """The :class:`ocp.Problem` this run searched (robot, step, cost, height, periodicity,
         friction sign)."""
-        cost = (self.terms.cost if self.terms.cost is not None
-                and self.terms.cost.name == self.cost else self.cost)
-        return Problem(self.robot, self.step, cost, self.height, self.periodic_vertical_velocity,
-                       "exact" if self.exact_sign else "smooth", self.terms.constraints)
+        return Problem.of_run(self.robot, self.step, self.cost, self.height,
+                              self.periodic_vertical_velocity,
+                              "exact" if self.exact_sign else "smooth", self.terms)
 
     @property
     def objective(self) -> float:

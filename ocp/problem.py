@@ -163,6 +163,16 @@ class Problem:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
+    @classmethod
+    def of_run(cls, robot: Robot, step: Step, cost: str, height: float | None,
+               periodic_vertical_velocity: bool, friction_sign: str, terms: Terms) -> "Problem":
+        """The problem a result solved, from the fields a result keeps (and a results file
+        stores): the cost by name, replaced by the run's own :class:`Integrand` where its
+        ``terms`` hold the one of that name, and the run's own path constraints."""
+        own = terms.cost if terms.cost is not None and terms.cost.name == cost else cost
+        return cls(robot, step, own, height, periodic_vertical_velocity, friction_sign,
+                   terms.constraints)
+
     @property
     def exact(self) -> bool:
         """Exact friction that acts: ``friction_sign == "exact"`` and a friction force."""

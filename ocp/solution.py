@@ -237,10 +237,9 @@ class Solution:
     def problem(self) -> Problem:
         """The :class:`ocp.Problem` this solves (robot, step, cost, height, periodicity, sign,
         the user's own cost and constraints)."""
-        terms = self.transcription.terms
-        cost = terms.cost if terms.cost is not None and terms.cost.name == self.cost else self.cost
-        return Problem(self.robot, self.step, cost, self.height,
-                       self.periodic_vertical_velocity, self.friction_sign, terms.constraints)
+        return Problem.of_run(self.robot, self.step, self.cost, self.height,
+                              self.periodic_vertical_velocity, self.friction_sign,
+                              self.transcription.terms)
 
     @property
     def objective(self) -> float:

@@ -245,7 +245,7 @@ def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     # a tqdm bar on a terminal, plain lines in a log
     with count_bar("library", lines=True) as show, \
             open_executor(args.workers, args.scheduler, jobs=total) as executor:
-        library = sweep(lengths, durations, costs, robot=robot, settings=settings,
+        library = sweep(lengths, durations, costs, settings=settings,
                         executor=executor, out=out.path, progress=show,
                         command=shlex.join([PROGRAM, *argv]), overwrite=args.force)
     failed = 0

@@ -70,7 +70,7 @@ __all__ = ["CHECKPOINT_SECONDS", "DEFAULT_DURATIONS", "DEFAULT_LENGTHS", "FAILED
 
 
 def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
-          costs: Sequence[str] = ("energy", "torque_change"), *, robot: ocp.Robot | None = None,
+          costs: Sequence[str] = ("energy", "torque_change"), *,
           settings: Settings | None = None, executor: Executor | None = None,
           out: str | Path | None = None, checkpoint_seconds: float = CHECKPOINT_SECONDS,
           progress: Callable[[int, int, int], None] | bool | None = None,
@@ -85,11 +85,10 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         Step durations [s]; default 0.4 to 1.2 s in 9.
     costs : sequence of str
         Any of ``"energy"``, ``"torque_change"``.
-    robot : ocp.Robot, optional
-        Default the settings' problem's (``settings.problem.robot``).
     settings : Settings, optional
-        The problem (periodicity, friction sign, the seed's step), mesh, degree, repairs and
-        Ipopt options; default :class:`Settings` (the paper's problem).
+        The problem (its robot, periodicity, friction sign, the seed's step), mesh, degree,
+        repairs and Ipopt options; default :class:`Settings` (the paper's problem). A library
+        of another robot is one of ``Settings(problem=problem.replace(robot=...))``.
     executor : concurrent.futures.Executor, optional
         Where the jobs run (:func:`compare.workers.open_executor`: a process pool, a Dask
         client's executor); default in this process.
@@ -145,9 +144,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     if not isinstance(settings.problem, ocp.Problem):
         raise ValueError(f"settings.problem = {settings.problem!r:.80} is not allowed: pass an "
                          f"ocp.Problem")
-    robot = settings.problem.robot if robot is None else robot
-    if not isinstance(robot, ocp.Robot):
-        raise ValueError(f"robot = {robot!r} is not allowed: pass an ocp.Robot")
+    robot = settings.problem.robot          # one source: the settings' problem
     lengths, durations = check_grid(lengths, durations, robot)
     costs = tuple(costs)
     if not costs or len(set(costs)) != len(costs) or any(c not in ocp.COSTS for c in costs):
@@ -155,7 +152,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
     if not callable(check_progress(progress)):
         with count_bar("library", progress) as report:
-            return sweep(lengths, durations, costs, robot=robot, settings=settings,
+            return sweep(lengths, durations, costs, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
                          progress=report or silent, command=command, overwrite=overwrite)
     library = Library(robot, settings, lengths, durations,

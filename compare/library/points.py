@@ -74,7 +74,7 @@ class Settings:
         the dense check by 1.2e-6 to 7.8e-6; version-1 files without this setting read so,
         :mod:`compare.store.legacy`).
     problem : ocp.Problem
-        The problem of the preset ``name``: its robot (the sweep's default), step (the grid
+        The problem of the preset ``name``: its robot (the sweep's robot), step (the grid
         point nearest it is the seed), periodicity and friction sign; each point sets its own
         step and cost, the robot is the sweep's. Default ``ocp.Problem.paper()``.
     """

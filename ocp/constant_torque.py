@@ -40,15 +40,15 @@ from .checks import check_flag, check_int, check_real
 from .interrupts import stop_on_interrupt
 from .model import CONSTRAINTS, for_robot, model
 from .parameters import ROBOT_PARAMETERS, Robot, Step, check_reachable
-from .solution import dense_tolerance, sample_trajectory
+from .solution import DENSE_TOLERANCE, sample_trajectory
 from .exact import RESTING_VELOCITY
 
 UNKNOWNS = ("ankle_torque", "leg_force", "y0", "xd0", "yd0")
 """The decision variables, in order: ``τ`` [N m], ``F`` [N], ``y(0)`` [m], ``ẋ(0)``, ``ẏ(0)`` [m/s]."""
 
-FEASIBILITY_TOLERANCE = dense_tolerance()
+FEASIBILITY_TOLERANCE = DENSE_TOLERANCE
 """Largest end-condition residual [m, m/s] and path-constraint value allowed for ``success``:
-the collocation's ``[collocation] dense_tolerance`` (1e-6)."""
+the collocation's dense-check tolerance (:data:`ocp.solution.DENSE_TOLERANCE`, 1e-6)."""
 
 REFINE = 8
 """Re-integration steps per shooting step for the exact ``J_CE`` and the check."""

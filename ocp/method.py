@@ -2,7 +2,8 @@
 
 The mesh, the collocation family, the extra constraint points, the friction-smoothing
 continuation, Ipopt's options, the dense repair and the starts: settings of the method, not of
-the problem. Validated on construction; defaults from ``[collocation]`` of ``data/paper.toml``.
+the problem. Validated on construction; the defaults are the method's own (a preset file holds
+the problem: robot, step, GA, comparison).
 
 >>> import ocp
 >>> fine = ocp.DirectCollocation(intervals=80, constraint_points=8)
@@ -21,7 +22,6 @@ import numpy as np
 from . import ipopt
 from .checks import check_choice, check_flag, check_int, check_real
 from .collocation import MAX_CONSTRAINT_POINTS, SCHEMES, check_mesh, collocation_coefficients
-from .parameters import load_preset
 
 MAX_DENSE_REPAIRS = 10
 """Most bisections of the intervals that fail the dense check (``dense_repair``)."""
@@ -34,10 +34,6 @@ SOLVERS = ("auto", "ipopt", "fatrop")
 :mod:`ocp.stagewise`), or ``"auto"``: per NLP the one measured faster to the same optimum
 (:func:`ocp.one_mesh.pick_solver`)."""
 
-
-def _collocation_default(key: str) -> Any:
-    """A default of ``[collocation]`` in the paper's preset (the one place the number lives)."""
-    return field(default_factory=lambda: float(load_preset("paper")["collocation"][key]))
 
 
 @dataclass(frozen=True)
@@ -65,8 +61,8 @@ class DirectCollocation:
         (:func:`ocp.solver.default_continuation`), or only the robot's ``ε`` from a warm start
         (:func:`ocp.solver.is_warm_start`).
     continuation_start : float
-        First smoothing [m/s] of the default continuation (``[collocation]`` of the paper's
-        preset: 0.1 m/s).
+        First smoothing [m/s] of the default continuation (0.1 m/s: two decades above the
+        paper preset's 1e-3 m/s).
     continuation_factor : float
         Ratio of consecutive default stages, > 1 (10).
     ipopt_options : mapping, optional
@@ -113,8 +109,8 @@ class DirectCollocation:
     scheme: str = "legendre"
     constraint_points: int = 2
     continuation: tuple[float, ...] | None = None
-    continuation_start: float = _collocation_default("continuation_start")
-    continuation_factor: float = _collocation_default("continuation_factor")
+    continuation_start: float = 0.1
+    continuation_factor: float = 10.0
     ipopt_options: Mapping[str, Any] = field(default_factory=dict)
     dense_repair: int = 2
     starts: int = 1

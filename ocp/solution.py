@@ -11,7 +11,7 @@ import numpy as np
 
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
-from .parameters import Robot, Step, load_preset, objective_of
+from .parameters import Robot, Step, objective_of
 from .problem import Problem
 from .integrals import integral_failures
 from .trajectory import loopholes
@@ -27,9 +27,15 @@ DENSE_CHECK_POINTS = 51
 """Check points per interval (ends included) of the constraint check after a solve."""
 
 
-def dense_tolerance(preset: str = "paper") -> float:
-    """``[collocation] dense_tolerance``: the largest ``g`` accepted on the dense check."""
-    return float(load_preset(preset)["collocation"]["dense_tolerance"])
+DENSE_TOLERANCE = 1e-6
+"""The largest value of a path constraint ``g ≤ 0`` accepted on the dense check after a solve,
+in the SI units of each ``g`` (m²/s² for the ZMP rows, m/s² for the contact, m for the leg length
+and the height, 1 for the torque limits)."""
+
+
+def dense_tolerance() -> float:
+    """:data:`DENSE_TOLERANCE`, the largest ``g`` accepted on the dense check."""
+    return DENSE_TOLERANCE
 
 SAMPLE_UNITS = {"t": "s", "x": "m", "y": "m", "xd": "m/s", "yd": "m/s", "xdd": "m/s^2",
                 "ydd": "m/s^2", "ankle_torque": "N m", "prismatic_torque": "N m", "zmp": "m"}
@@ -136,7 +142,7 @@ class Solution:
     constraint_max : ndarray, shape (9 + own constraints,)
         Largest value of each path constraint ``g <= 0`` (order :data:`ocp.CONSTRAINTS`) on the
         dense check made after every solve (:data:`DENSE_CHECK_POINTS` per interval): a positive
-        entry above ``[collocation] dense_tolerance`` is a violation between the points where
+        entry above ``DENSE_TOLERANCE`` is a violation between the points where
         the NLP imposed the constraint, and makes ``success`` false.
         :func:`ocp.accuracy.constraint_violation` gives it per interval.
     integral_gap : ndarray, shape (2,), or None

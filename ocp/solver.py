@@ -168,8 +168,8 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
     -------
     Solution
         ``success`` is ``True`` only when Ipopt returned ``Solve_Succeeded`` (``converged``),
-        the dense check holds (``constraint_max`` within ``[collocation] dense_tolerance`` of the
-        paper preset, one tolerance for every problem) and ``energy`` and ``torque_change`` are
+        the dense check holds (``constraint_max`` within ``ocp.solution.DENSE_TOLERANCE``,
+        one tolerance for every problem) and ``energy`` and ``torque_change`` are
         the integrals of the solved walk to 1e-4 (``integral_gap``, docs/model.md §5);
         otherwise ``status`` says what Ipopt said and ``failure`` why it is not a success, and
         the solution is never reported as optimal.

@@ -70,7 +70,7 @@ class PathConstraint:
         constraint names and ``friction_direction`` (:class:`ocp.Problem` refuses those).
     function : callable
         ``function(q) -> casadi.SX``, a scalar ``g`` in the user's unit (scale it to order 1:
-        the dense check accepts ``g`` up to ``[collocation] dense_tolerance``).
+        the dense check accepts ``g`` up to ``ocp.solution.DENSE_TOLERANCE``).
     """
 
     name: str

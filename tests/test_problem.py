@@ -53,11 +53,10 @@ def test_method_settings_are_validated_on_construction(changes, message):
         ocp.DirectCollocation(**changes)
 
 
-def test_the_method_defaults_are_the_preset_ones():
-    section = ocp.parameters.load_preset("paper")["collocation"]
+def test_the_method_owns_its_defaults():
+    assert "collocation" not in ocp.parameters.load_preset("paper")    # no method in a preset
     method = ocp.DirectCollocation()
-    assert method.continuation_start == section["continuation_start"]
-    assert method.continuation_factor == section["continuation_factor"]
+    assert method.continuation_start == 0.1 and method.continuation_factor == 10.0
     assert method.replace(mesh=(0.0, 0.5, 1.0)).intervals == 2
     assert method.replace(mesh=(0.0, 0.5, 1.0)).replace(intervals=8).mesh is None
     assert ocp.solver.default_continuation(ROBOT, method) == [0.1, 0.01, 0.001]
@@ -312,3 +311,22 @@ def test_a_result_knows_the_problem_it_solved_by_both_methods():
     rebuilt = ocp.Problem.of_run(named.robot, named.step, "torque_change", None, True, "exact",
                                  named.terms)
     assert rebuilt == named
+
+
+def test_below_the_edge_no_preset_file_is_read(monkeypatch):
+    """Once the problem and the settings are built, solving, checking and the GA read no
+    preset: the loader fails the test if anything calls it."""
+    problem = ocp.Problem.paper(cost="torque_change")
+    settings = ga.GASettings.preset("paper", generations=2)
+
+    def refuse(name):
+        raise AssertionError(f"a preset file was read below the edge: {name!r}")
+
+    monkeypatch.setattr(ocp.parameters, "_load_preset_cached", refuse)
+    solution = ocp.solve(problem, ocp.DirectCollocation(intervals=10))
+    assert solution.converged and solution.violations == {} and isinstance(solution.failure, str)
+    assert solution.problem == problem
+    best = ga.optimize(problem, settings, seed=0)
+    assert best.problem == problem
+    with pytest.raises(AssertionError, match="a preset file was read"):
+        ocp.Problem.paper()                          # the loader is the one refused

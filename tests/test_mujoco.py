@@ -175,9 +175,16 @@ def test_without_mujoco_one_line_says_how_to_install_it(monkeypatch, tmp_path, c
     assert len(err) == 1 and "pip install '.[mujoco]'" in err[0]
 
 
-def test_biped_mujoco_replays_a_results_file(tmp_path, capsys):
-    path = tmp_path / "solve.h5"
+@pytest.fixture(scope="module")
+def solved_file(tmp_path_factory):
+    """A results file of ``biped solve --height 0.1``: one walk to replay."""
+    path = tmp_path_factory.mktemp("mujoco") / "solve.h5"
     assert main(["solve", "--height", "0.1", "--out", str(path)]) == 0
+    return path
+
+
+def test_biped_mujoco_replays_a_results_file(solved_file, tmp_path, capsys):
+    path = solved_file
     capsys.readouterr()
     figure = tmp_path / "engine.png"
     assert main(["mujoco", str(path), "--figure", str(figure)]) == 0
@@ -196,10 +203,8 @@ def test_biped_mujoco_replays_a_results_file(tmp_path, capsys):
     (["--run", "ga/nothing"], "--run 'ga/nothing' is not in"),
     (["--figure", "x.pdf"], "the figure is a PNG"),
 ])
-def test_biped_mujoco_errors_are_one_line(argv, message, tmp_path, capsys):
-    path = tmp_path / "solve.h5"
-    assert main(["solve", "--height", "0.12", "--intervals", "10", "--out", str(path)]) == 0
+def test_biped_mujoco_errors_are_one_line(argv, message, solved_file, capsys):
     capsys.readouterr()
-    assert main(["mujoco", str(path), *argv]) == 2
+    assert main(["mujoco", str(solved_file), *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]

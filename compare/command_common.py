@@ -161,6 +161,21 @@ def figure_file(value: str | None) -> Path | None:
     return path
 
 
+def part_heading(title: str, where: str, runs: dict[tuple[str, str], Any],
+                 columns: Sequence[tuple[str, int, str]]) -> list[str]:
+    """The lines above one table of a results file's walks: a blank line, the problem's
+    ``title`` (or the one its runs' robots give, :func:`problem_title`) with ``where`` in the
+    file, its steps and its robot, then the ``columns``' titles (the first two to the left)."""
+    robots = {run.robot for run in runs.values()}
+    steps = "; ".join(f"step L = {length:g} m, T = {duration:g} s" for length, duration
+                      in sorted({(run.step.length, run.step.duration) for run in runs.values()}))
+    lines = ["", *wrapped("", "  ", f"{title or problem_title(robots)} ({where}; {steps}; "
+                                    f"{robot_text(robots)}):")]
+    lines.append(" ".join(f"{name:<{width}}" if k < 2 else f"{name:>{width}}"
+                          for k, (name, width, _) in enumerate(columns)))
+    return lines
+
+
 def results_with_walks(file: str, purpose: str) -> Any:
     """The results file ``file`` loaded, or a :class:`CommandError` when it is a library, a
     calibration study or a results file without runs: it holds no walks to ``purpose``."""

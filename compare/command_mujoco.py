@@ -8,7 +8,7 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
-from .command_common import chosen_runs, results_with_walks
+from .command_common import chosen_runs, figure_file, part_heading, results_with_walks, wrapped
 from .command_errors import CommandError
 
 MUJOCO_COLUMNS = (
@@ -36,7 +36,7 @@ MUJOCO_COLUMNS = (
 
 def _header(settings: Any, tolerances: Any, feedback: str) -> list[str]:
     """What ``biped mujoco`` computed and what each column is."""
-    from .command_common import wrapped
+    from ocp.mujoco_replay import SETTLING_TIME_CONSTANTS
 
     law = {"pd": "the plan's torques as feed-forward with joint-space PD on top (ω = 25 rad/s, "
                  "ζ = 1, on the leg's angle from the vertical and the joint's length)",
@@ -49,8 +49,6 @@ def _header(settings: Any, tolerances: Any, feedback: str) -> list[str]:
                                f"{settings.floor_friction:g}, timestep "
                                f"{1e3 * settings.timestep:g} ms, a {settings.foot_mass:g} kg "
                                f"foot; {law}.")
-    from ocp.mujoco_replay import SETTLING_TIME_CONSTANTS
-
     values = {"pitch": tolerances.foot_pitch, "slip": 1e3 * tolerances.foot_slip,
               "hip": 1e3 * tolerances.hip_error,
               "settle": 1e3 * SETTLING_TIME_CONSTANTS * settings.contact_time_constant}
@@ -87,7 +85,6 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.mujoco_replay import Tolerances, replay
 
     from .progress import progress_bar
-    from .command_common import figure_file, problem_title, robot_text, wrapped
 
     try:
         import_mujoco()
@@ -102,12 +99,13 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
     tolerances = Tolerances()
     results = results_with_walks(args.file, "replay")
     chosen = chosen_runs(results, args.run, args.file)
-    from .figures_mujoco import MOST_WALKS
-
     count = sum(len(runs) for _, _, runs in chosen)
-    if figure is not None and count > MOST_WALKS:
-        raise CommandError(f"--figure draws 1 to {MOST_WALKS} walks and {count} would be "
-                           f"replayed: pick one with --run")
+    if figure is not None:
+        from .figures_mujoco import MOST_WALKS      # matplotlib only for a figure
+
+        if count > MOST_WALKS:
+            raise CommandError(f"--figure draws 1 to {MOST_WALKS} walks and {count} would be "
+                               f"replayed: pick one with --run")
     parts = []
     with progress_bar(count, "mujoco", unit="walk") as bar:
         for title, where, runs in chosen:
@@ -120,16 +118,8 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for line in _header(settings, tolerances, args.feedback):
         print(line)
     for title, where, runs, walks in parts:
-        robots = {run.robot for run in runs.values()}
-        steps = "; ".join(f"step L = {length:g} m, T = {duration:g} s" for length, duration
-                          in sorted({(run.step.length, run.step.duration)
-                                     for run in runs.values()}))
-        print()
-        for line in wrapped("", "  ", f"{title or problem_title(robots)} ({where}; {steps}; "
-                                       f"{robot_text(robots)}):"):
+        for line in part_heading(title, where, runs, MUJOCO_COLUMNS):
             print(line)
-        print(" ".join(f"{name:<{width}}" if k < 2 else f"{name:>{width}}"
-                       for k, (name, width, _) in enumerate(MUJOCO_COLUMNS)))
         for key, walk in walks:
             print(_row(key, walk))
             if not walk.passed:

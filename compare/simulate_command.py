@@ -9,8 +9,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .command_common import (chosen_runs, figure_file, problem_title, results_with_walks,
-                             robot_text, wrapped)
+from .command_common import (chosen_runs, figure_file, part_heading, problem_title,
+                             results_with_walks, wrapped)
 from .command_errors import CommandError
 
 SIMULATE_COLUMNS = (
@@ -145,16 +145,8 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for line in _simulate_header(parts, args.feed_forward, offset):
         print(line)
     for part in parts:
-        steps = {(run.step.length, run.step.duration) for run in part.runs.values()}
-        step = ("; ".join(f"step L = {length:g} m, T = {duration:g} s"
-                          for length, duration in sorted(steps)))
-        robots = {simulation.robot for _, simulation in part.simulations}
-        print()
-        for line in wrapped("", "  ", f"{part.title} ({part.where}; {step}; "
-                                       f"{robot_text(robots)}):"):
+        for line in part_heading(part.title, part.where, part.runs, SIMULATE_COLUMNS):
             print(line)
-        print(" ".join(f"{title:<{width}}" if k < 2 else f"{title:>{width}}"
-                       for k, (title, width, _) in enumerate(SIMULATE_COLUMNS)))
         for key, simulation in part.simulations:
             left = "-" if simulation.left_sole_at is None else f"{simulation.left_sole_at:.4f}"
             lost = ("-" if simulation.lost_contact_at is None else

@@ -28,7 +28,7 @@ import numpy as np
 from .checks import check_choice, check_real
 from .mujoco_model import EngineSettings, build_model, import_mujoco
 from .parameters import Robot
-from .simulation import DEFAULT_DAMPING, DEFAULT_FREQUENCY, Gains
+from .simulation import Gains
 from .trajectory import FLIGHT_FRACTION, outputs_at
 
 FEEDBACKS = ("pd", "zmp", "none")
@@ -338,7 +338,7 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
     dt = model.opt.timestep
     steps = max(1, round(step.duration / dt))
     t = np.arange(steps) * dt
-    state, _, plan = outputs_at(trajectory, np.minimum(t + dt / 2, step.duration))
+    _, _, plan = outputs_at(trajectory, np.minimum(t + dt / 2, step.duration))
     feed = np.vstack([plan["ankle_torque"], plan["prismatic_force"]])
     ref, _, ref_out = outputs_at(trajectory, t)
     x, y, xd, yd = ref[0], ref[1], ref[2], ref[3]
@@ -347,9 +347,8 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
     angle_rate = (y * xd - x * yd) / length ** 2
     length_rate = (x * xd + y * yd) / length
 
-    omega, zeta, m = DEFAULT_FREQUENCY, DEFAULT_DAMPING, robot.mass
     pd = feedback == "pd"
-    gains = Gains.tuned(robot)
+    gains = Gains.tuned(robot)        # the PD's loops and the ZMP law's: m ω², 2 ζ m ω
     accelerations = (ref[4], ref[5])
     friction = ref_out["friction_force"]
     slide_dof, ankle_dof = 4, 3
@@ -365,23 +364,23 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
     for k in range(steps):
         slide_rate = data.qvel[slide_dof]
         lean = data.qpos[2] + data.qpos[ankle_dof]          # the leg's angle from the vertical
+        lean_rate = data.qvel[2] + data.qvel[ankle_dof]
+        hip = _hip_over_ankle(data.qpos[slide_dof], slide_rate, lean, lean_rate)
         torque, force = feed[0, k], feed[1, k]
         if pd:     # on the leg's own angle (the foot's pitch included) and on the joint's length
-            inertia = m * length[k] ** 2
-            torque += inertia * (omega ** 2 * (angle[k] - lean) + 2 * zeta * omega
-                                 * (angle_rate[k] - data.qvel[2] - data.qvel[ankle_dof]))
-            force += m * (omega ** 2 * (length[k] - data.qpos[slide_dof])
-                          + 2 * zeta * omega * (length_rate[k] - slide_rate))
+            torque += length[k] ** 2 * (gains.k_px * (angle[k] - lean)
+                                        + gains.k_vx * (angle_rate[k] - lean_rate))
+            force += (gains.k_py * (length[k] - data.qpos[slide_dof])
+                      + gains.k_vy * (length_rate[k] - slide_rate))
         elif feedback == "zmp":   # the law's forces on the hip, made by the ankle and the leg
-            torque, force = _zmp_law(data, lean, k, x, y, xd, yd, accelerations, gains, robot,
+            torque, force = _zmp_law(hip, lean, k, x, y, xd, yd, accelerations, gains, robot,
                                      friction[k])
-        if paper_friction:     # the paper's friction of ẏ cos θ, from the engine's state
+        if paper_friction:     # the paper's friction of ẏ cos θ, ẏ the hip's, the foot's too
             data.qfrc_applied[slide_dof] = -robot.friction_force * math.tanh(
-                _hip_vertical_velocity(data, lean) * math.cos(lean) / robot.friction_smoothing)
+                (data.qvel[1] + hip[3]) * math.cos(lean) / robot.friction_smoothing)
         data.ctrl[:] = (torque, force)
         # the hip from the joints at t_k (data.xpos would be the kinematics of the last step)
-        rows[k, :5] = (data.qpos[0] + data.qpos[slide_dof] * math.sin(lean),
-                       data.qpos[1] + data.qpos[slide_dof] * math.cos(lean),
+        rows[k, :5] = (data.qpos[0] + hip[0], data.qpos[1] + hip[1],
                        data.qpos[0], data.qpos[1], data.qpos[2])
         rows[k, 5] = slide_rate
         mujoco.mj_step(model, data)          # forces and contacts of the state at t_k
@@ -409,33 +408,32 @@ def _run(mujoco: Any, model: Any, data: Any, trajectory: Any, step: Any, robot: 
         feedback=feedback, settings=settings, tolerances=tolerances, diverged_at=diverged_at)
 
 
-def _zmp_law(data: Any, lean: float, k: int, x: np.ndarray, y: np.ndarray, xd: np.ndarray,
-             yd: np.ndarray, accelerations: tuple[np.ndarray, np.ndarray], gains: Gains,
-             robot: Robot, friction: float) -> tuple[float, float]:
+def _hip_over_ankle(length: float, length_rate: float, lean: float, lean_rate: float
+                    ) -> tuple[float, float, float, float]:
+    """The hip's ``x, y`` [m] and ``ẋ, ẏ`` [m/s] over the ankle from the joint's length and the
+    leg's angle from the vertical, with their rates."""
+    sin, cos = math.sin(lean), math.cos(lean)
+    return (length * sin, length * cos, length_rate * sin + length * cos * lean_rate,
+            length_rate * cos - length * sin * lean_rate)
+
+
+def _zmp_law(hip: tuple[float, float, float, float], lean: float, k: int, x: np.ndarray,
+             y: np.ndarray, xd: np.ndarray, yd: np.ndarray,
+             accelerations: tuple[np.ndarray, np.ndarray], gains: Gains, robot: Robot,
+             friction: float) -> tuple[float, float]:
     """The ankle torque and leg force that make the paper's ZMP law with feed-forward
     (:func:`ocp.simulate` with ``feed_forward=True``, docs/model.md §6) act on the hip: the
     law's horizontal force ``F = m ẍ_ref − k_px e_x − k_vx ė_x`` and normal force
     ``N = m (g + ÿ_ref) − k_py e_y − k_vy ė_y``, from the hip's position over the ankle and its
-    velocity as the joints give them, become ``τ = y F − x N`` and ``f = F sin θ + N cos θ`` plus
-    the plan's joint friction."""
-    length, rate = data.qpos[4], data.qvel[2] + data.qvel[3]
-    hip_x, hip_y = length * math.sin(lean), length * math.cos(lean)
-    hip_xd = data.qvel[4] * math.sin(lean) + length * math.cos(lean) * rate
-    hip_yd = data.qvel[4] * math.cos(lean) - length * math.sin(lean) * rate
+    velocity as the joints give them (:func:`_hip_over_ankle`), become ``τ = y F − x N`` and
+    ``f = F sin θ + N cos θ`` plus the plan's joint friction."""
+    hip_x, hip_y, hip_xd, hip_yd = hip
     horizontal = (robot.mass * accelerations[0][k] - gains.k_px * (hip_x - x[k])
                   - gains.k_vx * (hip_xd - xd[k]))
     normal = (robot.mass * (robot.gravity + accelerations[1][k]) - gains.k_py * (hip_y - y[k])
               - gains.k_vy * (hip_yd - yd[k]))
     return (hip_y * horizontal - hip_x * normal,
             horizontal * math.sin(lean) + normal * math.cos(lean) + friction)
-
-
-def _hip_vertical_velocity(data: Any, lean: float) -> float:
-    """``ẏ`` of the hip from the joints' rates, the foot's own motion included; ``lean`` is
-    the leg's angle from the vertical [rad]."""
-    lean_rate = data.qvel[2] + data.qvel[3]
-    return float(data.qvel[1] + data.qvel[4] * math.cos(lean)
-                 - data.qpos[4] * math.sin(lean) * lean_rate)
 
 
 __all__ = ["EngineReplay", "FEEDBACKS", "LOADED_SHARE", "REST_SPEED", "Tolerances", "replay"]

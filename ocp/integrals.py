@@ -29,8 +29,9 @@ INTEGRAL_TOLERANCE = 1e-4
 def walk_integrals(trajectory: Any, points: int = WALK_POINTS) -> tuple[float, float]:
     """``J_CE`` and ``J_TC`` of a walk as the integrals of its own trajectory, by Gauss-Legendre
     quadrature of ``points`` points on each mesh interval (a trajectory with ``mesh_times``, an
-    :class:`ocp.Solution`, whose exact friction switches fall on mesh nodes) or on :data:`WALK_PIECES` equal pieces (any other
-    trajectory with ``states_at``, such as a GA result).
+    :class:`ocp.Solution`, whose exact friction switches fall on mesh nodes) or on
+    :data:`WALK_PIECES` equal pieces (any other trajectory with ``states_at``, such as a GA
+    result).
 
     Each walk is integrated with its own friction law: a Solution's exact-friction phases
     (``friction_sign_at``), a GA result's ``sgn`` in ``J_CE`` when it has ``exact_sign``, the
@@ -55,13 +56,12 @@ def walk_integrals(trajectory: Any, points: int = WALK_POINTS) -> tuple[float, f
     half = np.diff(nodes)[:, None] / 2
     t = ((nodes[:-1, None] + nodes[1:, None]) / 2 + half * roots).ravel()
     w = (half * weights).ravel()
-    _, _, rates = outputs_at(trajectory, t)
-    energy_rate = rates["energy_rate"]
+    state, jerk, rates = outputs_at(trajectory, t)
+    torque_change_rate = rates["torque_change_rate"]
     if getattr(trajectory, "exact_sign", False) is True:   # the GA's J_TC keeps the smooth sign
-        state, jerk = trajectory.states_at(t)
-        smooth = for_robot(robot).evaluate(state, jerk, robot, None)
-        rates = {"torque_change_rate": smooth["torque_change_rate"]}
-    return float(w @ energy_rate), float(w @ rates["torque_change_rate"])
+        torque_change_rate = for_robot(robot).evaluate(state, jerk, robot,
+                                                       None)["torque_change_rate"]
+    return float(w @ rates["energy_rate"]), float(w @ torque_change_rate)
 
 
 def integral_gap(trajectory: Any, points: int = WALK_POINTS) -> dict[str, float]:

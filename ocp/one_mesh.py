@@ -336,8 +336,10 @@ def checked(solution: Solution) -> Solution:
     solution = dataclasses.replace(
         solution, constraint_max=constraints.max(axis=1),
         direction_max=None if solution.friction_sign == "smooth" else float(against.max()))
-    gaps = (np.array([integral_gap(solution)[name] for name in GAP_NAMES])
-            if solution.converged else None)
+    gaps = None
+    if solution.converged:
+        found = integral_gap(solution)
+        gaps = np.array([found[name] for name in GAP_NAMES])
     return dataclasses.replace(solution, integral_gap=gaps,
                                success=(solution.converged and not solution.violations
                                         and not integral_failures(gaps)))

@@ -273,18 +273,18 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     # the free optimum is the lowest feasible end (converged, every constraint holding between
     # the points): the order is about walks; a J that is not its walk's integral is still
     # reported, by its run's success and failure
-    if not _feasible(free):  # from the GA's trajectory at the final ε directly: the continuation
+    if not free.feasible:  # from the GA's trajectory at the final ε directly: the continuation
         again = ocp.solve(problem, method, initial_guess=guesses, executor=executor)
-        if _feasible(again) or not free.converged:
+        if again.feasible or not free.converged:
             free = again
     for known in known_optima:
-        if _feasible(known) and (not _feasible(free) or getattr(known, cost) < getattr(free, cost)):
+        if known.feasible and (not free.feasible or getattr(known, cost) < getattr(free, cost)):
             free = known
     if getattr(free, cost) > refinement.objective * (1 + ORDER_TOLERANCE):
         # a local optimum above the refined polynomial, a feasible walk of the same problem:
         # the free solve again from that walk, kept where it is better
         again = ocp.solve(problem, method, initial_guess=_refined_trajectory(refinement, best))
-        if _feasible(again) and getattr(again, cost) < getattr(free, cost):
+        if again.feasible and getattr(again, cost) < getattr(free, cost):
             free = again
 
     # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
@@ -326,11 +326,6 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
     return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free,
                            peer)
-
-
-def _feasible(solution: Any) -> bool:
-    """Converged, with every path constraint holding on the dense check."""
-    return bool(solution.converged and not solution.violations)
 
 
 def summary(report: CrossValidation) -> str:

@@ -341,8 +341,7 @@ def checked(solution: Solution) -> Solution:
         found = integral_gap(solution)
         gaps = np.array([found[name] for name in GAP_NAMES])
     return dataclasses.replace(solution, integral_gap=gaps,
-                               success=(solution.converged and not solution.violations
-                                        and not integral_failures(gaps)))
+                               success=solution.feasible and not integral_failures(gaps))
 
 
 def after(earlier: Solution, later: Solution) -> Solution:

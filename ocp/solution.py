@@ -254,13 +254,19 @@ class Solution:
         return objective_of(self.cost, self.energy, self.torque_change, self.custom_cost)
 
     @property
+    def feasible(self) -> bool:
+        """Ipopt converged and every path constraint holds on the dense check (no
+        :attr:`violations`): a walk the robot can make, whether or not its J is its walk's
+        integral (:attr:`success` also needs that)."""
+        return bool(self.converged and not self.violations)
+
+    @property
     def rank(self) -> tuple[int, float]:
         """How two ends of one problem compare, the lower the better: ``(0, J)`` a success,
         ``(1, J)`` feasible (converged, the dense check holds) but its J not its walk's
         integral, ``(2, J)`` converged but failing the dense check, ``(3, J)`` not converged
         (``J`` :attr:`objective`, ``inf`` where it is not finite)."""
-        tier = (0 if self.success else 1 if self.converged and not self.violations
-                else 2 if self.converged else 3)
+        tier = 0 if self.success else 1 if self.feasible else 2 if self.converged else 3
         value = self.objective
         return tier, value if np.isfinite(value) else np.inf
 

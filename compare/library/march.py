@@ -151,8 +151,7 @@ class March:
             self.spent[key] = self.spent.get(key, 0.0) + wall
             # a walk the robot can make: converged, every constraint holding between the
             # points; a J that is not its walk's integral is said in the message, not failed
-            feasible = solution.converged and not solution.violations
-            point = Point(SOLVED if feasible else FAILED, solution.failure, source,
+            point = Point(SOLVED if solution.feasible else FAILED, solution.failure, source,
                           self.tries[key], solution, warm, self.spent[key])
         if point.status == SOLVED or source == (-1, -1):
             self.done[cost][index] = point

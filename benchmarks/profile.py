@@ -106,8 +106,14 @@ def run_job(job: str, args: argparse.Namespace, folder: Path) -> None:
     if job == "reproduce":
         import compare.figures
 
-        everything = compare.reproduce(with_sensitivity=args.sensitivity,
-                                       with_consistent=args.consistent, workers=args.workers)
+        import os
+
+        from compare.workers import open_executor
+
+        consistent = compare.Study.preset("consistent") if args.consistent else None
+        with open_executor(args.workers or os.cpu_count() or 1) as executor:
+            everything = compare.reproduce(with_sensitivity=args.sensitivity,
+                                           consistent=consistent, executor=executor)
         compare.save(folder / "results.h5", everything)
         compare.figures.make_figures(everything, folder / "figures")
     elif job == "library":

@@ -1,8 +1,9 @@
 """Cross-validation, the paper's comparison, HDF5 results, figures and the ``biped`` command.
 
 >>> import ocp, compare
->>> report = compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), cost="energy")
->>> everything = compare.reproduce()                              # doctest: +SKIP
+>>> study = compare.Study.preset("paper").with_problem(step=ocp.Step(0.07, 0.8))
+>>> report = compare.crossvalidate(study, "energy")               # doctest: +SKIP
+>>> everything = compare.reproduce(study)                         # doctest: +SKIP
 >>> compare.save("results.h5", everything)                        # doctest: +SKIP
 >>> compare.load("results.h5").comparison.reductions              # doctest: +SKIP
 
@@ -21,6 +22,8 @@ _EXPORTS = {
     "reproduction": ("Comparison", "Reductions", "Reproduction", "Sensitivity", "reproduce",
                      "sensitivity"),
     "tables": ("sensitivity_text", "table_text"),
+    "settings": ("ComparisonSettings", "Study"),
+    "progress": ("Progress", "Update"),
     "store": ("NotOurFile", "Results", "load", "save"),
 }
 """Where each exported name lives. They are imported on first use, so that ``compare.cli``
@@ -34,6 +37,8 @@ if TYPE_CHECKING:
     from .reproduction import (Comparison, Reductions, Reproduction, Sensitivity, reproduce,
                                sensitivity)
     from .tables import sensitivity_text, table_text
+    from .settings import ComparisonSettings, Study
+    from .progress import Progress, Update
     from .store import NotOurFile, Results, load, save
 
 

@@ -22,10 +22,12 @@ PROGRAM = "biped"
 
 
 def timed_lines(started: float):
-    """A progress callback that prints each message on standard error with the time since
-    ``started`` [s]."""
-    def say(message: str) -> None:
-        print(f"[{time.perf_counter() - started:6.1f} s] {message}", file=sys.stderr, flush=True)
+    """A progress callback (:data:`compare.progress.Progress`) that prints each update's
+    message on standard error with the time since ``started`` [s]."""
+    def say(update: Any) -> None:
+        if update.message:
+            print(f"[{time.perf_counter() - started:6.1f} s] {update.message}", file=sys.stderr,
+                  flush=True)
     return say
 
 
@@ -313,11 +315,24 @@ def print_trajectory(name: str, result: Any) -> None:
               + " (a walk the robot could not make; see 'biped solve --consistent')")
 
 
-@contextlib.contextmanager
-def job_bar(total: int, description: str, started: float):
-    """A progress callback of messages before each job: a tqdm bar on a terminal (the message
-    as its postfix), else one timed line per message on standard error."""
-    from .progress import message_bar
+def checked_workers(workers: int | None) -> int:
+    """``--workers``: one per core when not given, else 1 to
+    :data:`compare.workers.MAX_WORKERS`; a :class:`CommandError` naming the flag otherwise."""
+    import os
 
-    with message_bar(total, description) as say:
-        yield say or timed_lines(started)
+    from .workers import check_workers
+
+    try:
+        return check_workers(os.cpu_count() or 1 if workers is None else workers)
+    except ValueError as error:
+        raise CommandError(str(error).replace("workers must", "--workers must", 1)) from None
+
+
+@contextlib.contextmanager
+def job_bar(description: str, started: float):
+    """A progress callback of a job announced step by step: a tqdm bar on a terminal (the
+    message as its postfix), else one timed line per message on standard error."""
+    from .progress import update_bar
+
+    with update_bar(description) as show:
+        yield show or timed_lines(started)

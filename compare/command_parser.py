@@ -121,6 +121,8 @@ def build_parser() -> argparse.ArgumentParser:
                            help="skip the sensitivity study")
     reproduce.add_argument("--no-consistent", action="store_true",
                            help="skip the comparison on the physically consistent problem")
+    reproduce.add_argument("--workers", type=int,
+                           help="worker processes (default one per core; 1: in this process)")
     problem_arguments(reproduce)
     reproduce.set_defaults(handler=command_reproduce)
 

@@ -11,8 +11,8 @@ import time
 from collections.abc import Sequence
 
 from .atomic import writable_folder
-from .command_common import (PROGRAM, job_bar, print_trajectory, problem_of, save_results, step_and_robot,
-                             study_of, writable_file)
+from .command_common import (PROGRAM, checked_workers, job_bar, print_trajectory, problem_of,
+                             save_results, step_and_robot, study_of, writable_file)
 
 
 def command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -83,14 +83,15 @@ def command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped crossval``: the GA's optimum checked against gradient-based ones."""
-    from .crossval import STAGES, crossvalidate, summary
+    from .crossval import crossvalidate, reference_method, summary
 
     out = writable_file(args.out, args.force)
     study = study_of(args)
     step, robot = step_and_robot(args, study)
-    with job_bar(1 + len(STAGES), "crossval", time.perf_counter()) as say:
-        report = crossvalidate(step, robot, cost=args.cost, seed=args.seed,
-                               intervals=args.intervals, preset=study, progress=say)
+    study = study.with_problem(step=step, robot=robot)
+    with job_bar("crossval", time.perf_counter()) as say:
+        report = crossvalidate(study, args.cost, seed=args.seed,
+                               method=reference_method(study, args.intervals), progress=say)
     print(summary(report))
     save_results(out, report, argv=argv)
     return 0 if report.order_ok else 1
@@ -98,25 +99,24 @@ def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped reproduce``: the comparison, cross-validation, sensitivity, file and figures."""
-    from .reproduction import progress_steps, reproduce
-    from .tables import refined_text, sensitivity_text, table_text
-
+    from .reproduction import reproduce
     from .settings import Study
+    from .tables import refined_text, sensitivity_text, table_text
+    from .workers import open_executor
 
     out = writable_file(args.out, args.force)
     figures = writable_folder(args.figures, "--figures")
     study = study_of(args)
     step, robot = step_and_robot(args, study)
+    study = study.with_problem(step=step, robot=robot)
+    workers = checked_workers(args.workers)
     started = time.perf_counter()
     consistent = (Study.preset("consistent") if not args.no_consistent and not args.consistent
                   else None)
-    options = dict(with_sensitivity=not args.no_sensitivity and not args.consistent,
-                   with_crossval=True)
-    total = progress_steps(study, consistent=consistent, **options)
-    with job_bar(total, "reproduce", started) as say:
-        result = reproduce(step, robot, seed=args.seed, intervals=args.intervals,
-                           preset=study, progress=say, with_consistent=consistent or False,
-                           **options)
+    with job_bar("reproduce", started) as say, open_executor(workers) as executor:
+        result = reproduce(study, seed=args.seed, intervals=args.intervals,
+                           with_sensitivity=not args.no_sensitivity and not args.consistent,
+                           consistent=consistent, executor=executor, progress=say)
     from .crossval import summary
 
     parts = [("the paper's problem" if not args.consistent else

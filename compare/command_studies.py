@@ -23,7 +23,7 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     from .calibration import calibrate, table_text
     from .calibration.store import is_calibration_file, load_calibration
-    from .progress import evaluation_bar
+    from .progress import update_bar
     from .workers import check_scheduler, check_workers, open_executor
 
     try:
@@ -46,10 +46,10 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise CommandError(f"--out {args.out!r} exists and is not a calibration file: "
                            f"give a new file or a study to resume (or --force to replace it)")
     started = time.perf_counter()
-    with evaluation_bar(args.budget, "calibrate", initial=min(done, args.budget)) as advance, \
+    with update_bar("calibrate", unit="ev", best="distance") as advance, \
             open_executor(args.workers, args.scheduler) as executor:
         study = calibrate(args.budget, seed=args.seed, executor=executor, out=out.path,
-                          preset=study_of(args), progress=advance or False,
+                          study=study_of(args), progress=advance or False,
                           overwrite=args.force)
     print(table_text(study))
     print(f"{study.evaluations} evaluations; {study.wall_time:.1f} s evaluating in all runs of "
@@ -218,7 +218,7 @@ def _check_grid_size(lengths: str, durations: str, confirmed: bool) -> None:
 def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped library``: the gait library's sweep over a grid of steps (resumable)."""
     from .library import FAILED, SOLVED, Settings, check_grid, sweep
-    from .progress import count_bar
+    from .progress import update_bar
     from .workers import check_scheduler, check_workers, open_executor
 
     out = writable_file(args.out, args.force)
@@ -243,7 +243,7 @@ def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     total = lengths.size * durations.size * len(costs)
     started = time.perf_counter()
     # a tqdm bar on a terminal, plain lines in a log
-    with count_bar("library", lines=True) as show, \
+    with update_bar("library", lines=True, unit="pt", failures=True) as show, \
             open_executor(args.workers, args.scheduler, jobs=total) as executor:
         library = sweep(lengths, durations, costs, settings=settings,
                         executor=executor, out=out.path, progress=show,

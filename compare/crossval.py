@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -27,10 +27,8 @@ import ga
 import ocp
 from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_choice, check_int, check_real
-from ocp.collocation import MAX_CONSTRAINT_POINTS, check_mesh
-from ocp.parameters import check_problem
 
-from .progress import silent
+from .progress import Progress, Steps, check_progress, silent, update_bar
 from .settings import Study
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
@@ -159,57 +157,67 @@ REFERENCE_DENSE_REPAIR = 10
 paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
 
 
+def reference_method(study: Study, intervals: int = 40) -> ocp.DirectCollocation:
+    """The free collocation of a cross-validation: ``intervals`` intervals, the path
+    constraints imposed at ``study.comparison.crossval_constraint_points`` interior points per
+    interval as well, the mesh repaired up to :data:`REFERENCE_DENSE_REPAIR` times and
+    ``study.comparison.starts`` starts."""
+    return ocp.DirectCollocation(
+        intervals=intervals, constraint_points=study.comparison.crossval_constraint_points,
+        dense_repair=REFERENCE_DENSE_REPAIR, starts=study.comparison.starts)
+
+
+def same_problem(first: ocp.Problem, second: ocp.Problem) -> bool:
+    """Whether two problems have the same step, robot and end conditions and both or neither
+    the exact friction sign (their costs and heights aside)."""
+    return (first.step == second.step and first.robot == second.robot
+            and first.periodic_vertical_velocity == second.periodic_vertical_velocity
+            and first.exact == second.exact)
+
+
 STAGES = ("CMA-ES on the GA's budget", "the GA refined", "the free collocation")
 """The stages :func:`crossvalidate` announces to its ``progress`` after the GA."""
 
 
-def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, seed: int = 0,
-                  ga_result: Any = None, intervals: int = 40, constraint_points: int | None = None,
-                  samples: int = 2001, solve_options: dict[str, Any] | None = None,
-                  preset: Study | str | None = None, known_optima: Sequence[Any] = (),
-                  progress: Callable[[str], None] | None = None,
+def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, seed: int = 0,
+                  method: ocp.DirectCollocation | None = None, samples: int = 2001,
+                  known_optima: Sequence[Any] = (), progress: Progress | bool | None = None,
                   executor: Executor | None = None) -> CrossValidation:
     """Run the GA (or take its result) and check its optimum three ways on the same model.
 
     Parameters
     ----------
-    step, robot : ocp.Step, ocp.Robot
-        The problem; both methods use ``robot.friction`` and ``robot.friction_smoothing``.
+    study : Study
+        The problem (``study.problem``: its step, robot, periodicity and friction sign; both
+        methods use ``robot.friction`` and ``robot.friction_smoothing``), the GA's settings of the
+        GA run, CMA-ES and the refinement (``study.ga``, its ``refine_tolerance`` included), and
+        ``study.comparison``'s constraint points and starts of the free collocation.
     cost : {"energy", "torque_change"}
         The cost minimized and compared.
+    ga_result : ga.Result, optional
+        A finished GA run of the study's step, robot and preset and of ``cost``. CMA-ES gets its
+        box, its fitness options and its number of evaluations, and its seed.
     seed : int
         GA seed (ignored with ``ga_result``).
-    ga_result : ga.Result, optional
-        A finished GA run of the same step, robot and cost. CMA-ES gets its box, its fitness
-        options and its number of evaluations, and ``seed``.
-    intervals : int
-        Collocation mesh of (a) and (c).
-    constraint_points : int, optional
-        Interior points per interval where (c) imposes the path constraints as well: the margins
-        are compared on a dense sampling, so (c) is held to the constraints densely too; (c) also
-        repairs its mesh up to :data:`REFERENCE_DENSE_REPAIR` times (``ocp.solve``'s
-        ``dense_repair``), as a reference should. Default: the study's
-        ``comparison.crossval_constraint_points`` (8 when the preset has none).
+    method : ocp.DirectCollocation, optional
+        The collocation of (a) and (c). Default: 40 intervals, the path constraints imposed at
+        ``study.comparison.crossval_constraint_points`` interior points per interval as well
+        (the margins are compared on a dense sampling, so (c) is held to the constraints densely
+        too), the mesh repaired up to :data:`REFERENCE_DENSE_REPAIR` times, as a reference
+        should, and ``study.comparison.starts`` starts: with ``K > 1`` (c) is the best of K
+        starts, the GA's best, its next distinct individuals (:func:`distinct_individuals`),
+        then spread heights.
     samples : int
         Dense sampling of the margins (at least 2).
-    solve_options : dict, optional
-        More fields of :class:`ocp.DirectCollocation` for (c). Its problem is the study's
-        (periodicity and friction sign) with ``step``, ``robot`` and ``cost``, and with
-        ``comparison.starts = K > 1`` (c) is the best of K starts: the GA's best, its next
-        distinct individuals (:func:`distinct_individuals`), then spread heights.
-    preset : Study or str, optional
-        The study (:class:`compare.settings.Study`) of the GA run, CMA-ES and the refinement
-        (``study.ga``, its ``refine_tolerance`` included) and of the free collocation's problem,
-        constraint points and starts; or a preset's name, read here into one
-        (:meth:`Study.preset`). Default: the study of the preset ``ga_result.preset`` names, or
-        ``"paper"`` without ``ga_result``.
     known_optima : sequence of ocp.Solution
-        Other free optima of the same step, robot and cost (e.g. the comparison's collocation
+        Other free optima of the same problem and cost (e.g. the comparison's collocation
         run): (c) is the lowest ``J`` among its own solve and these, of those converged with
         every constraint holding between the points (the best known optimum, not the first
         found; its ``success`` also says whether its J is its walk's integral).
-    progress : callable, optional
-        Called with a short message before each of its :data:`STAGES`.
+    progress : callable, bool or None
+        A callable gets an :class:`compare.progress.Update` before the GA (without
+        ``ga_result``) and before each of its :data:`STAGES`; ``None`` (default) a bar on a
+        terminal, ``True`` always, ``False`` never.
     executor : concurrent.futures.Executor, optional
         Where (c) solves its starts after the first (``ocp.solve``'s ``executor``); default in
         this process.
@@ -219,51 +227,56 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
     ValueError
         Bad input (named), or ``ga_result`` of another cost or preset.
     """
-    check_problem(step, robot, cost, None)
+    if not isinstance(study, Study):
+        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study "
+                         f"(compare.Study.preset(name), .with_problem(step=..., robot=...))")
+    problem = study.problem.replace(cost=cost, height=None)
     check_choice("cost", cost, ocp.COSTS)     # the table compares J_CE or J_TC by name
-    check_mesh(intervals, "intervals")
     check_int("samples", samples, 2)
-    if preset is None:
-        preset = ga_result.preset if ga_result is not None else "paper"
-    study = Study.of(preset)
+    if method is None:
+        method = reference_method(study)
+    elif not isinstance(method, ocp.DirectCollocation):
+        raise ValueError(f"method = {method!r:.80} is not allowed: pass an "
+                         f"ocp.DirectCollocation or None")
     study.ga.require_integral_torque_change("compare.crossvalidate")
-    if isinstance(ga_result, ga.Result):
+    if ga_result is not None:
+        if not isinstance(ga_result, ga.Result):
+            raise ValueError(f"ga_result = {ga_result!r:.80} is not allowed: pass a ga.Result "
+                             f"or None")
         ga_result.require_integral_torque_change("ga_result", "compare.crossvalidate")
-    problem = study.problem.replace(robot=robot, step=step, cost=cost, height=None)
-    if constraint_points is None:
-        constraint_points = study.comparison.crossval_constraint_points
-    check_int("constraint_points", constraint_points, 0, MAX_CONSTRAINT_POINTS)
+    step, robot = problem.step, problem.robot
     for known in known_optima:
-        if (not isinstance(known, ocp.Solution) or known.step != step or known.robot != robot
-                or known.cost != cost or known.height is not None
-                or known.periodic_vertical_velocity != problem.periodic_vertical_velocity
-                or ((known.transcription.interval_signs() is not None)
-                    != (problem.friction_sign == "exact"))):
+        if (not isinstance(known, ocp.Solution) or known.cost != cost
+                or known.height is not None or not same_problem(known.problem, problem)):
             raise ValueError(f"known_optima = {known!r:.80} is not allowed: pass free "
-                             f"ocp.Solution optima of this step, robot and cost {cost!r} and of "
-                             f"preset {study.name!r}'s problem (periodic_vertical_velocity "
+                             f"ocp.Solution optima of study {study.name!r}'s problem and cost "
+                             f"{cost!r} (periodic_vertical_velocity "
                              f"{problem.periodic_vertical_velocity}, friction_sign "
                              f"{problem.friction_sign!r})")
-    say = progress or silent
+    if not callable(check_progress(progress)):
+        with update_bar("crossval", progress) as bar:
+            return crossvalidate(study, cost, ga_result=ga_result, seed=seed, method=method,
+                                 samples=samples, known_optima=known_optima,
+                                 progress=bar or silent, executor=executor)
+    steps = Steps(progress, len(STAGES) + (ga_result is None))
+    say = steps
     if ga_result is None:
         say("the GA")
     best = (ga_result if ga_result is not None
             else ga.optimize(problem, study.ga, seed=seed))
     if best.cost != cost:
         raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
-    if best.preset != study.name:
-        raise ValueError(f"ga_result.preset = {best.preset!r} does not match preset = "
-                         f"{study.name!r}")
+    if not same_problem(best.problem, problem) or best.preset != study.name:
+        raise ValueError(f"ga_result = a run of preset {best.preset!r}'s {best.step}, "
+                         f"{best.robot} is not allowed: pass a run of study {study.name!r}'s "
+                         f"problem ({step}, {robot})")
     say(STAGES[0])
     peer = ga.optimize_cmaes(best.problem, study.ga.replace(bounds=best.bounds),
                              evaluations=best.evaluations, seed=best.seed)
     say(STAGES[1])
     refinement = ga.refine_genes(best, study.ga)
     say(STAGES[2])
-    starts = study.comparison.starts
-    method = ocp.DirectCollocation(intervals=intervals, constraint_points=constraint_points,
-                                   dense_repair=REFERENCE_DENSE_REPAIR, starts=starts,
-                                   **(solve_options or {}))
+    starts = method.starts
     if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
         guesses = [best] + distinct_individuals(best, starts - 1)
     else:
@@ -324,6 +337,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
     if not free.converged:
         order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
+    steps.finish()
     return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free,
                            peer)
 

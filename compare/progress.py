@@ -1,19 +1,22 @@
 """Progress bars of the long commands (tqdm, on standard error).
 
-One place for how a sweep shows its progress: points done, failed, rate and time left. The
-Python API's ``progress`` parameters take ``None`` (the default: a bar when standard error is a
-terminal, nothing elsewhere), ``True`` (a bar), ``False`` (nothing) or a callable of their own
-(:func:`check_progress`). The bar (:func:`progress_bar`) is off when standard error is not a
-terminal unless asked for; where a log should still see the progress (``biped library`` under
-``nohup`` or in CI), :func:`progress_lines` gives the bar on a terminal and
-:class:`ProgressLines`, a plain line now and then, elsewhere.
+One protocol for every long job of ``compare``: its ``progress`` parameter takes ``None`` (the
+default: a bar when standard error is a terminal, nothing elsewhere), ``True`` (a bar),
+``False`` (nothing) or a callable of one :class:`Update` (:data:`Progress`: units done of the
+total, what starts now, failures, the best value so far; :func:`check_progress`). One bar shows
+any of them (:func:`update_bar`: done, rate and time left, then the failures, the best value and
+the message); where a log should still see the progress (``biped library`` under ``nohup`` or
+in CI), ``lines=True`` gives :class:`ProgressLines`, a plain line now and then, off a
+terminal.
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 from tqdm.auto import tqdm
@@ -111,14 +114,6 @@ class ProgressLines:
         self._written_n, self._written_at = self.n, now
 
 
-def progress_lines(total: int, description: str, initial: int = 0) -> Any:
-    """A tqdm bar (:func:`progress_bar`) when standard error is a terminal, else
-    :class:`ProgressLines`: a log gets a plain line now and then instead of nothing."""
-    if sys.stderr.isatty():
-        return progress_bar(total, description, initial=initial)
-    return ProgressLines(total, description, initial=initial)
-
-
 def check_progress(progress: Any) -> Any:
     """``progress`` as given if it is ``None``, ``True``, ``False`` or a callable, else a
     ``ValueError`` naming it."""
@@ -128,7 +123,7 @@ def check_progress(progress: Any) -> Any:
                      f"True, False or a callable")
 
 
-def silent(*progress: Any) -> None:
+def silent(*update: Any) -> None:
     """A progress callback that shows nothing (what ``progress=False`` becomes)."""
 
 
@@ -136,70 +131,114 @@ def _bar_enabled(progress: bool | None) -> bool:
     return sys.stderr.isatty() if progress is None else bool(progress)
 
 
-@contextmanager
-def message_bar(total: int, description: str, progress: bool | None = None
-                ) -> Iterator[Callable[[str], None] | None]:
-    """A bar over ``total`` jobs announced by a message each (the message shown after the
-    bar), as a callable ``say(message)``; ``None`` when the bar is off (``progress`` as for
-    :func:`check_progress`, not a callable).
+@dataclass(frozen=True)
+class Update:
+    """Where a long job stands: what every ``progress`` callable of ``compare`` is called with.
+
+    Parameters
+    ----------
+    done : int
+        Units finished: runs of a reproduction or a cross-validation, points of a gait library,
+        evaluations of a calibration.
+    total : int or None
+        Units in all (``None`` when not known ahead).
+    message : str
+        What starts now (``"ga energy"``), ``""`` when nothing new starts.
+    failed : int
+        Units that failed so far (a gait library's points).
+    best : float or None
+        The best value so far (a calibration's smallest distance).
     """
-    if not _bar_enabled(progress):
-        yield None
-        return
-    with progress_bar(total, description, enabled=True, unit="run") as bar:
-        count = 0
 
-        def say(message: str) -> None:
-            nonlocal count
-            if count:
-                bar.update(1)
-            count += 1
-            bar.set_postfix_str(message)
+    done: int
+    total: int | None
+    message: str = ""
+    failed: int = 0
+    best: float | None = None
 
-        yield say
-        bar.update(max(total - bar.n, 0))
+
+Progress = Callable[[Update], None]
+"""The one progress protocol of ``compare``'s entry points (``reproduce``, ``crossvalidate``,
+``sensitivity``, ``library.sweep``, ``calibration.calibrate``): ``progress(update)``."""
+
+
+class Steps:
+    """The :class:`Update` of a job announced step by step: ``steps(message)`` before each
+    step sends ``Update(done=steps before it, total, message)``; :meth:`finish` the last one,
+    ``done = total``. Thread-safe (a relay thread announces the steps of a part run beside).
+
+    Parameters
+    ----------
+    progress : callable or None
+        Where the updates go (nothing with ``None``).
+    total : int
+        The job's steps.
+    """
+
+    def __init__(self, progress: Progress | None, total: int) -> None:
+        self.progress, self.total = progress, int(total)
+        self._started = 0
+        self._lock = threading.Lock()
+
+    def __call__(self, message: str) -> None:
+        with self._lock:
+            done, self._started = self._started, self._started + 1
+        if self.progress is not None:
+            self.progress(Update(min(done, self.total), self.total, message))
+
+    def finish(self) -> None:
+        """The job is done."""
+        if self.progress is not None:
+            self.progress(Update(self.total, self.total))
+
+
+def announcing(progress: Progress | None, prefix: str = "") -> Callable[[str], None]:
+    """A step announcer for code that announces by message (``say("ga energy")``) inside a
+    job that counts its steps elsewhere: each message as ``Update(0, None, prefix + message)``
+    to ``progress`` (nothing with ``None``)."""
+    if progress is None:
+        return silent
+    return lambda message: progress(Update(0, None, prefix + message))
 
 
 @contextmanager
-def count_bar(description: str, progress: bool | None = None, lines: bool = False
-              ) -> Iterator[Callable[[int, int, int], None] | None]:
-    """A bar fed by ``report(done, failed, total)`` calls (a sweep's progress callback), the
-    failures after it; ``None`` when the bar is off. ``lines``: off a terminal, plain lines
-    (:func:`progress`) instead of nothing, as a command's log wants them."""
+def update_bar(description: str, progress: bool | None = None, *, lines: bool = False,
+               unit: str = "run", best: str = "best", failures: bool = False
+               ) -> Iterator[Progress | None]:
+    """A bar fed by :class:`Update` calls: ``done`` of ``total`` (created at the first update,
+    from its ``done`` when a job resumes), the message, the failures and the best value after
+    it (as ``best=...`` under the name ``best``; the failures also when none with
+    ``failures``); ``None`` when the bar is off (``progress``
+    as for :func:`check_progress`, not a callable). ``lines``: off a terminal, plain lines
+    (:class:`ProgressLines`) instead of nothing, as a command's log wants them."""
     if not lines and not _bar_enabled(progress):
         yield None
         return
     bar: Any = None
     try:
-        def report(done: int, failed: int, total: int) -> None:
+        def show(update: Update) -> None:
             nonlocal bar
             if bar is None:
-                bar = (progress_lines(total, description, initial=done) if lines else
-                       progress_bar(total, description, enabled=True, initial=done))
-            bar.set_postfix(failed=failed)
-            bar.update(done - bar.n)
+                if lines and not sys.stderr.isatty():
+                    bar = ProgressLines(update.total or 0, description, initial=update.done)
+                else:
+                    bar = progress_bar(update.total, description, enabled=True,
+                                       initial=update.done, unit=unit)
+            postfix = {}
+            if update.failed or failures:
+                postfix["failed"] = update.failed
+            if update.best is not None:
+                postfix[best] = f"{update.best:.3g}"
+            if update.message:
+                postfix["now"] = update.message
+            if postfix:
+                bar.set_postfix(**postfix)
+            bar.update(update.done - bar.n)
 
-        yield report
+        yield show
     finally:
         if bar is not None:
             bar.close()
-
-
-@contextmanager
-def evaluation_bar(total: int, description: str, progress: bool | None = None,
-                   initial: int = 0) -> Iterator[Callable[[int, float], None] | None]:
-    """A bar over ``total`` evaluations fed by ``advance(evaluations_done, distance)`` (the
-    calibration study's progress callback), the smallest distance after it; ``None`` when the
-    bar is off."""
-    if not _bar_enabled(progress):
-        yield None
-        return
-    with progress_bar(total, description, enabled=True, initial=initial) as bar:
-        def advance(evaluations: int, distance: float) -> None:
-            bar.update(evaluations - bar.n)
-            bar.set_postfix(distance=f"{distance:.3g}")
-
-        yield advance
 
 
 @contextmanager

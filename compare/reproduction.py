@@ -9,10 +9,9 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 from __future__ import annotations
 
 import itertools
-import os
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Future
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,19 +19,16 @@ import numpy as np
 
 import ga
 import ocp
-from ocp.checks import check_flag, check_int, check_seed
+from ocp.checks import check_flag, check_seed
 from ocp.collocation import check_mesh
-from ocp.parameters import check_problem
 
 from .crossval import STAGES as CROSSVAL_STAGES
-from .crossval import CrossValidation, crossvalidate
-from .progress import check_progress, message_bar, silent
+from .crossval import CrossValidation, crossvalidate, reference_method
+from .progress import Progress, Steps, Update, check_progress, silent, update_bar
 from .settings import Study, gene_ranges_with
 from .tables import METHODS, height_name
-from .workers import Beside, open_executor, run_in_processes
-
-
-Progress = Callable[[str], None]
+from .workers import (Beside, SerialExecutor, check_executor, open_executor, parallelism,
+                      run_in_processes)
 
 
 def run_names(heights: list[float]) -> list[str]:
@@ -190,19 +186,13 @@ class Reproduction:
     refined: RefinedComparison | None = None
 
 
-def _worker_count(workers: int | None) -> int:
-    """``workers`` checked (at least 1), or one per core for ``None``."""
-    return check_int("workers", workers, 1) if workers is not None else os.cpu_count() or 1
-
-
-def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]], workers: int | None
-              ) -> Iterator[Any]:
-    """``function(*job)`` of every job, in order: in ``workers`` processes (at least 1, default
-    one per core, never more than the jobs), in this process for one worker or one job."""
-    workers = _worker_count(workers)
-    if workers == 1 or len(jobs) < 2:
+def _outcomes(function: Callable[..., Any], jobs: list[tuple[Any, ...]],
+              executor: Executor | None) -> Iterator[Any]:
+    """``function(*job)`` of every job, in order: on ``executor``, in this process without one
+    or for one job."""
+    if executor is None or len(jobs) < 2:
         return itertools.starmap(function, jobs)
-    return run_in_processes(function, jobs, min(workers, len(jobs)))
+    return run_in_processes(function, jobs, 1, executor)
 
 
 def _refine(result: Any, settings: ga.GASettings) -> Any:
@@ -211,26 +201,26 @@ def _refine(result: Any, settings: ga.GASettings) -> Any:
 
 def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
                        crossval: dict[str, CrossValidation], settings: ga.GASettings,
-                       progress: Progress | None = None, workers: int | None = None,
+                       announce: Callable[[str], None] = silent,
+                       executor: Executor | None = None,
                        pending: list[Future] | None = None) -> RefinedComparison:
     """Refine the GA's minimum-CE and constant-height runs (``ga.refine_genes``) and reduce again.
 
     The refinements of the cross-validation are reused (its ``refinement`` of each cost), so
     only the constant heights (and, with ``torque_change_baseline = "own"`` and no
     cross-validation of TC, the minimum TC) are refined here with the GA's ``settings`` (the
-    study's :attr:`Study.ga`), in ``workers`` processes (default one per core; 1 runs in this
-    process); ``pending``: the futures of those refinements, already submitted in that order
+    study's :attr:`Study.ga`), on ``executor`` (default in this process), each announced by
+    ``announce``; ``pending``: the futures of those refinements, already submitted in that order
     (:func:`reproduce` starts them before the cross-validation, to run beside it).
     """
     names = tuple(n for n in comparison.names if n != "torque_change")
     refinements = {name: crossval[name].refinement for name in names if name in crossval}
     todo = [name for name in names if name not in refinements]
-    outcomes = (_outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], workers)
+    outcomes = (_outcomes(_refine, [(runs[("ga", name)], settings) for name in todo], executor)
                 if pending is None else (future.result() for future in pending))
     for name, refinement in zip(todo, outcomes):
         refinements[name] = refinement
-        if progress:
-            progress(f"refined ga {name}")
+        announce(f"refined ga {name}")
     baseline = comparison.torque_change_baseline_energy
     if baseline is None:  # "own": the GA's own minimum-TC polynomial, refined
         tc = (crossval["torque_change"].refinement if "torque_change" in crossval
@@ -244,7 +234,7 @@ def refined_comparison(runs: dict[tuple[str, str], Any], comparison: Comparison,
 
 def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
              intervals: int = 40, gene_ranges: dict[str, Any] | None = None,
-             progress: Progress | None = None,
+             announce: Callable[[str], None] = silent,
              collocation_runs: dict[str, Any] | None = None,
              free_paths: bool = True) -> dict[tuple[str, str], Any]:
     """The runs of the comparison, by both methods.
@@ -260,7 +250,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         As in :func:`reproduce`.
     gene_ranges : dict, optional
         Entries replacing those of the GA's gene ranges (a sensitivity variant).
-    progress : callable, optional
+    announce : callable, optional
         Called with a message before each run.
     collocation_runs : dict of str to ocp.Solution, optional
         Collocation runs of this study's problems by name, already solved with this
@@ -273,7 +263,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         its configurations' free runs along every path would double the reproduction's time.
     """
     study.ga.require_integral_torque_change("compare.reproduction.run_both")
-    say = progress or silent
+    say = announce
     heights = list(study.comparison.heights) if heights is None else heights
     cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
@@ -355,7 +345,7 @@ def _configuration_reductions(study: Study, heights: list[float],
 
 
 def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
-                workers: int | None = None, progress: Progress | None = None,
+                executor: Executor | None = None, progress: Progress | bool | None = None,
                 known_runs: dict[tuple[str, str], Any] | None = None) -> Sensitivity:
     """The reductions over friction argument × pinion radius, and over the gene-range variants.
 
@@ -368,10 +358,13 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         (``comparison.gene_ranges``).
     seed, intervals
         As in :func:`reproduce`.
-    workers : int, optional
-        Worker processes, at least 1 (default: one per core; 1 runs in this process).
-    progress : callable, optional
-        Called with a message as each configuration finishes.
+    executor : concurrent.futures.Executor, optional
+        Where the configurations run (:func:`compare.workers.open_executor`); default in this
+        process.
+    progress : callable, bool or None
+        A callable gets an :class:`compare.progress.Update` as each configuration finishes
+        (``"sensitivity: <label>"``); ``None`` (default) a bar on a terminal, ``True`` always,
+        ``False`` never.
     known_runs : dict, optional
         The runs of ``study`` itself (:func:`run_both` with this ``seed`` and ``intervals``,
         the comparison's): a configuration of the study's own robot and gene ranges is not run
@@ -379,7 +372,14 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         collocation runs where they do not start from the GA (``run_both``'s
         ``collocation_runs``). Runs are deterministic, so the table is the same either way.
     """
+    if not isinstance(study, Study):
+        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study")
     study.ga.require_integral_torque_change("compare.sensitivity")
+    check_executor(executor)
+    if not callable(check_progress(progress)):
+        with update_bar("sensitivity", progress) as bar:
+            return sensitivity(study, seed=seed, intervals=intervals, executor=executor,
+                               progress=bar or silent, known_runs=known_runs)
     settings = study.comparison
     robot = study.problem.robot
     heights = list(settings.heights)
@@ -401,12 +401,11 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
                      heights, None if v == "preset" else settings.gene_ranges[v], seed,
                      intervals, own if same_robot else None))
-    outcomes = _outcomes(_configuration_reductions, jobs, workers)
+    outcomes = _outcomes(_configuration_reductions, jobs, executor)
     results: list[dict[str, Reductions]] = []
     for index, label in enumerate(labels):
         results.append(known[index] if index in known else next(outcomes))
-        if progress:
-            progress(f"sensitivity: {label}")
+        progress(Update(index + 1, len(labels), f"sensitivity: {label}"))
     return Sensitivity(
         tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
         tuple(c[2] for c in configurations),
@@ -433,127 +432,139 @@ def progress_steps(study: Study, *, with_crossval: bool = True,
     return count
 
 
-def reproduce(step: ocp.Step | None = None, robot: ocp.Robot | None = None, *, seed: int = 0,
-              intervals: int = 40, with_sensitivity: bool = True, with_crossval: bool = True,
-              preset: Study | str = "paper", workers: int | None = None,
-              progress: Progress | bool | None = None,
-              with_consistent: bool | Study = False) -> Reproduction:
+def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
+              with_sensitivity: bool = True, with_crossval: bool = True,
+              consistent: Study | None = None, executor: Executor | None = None,
+              progress: Progress | bool | None = None) -> Reproduction:
     """Run the paper's comparison by both methods (docs/model.md §7), with cross-validation and the
     sensitivity study.
 
     Parameters
     ----------
-    step, robot : ocp.Step, ocp.Robot, optional
-        Default: the study's (``preset.problem``).
+    study : Study, optional
+        The problem (its step, robot, periodicity and friction sign), the heights, gene ranges,
+        sensitivity grid and the paper's numbers of the table (``comparison``) and the GA's
+        settings (``ga``, also of the cross-validation's refinement); default
+        ``Study.preset("paper")``. The collocation runs take :class:`ocp.DirectCollocation`'s
+        own defaults but ``intervals`` and ``starts``.
     seed : int
         Seed of every GA run.
     intervals : int
         Collocation mesh.
     with_sensitivity, with_crossval : bool
         Include the sensitivity study and the cross-validation of the study's
-        ``comparison.crossval_costs`` (also on the consistent problem with
-        ``with_consistent``).
-    preset : Study or str
-        The study (:class:`compare.settings.Study`), or the name of a preset file in ``data/``,
-        read once here into one (:meth:`Study.preset`): the heights, gene ranges, sensitivity
-        grid and the paper's numbers of the table (``comparison``), the GA's settings (``ga``,
-        also of the cross-validation's refinement) and the problem (the default step and robot,
-        the periodicity and friction sign). The collocation runs take
-        :class:`ocp.DirectCollocation`'s own defaults but ``intervals`` and ``starts``.
-    workers : int, optional
-        Processes of the sensitivity study and of the refined GA rows, at least 1 (default: one
-        per core). With more than one, the consistent problem's part runs in another process
-        beside the paper's (:class:`compare.workers.Beside`), its messages as they come.
-    progress : callable, bool or None
-        A callable is called with a short message before each run; ``None`` (default) shows a
-        bar of the runs when standard error is a terminal and nothing elsewhere, ``True``
-        always, ``False`` never.
-    with_consistent : bool or Study
+        ``comparison.crossval_costs`` (also on ``consistent``).
+    consistent : Study, optional
         Also run the comparison and its cross-validation (minimum CE, ``crossval_costs``), not
-        the sensitivity study, on the physically consistent problem (``True``:
-        ``Study.preset("consistent")``, its own step and robot; or the study given), as
-        :attr:`Reproduction.consistent`.
+        the sensitivity study, on this study (``Study.preset("consistent")``, the physically
+        consistent problem), as :attr:`Reproduction.consistent`.
+    executor : concurrent.futures.Executor, optional
+        Where the sensitivity's configurations, the refined GA rows and the cross-validation's
+        later starts run (:func:`compare.workers.open_executor`); default in this process. With
+        an executor of more than one worker, the ``consistent`` part runs in another process
+        beside the paper's (:class:`compare.workers.Beside`, with a local pool as wide as the
+        executor), its messages as they come.
+    progress : callable, bool or None
+        A callable gets an :class:`compare.progress.Update` before each run (``done`` of
+        :func:`progress_steps`, the run's name as its message); ``None`` (default) shows a bar
+        of the runs when standard error is a terminal and nothing elsewhere, ``True`` always,
+        ``False`` never.
     """
-    study = Study.of(preset)
-    consistent_study = (with_consistent if isinstance(with_consistent, Study)
-                        else Study.preset("consistent")
-                        if check_flag("with_consistent", with_consistent) else None)
-    for each in (study, consistent_study):
+    study = Study.preset("paper") if study is None else study
+    for name, each in (("study", study), ("consistent", consistent)):
+        if each is not None and not isinstance(each, Study):
+            raise ValueError(f"{name} = {each!r:.80} is not allowed: pass a compare.Study "
+                             f"(compare.Study.preset(name)) or None")
         if each is not None:
             each.ga.require_integral_torque_change("compare.reproduce")
-    if not callable(check_progress(progress)):
-        total = progress_steps(study, with_crossval=with_crossval,
-                               with_sensitivity=with_sensitivity, consistent=consistent_study)
-        with message_bar(total, "reproduce", progress) as say:
-            return reproduce(step, robot, seed=seed, intervals=intervals,
-                             with_sensitivity=with_sensitivity, with_crossval=with_crossval,
-                             preset=study, workers=workers, progress=say or silent,
-                             with_consistent=consistent_study or False)
-    started = time.perf_counter()
-    step = step or study.problem.step
-    robot = robot or study.problem.robot
     check_mesh(intervals, "intervals")  # bad input fails before any run
-    check_problem(step, robot, "energy", None)
     check_seed("seed", seed)
     check_flag("with_sensitivity", with_sensitivity)
     check_flag("with_crossval", with_crossval)
-    if workers is not None:
-        check_int("workers", workers, 1)
-    study = study.with_problem(step=step, robot=robot)
-    arguments = (seed, intervals, with_crossval, consistent_study, workers)
-    beside = (Beside(_consistent_part, arguments, progress) if consistent_study is not None
-              and (os.cpu_count() or 1) > 1 and workers != 1 else None)
+    check_executor(executor)
+    total = progress_steps(study, with_crossval=with_crossval, with_sensitivity=with_sensitivity,
+                           consistent=consistent)
+    if not callable(check_progress(progress)):
+        with update_bar("reproduce", progress) as bar:
+            return reproduce(study, seed=seed, intervals=intervals,
+                             with_sensitivity=with_sensitivity, with_crossval=with_crossval,
+                             consistent=consistent, executor=executor, progress=bar or silent)
+    started = time.perf_counter()
+    steps = Steps(progress, total)
+    width = parallelism(executor)
+    arguments = (seed, intervals, with_crossval, consistent, width)
+    beside = (Beside(_consistent_part, arguments, steps)
+              if consistent is not None and width > 1 else None)
 
     def in_process() -> Reproduction | None:
-        return (None if consistent_study is None
-                else _consistent_part(*arguments, progress=progress or silent))
+        return (None if consistent is None
+                else _consistent_part(*arguments, progress=steps))
     try:
-        return _paper_part(study, step, robot, seed, intervals, with_sensitivity, with_crossval,
-                           workers, progress, started, beside.result if beside else in_process)
+        result = _paper_part(study, seed, intervals, with_sensitivity, with_crossval, executor,
+                             steps, started, beside.result if beside else in_process)
     except BaseException:
         if beside is not None:
             beside.cancel()
         raise
+    steps.finish()
+    return result
 
 
-def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Study | None,
-                     workers: int | None, progress: Progress) -> Reproduction:
-    """:func:`reproduce`'s comparison on the consistent ``study``, messages marked as such."""
-    return reproduce(seed=seed, intervals=intervals, with_sensitivity=False,
-                     with_crossval=with_crossval, preset=study, workers=workers,
-                     progress=lambda message: progress(f"consistent: {message}"))
+def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Study,
+                     workers: int, progress: Callable[[str], None]) -> Reproduction:
+    """:func:`reproduce`'s comparison on the consistent ``study`` (in ``workers`` local
+    processes), each message marked as such."""
+    def say(message: str) -> None:
+        progress(f"consistent: {message}")
+
+    with open_executor(workers) as pool:
+        return _paper_part(study, seed, intervals, False, with_crossval, pool, say,
+                           time.perf_counter(), lambda: None)
 
 
-def _paper_part(study: Study, step: ocp.Step, robot: ocp.Robot, seed: int, intervals: int,
-                with_sensitivity: bool, with_crossval: bool, workers: int | None,
-                progress: Progress, started: float,
-                consistent_part: Callable[[], Reproduction | None]) -> Reproduction:
-    """:func:`reproduce` after its checks; ``consistent_part()`` gives the consistent one."""
+def _paper_part(study: Study, seed: int, intervals: int, with_sensitivity: bool,
+                with_crossval: bool, executor: Executor | None, say: Callable[[str], None],
+                started: float, consistent_part: Callable[[], Reproduction | None]
+                ) -> Reproduction:
+    """:func:`reproduce` of one study after its checks (``say`` announces each run);
+    ``consistent_part()`` gives the consistent one."""
     settings = study.comparison       # its values were checked when it was built
     names = run_names(list(settings.heights))
-    runs = run_both(study, seed=seed, intervals=intervals, progress=progress)
+    runs = run_both(study, seed=seed, intervals=intervals, announce=say)
     table = comparison_of(runs, names, study)
     crossval = {}
     refining = with_crossval and settings.refine_runs
     todo = [n for n in names if n != "torque_change" and n not in settings.crossval_costs]
-    count = _worker_count(workers)
-    # the constant heights' refinements start now, beside the cross-validation; the pool
+    # the constant heights' refinements start now, beside the cross-validation; the executor
     # solves the free collocation's later starts as well
-    later_starts = settings.starts - 1 if with_crossval and settings.crossval_costs else 0
-    with open_executor(count, jobs=max(1, len(todo) if refining else 0) + later_starts
-                       ) as pool:
-        pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
-                   for name in (todo if refining else [])]
+    pool = executor if executor is not None else SerialExecutor()
+    pending = [pool.submit(_refine, runs[("ga", name)], study.ga)
+               for name in (todo if refining else [])]
+    try:
         for cost in settings.crossval_costs if with_crossval else ():
             crossval[cost] = crossvalidate(
-                step, robot, cost, ga_result=runs[("ga", cost)], intervals=intervals,
-                preset=study, known_optima=[runs[("collocation", cost)]],
-                progress=(lambda stage, cost=cost: progress(f"cross-validation {cost}: {stage}"))
-                if progress else None, executor=pool)
-        refined = (refined_comparison(runs, table, crossval, study.ga, progress, workers,
-                                      pending) if refining else None)
-    spread = (sensitivity(study, seed=seed, intervals=intervals, workers=workers,
-                          progress=progress, known_runs=runs) if with_sensitivity else None)
+                study, cost, ga_result=runs[("ga", cost)],
+                method=reference_method(study, intervals),
+                known_optima=[runs[("collocation", cost)]],
+                progress=_stage_messages(say, f"cross-validation {cost}: "), executor=pool)
+        refined = (refined_comparison(runs, table, crossval, study.ga, say, pool, pending)
+                   if refining else None)
+    except BaseException:
+        for future in pending:
+            future.cancel()
+        raise
+    spread = (sensitivity(study, seed=seed, intervals=intervals, executor=executor,
+                          progress=_stage_messages(say, ""), known_runs=runs)
+              if with_sensitivity else None)
     consistent = consistent_part()
-    return Reproduction(robot, step, runs, table, crossval, spread,
+    return Reproduction(study.problem.robot, study.problem.step, runs, table, crossval, spread,
                         time.perf_counter() - started, consistent, refined)
+
+
+def _stage_messages(say: Callable[[str], None], prefix: str) -> Progress:
+    """A :data:`Progress` of a part of a reproduction: each update's message, marked with
+    ``prefix``, as the reproduction's next run (an update without one announces nothing)."""
+    def forward(update: Update) -> None:
+        if update.message:
+            say(prefix + update.message)
+    return forward

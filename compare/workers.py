@@ -196,6 +196,31 @@ def open_executor(workers: int = 1, scheduler: str | None = None,
     pool.shutdown()
 
 
+def check_executor(executor: Any) -> Executor | None:
+    """``executor`` as given when it is ``None`` or a :class:`concurrent.futures.Executor`
+    (a Dask client's executor is one), else a ``ValueError`` naming it."""
+    if executor is None or isinstance(executor, Executor):
+        return executor
+    raise ValueError(f"executor = {executor!r:.80} is not allowed: None (this process) or a "
+                     f"concurrent.futures.Executor (compare.workers.open_executor)")
+
+
+def parallelism(executor: Executor | None) -> int:
+    """How many jobs ``executor`` runs at once: 1 for ``None`` and a :class:`SerialExecutor`,
+    a process pool's ``max_workers``, a Dask executor's worker threads (at least 1)."""
+    if executor is None or isinstance(executor, SerialExecutor):
+        return 1
+    if isinstance(executor, ProcessPoolExecutor):
+        return max(1, int(getattr(executor, "_max_workers", 1)))   # CPython's attribute
+    client = getattr(executor, "_client", None)                     # distributed's executor
+    if client is not None:
+        try:
+            return max(1, sum(client.nthreads().values()))
+        except Exception:  # noqa: BLE001 - a client that cannot say counts as one worker
+            return 1
+    return 1
+
+
 def run_in_processes(function: Callable[..., Any], jobs: Sequence[tuple[Any, ...]],
                      workers: int, executor: Executor | None = None) -> Iterator[Any]:
     """``function(*job)`` for every job, results in job order.

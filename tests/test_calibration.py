@@ -205,7 +205,7 @@ def test_a_stored_study_decodes_and_scores_with_its_own_settings(tmp_path, monke
     paper = Study.preset("paper")
     assert stored.settings["preset_digest"] == paper.digest == paper.content_digest
     with pytest.raises(ValueError, match="data/paper.toml .*changed since the study ran"):
-        calibrate(2, out=out, preset=dataclasses.replace(paper, digest="another problem"),
+        calibrate(2, out=out, study=dataclasses.replace(paper, digest="another problem"),
                   **TINY)
     assert study.evaluations == 2
 
@@ -266,15 +266,15 @@ def test_resumed_study_continues_where_it_stopped_and_equals_the_uninterrupted(t
     assert set(whole.phase.tolist()) == {0, 1}
     out = tmp_path / "cal.h5"
 
-    def stop_at_third(done: int, _distance: float) -> None:
-        if done == 3:
+    def stop_at_third(update) -> None:
+        if update.done == 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         calibrate(5, out=out, progress=stop_at_third, **TINY)
     assert load_calibration(out).evaluations == 3   # every finished one, of the stopped batch too
     fresh = []
-    resumed = calibrate(5, out=out, progress=lambda done, d: fresh.append(done), **TINY)
+    resumed = calibrate(5, out=out, progress=lambda update: fresh.append(update.done), **TINY)
     assert fresh == [4, 5]                          # only the missing evaluations ran
     for name in ("unit", "combination", "phase", "distance"):
         assert np.array_equal(getattr(resumed, name), getattr(whole, name)), name
@@ -290,7 +290,7 @@ def test_a_study_extended_in_place_keeps_its_design_and_equals_one_extension(tmp
     small = calibrate(4, out=first, **TINY)              # design 2, CMA-ES 2
     second.write_bytes(first.read_bytes())
     ran = []
-    middle = calibrate(6, out=first, progress=lambda done, d: ran.append(done), **TINY)
+    middle = calibrate(6, out=first, progress=lambda update: ran.append(update.done), **TINY)
     assert ran == [5, 6]                                 # only the added evaluations ran
     assert middle.settings["design_size"] == small.settings["design_size"] == 2
     assert middle.settings["budget"] == 6
@@ -310,11 +310,11 @@ def test_bad_settings_are_named_before_any_run(tmp_path):
     with pytest.raises(ValueError, match="budget"):
         calibrate(0, **TINY)
     with pytest.raises(ValueError, match="seeds"):
-        study_settings(3, seeds=[])
+        study_settings(3, seeds=[], study=Study.preset("paper"))
     with pytest.raises(ValueError, match="heights"):
-        study_settings(3, heights=[0.125, 0.25])
+        study_settings(3, heights=[0.125, 0.25], study=Study.preset("paper"))
     with pytest.raises(ValueError, match="generations"):
-        study_settings(3, generations=0)
+        study_settings(3, generations=0, study=Study.preset("paper"))
     with pytest.raises(ValueError, match="executor"):
         calibrate(2, executor="pool", **TINY)
     out = tmp_path / "cal.h5"

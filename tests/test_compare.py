@@ -20,10 +20,16 @@ from compare.reproduction import Reductions, run_names
 from compare.settings import ComparisonSettings, Study
 
 
+def paper_study(step, robot, base="paper"):
+    """The study of a preset with the tests' step and robot."""
+    study = base if isinstance(base, Study) else Study.preset(base)
+    return study.with_problem(step=step, robot=robot)
+
+
 @pytest.fixture(scope="module")
 def reproduction(step, robot):
     """The comparison without the sensitivity study (the cross-validation included)."""
-    return compare.reproduce(step, robot, with_sensitivity=False)
+    return compare.reproduce(paper_study(step, robot), with_sensitivity=False)
 
 
 @pytest.fixture(scope="module")
@@ -282,8 +288,8 @@ def small_preset():
 
 
 def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
-    result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
-                               preset=small_preset)
+    result = compare.reproduce(paper_study(step, robot, small_preset), intervals=10,
+                               with_sensitivity=False)
     assert result.comparison.names == ("energy", "torque_change", "height_100mm")
     for name in result.comparison.names:
         run = result.runs[("ga", name)]
@@ -292,17 +298,16 @@ def test_the_preset_reaches_every_run_and_the_table(step, robot, small_preset):
         assert report.ga_result.preset == "small"
     assert result.comparison.paper_best_height == 0.125
     assert compare.table_text(result.comparison).splitlines()[-1].split()[-1] == "125mm"
-    with pytest.raises(ValueError, match="ga_result.preset = 'small' does not match"):
-        compare.crossvalidate(step, robot, ga_result=result.runs[("ga", "energy")],
-                              preset="paper")
+    with pytest.raises(ValueError, match="ga_result = a run of preset 'small'.* is not allowed"):
+        compare.crossvalidate(paper_study(step, robot), ga_result=result.runs[("ga", "energy")])
     # the cross-validation's free optimum is the best known: never above the table's own run
     for cost, report in result.crossval.items():
         table_run = result.runs[("collocation", cost)]
         if table_run.success:
             assert report.free.success and getattr(report.free, cost) <= getattr(table_run, cost)
     with pytest.raises(ValueError, match="known_optima = .* is not allowed: pass free"):
-        compare.crossvalidate(step, robot, "energy", ga_result=result.runs[("ga", "energy")],
-                              preset=small_preset,
+        compare.crossvalidate(paper_study(step, robot, small_preset), "energy",
+                              ga_result=result.runs[("ga", "energy")],
                               known_optima=[result.runs[("collocation", "torque_change")]])
 
 
@@ -312,9 +317,11 @@ def test_refined_rows_reduce_against_their_own_refined_heights(step, robot, smal
     study = small_preset.replace(comparison=small_preset.comparison.replace(refine_runs=True))
     assert Study.preset("paper").comparison.refine_runs is False
     said = []
-    result = compare.reproduce(step, robot, intervals=10, with_sensitivity=False,
-                               preset=study, progress=said.append)
-    assert len(said) == compare.reproduction.progress_steps(study, with_sensitivity=False)
+    result = compare.reproduce(paper_study(step, robot, study), intervals=10,
+                               with_sensitivity=False, progress=said.append)
+    total = compare.reproduction.progress_steps(study, with_sensitivity=False)
+    assert [update.done for update in said] == [*range(total), total]
+    assert all(update.message for update in said[:-1]) and said[-1].message == ""
     refined = result.refined
     assert refined.names == ("energy", "height_100mm")
     # the minimum CE is the cross-validation's refinement; the height is refined here
@@ -346,11 +353,7 @@ def test_a_bad_crossval_setting_fails_before_any_run(step, robot, monkeypatch, t
                         lambda *a, **k: pytest.fail("a run started before the check"))
     message = r"crossval_constraint_points of preset 'bad_cp' = -1 is out of range"
     with pytest.raises(ValueError, match=message):
-        compare.reproduce(step, robot, preset="bad_cp")
-    monkeypatch.setattr(compare.crossval.ga, "optimize",
-                        lambda *a, **k: pytest.fail("a run started before the check"))
-    with pytest.raises(ValueError, match=message):
-        compare.crossvalidate(step, robot, preset="bad_cp")
+        compare.reproduce(paper_study(step, robot, "bad_cp"))
     ocp.parameters._load_preset_cached.cache_clear()
 
 
@@ -360,7 +363,8 @@ def test_known_optima_of_another_problem_class_are_refused(reproduction):
     free = reproduction.runs[("collocation", "energy")]
     periodic = dataclasses.replace(free, periodic_vertical_velocity=True)
     with pytest.raises(ValueError, match="periodic_vertical_velocity False, friction_sign"):
-        compare.crossvalidate(step, robot, "energy", ga_result=reproduction.runs[("ga", "energy")],
+        compare.crossvalidate(paper_study(step, robot), "energy",
+                              ga_result=reproduction.runs[("ga", "energy")],
                               known_optima=[periodic])
 
 
@@ -427,11 +431,26 @@ def test_save_errors(reproduction, tmp_path):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda step, robot: compare.crossvalidate(step, robot, intervals=0), "intervals = 0 is out"),
-    (lambda step, robot: compare.crossvalidate(step, robot, samples=1), "samples = 1 is out"),
-    (lambda step, robot: compare.reproduce(step, robot, intervals=0), "intervals = 0 is out"),
-    (lambda step, robot: compare.reproduce(step, robot, workers=0), "workers = 0 is out"),
-    (lambda step, robot: compare.reproduce(step, robot, with_crossval=1), "with_crossval = 1"),
+    (lambda step, robot: compare.crossvalidate(paper_study(step, robot), samples=1),
+     "samples = 1 is out"),
+    (lambda step, robot: compare.crossvalidate(paper_study(step, robot), "speed"),
+     "cost = 'speed' is not allowed"),
+    (lambda step, robot: compare.crossvalidate((step, robot)), "study = .* is not allowed"),
+    (lambda step, robot: compare.crossvalidate(paper_study(step, robot), method="collocation"),
+     "method = 'collocation' is not allowed"),
+    (lambda step, robot: compare.crossvalidate(paper_study(step, robot), ga_result=3.0),
+     "ga_result = 3.0 is not allowed"),
+    (lambda step, robot: compare.reproduce(paper_study(step, robot), intervals=0),
+     "intervals = 0 is out"),
+    (lambda step, robot: compare.reproduce(paper_study(step, robot), executor=2),
+     "executor = 2 is not allowed"),
+    (lambda step, robot: compare.reproduce("paper"), "study = 'paper' is not allowed"),
+    (lambda step, robot: compare.reproduce(consistent="consistent"),
+     "consistent = 'consistent' is not allowed"),
+    (lambda step, robot: compare.reproduce(paper_study(step, robot), with_crossval=1),
+     "with_crossval = 1"),
+    (lambda step, robot: compare.sensitivity(paper_study(step, robot), executor="pool"),
+     "executor = 'pool' is not allowed"),
     (lambda step, robot: compare.crossval.order_message({}, tolerance=-1), "tolerance = -1"),
 ])
 def test_bad_input_is_named_before_any_run(step, robot, call, message):

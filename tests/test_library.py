@@ -165,7 +165,7 @@ def test_a_dask_worker_killed_mid_sweep_is_replaced_and_the_library_is_the_same(
         client = executor._client
         killed = []
 
-        def kill_one_worker(done, failed, total):
+        def kill_one_worker(update):
             busy = [worker for worker, keys in client.processing().items() if keys]
             if busy and not killed:                     # a worker in the middle of a point
                 os.kill(client.run(os.getpid)[busy[0]], signal.SIGKILL)
@@ -180,9 +180,9 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
     path = tmp_path / "library.h5"
     seen = []
 
-    def stop_after_three(done, failed, total):
-        seen.append(done)
-        if done >= 3:
+    def stop_after_three(update):
+        seen.append(update.done)
+        if update.done >= 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -194,7 +194,7 @@ def test_an_interrupted_sweep_resumes_from_its_file_to_the_same_library(tmp_path
     assert not list(tmp_path.rglob("*.tmp"))                # no temporary left
     starts = []
     resumed = lib.sweep(LENGTHS, DURATIONS, TC, out=path,
-                        progress=lambda done, failed, total: starts.append(done))
+                        progress=lambda update: starts.append(update.done))
     assert starts[0] == partial.counts()["torque_change"]["solved"]   # only the rest solved
     _same(serial_library, resumed)
     _same(serial_library, lib.load_library(path))
@@ -220,7 +220,7 @@ def test_a_serial_sweep_reports_and_checkpoints_every_finished_point(tmp_path, m
     monkeypatch.setattr(library_store, "save_library", counting_save)
     monkeypatch.setattr(library_store, "append_journal", counting_append)
     lib.sweep(LENGTHS, DURATIONS, TC, out=tmp_path / "library.h5", checkpoint_seconds=0.0,
-              progress=lambda done, failed, total: seen.append(done))
+              progress=lambda update: seen.append(update.done))
     assert seen[0] == 0 and seen[-1] == 6
     assert all(b - a <= 1 for a, b in zip(seen, seen[1:])), seen
     assert written[:6] == [1, 2, 3, 4, 5, 6]
@@ -609,8 +609,8 @@ def test_the_library_command_writes_a_library_its_figures_and_shows_it(tmp_path,
 
 
 @pytest.mark.parametrize("options", [
-    {"with_crossval": True, "with_sensitivity": True, "with_consistent": True},
-    {"with_crossval": False, "with_sensitivity": False, "with_consistent": False},
+    {"with_crossval": True, "with_sensitivity": True, "consistent": "consistent"},
+    {"with_crossval": False, "with_sensitivity": False, "consistent": None},
 ])
 def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, options):
     from types import SimpleNamespace
@@ -626,8 +626,10 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
     monkeypatch.setattr(reproduction.ocp, "solve", run)
     refined = SimpleNamespace(objective=0.5, energy=0.5, success=True)
     def crossvalidate(*args, progress=None, **kwargs):
-        for stage in reproduction.CROSSVAL_STAGES:       # as the real one announces them
-            progress(stage)
+        stages = reproduction.CROSSVAL_STAGES
+        for done, stage in enumerate(stages):           # as the real one announces them
+            progress(reproduction.Update(done, len(stages), stage))
+        progress(reproduction.Update(len(stages), len(stages)))
         return SimpleNamespace(refinement=refined)
 
     monkeypatch.setattr(reproduction, "crossvalidate", crossvalidate)
@@ -635,12 +637,16 @@ def test_the_reproduce_bar_counts_every_message_of_reproduce(monkeypatch, option
     monkeypatch.setattr(reproduction, "torque_change_reference",     # the consistent baseline
                         lambda *a, **k: SimpleNamespace(energy=3.0, success=True))
     messages = []
-    reproduction.reproduce(workers=1, progress=messages.append, **options)
-    consistent = Study.preset("consistent") if options["with_consistent"] else None
-    assert len(messages) == reproduction.progress_steps(
+    options = dict(options)
+    name = options.pop("consistent")
+    consistent = Study.preset(name) if name else None
+    reproduction.reproduce(progress=messages.append, consistent=consistent, **options)
+    total = reproduction.progress_steps(
         Study.preset("paper"), with_crossval=options["with_crossval"],
         with_sensitivity=options["with_sensitivity"], consistent=consistent)
-    assert len(messages) > 2 * len(Study.preset("paper").comparison.heights)
+    assert [update.done for update in messages] == [*range(total), total]
+    assert {update.total for update in messages} == {total}
+    assert total > 2 * len(Study.preset("paper").comparison.heights)
 
 
 def test_point_metrics_are_computed_once_and_written_onto_nothing():

@@ -187,7 +187,7 @@ def test_the_sensitivity_reuses_the_comparisons_own_runs(step, robot, monkeypatc
                                            sensitivity_pinion_radius=[0.04]))
     heights = [0.1]
     runs = run_both(study, heights, seed=0, intervals=10)
-    plain = compare.sensitivity(study, seed=0, intervals=10, workers=1)
+    plain = compare.sensitivity(study, seed=0, intervals=10)
     solved = []
     original = ocp.solve
 
@@ -196,7 +196,7 @@ def test_the_sensitivity_reuses_the_comparisons_own_runs(step, robot, monkeypatc
         return original(*arguments, **keywords)
 
     monkeypatch.setattr(ocp, "solve", counted)
-    reused = compare.sensitivity(study, seed=0, intervals=10, workers=1, known_runs=runs)
+    reused = compare.sensitivity(study, seed=0, intervals=10, known_runs=runs)
     variants = len(study.comparison.gene_ranges)
     assert len(plain.labels) == 1 + variants
     assert not solved          # the own configuration is reduced, the variants take its solves

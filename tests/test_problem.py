@@ -279,7 +279,8 @@ def test_crossvalidate_compares_the_two_costs_only():
 
     with pytest.raises(ValueError, match="cost = '1.0\\*energy\\+0.01\\*torque_change' is not "
                                          "allowed"):
-        compare.crossvalidate(STEP, ROBOT, cost=weighted_cost(1.0, 0.01))
+        compare.crossvalidate(compare.Study.preset("paper").with_problem(step=STEP, robot=ROBOT),
+                              cost=weighted_cost(1.0, 0.01))
 
 
 def test_exact_friction_with_one_phase_builds():

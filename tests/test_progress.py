@@ -6,7 +6,7 @@ import pytest
 
 import compare
 from compare import calibration, library
-from compare.progress import check_progress, count_bar, message_bar
+from compare.progress import Steps, Update, check_progress, update_bar
 
 
 @pytest.mark.parametrize("progress", ["yes", 1, 0.5])
@@ -22,30 +22,44 @@ def test_a_bad_progress_is_named_before_any_run(progress):
         calibration.calibrate(1, progress=progress)
 
 
-def test_a_message_bar_counts_the_runs_and_shows_the_message(capsys):
-    with message_bar(3, "reproduce", True) as say:
+def test_a_bar_of_steps_counts_the_runs_and_shows_the_message(capsys):
+    with update_bar("reproduce", True) as show:
+        steps = Steps(show, 3)
         for message in ("ga energy", "collocation energy", "cross-validation energy"):
-            say(message)
+            steps(message)
+        steps.finish()
     err = capsys.readouterr().err
     assert "reproduce" in err and "3/3" in err and "cross-validation energy" in err
 
 
-def test_a_count_bar_follows_done_and_failed(capsys):
-    with count_bar("library", True) as report:
-        report(0, 0, 4)
-        report(3, 1, 4)
-        report(4, 1, 4)
+def test_steps_send_what_was_done_before_each_message_then_the_total():
+    said = []
+    steps = Steps(said.append, 2)
+    steps("first")
+    steps("second")
+    steps("one too many")            # a miscount never shows more than the total
+    steps.finish()
+    assert said == [Update(0, 2, "first"), Update(1, 2, "second"), Update(2, 2, "one too many"),
+                    Update(2, 2)]
+
+
+def test_a_bar_follows_done_failed_and_the_best_value(capsys):
+    with update_bar("library", True, unit="pt") as report:
+        report(Update(0, 4))
+        report(Update(3, 4, failed=1))
+        report(Update(4, 4, failed=1))
+    with update_bar("calibrate", True, best="distance") as advance:
+        advance(Update(2, 5, best=0.125))
     err = capsys.readouterr().err
     assert "library" in err and "4/4" in err and "failed=1" in err
+    assert "calibrate" in err and "2/5" in err and "distance=0.125" in err
 
 
 @pytest.mark.parametrize("progress", [None, False])
 def test_no_bar_off_a_terminal_or_when_told(progress, capsys):
     """Under pytest standard error is not a terminal: ``None`` shows nothing, as ``False``."""
-    with message_bar(2, "reproduce", progress) as say:
-        assert say is None
-    with count_bar("library", progress) as report:
-        assert report is None
+    with update_bar("reproduce", progress) as show:
+        assert show is None
     assert capsys.readouterr().err == ""
 
 
@@ -58,14 +72,18 @@ def test_a_sweep_shows_its_bar_when_asked(capsys):
 
 def test_the_crossvalidation_announces_each_stage():
     import ga
-    import ocp
     from compare.crossval import STAGES
 
-    step, robot = ocp.Step.paper(), ocp.Robot.paper()
-    best = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', population=8, generations=2), seed=0)
+    from compare.crossval import reference_method
+
+    study = compare.Study.preset("paper")
+    best = ga.optimize(study.problem, ga.GASettings.preset('paper', population=8, generations=2), seed=0)
     said = []
-    compare.crossvalidate(step, robot, ga_result=best, intervals=10, progress=said.append)
-    assert said == list(STAGES)
+    compare.crossvalidate(study, ga_result=best, method=reference_method(study, 10),
+                          progress=said.append)
+    assert [update.message for update in said] == [*STAGES, ""]
+    assert [update.done for update in said] == [0, 1, 2, 3]
+    assert {update.total for update in said} == {3}
 
 
 def test_every_nlp_of_a_solve_is_observed_and_off_a_terminal_nothing_is_shown(capsys):

@@ -115,15 +115,12 @@ def test_the_collocation_side_refuses_the_difference():
     with pytest.raises(ValueError, match="start = .*torque_change_cells = 2.*refine_genes"):
         ga.refine_genes(result)              # the preset's settings: the run says what it was
     with pytest.raises(ValueError, match="ga_result = .*torque_change_cells = 2"):
-        compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), "torque_change",
-                              ga_result=result)
+        compare.crossvalidate(Study.preset("paper"), "torque_change", ga_result=result)
     study = Study.preset("paper").replace(ga=settings)
     with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.reproduce"):
-        compare.reproduce(preset=study, with_sensitivity=False, with_crossval=False,
-                          with_consistent=False)
+        compare.reproduce(study, with_sensitivity=False, with_crossval=False)
     with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.crossvalidate"):
-        compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(),
-                              preset=study)
+        compare.crossvalidate(study)
     with pytest.raises(ValueError, match="torque_change_cells = 2 .*compare.sensitivity"):
         compare.sensitivity(study)
     with pytest.raises(ValueError, match="torque_change_cells = 2 .*run_both"):

@@ -287,8 +287,8 @@ def test_an_interrupted_sweep_keeps_every_finished_point(tmp_path):
     every finished point once more, and the resume solves only the rest."""
     path = tmp_path / "library.h5"
 
-    def stop_after_three(done, failed, total):
-        if done >= 3:
+    def stop_after_three(update):
+        if update.done >= 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -457,7 +457,7 @@ def test_kill_9_loses_only_the_points_since_the_last_checkpoint(tmp_path, serial
 
     out = tmp_path / "library.h5"
     script = ("import sys\nimport compare.library as library\n"
-              "def say(done, failed, total):\n    print(done, flush=True)\n"
+              "def say(update):\n    print(update.done, flush=True)\n"
               f"library.sweep({LENGTHS}, {DURATIONS}, ('torque_change',), out={str(out)!r}, "
               "checkpoint_seconds=0.0, progress=say)\n")
     process = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
@@ -482,8 +482,8 @@ def test_a_damaged_journal_entry_is_refused_by_name(tmp_path):
 
     out = tmp_path / "library.h5"
 
-    def stop_after_two(done, failed, total):
-        if done >= 2:
+    def stop_after_two(update):
+        if update.done >= 2:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):

@@ -39,7 +39,7 @@ from __future__ import annotations
 import contextlib
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
@@ -50,9 +50,9 @@ from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
 from ocp.parameters import GENERATIONS_RANGE
 
-from ..progress import check_progress, evaluation_bar, silent
+from ..progress import Progress, Update, check_progress, silent, update_bar
 from ..settings import Study
-from ..workers import SerialExecutor, run_in_processes
+from ..workers import SerialExecutor, check_executor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, per_seed, residuals, run_names)
 from .result import Calibration
@@ -116,12 +116,12 @@ def _check_settings(budget: Any, seed: Any, seeds: Any, heights: Any, generation
 
 def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
                    heights: Sequence[float] | None = None, generations: int | None = None,
-                   batch: int | None = None, preset: Study | str = "paper",
+                   batch: int | None = None, study: Study,
                    unknowns: str = "calibration") -> dict[str, Any]:
     """The settings of a study (defaults from ``[study]`` and the study's heights), checked.
 
-    ``preset`` is the problem the unknowns change (a :class:`compare.settings.Study`, or a
-    preset's name read into one); the settings record its name (``"preset"``) and its
+    ``study`` is the problem the unknowns change (a :class:`compare.settings.Study`); the
+    settings record its name (``"preset"``) and its
     content's digest (``"preset_digest"``, :attr:`Study.content_digest`): a study resumes only
     on the same problem.
 
@@ -132,7 +132,7 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
         ``heights`` without 0.1 m or with fewer than 2, ``generations`` or ``batch`` below 1;
         the message names the parameter.
     """
-    source = Study.of(preset)
+    source = study
     study = load_unknowns(unknowns).study
     seeds = [int(s) for s in study["seeds"]] if seeds is None else list(seeds)
     heights = (list(source.comparison.heights) if heights is None
@@ -158,7 +158,7 @@ class _Ledger:
 
     def __init__(self, study: Study, settings: dict[str, Any], unknowns: Unknowns,
                  observables: tuple[Observable, ...], stored: Calibration | None,
-                 out: Path | None, progress: Callable[[int, float], None] | None,
+                 out: Path | None, progress: Progress | None,
                  overwrite: bool = False) -> None:
         self.study = study
         self.settings, self.unknowns, self.observables = settings, unknowns, observables
@@ -230,7 +230,8 @@ class _Ledger:
         self.rows.append({"unit": np.asarray(point, dtype=float), "combination": int(combo),
                           "phase": phase, "raw": raw, "observed": values, "distance": dist})
         if self.progress is not None and not replayed:
-            self.progress(self.done, float(dist.min()))
+            self.progress(Update(self.done, int(self.settings["budget"]),
+                                 best=float(dist.min())))
 
     def result(self) -> Calibration:
         n, d, r = self.done, len(self.unknowns.continuous), len(self.readings)
@@ -285,11 +286,21 @@ def _resumed_settings(settings: dict[str, Any], stored: dict[str, Any], out: str
     return {**settings, "design_size": int(stored["design_size"])}
 
 
+def _study_or_paper(study: Study | None) -> Study:
+    """``study``, or the paper's for ``None``; a ``ValueError`` for anything else."""
+    if study is None:
+        return Study.preset("paper")
+    if not isinstance(study, Study):
+        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study "
+                         f"(compare.Study.preset(name)) or None")
+    return study
+
+
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
               heights: Sequence[float] | None = None, generations: int | None = None,
               batch: int | None = None, executor: Executor | None = None,
-              out: str | Path | None = None, preset: Study | str = "paper",
-              progress: Callable[[int, float], None] | bool | None = None,
+              out: str | Path | None = None, study: Study | None = None,
+              progress: Progress | bool | None = None,
               overwrite: bool = False) -> Calibration:
     """Search the unpublished values for the set closest to the paper's observables.
 
@@ -320,13 +331,12 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         budget). An extended study is not the study a fresh file of that budget gives: its
         design is the first budget's share (``design_size`` in its settings). Any other
         existing file is refused before any work (:func:`compare.store.replaceable`).
-    preset : Study or str
+    study : Study, optional
         The problem the unknowns change and the GA's settings (a
-        :class:`compare.settings.Study`, or the name of a preset file ``data/<preset>.toml``,
-        read once here into one).
+        :class:`compare.settings.Study`); default ``Study.preset("paper")``.
     progress : callable, bool or None
-        A callable is called ``progress(evaluations_done, distance)`` after each new
-        evaluation; ``None`` (default) shows a bar of the evaluations when standard error is a
+        A callable gets an :class:`compare.progress.Update` (evaluations done of ``budget``,
+        the smallest distance so far as ``best``) after each new evaluation; ``None`` (default) shows a bar of the evaluations when standard error is a
         terminal and nothing elsewhere, ``True`` always, ``False`` never.
     overwrite : bool
         ``out`` may be a regular file that is not a calibration study of this tool: the study
@@ -342,17 +352,15 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
         Bad settings (naming the parameter), or ``out`` holding a study with other settings
         (naming the first one that differs) or a larger budget.
     """
-    study = Study.of(preset)
+    study = _study_or_paper(study)
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
-                              generations=generations, batch=batch, preset=study)
-    if executor is not None and not isinstance(executor, Executor):
-        raise ValueError(f"executor = {executor!r} is not allowed: a "
-                         f"concurrent.futures.Executor or None")
+                              generations=generations, batch=batch, study=study)
+    check_executor(executor)
     if not callable(check_progress(progress)):
-        with evaluation_bar(budget, "calibrate", progress) as advance:
+        with update_bar("calibrate", progress, unit="ev", best="distance") as advance:
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,
-                             preset=study, progress=advance or silent, overwrite=overwrite)
+                             study=study, progress=advance or silent, overwrite=overwrite)
     if out is not None:
         replaceable(out, overwrite, "out")
     with one_writer(out) if out is not None else contextlib.nullcontext():
@@ -361,7 +369,7 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
 
 
 def _study(study: Study, settings: dict[str, Any], executor: Executor | None, out: Path | None,
-           progress: Callable[[int, float], None], overwrite: bool) -> Calibration:
+           progress: Progress, overwrite: bool) -> Calibration:
     """:func:`calibrate` after its checks: the resume from ``out``, the design, CMA-ES."""
     unknowns, observables = load_unknowns(), load_observables()
     stored = None
@@ -451,13 +459,13 @@ def table_text(study: Calibration, preset_values: dict[str, float] | None = None
     return "\n".join(lines)
 
 
-def preset_observables(seeds: Sequence[int] = (0, 1), preset: Study | str = "paper",
+def preset_observables(seeds: Sequence[int] = (0, 1), study: Study | None = None,
                        penalty_in_j: bool = False) -> dict[str, float]:
     """The observables of a study's own values (no search): the table's middle column.
 
-    ``preset`` is a :class:`compare.settings.Study`, or a preset's name read into one; its
+    ``study`` is a :class:`compare.settings.Study` (default ``Study.preset("paper")``); its
     robot, friction sign, gene ranges, penalty, population and heights are the values."""
-    study = Study.of(preset)
+    study = _study_or_paper(study)
     robot, genes, config = study.problem.robot, study.ga.gene_ranges, study.ga
     values = {"pinion_radius": robot.pinion_radius,
               "friction_smoothing": robot.friction_smoothing, "friction": robot.friction,

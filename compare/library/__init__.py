@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
@@ -50,7 +50,7 @@ import ocp
 from ocp.checks import check_choice, check_int, check_real
 from ocp.solver import MAX_DENSE_REPAIRS
 
-from ..progress import check_progress, count_bar, silent
+from ..progress import Progress, check_progress, silent, update_bar
 from ..workers import SerialExecutor
 from .grid import candidates, check_grid, grid_values, seed_index
 from .march import March
@@ -73,7 +73,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
           costs: Sequence[str] = ("energy", "torque_change"), *,
           settings: Settings | None = None, executor: Executor | None = None,
           out: str | Path | None = None, checkpoint_seconds: float = CHECKPOINT_SECONDS,
-          progress: Callable[[int, int, int], None] | bool | None = None,
+          progress: Progress | bool | None = None,
           command: str | None = None, overwrite: bool = False) -> Library:
     """Solve every grid point of every cost by continuation from solved neighbours.
 
@@ -109,8 +109,8 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         executor) every job is one point, so that a checkpoint is at most ``checkpoint_seconds``
         plus one point's solve old.
     progress : callable, bool or None
-        A callable is called ``progress(done, failed, total)`` after every finished batch of
-        jobs (and once at the start and the end); ``None`` (default) shows a bar of the points
+        A callable gets an :class:`compare.progress.Update` (points finished, failed and in
+        all) after every finished batch of jobs (and once at the start and the end); ``None`` (default) shows a bar of the points
         when standard error is a terminal and nothing elsewhere, ``True`` always, ``False``
         never.
     command : str, optional
@@ -151,7 +151,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         raise ValueError(f"costs = {costs!r} is not allowed: one or more distinct of {ocp.COSTS}")
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
     if not callable(check_progress(progress)):
-        with count_bar("library", progress) as report:
+        with update_bar("library", progress, unit="pt", failures=True) as report:
             return sweep(lengths, durations, costs, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
                          progress=report or silent, command=command, overwrite=overwrite)
@@ -166,7 +166,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
 
 
 def _march(library: Library, executor: Executor | None,
-           progress: Callable[[int, int, int], None], out: Path | None,
+           progress: Progress, out: Path | None,
            checkpoint_seconds: float, command: str | None, overwrite: bool) -> Library:
     """:func:`sweep` after its checks: the resume from ``out``, the march, the checkpoints."""
     from . import store

@@ -12,6 +12,7 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 
 import ocp
 
+from ..progress import Progress, Update
 from ..workers import SerialExecutor
 from . import solve as library_solve
 from .grid import candidates, seed_index
@@ -37,11 +38,12 @@ class March:
     executor : concurrent.futures.Executor
         Where the jobs run.
     progress : callable, optional
-        ``progress(done, failed, total)`` after every finished batch of jobs (and at the start).
+        Called with an :class:`compare.progress.Update` (points finished, failed and in all)
+        after every finished batch of jobs (and at the start).
     """
 
     def __init__(self, library: Library, preset_step: ocp.Step, executor: Executor,
-                 progress: Callable[[int, int, int], None] | None) -> None:
+                 progress: Progress | None) -> None:
         self.base = library
         self.robot, self.settings = library.robot, library.settings
         self.lengths, self.durations = library.lengths, library.durations
@@ -88,7 +90,8 @@ class March:
     def _report(self) -> None:
         if self.progress is not None:
             finished = [p for points in self.done.values() for p in points.values()]
-            self.progress(len(finished), sum(p.status == FAILED for p in finished), self.total)
+            self.progress(Update(len(finished), self.total,
+                                 failed=sum(p.status == FAILED for p in finished)))
 
     def _busy(self) -> set[Key]:
         return {(cost, index) for cost, index, _ in self.running.values()}

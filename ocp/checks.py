@@ -74,11 +74,9 @@ def check_real(name: str, value: Any, low: float = -math.inf, high: float = math
         Unit shown after the interval.
     """
     number = as_real(value)
-    ok = number is not None and math.isfinite(number)
-    if ok:
-        ok = ((number > low if low_open else number >= low)
-              and (number < high if high_open else number <= high))
-    if not ok:
+    if (number is None or not math.isfinite(number)
+            or not (number > low if low_open else number >= low)
+            or not (number < high if high_open else number <= high)):
         if math.isinf(low) and math.isinf(high):
             allowed = "any finite number"
         else:

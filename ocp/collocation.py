@@ -16,7 +16,7 @@ new mesh of as many intervals, or a new value, re-solves it without rebuilding. 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import lru_cache
 from typing import Any
 
@@ -352,11 +352,11 @@ class CollocationGraph:
         frictions = ca.SX.sym("F", stuck)
         if phases is None:      # each interval's step time or phase duration, (1, N) [s]
             scales = named["step_duration"] * ca.DM.ones(1, n)
-            signs = friction = None
+            signs = interval_frictions = None
         else:
             scales = ca.vec(durations[phases.of_interval()]).T
             signs = phases.interval_signs()                                  # (N,), 0: stick
-            friction = interval_friction(phases, frictions)                  # (1, N) of F_c
+            interval_frictions = interval_friction(phases, frictions)        # (1, N) of F_c
         steps = scales * fractions.T                                         # (1, N) [s]
         colloc_steps = ca.mtimes(steps, ca.kron(eye, ca.DM.ones(1, d)))  # (1, N d)
 
@@ -378,7 +378,7 @@ class CollocationGraph:
         interval_ends = ca.mtimes(states, ca.kron(eye, ca.DM(coll.end)))       # (6, N)
         continuity = interval_ends - ca.horzcat(start_states[:, 1:], end)
 
-        at_colloc = evaluate(colloc_states, colloc_jerks, per_point(friction, d))
+        at_colloc = evaluate(colloc_states, colloc_jerks, per_point(interval_frictions, d))
         # (share × weight) × scale: the association of a mesh given as constants, which CasADi
         # folds so, and so the same numbers whichever mesh this structure is solved on
         spread = ca.kron(eye, ca.DM.ones(1, d))
@@ -394,12 +394,13 @@ class CollocationGraph:
             node_states = start_states[:, 0]
             node_jerks = jerks[:, 0]
             node_signs = None if signs is None else signs[:1]
-            node_friction = None if friction is None else friction[:, 0]
+            node_friction = None if interval_frictions is None else interval_frictions[:, 0]
         else:
             node_states = ca.horzcat(start_states, end)
             node_jerks = ca.horzcat(jerks, jerks[:, -1])
             node_signs = None if signs is None else np.append(signs, signs[-1])
-            node_friction = None if friction is None else ca.horzcat(friction, friction[:, -1])
+            node_friction = (None if interval_frictions is None
+                             else ca.horzcat(interval_frictions, interval_frictions[:, -1]))
         if constraint_points:
             # Extra equally spaced interior points per interval, on the state polynomials.
             extra = np.arange(1, constraint_points + 1) / (constraint_points + 1)
@@ -409,7 +410,8 @@ class CollocationGraph:
                 1, constraint_points))))
             if signs is not None:
                 node_signs = np.concatenate([node_signs, np.repeat(signs, constraint_points)])
-                node_friction = ca.horzcat(node_friction, per_point(friction, constraint_points))
+                node_friction = ca.horzcat(node_friction,
+                                           per_point(interval_frictions, constraint_points))
         count = node_states.shape[1]
         # the model's rows need no jerk; the user's own may (x⃛, y⃛, the torque-change rate)
         at_nodes = evaluate(node_states, node_jerks if terms.constraints else ca.DM.zeros(nu, count),
@@ -423,7 +425,7 @@ class CollocationGraph:
             # The friction velocity keeps the phase's sign at every point where g is imposed
             # (v = 0 at the mesh nodes of a stick phase), and each phase lasts at least
             # PHASE_MIN_FRACTION T.
-            point_signs = np.concatenate([np.repeat(signs, d), node_signs])
+            point_signs = np.concatenate([np.repeat(phases.interval_signs(), d), node_signs])
             at_node = np.zeros(point_signs.size, bool)
             if scheme == "radau":     # the first node, then each interval's last root
                 at_node[[n * d] + list(np.arange(1, n + 1) * d - 1)] = True
@@ -521,7 +523,7 @@ def cached_transcription(mesh: tuple[float, ...], scheme: str, degree: int, fric
 
 
 def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
-                  constraint_points: int = 0, ipopt_options: dict[str, Any] | None = None,
+                  constraint_points: int = 0, ipopt_options: Mapping[str, Any] | None = None,
                   constraints: tuple[str, ...] = CONSTRAINTS, phases: Phases | None = None,
                   terms: Terms = NO_TERMS) -> Transcription:
     """The cached :class:`Transcription` of a problem shape (built on first use).
@@ -537,7 +539,7 @@ def transcription(mesh: np.ndarray, scheme: str, degree: int, friction: str,
     constraint_points : int
         Extra equally spaced interior points per interval for the path constraints (0 to
         :data:`MAX_CONSTRAINT_POINTS`).
-    ipopt_options : dict, optional
+    ipopt_options : mapping, optional
         Ipopt options of the built solver.
     constraints : tuple of str
         The path constraints of :data:`ocp.CONSTRAINTS` the NLP imposes

@@ -128,16 +128,16 @@ def detect_phases(trajectory: Trajectory, robot: Robot | None = None,
         lengths = [np.inf if sign != STICK and STICK in [other[0] for other in
                                                            runs[max(k - 1, 0):k + 2]]
                    else stop - begin for k, (sign, begin, stop) in enumerate(runs)]
-        index = int(np.argmin(lengths))
-        if lengths[index] >= shortest:
+        short = int(np.argmin(lengths))
+        if lengths[short] >= shortest:
             break
-        if index == 0:
+        if short == 0:
             runs[1][1] = 0.0
-        elif index == len(runs) - 1:
+        elif short == len(runs) - 1:
             runs[-2][2] = 1.0
         else:
-            runs[index - 1][2] = runs[index + 1][1] = (runs[index][1] + runs[index][2]) / 2
-        del runs[index]
+            runs[short - 1][2] = runs[short + 1][1] = (runs[short][1] + runs[short][2]) / 2
+        del runs[short]
         merged = [runs[0]]
         for run in runs[1:]:
             if run[0] == merged[-1][0]:
@@ -205,8 +205,8 @@ def solve_exact(shape: SolveShape, intervals: int, source: Any, spent: Solution 
         if solution.converged:
             return stick_where_resting(shape, intervals, resolve_jumps(solution))
         spent = solution            # its stages and times count, then the phase mesh is rebuilt
-    if isinstance(source, Solution) and source.friction_sign == "exact" and (
-            shape.method.stick_phases or STICK not in source.phase_signs):
+    if isinstance(source, Solution) and source.transcription.phases is not None and (
+            shape.method.stick_phases or STICK not in source.phase_signs):  # exact friction
         signs = source.phase_signs
         bounds = (source.mesh_times[list(source.transcription.phases.nodes)]
                   / source.step.duration)

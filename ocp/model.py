@@ -119,7 +119,7 @@ class Model:
         return _signed_mapped(self, n)
 
     def evaluate(self, state: np.ndarray, jerk: np.ndarray | None, robot: Robot | np.ndarray,
-                 friction_sign: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                 friction_sign: float | np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Evaluate every output at ``K`` time points.
 
         Parameters
@@ -131,9 +131,9 @@ class Model:
             depends on it).
         robot : Robot or ndarray, shape (11,)
             The robot, or its :meth:`Robot.vector`.
-        friction_sign : ndarray, shape (K,), optional
-            The sign of the friction per point (:attr:`signed_point`); ``None``: the model's own
-            sign of the friction velocity.
+        friction_sign : float or ndarray, shape (K,), optional
+            The sign of the friction per point (:attr:`signed_point`; a float: the same at every
+            point); ``None``: the model's own sign of the friction velocity.
 
         Returns
         -------

@@ -11,7 +11,7 @@ import difflib
 import math
 import tomllib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -261,11 +261,11 @@ def _validate(instance: Any) -> None:
 
 
 def _quantity(unit: str, low: float | str, high: float | str,
-              open_ends: tuple[bool, bool] = (True, False), unlimited: bool = False) -> Any:
-    """A dataclass field with its SI unit and physically sensible range; ``unlimited``: ``inf``
-    is allowed too and means "no limit"."""
-    return dataclasses.field(metadata={"unit": unit, "range": (low, high), "open": open_ends,
-                                       "unlimited": unlimited})
+              open_ends: tuple[bool, bool] = (True, False), unlimited: bool = False
+              ) -> dict[str, Any]:
+    """The metadata of a dataclass field: its SI unit and physically sensible range;
+    ``unlimited``: ``inf`` is allowed too and means "no limit"."""
+    return {"unit": unit, "range": (low, high), "open": open_ends, "unlimited": unlimited}
 
 
 @dataclass(frozen=True)
@@ -302,18 +302,18 @@ class Robot:
         ``|τ_f| ≤ τ_f,max`` [N m], the prismatic drive's motor torque; ``inf``: no limit.
     """
 
-    mass: float = _quantity("kg", 0.0, 1000.0)
-    gravity: float = _quantity("m/s^2", 0.0, 100.0)
-    zmp_limit: float = _quantity("m", 0.0, 1.0)
-    leg_length_max: float = _quantity("m", 0.0, 10.0)
-    height_min: float = _quantity("m", 0.0, "leg_length_max", (True, True))
-    friction_force: float = _quantity("N", 0.0, 10000.0, (False, False))
-    pinion_radius: float = _quantity("m", 0.0, 1.0)
+    mass: float = field(metadata=_quantity("kg", 0.0, 1000.0))
+    gravity: float = field(metadata=_quantity("m/s^2", 0.0, 100.0))
+    zmp_limit: float = field(metadata=_quantity("m", 0.0, 1.0))
+    leg_length_max: float = field(metadata=_quantity("m", 0.0, 10.0))
+    height_min: float = field(metadata=_quantity("m", 0.0, "leg_length_max", (True, True)))
+    friction_force: float = field(metadata=_quantity("N", 0.0, 10000.0, (False, False)))
+    pinion_radius: float = field(metadata=_quantity("m", 0.0, 1.0))
     friction: str
-    friction_smoothing: float = _quantity("m/s", 0.0, 10.0)
-    contact_margin: float = _quantity("1", 0.0, 1.0, (False, True))
-    ankle_torque_max: float = _quantity("N m", 0.0, 1000.0, unlimited=True)
-    prismatic_torque_max: float = _quantity("N m", 0.0, 1000.0, unlimited=True)
+    friction_smoothing: float = field(metadata=_quantity("m/s", 0.0, 10.0))
+    contact_margin: float = field(metadata=_quantity("1", 0.0, 1.0, (False, True)))
+    ankle_torque_max: float = field(metadata=_quantity("N m", 0.0, 1000.0, unlimited=True))
+    prismatic_torque_max: float = field(metadata=_quantity("N m", 0.0, 1000.0, unlimited=True))
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -360,8 +360,8 @@ class Step:
         Step time ``T`` [s], in (0, 10 s].
     """
 
-    length: float = _quantity("m", 0.0, 2.0)
-    duration: float = _quantity("s", 0.0, 10.0)
+    length: float = field(metadata=_quantity("m", 0.0, 2.0))
+    duration: float = field(metadata=_quantity("s", 0.0, 10.0))
 
     def __post_init__(self) -> None:
         _validate(self)

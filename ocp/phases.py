@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import numpy.typing as npt
 
 from .model import JERK, STATE
 
@@ -66,7 +67,8 @@ class Layout:
                                                   self.size - self.phases]
 
     def pack(self, states: np.ndarray, end: np.ndarray, jerks: np.ndarray,
-             durations: np.ndarray = (), frictions: np.ndarray | None = None) -> np.ndarray:
+             durations: npt.ArrayLike = (), frictions: npt.ArrayLike | None = None
+             ) -> np.ndarray:
         """Inverse of :meth:`unpack` (and :meth:`durations`, :meth:`frictions`; the stick
         frictions default to 0)."""
         by_column = np.asarray(states).transpose(0, 2, 1)             # (6, d + 1, N)

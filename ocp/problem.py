@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 from .checks import check_choice, check_flag
 from .model import CONSTRAINTS, friction_acts, model
@@ -100,7 +100,7 @@ class Problem:
 
     robot: Robot
     step: Step
-    cost: str = "energy"
+    cost: str | Integrand = "energy"
     height: float | None = None
     periodic_vertical_velocity: bool = False
     friction_sign: FrictionSign = "smooth"
@@ -170,8 +170,9 @@ class Problem:
         stores): the cost by name, replaced by the run's own :class:`Integrand` where its
         ``terms`` hold the one of that name, and the run's own path constraints."""
         own = terms.cost if terms.cost is not None and terms.cost.name == cost else cost
-        return cls(robot, step, own, height, periodic_vertical_velocity, friction_sign,
-                   terms.constraints)
+        # the sign by the name a result keeps, checked against FRICTION_SIGNS by __post_init__
+        return cls(robot, step, own, height, periodic_vertical_velocity,
+                   cast(FrictionSign, friction_sign), terms.constraints)
 
     @property
     def exact(self) -> bool:

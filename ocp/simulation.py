@@ -266,8 +266,11 @@ class _Call(ca.Callback):
         return ca.Sparsity.dense(len(REFERENCE_FIELDS), 1)
 
     def eval(self, arguments: list[ca.DM]) -> list[ca.DM]:
+        function = self.function
+        if function is None:
+            raise RuntimeError("the reference function is read outside simulate()")
         try:
-            return [ca.DM(self.function(float(arguments[0])))]
+            return [ca.DM(function(float(arguments[0])))]
         except Exception as error:
             self.error = error
             raise
@@ -504,9 +507,9 @@ def simulate(
             trajectory_states = _integrate(source, law, initial, feed_forward, integrator,
                                            samples, options)
             success, status = True, "success"
-        except RuntimeError as error:
+        except RuntimeError as failure:
             trajectory_states = np.full((len(SIMULATED_STATE), samples), np.nan)
-            success, status = False, str(error).strip().splitlines()[-1]
+            success, status = False, str(failure).strip().splitlines()[-1]
     trajectory_states[:, 0] = initial
 
     rate, normal, horizontal = (np.asarray(value) for value in _law_map(feed_forward, samples)(

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
@@ -383,14 +384,14 @@ class Solution:
         values = self.transcription.model.evaluate(state, jerk, self.robot, point_frictions)
         rows = len(self.transcription.model.constraint_names)
         constraints = values["constraints"].reshape(rows, *times.shape).max(axis=2)
-        if frictions is None:
+        if frictions is None or self.transcription.phases is None:    # a smooth sign
             return constraints, np.zeros(times.shape[0])
         velocity = values["friction_velocity"].reshape(times.shape)
         signs = self.transcription.phases.interval_signs()[:, None]
         against = np.where(signs == 0, np.abs(velocity), -velocity * signs).max(axis=1)
         return constraints, against
 
-    def states_at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def states_at(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t`` from the collocation polynomials.
 
         Parameters

@@ -226,7 +226,7 @@ def solve(problem: Problem, method: DirectCollocation | None = None, *,
                                imposed_constraints(robot), terms=problem.terms)
         for guess in checked_guesses:
             initial_guess_vector(smooth, step, robot, height, guess,
-                                 (problem.cost, problem.periodic_vertical_velocity))
+                                 (problem.cost_name, problem.periodic_vertical_velocity))
     if method.mesh is None and own_mesh_fits(shape, guesses[0]):
         nodes = guesses[0].transcription.mesh       # the warm start on the guess's own NLP
     ends = _solve_starts(shape, nodes, list(zip(labels[:starts], guesses[:starts])), executor)

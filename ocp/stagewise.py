@@ -100,7 +100,7 @@ class StagewiseNLP:
             if stage_of[col] >= 0:
                 row_columns[row].append(int(col))
 
-        def only_nodes(row: int, stage: int) -> bool:
+        def only_nodes(row: int | np.integer, stage: int) -> bool:
             """Whether ``row`` reads only the node state among ``stage``'s variables."""
             return all(is_node[c] for c in row_columns[row] if stage_of[c] == stage)
 

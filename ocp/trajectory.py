@@ -29,8 +29,11 @@ class Trajectory(Protocol):
         The robot it was computed for.
     """
 
-    step: Step
-    robot: Robot
+    @property
+    def step(self) -> Step: ...
+
+    @property
+    def robot(self) -> Robot: ...
 
     def states_at(self, t: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """State and jerk at times ``t``.

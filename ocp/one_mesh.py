@@ -223,8 +223,8 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
     for epsilon in smoothings:
         stage_robot = robot.replace(friction_smoothing=float(epsilon))
         p = np.concatenate([stage_robot.vector(), step.vector(), weights])
-        arguments = {"x0": w, "p": problem.parameters(p), "lbx": lbx, "ubx": ubx, "lbg": lbg,
-                     "ubg": ubg}
+        arguments: dict[str, Any] = {"x0": w, "p": problem.parameters(p), "lbx": lbx,
+                                     "ubx": ubx, "lbg": lbg, "ubg": ubg}
         if lam_w is not None:
             arguments.update(lam_x0=lam_w, lam_g0=lam_g)
         while True:
@@ -242,6 +242,9 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
         w = np.asarray(result["x"]).ravel()
         lam_w = np.asarray(result["lam_x"]).ravel()
         lam_g = np.asarray(result["lam_g"]).ravel()
+    if not stages or lam_w is None or lam_g is None:      # no stage ran
+        raise ValueError(f"smoothings = {smoothings!r}: expected one or more friction smoothings "
+                         f"[m/s]")
 
     p = np.concatenate([robot.vector(), step.vector(), weights])
     energy, torque_change, custom = (float(v) for v in problem.costs(w, p))

@@ -19,6 +19,7 @@ from compare import cli, library, workers
 from compare.calibration import calibrate
 from compare.calibration.store import save_calibration
 from ocp.checks import check_int, check_real
+from ocp.one_mesh import SolveShape, solve_on_mesh
 from ocp.parameters import check_problem
 
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
@@ -148,6 +149,13 @@ def test_a_0d_array_is_a_number_as_its_numpy_scalar_is():
     for value in (np.asarray([1.5]), np.asarray(True), np.asarray("1.5")):
         with pytest.raises(ValueError, match="is out of range"):
             check_real("x", value)
+
+
+def test_a_solve_on_one_mesh_without_a_friction_smoothing_is_refused():
+    shape = SolveShape(ocp.Problem(ROBOT, STEP), ocp.DirectCollocation(intervals=4))
+    with pytest.raises(ValueError, match=r"^smoothings = \[\]: expected one or more friction "
+                                         r"smoothings"):
+        solve_on_mesh(shape, np.linspace(0.0, 1.0, 5), None, None, [])
 
 
 # ---------------------------------------------------------------- the command line

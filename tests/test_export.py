@@ -109,7 +109,7 @@ def test_the_version_and_the_packaging_files(capsys):
 def test_an_animation_has_its_frames_and_stays_small(walk, tmp_path, capsys):
     from PIL import Image
 
-    from compare.animation import COMMENT, is_animation, write_gif
+    from compare.figures.animation import COMMENT, is_animation, write_gif
 
     path = write_gif(tmp_path / "walk.gif", [("min CE", walk), ("again", walk)], frames=12)
     with Image.open(path) as image:

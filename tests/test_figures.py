@@ -14,10 +14,12 @@ from matplotlib.colors import to_rgba
 
 import compare
 import ocp
-from compare import figures, figures_common, figures_gait
+from compare import figures
+from compare.figures import common as figures_common
+from compare.figures import gait as figures_gait
 from compare.calibration import Calibration
-from compare.calibration import figures as calibration_figures
-from compare.library import figures as figures_library
+from compare.figures import calibration as calibration_figures
+from compare.figures import library as figures_library
 from compare.reproduction import comparison_of, run_both, run_names
 from compare.settings import Study
 
@@ -67,7 +69,7 @@ def unrendered(monkeypatch) -> list:
         given.append(figure)
         path.write_bytes(b"")
 
-    monkeypatch.setattr(figures, "save", save)
+    monkeypatch.setattr(figures.comparison, "save", save)
     return given
 
 

@@ -26,17 +26,11 @@ GA_FORBIDDEN = ("ocp.collocation", "ocp.solver", "ocp.accuracy", "ocp.simulation
 OCP_FORBIDDEN = ("ga", "compare")
 """``ocp`` is the bottom layer."""
 
-COMPARE_ABOVE_THE_ROOMS = ("compare.cli", "compare.command_parser", "compare.command_common",
-                           "compare.command_solve", "compare.command_studies",
-                           "compare.command_export", "compare.command_mujoco",
-                           "compare.simulate_command", "compare.command_errors",
-                           "compare.figures", "compare.figures_gait", "compare.figures_simulate",
-                           "compare.figures_mujoco")
-"""The modules of ``compare`` that stand on its rooms: the ``biped`` command and the results'
-figures."""
-
 COMPARE_ROOMS = {"compare.store": (), "compare.library": ("compare.store",),
-                 "compare.calibration": ("compare.store",)}
+                 "compare.calibration": ("compare.store",),
+                 "compare.figures": ("compare.store", "compare.library", "compare.calibration"),
+                 "compare.cli": ("compare.store", "compare.library", "compare.calibration",
+                                 "compare.figures")}
 """compare's subpackages, each with the rooms it stands on (the results file's mapping)."""
 
 MAX_LINES = 600
@@ -130,11 +124,11 @@ def test_ocp_imports_neither_ga_nor_compare():
 
 @pytest.mark.parametrize("room", sorted(COMPARE_ROOMS))
 def test_compares_rooms_import_nothing_upward(room):
-    """A room imports none of the modules above the rooms, and no other room but those it
-    stands on."""
+    """A room imports no other room but those it stands on (the command and the figures stand
+    on the others, nothing on the command)."""
     others = tuple(other for other in COMPARE_ROOMS
                    if other != room and other not in COMPARE_ROOMS[room])
-    assert not _violations(room, COMPARE_ABOVE_THE_ROOMS + others)
+    assert not _violations(room, others)
 
 
 def test_compares_lower_modules_import_no_room():
@@ -142,7 +136,7 @@ def test_compares_lower_modules_import_no_room():
     the reproduction, the figures' common parts) stand on ``ocp`` and ``ga`` only."""
     rooms = tuple(COMPARE_ROOMS)
     for module, path in _modules("compare").items():
-        if module == "compare" or _is_under(module, rooms + COMPARE_ABOVE_THE_ROOMS):
+        if module == "compare" or _is_under(module, rooms):
             continue
         assert not [imported for _, imported in imports(path.read_text(encoding="utf-8"),
                                                         "compare")

@@ -10,8 +10,9 @@ import pytest
 
 import compare
 import ocp
-from compare import cli, simulate_command
-from compare.figures_simulate import SimulatedProblem, simulation_figure
+from compare import cli
+from compare.cli import simulate as simulate_command
+from compare.figures.simulation import SimulatedProblem, simulation_figure
 from compare.reproduction import Reductions
 
 RUN = ("collocation", "height_100mm")

@@ -21,7 +21,8 @@ from matplotlib.figure import Figure
 
 import compare
 import ocp
-from compare import figures_common, store
+from compare import store
+from compare.figures import common as figures_common
 from compare.store import layouts, legacy
 from compare.cli import main
 

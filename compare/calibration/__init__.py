@@ -8,8 +8,7 @@ The modules: :mod:`compare.calibration.problem` (the observables, the unknowns, 
 set's GA runs and its distance), :mod:`compare.calibration.result` (:class:`Calibration`, what a
 study file holds), :mod:`compare.calibration.store` (its file), :mod:`compare.calibration.study`
 (the study: design, CMA-ES, resume; its docstring tells how it searches),
-:mod:`compare.calibration.figures` (``calibration.png``, imported on its own: it needs
-matplotlib), this one (every public name of the others but the figures').
+this one (every public name of the others); its figure is :mod:`compare.figures.calibration`.
 """
 
 from __future__ import annotations

@@ -30,9 +30,8 @@ The modules: :mod:`compare.library.points` (the data: settings, points, retry st
 the library), :mod:`compare.library.grid` (the grid, the seed, the candidates),
 :mod:`compare.library.solve` (one point's job), :mod:`compare.library.march` (the running
 sweep's state), :mod:`compare.library.lookup` (the real-time lookup),
-:mod:`compare.library.store` (its file), :mod:`compare.library.figures` (its heat maps, imported
-on its own: it needs matplotlib), this one (:func:`sweep`, and every public name of the others
-but the figures'). Jobs are module-level functions of plain, picklable data
+:mod:`compare.library.store` (its file), this one (:func:`sweep`, and every public name of the
+others); its heat maps are :mod:`compare.figures.library`. Jobs are module-level functions of plain, picklable data
 (:class:`ocp.Robot`, :class:`ocp.Step`, :class:`ocp.Solution`, which pickles its NLP by shape),
 so any :class:`concurrent.futures.Executor` runs them (:func:`compare.workers.open_executor`).
 """

@@ -1,6 +1,6 @@
 """``biped mujoco``: the walks of a results file replayed in MuJoCo, a physics engine nobody here
 wrote: a header that says what each column is, one table per problem with a summary line, and
-an optional figure of the plan against the engine (:mod:`compare.figures_mujoco`)."""
+an optional figure of the plan against the engine (:mod:`compare.figures.mujoco`)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
-from .command_common import chosen_runs, figure_file, part_heading, results_with_walks, wrapped
-from .command_errors import CommandError
+from .common import chosen_runs, figure_file, part_heading, results_with_walks, wrapped
+from .errors import CommandError
 
 MUJOCO_COLUMNS = (
     ("run", 26, "METHOD/NAME of the results file"),
@@ -84,7 +84,7 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ocp.mujoco_model import EngineSettings, import_mujoco
     from ocp.mujoco_replay import Tolerances, replay
 
-    from .progress import progress_bar
+    from ..progress import progress_bar
 
     try:
         import_mujoco()
@@ -101,7 +101,7 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
     chosen = chosen_runs(results, args.run, args.file)
     count = sum(len(runs) for _, _, runs in chosen)
     if figure is not None:
-        from .figures_mujoco import MOST_WALKS      # matplotlib only for a figure
+        from ..figures.mujoco import MOST_WALKS      # matplotlib only for a figure
 
         if count > MOST_WALKS:
             raise CommandError(f"--figure draws 1 to {MOST_WALKS} walks and {count} would be "
@@ -126,7 +126,7 @@ def command_mujoco(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 print(f"{'':27}{'; '.join(walk.failures)}")
         print(_summary(walks))
     if figure is not None:
-        from .figures_mujoco import write_engine_figure
+        from ..figures.mujoco import write_engine_figure
 
         shown = [(f"{where}{key[0]}/{key[1]}", walk) for _, where, _, walks in parts
                  for key, walk in walks]

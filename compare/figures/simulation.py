@@ -6,7 +6,7 @@ against the sole ``±zmp_limit``, over the step's time [s]. The colour names the
 style the method. The ZMP axis is linear inside the sole and logarithmic beyond it (``symlog``),
 so a ZMP a few millimetres outside and one metres outside (the paper's law near ``N → 0``) are
 both readable. Built with Matplotlib's object API (no pyplot state) and written as a PNG,
-atomically (:func:`compare.figures_common.save`).
+atomically (:func:`compare.figures.common.save`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from matplotlib.ticker import FixedLocator, FuncFormatter
 
 from ocp.simulation import Simulation
 
-from .figures_common import METHOD_LABELS, METHOD_LINES, MM, run_label, save
+from .common import METHOD_LABELS, METHOD_LINES, MM, run_label, save
 
 DPI = 120
 

@@ -7,12 +7,12 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
-from .command_common import chosen_runs, run_choices, run_parts, writable_file
-from .command_errors import CommandError
+from .common import chosen_runs, run_choices, run_parts, writable_file
+from .errors import CommandError
 
 
 def _walk_of_results(results: Any, run: str | None, file: str) -> Any:
-    """The run ``--run`` names in a results file (:func:`compare.command_common.chosen_runs`;
+    """The run ``--run`` names in a results file (:func:`compare.cli.common.chosen_runs`;
     ``METHOD/NAME`` in the file's own runs first)."""
     if run is None:
         raise CommandError(f"--run is needed for {file}: choose from "
@@ -23,9 +23,9 @@ def _walk_of_results(results: Any, run: str | None, file: str) -> Any:
 
 def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped export``: the walk's joint trajectories, torques, forces and ZMP at ``--rate``."""
-    from .export import MAX_RATE, is_export, walk_table, write_csv
-    from .library import is_library, load_library
-    from .store import load
+    from ..export import MAX_RATE, is_export, walk_table, write_csv
+    from ..library import is_library, load_library
+    from ..store import load
     from ocp.checks import check_real
 
     out = writable_file(args.out, args.force, owned=is_export)
@@ -56,8 +56,8 @@ def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_animate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped animate``: up to three runs of a results file side by side, as a GIF."""
-    from .animation import is_animation, write_gif
-    from .store import load
+    from ..figures.animation import is_animation, write_gif
+    from ..store import load
 
     from ocp.checks import check_int
 

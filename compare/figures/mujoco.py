@@ -6,7 +6,7 @@ against plan (dashed) [N m]; the centre of pressure of the hip's load against th
 and the sole ``±zmp_limit`` [mm]; the joint's velocity, engine against plan [mm/s], where a flat
 line at zero is the joint resting; and the gait drawn from the engine's states (the leg at nine
 times, the foot, the hip's path). Matplotlib's object API, written as a PNG atomically
-(:func:`compare.figures_common.save`).
+(:func:`compare.figures.common.save`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from ocp.mujoco_replay import EngineReplay
 
-from .figures_common import MM, save
+from .common import MM, save
 
 DPI = 110
 

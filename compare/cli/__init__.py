@@ -1,9 +1,9 @@
 """The ``biped`` command: solve, ga, crossval, reproduce, library, calibrate, show, simulate.
 
 :func:`main` is the entry point (``[project.scripts]``); the parser is
-:mod:`compare.command_parser`, the commands :mod:`compare.command_solve` (single problems),
-:mod:`compare.command_studies` (calibration, library, show) and :mod:`compare.simulate_command`,
-what they share :mod:`compare.command_common`.
+:mod:`compare.cli.parser`, the commands :mod:`compare.cli.solve` (single problems),
+:mod:`compare.cli.studies` (calibration, library, show) and :mod:`compare.cli.simulate`,
+what they share :mod:`compare.cli.common`.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ import sys
 import threading
 from collections.abc import Iterator, Sequence
 
-from .command_common import PROGRAM, check_flags
-from .command_errors import CommandError
-from .command_parser import build_parser
+from .common import PROGRAM, check_flags
+from .errors import CommandError
+from .parser import build_parser
 
 __all__ = ["LIBRARIES", "PROGRAM", "build_parser", "main"]
 
@@ -112,7 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as error:
         if _caused_by_interrupt(error):
             return _stopped(terminated)
-        from .workers import MissingExtra
+        from ..workers import MissingExtra
 
         # bad values, missing or unwritable files, an optional extra not installed
         if isinstance(error, (ValueError, OSError, MissingExtra)):
@@ -120,6 +120,3 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         raise
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -18,9 +18,9 @@ from matplotlib.patches import Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from ..atomic import writable_folder
-from ..figures_common import save
-from .result import Calibration
-from .study import pareto_front, stored_observables
+from ..calibration.result import Calibration
+from ..calibration.study import pareto_front, stored_observables
+from .common import save
 
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
 

@@ -5,17 +5,15 @@ collocation dashed). The code reads only the attributes ``robot``, ``runs``, ``c
 ``crossval``, ``sensitivity`` and ``consistent``, so it draws a :class:`compare.Reproduction` and
 a :class:`compare.Results` read back from a file alike; a figure whose data is absent is skipped.
 The figures of a reproduction's consistent part (``consistent_*.png``) carry titles of their own
-that say so and what that problem is (:func:`compare.figures_common.problem_title`). The stick
+that say so and what that problem is (:func:`compare.figures.common.problem_title`). The stick
 figures of the leg and the forces (``gait.png``, ``forces.png``) are drawn by
-:mod:`compare.figures_gait`, the gait library's by :mod:`compare.library.figures`.
+:mod:`compare.figures.gait`, the gait library's by :mod:`compare.figures.library`.
 
 The figures are :class:`matplotlib.figure.Figure` objects drawn with the object API: no pyplot
 state, no figure left open and the user's backend untouched (a notebook's stays as it was); the
 PNG bytes are rendered in memory and written by :func:`compare.atomic.atomic_write_bytes`.
 
->>> import compare, compare.figures
->>> compare.figures.make_figures(compare.load("results.h5"), "figures")   # doctest: +SKIP
-[PosixPath('figures/convergence.png'), PosixPath('figures/torques.png'), ...]
+(:func:`make_figures`, exported by :mod:`compare.figures`).
 """
 
 from __future__ import annotations
@@ -33,15 +31,15 @@ from matplotlib.ticker import PercentFormatter
 
 from ocp.checks import check_int
 
-from .atomic import writable_folder
-from .crossval import CONTACT_FRACTION
-from .figures_common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS,
+from ..atomic import writable_folder
+from ..crossval import CONTACT_FRACTION
+from .common import (COST_COLORS, COST_LABELS, COST_UNITS, METHOD_COLORS,
                              METHOD_LABELS, MM, PAPER, REFERENCE_COLOR, Samples, cost_symbol,
                              figure_legend, finish, intervals, new_figure, plot_pair, problem_of,
                              problem_title, reference_name, run_label, runs_of, sample_runs, save)
-from .figures_gait import WHOLE_FIGURES
-from .library.figures import LIBRARY_FIGURES, library_figures
-from .tables import BASELINE_TEXT, METHODS, height_name
+from .gait import WHOLE_FIGURES
+from .library import LIBRARY_FIGURES, library_figures
+from ..tables import BASELINE_TEXT, METHODS, height_name
 
 __all__ = ["CONSISTENT_FIGURES", "FIGURES", "LIBRARY_FIGURES", "WHOLE_FIGURES",
            "convergence_figure", "energy_bars_figure", "library_figures", "make_figures",

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .atomic import can_write_in, is_read_only
-from .command_errors import CommandError
+from ..atomic import can_write_in, is_read_only
+from .errors import CommandError
 
 PROGRAM = "biped"
 
@@ -53,8 +53,8 @@ def writable_file(value: str | None, force: bool = False,
     tells this tool's files, default :func:`compare.store.written_by_us`)."""
     if value is None:
         return None
-    from .atomic import NotOursToReplace, check_replaceable
-    from .store import fingerprint, written_by_us
+    from ..atomic import NotOursToReplace, check_replaceable
+    from ..store import fingerprint, written_by_us
 
     path = Path(value)
     folder = path.parent if str(path.parent) else Path(".")
@@ -181,9 +181,9 @@ def part_heading(title: str, where: str, runs: dict[tuple[str, str], Any],
 def results_with_walks(file: str, purpose: str) -> Any:
     """The results file ``file`` loaded, or a :class:`CommandError` when it is a library, a
     calibration study or a results file without runs: it holds no walks to ``purpose``."""
-    from .calibration.store import is_calibration_file
-    from .library import is_library
-    from .store import load
+    from ..calibration.store import is_calibration_file
+    from ..library import is_library
+    from ..store import load
 
     kind = ("a calibration study" if is_calibration_file(file) else
             "a gait library" if is_library(file) else None)
@@ -207,7 +207,7 @@ def preset_name(args: argparse.Namespace) -> str:
 def study_of(args: argparse.Namespace):
     """The command's :class:`compare.settings.Study`: its preset (:func:`preset_name`) read
     once, the edge below which every function takes the objects."""
-    from .settings import Study
+    from ..settings import Study
 
     return Study.preset(preset_name(args))
 
@@ -281,7 +281,7 @@ def check_flags(args: argparse.Namespace) -> None:
 def save_results(out: OutFile | None, *items: Any, argv: Sequence[str]) -> None:
     if out is None:
         return
-    from .store import ResultsFileChanged, save
+    from ..store import ResultsFileChanged, save
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ResultsFileChanged)
@@ -299,7 +299,7 @@ def save_results(out: OutFile | None, *items: Any, argv: Sequence[str]) -> None:
 def print_trajectory(name: str, result: Any) -> None:
     from ocp.trajectory import loopholes
 
-    from .crossval import margins
+    from ..crossval import margins
 
     samples = result.sample(2001)
     metric = margins(samples, result.robot)
@@ -320,7 +320,7 @@ def checked_workers(workers: int | None) -> int:
     :data:`compare.workers.MAX_WORKERS`; a :class:`CommandError` naming the flag otherwise."""
     import os
 
-    from .workers import check_workers
+    from ..workers import check_workers
 
     try:
         return check_workers(os.cpu_count() or 1 if workers is None else workers)
@@ -332,7 +332,7 @@ def checked_workers(workers: int | None) -> int:
 def job_bar(description: str, started: float):
     """A progress callback of a job announced step by step: a tqdm bar on a terminal (the
     message as its postfix), else one timed line per message on standard error."""
-    from .progress import update_bar
+    from ..progress import update_bar
 
     with update_bar(description) as show:
         yield show or timed_lines(started)

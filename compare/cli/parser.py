@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import argparse
 
-from .command_common import FORCE_HELP, PROGRAM
-from .command_errors import CommandError
-from .command_solve import command_crossval, command_ga, command_reproduce, command_solve
-from .command_studies import MAX_GRID_POINTS, command_calibrate, command_library, command_show
-from .command_export import command_animate, command_export
-from .version import package_version
-from .command_mujoco import command_mujoco
-from .simulate_command import command_simulate
+from .common import FORCE_HELP, PROGRAM
+from .errors import CommandError
+from .solve import command_crossval, command_ga, command_reproduce, command_solve
+from .show import command_show
+from .studies import MAX_GRID_POINTS, command_calibrate, command_library
+from .export import command_animate, command_export
+from ..version import package_version
+from .mujoco import command_mujoco
+from .simulate import command_simulate
 
 
 class Parser(argparse.ArgumentParser):

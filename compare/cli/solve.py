@@ -1,6 +1,6 @@
 """The ``biped`` commands of single problems: ``solve``, ``ga``, ``crossval`` and ``reproduce``.
 
-Each loads the command's study once (:func:`compare.command_common.study_of`) and hands its
+Each loads the command's study once (:func:`compare.cli.common.study_of`) and hands its
 objects down."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import sys
 import time
 from collections.abc import Sequence
 
-from .atomic import writable_folder
-from .command_common import (PROGRAM, checked_workers, job_bar, print_trajectory, problem_of,
+from ..atomic import writable_folder
+from .common import (PROGRAM, checked_workers, job_bar, print_trajectory, problem_of,
                              save_results, step_and_robot, study_of, writable_file)
 
 
@@ -21,7 +21,7 @@ def command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     out = writable_file(args.out, args.force)
     _, problem = problem_of(args)
-    from .progress import solve_progress
+    from ..progress import solve_progress
 
     with solve_progress("solve"):
         solution = ocp.solve(problem, ocp.DirectCollocation(
@@ -83,7 +83,7 @@ def command_ga(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped crossval``: the GA's optimum checked against gradient-based ones."""
-    from .crossval import crossvalidate, reference_method, summary
+    from ..crossval import crossvalidate, reference_method, summary
 
     out = writable_file(args.out, args.force)
     study = study_of(args)
@@ -99,10 +99,10 @@ def command_crossval(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``biped reproduce``: the comparison, cross-validation, sensitivity, file and figures."""
-    from .reproduction import reproduce
-    from .settings import Study
-    from .tables import refined_text, sensitivity_text, table_text
-    from .workers import open_executor
+    from ..reproduction import reproduce
+    from ..settings import Study
+    from ..tables import refined_text, sensitivity_text, table_text
+    from ..workers import open_executor
 
     out = writable_file(args.out, args.force)
     figures = writable_folder(args.figures, "--figures")
@@ -117,7 +117,7 @@ def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
         result = reproduce(study, seed=args.seed, intervals=args.intervals,
                            with_sensitivity=not args.no_sensitivity and not args.consistent,
                            consistent=consistent, executor=executor, progress=say)
-    from .crossval import summary
+    from ..crossval import summary
 
     parts = [("the paper's problem" if not args.consistent else
               "the physically consistent problem (data/consistent.toml)", result)]
@@ -139,7 +139,7 @@ def command_reproduce(args: argparse.Namespace, argv: Sequence[str]) -> int:
               "constant height), the paper's problem:")
         print(sensitivity_text(result.sensitivity))
     save_results(out, result, argv=argv)
-    from .figures import make_figures
+    from ..figures import make_figures
 
     for path in make_figures(result, figures):
         print(f"wrote {path}")

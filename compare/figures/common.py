@@ -2,8 +2,8 @@
 PNG writer, the titles that say which problem a figure draws.
 
 The figures themselves live in :mod:`compare.figures` (the paper's, Figs. 6–11, and the
-sensitivity study), :mod:`compare.figures_gait` (the leg's stick figures and the forces),
-:mod:`compare.library.figures` (the gait library) and :mod:`compare.calibration.figures`.
+sensitivity study), :mod:`compare.figures.gait` (the leg's stick figures and the forces),
+:mod:`compare.figures.library` (the gait library) and :mod:`compare.figures.calibration`.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from .atomic import atomic_write_bytes
-from .tables import METHODS, height_name
+from ..atomic import atomic_write_bytes
+from ..tables import METHODS, height_name
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""

@@ -9,9 +9,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .command_common import (chosen_runs, figure_file, part_heading, problem_title,
+from .common import (chosen_runs, figure_file, part_heading, problem_title,
                              results_with_walks, wrapped)
-from .command_errors import CommandError
+from .errors import CommandError
 
 SIMULATE_COLUMNS = (
     ("run", 28, "METHOD/NAME: ga (the paper's GA) or collocation; energy = min CE, torque_change "
@@ -121,7 +121,7 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     import ocp
 
-    from .progress import progress_bar
+    from ..progress import progress_bar
 
     figure = figure_file(args.figure)
     results = results_with_walks(args.file, "simulate")
@@ -158,7 +158,7 @@ def command_simulate(args: argparse.Namespace, argv: Sequence[str]) -> int:
                   f"{left:>14} {lost:>17}{failed}")
         print(_simulate_summary(part))
     if figure is not None:
-        from .figures_simulate import SimulatedProblem, write_simulation_figure
+        from ..figures.simulation import SimulatedProblem, write_simulation_figure
 
         problems = [SimulatedProblem(f"{part.title} ({part.where})", part.simulations)
                     for part in parts]

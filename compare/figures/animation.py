@@ -119,7 +119,7 @@ def write_gif(path: str | os.PathLike, walks: Sequence[tuple[str, Any]], *,
               frames: int = FRAMES, overwrite: bool = False) -> Path:
     """:func:`walk_gif` written to ``path`` atomically; an existing file only if this tool wrote
     it (:func:`is_animation`) or with ``overwrite`` (:func:`compare.atomic.check_replaceable`)."""
-    from .atomic import atomic_write_bytes, check_replaceable
+    from ..atomic import atomic_write_bytes, check_replaceable
 
     target = check_replaceable(path, is_animation, overwrite=overwrite, name="path")
     return atomic_write_bytes(target, walk_gif(walks, frames))

@@ -23,10 +23,10 @@ from matplotlib.figure import Figure
 
 from ocp.model import STATE, for_robot
 
-from .figures_common import (COST_COLORS, COST_LABELS, METHOD_LABELS, METHOD_LINES, MM,
+from .common import (COST_COLORS, COST_LABELS, METHOD_LABELS, METHOD_LINES, MM,
                              PAPER, figure_legend, finish, intervals, new_figure, problem_of,
                              run_label, runs_of)
-from .tables import METHODS
+from ..tables import METHODS
 
 SNAPSHOTS = 9
 """Stick figures per step in ``gait.png``, at equal time spacing from ``t = 0`` to ``T``."""

@@ -24,7 +24,7 @@ from matplotlib.text import Text
 from matplotlib.ticker import LogLocator
 
 from ..atomic import writable_folder
-from ..figures_common import (COST_LABELS, COST_UNITS, MM, cost_symbol, new_figure, save,
+from .common import (COST_LABELS, COST_UNITS, MM, cost_symbol, new_figure, save,
                               text_color_on)
 
 LOG_SPAN = 100.0

@@ -106,14 +106,15 @@ def seeds(step: ocp.Step, robot: ocp.Robot, count: int, refine: bool) -> None:
     print(f"{'seed':>4} {'best J_CE':>10} {'gen<=1%':>7} {'evals':>5} {'max|zmp| mm':>11} "
           f"{'success':>7}" + (f" {'refined J':>10} {'GA above':>8} {'Ipopt status':>27} "
                                f"{'time s':>6}" if refine else ""))
+    settings = ga.GASettings.preset("paper")
     for seed in range(count):
-        result = ga.optimize(ocp.Problem(robot, step, "energy"), seed=seed)
+        result = ga.optimize(ocp.Problem(robot, step, "energy"), settings, seed=seed)
         zmp = np.max(np.abs(result.sample(2001)["zmp"])) * 1e3
         line = (f"{seed:>4} {result.energy:>10.5f} {result.converged_generation():>7} "
                 f"{result.evaluations:>5} {zmp:>11.2f} {str(result.success):>7}")
         row = [result.energy, result.converged_generation()]
         if refine:
-            local = ga.refine_genes(result)
+            local = ga.refine_genes(result, settings)
             line += (f" {local.objective:>10.5f} {result.energy / local.objective - 1:>8.1%} "
                      f"{local.status:>27} {local.solve_time:>6.1f}")
             row.append(local.objective)

@@ -47,12 +47,13 @@ def main() -> None:
           f"{'ok':<5} {'rnd':>3} {'iter':>5} {'phases':<22} {'max g':>9} {'GA s':>6} "
           f"{'refine s':>8}")
     refined, times = [], []
+    ga_settings = ga.GASettings.preset(args.preset)
     for seed in args.seeds:
         began = time.perf_counter()
-        best = ga.optimize(ocp.Problem.preset(args.preset, robot=robot, step=step, friction_sign="exact" if exact else "smooth"), ga.GASettings.preset(args.preset), seed=seed)
+        best = ga.optimize(ocp.Problem.preset(args.preset, robot=robot, step=step, friction_sign="exact" if exact else "smooth"), ga_settings, seed=seed)
         ga_time = time.perf_counter() - began
         began = time.perf_counter()
-        local = ga.refine_genes(best)
+        local = ga.refine_genes(best, ga_settings)
         refine_time = time.perf_counter() - began
         switch_times, signs = phases(polynomials(local.genes, step,
                                                  best.periodic_vertical_velocity),

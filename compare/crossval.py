@@ -312,7 +312,7 @@ def crossvalidate(step: ocp.Step, robot: ocp.Robot, cost: str = "energy", *, see
         "free": margins(free.sample(samples), robot),
     }
     order_ok, message = order_message(values)
-    tolerance = float(study.ga.refinement["refine_tolerance"])
+    tolerance = study.ga.refinement.refine_tolerance
     if free.violations:
         worst = max(free.violations, key=free.violations.get)
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "

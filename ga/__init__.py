@@ -5,7 +5,7 @@
 >>> best.energy, best.success, best.history.shape                    # doctest: +SKIP
 >>> state, jerk = best.states_at([0.0, 0.4, 0.8])                    # (6, 3), (2, 3)
 >>> samples = best.sample(2001)                                      # t, x, y, ..., zmp
->>> local = ga.refine_genes(best)                                        # Ipopt from the GA's best
+>>> local = ga.refine_genes(best, ga.GASettings.preset("paper"))     # Ipopt from the GA's best
 >>> peer = ga.optimize_cmaes(best.problem, evaluations=best.evaluations)       # CMA-ES
 
 The engine, the operators and the fitness internals stay in their modules (``ga.engine``,
@@ -20,11 +20,11 @@ from .quadrature import QuadratureRule
 from .result import Result
 from .schedule import Schedule
 from .selection import NormalizedGeometric
-from .settings import GASettings
+from .settings import GASettings, RefinementSettings
 
 __all__ = [
     "GENE_NAMES", "GENE_UNITS", "GASettings", "GeneBounds", "GeneRefinement",
-    "NormalizedGeometric", "QuadratureRule", "Result", "Schedule", "optimize", "optimize_cmaes",
-    "refine_genes",
+    "NormalizedGeometric", "QuadratureRule", "RefinementSettings", "Result", "Schedule", "optimize",
+    "optimize_cmaes", "refine_genes",
 ]
 """The public names; the engine, operators, fitness and kernel are reached by their modules."""

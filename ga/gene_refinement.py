@@ -8,10 +8,10 @@ GA's) are solved symbolically (``casadi.solve`` on the same conditions as
 ``0, T, t_s ± Δ_s, t_s`` and Gauss-Legendre points, now functions of the variables, with
 ``q(t_s) = 0`` imposed and the break points kept in order), and the path constraints of
 ``ocp.CONSTRAINTS`` are imposed exactly on ``refine_constraint_points`` equally spaced times
-instead of penalized (:mod:`ga.smooth_refinement`). Derivatives are exact (SX graph, Ipopt with
-the exact Hessian). Each NLP, smooth or with the exact sign, is solved on a working set of its
-grid first (:func:`_exchange`, :mod:`ga.working_set`, docs/model.md §12): the result is a KKT
-point of the full grid's NLP.
+instead of penalized (:class:`ga.smooth_refinement.SmoothNLP`). Derivatives are exact (SX
+graph, Ipopt with the exact Hessian). Each NLP, smooth or with the exact sign, is a
+:class:`ga.working_set.RefinementNLP`, solved on a working set of its grid first
+(:func:`_exchange`, docs/model.md §12): the result is a KKT point of the full grid's NLP.
 
 If the switch structure at the optimum differs from the start's (a switch appeared, vanished or
 two break points met), the NLP is rebuilt from there, up to ``refine_rounds`` times. The reported
@@ -32,14 +32,13 @@ the same genes, which takes ``sgn`` of the creep's dips of ~1e-8 m/s where its g
 (``|v|`` within the band everywhere, e.g. the paper's friction argument at a constant height)
 is one phase of sign 0: no friction acts.
 
-Why not the smooth NLP with the result re-evaluated by ``sgn``, as before: on the consistent
-problem its last stages (``tanh(v / 1e-3)`` while the optimum creeps at ``v ≈ 0``) made Ipopt
-fall into its restoration phase, at seconds per iteration, until the CPU cap (the GA's best,
-seed 0: 0.2235 → 0.2019 in 156 s, ``Maximum_CpuTime_Exceeded``); the phase NLP reaches 0.1211 in
-13 s, verified. It is a local method from the start's phase order: on the paper's preset with
-``exact_sign`` (a short run, seed 0) it ends at 0.1322 where the smooth NLP's genes score 0.1008
-by ``sgn`` (another local optimum, reached through the smoothing). ``J_TC`` keeps the smooth NLP
-and is always smooth (docs/model.md §3).
+Why the phase NLP and not the smooth NLP with its result re-evaluated by ``sgn``: on the
+consistent problem the smooth NLP's last stages (``tanh(v / 1e-3)`` while the optimum creeps at
+``v ≈ 0``) leave the switch equations and send Ipopt into its restoration phase, at seconds per
+iteration, until :data:`MAX_CPU_TIME` (docs/model.md §12). The phase NLP is a local method from
+the start's phase order: on the paper's problem with ``exact_sign`` it can end above the ``sgn``
+score of the smooth NLP's genes (another local optimum, reached through the smoothing).
+``J_TC`` keeps the smooth NLP and is always smooth (docs/model.md §3).
 """
 
 from __future__ import annotations
@@ -47,9 +46,8 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
-import casadi as ca
 import numpy as np
 
 from ocp import ipopt
@@ -57,14 +55,13 @@ from ocp.model import friction_acts, imposed_constraints
 from ocp.parameters import check_problem, cost_weights, objective_of
 
 from .fitness import Fitness, dense_constraints
-from . import smooth_refinement as smooth_nlp
 from .genes import polynomials, y_degree
-from .phase_refinement import (DETECT_SAMPLES, grid_rows, grid_series, phase_energy, phase_nlp,
-                               phase_parameters, phases, screened_graph)
+from .phase_refinement import DETECT_SAMPLES, PhaseNLP, phase_energy, phase_parameters, phases
 from .quadrature import QuadratureRule, switch_slots
 from .result import Result
-from .settings import GASettings
-from .working_set import Series, dropped_violation, select, slot_fractions
+from .settings import GASettings, RefinementSettings
+from .smooth_refinement import SmoothNLP, structure
+from .working_set import RefinementNLP, dropped_violation, select, slot_fractions
 
 ACCEPTED = (ipopt.SUCCESS, "Solved_To_Acceptable_Level")
 """Ipopt statuses whose point is kept (a failed round leaves the genes where they were)."""
@@ -99,8 +96,8 @@ in the working set for the rounds after."""
 MAX_CPU_TIME = 60.0
 """Ipopt's ``max_cpu_time`` per solve [s], a guard only: a solve of these NLPs takes a few
 seconds, but one that enters Ipopt's restoration phase can make MUMPS reallocate its workspace at
-every iteration, and then runs for hours (seen on the consistent problem with the quartic ``y``:
-over 10 minutes for one solve). That solve ends with ``Maximum_CpuTime_Exceeded`` and its round
+every iteration, and then runs for hours (the consistent problem with the quartic ``y``). That
+solve ends with ``Maximum_CpuTime_Exceeded`` and its round
 keeps the genes it started from. ``ipopt_options={"max_cpu_time": ...}`` overrides it."""
 
 
@@ -202,22 +199,21 @@ def _solve(solver: Any, inequalities: int, total: int, genes: np.ndarray, bounds
     return solution, stats, time.perf_counter() - began
 
 
-def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
-              full: Callable[[], tuple[Any, int, int]], rows_of: ca.Function,
-              series: list[Series], options: tuple[tuple[str, Any], ...], genes: np.ndarray,
+def _exchange(nlp: RefinementNLP, options: tuple[tuple[str, Any], ...], genes: np.ndarray,
               bounds: Any, switch_times: np.ndarray, window: tuple[float, float],
               parameters: np.ndarray, ipopt_options: Mapping[str, Any] | None
               ) -> tuple[Any, dict[str, Any], float]:
     """A refinement NLP solved on a working set of its grid (the exchange method,
-    :mod:`ga.working_set`): ``screened(capacity)`` (the NLP on ``capacity`` slots per series of
-    ``series``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and ``switch_times``, again
-    with the grid rows (``rows_of(w, p)``) that exceed the imposed ones added, until none
-    does; ``full()``, the full grid's solver, from where that stops after
-    :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a round fails (a
-    failed first round is solved again first, with :data:`EXCHANGE_MU_INIT`). When
-    a series' kept and added points outgrow the slots, every series gets twice as many (another
-    build of the screened NLP). Returns as :func:`_solve`, the iterations and wall time of
-    every solve summed."""
+    :mod:`ga.working_set`): ``nlp.screened(capacity)`` (the NLP on ``capacity`` slots per
+    series of ``nlp.series()``) on :data:`WORKING_SET_SLOTS` slots, from ``genes`` and
+    ``switch_times``, again with the grid rows (``nlp.grid_rows()``) that exceed the imposed
+    ones added, until none does; the full grid's solver (``nlp.solver(options)``) from where
+    that stops after :data:`EXCHANGE_ROUNDS` rounds, or from the last round's optimum when a
+    round fails (a failed first round is solved again first, with :data:`EXCHANGE_MU_INIT`).
+    When a series' kept and added points outgrow the slots, every series gets twice as many
+    (another build of the screened NLP). Returns as :func:`_solve`, the iterations and wall
+    time of every solve summed."""
+    rows_of, series = nlp.grid_rows(), nlp.series()
     free_count = int(bounds.free.sum())
     values = np.asarray(rows_of(_start(genes, bounds, switch_times, window)[0],
                                 parameters)).ravel()
@@ -230,14 +226,14 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
     # is a failed first round worth solving again with the wider one
     retry = not own_barrier and dict(options).get("ipopt.mu_strategy", "monotone") == "monotone"
     for round_ in range(EXCHANGE_ROUNDS):
-        nlp, inequalities, total = screened(capacity)
+        screened, inequalities, total = nlp.screened(capacity)
         # a later round starts where the rows just added are violated: a wider barrier
         later = round_ > 0 and not own_barrier
         round_options = {**dict(options), **({"ipopt.mu_init": EXCHANGE_MU_INIT} if later
                                              else {})}
         solution, stats, elapsed = _solve(
-            nlp.solver(round_options), inequalities, total, genes, bounds, switch_times, window,
-            np.concatenate([parameters, slot_fractions(series, chosen)]), ipopt_options)
+            screened.solver(round_options), inequalities, total, genes, bounds, switch_times,
+            window, np.concatenate([parameters, slot_fractions(series, chosen)]), ipopt_options)
         iterations += int(stats["iter_count"])
         elapsed_total += elapsed
         if stats["return_status"] not in ACCEPTED:
@@ -257,7 +253,7 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
         while capacity < max(f.size for f in forced):
             capacity *= 2       # the kept rows only grow: the rounds cannot cycle
         chosen = select(values, series, capacity, forced)
-    solver, inequalities, total = full()
+    solver, inequalities, total = nlp.solver(options)
     solution, stats, elapsed = _solve(solver, inequalities, total, genes, bounds, switch_times,
                                       window, parameters, ipopt_options)
     return (solution, {**stats, "iter_count": iterations + int(stats["iter_count"])},
@@ -265,7 +261,11 @@ def _exchange(screened: Callable[[int], tuple[ipopt.SharedNLP, int, int]],
 
 
 @dataclass(frozen=True)
-class _PhaseRounds:
+class _Rounds:
+    """The NLPs solved from a start: the genes of the last accepted solution (the start's if
+    none), the last status, ``J`` as the last accepted NLP computed it, the iterations, NLPs
+    and solve time summed, and whether the solution's friction signs are its own."""
+
     genes: np.ndarray
     status: str
     nlp_objective: float
@@ -275,9 +275,74 @@ class _PhaseRounds:
     verified: bool
 
 
+def _solver_options(refinement: RefinementSettings, ipopt_options: Mapping[str, Any] | None
+                    ) -> tuple[tuple[str, Any], ...]:
+    """The ``nlpsol`` options of every solve, sorted: quiet, the refinement's iteration limit
+    and tolerance, :data:`MAX_CPU_TIME`, a warm start, then ``ipopt_options``. The GA's best
+    often sits on gene bounds: the interior point method starts there, not pushed inward, and
+    with a small barrier."""
+    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+               "ipopt.max_iter": refinement.refine_max_iter,
+               "ipopt.tol": refinement.refine_ipopt_tol, "ipopt.mu_init": 1e-6,
+               "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9,
+               "ipopt.max_cpu_time": MAX_CPU_TIME}
+    options.update({(k if "." in k or k == "print_time" else f"ipopt.{k}"): v
+                    for k, v in (ipopt_options or {}).items()})
+    return tuple(sorted(options.items()))
+
+
+def _accepted_genes(solution: Any, bounds: Any) -> np.ndarray:
+    """The full genes of a solution; Ipopt relaxes bounds by ~1e-8: clipped back into the
+    gene box."""
+    free = np.asarray(solution["x"]).ravel()[:int(bounds.free.sum())]
+    return np.clip(bounds.expand(free), bounds.lower, bounds.upper)
+
+
+def _smooth_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureRule,
+                   refinement: RefinementSettings, options: tuple[tuple[str, Any], ...],
+                   ipopt_options: Mapping[str, Any] | None, scale: float) -> _Rounds:
+    """The smooth NLP (``tanh(v / ε)``, ga/smooth_refinement.py) from ``genes`` over the ``ε``
+    continuation: per stage, up to ``refine_rounds`` NLPs, a new one where the switch
+    structure changed. Its friction signs are its own (``verified``)."""
+    step, robot, bounds = start.step, start.robot, start.bounds
+    periodic = bool(start.periodic_vertical_velocity)
+    free = tuple(bool(f) for f in bounds.free)
+    target = robot.friction_smoothing
+    stages = [float(e) for e in refinement.refine_continuation if e > target] + [target]
+    if not friction_acts(robot):
+        stages = [target]
+    status, nlp_objective, iterations, rounds, solve_time = "not run", float("nan"), 0, 0, 0.0
+    slots = switch_slots(robot.friction, y_degree(periodic))
+    constraints = imposed_constraints(robot)
+    margin = rule.max_window * step.duration
+    window = (-margin, step.duration + margin)
+    for epsilon in stages:
+        parameters = phase_parameters(scale, robot.replace(friction_smoothing=epsilon),
+                                      bounds.lower, bounds.free)
+        used, order, switch_times = structure(polynomials(genes, step, periodic),
+                                              robot.friction, rule, epsilon)
+        for _ in range(refinement.refine_rounds):
+            nlp = SmoothNLP(step, robot.friction, cost, rule, free, used, order,
+                            refinement.refine_constraint_points, constraints, periodic)
+            solution, stats, elapsed = _exchange(nlp, options, genes, bounds, switch_times,
+                                                 window, parameters, ipopt_options)
+            solve_time += elapsed
+            status, rounds = stats["return_status"], rounds + 1
+            iterations += int(stats["iter_count"])
+            if status in ACCEPTED:
+                genes = _accepted_genes(solution, bounds)
+                nlp_objective = float(solution["f"]) / scale
+            now_used, now_order, now_times = structure(polynomials(genes, step, periodic),
+                                                       robot.friction, rule, epsilon)
+            if (now_used, now_order) == (used, order) or slots == 0:
+                break
+            used, order, switch_times = now_used, now_order, now_times
+    return _Rounds(genes, status, nlp_objective, iterations, rounds, solve_time, True)
+
+
 def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureRule,
-                  config: Mapping[str, Any], options: tuple[tuple[str, Any], ...],
-                  ipopt_options: Mapping[str, Any] | None, scale: float) -> _PhaseRounds:
+                  refinement: RefinementSettings, options: tuple[tuple[str, Any], ...],
+                  ipopt_options: Mapping[str, Any] | None, scale: float) -> _Rounds:
     """The exact-sign ``J_CE`` over phases of fixed friction sign from ``genes``, with switch
     detection between rounds (ga/phase_refinement.py); ``verified``: the last solution's own
     phases are the ones it was solved with."""
@@ -285,16 +350,15 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
     periodic = bool(start.periodic_vertical_velocity)
     free = tuple(bool(f) for f in bounds.free)
     parameters = phase_parameters(scale, robot, bounds.lower, bounds.free)
-    free_count = int(bounds.free.sum())
-    points, constraints = int(config["refine_constraint_points"]), imposed_constraints(robot)
+    constraints = imposed_constraints(robot)
     status, nlp_objective, iterations, rounds, solve_time = "not run", float("nan"), 0, 0, 0.0
     signs: tuple[int, ...] | None = None
-    for _ in range(int(config["refine_rounds"]) + 1):
+    for _ in range(refinement.refine_rounds + 1):
         # Switch detection: the phases of the current genes on a dense grid. When they are the
         # ones just solved, the solution's fixed signs are its friction's own signs.
         switch_times, detected = phases(polynomials(genes, step, periodic), robot,
                                         DETECT_SAMPLES)
-        if detected == signs or rounds == int(config["refine_rounds"]):
+        if detected == signs or rounds == refinement.refine_rounds:
             break
         signs = detected
         # Ipopt's monotone barrier from the start's warm point; where its line search stalls
@@ -303,16 +367,11 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         if "ipopt.mu_strategy" not in dict(options):
             attempts.append(tuple(sorted({**dict(options),
                                           "ipopt.mu_strategy": "adaptive"}.items())))
-        structure = (step, robot.friction, cost, rule.points, free, signs, points)
+        nlp = PhaseNLP(step, robot.friction, cost, rule.points, free, signs,
+                       refinement.refine_constraint_points, constraints, periodic)
         for attempt in attempts:
-            solution, stats, elapsed = _exchange(
-                lambda capacity, structure=structure: screened_graph(*structure, capacity,
-                                                                     constraints, periodic),
-                lambda structure=structure, attempt=attempt: phase_nlp(*structure, attempt,
-                                                                       constraints, periodic),
-                grid_rows(*structure, constraints, periodic),
-                grid_series(signs, points, len(constraints)), attempt, genes, bounds,
-                switch_times, (0.0, step.duration), parameters, ipopt_options)
+            solution, stats, elapsed = _exchange(nlp, attempt, genes, bounds, switch_times,
+                                                 (0.0, step.duration), parameters, ipopt_options)
             solve_time += elapsed
             iterations += int(stats["iter_count"])
             status = stats["return_status"]
@@ -321,14 +380,51 @@ def _phase_rounds(genes: np.ndarray, start: Result, cost: str, rule: QuadratureR
         rounds += 1
         if status not in ACCEPTED:
             break
-        genes = np.clip(bounds.expand(np.asarray(solution["x"]).ravel()[:free_count]),
-                        bounds.lower, bounds.upper)
+        genes = _accepted_genes(solution, bounds)
         nlp_objective = float(solution["f"]) / scale
-    return _PhaseRounds(genes, status, nlp_objective, iterations, rounds, solve_time,
-                        status in ACCEPTED and detected == signs)
+    return _Rounds(genes, status, nlp_objective, iterations, rounds, solve_time,
+                   status in ACCEPTED and detected == signs)
 
 
-def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str | None = None,
+def _checked(start: Result, settings: GASettings, cost: str | None,
+             ipopt_options: Mapping[str, Any] | None) -> tuple[str, dict[str, Any]]:
+    """The cost and the Ipopt options of the refinement of ``start`` with ``settings``, the
+    four checked (see :func:`refine_genes`)."""
+    if not isinstance(start, Result):
+        raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
+    if start.terms:
+        raise ValueError(f"start = a result with the problem's own cost or path constraints "
+                         f"({start.cost!r}, {start.terms.constraint_names}) is not allowed: the "
+                         f"gene refinement minimizes the model's J_CE or J_TC only")
+    cost = start.cost if cost is None else cost
+    check_problem(start.step, start.robot, cost, start.height)
+    ipopt_options = ipopt.check_options(ipopt_options)
+    if not isinstance(settings, GASettings):
+        raise ValueError(f"settings = {settings!r} is not allowed: pass a ga.GASettings (those "
+                         f"the GA ran with)")
+    if cost_weights(cost)[1]:
+        where = "ga.refine_genes of a cost with J_TC"
+        settings.require_integral_torque_change(where)
+        start.require_integral_torque_change("start", where)
+    return cost, ipopt_options
+
+
+def _objective(fitness: Fitness, genes: np.ndarray, phased: bool) -> float:
+    """``J`` of the fitness's cost at ``genes``: the exact-friction problem's ``J_CE`` (the
+    phase's sign also where the walk creeps) where ``phased``, else the GA's fitness."""
+    if phased:
+        return phase_energy(genes, fitness.step, fitness.robot,
+                            fitness.periodic_vertical_velocity)[0]
+    return _fitness_objective(fitness, genes)
+
+
+def _fitness_objective(fitness: Fitness, genes: np.ndarray) -> float:
+    """``J`` of the fitness's cost at ``genes`` by the GA's fitness (penalty excluded)."""
+    values = fitness(genes[None, :])
+    return float(objective_of(fitness.cost, values.energy, values.torque_change)[0])
+
+
+def refine_genes(start: Result, settings: GASettings, *, cost: str | None = None,
                  ipopt_options: Mapping[str, Any] | None = None) -> GeneRefinement:
     """Refine a GA result with Ipopt over the same evolved genes, model and quadrature.
 
@@ -339,10 +435,9 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
         bounds (fixed genes stay fixed), cost and polynomial class (the quartic ``y`` if
         ``start.periodic_vertical_velocity``) define the NLP; ``J`` is reported with the
         start's sign (``sgn`` in ``J_CE`` if ``start.exact_sign``, see the module's docstring).
-    settings : GASettings, optional
-        The quadrature rule, the penalty, the dense check and the refinement's settings
-        (``settings.refinement``); default ``GASettings.preset(start.preset)``, those the GA
-        ran with.
+    settings : GASettings
+        The settings the GA ran with: the quadrature rule, the penalty, the dense check and
+        the refinement's settings (``settings.refinement``).
     cost : {"energy", "torque_change"}, optional
         Cost to minimize; default ``start.cost``.
     ipopt_options : mapping, optional
@@ -358,121 +453,39 @@ def refine_genes(start: Result, settings: GASettings | None = None, *, cost: str
     ------
     ValueError
         ``start`` is not a :class:`ga.Result` or has the problem's own terms
-        (:mod:`ocp.terms`), ``cost`` is unknown, Ipopt rejects an option, or
-        no preset of that name is in ``data/``.
+        (:mod:`ocp.terms`), ``cost`` is unknown, ``settings`` is not a :class:`ga.GASettings`,
+        a cost with ``J_TC`` meets a finite-difference ``J_TC`` (in ``settings`` or in the
+        start), or Ipopt rejects an option.
     """
-    if not isinstance(start, Result):
-        raise ValueError(f"start = {start!r} is not allowed: pass a ga.Result (ga.optimize)")
-    if start.terms:
-        raise ValueError(f"start = a result with the problem's own cost or path constraints "
-                         f"({start.cost!r}, {start.terms.constraint_names}) is not allowed: the "
-                         f"gene refinement minimizes the model's J_CE or J_TC only")
-    cost = start.cost if cost is None else cost
-    check_problem(start.step, start.robot, cost, start.height)
-    ipopt_options = ipopt.check_options(ipopt_options)
-    settings = GASettings.preset(start.preset) if settings is None else settings
-    if not isinstance(settings, GASettings):
-        raise ValueError(f"settings = {settings!r} is not allowed: pass a ga.GASettings or None")
-    if cost_weights(cost)[1]:
-        where = "ga.refine_genes of a cost with J_TC"
-        settings.require_integral_torque_change(where)
-        start.require_integral_torque_change("start", where)
-    config = {**settings.refinement, "dense_check": settings.dense_check}
-    step, robot, bounds = start.step, start.robot, start.bounds
+    cost, ipopt_options = _checked(start, settings, cost, ipopt_options)
+    step, robot, refinement = start.step, start.robot, settings.refinement
     periodic, exact_sign = bool(start.periodic_vertical_velocity), bool(start.exact_sign)
-    rule = settings.quadrature
-    fitness = Fitness(step, robot, cost, rule, settings.penalty, exact_sign, periodic)
-    # The GA's best often sits on gene bounds: start the interior point method there, not pushed
-    # inward, and with a small barrier (a warm start).
-    options = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-               "ipopt.max_iter": int(config["refine_max_iter"]),
-               "ipopt.tol": float(config["refine_ipopt_tol"]), "ipopt.mu_init": 1e-6,
-               "ipopt.bound_push": 1e-9, "ipopt.bound_frac": 1e-9,
-               "ipopt.max_cpu_time": MAX_CPU_TIME}
-    options.update({(k if "." in k or k == "print_time" else f"ipopt.{k}"): v
-                    for k, v in (ipopt_options or {}).items()})
-    frozen_options = tuple(sorted(options.items()))
-    free = tuple(bool(f) for f in bounds.free)
-
+    fitness = Fitness(step, robot, cost, settings.quadrature, settings.penalty, exact_sign,
+                      periodic)
     phased = exact_sign and cost == "energy" and robot.friction != "none" \
         and robot.friction_force > 0
-
-    def fitness_of(genes: np.ndarray) -> float:
-        values = fitness(genes[None, :])
-        return float(objective_of(cost, values.energy, values.torque_change)[0])
-
-    def objective_at(genes: np.ndarray) -> float:
-        # the exact-friction problem's J_CE: the phase's sign also where the walk creeps
-        return phase_energy(genes, step, robot, periodic)[0] if phased else fitness_of(genes)
-
-    def structure_at(genes: np.ndarray, epsilon: float) -> tuple[Any, ...]:
-        return smooth_nlp.structure(polynomials(genes, step, periodic), robot.friction, rule, epsilon)
-
-    genes = start.genes.copy()
-    start_objective = objective_at(genes)
+    start_objective = _objective(fitness, start.genes, phased)
     # The NLP's scale: the smooth J at the start (the phase NLP's too, for one scale per start).
-    smooth = dataclasses.replace(fitness, exact_sign=False)(genes[None, :])
-    smooth_start = (float(objective_of(cost, smooth.energy, smooth.torque_change)[0])
-                    if exact_sign else start_objective)
+    smooth_start = (_fitness_objective(dataclasses.replace(fitness, exact_sign=False),
+                                       start.genes) if exact_sign else start_objective)
     scale = 1.0 / max(smooth_start, 1e-12)
-    target = robot.friction_smoothing
-    stages = [float(e) for e in config["refine_continuation"] if e > target] + [target]
-    if not friction_acts(robot):
-        stages = [target]
-    iterations, rounds, solve_time = 0, 0, 0.0
-    status, nlp_objective = "not run", float("nan")
-    slots = switch_slots(robot.friction, y_degree(periodic))
-    points, constraints = int(config["refine_constraint_points"]), imposed_constraints(robot)
-    margin = rule.max_window * step.duration
-    if phased:  # no ε: the exact phases only (ga/phase_refinement.py)
-        stages = []
-    for epsilon in stages:
-        stage_robot = robot.replace(friction_smoothing=epsilon)
-        parameters = phase_parameters(scale, stage_robot, bounds.lower, bounds.free)
-        structure = structure_at(genes, epsilon)
-        for _ in range(int(config["refine_rounds"])):
-            used, order, switch_times = structure
-            key = (step, robot.friction, cost, rule, free, used, order, points)
-            solution, stats, elapsed = _exchange(
-                lambda capacity, key=key: smooth_nlp.screened_graph(*key, capacity, constraints,
-                                                                    periodic),
-                lambda key=key: smooth_nlp.nlp(*key, frozen_options, constraints, periodic),
-                smooth_nlp.grid_rows(*key, constraints, periodic),
-                smooth_nlp.grid_series(points, len(constraints)), frozen_options, genes, bounds,
-                switch_times, (-margin, step.duration + margin), parameters, ipopt_options)
-            solve_time += elapsed
-            status, rounds = stats["return_status"], rounds + 1
-            iterations += int(stats["iter_count"])
-            # Ipopt relaxes bounds by ~1e-8: clip back into the gene box.
-            candidate = np.clip(bounds.expand(np.asarray(solution["x"]).ravel()[
-                : int(bounds.free.sum())]), bounds.lower, bounds.upper)
-            if status in ACCEPTED:
-                genes = candidate
-                nlp_objective = float(solution["f"]) / scale
-            new_structure = structure_at(genes, epsilon)
-            if new_structure[:2] == structure[:2] or slots == 0:
-                break
-            structure = new_structure
-    verified = True   # the smooth NLP's sign is its own
-    if phased:        # (no smooth stage ran)
-        phase = _phase_rounds(genes, start, cost, rule, config, frozen_options, ipopt_options,
-                              scale)
-        genes, status, iterations = phase.genes, phase.status, iterations + phase.iterations
-        rounds, solve_time = rounds + phase.rounds, solve_time + phase.solve_time
-        nlp_objective, verified = phase.nlp_objective, phase.verified
+    solve = _phase_rounds if phased else _smooth_rounds   # no ε with the exact phases
+    done = solve(start.genes.copy(), start, cost, settings.quadrature, refinement,
+                 _solver_options(refinement, ipopt_options), ipopt_options, scale)
+    genes = done.genes
     values = fitness(genes[None, :])
-    objective = objective_at(genes)
-    constraint_max = dense_constraints(genes, step, robot, int(config["dense_check"]),
-                                       periodic, exact_sign=phased)[0]
+    objective = _objective(fitness, genes, phased)
+    constraint_max = dense_constraints(genes, step, robot, settings.dense_check, periodic,
+                                       exact_sign=phased)[0]
     return GeneRefinement(
         genes=genes, cost=cost, objective=objective, start_objective=start_objective,
         energy=objective if phased else float(values.energy[0]),
         torque_change=float(values.torque_change[0]),
-        nlp_objective=nlp_objective, status=status,
-        success=bool(status == ipopt.SUCCESS and verified
-                     and np.all(constraint_max <= float(config["refine_tolerance"]))),
-        iterations=iterations, rounds=rounds, constraint_max=constraint_max,
-        solve_time=solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
+        nlp_objective=done.nlp_objective, status=done.status,
+        success=bool(done.status == ipopt.SUCCESS and done.verified
+                     and np.all(constraint_max <= refinement.refine_tolerance)),
+        iterations=done.iterations, rounds=done.rounds, constraint_max=constraint_max,
+        solve_time=done.solve_time, exact_sign=exact_sign, periodic_vertical_velocity=periodic,
         fitness_objective=float(objective_of(cost, values.energy, values.torque_change)[0]))
 
 

@@ -17,10 +17,9 @@ elements with switch detection (docs/model.md §10) carried over to the gene spa
 - the path constraints (with the phase's sign in the motor torque) hold on points spread over
   every phase, as many in all as ``[ga] refine_constraint_points``.
 
-That grid's NLP is :func:`phase_graph`; :func:`screened_graph` is the same NLP on a working set
-of its grid points (slots whose phase fractions are parameters), which ``ga.refine_genes``
-solves first (:mod:`ga.working_set`, docs/model.md §12); :func:`grid_rows` evaluates the full
-grid's rows to choose and check the working set.
+That grid's NLP is :class:`PhaseNLP`, also on a working set of its grid points (slots whose
+phase fractions are parameters), which ``ga.refine_genes`` solves first (:mod:`ga.working_set`,
+docs/model.md §12).
 
 No ``ε`` enters: there is no smoothing to continue from, and no stiffness (docs/model.md §12
 says why the smooth continuation is not used here). A switch that reaches ``0`` or ``T``, or
@@ -30,6 +29,7 @@ two that meet, leave the phase structure: the round is then solved again without
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -43,7 +43,7 @@ from ocp.parameters import ROBOT_PARAMETERS, Step
 from .fitness import evaluate_model
 from .genes import Polynomials, interpolation_conditions, polynomials
 from .quadrature import friction_argument, gauss_legendre
-from .working_set import Series, slot_counts
+from .working_set import RefinementNLP, Series, grid_rows_function, slot_counts
 
 DETECT_SAMPLES = 20000
 """Cells of the grid on which the phases of a gene vector are detected (:func:`phases`)."""
@@ -231,23 +231,78 @@ def constraint_points_per_phase(total: int, phases_: int) -> int:
     return max(int(np.ceil(total / phases_)) + 1, 3)
 
 
-def phase_nlp(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-              signs: tuple[int, ...], constraint_points: int,
-              options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
-              periodic: bool = False) -> tuple[Any, int, int]:
-    """The Ipopt solver of a phase structure with ``options`` (``nlpsol`` options), its count
-    of inequalities and of rows.
+@dataclass(frozen=True)
+class PhaseNLP(RefinementNLP):
+    """The exact-sign NLP of one phase structure (a :class:`ga.working_set.RefinementNLP`).
 
     Variables: the free genes, then the ``len(signs) − 1`` switch times. Rows: the path
     constraints and the sign conditions (``<= 0``), the ordering (``<= 0``), then the switch
     equations ``q(t_i) = 0``. Parameters: ``(scale, robot vector, fixed genes)``, the values
-    of the genes that are not free in gene order (:func:`phase_parameters`). The NLP is built
-    once per structure (:func:`phase_graph`), whatever the fixed genes' values; a solver of
-    other options shares its derivative functions.
+    of the genes that are not free in gene order (:func:`phase_parameters`), then, screened,
+    the slots' phase fractions.
+
+    Parameters
+    ----------
+    step : Step
+        The step [m, s].
+    friction : str
+        ``robot.friction`` (the model).
+    cost : str
+        The cost minimized.
+    points : int
+        Gauss-Legendre points per sub-interval of the cost (the GA rule's ``points``).
+    free : tuple of bool
+        Per gene (:data:`ga.genes.GENE_NAMES`), whether it is a variable.
+    signs : tuple of int
+        The phases' friction signs (:func:`phases`).
+    constraint_points : int
+        Points of the path constraints over all phases
+        (:func:`constraint_points_per_phase`).
+    constraints : tuple of str
+        The rows of :data:`ocp.CONSTRAINTS` imposed.
+    periodic : bool
+        The quartic ``y`` with ``ẏ(0) = ẏ(T)``.
     """
-    nlp, inequalities, total = phase_graph(step, friction, cost, points, free, signs,
-                                           constraint_points, constraints, periodic)
-    return nlp.solver(dict(options)), inequalities, total
+
+    step: Step
+    friction: str
+    cost: str
+    points: int
+    free: tuple[bool, ...]
+    signs: tuple[int, ...]
+    constraint_points: int
+    constraints: tuple[str, ...] = CONSTRAINTS
+    periodic: bool = False
+
+    def graph(self) -> tuple[ipopt.SharedNLP, int, int]:
+        """The NLP on the full grid (:func:`_phase_graph`)."""
+        return _phase_graph(self)
+
+    def screened(self, capacity: int) -> tuple[ipopt.SharedNLP, int, int]:
+        """The NLP on a working set (:func:`_screened_graph`)."""
+        return _screened_graph(self, capacity)
+
+    def series(self) -> list[Series]:
+        """The full grid's inequality rows (before the ordering) as series: every phase's path
+        constraints one by one, then every moving phase's sign condition."""
+        count = len(self.constraints)
+        per_phase = constraint_points_per_phase(self.constraint_points, len(self.signs))
+        fractions = np.linspace(0.0, 1.0, per_phase)
+        series, offset = [], 0
+        for _ in self.signs:
+            for row in range(count):
+                series.append(Series(offset + row + count * np.arange(per_phase), fractions))
+            offset += count * per_phase
+        for k, sign in enumerate(self.signs):
+            if sign != 0:
+                inside = sign_fractions(k, len(self.signs))
+                series.append(Series(offset + np.arange(inside.size), inside))
+                offset += inside.size
+        return series
+
+    def grid_rows(self) -> ca.Function:
+        """``rows(w, p)`` of the full grid (:func:`_grid_rows`)."""
+        return _grid_rows(self)
 
 
 def symbolic_genes(w: ca.SX, free: tuple[bool, ...]) -> tuple[list[ca.SX], ca.SX]:
@@ -264,16 +319,18 @@ def symbolic_genes(w: ca.SX, free: tuple[bool, ...]) -> tuple[list[ca.SX], ca.SX
 
 def phase_parameters(scale: float, robot: Any, genes: np.ndarray, free: np.ndarray
                      ) -> np.ndarray:
-    """The parameter vector of :func:`phase_nlp`: ``scale``, ``robot.vector()``, then the
+    """The parameter vector of a refinement NLP (:class:`PhaseNLP`, and
+    :class:`ga.smooth_refinement.SmoothNLP`): ``scale``, ``robot.vector()``, then the
     values of ``genes`` where ``free`` is ``False``."""
     return np.concatenate([[scale], robot.vector(),
                            np.asarray(genes, dtype=float)[~np.asarray(free, dtype=bool)]])
 
 
-def _phase_common(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-                  signs: tuple[int, ...], periodic: bool) -> dict[str, Any]:
+def _phase_common(nlp: PhaseNLP) -> dict[str, Any]:
     """What the full grid's and the screened phase NLP share: variables, parameter symbols,
     the polynomials, the phases' ends, the cost, the ordering and the switch equations."""
+    step, friction, cost, points = nlp.step, nlp.friction, nlp.cost, nlp.points
+    free, signs, periodic = nlp.free, nlp.signs, nlp.periodic
     duration = step.duration
     free_count, switch_count = sum(free), len(signs) - 1
     w = ca.SX.sym("w", free_count + switch_count)
@@ -332,36 +389,15 @@ def _sign_rows(common: dict[str, Any], left: Any, width: Any, fractions: Any, si
     return -sign * friction_argument(*[state[i, :] for i in range(6)], friction)[0]
 
 
-def grid_series(signs: tuple[int, ...], constraint_points: int, constraint_count: int,
-                ) -> list[Series]:
-    """The full grid's inequality rows (:func:`phase_graph`, before the ordering), as series:
-    every phase's path constraints one by one, then every moving phase's sign condition."""
-    per_phase = constraint_points_per_phase(constraint_points, len(signs))
-    fractions = np.linspace(0.0, 1.0, per_phase)
-    series, offset = [], 0
-    for _ in signs:
-        for row in range(constraint_count):
-            series.append(Series(offset + row + constraint_count * np.arange(per_phase),
-                                 fractions))
-        offset += constraint_count * per_phase
-    for k, sign in enumerate(signs):
-        if sign != 0:
-            inside = sign_fractions(k, len(signs))
-            series.append(Series(offset + np.arange(inside.size), inside))
-            offset += inside.size
-    return series
-
-
 @lru_cache(maxsize=16)
-def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-                signs: tuple[int, ...], constraint_points: int,
-                constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-                ) -> tuple[ipopt.SharedNLP, int, int]:
-    """The NLP of :func:`phase_nlp` (built once per phase structure), its count of
-    inequalities and of rows: every row on the full grid (:func:`grid_series`)."""
-    common = _phase_common(step, friction, cost, points, free, signs, periodic)
-    per_phase = constraint_points_per_phase(constraint_points, len(signs))
-    rows = [CONSTRAINTS.index(name) for name in constraints]
+def _phase_graph(nlp: PhaseNLP) -> tuple[ipopt.SharedNLP, int, int]:
+    """The NLP on the full grid (built once per phase structure), its count of inequalities
+    and of rows: every row on the full grid (:meth:`PhaseNLP.series`), the ordering, then the
+    switch equations."""
+    common = _phase_common(nlp)
+    signs = nlp.signs
+    per_phase = constraint_points_per_phase(nlp.constraint_points, len(signs))
+    rows = [CONSTRAINTS.index(name) for name in nlp.constraints]
     path, sign_rows = [], []
     for k, (left, right, sign) in enumerate(zip(common["ends"][:-1], common["ends"][1:], signs)):
         width = right - left
@@ -371,40 +407,32 @@ def phase_graph(step: Step, friction: str, cost: str, points: int, free: tuple[b
             continue        # shows in the next round's detection)
         sign_rows.append(ca.vec(_sign_rows(common, left, width,
                                            ca.DM(sign_fractions(k, len(signs))).T, sign,
-                                           friction)))
+                                           nlp.friction)))
     inequalities = ca.vertcat(*path, *sign_rows, common["ordering"])
     g = ca.vertcat(inequalities, *common["equations"])
-    nlp = ipopt.SharedNLP("refine_phases", {"x": common["w"], "p": ca.vertcat(*common["p"]),
-                                            "f": common["objective"], "g": g})
-    return nlp, inequalities.numel(), g.numel()
+    shared = ipopt.SharedNLP("refine_phases", {"x": common["w"], "p": ca.vertcat(*common["p"]),
+                                               "f": common["objective"], "g": g})
+    return shared, inequalities.numel(), g.numel()
 
 
 @lru_cache(maxsize=16)
-def grid_rows(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-              signs: tuple[int, ...], constraint_points: int,
-              constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-              ) -> ca.Function:
-    """``rows(w, p)``: the full grid's path and sign rows of :func:`phase_graph` (no
-    derivatives), to choose and check a working set (:mod:`ga.working_set`)."""
-    nlp = phase_graph(step, friction, cost, points, free, signs, constraint_points,
-                      constraints, periodic)[0].nlp
-    count = sum(one.rows.size for one in grid_series(signs, constraint_points, len(constraints)))
-    return ca.Function("grid_rows", [nlp["x"], nlp["p"]], [nlp["g"][:count]])
+def _grid_rows(nlp: PhaseNLP) -> ca.Function:
+    """``rows(w, p)``: the full grid's path and sign rows of :func:`_phase_graph` (built once
+    per phase structure)."""
+    return grid_rows_function(nlp.graph()[0], nlp.series())
 
 
 @lru_cache(maxsize=16)
-def screened_graph(step: Step, friction: str, cost: str, points: int, free: tuple[bool, ...],
-                   signs: tuple[int, ...], constraint_points: int, capacity: int,
-                   constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-                   ) -> tuple[ipopt.SharedNLP, int, int]:
-    """The phase NLP on a working set: every series of :func:`grid_series` imposed on
+def _screened_graph(nlp: PhaseNLP, capacity: int) -> tuple[ipopt.SharedNLP, int, int]:
+    """The phase NLP on a working set: every series of :meth:`PhaseNLP.series` imposed on
     ``capacity`` slots (all its points if fewer), whose phase fractions are parameters after
     those of :func:`phase_parameters` (:func:`ga.working_set.slot_fractions`). The same cost,
-    ordering and switch equations as :func:`phase_graph`; built once per phase structure and
+    ordering and switch equations as :func:`_phase_graph`; built once per phase structure and
     capacity, whatever the slots."""
-    common = _phase_common(step, friction, cost, points, free, signs, periodic)
-    rows = [CONSTRAINTS.index(name) for name in constraints]
-    counts = iter(slot_counts(grid_series(signs, constraint_points, len(rows)), capacity))
+    common = _phase_common(nlp)
+    signs = nlp.signs
+    rows = [CONSTRAINTS.index(name) for name in nlp.constraints]
+    counts = iter(slot_counts(nlp.series(), capacity))
     path, sign_rows, slots = [], [], []
     for k, (left, right, sign) in enumerate(zip(common["ends"][:-1], common["ends"][1:], signs)):
         width = right - left
@@ -417,16 +445,16 @@ def screened_graph(step: Step, friction: str, cost: str, points: int, free: tupl
             continue
         fractions = ca.SX.sym(f"sign_{k}", 1, next(counts))
         slots.append(fractions)
-        sign_rows.append(_sign_rows(common, left, right - left, fractions, sign, friction).T)
+        sign_rows.append(_sign_rows(common, left, right - left, fractions, sign,
+                                    nlp.friction).T)
     inequalities = ca.vertcat(*path, *sign_rows, common["ordering"])
     g = ca.vertcat(inequalities, *common["equations"])
     parameters = ca.vertcat(*common["p"], *[ca.vec(one) for one in slots])
-    nlp = ipopt.SharedNLP("refine_phases_screened", {"x": common["w"], "p": parameters,
-                                                     "f": common["objective"], "g": g})
-    return nlp, inequalities.numel(), g.numel()
+    shared = ipopt.SharedNLP("refine_phases_screened", {"x": common["w"], "p": parameters,
+                                                        "f": common["objective"], "g": g})
+    return shared, inequalities.numel(), g.numel()
 
 
 __all__ = ["COST_INTERVALS", "CREEP_VELOCITY", "DETECT_SAMPLES", "MERGE_TOLERANCE", "SIGN_POINTS",
-           "grid_rows", "grid_series", "merged", "phase_energy", "phase_graph", "phase_nlp",
-           "phase_parameters", "phases", "screened_graph", "sign_fractions", "symbolic_genes",
-           "symbolic_polynomials"]
+           "PhaseNLP", "merged", "phase_energy", "phase_parameters", "phases", "sign_fractions",
+           "symbolic_genes", "symbolic_polynomials"]

@@ -27,33 +27,70 @@ from .quadrature import QuadratureRule
 from .schedule import Schedule
 from .selection import NormalizedGeometric
 
-REFINE_KEYS = ("refine_constraint_points", "refine_rounds", "refine_max_iter", "refine_ipopt_tol",
-               "refine_continuation", "refine_tolerance")
-"""The ``[ga]`` keys of the gene refinement (:func:`ga.refine_genes`)."""
+@dataclass(frozen=True)
+class RefinementSettings:
+    """The gene refinement's settings (:func:`ga.refine_genes`): the ``refine_*`` keys of a
+    preset's ``[ga]``, validated on construction. The defaults are ``data/paper.toml``'s.
 
+    Parameters
+    ----------
+    refine_constraint_points : int
+        Equally spaced times on which the NLP imposes the path constraints (2 to 100 000).
+    refine_rounds : int
+        Most NLPs per friction smoothing, a new one where the switch structure changed (with
+        the exact sign: most phase structures), 0 to 100.
+    refine_max_iter : int
+        Ipopt's ``max_iter`` per solve (1 to 100 000).
+    refine_ipopt_tol : float
+        Ipopt's ``tol`` on the scaled NLP (``J ~ 1``), in ``(0, 1)``.
+    refine_continuation : tuple of float
+        Friction smoothings ``ε`` [m/s] solved before the robot's own (those above it), each
+        ``> 0``.
+    refine_tolerance : float
+        Largest constraint value ``g`` on the dense check that a successful refinement has
+        [SI units of ``g``], ``> 0``.
 
-def _check_refinement(refinement: Mapping[str, Any]) -> None:
-    """Each given value of the gene refinement's settings in its range, named
-    ``refinement[key]``."""
-    integers = {"refine_constraint_points": (2, 100_000), "refine_rounds": (0, 100),
-                "refine_max_iter": (1, 100_000)}
-    for key, (low, high) in integers.items():
-        if key in refinement:
-            check_int(f"refinement[{key!r}]", refinement[key], low, high)
-    if "refine_ipopt_tol" in refinement:
-        check_real("refinement['refine_ipopt_tol']", refinement["refine_ipopt_tol"], 0.0, 1.0,
-                   low_open=True, high_open=True)
-    if "refine_tolerance" in refinement:
-        check_real("refinement['refine_tolerance']", refinement["refine_tolerance"], 0.0,
-                   low_open=True)
-    if "refine_continuation" in refinement:
-        stages = refinement["refine_continuation"]
+    Raises
+    ------
+    ValueError
+        A value out of its range, named ``refinement[key]`` with the key of ``[ga]``.
+    """
+
+    refine_constraint_points: int = 801
+    refine_rounds: int = 3
+    refine_max_iter: int = 500
+    refine_ipopt_tol: float = 1e-7
+    refine_continuation: tuple[float, ...] = (0.1, 0.01)
+    refine_tolerance: float = 1e-6
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        integers = {"refine_constraint_points": (2, 100_000), "refine_rounds": (0, 100),
+                    "refine_max_iter": (1, 100_000)}
+        for key, (low, high) in integers.items():
+            set_(self, key, check_int(f"refinement[{key!r}]", getattr(self, key), low, high))
+        set_(self, "refine_ipopt_tol", check_real(
+            "refinement['refine_ipopt_tol']", self.refine_ipopt_tol, 0.0, 1.0, low_open=True,
+            high_open=True))
+        set_(self, "refine_tolerance", check_real(
+            "refinement['refine_tolerance']", self.refine_tolerance, 0.0, low_open=True))
+        stages = self.refine_continuation
         if isinstance(stages, (str, bytes)) or not hasattr(stages, "__iter__"):
             raise ValueError(f"refinement['refine_continuation'] = {stages!r} is not allowed: "
                              f"a list of friction smoothings [m/s]")
-        for value in stages:
+        set_(self, "refine_continuation", tuple(
             check_real("refinement['refine_continuation'] entry", value, 0.0, low_open=True,
-                       unit="m/s")
+                       unit="m/s") for value in stages))
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any]) -> "RefinementSettings":
+        """The settings of the :data:`REFINE_KEYS` in ``table`` (a ``[ga]`` section; its other
+        keys are not the refinement's), the defaults for those it lacks."""
+        return cls(**{key: table[key] for key in REFINE_KEYS if key in table})
+
+
+REFINE_KEYS = tuple(spec.name for spec in dataclasses.fields(RefinementSettings))
+"""The ``[ga]`` keys of the gene refinement (:class:`RefinementSettings`)."""
 
 
 @dataclass(frozen=True)
@@ -81,8 +118,9 @@ class GASettings:
         A gene box in SI units used as it is instead of ``gene_ranges`` (it must fit the step).
     dense_check : int
         Samples of the final constraint check that decides ``success``.
-    refinement : mapping
-        The gene refinement's settings (:data:`REFINE_KEYS`).
+    refinement : RefinementSettings or mapping
+        The gene refinement's settings; a mapping of some of :data:`REFINE_KEYS` is read as
+        :class:`RefinementSettings` (the defaults for the others).
     name : str
         The preset the settings were read from (recorded in every result).
     """
@@ -96,7 +134,7 @@ class GASettings:
     gene_ranges: Mapping[str, Any]
     bounds: GeneBounds | None = None
     dense_check: int = 4001
-    refinement: Mapping[str, Any] = field(default_factory=dict)
+    refinement: RefinementSettings = field(default_factory=RefinementSettings)
     name: str = "paper"
 
     def __post_init__(self) -> None:
@@ -130,10 +168,14 @@ class GASettings:
                 raise ValueError(f"gene_ranges[{gene!r}] = {pair!r} is not allowed: a pair "
                                  f"[low, high] of finite numbers with low <= high")
         set_(self, "dense_check", check_int("dense_check", self.dense_check, 2))
-        unknown = sorted(set(self.refinement) - set(REFINE_KEYS))
-        if unknown:
-            raise ValueError(f"refinement keys {unknown} are not known: use {REFINE_KEYS}")
-        _check_refinement(self.refinement)
+        if isinstance(self.refinement, Mapping):
+            unknown = sorted(set(self.refinement) - set(REFINE_KEYS))
+            if unknown:
+                raise ValueError(f"refinement keys {unknown} are not known: use {REFINE_KEYS}")
+            set_(self, "refinement", RefinementSettings.from_table(self.refinement))
+        elif not isinstance(self.refinement, RefinementSettings):
+            raise ValueError(f"refinement = {self.refinement!r} is not allowed: pass a "
+                             f"ga.RefinementSettings or a mapping of {REFINE_KEYS}")
 
     @classmethod
     def preset(cls, name: str = "paper", **changes: Any) -> "GASettings":
@@ -158,7 +200,7 @@ class GASettings:
             selection=NormalizedGeometric(float(config["selection_q"])),
             quadrature=QuadratureRule.from_config(config), penalty=float(config["penalty"]),
             gene_ranges=dict(table["genes"]), dense_check=int(config["dense_check"]),
-            refinement={key: config[key] for key in REFINE_KEYS if key in config}, name=name)
+            refinement=RefinementSettings.from_table(config), name=name)
         return cls(**{**fields, **changes})
 
     def replace(self, **changes: Any) -> "GASettings":
@@ -188,4 +230,4 @@ class GASettings:
         return GeneBounds.from_preset(problem.step, problem.height, section=self.gene_ranges)
 
 
-__all__ = ["REFINE_KEYS", "GASettings"]
+__all__ = ["REFINE_KEYS", "GASettings", "RefinementSettings"]

@@ -3,14 +3,15 @@
 Variables: the free genes, then the times of the friction switches found at the start. The
 cost is the GA's quadrature with the switch windows' break points as functions of the
 variables (``q(t_s) = 0`` imposed, the break points kept in order); the path constraints of
-``ocp.CONSTRAINTS`` are imposed on ``[ga] refine_constraint_points`` equally spaced times
-(:func:`graph`), or on a working set of them (:func:`screened_graph`, :mod:`ga.working_set`).
+``ocp.CONSTRAINTS`` are imposed on ``[ga] refine_constraint_points`` equally spaced times, or
+on a working set of them (:mod:`ga.working_set`): :class:`SmoothNLP`, one switch structure.
 Parameters: ``(scale, robot vector, fixed genes)`` (:func:`ga.phase_refinement.phase_parameters`),
 then, screened, the slots' times as fractions of the step.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -24,7 +25,7 @@ from ocp.parameters import ROBOT_PARAMETERS, Step, objective_of
 from .genes import Polynomials
 from .phase_refinement import symbolic_genes, symbolic_polynomials
 from .quadrature import QuadratureRule, break_points, friction_argument, gauss_legendre, switches
-from .working_set import Series, slot_counts
+from .working_set import RefinementNLP, Series, grid_rows_function, slot_counts
 
 
 def structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing: float,
@@ -38,10 +39,73 @@ def structure(poly: Polynomials, friction: str, rule: QuadratureRule, smoothing:
     return tuple(bool(u) for u in used), tuple(int(i) for i in order), times[0][used]
 
 
-def _common(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-            used: tuple[bool, ...], order: tuple[int, ...], periodic: bool) -> dict[str, Any]:
+@dataclass(frozen=True)
+class SmoothNLP(RefinementNLP):
+    """The smooth-sign NLP of one switch structure (a :class:`ga.working_set.RefinementNLP`).
+
+    Parameters
+    ----------
+    step : Step
+        The step (its ``T`` fixes the grid) [m, s].
+    friction : str
+        ``robot.friction`` (the model).
+    cost : str
+        The cost minimized.
+    rule : QuadratureRule
+        The GA's fitness quadrature.
+    free : tuple of bool
+        Per gene (:data:`ga.genes.GENE_NAMES`), whether it is a variable (the others are
+        parameters).
+    used : tuple of bool
+        The switch slots used at the start (:func:`structure`).
+    order : tuple of int
+        The order of the interior break points at the start (:func:`structure`).
+    constraint_points : int
+        Equally spaced times of the path constraints on the full grid.
+    constraints : tuple of str
+        The rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.model.imposed_constraints`` of the
+        robot: an unlimited torque adds none).
+    periodic : bool
+        The quartic ``y`` with ``ẏ(0) = ẏ(T)`` (the start's polynomial class).
+    """
+
+    step: Step
+    friction: str
+    cost: str
+    rule: QuadratureRule
+    free: tuple[bool, ...]
+    used: tuple[bool, ...]
+    order: tuple[int, ...]
+    constraint_points: int
+    constraints: tuple[str, ...] = CONSTRAINTS
+    periodic: bool = False
+
+    def graph(self) -> tuple[ipopt.SharedNLP, int, int]:
+        """The NLP on the full grid (:func:`_graph`)."""
+        return _graph(self)
+
+    def screened(self, capacity: int) -> tuple[ipopt.SharedNLP, int, int]:
+        """The NLP on a working set (:func:`_screened_graph`)."""
+        return _screened_graph(self, capacity)
+
+    def series(self) -> list[Series]:
+        """The full grid's path rows (:func:`_graph`, before the ordering) as series, one per
+        imposed constraint."""
+        fractions = np.linspace(0.0, 1.0, self.constraint_points)
+        count = len(self.constraints)
+        return [Series(row + count * np.arange(self.constraint_points), fractions)
+                for row in range(count)]
+
+    def grid_rows(self) -> ca.Function:
+        """``rows(w, p)`` of the full grid (:func:`_grid_rows`)."""
+        return _grid_rows(self)
+
+
+def _common(nlp: SmoothNLP) -> dict[str, Any]:
     """What the full grid's and the screened NLP share: variables, parameter symbols, the
     polynomials, the cost, the break points' ordering and the switch equations."""
+    step, friction, cost, rule = nlp.step, nlp.friction, nlp.cost, nlp.rule
+    free, used, order, periodic = nlp.free, nlp.used, nlp.order, nlp.periodic
     duration = step.duration
     free_count, switch_count = sum(free), sum(used)
     w = ca.SX.sym("w", free_count + switch_count)
@@ -99,40 +163,15 @@ def _path_rows(common: dict[str, Any], friction: str, times: Any, rows: list[int
     return values[common["names"].index("constraints")][rows, :]
 
 
-def grid_series(constraint_points: int, constraint_count: int) -> list[Series]:
-    """The full grid's path rows (:func:`graph`, before the ordering) as series, one per
-    imposed constraint."""
-    fractions = np.linspace(0.0, 1.0, constraint_points)
-    return [Series(row + constraint_count * np.arange(constraint_points), fractions)
-            for row in range(constraint_count)]
-
-
-def nlp(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-        used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
-        options: tuple[tuple[str, Any], ...], constraints: tuple[str, ...] = CONSTRAINTS,
-        periodic: bool = False) -> tuple[Any, int, int]:
-    """The Ipopt solver of a structure with ``options``, its count of inequalities and of
-    constraints; the NLP is built once per structure (:func:`graph`), whatever the fixed
-    genes' values."""
-    shared, inequalities, total = graph(step, friction, cost, rule, free, used, order,
-                                        constraint_points, constraints, periodic)
-    return shared.solver(dict(options)), inequalities, total
-
-
 @lru_cache(maxsize=16)
-def graph(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-          used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
-          constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False,
-          ) -> tuple[ipopt.SharedNLP, int, int]:
-    """Build (once per structure) the NLP, its count of inequalities and of constraints.
-
-    ``constraints``: the rows of :data:`ocp.CONSTRAINTS` imposed (``ocp.model.imposed_constraints`` of
-    the robot: an unlimited torque adds none, so the paper's NLP is what it always was).
-    ``periodic``: the quartic ``y`` with ``ẏ(0) = ẏ(T)`` (the start's polynomial class)."""
-    common = _common(step, friction, cost, rule, free, used, order, periodic)
-    rows = [CONSTRAINTS.index(name) for name in constraints]
-    t_check = np.linspace(0.0, step.duration, constraint_points)
-    path = ca.vec(_path_rows(common, friction, ca.DM(t_check).T, rows))        # <= 0
+def _graph(nlp: SmoothNLP) -> tuple[ipopt.SharedNLP, int, int]:
+    """Build (once per structure) the NLP, its count of inequalities and of rows: the path
+    constraints on ``constraint_points`` equally spaced times, the break points' ordering
+    (``<= 0``), then the switch equations."""
+    common = _common(nlp)
+    rows = [CONSTRAINTS.index(name) for name in nlp.constraints]
+    t_check = np.linspace(0.0, nlp.step.duration, nlp.constraint_points)
+    path = ca.vec(_path_rows(common, nlp.friction, ca.DM(t_check).T, rows))        # <= 0
     g = ca.vertcat(path, -common["ordering"], *common["equations"])
     shared = ipopt.SharedNLP("refine_genes", {"x": common["w"], "p": ca.vertcat(*common["p"]),
                                               "f": common["objective"], "g": g})
@@ -141,43 +180,33 @@ def graph(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tupl
 
 
 @lru_cache(maxsize=16)
-def grid_rows(step: Step, friction: str, cost: str, rule: QuadratureRule, free: tuple[bool, ...],
-              used: tuple[bool, ...], order: tuple[int, ...], constraint_points: int,
-              constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-              ) -> ca.Function:
-    """``rows(w, p)``: the full grid's path rows of :func:`graph` (no derivatives), to choose
-    and check a working set."""
-    shared = graph(step, friction, cost, rule, free, used, order, constraint_points,
-                   constraints, periodic)[0].nlp
-    count = constraint_points * len(constraints)
-    return ca.Function("grid_rows", [shared["x"], shared["p"]], [shared["g"][:count]])
+def _grid_rows(nlp: SmoothNLP) -> ca.Function:
+    """``rows(w, p)``: the full grid's path rows of :func:`_graph` (built once per
+    structure)."""
+    return grid_rows_function(nlp.graph()[0], nlp.series())
 
 
 @lru_cache(maxsize=16)
-def screened_graph(step: Step, friction: str, cost: str, rule: QuadratureRule,
-                   free: tuple[bool, ...], used: tuple[bool, ...], order: tuple[int, ...],
-                   constraint_points: int, capacity: int,
-                   constraints: tuple[str, ...] = CONSTRAINTS, periodic: bool = False
-                   ) -> tuple[ipopt.SharedNLP, int, int]:
-    """The NLP of :func:`graph` on a working set: each imposed constraint on ``capacity``
+def _screened_graph(nlp: SmoothNLP, capacity: int) -> tuple[ipopt.SharedNLP, int, int]:
+    """The NLP of :func:`_graph` on a working set: each imposed constraint on ``capacity``
     slots (all its points if fewer), whose times as fractions of the step are parameters
-    after :func:`graph`'s (:func:`ga.working_set.slot_fractions`); built once per structure
+    after :func:`_graph`'s (:func:`ga.working_set.slot_fractions`); built once per structure
     and capacity, whatever the slots."""
-    common = _common(step, friction, cost, rule, free, used, order, periodic)
-    rows = [CONSTRAINTS.index(name) for name in constraints]
-    counts = slot_counts(grid_series(constraint_points, len(rows)), capacity)
+    common = _common(nlp)
+    rows = [CONSTRAINTS.index(name) for name in nlp.constraints]
+    counts = slot_counts(nlp.series(), capacity)
     path, slots = [], []
     for row, count in zip(rows, counts):
         fractions = ca.SX.sym(f"path_{row}", 1, count)
         slots.append(fractions)
-        path.append(_path_rows(common, friction, step.duration * fractions, [row]).T)
-    path = ca.vertcat(*path)
-    g = ca.vertcat(path, -common["ordering"], *common["equations"])
+        path.append(_path_rows(common, nlp.friction, nlp.step.duration * fractions, [row]).T)
+    inequality_rows = ca.vertcat(*path)
+    g = ca.vertcat(inequality_rows, -common["ordering"], *common["equations"])
     parameters = ca.vertcat(*common["p"], *[ca.vec(one) for one in slots])
     shared = ipopt.SharedNLP("refine_genes_screened", {"x": common["w"], "p": parameters,
                                                        "f": common["objective"], "g": g})
-    inequalities = path.numel() + common["ordering"].numel()
+    inequalities = inequality_rows.numel() + common["ordering"].numel()
     return shared, inequalities, g.numel()
 
 
-__all__ = ["graph", "grid_rows", "grid_series", "nlp", "screened_graph", "structure"]
+__all__ = ["SmoothNLP", "structure"]

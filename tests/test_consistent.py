@@ -125,8 +125,9 @@ def test_ga_fitness_penalizes_a_broken_force_margin(step, robot):
 
 def test_gene_refinement_keeps_the_force_margin(step, robot):
     margin = robot.replace(contact_margin=0.6)
-    start = ga.optimize(ocp.Problem(margin, step), ga.GASettings.preset('paper', generations=10), seed=0)
-    refined = ga.refine_genes(start)
+    settings = ga.GASettings.preset('paper', generations=10)
+    start = ga.optimize(ocp.Problem(margin, step), settings, seed=0)
+    refined = ga.refine_genes(start, settings)
     assert refined.constraint_max[INDEX["contact"]] <= float(load_preset()["ga"]["refine_tolerance"])
 
 

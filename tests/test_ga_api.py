@@ -77,8 +77,9 @@ def test_torque_change_run_reports_both_costs():
 
 
 def test_refine_starts_from_the_ga_and_does_not_get_worse():
-    result = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=20), seed=2)
-    local = ga.refine_genes(result)
+    settings = ga.GASettings.preset('paper', generations=20)
+    result = ga.optimize(ocp.Problem(ROBOT, STEP), settings, seed=2)
+    local = ga.refine_genes(result, settings)
     assert local.start_objective == pytest.approx(result.energy)
     assert local.objective <= local.start_objective * (1 + 1e-9)
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
@@ -88,9 +89,9 @@ def test_refine_starts_from_the_ga_and_does_not_get_worse():
     assert local.success == (local.status == SUCCESS
                              and bool(np.all(local.constraint_max <= CONFIG["refine_tolerance"])))
     with pytest.raises(ValueError, match="start = "):
-        ga.refine_genes(result.genes)
+        ga.refine_genes(result.genes, settings)
     with pytest.raises(ValueError, match="cost = "):
-        ga.refine_genes(result, cost="speed")
+        ga.refine_genes(result, settings, cost="speed")
 
 
 def test_states_at_is_the_exact_trajectory_in_the_solution_layout():
@@ -129,22 +130,31 @@ def test_sample_rejects_bad_n():
         result.converged_generation(-0.1)
 
 
-def test_the_preset_goes_from_optimize_through_the_result_to_refine():
-    result = ga.optimize(ocp.Problem.preset("paper", robot=ROBOT, step=STEP), ga.GASettings.preset("paper", population=10, generations=2), seed=0)
+def test_the_refinement_takes_the_ga_s_settings_and_reads_no_preset(monkeypatch):
+    settings = ga.GASettings.preset("paper", population=10, generations=2)
+    result = ga.optimize(ocp.Problem.preset("paper", robot=ROBOT, step=STEP), settings, seed=0)
     assert result.preset == "paper"
+    with pytest.raises(TypeError, match="settings"):
+        ga.refine_genes(result)                                     # no default: the GA's own
+    with pytest.raises(ValueError, match="settings = 'paper' is not allowed"):
+        ga.refine_genes(result, "paper")
+    monkeypatch.setattr(ga.GASettings, "preset",
+                        classmethod(lambda cls, *args, **kwargs: pytest.fail("preset read")))
     elsewhere = dataclasses.replace(result, preset="no_such_preset")
-    with pytest.raises(ValueError, match="no_such_preset"):
-        ga.refine_genes(elsewhere)                                     # the result's preset by default
+    local = ga.refine_genes(elsewhere, settings, ipopt_options={"max_iter": 0})
+    assert local.start_objective == pytest.approx(result.energy)
+    monkeypatch.undo()
     with pytest.raises(ValueError, match="other_preset"):
-        ga.refine_genes(result, ga.GASettings.preset("other_preset"))                 # unless told otherwise
+        ga.GASettings.preset("other_preset")
     with pytest.raises(ValueError, match="no_such_preset"):
         ga.optimize(ocp.Problem.preset("no_such_preset", robot=ROBOT, step=STEP), ga.GASettings.preset("no_such_preset", generations=2))
 
 
 def test_refine_rejects_unknown_ipopt_options():
-    best = ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', generations=3))
+    settings = ga.GASettings.preset('paper', generations=3)
+    best = ga.optimize(ocp.Problem(ROBOT, STEP), settings)
     with pytest.raises(ValueError, match="ipopt_options = .*rejected .*bogus_option"):
-        ga.refine_genes(best, ipopt_options={"bogus_option": 1})
+        ga.refine_genes(best, settings, ipopt_options={"bogus_option": 1})
 
 
 def test_bounds_that_do_not_fit_the_step_fail_before_the_run():

@@ -62,9 +62,10 @@ def test_ga_refine_reports_the_broken_margin(problem):
     step, robot, strict = problem
     reports = {}
     for name, which in (("loose", robot), ("strict", strict)):
-        run = ga.optimize(ocp.Problem.preset("consistent", robot=which, step=step, cost="energy"), ga.GASettings.preset("consistent", population=4, generations=1), seed=0)
+        settings = ga.GASettings.preset("consistent", population=4, generations=1)
+        run = ga.optimize(ocp.Problem.preset("consistent", robot=which, step=step, cost="energy"), settings, seed=0)
         start = dataclasses.replace(run, genes=GENES.copy())
-        reports[name] = ga.refine_genes(start, ipopt_options={"max_iter": 0})
+        reports[name] = ga.refine_genes(start, settings, ipopt_options={"max_iter": 0})
     assert reports["loose"].constraint_max[CONTACT] < 0
     assert reports["strict"].constraint_max[CONTACT] == pytest.approx(
         dense_constraints(GENES, step, strict, 4001, periodic_vertical_velocity=True)[0, CONTACT],

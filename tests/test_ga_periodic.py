@@ -22,6 +22,8 @@ from ocp.model import model
 STEP = ocp.Step.paper()
 CONFIG = ocp.parameters.load_preset()["ga"]
 CONTACT = ocp.CONSTRAINTS.index("contact")
+CONSISTENT_GA = ga.GASettings.preset("consistent", population=20, generations=5)
+"""The settings of the consistent GA run (:func:`consistent_result`) and of its refinement."""
 
 
 def random_genes(count, seed):
@@ -39,7 +41,7 @@ def velocity_jump(poly):
 @pytest.fixture(scope="module")
 def consistent_result():
     """A short GA run on the consistent problem, every option from its preset."""
-    return ga.optimize(ocp.Problem.preset("consistent", robot=ocp.Robot.consistent(), step=ocp.Step.preset("consistent")), ga.GASettings.preset("consistent", population=20, generations=5), seed=0)
+    return ga.optimize(ocp.Problem.preset("consistent", robot=ocp.Robot.consistent(), step=ocp.Step.preset("consistent")), CONSISTENT_GA, seed=0)
 
 
 def test_the_quartic_meets_all_five_conditions():
@@ -239,7 +241,7 @@ def _check_refinement(start, local):
 
 @pytest.fixture(scope="module")
 def consistent_refinement(consistent_result):
-    return ga.refine_genes(consistent_result)
+    return ga.refine_genes(consistent_result, CONSISTENT_GA)
 
 
 @pytest.mark.slow
@@ -305,8 +307,9 @@ def test_the_exact_refinement_keeps_the_motor_limits_with_the_exact_sign(consist
 def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
     """A minimum-TC start refined for J_CE: the phase NLP minimizes J_CE (its own value is
     the reported J_CE), not the start's J_TC."""
-    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "torque_change", friction_sign="exact"), ga.GASettings.preset('paper', population=10, generations=3), seed=0)
-    local = ga.refine_genes(start, cost="energy")
+    settings = ga.GASettings.preset('paper', population=10, generations=3)
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "torque_change", friction_sign="exact"), settings, seed=0)
+    local = ga.refine_genes(start, settings, cost="energy")
     assert local.cost == "energy" and local.exact_sign
     assert local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     assert local.objective < local.start_objective
@@ -315,9 +318,10 @@ def test_an_exact_refinement_minimizes_the_cost_asked_for_not_the_starts():
 def test_a_walk_at_rest_has_no_friction_phase():
     """The paper's friction argument at a constant height: ẏ ≡ 0, so sgn(v) = 0 throughout,
     one phase of sign 0, and the phase NLP's J is the exact model's (no F_c in it)."""
-    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "energy", 0.1, friction_sign="exact"), ga.GASettings.preset('paper', population=10, generations=3), seed=0)
+    settings = ga.GASettings.preset('paper', population=10, generations=3)
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, "energy", 0.1, friction_sign="exact"), settings, seed=0)
     assert phases(polynomials(start.genes, STEP), start.robot, DETECT_SAMPLES)[1] == (0,)
-    local = ga.refine_genes(start)
+    local = ga.refine_genes(start, settings)
     assert local.success and local.nlp_objective == pytest.approx(local.objective, rel=1e-6)
     sgn = ga.fitness.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
     assert local.objective == pytest.approx(sgn(local.genes).energy[0], rel=1e-6)
@@ -339,9 +343,10 @@ def test_the_refinement_nlp_solves_the_quartic():
     robot = ocp.Robot.consistent(ankle_torque_max=math.inf, prismatic_torque_max=math.inf)
     # the quartic NLP itself, on the smooth sign, in the paper's gene box (from the consistent
     # box, which reaches 0.398 m, Ipopt ends at Infeasible_Problem_Detected after this run)
-    start = ga.optimize(ocp.Problem.preset("paper", robot=robot, step=STEP, periodic_vertical_velocity=True, friction_sign="smooth"), ga.GASettings.preset("paper", population=20, generations=5), seed=0)
+    settings = ga.GASettings.preset("paper", population=20, generations=5)
+    start = ga.optimize(ocp.Problem.preset("paper", robot=robot, step=STEP, periodic_vertical_velocity=True, friction_sign="smooth"), settings, seed=0)
     assert start.penalty == 0 and start.periodic_vertical_velocity
-    local = ga.refine_genes(start)
+    local = ga.refine_genes(start, settings)
     _check_refinement(start, local)   # feasible on the dense check, lower J, quartic kept
     assert local.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     # the NLP's own J is the fitness's J of the quartic at the refined genes, not the cubic's
@@ -393,8 +398,9 @@ def test_exact_sign_and_periodicity_default_to_the_preset(exact_preset):
 
 @pytest.mark.slow
 def test_refine_reports_the_exact_sign_of_its_start():
-    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, friction_sign="exact"), ga.GASettings.preset('paper', population=20, generations=5), seed=0)
-    local = ga.refine_genes(start)
+    settings = ga.GASettings.preset('paper', population=20, generations=5)
+    start = ga.optimize(ocp.Problem(ocp.Robot.paper(), STEP, friction_sign="exact"), settings, seed=0)
+    local = ga.refine_genes(start, settings)
     assert local.exact_sign is True
     assert local.start_objective == pytest.approx(start.energy, rel=1e-10)  # no creep: same J
     sgn = ga.fitness.Fitness.from_config(STEP, start.robot, "energy", CONFIG, exact_sign=True)
@@ -411,7 +417,7 @@ def test_refine_reports_the_exact_sign_of_its_start():
         rel=1e-6)   # the NLP's switch times hold q = 0 to Ipopt's tolerance
     # a smooth result keeps the smooth NLP and the tanh J
     import dataclasses
-    smooth = ga.refine_genes(dataclasses.replace(start, exact_sign=False))
+    smooth = ga.refine_genes(dataclasses.replace(start, exact_sign=False), settings)
     assert smooth.exact_sign is False and smooth.objective == tanh(smooth.genes).energy[0]
 
 

@@ -11,6 +11,7 @@ import ocp
 from compare.reproduction import run_both, run_names
 from compare.settings import Study
 from ga import smooth_refinement
+from ga.smooth_refinement import SmoothNLP
 from ocp import ipopt
 
 QUIET = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
@@ -137,7 +138,7 @@ def height_runs(step, robot):
 
 def test_constant_heights_share_the_refinement_nlp_and_it_solves_as_a_fresh_build(height_runs):
     runs, settings = height_runs
-    caches = (smooth_refinement.graph, smooth_refinement.screened_graph)
+    caches = (smooth_refinement._graph, smooth_refinement._screened_graph)
 
     def builds():
         return [cache.cache_info().misses for cache in caches]
@@ -171,12 +172,12 @@ def test_the_refinement_cache_keys_on_structure(height_runs, step, robot):
     assert sum(some) == 5
     arguments = (robot.friction, "energy", rule)
     tail = (used, order, 11)
-    wide, _, _ = smooth_refinement.graph(step, *arguments, every, *tail)
-    narrow, _, _ = smooth_refinement.graph(step, *arguments, some, *tail)
+    wide, _, _ = SmoothNLP(step, *arguments, every, *tail).graph()
+    narrow, _, _ = SmoothNLP(step, *arguments, some, *tail).graph()
     assert wide is not narrow
     assert wide.nlp["x"].numel() == 8 + sum(used) and narrow.nlp["x"].numel() == 5 + sum(used)
     assert wide.nlp["p"].numel() == narrow.nlp["p"].numel() - 3
-    assert smooth_refinement.graph(step, *arguments, some, *tail)[0] is narrow
+    assert SmoothNLP(step, *arguments, some, *tail).graph()[0] is narrow     # an equal key
 
 
 def test_the_sensitivity_reuses_the_comparisons_own_runs(step, robot, monkeypatch):

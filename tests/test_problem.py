@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,30 @@ def test_ga_settings_come_from_the_preset_and_are_validated():
         paper.replace(population=1)
     with pytest.raises(ValueError, match="refinement keys"):
         paper.replace(refinement={"refine_speed": 1})
+
+
+def test_the_refinement_settings_are_a_validated_object_of_the_ga_table():
+    paper = ga.GASettings.preset("paper")
+    table = ocp.parameters.load_preset("paper")["ga"]
+    refinement = paper.refinement
+    assert isinstance(refinement, ga.RefinementSettings)
+    for key in ga.settings.REFINE_KEYS:         # the [ga] keys, read as attributes
+        expected = table[key]
+        assert getattr(refinement, key) == (tuple(expected) if isinstance(expected, list)
+                                            else expected)
+    assert ga.RefinementSettings() == refinement                  # the defaults are the paper's
+    assert ga.GASettings.preset("consistent").refinement == refinement     # its base's
+    # a mapping is read as the settings, the defaults for the keys it lacks
+    changed = paper.replace(refinement={"refine_rounds": 1, "refine_continuation": [0.2]})
+    assert changed.refinement == dataclasses.replace(refinement, refine_rounds=1,
+                                                     refine_continuation=(0.2,))
+    assert paper.replace(refinement=dataclasses.replace(refinement, refine_rounds=2)
+                         ).refinement.refine_rounds == 2
+    with pytest.raises(ValueError, match=r"refinement\['refine_rounds'\] = 101 is out of range: "
+                                         r"allowed integers 0 to 100"):
+        ga.RefinementSettings(refine_rounds=101)
+    with pytest.raises(ValueError, match="refinement = 3 is not allowed"):
+        paper.replace(refinement=3)
 
 
 def test_a_weighted_cost_reads_back_its_weights():
@@ -239,7 +265,7 @@ def test_the_gene_refinement_refuses_the_users_terms():
     settings = ga.GASettings.preset("paper", population=10, generations=2)
     result = ga.optimize(ocp.Problem.paper(height=0.125, constraints=(CAP,)), settings, seed=0)
     with pytest.raises(ValueError, match="start = a result with the problem's own cost"):
-        ga.refine_genes(result)
+        ga.refine_genes(result, settings)
 
 
 def test_a_constraint_may_not_take_a_name_of_the_model():

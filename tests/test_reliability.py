@@ -88,12 +88,13 @@ def test_interrupt_inside_ipopt_raises_and_no_further_solve_runs(step, robot, mo
 
 @pytest.mark.slow
 def test_interrupt_inside_the_gene_refinement_raises(step, robot):
-    start = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=3), seed=0)
-    ga.refine_genes(start)  # build the NLPs first, so that the signal lands in Ipopt
+    settings = ga.GASettings.preset('paper', generations=3)
+    start = ga.optimize(ocp.Problem(robot, step), settings, seed=0)
+    ga.refine_genes(start, settings)  # build the NLPs first, so that the signal lands in Ipopt
     timer = interrupt_after(0.05)
     with pytest.raises(KeyboardInterrupt):
         for _ in range(20):
-            ga.refine_genes(start)
+            ga.refine_genes(start, settings)
     timer.join()
 
 
@@ -228,9 +229,10 @@ def test_initial_guess_with_nan_or_inf_fails_before_the_solve(step, robot, bad):
 
 
 def test_gene_refinement_rejects_nan_ipopt_option(step, robot):
-    start = ga.optimize(ocp.Problem(robot, step), ga.GASettings.preset('paper', generations=2), seed=0)
+    settings = ga.GASettings.preset('paper', generations=2)
+    start = ga.optimize(ocp.Problem(robot, step), settings, seed=0)
     with pytest.raises(ValueError, match=r"ipopt_options\['tol'\] = nan"):
-        ga.refine_genes(start, ipopt_options={"tol": math.nan})
+        ga.refine_genes(start, settings, ipopt_options={"tol": math.nan})
 
 
 @pytest.mark.parametrize("t", [[math.nan], [0.1, math.inf]])

@@ -113,7 +113,7 @@ def test_the_collocation_side_refuses_the_difference():
     with pytest.raises(ValueError, match="torque_change_cells = 2 .*refine_genes"):
         ga.refine_genes(result, settings)
     with pytest.raises(ValueError, match="start = .*torque_change_cells = 2.*refine_genes"):
-        ga.refine_genes(result)              # the preset's settings: the run says what it was
+        ga.refine_genes(result, ga.GASettings.preset("paper"))   # the integral: the run refuses
     with pytest.raises(ValueError, match="ga_result = .*torque_change_cells = 2"):
         compare.crossvalidate(ocp.Step.paper(), ocp.Robot.paper(), "torque_change",
                               ga_result=result)

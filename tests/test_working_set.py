@@ -8,9 +8,11 @@ import pytest
 
 import ga
 import ocp
-from ga import gene_refinement, smooth_refinement
-from ga.phase_refinement import grid_series, phase_graph, screened_graph
-from ga.working_set import Series, dropped_violation, local_maxima, select, slot_fractions
+from ga import gene_refinement, phase_refinement, smooth_refinement
+from ga.phase_refinement import PhaseNLP
+from ga.smooth_refinement import SmoothNLP
+from ga.working_set import (RefinementNLP, Series, dropped_violation, local_maxima, select,
+                            slot_fractions)
 
 STEP = ocp.Step.paper()
 
@@ -29,7 +31,8 @@ def test_select_keeps_the_forced_then_the_peaks_then_the_highest():
     series = _one_series(values)
     assert list(select(values, series, 3)[0]) == [3, 1, 4]          # peaks 3, 1, then 1.5
     assert list(select(values, series, 3, [np.array([6])])[0]) == [6, 3, 1]
-    assert select(values, series, 2, [np.array([0, 5, 6])]) is None    # more forced than slots
+    with pytest.raises(ValueError, match="capacity = 2 is out of range: series 0 has 3"):
+        select(values, series, 2, [np.array([0, 5, 6])])               # more forced than slots
     assert len(select(values, series, 20)[0]) == values.size           # a short series: all
     chosen = select(values, series, 3)
     assert np.array_equal(slot_fractions(series, chosen), series[0].fractions[[3, 1, 4]])
@@ -50,10 +53,10 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     """Every slot row of the screened NLP equals its grid row of the full NLP, at any point."""
     robot = ocp.Robot.consistent()
     free, signs, constraints = (True,) * 8, (1, 0, -1), ocp.model.imposed_constraints(robot)
-    key = (STEP, robot.friction, "energy", 3, free, signs, 41)
-    full, full_inequalities, _ = phase_graph(*key, constraints)
-    screened, inequalities, total = screened_graph(*key, 4, constraints)
-    series = grid_series(signs, 41, len(constraints))
+    nlp = PhaseNLP(STEP, robot.friction, "energy", 3, free, signs, 41, constraints)
+    full, full_inequalities, _ = nlp.graph()
+    screened, inequalities, total = nlp.screened(4)
+    series = nlp.series()
     rng = np.random.default_rng(1)
     chosen = [rng.choice(one.rows.size, size=min(4, one.rows.size), replace=False)
               for one in series]
@@ -67,7 +70,7 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     g = np.asarray(g).ravel()
     rows = np.concatenate([one.rows[c] for one, c in zip(series, chosen)])
     assert np.allclose(g[:rows.size], g_full[rows], rtol=1e-12, atol=1e-14)
-    # no sign rows in the rest phase (grid_series has none either), then the ordering and the
+    # no sign rows in the rest phase (its series has none either), then the ordering and the
     # switch equations: the same rows after the slots
     assert np.allclose(g[rows.size:], g_full[full_inequalities - (inequalities - rows.size):],
                        rtol=1e-12, atol=1e-14)
@@ -81,10 +84,11 @@ def test_the_smooth_screened_nlp_is_the_full_grid_s_on_its_slots():
     used, order, switch_times = smooth_refinement.structure(
         ga.genes.polynomials(genes, STEP), robot.friction, rule, robot.friction_smoothing)
     constraints = ocp.model.imposed_constraints(robot)
-    key = (STEP, robot.friction, "energy", rule, (True,) * 8, used, order, 41)
-    full, full_inequalities, _ = smooth_refinement.graph(*key, constraints)
-    screened, inequalities, total = smooth_refinement.screened_graph(*key, 5, constraints)
-    series = smooth_refinement.grid_series(41, len(constraints))
+    nlp = SmoothNLP(STEP, robot.friction, "energy", rule, (True,) * 8, used, order, 41,
+                    constraints)
+    full, full_inequalities, _ = nlp.graph()
+    screened, inequalities, total = nlp.screened(5)
+    series = nlp.series()
     chosen = [np.arange(0, 41, 10) for _ in series]
     w = np.concatenate([genes, switch_times])
     p = np.concatenate([[1.0], robot.vector()])
@@ -108,14 +112,14 @@ def test_the_exchange_ends_at_an_optimum_of_the_full_grid(monkeypatch):
     problem = ocp.Problem(ocp.Robot.consistent(), STEP, "energy", friction_sign="exact")
     settings = ga.GASettings.preset("consistent", population=10, generations=3)
     start = ga.optimize(problem, settings, seed=0)
-    screened_graph.cache_clear()
-    exchanged = ga.refine_genes(start)
-    assert screened_graph.cache_info().currsize >= 1            # the working set was solved
+    phase_refinement._screened_graph.cache_clear()
+    exchanged = ga.refine_genes(start, settings)
+    assert phase_refinement._screened_graph.cache_info().currsize >= 1     # the working set
     assert exchanged.success
-    tolerance = float(settings.refinement["refine_tolerance"])
+    tolerance = settings.refinement.refine_tolerance
     assert np.all(exchanged.constraint_max <= tolerance)
     monkeypatch.setattr(gene_refinement, "EXCHANGE_ROUNDS", 0)   # straight to the full grid
-    full = ga.refine_genes(dataclasses.replace(start, genes=exchanged.genes))
+    full = ga.refine_genes(dataclasses.replace(start, genes=exchanged.genes), settings)
     assert full.success
     assert full.objective == pytest.approx(exchanged.objective, rel=1e-6)
     # a flat optimum: Ipopt's tol of 1e-7 on J fixes the genes to about its square root
@@ -128,6 +132,30 @@ class _Screened:
 
     def solver(self, options):
         return dict(options)
+
+
+class _StandIn(RefinementNLP):
+    """A refinement NLP of one series of 4 grid rows that all hold; its full grid's solver is
+    ``"full grid"``, and ``full`` records that it was asked for."""
+
+    def __init__(self, full):
+        self.full = full
+
+    def graph(self):
+        raise AssertionError("the full grid's graph is asked for through solver()")
+
+    def screened(self, capacity):
+        return _Screened(), 4, 4
+
+    def series(self):
+        return [Series(np.arange(4), np.linspace(0.0, 1.0, 4))]
+
+    def grid_rows(self):
+        return lambda w, p: -np.ones(4)
+
+    def solver(self, options):
+        self.full.append(True)
+        return "full grid", 4, 4
 
 
 def _exchange_with(monkeypatch, statuses, ipopt_options=None, options=()):
@@ -145,15 +173,8 @@ def _exchange_with(monkeypatch, statuses, ipopt_options=None, options=()):
         x = gene_refinement._start(genes, bounds, switch_times, window)[0]
         return {"x": x}, {"return_status": next(outcomes), "iter_count": 3}, 0.0
 
-    def full_grid():
-        full.append(True)
-        return "full grid", 4, 4
-
     monkeypatch.setattr(gene_refinement, "_solve", solve)
-    series = [Series(np.arange(4), np.linspace(0.0, 1.0, 4))]
-    gene_refinement._exchange(lambda capacity: (_Screened(), 4, 4), full_grid,
-                              lambda w, p: -np.ones(4), series,
-                              (("ipopt.mu_init", 1e-6), *options),
+    gene_refinement._exchange(_StandIn(full), (("ipopt.mu_init", 1e-6), *options),
                               genes, bounds, np.empty(0), (0.0, STEP.duration), np.zeros(1),
                               ipopt_options)
     return solves, bool(full)

@@ -81,8 +81,8 @@ def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, e
     evaluations = check_int("evaluations", evaluations, population, 10**9)
     sigma = check_real("sigma", sigma, 0.0, 1.0, low_open=True)
     height = problem.height
-    problem = make_problem(problem, settings)
-    lower, upper = problem.lower, problem.upper
+    search = make_problem(problem, settings)
+    lower, upper = search.lower, search.upper
     width = upper - lower
 
     def genes_of(unit: np.ndarray) -> np.ndarray:
@@ -94,14 +94,17 @@ def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, e
     started = time.perf_counter()
     try:
         strategy = cma.CMAEvolutionStrategy(np.full(lower.size, 0.5), sigma, options)
-        spent, history = 0, []
-        best_genes, best_cost = None, np.inf
-        last_genes, last_costs = None, None
+        spent = 0
+        history: list[tuple[int, float, float, float]] = []
+        best_genes: np.ndarray | None = None
+        best_cost = np.inf
+        last_genes: np.ndarray | None = None
+        last_costs: np.ndarray | None = None
         while spent < evaluations and not strategy.stop():
             unit = strategy.ask()
             count = min(len(unit), evaluations - spent)
             genes = genes_of(np.array(unit[:count]))
-            costs = np.asarray(problem.costs(genes), dtype=float)
+            costs = np.asarray(search.costs(genes), dtype=float)
             costs = np.where(np.isnan(costs), np.inf, costs)
             spent += count
             if count == len(unit):
@@ -117,9 +120,11 @@ def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, e
         np.random.set_state(saved)
     wall_time = time.perf_counter() - started
     # the best of the run first, then the last sample (the Result's best is the lowest cost)
+    if best_genes is None or last_genes is None or last_costs is None:
+        raise RuntimeError(f"pycma stopped before its first iteration: {strategy.stop()}")
     population_genes = np.vstack([best_genes[None, :], last_genes])
     population_costs = np.concatenate([[best_cost], last_costs])
-    return make_result(problem, population_genes, population_costs,
+    return make_result(search, population_genes, population_costs,
                        np.array(history, dtype=float), spent, wall_time, height, seed, settings,
                        optimizer="cmaes")
 

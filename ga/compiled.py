@@ -53,10 +53,12 @@ from pathlib import Path
 
 import casadi as ca
 
+# HAS_FLOCK: fcntl.flock exists (POSIX), and compiles lock their library; else nothing is locked
 try:
     import fcntl
+    HAS_FLOCK = True
 except ImportError:                                  # pragma: no cover - not POSIX
-    fcntl = None
+    HAS_FLOCK = False
 
 CACHE_VARIABLE = "PRISMATIC_BIPED_CACHE"
 """Environment variable naming the cache directory, or ``off`` for no compilation."""
@@ -219,16 +221,31 @@ def _lock_path(library: Path) -> Path:
     return library.with_name(f".{library.name}{LOCK_SUFFIX}")
 
 
-def _try_lock(path: Path, blocking: bool) -> int | None:
-    """An open descriptor of ``path`` holding its exclusive ``flock`` (the lock goes with the
-    descriptor's close), or ``None`` when ``blocking`` is false and another process holds it."""
-    handle = os.open(path, os.O_RDONLY | (os.O_CREAT if not path.is_dir() else 0), 0o644)
+def _open_lock(path: Path) -> int:
+    """An open descriptor of ``path`` (a lock file, created if missing, or a directory)."""
+    return os.open(path, os.O_RDONLY | (os.O_CREAT if not path.is_dir() else 0), 0o644)
+
+
+def _lock(path: Path) -> int:
+    """An open descriptor of ``path`` holding its exclusive ``flock``, once no other process
+    holds it (the lock goes with the descriptor's close)."""
+    handle = _open_lock(path)
     try:
-        fcntl.flock(handle, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+        fcntl.flock(handle, fcntl.LOCK_EX)
     except OSError:
         os.close(handle)
-        if blocking:
-            raise
+        raise
+    return handle
+
+
+def _try_lock(path: Path) -> int | None:
+    """An open descriptor of ``path`` holding its exclusive ``flock`` (the lock goes with the
+    descriptor's close), or ``None`` when another process holds it."""
+    handle = _open_lock(path)
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(handle)
         return None
     return handle
 
@@ -240,11 +257,11 @@ def _locked(library: Path) -> Iterator[None]:
     at once (and discarding each other's half-renamed files), while other kernels compile beside
     it. Without ``fcntl`` (Windows) nothing is locked, and the renames keep every file whole
     either way."""
-    if fcntl is None:                                # pragma: no cover - not POSIX
+    if not HAS_FLOCK:                                # pragma: no cover - not POSIX
         yield
         return
     make_private(library.parent)
-    handle = _try_lock(_lock_path(library), blocking=True)
+    handle = _lock(_lock_path(library))
     try:
         yield
     finally:
@@ -271,7 +288,7 @@ def clear_killed_compiles(directory: Path) -> list[Path]:
     list of pathlib.Path
         The files removed.
     """
-    if fcntl is None:                                # pragma: no cover - not POSIX
+    if not HAS_FLOCK:                                # pragma: no cover - not POSIX
         return []
     try:
         leftovers = sorted(entry.name for entry in os.scandir(directory)
@@ -280,7 +297,7 @@ def clear_killed_compiles(directory: Path) -> list[Path]:
         return []
     removed = []
     for name in leftovers:
-        handle = _try_lock(_owner_lock(directory, name), blocking=False)
+        handle = _try_lock(_owner_lock(directory, name))
         if handle is None:                           # a compile runs: leave its files alone
             continue
         try:

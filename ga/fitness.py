@@ -15,7 +15,7 @@ grid, so an infeasible individual pays ``½ c`` per second of violation and per 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -175,6 +175,8 @@ class Fitness:
     exact_sign: bool = False
     periodic_vertical_velocity: bool = False
     terms: Terms = NO_TERMS
+    _robot_vector: np.ndarray = field(init=False, repr=False, compare=False)
+    _settings: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         own = self.terms.cost is not None and self.cost == self.terms.cost.name

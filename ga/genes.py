@@ -370,8 +370,8 @@ def solve_stacked(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
         The solutions.
     """
     a = np.array(matrix, dtype=float)
-    b = np.array(values, dtype=float).reshape(a.shape[:2])
-    count, size = b.shape
+    count, size = a.shape[0], a.shape[1]
+    b = np.array(values, dtype=float).reshape(count, size)
     rows = np.arange(count)
     for column in range(size):
         pivot = column + np.argmax(np.abs(a[:, column:, column]), axis=1)

@@ -205,7 +205,7 @@ def kernel(friction: str, exact_sign: bool, periodic_vertical_velocity: bool, po
                        ["x", "y", "robot", "settings"], ["values"])
 
 
-def _coefficients(degree: int, kind: type = ca.SX) -> tuple[ca.SX, ca.SX]:
+def _coefficients(degree: int, kind: type[ca.SX] | type[ca.MX] = ca.SX) -> tuple[ca.SX, ca.SX]:
     """Symbols (``kind``: ``casadi.SX`` or ``casadi.MX``) of the :func:`derivative_coefficients`
     of ``x`` and of a ``y`` of ``degree``."""
     return kind.sym("x", 4 * (X_DEGREE + 1) - 6), kind.sym("y", 4 * (degree + 1) - 6)
@@ -218,7 +218,8 @@ def _friction_at(friction: str, degree: int) -> ca.Function:
     duration, time = ca.SX.sym("duration"), ca.SX.sym("time")
     trajectory = _Trajectory(x, y, X_DEGREE + 1, degree + 1, duration)
     return ca.Function(f"ga_friction_{friction}_{degree}", [x, y, duration, time],
-                       list(friction_argument(*trajectory.rows(time)[:6], friction)))
+                       list(friction_argument(*trajectory.rows(time)[:6],
+                                              friction=friction)))
 
 
 @cache
@@ -237,7 +238,7 @@ def _grid(friction: str, degree: int, detect: int) -> ca.Function:
     start, stop = -margin, duration + margin
     spacing = (stop - start) / detect
     grid = [start + i * spacing for i in range(detect)] + [stop]
-    q = [friction_argument(*trajectory.rows(t)[:6], friction)[0] for t in grid]
+    q = [friction_argument(*trajectory.rows(t)[:6], friction=friction)[0] for t in grid]
     return ca.Function(f"ga_grid_{friction}_{degree}_{detect}", [x, y, settings],
                        [ca.horzcat(*grid), ca.horzcat(*q)])
 

@@ -124,7 +124,7 @@ def phases(poly: Polynomials, robot: Any, samples: int) -> tuple[np.ndarray, tup
     grid = np.linspace(0.0, duration, samples + 1)
 
     def q_at(t: np.ndarray) -> np.ndarray:
-        return friction_argument(*poly.states(np.atleast_1d(t))[0][0], friction)[0]
+        return friction_argument(*poly.states(np.atleast_1d(t))[0][0], friction=friction)[0]
 
     state, jerk = poly.states(grid)
     velocity = evaluate_model(model(friction, False), state, jerk, robot,
@@ -310,7 +310,8 @@ def symbolic_genes(w: ca.SX, free: tuple[bool, ...]) -> tuple[list[ca.SX], ca.SX
     variables ``w``, the others entries of the new parameter symbol ``fixed`` (returned too),
     whose values :func:`phase_parameters` appends."""
     fixed = ca.SX.sym("fixed", len(free) - sum(free))
-    genes, k = [], 0
+    genes: list[ca.SX] = []
+    k = 0
     for is_free in free:
         genes.append(w[k] if is_free else fixed[len(genes) - k])
         k += is_free
@@ -357,7 +358,8 @@ def _phase_common(nlp: PhaseNLP) -> dict[str, Any]:
     equations = []
     for t_switch in switch_times:
         state, _ = states(t_switch)
-        equations.append(friction_argument(*[state[i] for i in range(6)], friction)[0])
+        equations.append(friction_argument(*[state[i] for i in range(6)],
+                                           friction=friction)[0])
     return {"w": w, "p": [scale, robot_vector, fixed], "states": states, "ends": ends,
             "signed": signed, "names": names, "objective": objective * scale,
             "ordering": ordering, "equations": equations}
@@ -386,7 +388,8 @@ def _sign_rows(common: dict[str, Any], left: Any, width: Any, fractions: Any, si
                friction: str) -> ca.SX:
     """``−σ q`` at ``left + width * fractions`` (``<= 0``: the friction keeps the phase's sign)."""
     state, _ = common["states"](left + width * fractions)
-    return -sign * friction_argument(*[state[i, :] for i in range(6)], friction)[0]
+    return -sign * friction_argument(*[state[i, :] for i in range(6)],
+                                     friction=friction)[0]
 
 
 @lru_cache(maxsize=16)

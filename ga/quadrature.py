@@ -178,7 +178,7 @@ def _legendre(n: int, x: float) -> tuple[float, float]:
     return value, n * (x * value - previous) / (x * x - 1.0)
 
 
-def friction_argument(x: Any, y: Any, xd: Any, yd: Any, xdd: Any, ydd: Any, friction: str,
+def friction_argument(x: Any, y: Any, xd: Any, yd: Any, xdd: Any, ydd: Any, *, friction: str,
                       ) -> tuple[Any, Any, Any]:
     """A function ``q`` with the sign of the friction argument ``v``, its rate, and ``v̇`` at a root.
 
@@ -235,7 +235,7 @@ def switches(poly: Polynomials, friction: str, rule: QuadratureRule,
     duration = poly.duration
     margin = rule.max_window * duration
     grid = np.linspace(-margin, duration + margin, rule.detect + 1)
-    q = friction_argument(*poly.states(grid)[0].transpose(1, 0, 2), friction)[0]
+    q = friction_argument(*poly.states(grid)[0].transpose(1, 0, 2), friction=friction)[0]
     positive = q > 0
     change = positive[:, :-1] != positive[:, 1:]                          # (P, D)
     found = change.sum(axis=1)
@@ -251,10 +251,11 @@ def switches(poly: Polynomials, friction: str, rule: QuadratureRule,
     denominator = np.where(used, q_low - q_high, 1.0)
     times = low + (high - low) * np.clip(np.where(used, q_low / denominator, 0.5), 0.0, 1.0)
     for _ in range(3):                                                    # safeguarded Newton
-        value, slope, _ = friction_argument(*poly.states(times)[0].transpose(1, 0, 2), friction)
+        value, slope, _ = friction_argument(*poly.states(times)[0].transpose(1, 0, 2),
+                                            friction=friction)
         step = np.divide(value, slope, out=np.zeros_like(value), where=slope != 0)
         times = np.clip(times - step, low, high)
-    rate = friction_argument(*poly.states(times)[0].transpose(1, 0, 2), friction)[2]
+    rate = friction_argument(*poly.states(times)[0].transpose(1, 0, 2), friction=friction)[2]
     times = np.where(used, times, np.nan)
     rates = np.where(used, np.abs(rate), np.nan)
     return times, rates, found

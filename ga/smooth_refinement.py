@@ -125,7 +125,7 @@ def _common(nlp: SmoothNLP) -> dict[str, Any]:
             t_switch = w[free_count + j]
             j += 1
             state, _ = states(t_switch)
-            q, _, rate = friction_argument(*[state[i] for i in range(6)], friction)
+            q, _, rate = friction_argument(*[state[i] for i in range(6)], friction=friction)
             switch_equations.append(q)
             switch_times.append(t_switch)
             switch_rates.append(ca.fabs(rate))

@@ -83,7 +83,8 @@ class RefinementNLP(ABC):
 def grid_rows_function(shared: ipopt.SharedNLP, series: list[Series]) -> ca.Function:
     """``rows(w, p)``: the first rows of ``shared``'s ``g``, those of ``series``."""
     count = sum(one.rows.size for one in series)
-    return ca.Function("grid_rows", [shared.nlp["x"], shared.nlp["p"]], [shared.nlp["g"][:count]])
+    return ca.Function("grid_rows", [shared.nlp["x"], shared.nlp["p"]],
+                       [shared.nlp["g"][:count]])
 
 
 def local_maxima(values: np.ndarray) -> np.ndarray:

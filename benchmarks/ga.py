@@ -31,6 +31,10 @@ import ocp  # noqa: E402
 from ga import compiled as compilation  # noqa: E402
 from ga.kernel import kernel  # noqa: E402
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
+
 
 def paper_run_time(step: ocp.Step, robot: ocp.Robot, repeats: int) -> None:
     started = time.perf_counter()
@@ -79,7 +83,7 @@ def compile_time(robot: ocp.Robot) -> None:
 
 
 def throughput(step: ocp.Step, robot: ocp.Robot, size: int) -> None:
-    bounds = ga.GeneBounds.from_preset(step)
+    bounds = ga.GeneBounds.from_ranges(PAPER_RANGES, step)
     genes = bounds.lower + np.random.default_rng(0).random((size, 8)) * (bounds.upper - bounds.lower)
     config = ocp.parameters.load_preset()["ga"]
     fitness = ga.fitness.Fitness.from_config(step, robot, "energy", config)
@@ -144,7 +148,7 @@ def _pymoo(step: ocp.Step, robot: ocp.Robot):
     import pymoo
 
     config = ocp.parameters.load_preset()["ga"]
-    bounds = ga.GeneBounds.from_preset(step)
+    bounds = ga.GeneBounds.from_ranges(PAPER_RANGES, step)
     problem = ga.problem.Problem(bounds, ga.fitness.Fitness.from_config(step, robot, "energy", config))
 
     class Biped(PymooProblem):

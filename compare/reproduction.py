@@ -276,8 +276,7 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         say(f"ga {name}")
         problem = study.problem.replace(cost=cost, height=height)
         best = runs[("ga", name)] = ga.optimize(
-            problem, study.ga.replace(bounds=ga.GeneBounds.from_preset(step, height,
-                                                                       section=section)),
+            problem, study.ga.replace(bounds=ga.GeneBounds.from_ranges(section, step, height)),
             seed=seed)
         say(f"collocation {name}")
         # free runs of a multi-start preset: the default walk, the GA's optimum, spread heights,

@@ -25,14 +25,35 @@ from typing import Any
 import ga
 import ocp
 from ocp.checks import check_choice, check_flag, check_int, check_real, shown
+from ga.genes import GENE_NAMES
+from ga.settings import GENE_KEYS
 from ocp.collocation import MAX_CONSTRAINT_POINTS
-from ocp.parameters import COSTS, FRICTION_MODELS, GENE_NAMES, load_preset
+from ocp.parameters import (ANY_NAME, COSTS, FRICTION_MODELS, check_table, integer_in, list_of,
+                            load_preset, number_above, one_of, text_value)
 
 TORQUE_CHANGE_BASELINES = ("own", "ga_polynomial", "constant_torque")
 """``[comparison] torque_change_baseline``: each method's own minimum-TC run (the paper's
 problem); the GA's minimum-TC polynomial for both; or, for both, the cheapest walk of zero
 torque change (:func:`ocp.constant_torque.constant_torque_walk`, docs/model.md §11: the
 well-posed minimum-TC reference of the consistent problem, whose free minimum TC is a family)."""
+
+
+COMPARISON_KEYS: dict[str, Any] = {
+    "heights": list_of(number_above(0.0, low_open=True)),
+    "paper_reduction_vs_torque_change": number_above(),
+    "paper_reduction_vs_constant_height": number_above(),
+    "paper_best_height": number_above(0.0, low_open=True),
+    "starts": integer_in(1), "torque_change_baseline": text_value,
+    "free_continuation_paths": list_of(list_of(number_above(0.0, low_open=True))),
+    "crossval_costs": list_of(one_of(COSTS)),
+    "crossval_constraint_points": integer_in(0),
+    "sensitivity_friction": list_of(one_of(FRICTION_MODELS)),
+    "sensitivity_pinion_radius": list_of(number_above(0.0, low_open=True)),
+    "refine_runs": check_flag,
+    "gene_ranges": {ANY_NAME: GENE_KEYS}}
+"""The schema of a preset's ``[comparison]`` (:func:`ocp.parameters.check_table`), checked by
+:meth:`ComparisonSettings.from_table` before the settings are built (which check the ranges that
+depend on other values)."""
 
 
 def _numbers(name: str, value: Any, low: float = 0.0) -> tuple[float, ...]:
@@ -177,10 +198,12 @@ class ComparisonSettings:
     @classmethod
     def from_table(cls, table: Mapping[str, Any], name: str = "paper", **changes: Any
                    ) -> "ComparisonSettings":
-        """From a ``[comparison]`` table (TOML keys as the fields) of preset ``name``."""
+        """From a ``[comparison]`` table (TOML keys as the fields) of preset ``name``, its keys
+        checked first (:data:`COMPARISON_KEYS`)."""
         unknown = sorted(set(table) - {f.name for f in dataclasses.fields(cls)})
         if unknown:
             raise ValueError(f"[comparison] of preset {name!r} has unknown keys {unknown}")
+        check_table("comparison", dict(table), COMPARISON_KEYS, name)
         try:
             return cls(**{**table, **changes})
         except TypeError as error:                     # a field without a value
@@ -300,4 +323,4 @@ def gene_ranges_with(settings: ga.GASettings, ranges: Mapping[str, Any] | None
     return section
 
 
-__all__ = ["TORQUE_CHANGE_BASELINES", "ComparisonSettings", "Study", "gene_ranges_with"]
+__all__ = ["COMPARISON_KEYS", "TORQUE_CHANGE_BASELINES", "ComparisonSettings", "Study", "gene_ranges_with"]

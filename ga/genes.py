@@ -27,8 +27,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from ocp.checks import check_flag
-from ocp.parameters import GENE_NAMES, Step, load_preset
+from ocp.parameters import Step
 
+
+GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
+"""The GA's genes, in the order of every gene vector: the keys of a preset's ``[genes]``."""
 
 GENE_UNITS = {"y0": "m", "xd0": "m/s", "x1": "m", "k1": "1", "t1": "s", "x2": "m", "k2": "1",
               "t2": "s"}
@@ -90,20 +93,20 @@ class GeneBounds:
                                  f"lower < upper")
 
     @classmethod
-    def from_preset(cls, step: Step, height: float | None = None, preset: str = "paper",
-                    section: Mapping[str, Any] | None = None) -> "GeneBounds":
-        """Bounds from the ``[genes]`` section of a preset file, scaled to ``step``.
+    def from_ranges(cls, ranges: Mapping[str, Any], step: Step, height: float | None = None
+                    ) -> "GeneBounds":
+        """Bounds from gene ranges in the units of a preset's ``[genes]`` (e.g.
+        :attr:`ga.GASettings.gene_ranges`), scaled to ``step``.
 
         Parameters
         ----------
+        ranges : mapping
+            Gene name → ``[low, high]`` (``y0`` in m, ``xd0`` in units of ``L/T``, ``x1``,
+            ``x2`` of ``L``, ``t1``, ``t2`` of ``T``, ``k1``, ``k2`` in 1).
         step : Step
             Positions scale with ``L``, times with ``T``, the speed with ``L/T``.
         height : float or None
             Constant-height run: ``y0 = height`` [m], ``k1 = k2 = 1`` fixed; ``None``: all free.
-        preset : str
-            Preset file stem in ``data/``.
-        section : mapping, optional
-            A ``[genes]`` section to use instead of the file's (same keys and units).
 
         Returns
         -------
@@ -115,7 +118,7 @@ class GeneBounds:
         ValueError
             A gene missing from the section, or a bound that is not a ``[low, high]`` pair.
         """
-        genes = dict(load_preset(preset)["genes"] if section is None else section)
+        genes = dict(ranges)
         missing = [name for name in GENE_NAMES if name not in genes]
         if missing:
             raise ValueError(f"[genes] is missing {missing}: it needs one [low, high] per gene "

@@ -29,9 +29,32 @@ import casadi as ca
 import numpy as np
 
 from ocp.checks import check_choice, check_int, check_real
-from ocp.parameters import check_torque_change_cells
 
 from .genes import Polynomials
+
+TORQUE_CHANGE_CELLS_MAX = 2000
+"""Most cells of the GA's finite-difference ``J_TC`` (one model evaluation each, unrolled in
+the compiled kernel)."""
+
+
+def check_torque_change_cells(name: str, value: Any) -> int:
+    """``J_TC``'s way for the GA: 0 (its integral) or a cell count of its finite difference.
+
+    Raises
+    ------
+    ValueError
+        Not 0 and not an integer 2 to :data:`TORQUE_CHANGE_CELLS_MAX` (a bool or a float
+        included), naming ``name``.
+    """
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) \
+        and (value == 0 or 2 <= value <= TORQUE_CHANGE_CELLS_MAX)
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is out of range: allowed 0 (the integral of "
+                         f"J_TC) or integers 2 to {TORQUE_CHANGE_CELLS_MAX} (its finite "
+                         f"difference on that many cells)")
+    return int(value)
+
+
 
 SWITCH_SLOTS = {"paper": 2, "joint": 4, "none": 0}
 """Switches resolved per individual with the cubic ``y`` (:func:`switch_slots` for either

@@ -6,8 +6,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from ocp.checks import check_int
-from ocp.parameters import load_preset
-
 from .operators import (Arithmetic, Boundary, Heuristic, MultiNonUniform, NonUniform, Operator,
                         Simple, Uniform)
 
@@ -46,24 +44,23 @@ class Schedule:
     applications: tuple[Application, ...]
 
     @classmethod
-    def gaot(cls, preset: str = "paper", section: Mapping[str, Any] | None = None) -> "Schedule":
-        """GAOT's operators with the counts of the ``[ga]`` section of a preset.
+    def gaot(cls, section: Mapping[str, Any]) -> "Schedule":
+        """GAOT's operators with the counts of a preset's ``[ga]`` section.
 
         The paper's preset gives its Table 1: arithmetic ×2, heuristic ×2 (3 retries), simple ×2;
         boundary ×4, multi-non-uniform ×6, non-uniform ×4 (both ``b = 3``), uniform ×4.
 
         Parameters
         ----------
-        preset : str
-            Preset file stem in ``data/``.
-        section : mapping, optional
-            A ``[ga]`` section to use instead of the file's (same keys).
+        section : mapping
+            A ``[ga]`` section (its operator counts, ``heuristic_retries`` and
+            ``non_uniform_shape``).
 
         Returns
         -------
         Schedule
         """
-        c = dict(load_preset(preset)["ga"] if section is None else section)
+        c = dict(section)
         shape = float(c["non_uniform_shape"])
         return cls((
             Application(Arithmetic(), int(c["arithmetic_crossover"])),

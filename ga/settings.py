@@ -19,13 +19,45 @@ from typing import Any
 import numpy as np
 
 from ocp.checks import check_int, check_real
-from ocp.parameters import GENERATIONS_RANGE, POPULATION_RANGE, load_preset
+from ocp.parameters import check_table, integer_in, list_of, load_preset, number_above
 from ocp.problem import Problem
 
 from .genes import GENE_NAMES, GeneBounds
-from .quadrature import QuadratureRule
+from .quadrature import QuadratureRule, check_torque_change_cells
 from .schedule import Schedule
 from .selection import NormalizedGeometric
+
+POPULATION_RANGE = (2, 10**7)
+"""Allowed GA population sizes, wherever one is given (a preset, ``ga.optimize``, the
+command's ``--population``)."""
+
+GENERATIONS_RANGE = (1, 10**6)
+"""Allowed numbers of GA generations, wherever one is given."""
+
+GENE_KEYS: dict[str, Any] = {gene: list_of(number_above(), 2) for gene in GENE_NAMES}
+"""The schema of a preset's ``[genes]`` (:func:`ocp.parameters.check_table`): one ``[low, high]``
+per gene, in the units of :meth:`GeneBounds.from_ranges`."""
+
+GA_KEYS: dict[str, Any] = {
+    "population": integer_in(*POPULATION_RANGE), "generations": integer_in(*GENERATIONS_RANGE),
+    "selection_q": number_above(0.0, low_open=True),
+    **{name: integer_in(0) for name in (
+        "arithmetic_crossover", "heuristic_crossover", "simple_crossover", "boundary_mutation",
+        "multi_non_uniform_mutation", "non_uniform_mutation", "uniform_mutation")},
+    "heuristic_retries": integer_in(1), "non_uniform_shape": number_above(0.0, low_open=True),
+    "penalty": number_above(0.0), "quadrature_points": integer_in(1),
+    "switch_width": number_above(0.0, low_open=True),
+    "switch_max_window": number_above(0.0, low_open=True), "switch_detect": integer_in(2),
+    "torque_change_cells": check_torque_change_cells,
+    "dense_check": integer_in(2), "refine_constraint_points": integer_in(2),
+    "refine_rounds": integer_in(0), "refine_max_iter": integer_in(1),
+    "refine_ipopt_tol": number_above(0.0, low_open=True),
+    "refine_continuation": list_of(number_above(0.0, low_open=True)),
+    "refine_tolerance": number_above(0.0)}
+"""The schema of a preset's ``[ga]`` (:func:`ocp.parameters.check_table`), checked by
+:meth:`GASettings.preset` when it reads it (ranges that depend on other values are checked where
+they meet: :class:`GASettings`, :class:`RefinementSettings`)."""
+
 
 @dataclass(frozen=True)
 class RefinementSettings:
@@ -193,6 +225,8 @@ class GASettings:
         GASettings
         """
         table = load_preset(name)
+        check_table("genes", table.get("genes", {}), GENE_KEYS, name)
+        check_table("ga", table.get("ga", {}), GA_KEYS, name)
         config = table["ga"]
         fields = dict(
             population=int(config["population"]), generations=int(config["generations"]),
@@ -227,7 +261,8 @@ class GASettings:
         (``y0 = height``, ``k1 = k2 = 1`` fixed for a constant height)."""
         if self.bounds is not None:
             return self.bounds
-        return GeneBounds.from_preset(problem.step, problem.height, section=self.gene_ranges)
+        return GeneBounds.from_ranges(self.gene_ranges, problem.step, problem.height)
 
 
-__all__ = ["REFINE_KEYS", "GASettings", "RefinementSettings"]
+__all__ = ["GA_KEYS", "GENERATIONS_RANGE", "GENE_KEYS", "POPULATION_RANGE", "REFINE_KEYS", "GASettings",
+           "RefinementSettings"]

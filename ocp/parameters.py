@@ -441,51 +441,28 @@ Check = Callable[[str, Any], Any]
 """``check(name, value)``: raise ``ValueError`` naming ``name`` when ``value`` is not allowed."""
 
 
-TORQUE_CHANGE_CELLS_MAX = 2000
-"""Most cells of the GA's finite-difference ``J_TC`` (one model evaluation each, unrolled in
-the compiled kernel)."""
-
-
-def check_torque_change_cells(name: str, value: Any) -> int:
-    """``J_TC``'s way for the GA: 0 (its integral) or a cell count of its finite difference.
-
-    Raises
-    ------
-    ValueError
-        Not 0 and not an integer 2 to :data:`TORQUE_CHANGE_CELLS_MAX` (a bool or a float
-        included), naming ``name``.
-    """
-    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) \
-        and (value == 0 or 2 <= value <= TORQUE_CHANGE_CELLS_MAX)
-    if not ok:
-        raise ValueError(f"{name} = {value!r} is out of range: allowed 0 (the integral of "
-                         f"J_TC) or integers 2 to {TORQUE_CHANGE_CELLS_MAX} (its finite "
-                         f"difference on that many cells)")
-    return int(value)
-
-
-def _count(low: int, high: int | None = None) -> Check:
+def integer_in(low: int, high: int | None = None) -> Check:
     """An integer in ``[low, high]``."""
     return lambda name, value: check_int(name, value, low, high)
 
 
-def _number(low: float = -math.inf, *, low_open: bool = False) -> Check:
+def number_above(low: float = -math.inf, *, low_open: bool = False) -> Check:
     """A finite number above ``low``."""
     return lambda name, value: check_real(name, value, low, low_open=low_open)
 
 
-def _choice(choices: tuple[str, ...]) -> Check:
+def one_of(choices: tuple[str, ...]) -> Check:
     """One of ``choices``."""
     return lambda name, value: check_choice(name, value, choices)
 
 
-def _text(name: str, value: Any) -> None:
+def text_value(name: str, value: Any) -> None:
     """A string."""
     if not isinstance(value, str):
         raise ValueError(f"{name} = {shown(value)} is not allowed: a string in quotes")
 
 
-def _list_of(check: Check, size: int | None = None) -> Check:
+def list_of(check: Check, size: int | None = None) -> Check:
     """A list whose items pass ``check``; of ``size`` items when it is given."""
     def list_check(name: str, value: Any) -> None:
         if not isinstance(value, list) or (size is not None and len(value) != size):
@@ -496,60 +473,25 @@ def _list_of(check: Check, size: int | None = None) -> Check:
     return list_check
 
 
-POPULATION_RANGE = (2, 10**7)
-"""Allowed GA population sizes, wherever one is given (a preset, ``ga.optimize``, the
-command's ``--population``)."""
-
-GENERATIONS_RANGE = (1, 10**6)
-"""Allowed numbers of GA generations, wherever one is given."""
-
-GENE_NAMES = ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
-"""The GA's genes, in the order of every gene vector: the keys of a preset's ``[genes]``."""
-
 ANY_NAME = "*"
-"""A key of :data:`PRESET_KEYS` that stands for any name (the tables of ``gene_ranges``)."""
-
-_GENE_BOUNDS = {gene: _list_of(_number(), 2) for gene in GENE_NAMES}
+"""A key of a section's schema that stands for any name (the tables of ``gene_ranges``)."""
 
 PRESET_KEYS: dict[str, dict[str, Any]] = {
     "robot": {spec.name: None for spec in dataclasses.fields(Robot)},
     "step": {spec.name: None for spec in dataclasses.fields(Step)},
     "problem": {"periodic_vertical_velocity": check_flag,
-                "friction_sign": _choice(FRICTION_SIGNS)},
-    "genes": _GENE_BOUNDS,
-    "ga": {"population": _count(*POPULATION_RANGE), "generations": _count(*GENERATIONS_RANGE),
-           "selection_q": _number(0.0, low_open=True),
-           **{name: _count(0) for name in (
-               "arithmetic_crossover", "heuristic_crossover", "simple_crossover",
-               "boundary_mutation", "multi_non_uniform_mutation", "non_uniform_mutation",
-               "uniform_mutation")},
-           "heuristic_retries": _count(1), "non_uniform_shape": _number(0.0, low_open=True),
-           "penalty": _number(0.0), "quadrature_points": _count(1),
-           "switch_width": _number(0.0, low_open=True),
-           "switch_max_window": _number(0.0, low_open=True), "switch_detect": _count(2),
-           "torque_change_cells": check_torque_change_cells,
-           "dense_check": _count(2), "refine_constraint_points": _count(2),
-           "refine_rounds": _count(0), "refine_max_iter": _count(1),
-           "refine_ipopt_tol": _number(0.0, low_open=True),
-           "refine_continuation": _list_of(_number(0.0, low_open=True)),
-           "refine_tolerance": _number(0.0)},
-    "comparison": {"heights": _list_of(_number(0.0, low_open=True)),
-                   "paper_reduction_vs_torque_change": _number(),
-                   "paper_reduction_vs_constant_height": _number(),
-                   "paper_best_height": _number(0.0, low_open=True),
-                   "starts": _count(1), "torque_change_baseline": _text,
-                   "free_continuation_paths": _list_of(_list_of(_number(0.0, low_open=True))),
-                   "crossval_costs": _list_of(_choice(COSTS)),
-                   "crossval_constraint_points": _count(0),
-                   "sensitivity_friction": _list_of(_choice(FRICTION_MODELS)),
-                   "sensitivity_pinion_radius": _list_of(_number(0.0, low_open=True)),
-                   "refine_runs": check_flag,
-                   "gene_ranges": {ANY_NAME: _GENE_BOUNDS}},
+                "friction_sign": one_of(FRICTION_SIGNS)},
 }
-"""Every section and key a problem preset may set, each with the check of its value (``None``:
-checked by :class:`Robot` or :class:`Step` when it is built; a dict: a table of those keys).
-Ranges that depend on other values (a step the leg reaches, gene bounds inside the step) are
-checked where the values meet."""
+"""The sections of a problem preset that this layer reads, each key with the check of its value
+(``None``: checked by :class:`Robot` or :class:`Step` when it is built; a dict: a table of those
+keys). Ranges that depend on other values (a step the leg reaches) are checked where the values
+meet."""
+
+OWNED_SECTIONS = {"ga": "ga.settings.GA_KEYS", "genes": "ga.settings.GENE_KEYS",
+                  "comparison": "compare.settings.COMPARISON_KEYS"}
+"""The other sections a problem preset may have, each read and checked by its owner in a layer
+above (the schema named here) when it reads it: the GA's settings and gene box, the
+comparison's settings."""
 
 
 def _unknown(what: str, name: str, allowed: Any, preset: str, shown_as: str = "{}") -> ValueError:
@@ -561,8 +503,17 @@ def _unknown(what: str, name: str, allowed: Any, preset: str, shown_as: str = "{
     return ValueError(f"{what} of preset {preset!r} is not known: {hint}")
 
 
-def _check_table(path: str, table: Any, keys: Mapping[str, Any], preset: str) -> None:
-    """Check the TOML table ``[path]`` of a preset against ``keys`` (see :data:`PRESET_KEYS`)."""
+def check_table(path: str, table: Any, keys: Mapping[str, Any], preset: str) -> None:
+    """Check the TOML table ``[path]`` of preset ``preset`` against ``keys``, a schema as
+    :data:`PRESET_KEYS`' sections (each key's check; a dict: a table; :data:`ANY_NAME`: any
+    key), as each owner of a section does when it reads it.
+
+    Raises
+    ------
+    ValueError
+        ``"[ga] populaton of preset 'mine' is not known: did you mean 'population'?"``, a table
+        that is a value, a value not allowed, naming ``[path] key of preset 'preset'``.
+    """
     if not isinstance(table, dict):
         raise ValueError(f"[{path}] of preset {preset!r} = {shown(table)} is not allowed: a "
                          f"section [{path}] of key = value lines")
@@ -571,25 +522,30 @@ def _check_table(path: str, table: Any, keys: Mapping[str, Any], preset: str) ->
         if spec is False:
             raise _unknown(f"[{path}] {key}", key, keys, preset, "{!r}")
         if isinstance(spec, dict):
-            _check_table(f"{path}.{key}", value, spec, preset)
+            check_table(f"{path}.{key}", value, spec, preset)
         elif spec is not None:
             spec(f"[{path}] {key} of preset {preset!r}", value)
 
 
 def check_preset(name: str, table: Mapping[str, Any]) -> None:
-    """Check the sections of one problem preset file (``base`` aside) against
-    :data:`PRESET_KEYS`.
+    """Check the sections of one problem preset file (``base`` aside): those of
+    :data:`PRESET_KEYS` key by key; of the others, that they are :data:`OWNED_SECTIONS` (their
+    owners check their keys, :func:`check_table`, when they read them).
 
     Raises
     ------
     ValueError
-        ``"[ga] populaton of preset 'mine' is not known: did you mean 'population'?"``; a
-        section that is a value (``robot = 3``); a value of the wrong type or out of its range,
-        naming ``[section] key of preset 'name'``.
+        ``"section [gaa] of preset 'mine' is not known: did you mean [ga]?"``; a section that
+        is a value (``robot = 3``); a key it does not list, naming the nearest valid name; a
+        value of the wrong type or out of its range, naming ``[section] key of preset 'name'``.
     """
     for section, values in table.items():
         if section == "base":
             continue
-        if section not in PRESET_KEYS:
-            raise _unknown(f"section [{section}]", section, PRESET_KEYS, name, "[{}]")
-        _check_table(section, values, PRESET_KEYS[section], name)
+        if section not in PRESET_KEYS and section not in OWNED_SECTIONS:
+            raise _unknown(f"section [{section}]", section, {**PRESET_KEYS, **OWNED_SECTIONS},
+                           name, "[{}]")
+        if section in PRESET_KEYS:
+            check_table(section, values, PRESET_KEYS[section], name)
+        elif not isinstance(values, dict):
+            check_table(section, values, {}, name)      # names a section that is a value

@@ -82,9 +82,24 @@ def bad_presets(monkeypatch, tmp_path):
 ])
 def test_a_bad_preset_is_named_before_the_ga_runs(bad_presets, preset, message):
     with pytest.raises(ValueError, match=message):
-        ocp.parameters.load_preset(preset)
+        ga.GASettings.preset(preset)           # [ga]'s owner checks it as it reads it
+    if not message.startswith(r"^\[ga\]"):    # the file's own structure: any reader
+        with pytest.raises(ValueError, match=message):
+            ocp.parameters.load_preset(preset)
     with pytest.raises(ValueError, match=message):
         ga.optimize(ocp.Problem.preset(preset, robot=ROBOT, step=STEP), ga.GASettings.preset(preset, population=4, generations=1))
+
+
+def test_the_owner_of_a_section_checks_it_and_the_problem_reads_past_it(bad_presets):
+    """``[ga]``'s schema is the GA's (``ga.settings.GA_KEYS``): the problem's layer reads a file
+    whose ``[ga]`` is wrong (not its section), the GA's settings name the key; a section no layer
+    owns is named by any reader."""
+    assert ocp.parameters.load_preset("typo")["ga"]["populaton"] == 10
+    assert ocp.Problem.preset("typo") == ocp.Problem.paper()
+    with pytest.raises(ValueError, match=r"^\[ga\] populaton of preset 'typo' is not known"):
+        ga.GASettings.preset("typo")
+    with pytest.raises(ValueError, match=r"^section \[gaa\] of preset 'section_typo'"):
+        ocp.Problem.preset("section_typo")
 
 
 def test_a_robot_section_that_is_a_value_is_named_by_the_robot_of_the_preset(bad_presets):

@@ -7,6 +7,9 @@ import ga
 import ocp
 from ga.problem import Problem
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
 
 
@@ -88,7 +91,7 @@ def test_it_beats_random_search_at_the_same_budget(height, budget, seeds):
     """The easy constant-height problem (5 genes, 200 evaluations, three seeds) and the paper's
     8 genes at the GA's budget: CMA-ES's best is below the best of as many uniform samples of
     the same box (measured: 0.1899 against 0.1925 at 0.25 m; 0.115 against 0.189)."""
-    bounds = ga.GeneBounds.from_preset(STEP, height)
+    bounds = ga.GeneBounds.from_ranges(PAPER_RANGES, STEP, height)
     problem = Problem(bounds, ga.fitness.Fitness.from_config(STEP, ROBOT, "energy",
                                                      ocp.parameters.load_preset()["ga"]))
     for seed in seeds:

@@ -10,6 +10,9 @@ import ocp
 from ga.gene_refinement import ACCEPTED
 from ocp.ipopt import SUCCESS
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
 CONFIG = ocp.parameters.load_preset()["ga"]
 
@@ -158,9 +161,9 @@ def test_refine_rejects_unknown_ipopt_options():
 
 
 def test_bounds_that_do_not_fit_the_step_fail_before_the_run():
-    other = ga.GeneBounds.from_preset(ocp.Step(0.3, 2.0))
+    other = ga.GeneBounds.from_ranges(PAPER_RANGES, ocp.Step(0.3, 2.0))
     with pytest.raises(ValueError, match="bounds of t1 .* 0 < t1 < t2 < T = 0.8 s"):
         ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', bounds=other))
-    wide_x = ga.GeneBounds.from_preset(ocp.Step(0.3, 0.8))
+    wide_x = ga.GeneBounds.from_ranges(PAPER_RANGES, ocp.Step(0.3, 0.8))
     with pytest.raises(ValueError, match=r"bounds of x1 = \[-0.15, 0\] m are out of range"):
         ga.optimize(ocp.Problem(ROBOT, STEP), ga.GASettings.preset('paper', bounds=wide_x))

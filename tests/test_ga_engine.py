@@ -13,6 +13,9 @@ from ga.operators import Heuristic, Uniform
 from ga.schedule import Application, Schedule
 from ga.selection import NormalizedGeometric
 
+PAPER_GA = ocp.parameters.load_preset("paper")["ga"]
+"""The paper's ``[ga]``."""
+
 STEP, ROBOT = ocp.Step.paper(), ocp.Robot.paper()
 
 
@@ -66,7 +69,7 @@ class Calls:
 
 def sphere_run(seed, generations=30, schedule=None):
     cost = Counting()
-    record = run(cost, np.zeros(4), np.ones(4), 20, schedule or Schedule.gaot(),
+    record = run(cost, np.zeros(4), np.ones(4), 20, schedule or Schedule.gaot(PAPER_GA),
                  NormalizedGeometric(0.08), generations, np.random.default_rng(seed))
     return record, cost
 
@@ -126,7 +129,7 @@ def test_the_audit_catches_an_engine_that_loses_parent_costs(monkeypatch, defect
 
 
 def test_operators_can_be_switched_off_or_reweighted():
-    schedule = Schedule.gaot()
+    schedule = Schedule.gaot(PAPER_GA)
     assert schedule.counts == {"arithmetic": 2, "heuristic": 2, "simple": 2, "boundary": 4,
                                "multi_non_uniform": 6, "non_uniform": 4, "uniform": 4}
     crossovers = {name: Calls(a.operator) for name, a in zip(schedule.names, schedule.applications)

@@ -1,5 +1,6 @@
 """The fitness quadrature against a fine reference, and the penalty."""
 
+import ga
 import casadi as ca
 import numpy as np
 import pytest
@@ -10,12 +11,15 @@ from ga.genes import GeneBounds, Polynomials, polynomials
 from ga.quadrature import SWITCH_SLOTS, QuadratureRule, break_points, switches
 from ocp.model import model
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP = ocp.Step.paper()
 CONFIG = ocp.parameters.load_preset()["ga"]
 
 
 def sample_genes(count, seed):
-    bounds = GeneBounds.from_preset(STEP)
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, STEP)
     rng = np.random.default_rng(seed)
     genes = bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
     # plus a GA-like optimum (sinks slowly after a fast rise)

@@ -8,32 +8,35 @@ import ocp
 from ga.genes import GENE_NAMES, GeneBounds, polynomials, solve_stacked
 from ga.quadrature import gauss_legendre
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP = ocp.Step.paper()
 
 
 def random_genes(count, seed=0, step=STEP):
-    bounds = GeneBounds.from_preset(step)
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, step)
     rng = np.random.default_rng(seed)
     return bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
 
 
 def test_bounds_follow_the_preset_and_scale_with_the_step():
     section = ocp.parameters.load_preset()["genes"]
-    bounds = GeneBounds.from_preset(STEP).as_dict()
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, STEP).as_dict()
     assert bounds["x1"] == pytest.approx((-STEP.length / 2, 0.0))
     assert bounds["x2"] == pytest.approx((0.0, STEP.length / 2))
     assert bounds["t1"][1] <= STEP.duration / 2 <= bounds["t2"][0]
     assert bounds["y0"] == pytest.approx(tuple(section["y0"]))
     # highest waypoint at most 0.1 m above y0
     assert (bounds["k1"][1] - 1) * bounds["y0"][1] <= 0.1 + 1e-12
-    longer = GeneBounds.from_preset(STEP.replace(length=0.14, duration=1.6)).as_dict()
+    longer = GeneBounds.from_ranges(PAPER_RANGES, STEP.replace(length=0.14, duration=1.6)).as_dict()
     assert longer["x1"] == pytest.approx((-0.07, 0.0))
     assert longer["t2"][1] == pytest.approx(2 * bounds["t2"][1])
     assert longer["xd0"] == pytest.approx(bounds["xd0"])            # L/T unchanged
 
 
 def test_constant_height_fixes_y0_k1_k2():
-    bounds = GeneBounds.from_preset(STEP, height=0.125)
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, STEP, height=0.125)
     assert bounds.free_names == ("xd0", "x1", "t1", "x2", "t2")
     full = bounds.expand(np.zeros((3, 5)))
     assert np.all(full[:, 0] == 0.125) and np.all(full[:, [3, 6]] == 1.0)
@@ -80,7 +83,7 @@ def test_bad_genes_raise():
     with pytest.raises(ValueError, match="gene y0"):
         GeneBounds(np.r_[1.0, np.zeros(7)], np.zeros(8), np.ones(8, bool))
     with pytest.raises(ValueError, match="missing"):
-        GeneBounds.from_preset(STEP, section={"y0": [0.1, 0.2]})
+        GeneBounds.from_ranges({"y0": [0.1, 0.2]}, STEP)
     assert GENE_NAMES == ga.GENE_NAMES == ("y0", "xd0", "x1", "k1", "t1", "x2", "k2", "t2")
 
 

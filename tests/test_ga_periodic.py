@@ -19,6 +19,9 @@ from ga.phase_refinement import DETECT_SAMPLES, merged, phase_energy, phases
 from ga.quadrature import SWITCH_SLOTS, QuadratureRule, switch_slots, switches
 from ocp.model import model
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP = ocp.Step.paper()
 CONFIG = ocp.parameters.load_preset()["ga"]
 CONTACT = ocp.CONSTRAINTS.index("contact")
@@ -27,7 +30,7 @@ CONSISTENT_GA = ga.GASettings.preset("consistent", population=20, generations=5)
 
 
 def random_genes(count, seed):
-    bounds = GeneBounds.from_preset(STEP)
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, STEP)
     rng = np.random.default_rng(seed)
     return bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
 

@@ -28,7 +28,7 @@ RUNS = {"paper_energy_0": ("paper", "energy", 0),
 
 def random_genes(preset, count, seed):
     """Random genes in the preset's box, and 20 of a GA's last population (mostly feasible)."""
-    bounds = GeneBounds.from_preset(ocp.Step.preset(preset), None, preset)
+    bounds = GeneBounds.from_ranges(ga.GASettings.preset(preset).gene_ranges, ocp.Step.preset(preset))
     rng = np.random.default_rng(seed)
     evolved = REFERENCE[f"{preset}_{'energy' if preset == 'paper' else 'torque_change'}_0"
                         "_population"][:20]

@@ -14,6 +14,9 @@ from ga import smooth_refinement
 from ga.smooth_refinement import SmoothNLP
 from ocp import ipopt
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 QUIET = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
 
 
@@ -132,7 +135,7 @@ def height_runs(step, robot):
     for height in (0.1, 0.125):
         problem = study.problem.replace(cost="energy", height=height)
         runs[height] = ga.optimize(problem, settings.replace(
-            bounds=ga.GeneBounds.from_preset(step, height)), seed=0)
+            bounds=ga.GeneBounds.from_ranges(PAPER_RANGES, step, height)), seed=0)
     return runs, settings
 
 

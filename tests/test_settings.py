@@ -10,7 +10,7 @@ import pytest
 import ga
 import ocp
 from compare import library
-from compare.settings import ComparisonSettings, Study
+from compare.settings import COMPARISON_KEYS, ComparisonSettings, Study
 
 PAPER = dict(heights=[0.1, 0.2], paper_reduction_vs_torque_change=0.3,
              paper_reduction_vs_constant_height=0.24, paper_best_height=0.1)
@@ -35,7 +35,7 @@ def test_the_paper_study_reads_every_key_of_its_comparison():
     table = ocp.parameters.load_preset("paper")["comparison"]
     comparison = Study.preset("paper").comparison
     assert set(table) <= {f.name for f in dataclasses.fields(ComparisonSettings)}
-    assert set(ocp.parameters.PRESET_KEYS["comparison"]) == {
+    assert set(COMPARISON_KEYS) == {
         f.name for f in dataclasses.fields(ComparisonSettings)}
     assert comparison.heights == tuple(table["heights"])
     assert comparison.starts == 1 and comparison.torque_change_baseline == "own"
@@ -113,3 +113,30 @@ def test_the_library_settings_take_the_study_s_problem():
     assert settings.friction_sign == "exact" and settings.periodic is True
     assert library.Settings().problem == ocp.Problem.paper()
     assert library.Settings().friction_sign == "smooth" and not library.Settings().periodic
+
+
+def test_below_compares_edge_no_preset_file_is_read(monkeypatch, tmp_path):
+    """Once a study is built, the comparison's runs, a cross-validation (GA, CMA-ES, the
+    refinement, the free collocation) and its file written and read back open no preset: the
+    loader fails the test if anything calls it."""
+    import compare
+    from compare.crossval import reference_method
+    from compare.reproduction import comparison_of, run_both, run_names
+
+    paper = Study.preset("paper")
+    study = paper.replace(ga=paper.ga.replace(population=10, generations=2),
+                          comparison=paper.comparison.replace(heights=[0.1]))
+
+    def refuse(name):
+        raise AssertionError(f"a preset file was read below the edge: {name!r}")
+
+    monkeypatch.setattr(ocp.parameters, "_load_preset_cached", refuse)
+    runs = run_both(study, seed=0, intervals=8)
+    assert comparison_of(runs, run_names([0.1]), study).names == tuple(run_names([0.1]))
+    report = compare.crossvalidate(study, "torque_change", ga_result=runs[("ga", "torque_change")],
+                                   method=reference_method(study, 8), progress=False)
+    assert report.ga_result is runs[("ga", "torque_change")]
+    back = compare.load(compare.save(tmp_path / "crossval.h5", report))
+    assert back.crossval["torque_change"].values == report.values
+    with pytest.raises(AssertionError, match="a preset file was read"):
+        Study.preset("paper")                          # the loader is the one refused

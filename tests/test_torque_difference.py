@@ -15,7 +15,10 @@ from ga.fitness import Fitness, evaluate_model
 from ga.genes import GeneBounds, polynomials
 from ga.quadrature import QuadratureRule
 from ocp.model import model
-from ocp.parameters import TORQUE_CHANGE_CELLS_MAX
+from ga.quadrature import TORQUE_CHANGE_CELLS_MAX
+
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
 
 
 def rule_with(cells):
@@ -24,7 +27,7 @@ def rule_with(cells):
 
 
 def genes_of(count, seed, step):
-    bounds = GeneBounds.from_preset(step, None, "paper")
+    bounds = GeneBounds.from_ranges(PAPER_RANGES, step)
     rng = np.random.default_rng(seed)
     return bounds.lower + rng.random((count, 8)) * (bounds.upper - bounds.lower)
 
@@ -128,7 +131,8 @@ def test_the_collocation_side_refuses_the_difference():
 
 
 def test_a_preset_names_a_bad_cell_count():
-    from ocp.parameters import check_preset
+    from ga.settings import GA_KEYS
+    from ocp.parameters import check_table
     for bad in (1, 2.5, True, TORQUE_CHANGE_CELLS_MAX + 1):
         with pytest.raises(ValueError, match=r"\[ga\] torque_change_cells of preset 'mine' = "):
-            check_preset("mine", {"ga": {"torque_change_cells": bad}})
+            check_table("ga", {"torque_change_cells": bad}, GA_KEYS, "mine")

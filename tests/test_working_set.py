@@ -14,6 +14,9 @@ from ga.smooth_refinement import SmoothNLP
 from ga.working_set import (RefinementNLP, Series, dropped_violation, local_maxima, select,
                             slot_fractions)
 
+PAPER_RANGES = ga.GASettings.preset("paper").gene_ranges
+"""The paper's ``[genes]``."""
+
 STEP = ocp.Step.paper()
 
 
@@ -60,7 +63,7 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
     rng = np.random.default_rng(1)
     chosen = [rng.choice(one.rows.size, size=min(4, one.rows.size), replace=False)
               for one in series]
-    w = np.concatenate([ga.GeneBounds.from_preset(STEP).lower + 0.01, [0.3, 0.5]])
+    w = np.concatenate([ga.GeneBounds.from_ranges(PAPER_RANGES, STEP).lower + 0.01, [0.3, 0.5]])
     p = np.concatenate([[1.0], robot.vector()])
     g_full = np.asarray(ca.Function("f", [full.nlp["x"], full.nlp["p"]],
                                     [full.nlp["g"], full.nlp["f"]])(w, p)[0]).ravel()
@@ -80,7 +83,7 @@ def test_the_screened_nlp_is_the_full_grid_s_on_its_slots():
 def test_the_smooth_screened_nlp_is_the_full_grid_s_on_its_slots():
     robot = ocp.Robot.paper()
     rule = ga.GASettings.preset("paper").quadrature
-    genes = ga.GeneBounds.from_preset(STEP).lower + 0.02
+    genes = ga.GeneBounds.from_ranges(PAPER_RANGES, STEP).lower + 0.02
     used, order, switch_times = smooth_refinement.structure(
         ga.genes.polynomials(genes, STEP), robot.friction, rule, robot.friction_smoothing)
     constraints = ocp.model.imposed_constraints(robot)
@@ -162,7 +165,7 @@ def _exchange_with(monkeypatch, statuses, ipopt_options=None, options=()):
     """``_exchange`` on one series whose grid rows all hold, every solve a stand-in that ends
     with the next of ``statuses`` at its start; the solves' options and starts, and whether the
     full grid was solved."""
-    bounds = ga.GeneBounds.from_preset(STEP)
+    bounds = ga.GeneBounds.from_ranges(PAPER_RANGES, STEP)
     genes = (bounds.lower + bounds.upper) / 2
     solves, full = [], []
     outcomes = iter(statuses)

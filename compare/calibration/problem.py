@@ -186,7 +186,7 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
     ValueError
         A range with ``low >= high``, a log range not above 0, an unknown scale, a discrete
         unknown without choices or with one twice, or a ``torque_change_cells`` choice that is
-        not 0 or 2 to :data:`ocp.parameters.TORQUE_CHANGE_CELLS_MAX`, naming it.
+        not 0 or 2 to :data:`ga.quadrature.TORQUE_CHANGE_CELLS_MAX`, naming it.
     """
     table = ocp.parameters.load_preset(name)
     continuous = []
@@ -209,7 +209,7 @@ def load_unknowns(name: str = "calibration") -> Unknowns:
             raise ValueError(f"[discrete] {key} = {choices!r} is not allowed: a choice twice")
         if key == "torque_change_cells":
             for choice in choices:
-                ocp.parameters.check_torque_change_cells(f"[discrete] {key} choice", choice)
+                ga.quadrature.check_torque_change_cells(f"[discrete] {key} choice", choice)
         discrete[key] = tuple(choices)
     return Unknowns(tuple(continuous), discrete, dict(table["study"]))
 
@@ -285,7 +285,7 @@ def evaluate_set(study: Study, values: dict[str, Any], seeds: tuple[int, ...],
             quadrature = dataclasses.replace(study.ga.quadrature, torque_change_cells=int(cells))
             settings = study.ga.replace(
                 population=int(values["population"]), **counts, quadrature=quadrature,
-                bounds=ga.GeneBounds.from_preset(step, height, section=section),
+                bounds=ga.GeneBounds.from_ranges(section, step, height),
                 penalty=float(values["penalty"]))
             result = ga.optimize(problem, settings, seed=int(seed))
             samples = result.sample(401)

@@ -48,7 +48,7 @@ import numpy as np
 
 from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
-from ocp.parameters import GENERATIONS_RANGE
+from ga.settings import GENERATIONS_RANGE
 
 from ..progress import Progress, Update, check_progress, silent, update_bar
 from ..settings import Study

@@ -255,7 +255,7 @@ def problem_of(args: argparse.Namespace):
 def check_flags(args: argparse.Namespace) -> None:
     """Range checks of the numeric flags, naming the flag, before any work."""
     from ocp.checks import check_int, check_real, check_seed
-    from ocp.parameters import GENERATIONS_RANGE, POPULATION_RANGE
+    from ga.settings import GENERATIONS_RANGE, POPULATION_RANGE
 
     checks = {
         "tol": lambda v: check_real("--tol", v, 0.0, 1.0, low_open=True, high_open=True),

@@ -119,8 +119,8 @@ def optimize(problem: OcpProblem, settings: GASettings | None = None, *, seed: i
     record = run(searched.costs, searched.lower, searched.upper, settings.population,
                  settings.schedule, settings.selection, settings.generations, rng)
     wall_time = time.perf_counter() - started
-    return make_result(searched, record.population, record.costs, record.history,
-                       record.evaluations, wall_time, problem.height, seed, settings)
+    return make_result(searched, problem, record.population, record.costs, record.history,
+                       record.evaluations, wall_time, seed, settings)
 
 
 SETTINGS_KEYWORDS = tuple(f.name for f in dataclasses.fields(GASettings))
@@ -163,15 +163,17 @@ def make_problem(problem: OcpProblem, settings: GASettings,
     return Problem(settings.bounds_for(problem), fitness, executor)
 
 
-def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
-                history: np.ndarray, evaluations: int, wall_time: float, height: float | None,
-                seed: int, settings: GASettings, optimizer: str = "ga") -> Result:
+def make_result(problem: Problem, posed: OcpProblem, population: np.ndarray, costs: np.ndarray,
+                history: np.ndarray, evaluations: int, wall_time: float, seed: int,
+                settings: GASettings, optimizer: str = "ga") -> Result:
     """The :class:`Result` of a search: its best individual re-evaluated, checked densely.
 
     Parameters
     ----------
     problem : Problem
-        What was searched (:func:`make_problem`).
+        What was searched (:func:`make_problem` of ``posed``).
+    posed : ocp.Problem
+        The problem given to the search, held by the result.
     population : ndarray, shape (P, n_free)
         The last population, evolved genes only [SI]; the best is the lowest of ``costs``.
     costs : ndarray, shape (P,)
@@ -182,8 +184,6 @@ def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
         Fitness evaluations spent.
     wall_time : float
         Wall time of the search [s].
-    height : float or None
-        The fixed height of a constant-height run.
     seed : int
         The run's seed.
     settings : GASettings
@@ -204,15 +204,14 @@ def make_result(problem: Problem, population: np.ndarray, costs: np.ndarray,
     constraint_max = dense_constraints(best, step, robot, settings.dense_check, periodic,
                                        terms=fitness.terms)[0]
     return Result(
-        genes=best, gene_names=GENE_NAMES, cost=fitness.cost, value=float(costs[index]),
+        genes=best, gene_names=GENE_NAMES, problem=posed, value=float(costs[index]),
         energy=float(values.energy[0]), torque_change=float(values.torque_change[0]),
         penalty=float(values.penalty[0]), history=history,
         evaluations=int(evaluations), wall_time=wall_time,
         success=bool(np.all(constraint_max <= 0) and values.penalty[0] == 0),
-        constraint_max=constraint_max, height=None if height is None else float(height),
-        robot=robot, step=step, seed=int(seed), exact_sign=fitness.exact_sign, bounds=bounds,
+        constraint_max=constraint_max, seed=int(seed), bounds=bounds,
         population=bounds.expand(population), population_costs=costs,
-        preset=settings.name, periodic_vertical_velocity=periodic, optimizer=optimizer,
+        preset=settings.name, optimizer=optimizer,
         custom_cost=float(values.custom[0]) if fitness.terms.cost is not None else None,
-        terms=fitness.terms, torque_change_cells=fitness.rule.torque_change_cells,
+        torque_change_cells=fitness.rule.torque_change_cells,
     )

@@ -80,7 +80,6 @@ def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, e
     population = check_int("population", population, 2, 10**6)
     evaluations = check_int("evaluations", evaluations, population, 10**9)
     sigma = check_real("sigma", sigma, 0.0, 1.0, low_open=True)
-    height = problem.height
     search = make_problem(problem, settings)
     lower, upper = search.lower, search.upper
     width = upper - lower
@@ -124,8 +123,8 @@ def optimize_cmaes(problem: OcpProblem, settings: GASettings | None = None, *, e
         raise RuntimeError(f"pycma stopped before its first iteration: {strategy.stop()}")
     population_genes = np.vstack([best_genes[None, :], last_genes])
     population_costs = np.concatenate([[best_cost], last_costs])
-    return make_result(search, population_genes, population_costs,
-                       np.array(history, dtype=float), spent, wall_time, height, seed, settings,
+    return make_result(search, problem, population_genes, population_costs,
+                       np.array(history, dtype=float), spent, wall_time, seed, settings,
                        optimizer="cmaes")
 
 

@@ -11,7 +11,7 @@ from ocp.checks import check_int, check_real
 from ocp.problem import Problem
 from ocp.parameters import Robot, Step, objective_of
 from ocp.solution import sample_trajectory
-from ocp.terms import NO_TERMS, Terms
+from ocp.terms import Terms
 
 from .engine import HISTORY_COLUMNS
 from .genes import GENE_NAMES, GeneBounds, Polynomials, polynomials
@@ -27,8 +27,11 @@ class Result:
         Best genes in the order :attr:`gene_names` [SI] (fixed genes included).
     gene_names : tuple of str
         :data:`ga.genes.GENE_NAMES`.
-    cost : str
-        The minimized cost, ``"energy"`` or ``"torque_change"``.
+    problem : ocp.Problem
+        The problem searched (robot, step, cost, height, periodicity, friction sign, the user's
+        own cost and constraints), the one given to :func:`ga.optimize`; :attr:`robot`,
+        :attr:`step`, :attr:`cost` (by name), :attr:`height`, :attr:`exact_sign`,
+        :attr:`periodic_vertical_velocity` and :attr:`terms` read it.
     value : float
         The best fitness: ``J`` of ``cost`` plus the penalty (what the GA ranked).
     energy : float
@@ -51,32 +54,21 @@ class Result:
     constraint_max : ndarray, shape (9,)
         ``max_t g_i(t)`` on ``dense_check`` equally spaced times, order ``ocp.CONSTRAINTS``,
         each in its own unit (m²/s², m/s², m: docs/model.md §3).
-    height : float or None
-        Fixed height [m] of a constant-height run, else ``None``.
-    robot, step : Robot, Step
-        The problem solved.
     seed : int
         The seed of the run's generator.
-    exact_sign : bool
-        Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)``.
     bounds : GeneBounds
         The gene box [SI]; its fixed genes stay fixed in :func:`ga.refine_genes`.
     population, population_costs : ndarray
         Last population ``(P, 8)`` [SI] and its fitness costs ``(P,)``.
     preset : str
-        The preset the run's :class:`ga.GASettings` were read from (``settings.name``);
-        :func:`ga.refine_genes` reads its settings again from it by default.
-    periodic_vertical_velocity : bool
-        ``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md §4)
-        instead of the paper's cubic; ``False`` for results and files from before the option.
+        The name of the run's :class:`ga.GASettings` (``settings.name``, the preset they were
+        read from), a label of provenance.
     optimizer : str
         ``"ga"``: the paper's GA (:func:`ga.optimize`); ``"cmaes"``: CMA-ES on the same genes
         and fitness (:func:`ga.optimize_cmaes`), whose ``history`` rows are its iterations and whose
         ``population`` is its last sample.
     custom_cost : float or None
         The integral of the problem's own cost (:class:`ocp.Integrand`), if it has one.
-    terms : Terms
-        The problem's own cost and path constraints (:mod:`ocp.terms`).
     torque_change_cells : int
         How :attr:`torque_change` was computed (:attr:`ga.QuadratureRule.torque_change_cells`:
         0 its integral); 0 for files from before the option.
@@ -84,7 +76,7 @@ class Result:
 
     genes: np.ndarray
     gene_names: tuple[str, ...]
-    cost: str
+    problem: Problem
     value: float
     energy: float
     torque_change: float
@@ -94,19 +86,13 @@ class Result:
     wall_time: float
     success: bool
     constraint_max: np.ndarray
-    height: float | None
-    robot: Robot
-    step: Step
     seed: int
-    exact_sign: bool
     bounds: GeneBounds = field(repr=False)
     population: np.ndarray = field(repr=False)
     population_costs: np.ndarray = field(repr=False)
     preset: str = "paper"
-    periodic_vertical_velocity: bool = False
     optimizer: str = "ga"
     custom_cost: float | None = None
-    terms: Terms = field(default=NO_TERMS, repr=False)
     torque_change_cells: int = 0
 
     history_columns = HISTORY_COLUMNS
@@ -126,12 +112,42 @@ class Result:
                              f"in {where}: the NLP there integrates J_TC")
 
     @property
-    def problem(self) -> Problem:
-        """The :class:`ocp.Problem` this run searched (robot, step, cost, height, periodicity,
-        friction sign)."""
-        return Problem.of_run(self.robot, self.step, self.cost, self.height,
-                              self.periodic_vertical_velocity,
-                              "exact" if self.exact_sign else "smooth", self.terms)
+    def robot(self) -> Robot:
+        """The robot searched for (:attr:`problem`'s)."""
+        return self.problem.robot
+
+    @property
+    def step(self) -> Step:
+        """The step searched for (:attr:`problem`'s)."""
+        return self.problem.step
+
+    @property
+    def cost(self) -> str:
+        """The minimized cost by name (``"energy"``, ``"torque_change"``, a weighted cost or
+        the problem's own :class:`ocp.Integrand`'s name)."""
+        return self.problem.cost_name
+
+    @property
+    def height(self) -> float | None:
+        """The fixed height [m] of a constant-height run, else ``None``."""
+        return self.problem.height
+
+    @property
+    def exact_sign(self) -> bool:
+        """Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)`` (the problem's
+        ``friction_sign == "exact"``)."""
+        return self.problem.friction_sign == "exact"
+
+    @property
+    def periodic_vertical_velocity(self) -> bool:
+        """``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md
+        §4) instead of the paper's cubic."""
+        return self.problem.periodic_vertical_velocity
+
+    @property
+    def terms(self) -> Terms:
+        """The problem's own cost and path constraints (:mod:`ocp.terms`)."""
+        return self.problem.terms
 
     @property
     def objective(self) -> float:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 from .checks import check_choice, check_flag
 from .model import CONSTRAINTS, friction_acts, model
@@ -162,17 +162,6 @@ class Problem:
     def replace(self, **changes: Any) -> "Problem":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
-
-    @classmethod
-    def of_run(cls, robot: Robot, step: Step, cost: str, height: float | None,
-               periodic_vertical_velocity: bool, friction_sign: str, terms: Terms) -> "Problem":
-        """The problem a result solved, from the fields a result keeps (and a results file
-        stores): the cost by name, replaced by the run's own :class:`Integrand` where its
-        ``terms`` hold the one of that name, and the run's own path constraints."""
-        own = terms.cost if terms.cost is not None and terms.cost.name == cost else cost
-        # the sign by the name a result keeps, checked against FRICTION_SIGNS by __post_init__
-        return cls(robot, step, own, height, periodic_vertical_velocity,
-                   cast(FrictionSign, friction_sign), terms.constraints)
 
     @property
     def exact(self) -> bool:

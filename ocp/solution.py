@@ -119,14 +119,11 @@ class Solution:
         ``J_CE = ½ ∫ (τ² + τ_f²) dt`` [N² m² s], by the collocation quadrature.
     torque_change : float
         ``J_TC = ½ ∫ (τ̇² + τ̇_f²) dt`` [N² m² / s], by the collocation quadrature.
-    cost : str
-        The minimized cost by name: ``"energy"``, ``"torque_change"``, a
-        :func:`ocp.parameters.weighted_cost`, or the name of the problem's own
-        :class:`ocp.terms.Integrand`.
-    height : float or None
-        The fixed height [m] of a constant-height solve, else ``None``.
-    periodic_vertical_velocity : bool
-        Whether ``ẏ(0) = ẏ(T)`` was imposed.
+    problem : Problem
+        The problem solved (robot, step, cost, height, periodicity, friction sign, the user's
+        own cost and constraints), the one given to :func:`ocp.solve`; :attr:`robot`,
+        :attr:`step`, :attr:`cost` (by name), :attr:`height` and
+        :attr:`periodic_vertical_velocity` read it.
     iterations : int
         Ipopt iterations, summed over the continuation stages.
     solve_time : float
@@ -135,8 +132,6 @@ class Solution:
         Wall time spent building the NLP for this call [s] (0 when it was cached).
     stages : tuple of Stage
         The continuation on the friction smoothing, first to last.
-    robot, step : Robot, Step
-        The parameters solved for.
     interval_error : ndarray, shape (N,), or None
         Estimated relative state error per mesh interval, set by :func:`ocp.refine_mesh` (``None``
         until estimated; see :mod:`ocp.accuracy`).
@@ -163,15 +158,11 @@ class Solution:
     converged: bool
     energy: float
     torque_change: float
-    cost: str
-    height: float | None
-    periodic_vertical_velocity: bool
+    problem: Problem
     iterations: int
     solve_time: float
     build_time: float
     stages: tuple[Stage, ...]
-    robot: Robot
-    step: Step
     transcription: "Transcription" = field(repr=False)
     w: np.ndarray = field(repr=False)
     lam_w: np.ndarray = field(repr=False)
@@ -241,12 +232,31 @@ class Solution:
         return found
 
     @property
-    def problem(self) -> Problem:
-        """The :class:`ocp.Problem` this solves (robot, step, cost, height, periodicity, sign,
-        the user's own cost and constraints)."""
-        return Problem.of_run(self.robot, self.step, self.cost, self.height,
-                              self.periodic_vertical_velocity, self.friction_sign,
-                              self.transcription.terms)
+    def robot(self) -> Robot:
+        """The robot solved for (:attr:`problem`'s)."""
+        return self.problem.robot
+
+    @property
+    def step(self) -> Step:
+        """The step solved for (:attr:`problem`'s)."""
+        return self.problem.step
+
+    @property
+    def cost(self) -> str:
+        """The minimized cost by name: ``"energy"``, ``"torque_change"``, a
+        :func:`ocp.parameters.weighted_cost`, or the name of the problem's own
+        :class:`ocp.terms.Integrand`."""
+        return self.problem.cost_name
+
+    @property
+    def height(self) -> float | None:
+        """The fixed height [m] of a constant-height solve, else ``None``."""
+        return self.problem.height
+
+    @property
+    def periodic_vertical_velocity(self) -> bool:
+        """Whether ``ẏ(0) = ẏ(T)`` was imposed."""
+        return self.problem.periodic_vertical_velocity
 
     @property
     def objective(self) -> float:

@@ -361,7 +361,7 @@ def test_a_bad_crossval_setting_fails_before_any_run(step, robot, monkeypatch, t
 def test_known_optima_of_another_problem_class_are_refused(reproduction):
     step, robot = reproduction.step, reproduction.robot
     free = reproduction.runs[("collocation", "energy")]
-    periodic = dataclasses.replace(free, periodic_vertical_velocity=True)
+    periodic = dataclasses.replace(free, problem=free.problem.replace(periodic_vertical_velocity=True))
     with pytest.raises(ValueError, match="periodic_vertical_velocity False, friction_sign"):
         compare.crossvalidate(paper_study(step, robot), "energy",
                               ga_result=reproduction.runs[("ga", "energy")],

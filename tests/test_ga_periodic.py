@@ -420,7 +420,8 @@ def test_refine_reports_the_exact_sign_of_its_start():
         rel=1e-6)   # the NLP's switch times hold q = 0 to Ipopt's tolerance
     # a smooth result keeps the smooth NLP and the tanh J
     import dataclasses
-    smooth = ga.refine_genes(dataclasses.replace(start, exact_sign=False), settings)
+    smooth = ga.refine_genes(dataclasses.replace(
+        start, problem=start.problem.replace(friction_sign="smooth")), settings)
     assert smooth.exact_sign is False and smooth.objective == tanh(smooth.genes).energy[0]
 
 
@@ -434,7 +435,8 @@ def test_the_field_is_stored_and_old_files_read_false(consistent_result, tmp_pat
     older.write_bytes(older.read_bytes()[store.USERBLOCK_SIZE:])  # a file without the header
     import dataclasses
 
-    as_old = dataclasses.replace(consistent_result, periodic_vertical_velocity=False)
+    as_old = dataclasses.replace(consistent_result, problem=consistent_result.problem.replace(
+        periodic_vertical_velocity=False))
     with h5py.File(older, "r+") as f:
         f.attrs["format_version"] = 1
         run = f["runs/ga/energy"]

@@ -325,19 +325,17 @@ def test_gene_ranges_are_checked_when_the_settings_are_made(pair):
 
 
 def test_a_result_knows_the_problem_it_solved_by_both_methods():
-    """Both results rebuild their problem one way (``Problem.of_run``): the user's own cost and
-    path constraint come back as the same objects, the friction sign and height as given."""
+    """Both results hold the problem they were given: the user's own cost and path constraint
+    are the same objects, the friction sign and height as given; a file gives its runs' problems
+    back (the one layout of a run's problem, ``compare.store.layouts.problem_layout``)."""
     cap = PathConstraint("cap", lambda q: q["ankle_torque"] - 5.0)
     problem = ocp.Problem.paper(cost=UNIT, height=0.125, constraints=(cap,))
     solution = ocp.solve(problem, ocp.DirectCollocation(intervals=10))
     best = ga.optimize(problem, ga.GASettings.preset("paper", generations=2), seed=0)
     for result in (solution, best):
-        assert result.problem == problem
+        assert result.problem is problem
         assert result.problem.cost is UNIT and result.problem.constraints == (cap,)
-    named = ocp.Problem.consistent(cost="torque_change")
-    rebuilt = ocp.Problem.of_run(named.robot, named.step, "torque_change", None, True, "exact",
-                                 named.terms)
-    assert rebuilt == named
+        assert result.cost == "duration" and result.height == 0.125
 
 
 def test_below_the_edge_no_preset_file_is_read(monkeypatch):

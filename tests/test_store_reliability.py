@@ -469,19 +469,26 @@ def test_files_of_other_versions_are_refused_naming_the_versions_read(solution, 
 
 
 def test_every_version_1_default_is_an_attribute_of_a_stored_class():
-    """Each entry of ``legacy.MISSING`` is used by the version-1 layouts (no stale entry)."""
-    used = set()
-    seen: set[int] = set()
+    """Each entry of ``legacy.MISSING`` is used by the version-1 layouts (no stale entry); the
+    other defaults they hold are the current layouts' own (an attribute added since, read from
+    what the run itself holds where a file lacks it: a run's friction sign)."""
+    def defaults(top: store.Layout) -> set:
+        used = set()
+        seen: set[int] = set()
 
-    def walk(table: store.Layout) -> store.Layout:
-        if id(table) not in seen:
-            seen.add(id(table))
-            for name, spec in table.specs.items():
-                if getattr(spec, "missing", None) is not None:
-                    used.add((table.cls, name))
-                spec.nested(walk)
-        return table
+        def walk(table: store.Layout) -> store.Layout:
+            if id(table) not in seen:
+                seen.add(id(table))
+                for name, spec in table.specs.items():
+                    if getattr(spec, "missing", None) is not None:
+                        used.add((table.cls, name))
+                    spec.nested(walk)
+            return table
 
-    walk(legacy.layout_for(store.RESULTS, 1))
-    assert used == set(legacy.MISSING)
+        walk(top)
+        return used
+
+    used, current = defaults(legacy.layout_for(store.RESULTS, 1)), defaults(store.RESULTS)
+    assert set(legacy.MISSING) <= used and used - set(legacy.MISSING) <= current
+    assert (ocp.Problem, "friction_sign") in current
     assert legacy.layout_for(store.RESULTS, 2) is store.RESULTS

@@ -192,6 +192,34 @@ ROBOT = layout(ocp.Robot, rest=ATTR)
 """``robot/``."""
 STEP = layout(ocp.Step, rest=ATTR)
 
+
+@dataclass(frozen=True)
+class Name(Attr):
+    """A name as a text attribute: a problem's cost (a file holds no :class:`ocp.Integrand`:
+    :func:`save` refuses a run with the problem's own terms) or its friction sign."""
+
+    def check(self, annotation: str) -> None:
+        pass
+
+    def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
+        write_attrs(group, {key: value if isinstance(value, str) else value.name})
+
+    def read(self, group: h5py.Group, key: str, annotation: str) -> Any:
+        with reading(group.name):
+            if self.missing is not None and key not in group.attrs:
+                return self.missing(group)
+            return as_text(group.attrs[key])
+
+
+def problem_layout(sign: Callable[[h5py.Group], str]) -> Layout:
+    """The :class:`ocp.Problem` of a run, in the run's group: ``robot/``, ``step/``, the
+    attributes ``cost``, ``height``, ``periodic_vertical_velocity`` and ``friction_sign``
+    (``sign(group)`` where a file has none, from what the run itself holds). The one way a file's
+    run gives back its problem."""
+    return layout(ocp.Problem, robot=Group(ROBOT), step=Group(STEP), cost=Name(),
+                  height=ATTR, periodic_vertical_velocity=ATTR, friction_sign=Name(missing=sign),
+                  constraints=Skip())
+
 def _friction_record(solution: ocp.Solution) -> dict[str, Any]:
     """The friction law of a collocation run and, where its joint rests, what its friction at
     rest saves (:func:`ocp.resting.resting_share`): attributes for the reader, not read back."""
@@ -207,7 +235,8 @@ def _friction_record(solution: ocp.Solution) -> dict[str, Any]:
 SOLUTION = layout(
     ocp.Solution, rest=ATTR, trajectory=True, solve_time=Attr("solve_time_s"),
     build_time=Attr("build_time_s"), stages=Table(ocp.solution.Stage),
-    robot=Group(ROBOT), step=Group(STEP), transcription=Transcription(ROBOT), w=DATA, lam_w=DATA,
+    problem=Inline(problem_layout(lambda group: "exact" if "phase_signs" in group else "smooth")),
+    transcription=Transcription(ROBOT), w=DATA, lam_w=DATA,
     lam_g=DATA, interval_error=DATA, constraint_max=Data(attrs={"names": list(ocp.CONSTRAINTS)}),
     direction_max=Attr("friction_direction_max"), local_optima=Table(ocp.solution.LocalOptimum),
     start=Attr(missing=lambda group: "not recorded"),
@@ -218,11 +247,14 @@ SOLUTION = layout(
 GA_RESULT = layout(
     ga.Result, rest=ATTR, trajectory=True, genes=DATA, gene_names=GeneNames(),
     history=Data(attrs={"columns": list(ga.Result.history_columns)}), wall_time=Attr("wall_time_s"),
-    constraint_max=DATA, robot=Group(ROBOT), step=Group(STEP),
+    constraint_max=DATA,
+    problem=Inline(problem_layout(
+        lambda group: "exact" if bool(group.attrs.get("exact_sign", False)) else "smooth")),
     bounds=Inline(layout(ga.GeneBounds, lower=Data("bounds_lower"), upper=Data("bounds_upper"),
                          free=Data("bounds_free"))),
-    population=DATA, population_costs=DATA, terms=Skip(),
-    derived=lambda r: {"status": "feasible" if r.success else "constraints violated",
+    population=DATA, population_costs=DATA,
+    derived=lambda r: {"exact_sign": r.exact_sign,
+                       "status": "feasible" if r.success else "constraints violated",
                        "population_size": r.population.shape[0],
                        "generations": r.history.shape[0]})
 """``runs/ga/<name>/`` (``optimizer`` ``"ga"``, the paper's GA, or ``"cmaes"``, CMA-ES on the same

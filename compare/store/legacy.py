@@ -55,7 +55,7 @@ MISSING: dict[tuple[type, str], Callable[[h5py.Group], Any]] = {
     (ocp.Robot, "prismatic_torque_max"): lambda group: math.inf,
     (ocp.Solution, "converged"): lambda group: as_text(group.attrs["status"]) == IPOPT_SUCCESS,
     (ocp.Solution, "start"): lambda group: "not recorded",
-    (ga.Result, "periodic_vertical_velocity"): lambda group: False,
+    (ocp.Problem, "periodic_vertical_velocity"): lambda group: False,
     (ga.Result, "optimizer"): lambda group: "ga",
     (ga.GeneRefinement, "exact_sign"): lambda group: False,
     (ga.GeneRefinement, "periodic_vertical_velocity"): lambda group: False,

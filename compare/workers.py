@@ -284,7 +284,8 @@ class Beside:
 
     The function's ``progress`` messages reach ``progress`` in this process as they are sent
     (a thread relays them); :meth:`result` waits for the result and raises the function's
-    exception, if any. :meth:`cancel` ends the process (Ctrl-C in this one, say).
+    exception, if any. An exception of ``progress`` itself (or of the relay) ends the process,
+    and :meth:`result` raises it. :meth:`cancel` ends the process (Ctrl-C in this one, say).
 
     Parameters
     ----------
@@ -312,6 +313,16 @@ class Beside:
         self._relay.start()
 
     def _listen(self) -> None:
+        """The relay thread: every message to ``progress``, then the outcome; an exception
+        here (of ``progress``, or a message that cannot be unpickled) ends the process and
+        becomes the outcome."""
+        try:
+            self._relay_messages()
+        except BaseException as error:  # noqa: BLE001 - raised by result()
+            self._outcome = ("error", error)
+            self.cancel()
+
+    def _relay_messages(self) -> None:
         while True:
             try:
                 kind, value = self._messages.get(timeout=self.POLL)
@@ -338,6 +349,7 @@ class Beside:
             self.cancel()
             raise
         self._process.join()
+        assert self._outcome is not None      # the relay sets it on every way out
         kind, value = self._outcome
         if kind == "error":
             raise value

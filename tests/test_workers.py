@@ -104,3 +104,16 @@ def test_beside_raises_the_functions_exception_here():
     with pytest.raises(ValueError, match="value = 7 is not allowed"):
         beside.result()
     assert said == ["about to fail"]
+
+
+def test_beside_raises_the_exception_of_its_progress_callback():
+    """A progress callback that raises ends the process beside, and :meth:`Beside.result`
+    raises the callback's exception (the relay thread that called it has ended)."""
+    def refuse(message: str) -> None:
+        raise LookupError(f"no room for {message!r}")
+
+    beside = Beside(_counting, (3,), refuse)
+    with pytest.raises(LookupError, match="no room for 'message 0'"):
+        beside.result()
+    assert not beside._process.is_alive()
+

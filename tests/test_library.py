@@ -665,3 +665,19 @@ def test_point_metrics_are_computed_once_and_written_onto_nothing():
     del solution
     gc.collect()
     assert key not in library_points._METRICS
+
+
+def test_a_solved_point_without_its_solution_is_named():
+    """A library whose solved point holds no solution (what only a damaged file could give):
+    its metrics and its lookup name the point instead of failing on ``None``."""
+    lengths, durations = np.array(LENGTHS[:2]), np.array(DURATIONS)
+    lonely = lib.Point(lib.SOLVED, "", (-1, -1), 1, None, None, 0.0)
+    settings = lib.Settings()
+    library = lib.Library(settings.problem.robot, settings, lengths, durations,
+                          {"torque_change": lib.Sweep("torque_change", lengths, durations,
+                                                      {(0, 1): lonely})})
+    with pytest.raises(ValueError, match=r"torque_change library's point \(0, 1\) is solved "
+                                         r"but holds no solution"):
+        library.sweeps["torque_change"].metric("energy")
+    with pytest.raises(ValueError, match=r"point \(0, 1\) is solved but holds no solution"):
+        library.trajectory(LENGTHS[0], DURATIONS[1], "torque_change")

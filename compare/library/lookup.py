@@ -111,8 +111,13 @@ class Table:
         self.robot = library.robot
         self.lengths, self.durations = library.lengths, library.durations
         self.cost = cost
-        solved = {index: point.solution for index, point in sweep.points.items()
-                  if point.status == SOLVED}
+        solved: dict[tuple[int, int], ocp.Solution] = {}
+        for index, point in sweep.points.items():
+            if point.status == SOLVED:
+                if point.solution is None:
+                    raise ValueError(f"the {cost} library's point {index} is solved but holds "
+                                     f"no solution")
+                solved[index] = point.solution
         if not solved:
             raise ValueError(f"the {cost} library has no solved point to look up")
         first = next(iter(solved.values()))

@@ -94,7 +94,7 @@ class Settings:
         return cls(name=study.name, problem=study.problem, **changes)
 
     @property
-    def friction_sign(self) -> str:
+    def friction_sign(self) -> ocp.FrictionSign:
         """``"smooth"`` or ``"exact"``: the problem's ``friction_sign``."""
         return self.problem.friction_sign
 
@@ -208,6 +208,9 @@ class Sweep:
         table = np.full((self.lengths.size, self.durations.size), np.nan)
         for index, point in self.points.items():
             if point.status == SOLVED:
+                if point.solution is None:
+                    raise ValueError(f"the {self.cost} library's point {index} is solved but "
+                                     f"holds no solution")
                 table[index] = point_metrics(point.solution)[name]
         return table
 

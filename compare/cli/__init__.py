@@ -53,11 +53,12 @@ def _deferred() -> Iterator[None]:
 def _caused_by_interrupt(error: BaseException) -> bool:
     """``error`` is a Ctrl-C that Python or CasADi wrapped in another exception."""
     seen: set[int] = set()
-    while error is not None and id(error) not in seen:
-        if isinstance(error, KeyboardInterrupt):
+    link: BaseException | None = error
+    while link is not None and id(link) not in seen:
+        if isinstance(link, KeyboardInterrupt):
             return True
-        seen.add(id(error))
-        error = error.__cause__ or error.__context__
+        seen.add(id(link))
+        link = link.__cause__ or link.__context__
     return False
 
 

@@ -13,10 +13,13 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..atomic import can_write_in, is_read_only
 from .errors import CommandError
+
+if TYPE_CHECKING:                     # imported lazily where used: the command starts fast
+    from ocp import FrictionSign
 
 PROGRAM = "biped"
 
@@ -48,11 +51,14 @@ FORCE_HELP = ("replace an existing --out that this tool did not write (a regular
 
 def writable_file(value: str | None, force: bool = False,
                   owned: Any = None) -> OutFile | None:
+    """:func:`out_file` of an optional ``--out``: ``None`` when it is not given."""
+    return None if value is None else out_file(value, force, owned)
+
+
+def out_file(value: str, force: bool = False, owned: Any = None) -> OutFile:
     """Fail before any work when a results file cannot be written, or would replace what this
     tool did not write (without ``force``: :func:`compare.atomic.check_replaceable`; ``owned``
     tells this tool's files, default :func:`compare.store.written_by_us`)."""
-    if value is None:
-        return None
     from ..atomic import NotOursToReplace, check_replaceable
     from ..store import fingerprint, written_by_us
 
@@ -188,7 +194,8 @@ def results_with_walks(file: str, purpose: str) -> Any:
     kind = ("a calibration study" if is_calibration_file(file) else
             "a gait library" if is_library(file) else None)
     results = load(file) if kind is None else None
-    if kind is not None or not (results.runs or (results.consistent and results.consistent.runs)):
+    if results is None or not (results.runs
+                               or (results.consistent and results.consistent.runs)):
         raise CommandError(f"{file} is {kind or 'a results file without runs'}: it holds no "
                            f"walks to {purpose} (see 'biped show {file}')")
     return results
@@ -217,7 +224,7 @@ def periodic(args: argparse.Namespace, study: Any) -> bool:
     return bool(getattr(args, "periodic", False) or study.problem.periodic_vertical_velocity)
 
 
-def friction_sign(args: argparse.Namespace, study: Any) -> str:
+def friction_sign(args: argparse.Namespace, study: Any) -> FrictionSign:
     """``"smooth"`` or ``"exact"``: ``--friction-sign``, else the study's problem's."""
     return getattr(args, "friction_sign", None) or study.problem.friction_sign
 

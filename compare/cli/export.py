@@ -7,7 +7,7 @@ import argparse
 from collections.abc import Sequence
 from typing import Any
 
-from .common import chosen_runs, run_choices, run_parts, writable_file
+from .common import chosen_runs, out_file, run_choices, run_parts
 from .errors import CommandError
 
 
@@ -28,7 +28,7 @@ def command_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..store import load
     from ocp.checks import check_real
 
-    out = writable_file(args.out, args.force, owned=is_export)
+    out = out_file(args.out, args.force, owned=is_export)   # --out is required
     try:
         check_real("--rate", args.rate, 0.0, MAX_RATE, low_open=True, unit="Hz")
     except ValueError as error:
@@ -61,7 +61,7 @@ def command_animate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     from ocp.checks import check_int
 
-    out = writable_file(args.out, args.force, owned=is_animation)
+    out = out_file(args.out, args.force, owned=is_animation)   # --out is required
     runs = args.run or []
     if not 1 <= len(runs) <= 3:
         raise CommandError(f"give one to three --run, not {len(runs)}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import NoReturn
 
 from .common import FORCE_HELP, PROGRAM
 from .errors import CommandError
@@ -18,7 +19,7 @@ from .simulate import command_simulate
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (:class:`CommandError`), no usage dump."""
 
-    def error(self, message: str) -> None:  # one line, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, no usage dump
         raise CommandError(f"{message} (see '{self.prog} --help')")
 
 

@@ -47,6 +47,7 @@ def command_solve(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import numpy as np
     from ocp.solution import dense_tolerance
 
+    assert solution.constraint_max is not None   # ocp.solve's dense check always fills it
     print(f"dense constraint check between the imposed points (tolerance {dense_tolerance():g}): "
           + ("every constraint holds" if not solution.violations else "VIOLATED: "
              + ", ".join(f"{k} {v:.3g}" for k, v in solution.violations.items()))

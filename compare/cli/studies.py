@@ -9,7 +9,7 @@ import time
 from collections.abc import Sequence
 
 from ..atomic import writable_folder
-from .common import PROGRAM, study_of, writable_file
+from .common import PROGRAM, out_file, study_of
 from .errors import CommandError
 
 def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -28,7 +28,7 @@ def command_calibrate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     except ValueError as error:
         raise CommandError(str(error).replace("scheduler must", "--scheduler must", 1)
                            .replace("workers must", "--workers must", 1)) from None
-    out = writable_file(args.out, args.force)
+    out = out_file(args.out, args.force)   # --out is required
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     stored = (load_calibration(out.path)
               if out.path.exists() and is_calibration_file(out.path) else None)
@@ -76,11 +76,11 @@ def _axis_count(text: str) -> int | None:
 def _check_grid_size(lengths: str, durations: str, confirmed: bool) -> None:
     """Refuse a grid of more than :data:`MAX_GRID_POINTS` points per cost unless ``--yes`` is
     given, before the grid is built."""
-    counts = (_axis_count(lengths), _axis_count(durations))
-    if confirmed or None in counts or counts[0] * counts[1] <= MAX_GRID_POINTS:
+    rows, columns = _axis_count(lengths), _axis_count(durations)
+    if confirmed or rows is None or columns is None or rows * columns <= MAX_GRID_POINTS:
         return
     raise CommandError(f"the grid --lengths {lengths} x --durations {durations} has "
-                       f"{counts[0] * counts[1]:,} points per cost ({counts[0]} x {counts[1]}), "
+                       f"{rows * columns:,} points per cost ({rows} x {columns}), "
                        f"more than {MAX_GRID_POINTS:,}: pass --yes to sweep it")
 
 
@@ -90,7 +90,7 @@ def command_library(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..progress import update_bar
     from ..workers import check_scheduler, check_workers, open_executor
 
-    out = writable_file(args.out, args.force)
+    out = out_file(args.out, args.force)   # --out is required
     figures = writable_folder(args.figures, "--figures") if args.figures else None
     study = study_of(args)
     robot = study.problem.robot

@@ -267,7 +267,7 @@ def is_read_only(path: str | os.PathLike) -> bool:
     return not mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH) or not os.access(path, os.W_OK)
 
 
-def can_write_in(folder: str | os.PathLike) -> bool:
+def can_write_in(folder: str | os.PathLike[str]) -> bool:
     """Whether a file can be created in ``folder`` (tried, since permissions can mislead)."""
     try:
         with tempfile.TemporaryFile(dir=folder):

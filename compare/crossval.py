@@ -139,7 +139,7 @@ def distinct_individuals(result: Any, count: int) -> list[Any]:
     width = np.where(result.bounds.upper > result.bounds.lower,
                      result.bounds.upper - result.bounds.lower, 1.0)
     chosen = [np.asarray(result.genes, dtype=float)]
-    picked = []
+    picked: list[Any] = []
     for index in np.argsort(result.population_costs, kind="stable"):
         if len(picked) == count:
             break
@@ -253,7 +253,8 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
                              f"{cost!r} (periodic_vertical_velocity "
                              f"{problem.periodic_vertical_velocity}, friction_sign "
                              f"{problem.friction_sign!r})")
-    if not callable(check_progress(progress)):
+    check_progress(progress)
+    if not callable(progress):
         with update_bar("crossval", progress) as bar:
             return crossvalidate(study, cost, ga_result=ga_result, seed=seed, method=method,
                                  samples=samples, known_optima=known_optima,
@@ -277,6 +278,7 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
     refinement = ga.refine_genes(best, study.ga)
     say(STAGES[2])
     starts = method.starts
+    guesses: ga.Result | list[ga.Result]
     if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
         guesses = [best] + distinct_individuals(best, starts - 1)
     else:
@@ -327,7 +329,7 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
     order_ok, message = order_message(values)
     tolerance = study.ga.refinement.refine_tolerance
     if free.violations:
-        worst = max(free.violations, key=free.violations.get)
+        worst = max(free.violations, key=free.violations.__getitem__)
         order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "
                                     f"(g = {free.violations[worst]:.3g}); " + message)
     if not np.all(refinement.constraint_max <= tolerance):

@@ -224,7 +224,7 @@ def update_bar(description: str, progress: bool | None = None, *, lines: bool = 
                 else:
                     bar = progress_bar(update.total, description, enabled=True,
                                        initial=update.done, unit=unit)
-            postfix = {}
+            postfix: dict[str, int | str] = {}
             if update.failed or failures:
                 postfix["failed"] = update.failed
             if update.best is not None:

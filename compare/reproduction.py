@@ -50,7 +50,7 @@ class Reductions:
         """From the ``J_CE`` of each run; ``torque_change_energy`` [N² m² s] replaces the
         method's own minimum-TC run as the baseline (the GA's polynomial, docs/model.md §10)."""
         heights = {name: value for name, value in energies.items() if name.startswith("height_")}
-        best = min(heights, key=heights.get)
+        best = min(heights, key=heights.__getitem__)
         baseline = energies["torque_change"] if torque_change_energy is None else torque_change_energy
         return cls(1.0 - energies["energy"] / baseline,
                    1.0 - energies["energy"] / heights[best], best)
@@ -265,7 +265,8 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
     study.ga.require_integral_torque_change("compare.reproduction.run_both")
     say = announce
     heights = list(study.comparison.heights) if heights is None else heights
-    cases = [("energy", "energy", None), ("torque_change", "torque_change", None)]
+    cases: list[tuple[str, str, float | None]] = [("energy", "energy", None),
+                                                   ("torque_change", "torque_change", None)]
     cases += [(height_name(h), "energy", h) for h in heights]
     starts = study.comparison.starts
     paths = study.comparison.free_continuation_paths if free_paths else ()
@@ -284,7 +285,8 @@ def run_both(study: Study, heights: list[float] | None = None, *, seed: int = 0,
         # and the further continuation paths from the default walk
         several = starts > 1 and height is None
         run_paths = paths if height is None else ()
-        if not several and not run_paths and name in (collocation_runs or {}):
+        if (not several and not run_paths and collocation_runs is not None
+                and name in collocation_runs):
             runs[("collocation", name)] = collocation_runs[name]
             continue
         runs[("collocation", name)] = ocp.solve(
@@ -376,7 +378,8 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study")
     study.ga.require_integral_torque_change("compare.sensitivity")
     check_executor(executor)
-    if not callable(check_progress(progress)):
+    check_progress(progress)
+    if not callable(progress):
         with update_bar("sensitivity", progress) as bar:
             return sensitivity(study, seed=seed, intervals=intervals, executor=executor,
                                progress=bar or silent, known_runs=known_runs)
@@ -396,6 +399,7 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     for index, (f, r, v) in enumerate(configurations):
         same_robot = own is not None and (f, r) == (robot.friction, robot.pinion_radius)
         if same_robot and v == "preset":
+            assert known_runs is not None     # same_robot needs own, taken from known_runs
             known[index] = comparison_of(known_runs, names, study).reductions
             continue
         jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
@@ -484,7 +488,8 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
     check_executor(executor)
     total = progress_steps(study, with_crossval=with_crossval, with_sensitivity=with_sensitivity,
                            consistent=consistent)
-    if not callable(check_progress(progress)):
+    check_progress(progress)
+    if not callable(progress):
         with update_bar("reproduce", progress) as bar:
             return reproduce(study, seed=seed, intervals=intervals,
                              with_sensitivity=with_sensitivity, with_crossval=with_crossval,
@@ -498,7 +503,8 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
 
     def in_process() -> Reproduction | None:
         return (None if consistent is None
-                else _consistent_part(*arguments, progress=steps))
+                else _consistent_part(seed, intervals, with_crossval, consistent, width,
+                                      progress=steps))
     try:
         result = _paper_part(study, seed, intervals, with_sensitivity, with_crossval, executor,
                              steps, started, beside.result if beside else in_process)

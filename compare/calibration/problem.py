@@ -374,7 +374,8 @@ def residuals(values: dict[str, float], observables: Sequence[Observable]) -> np
     return out
 
 
-def distance(residual: Sequence[float], weights: Sequence[float]) -> float:
+def distance(residual: Sequence[float] | np.ndarray,
+             weights: Sequence[float] | np.ndarray) -> float:
     """``D = sqrt(Σ w_i r_i² / Σ w_i)``: the weighted root mean square of the residuals.
 
     Raises

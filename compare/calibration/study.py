@@ -132,20 +132,19 @@ def study_settings(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = 
         ``heights`` without 0.1 m or with fewer than 2, ``generations`` or ``batch`` below 1;
         the message names the parameter.
     """
-    source = study
-    study = load_unknowns(unknowns).study
-    seeds = [int(s) for s in study["seeds"]] if seeds is None else list(seeds)
-    heights = (list(source.comparison.heights) if heights is None
+    defaults = load_unknowns(unknowns).study
+    seeds = [int(s) for s in defaults["seeds"]] if seeds is None else list(seeds)
+    heights = (list(study.comparison.heights) if heights is None
                else [float(h) for h in heights])
-    batch = int(study["batch"]) if batch is None else batch
+    batch = int(defaults["batch"]) if batch is None else batch
     _check_settings(budget, seed, seeds, heights, generations, batch)
-    design = max(1, min(budget, round(float(study["design_fraction"]) * budget)))
+    design = max(1, min(budget, round(float(defaults["design_fraction"]) * budget)))
     space = load_unknowns(unknowns)
     return {"budget": int(budget), "seed": int(seed), "seeds": [int(s) for s in seeds],
             "heights": heights, "generations": 0 if generations is None else int(generations),
             "design_size": int(design), "batch": int(batch),
-            "local_sigma": float(study["local_sigma"]), "preset": source.name,
-            "unknowns": unknowns, "preset_digest": source.content_digest,
+            "local_sigma": float(defaults["local_sigma"]), "preset": study.name,
+            "unknowns": unknowns, "preset_digest": study.content_digest,
             # what the points and distances mean: a study resumes only on the same data files
             "ranges": [[u.name, u.low, u.high, u.scale, u.integer] for u in space.continuous],
             "choices": [[key, list(values)] for key, values in space.discrete.items()],
@@ -188,7 +187,7 @@ class _Ledger:
             dist[k] = distance(residuals(obs, self.observables), self.weights)
         return values, dist
 
-    def evaluate(self, points: np.ndarray, combos: Sequence[int], phase: int,
+    def evaluate(self, points: np.ndarray, combos: Sequence[int] | np.ndarray, phase: int,
                  executor: Executor) -> np.ndarray:
         """Distances (the best reading) of a batch; stored rows are replayed, not run."""
         start = self.done
@@ -356,7 +355,8 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
                               generations=generations, batch=batch, study=study)
     check_executor(executor)
-    if not callable(check_progress(progress)):
+    check_progress(progress)
+    if not callable(progress):
         with update_bar("calibrate", progress, unit="ev", best="distance") as advance:
             return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
                              generations=generations, batch=batch, executor=executor, out=out,

@@ -97,8 +97,8 @@ def walk_gif(walks: Sequence[tuple[str, Any]], frames: int = FRAMES) -> bytes:
             title.set_text(f"{label}\nt = {times[frame]:.2f} s, joint {state}")
         canvas.draw()
         rgba = np.asarray(canvas.buffer_rgba())
-        images.append(Image.fromarray(rgba[..., :3]).convert("P", palette=Image.ADAPTIVE,
-                                                             colors=64))
+        images.append(Image.fromarray(rgba[..., :3]).convert(
+            "P", palette=Image.Palette.ADAPTIVE, colors=64))
     buffer = io.BytesIO()
     images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:],
                    duration=int(1000 * FRAME_SECONDS), loop=0, optimize=True, comment=COMMENT)

@@ -12,7 +12,7 @@ import io
 import textwrap
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -20,6 +20,9 @@ from matplotlib.figure import Figure
 
 from ..atomic import atomic_write_bytes
 from ..tables import METHODS, height_name
+
+if TYPE_CHECKING:                     # for the type checker only (matplotlib.typing: 3.8 on)
+    from matplotlib.typing import LegendLocType, LineStyleType
 
 Samples = dict[tuple[str, str], dict[str, np.ndarray]]
 """Sampled trajectories by ``(method, run name)``."""
@@ -32,7 +35,7 @@ REFERENCE_COLOR = "tab:gray"
 """Colour of the constant-height reference trajectory."""
 
 METHOD_LABELS = {"ga": "GA", "collocation": "collocation"}
-METHOD_LINES = {"ga": "-", "collocation": "--"}
+METHOD_LINES: dict[str, LineStyleType] = {"ga": "-", "collocation": "--"}
 METHOD_COLORS = {"ga": "tab:green", "collocation": "tab:purple"}
 """Colour of each method where the colour does not already encode the cost."""
 
@@ -190,7 +193,7 @@ def finish(axes: Axes, title: str, x_label: str, y_label: str, legend: bool = Tr
 
 
 def figure_legend(figure: Figure, panels: list[Axes], ncol: int,
-                  loc: str = "outside lower center") -> None:
+                  loc: LegendLocType = "outside lower center") -> None:
     """One legend outside the panels (below them by default), of every label of any panel
     once: it hides no curve."""
     handles: dict[str, Any] = {}

@@ -216,7 +216,7 @@ def _leg_reach(axes: Axes, results: Any, broad: bool = True) -> None:
     (``broad``), or a thin black line for a zoom."""
     x = np.linspace(-0.5, 0.5, 201) * results.step.length
     y = np.sqrt(results.robot.leg_length_max ** 2 - x ** 2)
-    style = ({"color": REFERENCE_COLOR, "alpha": 0.35, "linewidth": 5.0} if broad
+    style: dict[str, Any] = ({"color": REFERENCE_COLOR, "alpha": 0.35, "linewidth": 5.0} if broad
              else {"color": "black", "linewidth": 0.8})
     limit = f"leg length limit l_max = {results.robot.leg_length_max * MM:g} mm"
     axes.plot(x * MM, y * MM, zorder=1, **style, label=limit if broad else f"{limit} (zoom)")
@@ -330,7 +330,7 @@ def energy_bars_figure(results: Any, sampled: Samples) -> Figure | None:
             where = comparison.names.index(name) - width / 2
             axes.hlines(value, where - width / 2, where + width / 2, color="black",
                         linewidth=2.0, linestyle="-" if success else ":", label=label)
-            label = None
+            label = ""                # no legend entry: the first mark's names them all
     if marks and not all(success for _, _, success in marks):
         axes.plot([], [], color="black", linestyle=":", label="dotted: refinement failed")
     axes.set_xticks(np.arange(len(comparison.names)),

@@ -13,6 +13,7 @@ consistent one when the results hold it.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,7 @@ def best_height(part: Any, method: str) -> str | None:
         return comparison.reductions[method].best_height
     heights = {name: run.energy for (m, name), run in runs_of(part).items()
                if m == method and name.startswith("height_")}
-    return min(heights, key=heights.get) if heights else None
+    return min(heights, key=heights.__getitem__) if heights else None
 
 
 def _preferred(part: Any, name: str | Callable[[str], str | None]) -> tuple[str, str] | None:
@@ -103,8 +104,7 @@ def gait_figure(results: Any, samples: int = 2001) -> Figure | None:
     runs. ``samples`` is not used: the snapshots are :data:`SNAPSHOTS`."""
     rows = [(title, part, [key for key in (_preferred(part, "energy"),
                                            _preferred(part, "torque_change"),
-                                           _preferred(part, lambda m, part=part:
-                                                      best_height(part, m)))
+                                           _preferred(part, partial(best_height, part)))
                            if key is not None])
             for title, part in problems(results)]
     rows = [row for row in rows if row[2]]
@@ -174,7 +174,7 @@ def _force_panels(panels: list[Axes], title: str, part: Any, samples: int) -> No
             if (method, cost) not in runs:
                 continue
             drawn[method] = values = forces(runs[(method, cost)], robot, samples)
-            style = {"color": COST_COLORS[cost], "linestyle": METHOD_LINES[method],
+            style: dict[str, Any] = {"color": COST_COLORS[cost], "linestyle": METHOD_LINES[method],
                      "label": f"{COST_LABELS[cost]}, {METHOD_LABELS[method]}"}
             for axes, key in zip(panels, ("leg", "friction", "normal")):
                 axes.plot(values["t"], values[key], **style)

@@ -66,6 +66,7 @@ def _library_axes(axes: Axes, library: Any, values: np.ndarray, label: str, cmap
     if contours and finite.sum() >= 4 and np.ptp(values[finite]) > 0:
         levels: Any = 6
         if norm is not None:                 # round values, 1 and 3 per decade
+            assert norm.vmin is not None and norm.vmax is not None   # _norm gives both
             levels = LogLocator(subs=(1.0, 3.0)).tick_values(norm.vmin, norm.vmax)
             levels = levels[(levels > norm.vmin) & (levels < norm.vmax)]
         lines = axes.contour(durations, lengths * MM, np.ma.masked_invalid(values),

@@ -149,7 +149,8 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     if not costs or len(set(costs)) != len(costs) or any(c not in ocp.COSTS for c in costs):
         raise ValueError(f"costs = {costs!r} is not allowed: one or more distinct of {ocp.COSTS}")
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
-    if not callable(check_progress(progress)):
+    check_progress(progress)
+    if not callable(progress):
         with update_bar("library", progress, unit="pt", failures=True) as report:
             return sweep(lengths, durations, costs, settings=settings,
                          executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,

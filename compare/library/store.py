@@ -156,13 +156,14 @@ def _read_point(group: h5py.Group, solutions: Layout) -> Any:
     with reading(group.name):
         a = group.attrs
         status, message = as_text(a["status"]), as_text(a["message"])
-        source = tuple(int(v) for v in np.asarray(a["source"]))
+        source_row, source_column = (int(v) for v in np.asarray(a["source"]))
         attempts, wall_time = int(a["attempts"]), float(a["wall_time_s"])
         has_solution, has_warm = "0" in group["points"], "0" in group["warm"]
     solution = read_item(subgroup(subgroup(group, "points"), "0"), solutions) \
         if has_solution else None
     warm = read_item(subgroup(subgroup(group, "warm"), "0"), solutions) if has_warm else solution
-    return Point(status, message, source, attempts, solution, warm, wall_time)
+    return Point(status, message, (source_row, source_column), attempts, solution, warm,
+                 wall_time)
 
 
 def _read_retries(sub: h5py.Group, version: int) -> dict[tuple[int, int], Any]:

@@ -277,9 +277,10 @@ REPRODUCTION = layout(Reproduction, robot=Skip(), step=Skip(), runs=Runs(RUN_LAY
 """The root of a file holding a reproduction."""
 
 RESULTS = layout(Results, attributes=RootAttributes(), robot=Group(ROBOT), step=Group(STEP),
-                 **{name: REPRODUCTION.specs[name]
-                    for name in ("runs", "comparison", "crossval", "sensitivity", "consistent",
-                                 "refined")})
+                 runs=REPRODUCTION.specs["runs"], comparison=REPRODUCTION.specs["comparison"],
+                 crossval=REPRODUCTION.specs["crossval"],
+                 sensitivity=REPRODUCTION.specs["sensitivity"],
+                 consistent=REPRODUCTION.specs["consistent"], refined=REPRODUCTION.specs["refined"])
 """The root of any file, as :func:`load` reads it."""
 
 STORABLE = (Reproduction, CrossValidation, ocp.Solution, ga.Result)

@@ -114,6 +114,15 @@ def _convert(table: dict[str, Callable[[Any], Any]], annotation: str) -> Callabl
                         f"{sorted(table)}") from None
 
 
+def annotation_of(f: dataclasses.Field) -> str:
+    """The annotation of field ``f`` as written: text, in a module with ``from __future__ import
+    annotations`` (``TypeError`` otherwise)."""
+    if not isinstance(f.type, str):
+        raise TypeError(f"field {f.name} is annotated {f.type!r}, not as text: its module "
+                        f"needs from __future__ import annotations")
+    return f.type
+
+
 def element_of(annotation: str) -> str:
     """``"dict[str, X]" -> "X"``."""
     if not (annotation.startswith("dict[str, ") and annotation.endswith("]")):
@@ -187,15 +196,16 @@ def layout(cls: type, *, rest: Spec | None = None, derived: Callable[[Any], dict
     unknown = set(specs) - {f.name for f in fields}
     if unknown:
         raise TypeError(f"{cls.__name__} has no field {sorted(unknown)}")
-    table = {f.name: specs.get(f.name, rest) for f in fields}
+    table: dict[str, Spec] = {}
     for f in fields:
-        spec = table[f.name]
+        spec = specs.get(f.name, rest)
         if spec is None:
             raise TypeError(f"{cls.__name__}.{f.name} has no place in the results file")
         try:
-            spec.check(f.type)
+            spec.check(annotation_of(f))
         except TypeError as error:
             raise TypeError(f"{cls.__name__}.{f.name}: {error}") from None
+        table[f.name] = spec
     return Layout(cls, table, derived, trajectory)
 
 
@@ -222,7 +232,7 @@ def read_item(group: h5py.Group, table: Layout) -> Any:
         key = spec.name or f.name
         if _has_default(f) and not spec.present(group, key):
             continue
-        values[f.name] = spec.read(group, key, f.type)
+        values[f.name] = spec.read(group, key, annotation_of(f))
     with reading(group.name):
         item = table.cls(**values)
     if table.trajectory:
@@ -436,7 +446,7 @@ class Table(Spec):
 
     def check(self, annotation: str) -> None:
         for f in dataclasses.fields(self.cls):
-            _convert(SCALARS, f.type)
+            _convert(SCALARS, annotation_of(f))
 
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         numbers, texts = self._columns()
@@ -450,7 +460,8 @@ class Table(Spec):
         numbers, texts = self._columns()
         data = read_array(group, key)
         with reading(member_path(group, key)):
-            rows = [{f.name: SCALARS[f.type](v) for f, v in zip(numbers, row, strict=True)}
+            rows = [{f.name: SCALARS[annotation_of(f)](v)
+                     for f, v in zip(numbers, row, strict=True)}
                     for row in data]
             for f in texts:
                 if f.name not in group[key].attrs and f.default is not dataclasses.MISSING:

@@ -681,3 +681,16 @@ def test_a_solved_point_without_its_solution_is_named():
         library.sweeps["torque_change"].metric("energy")
     with pytest.raises(ValueError, match=r"point \(0, 1\) is solved but holds no solution"):
         library.trajectory(LENGTHS[0], DURATIONS[1], "torque_change")
+
+
+def test_a_library_of_another_robot_keeps_its_problem_and_resumes(tmp_path):
+    """The sweep's problem is in its file (``library/problem/``): read back it is the problem
+    swept, its robot included, so the same sweep resumes instead of being refused as another."""
+    robot = ocp.Robot.paper(pinion_radius=0.03)
+    settings = lib.Settings(problem=ocp.Problem.paper().replace(robot=robot), intervals=8)
+    path = tmp_path / "library.h5"
+    swept = lib.sweep([0.06, 0.07], [0.8, 0.9], TC, settings=settings, out=path, progress=False)
+    back = lib.load_library(path)
+    assert back.settings == settings and back.settings.problem.robot.pinion_radius == 0.03
+    resumed = lib.sweep([0.06, 0.07], [0.8, 0.9], TC, settings=settings, out=path, progress=False)
+    assert resumed.counts() == swept.counts()

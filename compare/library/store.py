@@ -36,7 +36,8 @@ import ocp
 from ..atomic import atomic_write_bytes
 from ..store.image import (FORMAT_VERSION, LIBVER, NotOurFile, has_group, new_image, open_image,
                            replaceable, verified_image)
-from ..store.layouts import ROBOT, SOLUTION, STEP, format_version, read_results
+from ..store.layouts import (ROBOT, SOLUTION, STEP, format_version, problem_layout,
+                             read_results)
 from ..store.legacy import has_retries, layout_for, library_attribute
 from ..store.mapping import (Damaged, Layout, as_text, member_path, read_array, read_item,
                              reading, subgroup, subgroups, write_attrs, write_dataset,
@@ -78,6 +79,20 @@ def _copy_point(point: Any, points: h5py.Group, warm: h5py.Group, name: str) -> 
             image.copy(image[key], target, name=name)
 
 
+LIBRARY_PROBLEM = problem_layout(lambda group: "smooth")
+"""``library/problem/``: the sweep's problem (:attr:`Settings.problem`: its robot, the seed's
+step, periodicity and friction sign; each point sets its own step and cost)."""
+
+
+def _problem(group: h5py.Group, name: str) -> ocp.Problem:
+    """The sweep's problem of ``library/``: ``library/problem/``, or, in a file written before
+    it was stored, the preset ``name``'s problem with the file's robot (``library/robot/``)."""
+    if "problem" in group:
+        return read_item(subgroup(group, "problem"), LIBRARY_PROBLEM)
+    robot = read_item(subgroup(group, "robot"), ROBOT)
+    return ocp.Problem.preset(name).replace(robot=robot)
+
+
 def library_image(library: Any, command: str | None) -> bytes:
     """The complete HDF5 file of a gait library, built in memory (no disk is touched)."""
     # the root /step is the grid's first point, whichever points are solved (and in which order)
@@ -98,6 +113,7 @@ def library_image(library: Any, command: str | None) -> bytes:
                        "wall_time_s": library.wall_time})
         write_dataset(group, "lengths", library.lengths).attrs["units"] = "m"
         write_dataset(group, "durations", library.durations).attrs["units"] = "s"
+        write_item(group.create_group("problem"), settings.problem, LIBRARY_PROBLEM, 2)
         write_item(group.create_group("robot"), library.robot, ROBOT, 2)
         for cost, sweep in library.sweeps.items():
             sub = group.create_group(cost)
@@ -230,12 +246,12 @@ def load_library(path: str | os.PathLike) -> Any:
             group = subgroup(handle, "library")
             with reading(group.name):
                 a = group.attrs
-                name = as_text(a["preset"])    # the file's label: today's preset of that name
+                name = as_text(a["preset"])    # the file's label of provenance
                 settings = Settings(name, int(a["intervals"]), int(a["degree"]),
                                     int(a["dense_repair"]),
                                     json.loads(as_text(a["ipopt_options"])),
                                     as_text(library_attribute(a, "repair", version)),
-                                    ocp.Problem.preset(name))
+                                    _problem(group, name))
                 costs = json.loads(as_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = read_array(group, "lengths"), read_array(group, "durations")

@@ -2,8 +2,8 @@
 
 ``compare.reproduce``, ``compare.crossvalidate``, the comparison, the sensitivity study, the
 calibration and the gait library take a :class:`Study` (or the pieces of it they need): the
-preset file is read at the edge (:meth:`Study.preset`, the ``biped`` command, the public
-entries that still accept a preset's name) and nowhere below.
+preset file is read at the edge (:meth:`Study.preset`, the ``biped`` command) and nowhere
+below.
 
 >>> from compare.settings import Study
 >>> study = Study.preset("consistent")          # data/consistent.toml, read once
@@ -287,14 +287,6 @@ class Study:
         return cls(name, ocp.Problem.preset(name), ga.GASettings.preset(name),
                    ComparisonSettings.from_table(table.get("comparison", {}), name),
                    _digest(table))
-
-    @classmethod
-    def of(cls, preset: "Study | str") -> "Study":
-        """``preset`` itself, or the study of the preset of that name (the public entries'
-        first line)."""
-        if isinstance(preset, Study):
-            return preset
-        return cls.preset(preset)
 
     def replace(self, **changes: Any) -> "Study":
         """A copy with some fields changed (validated again; the digest kept only when none of

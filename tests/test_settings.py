@@ -51,7 +51,7 @@ def test_a_study_is_loaded_once_and_its_digest_is_the_preset_content():
     paper = Study.preset("paper")
     text = json.dumps(ocp.parameters.load_preset("paper"), sort_keys=True, default=str)
     assert paper.digest == hashlib.sha256(text.encode()).hexdigest()
-    assert Study.of(paper) is paper and Study.of("paper") == paper
+    assert Study.preset("paper") == paper           # read again: the same study
     changed = paper.with_problem(robot=paper.problem.robot.replace(pinion_radius=0.02))
     assert changed.problem.robot.pinion_radius == 0.02 and changed.digest == ""
     assert changed.content_digest != paper.digest

@@ -20,6 +20,7 @@ import pytest
 from matplotlib.figure import Figure
 
 import compare
+import ga
 import ocp
 from compare import store
 from compare.figures import common as figures_common
@@ -492,3 +493,26 @@ def test_every_version_1_default_is_an_attribute_of_a_stored_class():
     assert set(legacy.MISSING) <= used and used - set(legacy.MISSING) <= current
     assert (ocp.Problem, "friction_sign") in current
     assert legacy.layout_for(store.RESULTS, 2) is store.RESULTS
+
+
+def test_a_file_without_the_runs_friction_sign_reads_it_from_the_runs(tmp_path):
+    """Files written before a run's ``friction_sign`` was stored give it back from what the run
+    holds: a collocation run's phases, a GA run's ``exact_sign``; a file with it, as stored."""
+    problem = ocp.Problem.consistent(height=0.125)
+    assert problem.friction_sign == "exact"
+    solution = ocp.solve(problem, ocp.DirectCollocation(intervals=8))
+    best = ga.optimize(problem, ga.GASettings.preset("consistent", population=6, generations=2),
+                       seed=0)
+    path = compare.save(tmp_path / "new.h5", solution, best)
+    back = compare.load(path)
+    for method, run in (("collocation", solution), ("ga", best)):
+        assert back.runs[(method, "height_125mm")].problem == run.problem
+    older = tmp_path / "older.h5"
+    older.write_bytes(path.read_bytes()[store.USERBLOCK_SIZE:])   # no header: editable
+    with h5py.File(older, "r+") as f:
+        f.attrs["format_version"] = 1
+        for method in ("collocation", "ga"):
+            del f[f"runs/{method}/height_125mm"].attrs["friction_sign"]
+    back = compare.load(older)
+    for method, run in (("collocation", solution), ("ga", best)):
+        assert back.runs[(method, "height_125mm")].problem == run.problem

@@ -201,6 +201,10 @@ class Name(Attr):
     def check(self, annotation: str) -> None:
         pass
 
+    def present(self, group: h5py.Group, key: str) -> bool:
+        """There, or given by ``missing`` from what the group holds (not the field's default)."""
+        return self.missing is not None or super().present(group, key)
+
     def write(self, group: h5py.Group, key: str, value: Any, samples: int) -> None:
         write_attrs(group, {key: value if isinstance(value, str) else value.name})
 

@@ -7,8 +7,9 @@ Usage::
 For each weight ``w`` [s²] the problem's cost is ``ocp.parameters.weighted_cost(1, w)``; the GA
 runs its default settings with one seed, and the collocation solves the same problem from three
 starts (the default walk, the GA's optimum and the previous weight's optimum) and keeps the
-best (``Solution.local_optima`` has the others). Prints ``w``, both costs and ``success`` of each
-method and plots ``J_TC`` against ``J_CE`` (log scale) with one point per weight.
+best (``Solution.local_optima`` has the others), the previous weight's a walk the robot can make
+(``Solution.feasible``). Prints ``w``, both costs, the collocation's ``feasible`` and ``success``
+(its J its walk's integral too) and the GA's ``success`` and plots ``J_TC`` against ``J_CE`` (log scale) with one point per weight.
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ def main() -> None:
     settings = ga.GASettings.preset(args.problem)
     rows, previous = [], None
     method = ocp.DirectCollocation(starts=3)
-    print(f"{'w [s^2]':>8} {'colloc J_CE':>12} {'J_TC':>10} {'ok':>3} {'GA J_CE':>10} "
-          f"{'J_TC':>10} {'ok':>3} {'time [s]':>8}")
+    print(f"{'w [s^2]':>8} {'colloc J_CE':>12} {'J_TC':>10} {'feasible':>8} {'success':>7} "
+          f"{'GA J_CE':>10} {'J_TC':>10} {'ok':>3} {'time [s]':>8}")
     for weight in WEIGHTS:
         started = time.perf_counter()
         problem = base.replace(cost=weighted_cost(1.0, weight))
@@ -53,9 +54,10 @@ def main() -> None:
         solution = ocp.solve(problem, method, initial_guess=[None, best]
                              + ([] if previous is None else [previous]))
         rows.append((weight, solution, best))
-        previous = solution if solution.success else previous
+        previous = solution if solution.feasible else previous   # a walk the robot can make
         print(f"{weight:8.0e} {solution.energy:12.5f} {solution.torque_change:10.4g} "
-              f"{'yes' if solution.success else 'no':>3} {best.energy:10.5f} "
+              f"{'yes' if solution.feasible else 'no':>8} "
+              f"{'yes' if solution.success else 'no':>7} {best.energy:10.5f} "
               f"{best.torque_change:10.4g} {'yes' if best.success else 'no':>3} "
               f"{time.perf_counter() - started:8.1f}")
     figure = Figure(figsize=(6, 4.5))

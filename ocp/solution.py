@@ -273,11 +273,12 @@ class Solution:
 
     @property
     def rank(self) -> tuple[int, float]:
-        """How two ends of one problem compare, the lower the better: ``(0, J)`` a success,
-        ``(1, J)`` feasible (converged, the dense check holds) but its J not its walk's
-        integral, ``(2, J)`` converged but failing the dense check, ``(3, J)`` not converged
-        (``J`` :attr:`objective`, ``inf`` where it is not finite)."""
-        tier = 0 if self.success else 1 if self.feasible else 2 if self.converged else 3
+        """How two ends of one problem compare, the lower the better: ``(0, J)`` feasible
+        (converged, the dense check holds: a walk the robot can make, whether or not its J is
+        its walk's integral, which :attr:`success` also says), ``(1, J)`` converged but failing
+        the dense check, ``(2, J)`` not converged (``J`` :attr:`objective`, ``inf`` where it is
+        not finite): of two walks the robot can make, the cheaper one, as the NLP prices it."""
+        tier = 0 if self.feasible else 1 if self.converged else 2
         value = self.objective
         return tier, value if np.isfinite(value) else np.inf
 

@@ -288,7 +288,7 @@ def _best(ends: list[tuple[str, Solution]]) -> Solution:
     optima = tuple(LocalOptimum(label, end.objective, end.energy, end.torque_change,
                                 end.success, end.status if not end.failure else end.failure)
                    for label, end in ordered)
-    best = ordered[0][1] if rank(ordered[0])[0] < 3 else ends[0][1]
+    best = ordered[0][1] if rank(ordered[0])[0] < 2 else ends[0][1]
     return dataclasses.replace(best, local_optima=optima)
 
 

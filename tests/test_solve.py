@@ -372,7 +372,9 @@ def test_a_feasible_end_ranks_before_an_infeasible_one(paper_solutions):
     success = paper_solutions["height_100mm"]
     infeasible = dataclasses.replace(free, constraint_max=free.constraint_max + 1.0)
     stopped = dataclasses.replace(free, converged=False)
-    assert [s.rank[0] for s in (success, free, infeasible, stopped)] == [0, 1, 2, 3]
+    assert [s.rank[0] for s in (success, free, infeasible, stopped)] == [0, 0, 1, 2]
+    assert success.success and not free.success           # both walks the robot can make:
+    assert free.rank < success.rank                       # the cheaper first, its J aside
 
 
 @pytest.mark.slow

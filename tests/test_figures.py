@@ -169,6 +169,7 @@ def consistent(reproduction) -> compare.Reproduction:
         comparison=dataclasses.replace(reproduction.comparison, preset="consistent"))
 
 
+@pytest.mark.slow
 def test_a_consistent_part_adds_its_figures_and_a_row_of_gait_and_forces(reproduction,
                                                                          consistent, tmp_path):
     results = dataclasses.replace(reproduction, consistent=consistent)

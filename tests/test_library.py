@@ -385,6 +385,7 @@ def test_the_graded_repair_splits_a_failing_interval_by_the_root_of_its_excess()
     np.testing.assert_array_equal(ocp.solver.graded_parts(excess, tolerance), [1, 1, 2, 3, 8])
 
 
+@pytest.mark.slow
 def test_a_point_is_solved_first_on_its_neighbour_s_repaired_mesh():
     """The paper's minimum CE touches the ZMP bound between the library mesh's points: the seed
     is repaired; the march starts its neighbour on that repaired mesh (warm from the seed's

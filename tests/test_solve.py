@@ -311,6 +311,7 @@ def test_collocation_matrices_are_casadis_to_round_off(scheme, degree):
     np.testing.assert_allclose(values, coefficients.basis(points), rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_radau_degree_one_energy_matches_the_samples(step, robot):
     solution = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(scheme="radau", degree=1, intervals=80))
     assert solution.converged and not solution.violations

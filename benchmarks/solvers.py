@@ -11,8 +11,10 @@ is solved again by Ipopt). The kinds: the paper's constant heights (cold, the de
 the paper's free minimum CE (cold: the continuation over ε); a warm re-solve of the paper's
 free minimum CE at a neighbouring step length on its own mesh; the consistent problem's
 smooth constant-height walk at 200 mm (its three ε stages); the consistent exact-friction
-minimum CE re-solved warm at L + 5 % (the phase NLP). ``DirectCollocation(solver="auto")``
-takes fatrop only where this table shows it reaching Ipopt's J in less time.
+minimum CE re-solved warm at L + 5 % (the phase NLP); the constant heights of 100 and 250 mm on
+80 intervals. ``DirectCollocation(solver="auto")`` (its row beside the two) takes fatrop only
+where this table shows it reaching Ipopt's J in less time, with an iteration cap
+(``ocp.collocation.FATROP_OPTIONS``) after which Ipopt takes over.
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ def _kinds() -> list[tuple[str, ocp.Problem, dict, object]]:
         ("paper, y = 100 mm, cold", paper.replace(height=0.100), {}, None),
         ("paper, y = 125 mm, cold", paper.replace(height=0.125), {}, None),
         ("paper, y = 250 mm, cold", paper.replace(height=0.250), {}, None),
+        ("paper, y = 100 mm, 80 intervals, cold", paper.replace(height=0.100), {"intervals": 80},
+         None),
+        ("paper, y = 250 mm, 80 intervals, cold", paper.replace(height=0.250), {"intervals": 80},
+         None),
         ("paper, free min CE, cold", paper, {"dense_repair": 0}, None),
         ("paper, free min CE, warm L+5%", paper.replace(step=near),
          {"mesh": free.transcription.mesh, "dense_repair": 0}, free),
@@ -56,10 +62,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     repeats = parser.parse_args().repeats
-    print(f"{'run kind':<36} {'solver':>7} {'iters':>6} {'ms/iter':>8} {'solve ms':>9} "
+    print(f"{'run kind':<38} {'solver':>7} {'iters':>6} {'ms/iter':>8} {'solve ms':>9} "
           f"{'J':>14} {'success':>7}  stages")
     for label, problem, settings, guess in _kinds():
-        for solver in ("ipopt", "fatrop"):
+        for solver in ("ipopt", "fatrop", "auto"):
             method = ocp.DirectCollocation(solver=solver, **settings)
             _run(problem, method, guess)                          # builds the NLP
             times, solution = [], None
@@ -68,7 +74,7 @@ def main() -> None:
                 times.append(solution.solve_time)
             iterations = solution.iterations
             solve = statistics.median(times)
-            print(f"{label:<36} {solver:>7} {iterations:6d} {1e3 * solve / max(iterations, 1):8.2f} "
+            print(f"{label:<38} {solver:>7} {iterations:6d} {1e3 * solve / max(iterations, 1):8.2f} "
                   f"{1e3 * solve:9.1f} {solution.objective:14.10g} {str(solution.success):>7}  "
                   f"{'+'.join(stage.solver for stage in solution.stages)}")
 

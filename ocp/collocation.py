@@ -45,8 +45,11 @@ DEFAULT_IPOPT = {"print_level": 0, "sb": "yes", "mu_strategy": "adaptive",
 is off: it makes each factorization of these KKT systems several times slower on fine meshes
 (benchmarks/solve.py)."""
 
-FATROP_OPTIONS = {"tol": 1e-8}
-"""fatrop's options: Ipopt's default tolerance, so both solvers stop at the same accuracy."""
+FATROP_OPTIONS = {"tol": 1e-8, "max_iter": 100}
+"""fatrop's options: Ipopt's default tolerance, so both solvers stop at the same accuracy, and
+100 iterations at most (where it converges it takes 7 to 23 on the paper's constant heights; a
+stage that does not converge is solved again by Ipopt from the same start, which its 1000
+default iterations delayed by 8 to 24 s: benchmarks/RESULTS.md, "fatrop on finer meshes")."""
 
 WARM_START_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
                     "warm_start_mult_bound_push": 1e-9}

@@ -207,7 +207,7 @@ def solve_on_mesh(shape: SolveShape, nodes: np.ndarray, phases: Phases | None,
     start = (START_DEFAULT if initial_guess is None else START_OWN if lam_w is not None
              else START_OWN_PRIMAL if getattr(initial_guess, "transcription", None) is problem
              else START_READ)
-    use = pick_solver(shape, phases)
+    use = pick_solver(shape, phases, len(nodes) - 1)
     if use == "fatrop":
         solver = problem.fatrop_solver(dropped_rows(height))
     else:
@@ -288,13 +288,16 @@ def smoothing_matters(problem: Problem) -> bool:
     return friction_acts(robot) and not (problem.height is not None and robot.friction == "paper")
 
 
-def pick_solver(shape: SolveShape, phases: Phases | None) -> str:
-    """The NLP solver of one solve on one mesh (:attr:`DirectCollocation.solver`).
+def pick_solver(shape: SolveShape, phases: Phases | None, intervals: int) -> str:
+    """The NLP solver of one solve on one mesh of ``intervals`` intervals
+    (:attr:`DirectCollocation.solver`).
 
     ``"auto"`` takes fatrop for a smooth-sign NLP at a constant height where the smoothing does
     not matter (:func:`smoothing_matters`: the paper's friction law) with Ipopt's options left
-    at their defaults, where it reaches Ipopt's optimum in fewer, cheaper iterations
-    (benchmarks/solvers.py), and Ipopt for the rest: a free height (its continuation needs
+    at their defaults, on a mesh of at most :data:`FATROP_MAX_INTERVALS` intervals, where it
+    reaches Ipopt's optimum in fewer, cheaper iterations (benchmarks/solvers.py), and Ipopt for
+    the rest: a finer mesh (there fatrop stops at its iteration cap at 100 and 125 mm and hands
+    over to Ipopt, or is slower than Ipopt where it converges), a free height (its continuation needs
     Ipopt's adaptive barrier, without which fatrop ends at other local optima), exact
     friction's phase NLPs (fatrop takes several times Ipopt's iterations there, even from the
     converged neighbour), the joint's friction at a constant height (fatrop ends within 1e-8 of
@@ -305,9 +308,15 @@ def pick_solver(shape: SolveShape, phases: Phases | None) -> str:
     if asked != "auto":
         return asked
     if (phases is None and shape.height is not None and not shape.method.ipopt_options
-            and not smoothing_matters(shape.problem)):
+            and not smoothing_matters(shape.problem) and intervals <= FATROP_MAX_INTERVALS):
         return "fatrop"
     return "ipopt"
+
+
+FATROP_MAX_INTERVALS = 48
+"""The finest mesh on which ``solver="auto"`` takes fatrop: on the paper's constant heights it
+converges in 7 to 8 iterations up to 52 intervals and stops at its iteration cap from 56
+intervals at 100 mm and 60 at 125 mm (benchmarks/RESULTS.md, "fatrop on finer meshes")."""
 
 
 def dropped_rows(height: float | None) -> tuple[str, ...]:
@@ -352,7 +361,7 @@ def after(earlier: Solution, later: Solution) -> Solution:
         build_time=earlier.build_time + later.build_time)
 
 
-__all__ = ["GUESS_SAMPLES", "SolveShape", "after", "checked", "default_samples", "dropped_rows",
+__all__ = ["FATROP_MAX_INTERVALS", "GUESS_SAMPLES", "SolveShape", "after", "checked", "default_samples", "dropped_rows",
            "pick_solver", "same_settings", "smoothing_matters",
            "initial_from_samples", "initial_from_states", "initial_guess_vector", "is_warm_start",
            "solve_on_mesh"]

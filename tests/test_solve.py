@@ -85,10 +85,8 @@ def test_well_posed_energy_minimum_is_mesh_converged(step, robot):
 
 
 def test_constant_height_energy_is_mesh_converged(paper_solutions, step, robot):
-    # Ipopt: on 80 intervals the default's fatrop stops at its iteration cap and Ipopt takes over
-    # (the same optimum, 11 s later); the test is about the mesh
-    fine = ocp.solve(ocp.Problem(robot, step, "energy", 0.100),
-                     ocp.DirectCollocation(intervals=80, solver="ipopt"))
+    fine = ocp.solve(ocp.Problem(robot, step, "energy", 0.100), ocp.DirectCollocation(intervals=80))
+    assert [stage.solver for stage in fine.stages] == ["ipopt"]     # auto: a fine mesh
     assert fine.energy == pytest.approx(paper_solutions["height_100mm"].energy, rel=1e-2)
 
 

@@ -97,6 +97,18 @@ def test_auto_takes_fatrop_only_where_it_was_measured_faster(both_at_height):
     assert [stage.solver for stage in given.stages] == ["ipopt"]
 
 
+def test_auto_takes_ipopt_on_a_mesh_finer_than_fatrop_was_measured_on():
+    from ocp.one_mesh import FATROP_MAX_INTERVALS, SolveShape, pick_solver
+
+    shape = SolveShape(PAPER.replace(height=0.1), ocp.DirectCollocation())
+    assert pick_solver(shape, None, FATROP_MAX_INTERVALS) == "fatrop"
+    assert pick_solver(shape, None, FATROP_MAX_INTERVALS + 1) == "ipopt"
+    assert pick_solver(SolveShape(shape.problem, ocp.DirectCollocation(solver="fatrop")), None,
+                       10 * FATROP_MAX_INTERVALS) == "fatrop"      # asked for, not chosen
+    from ocp.collocation import FATROP_OPTIONS
+    assert 0 < FATROP_OPTIONS["max_iter"] <= 100        # a failing stage hands over early
+
+
 def test_a_fatrop_stage_that_does_not_converge_is_solved_again_by_ipopt(monkeypatch):
     from ocp import collocation
     monkeypatch.setattr(collocation, "FATROP_OPTIONS", {"tol": 1e-8, "max_iter": 1})

@@ -320,7 +320,7 @@ def friction_acts(robot: Robot) -> bool:
 def imposed_constraints(robot: Robot) -> tuple[str, ...]:
     """The path constraints that can bind for ``robot``: all of :data:`CONSTRAINTS` but the
     torque limits that are ``inf`` (always ``−1``). The collocation imposes these rows only, so
-    a robot without limits (the paper's) gives the same NLP as before the limits existed."""
+    a robot without limits (the paper's) gives the NLP of the paper's constraints alone."""
     unlimited = {"ankle_torque": robot.ankle_torque_max, "prismatic_torque":
                  robot.prismatic_torque_max}
     return tuple(name for name in CONSTRAINTS

@@ -29,6 +29,7 @@ from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_choice, check_int, check_real
 
 from .progress import Progress, Steps, check_progress, silent, update_bar
+from .workers import check_executor
 from .settings import Study
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
@@ -157,6 +158,18 @@ REFERENCE_DENSE_REPAIR = 10
 paper's ill-posed minimum CE from the GA's trajectory needs 10 on the paper's step (55 intervals)."""
 
 
+def _check_ga_result(result: Any, problem: ocp.Problem, cost: str, name: str) -> None:
+    """Refuse a GA run that is not a free run of ``problem`` with ``cost`` made with the
+    settings of the study ``name`` (the label its settings carry)."""
+    if result.cost != cost:
+        raise ValueError(f"ga_result.cost = {result.cost!r} does not match cost = {cost!r}")
+    if not same_problem(result.problem, problem) or result.preset != name:
+        raise ValueError(f"ga_result = a run of preset {result.preset!r}'s {result.step}, "
+                         f"{result.robot}, height {result.height} is not allowed: pass a free "
+                         f"run (height None) of study {name!r}'s problem ({problem.step}, "
+                         f"{problem.robot}) and settings")
+
+
 def reference_method(study: Study, intervals: int = 40) -> ocp.DirectCollocation:
     """The free collocation of a cross-validation: ``intervals`` intervals, the path
     constraints imposed at ``study.comparison.crossval_constraint_points`` interior points per
@@ -168,9 +181,10 @@ def reference_method(study: Study, intervals: int = 40) -> ocp.DirectCollocation
 
 
 def same_problem(first: ocp.Problem, second: ocp.Problem) -> bool:
-    """Whether two problems have the same step, robot and end conditions and both or neither
-    the exact friction sign (their costs and heights aside)."""
+    """Whether two problems have the same step, robot, height, end conditions and path
+    constraints of their own, and both or neither the exact friction sign (their costs aside)."""
     return (first.step == second.step and first.robot == second.robot
+            and first.height == second.height and first.constraints == second.constraints
             and first.periodic_vertical_velocity == second.periodic_vertical_velocity
             and first.exact == second.exact)
 
@@ -195,8 +209,9 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
     cost : {"energy", "torque_change"}
         The cost minimized and compared.
     ga_result : ga.Result, optional
-        A finished GA run of the study's step, robot and preset and of ``cost``. CMA-ES gets its
-        box, its fitness options and its number of evaluations, and its seed.
+        A finished free GA run of the study's problem (step, robot, end conditions, friction
+        sign, path constraints) with ``cost`` and the study's GA settings (their preset's name).
+        CMA-ES gets its box, its fitness options and its number of evaluations, and its seed.
     seed : int
         GA seed (ignored with ``ga_result``).
     method : ocp.DirectCollocation, optional
@@ -225,7 +240,9 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
     Raises
     ------
     ValueError
-        Bad input (named), or ``ga_result`` of another cost or preset.
+        Bad input (named): a ``ga_result`` that is not a free run of the study's problem with
+        ``cost`` and the study's GA settings, a known optimum of another problem or cost, an
+        ``executor`` that is not one.
     """
     if not isinstance(study, Study):
         raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study "
@@ -238,13 +255,18 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
     elif not isinstance(method, ocp.DirectCollocation):
         raise ValueError(f"method = {method!r:.80} is not allowed: pass an "
                          f"ocp.DirectCollocation or None")
+    check_executor(executor)
     study.ga.require_integral_torque_change("compare.crossvalidate")
+    step, robot = problem.step, problem.robot
     if ga_result is not None:
         if not isinstance(ga_result, ga.Result):
             raise ValueError(f"ga_result = {ga_result!r:.80} is not allowed: pass a ga.Result "
                              f"or None")
         ga_result.require_integral_torque_change("ga_result", "compare.crossvalidate")
-    step, robot = problem.step, problem.robot
+        _check_ga_result(ga_result, problem, cost, study.name)
+    if isinstance(known_optima, (str, bytes)) or not isinstance(known_optima, Sequence):
+        raise ValueError(f"known_optima = {known_optima!r:.80} is not allowed: a sequence of "
+                         f"ocp.Solution")
     for known in known_optima:
         if (not isinstance(known, ocp.Solution) or known.cost != cost
                 or known.height is not None or not same_problem(known.problem, problem)):
@@ -265,12 +287,6 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
         say("the GA")
     best = (ga_result if ga_result is not None
             else ga.optimize(problem, study.ga, seed=seed))
-    if best.cost != cost:
-        raise ValueError(f"ga_result.cost = {best.cost!r} does not match cost = {cost!r}")
-    if not same_problem(best.problem, problem) or best.preset != study.name:
-        raise ValueError(f"ga_result = a run of preset {best.preset!r}'s {best.step}, "
-                         f"{best.robot} is not allowed: pass a run of study {study.name!r}'s "
-                         f"problem ({step}, {robot})")
     say(STAGES[0])
     peer = ga.optimize_cmaes(best.problem, study.ga.replace(bounds=best.bounds),
                              evaluations=best.evaluations, seed=best.seed)

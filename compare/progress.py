@@ -181,15 +181,16 @@ class Steps:
         self._lock = threading.Lock()
 
     def __call__(self, message: str) -> None:
-        with self._lock:
+        with self._lock:              # one update at a time, in the order the steps are counted
             done, self._started = self._started, self._started + 1
-        if self.progress is not None:
-            self.progress(Update(min(done, self.total), self.total, message))
+            if self.progress is not None:
+                self.progress(Update(min(done, self.total), self.total, message))
 
     def finish(self) -> None:
         """The job is done."""
-        if self.progress is not None:
-            self.progress(Update(self.total, self.total))
+        with self._lock:
+            if self.progress is not None:
+                self.progress(Update(self.total, self.total))
 
 
 def announcing(progress: Progress | None, prefix: str = "") -> Callable[[str], None]:

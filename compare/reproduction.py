@@ -9,6 +9,7 @@ reductions over the friction argument, the pinion radius and alternative gene ra
 from __future__ import annotations
 
 import itertools
+import os
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future
@@ -27,8 +28,8 @@ from .crossval import CrossValidation, crossvalidate, reference_method
 from .progress import Progress, Steps, Update, check_progress, silent, update_bar
 from .settings import Study, gene_ranges_with
 from .tables import METHODS, height_name
-from .workers import (Beside, SerialExecutor, check_executor, open_executor, parallelism,
-                      run_in_processes)
+from .workers import (MAX_WORKERS, Beside, SerialExecutor, check_executor, open_executor,
+                      parallelism, run_in_processes)
 
 
 def run_names(heights: list[float]) -> list[str]:
@@ -376,7 +377,12 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     if not isinstance(study, Study):
         raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study")
     study.ga.require_integral_torque_change("compare.sensitivity")
+    check_mesh(intervals, "intervals")
+    check_seed("seed", seed)
     check_executor(executor)
+    if known_runs is not None and not isinstance(known_runs, dict):
+        raise ValueError(f"known_runs = {known_runs!r:.80} is not allowed: a dict of (method, "
+                         f"name) to the study's runs (run_both), or None")
     check_progress(progress)
     if not callable(progress):
         with update_bar("sensitivity", progress) as bar:
@@ -466,7 +472,8 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
         later starts run (:func:`compare.workers.open_executor`); default in this process. With
         an executor of more than one worker, the ``consistent`` part runs in another process
         beside the paper's (:class:`compare.workers.Beside`, with a local pool as wide as the
-        executor), its messages as they come.
+        executor, at most one process per core and one per job it runs beside another), its
+        messages as they come.
     progress : callable, bool or None
         A callable gets an :class:`compare.progress.Update` before each run (``done`` of
         :func:`progress_steps`, the run's name as its message); ``None`` (default) shows a bar
@@ -496,7 +503,8 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
     started = time.perf_counter()
     steps = Steps(progress, total)
     width = parallelism(executor)
-    arguments = (seed, intervals, with_crossval, consistent, width)
+    arguments = (seed, intervals, with_crossval, consistent,
+                 min(width, os.cpu_count() or 1, MAX_WORKERS))
     beside = (Beside(_consistent_part, arguments, steps)
               if consistent is not None and width > 1 else None)
 
@@ -522,7 +530,10 @@ def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Stud
     def say(message: str) -> None:
         progress(f"consistent: {message}")
 
-    with open_executor(workers) as pool:
+    settings = study.comparison      # no more local processes than it has jobs beside each other
+    refining = (len(settings.heights) + 1) if with_crossval and settings.refine_runs else 0
+    later = settings.starts - 1 if with_crossval and settings.crossval_costs else 0
+    with open_executor(workers, jobs=max(1, refining + later)) as pool:
         return _paper_part(study, seed, intervals, False, with_crossval, pool, say,
                            time.perf_counter(), lambda: None)
 

@@ -231,8 +231,8 @@ def stick_where_resting(shape: SolveShape, intervals: int, solution: Solution) -
     :data:`EXACT_REST_SPEED`) while the friction could hold the whole load along the leg (a
     stick phase would need less motor force there, :func:`detect_phases` with ``stick``), its
     phases are detected again with stick phases, solved from it, and the better of the two
-    kept (a success before a failure, then the lower objective; the stages and times of both
-    count). The smooth start creeps where the exact optimum rests, so this finds stick phases
+    kept (:attr:`Solution.rank`: a feasible end before an infeasible one, then the lower
+    objective; the stages and times of both count). The smooth start creeps where the exact optimum rests, so this finds stick phases
     that the first detection cannot. Otherwise ``solution`` as it is."""
     if not (shape.method.stick_phases and solution.converged
             and solution.friction_sign == "exact"):

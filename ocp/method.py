@@ -81,9 +81,10 @@ class DirectCollocation:
         fatrop on the NLP rewritten stage by stage (:mod:`ocp.stagewise`, a Riccati recursion
         over the mesh intervals), with Ipopt from the same start where it does not converge.
         ``"auto"`` (default): fatrop where it reaches Ipopt's optimum in less time (a
-        smooth-sign NLP at a constant height, with Ipopt's options left at their defaults), Ipopt
-        elsewhere (the free height's continuation, whose adaptive barrier fatrop lacks, and exact
-        friction's phase NLPs: benchmarks/solvers.py). Each stage records the solver it used
+        smooth-sign NLP at a constant height on a mesh of at most
+        :data:`ocp.one_mesh.FATROP_MAX_INTERVALS` intervals, with Ipopt's options left at their
+        defaults), Ipopt elsewhere (finer meshes, the free height's continuation, whose adaptive
+        barrier fatrop lacks, and exact friction's phase NLPs: benchmarks/solvers.py). Each stage records the solver it used
         (:attr:`ocp.solution.Stage.solver`).
     continuation_paths : sequence of sequences of float
         Further continuations on ``ε`` [m/s], each solved from the default walk, every end a

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import compare
+import compare.library
 import compare.tables
 import ga
 import ocp
@@ -451,6 +452,12 @@ def test_save_errors(reproduction, tmp_path):
      "with_crossval = 1"),
     (lambda step, robot: compare.sensitivity(paper_study(step, robot), executor="pool"),
      "executor = 'pool' is not allowed"),
+    (lambda step, robot: compare.sensitivity(paper_study(step, robot), intervals=0),
+     "intervals = 0 is out"),
+    (lambda step, robot: compare.sensitivity(paper_study(step, robot), known_runs=5),
+     "known_runs = 5 is not allowed"),
+    (lambda step, robot: compare.library.sweep([0.06, 0.07], [0.7, 0.8], executor="pool"),
+     "executor = 'pool' is not allowed"),
     (lambda step, robot: compare.crossval.order_message({}, tolerance=-1), "tolerance = -1"),
 ])
 def test_bad_input_is_named_before_any_run(step, robot, call, message):
@@ -531,3 +538,32 @@ def test_damaged_or_newer_files_are_not_ours(tmp_path):
     with pytest.raises(compare.NotOurFile, match="format_version 99"):
         compare.load(newer)
     assert main(["show", str(damaged)]) == 2
+
+
+def test_a_cross_validation_refuses_a_run_of_another_problem_before_any_run(monkeypatch):
+    """A constant-height run, or one without the study's own path constraint, is not the free
+    problem the cross-validation checks: refused by name before CMA-ES or a solve starts; so are
+    an executor that is not one and known optima that are not a sequence."""
+    study = Study.preset("paper")
+    settings = study.ga.replace(population=4, generations=1)
+    at_height = ga.optimize(study.problem.replace(height=0.1), settings, seed=0)
+    monkeypatch.setattr(compare.crossval.ga, "optimize_cmaes",
+                        lambda *a, **k: pytest.fail("CMA-ES ran before the check"))
+    with pytest.raises(ValueError, match=r"ga_result = a run of preset 'paper'.*height 0.1 is "
+                                         r"not allowed: pass a free run"):
+        compare.crossvalidate(study, ga_result=at_height)
+    cap = ocp.PathConstraint("cap", _ankle_cap)
+    own = study.with_problem(constraints=(cap,))
+    free = ga.optimize(study.problem, settings, seed=0)
+    with pytest.raises(ValueError, match="ga_result = a run of preset 'paper'"):
+        compare.crossvalidate(own, ga_result=free)
+    with pytest.raises(ValueError, match="executor = 'pool' is not allowed"):
+        compare.crossvalidate(study, ga_result=free, executor="pool")
+    with pytest.raises(ValueError, match="known_optima = 5 is not allowed: a sequence"):
+        compare.crossvalidate(study, ga_result=free, known_optima=5)
+
+
+def _ankle_cap(q):
+    """An ankle torque cap of 5 N m (module level: a problem's own terms are compared by
+    identity)."""
+    return q["ankle_torque"] - 5.0

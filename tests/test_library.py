@@ -495,6 +495,14 @@ def test_the_library_file_reads_back_every_point_exactly(tmp_path, serial_librar
     assert store.load(path).robot == serial_library.robot     # a results file like the others
 
 
+def _groups(handle) -> list[str]:
+    """Every group's path in an HDF5 file."""
+    found: list[str] = []
+    handle.visititems(lambda name, item: found.append(name)
+                      if isinstance(item, h5py.Group) else None)
+    return found
+
+
 def test_a_version_1_library_file_reads_what_it_lacks_as_its_writer_did(tmp_path,
                                                                         serial_library):
     """Written before the graded repair (no ``repair``: bisection) and before the retry state
@@ -507,6 +515,11 @@ def test_a_version_1_library_file_reads_what_it_lacks_as_its_writer_did(tmp_path
             f.attrs["format_version"] = version
             del f["library"].attrs["repair"]
             del f["library/torque_change/retry"]
+            if version == 1:    # written before the library kept its problem and the robot its
+                del f["library/problem"]                                  # limits and margin
+                for group in (key for key in _groups(f) if key.endswith("/robot")):
+                    for key in ("contact_margin", "ankle_torque_max", "prismatic_torque_max"):
+                        del f[group].attrs[key]
         if version == 1:
             back = lib.load_library(edited)
             assert back.settings == dataclasses.replace(serial_library.settings, repair="bisect")

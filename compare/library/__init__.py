@@ -50,7 +50,7 @@ from ocp.checks import check_choice, check_int, check_real
 from ocp.solver import MAX_DENSE_REPAIRS
 
 from ..progress import Progress, check_progress, silent, update_bar
-from ..workers import SerialExecutor
+from ..workers import SerialExecutor, check_executor
 from .grid import candidates, check_grid, grid_values, seed_index
 from .march import March
 from .points import (CHECKPOINT_SECONDS, DEFAULT_DURATIONS, DEFAULT_LENGTHS, FAILED, LIBRARY_IPOPT,
@@ -149,6 +149,7 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
     if not costs or len(set(costs)) != len(costs) or any(c not in ocp.COSTS for c in costs):
         raise ValueError(f"costs = {costs!r} is not allowed: one or more distinct of {ocp.COSTS}")
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
+    check_executor(executor)
     check_progress(progress)
     if not callable(progress):
         with update_bar("library", progress, unit="pt", failures=True) as report:

@@ -84,12 +84,13 @@ LIBRARY_PROBLEM = problem_layout(lambda group: "smooth")
 step, periodicity and friction sign; each point sets its own step and cost)."""
 
 
-def _problem(group: h5py.Group, name: str) -> ocp.Problem:
-    """The sweep's problem of ``library/``: ``library/problem/``, or, in a file written before
-    it was stored, the preset ``name``'s problem with the file's robot (``library/robot/``)."""
+def _problem(group: h5py.Group, name: str, version: int) -> ocp.Problem:
+    """The sweep's problem of ``library/`` in a file of format ``version``: ``library/problem/``,
+    or, in a file written before it was stored, the preset ``name``'s problem with the file's
+    robot (``library/robot/``)."""
     if "problem" in group:
-        return read_item(subgroup(group, "problem"), LIBRARY_PROBLEM)
-    robot = read_item(subgroup(group, "robot"), ROBOT)
+        return read_item(subgroup(group, "problem"), layout_for(LIBRARY_PROBLEM, version))
+    robot = read_item(subgroup(group, "robot"), layout_for(ROBOT, version))
     return ocp.Problem.preset(name).replace(robot=robot)
 
 
@@ -251,7 +252,7 @@ def load_library(path: str | os.PathLike) -> Any:
                                     int(a["dense_repair"]),
                                     json.loads(as_text(a["ipopt_options"])),
                                     as_text(library_attribute(a, "repair", version)),
-                                    _problem(group, name))
+                                    _problem(group, name, version))
                 costs = json.loads(as_text(a["costs"]))
                 wall_time = float(a["wall_time_s"])
             lengths, durations = read_array(group, "lengths"), read_array(group, "durations")

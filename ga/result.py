@@ -8,8 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 from ocp.checks import check_int, check_real
-from ocp.problem import Problem
-from ocp.parameters import Robot, Step, objective_of
+from ocp.problem import HoldsProblem, Problem
+from ocp.parameters import objective_of
 from ocp.solution import sample_trajectory
 from ocp.terms import Terms
 
@@ -18,7 +18,7 @@ from .genes import GENE_NAMES, GeneBounds, Polynomials, polynomials
 
 
 @dataclass(frozen=True, eq=False)
-class Result:
+class Result(HoldsProblem):
     """Best individual of a GA run, with its history.
 
     Attributes
@@ -112,37 +112,10 @@ class Result:
                              f"in {where}: the NLP there integrates J_TC")
 
     @property
-    def robot(self) -> Robot:
-        """The robot searched for (:attr:`problem`'s)."""
-        return self.problem.robot
-
-    @property
-    def step(self) -> Step:
-        """The step searched for (:attr:`problem`'s)."""
-        return self.problem.step
-
-    @property
-    def cost(self) -> str:
-        """The minimized cost by name (``"energy"``, ``"torque_change"``, a weighted cost or
-        the problem's own :class:`ocp.Integrand`'s name)."""
-        return self.problem.cost_name
-
-    @property
-    def height(self) -> float | None:
-        """The fixed height [m] of a constant-height run, else ``None``."""
-        return self.problem.height
-
-    @property
     def exact_sign(self) -> bool:
         """Whether ``J_CE`` used ``sgn`` instead of ``tanh(v / ε)`` (the problem's
         ``friction_sign == "exact"``)."""
         return self.problem.friction_sign == "exact"
-
-    @property
-    def periodic_vertical_velocity(self) -> bool:
-        """``y(t)`` is the quartic with ``ẏ(0) = ẏ(T)`` (the consistent problem, docs/model.md
-        §4) instead of the paper's cubic."""
-        return self.problem.periodic_vertical_velocity
 
     @property
     def terms(self) -> Terms:

@@ -19,7 +19,7 @@ from .integrals import GAP_NAMES, integral_failures, integral_gap
 from .model import STATE, friction_acts, imposed_constraints
 from .method import DirectCollocation
 from .parameters import Robot, Step
-from .problem import Problem
+from .problem import HoldsProblem, Problem
 from .solution import (DENSE_CHECK_POINTS, START_DEFAULT, START_OWN, START_OWN_PRIMAL,
                        START_READ, Solution, Stage)
 from .trajectory import Trajectory, duration_of, has_states, states_of
@@ -151,31 +151,11 @@ def is_warm_start(guess: Any, robot: Robot) -> bool:
 
 
 @dataclasses.dataclass(frozen=True)
-class SolveShape:
+class SolveShape(HoldsProblem):
     """What one solve is about, besides its mesh and its start (checked by :func:`solve`)."""
 
     problem: Problem
     method: DirectCollocation
-
-    @property
-    def step(self) -> Step:
-        return self.problem.step
-
-    @property
-    def robot(self) -> Robot:
-        return self.problem.robot
-
-    @property
-    def cost(self) -> str:
-        return self.problem.cost_name
-
-    @property
-    def height(self) -> float | None:
-        return self.problem.height
-
-    @property
-    def periodic_vertical_velocity(self) -> bool:
-        return self.problem.periodic_vertical_velocity
 
     @property
     def scheme(self) -> str:

@@ -194,5 +194,40 @@ class Problem:
         return (*cost_weights(self.cost), 0.0)
 
 
-__all__ = ["COSTS", "FRICTION_ARGUMENTS", "PROBLEM_KEYWORDS", "FrictionSign", "Problem",
-           "friction_law"]
+class HoldsProblem:
+    """What holds the :class:`Problem` it is about in its ``problem`` (a solution, a GA result,
+    one solve's shape): its robot, step, cost by name, height and periodicity read it."""
+
+    problem: Problem
+
+    @property
+    def robot(self) -> Robot:
+        """The robot (:attr:`problem`'s)."""
+        return self.problem.robot
+
+    @property
+    def step(self) -> Step:
+        """The step (:attr:`problem`'s)."""
+        return self.problem.step
+
+    @property
+    def cost(self) -> str:
+        """The minimized cost by name: ``"energy"``, ``"torque_change"``, a
+        :func:`ocp.parameters.weighted_cost`, or the name of the problem's own
+        :class:`ocp.terms.Integrand` (:attr:`Problem.cost_name`)."""
+        return self.problem.cost_name
+
+    @property
+    def height(self) -> float | None:
+        """The fixed height [m] of a constant-height run, else ``None``."""
+        return self.problem.height
+
+    @property
+    def periodic_vertical_velocity(self) -> bool:
+        """Whether ``ẏ(0) = ẏ(T)`` is imposed (``y(t)`` the GA's quartic instead of the
+        paper's cubic, docs/model.md §4)."""
+        return self.problem.periodic_vertical_velocity
+
+
+__all__ = ["COSTS", "FRICTION_ARGUMENTS", "PROBLEM_KEYWORDS", "FrictionSign", "HoldsProblem",
+           "Problem", "friction_law"]

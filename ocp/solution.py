@@ -12,8 +12,8 @@ import numpy.typing as npt
 
 from .checks import check_int
 from .model import CONSTRAINTS, STATE, for_robot
-from .parameters import Robot, Step, objective_of
-from .problem import Problem
+from .parameters import Robot, objective_of
+from .problem import HoldsProblem, Problem
 from .integrals import integral_failures
 from .trajectory import loopholes
 
@@ -99,7 +99,7 @@ START_READ = "the guess read at this NLP's points"
 
 
 @dataclass(frozen=True, eq=False)
-class Solution:
+class Solution(HoldsProblem):
     """A collocation solution of one step.
 
     Attributes
@@ -230,33 +230,6 @@ class Solution:
         if self.direction_max is not None and not self.direction_max <= tolerance:
             found["friction_direction"] = float(self.direction_max)
         return found
-
-    @property
-    def robot(self) -> Robot:
-        """The robot solved for (:attr:`problem`'s)."""
-        return self.problem.robot
-
-    @property
-    def step(self) -> Step:
-        """The step solved for (:attr:`problem`'s)."""
-        return self.problem.step
-
-    @property
-    def cost(self) -> str:
-        """The minimized cost by name: ``"energy"``, ``"torque_change"``, a
-        :func:`ocp.parameters.weighted_cost`, or the name of the problem's own
-        :class:`ocp.terms.Integrand`."""
-        return self.problem.cost_name
-
-    @property
-    def height(self) -> float | None:
-        """The fixed height [m] of a constant-height solve, else ``None``."""
-        return self.problem.height
-
-    @property
-    def periodic_vertical_velocity(self) -> bool:
-        """Whether ``ẏ(0) = ẏ(T)`` was imposed."""
-        return self.problem.periodic_vertical_velocity
 
     @property
     def objective(self) -> float:

@@ -30,7 +30,7 @@ from ocp.checks import check_choice, check_int, check_real
 
 from .progress import Progress, Steps, check_progress, silent, update_bar
 from .workers import check_executor
-from .settings import Study
+from .settings import Study, check_study
 
 METHODS = ("ga", "ga_on_collocation_quadrature", "cmaes", "refined", "free")
 """The J values a cross-validation reports, in order (``cmaes`` absent from files written before
@@ -244,9 +244,7 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
         ``cost`` and the study's GA settings, a known optimum of another problem or cost, an
         ``executor`` that is not one.
     """
-    if not isinstance(study, Study):
-        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study "
-                         f"(compare.Study.preset(name), .with_problem(step=..., robot=...))")
+    check_study("study", study)
     problem = study.problem.replace(cost=cost, height=None)
     check_choice("cost", cost, ocp.COSTS)     # the table compares J_CE or J_TC by name
     check_int("samples", samples, 2)

@@ -193,15 +193,6 @@ class Steps:
                 self.progress(Update(self.total, self.total))
 
 
-def announcing(progress: Progress | None, prefix: str = "") -> Callable[[str], None]:
-    """A step announcer for code that announces by message (``say("ga energy")``) inside a
-    job that counts its steps elsewhere: each message as ``Update(0, None, prefix + message)``
-    to ``progress`` (nothing with ``None``)."""
-    if progress is None:
-        return silent
-    return lambda message: progress(Update(0, None, prefix + message))
-
-
 @contextmanager
 def update_bar(description: str, progress: bool | None = None, *, lines: bool = False,
                unit: str = "run", best: str = "best", failures: bool = False

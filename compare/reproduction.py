@@ -26,7 +26,7 @@ from ocp.collocation import check_mesh
 from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate, reference_method
 from .progress import Progress, Steps, Update, check_progress, silent, update_bar
-from .settings import Study, gene_ranges_with
+from .settings import Study, check_study, gene_ranges_with
 from .tables import METHODS, height_name
 from .workers import (MAX_WORKERS, Beside, SerialExecutor, check_executor, open_executor,
                       parallelism, run_in_processes)
@@ -374,8 +374,7 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
         collocation runs where they do not start from the GA (``run_both``'s
         ``collocation_runs``). Runs are deterministic, so the table is the same either way.
     """
-    if not isinstance(study, Study):
-        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study")
+    check_study("study", study)
     study.ga.require_integral_torque_change("compare.sensitivity")
     check_mesh(intervals, "intervals")
     check_seed("seed", seed)
@@ -480,11 +479,8 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
         of the runs when standard error is a terminal and nothing elsewhere, ``True`` always,
         ``False`` never.
     """
-    study = Study.preset("paper") if study is None else study
-    for name, each in (("study", study), ("consistent", consistent)):
-        if each is not None and not isinstance(each, Study):
-            raise ValueError(f"{name} = {each!r:.80} is not allowed: pass a compare.Study "
-                             f"(compare.Study.preset(name)) or None")
+    study = Study.preset("paper") if study is None else check_study("study", study, True)
+    for each in (study, check_study("consistent", consistent, True)):
         if each is not None:
             each.ga.require_integral_torque_change("compare.reproduce")
     check_mesh(intervals, "intervals")  # bad input fails before any run

@@ -307,6 +307,16 @@ class Study:
         return _digest(repr((self.name, self.problem, self.ga, self.comparison)))
 
 
+def check_study(name: str, value: Any, optional: bool = False) -> Any:
+    """``value`` when it is a :class:`Study` (or ``None`` where ``optional``), else a
+    ``ValueError`` naming ``name``: the first check of every entry that takes a study."""
+    if isinstance(value, Study) or (optional and value is None):
+        return value
+    raise ValueError(f"{name} = {value!r:.80} is not allowed: pass a compare.Study "
+                     f"(compare.Study.preset(name), .with_problem(step=..., robot=...))"
+                     + (" or None" if optional else ""))
+
+
 def gene_ranges_with(settings: ga.GASettings, ranges: Mapping[str, Any] | None
                      ) -> dict[str, Any]:
     """The GA's gene ranges with some entries replaced (a sensitivity variant)."""
@@ -315,4 +325,4 @@ def gene_ranges_with(settings: ga.GASettings, ranges: Mapping[str, Any] | None
     return section
 
 
-__all__ = ["COMPARISON_KEYS", "TORQUE_CHANGE_BASELINES", "ComparisonSettings", "Study", "gene_ranges_with"]
+__all__ = ["COMPARISON_KEYS", "TORQUE_CHANGE_BASELINES", "ComparisonSettings", "check_study", "Study", "gene_ranges_with"]

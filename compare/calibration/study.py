@@ -51,7 +51,7 @@ from ocp.checks import SEED_MAX, check_int, check_seed
 from ga.settings import GENERATIONS_RANGE
 
 from ..progress import Progress, Update, check_progress, silent, update_bar
-from ..settings import Study
+from ..settings import Study, check_study
 from ..workers import SerialExecutor, check_executor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
                       load_observables, load_unknowns, observed, per_seed, residuals, run_names)
@@ -287,12 +287,7 @@ def _resumed_settings(settings: dict[str, Any], stored: dict[str, Any], out: str
 
 def _study_or_paper(study: Study | None) -> Study:
     """``study``, or the paper's for ``None``; a ``ValueError`` for anything else."""
-    if study is None:
-        return Study.preset("paper")
-    if not isinstance(study, Study):
-        raise ValueError(f"study = {study!r:.80} is not allowed: pass a compare.Study "
-                         f"(compare.Study.preset(name)) or None")
-    return study
+    return Study.preset("paper") if study is None else check_study("study", study, True)
 
 
 def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .common import (chosen_runs, figure_file, part_heading, problem_title,
-                             results_with_walks, wrapped)
+                     results_with_walks, wrapped)
 from .errors import CommandError
 
 SIMULATE_COLUMNS = (

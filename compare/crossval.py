@@ -28,7 +28,7 @@ import ocp
 from ocp.trajectory import FLIGHT_FRACTION
 from ocp.checks import check_choice, check_int, check_real
 
-from .progress import Progress, Steps, check_progress, silent, update_bar
+from .progress import Progress, Steps, reporting
 from .workers import check_executor
 from .settings import Study, check_study
 
@@ -273,89 +273,84 @@ def crossvalidate(study: Study, cost: str = "energy", *, ga_result: Any = None, 
                              f"{cost!r} (periodic_vertical_velocity "
                              f"{problem.periodic_vertical_velocity}, friction_sign "
                              f"{problem.friction_sign!r})")
-    check_progress(progress)
-    if not callable(progress):
-        with update_bar("crossval", progress) as bar:
-            return crossvalidate(study, cost, ga_result=ga_result, seed=seed, method=method,
-                                 samples=samples, known_optima=known_optima,
-                                 progress=bar or silent, executor=executor)
-    steps = Steps(progress, len(STAGES) + (ga_result is None))
-    say = steps
-    if ga_result is None:
-        say("the GA")
-    best = (ga_result if ga_result is not None
-            else ga.optimize(problem, study.ga, seed=seed))
-    say(STAGES[0])
-    peer = ga.optimize_cmaes(best.problem, study.ga.replace(bounds=best.bounds),
-                             evaluations=best.evaluations, seed=best.seed)
-    say(STAGES[1])
-    refinement = ga.refine_genes(best, study.ga)
-    say(STAGES[2])
-    starts = method.starts
-    guesses: ga.Result | list[ga.Result]
-    if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
-        guesses = [best] + distinct_individuals(best, starts - 1)
-    else:
-        guesses = best
-    free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
-                     initial_guess=guesses, executor=executor)
-    # the free optimum is the lowest feasible end (converged, every constraint holding between
-    # the points): the order is about walks; a J that is not its walk's integral is still
-    # reported, by its run's success and failure
-    if not free.feasible:  # from the GA's trajectory at the final ε directly: the continuation
-        again = ocp.solve(problem, method, initial_guess=guesses, executor=executor)
-        if again.feasible or not free.converged:
-            free = again
-    for known in known_optima:
-        if known.feasible and (not free.feasible or getattr(known, cost) < getattr(free, cost)):
-            free = known
-    if getattr(free, cost) > refinement.objective * (1 + ORDER_TOLERANCE):
-        # a local optimum above the refined polynomial, a feasible walk of the same problem:
-        # the free solve again from that walk, kept where it is better
-        again = ocp.solve(problem, method, initial_guess=_refined_trajectory(refinement, best))
-        if again.feasible and getattr(again, cost) < getattr(free, cost):
-            free = again
+    with reporting(progress, "crossval") as progress:
+        steps = Steps(progress, len(STAGES) + (ga_result is None))
+        say = steps
+        if ga_result is None:
+            say("the GA")
+        best = (ga_result if ga_result is not None
+                else ga.optimize(problem, study.ga, seed=seed))
+        say(STAGES[0])
+        peer = ga.optimize_cmaes(best.problem, study.ga.replace(bounds=best.bounds),
+                                 evaluations=best.evaluations, seed=best.seed)
+        say(STAGES[1])
+        refinement = ga.refine_genes(best, study.ga)
+        say(STAGES[2])
+        starts = method.starts
+        guesses: ga.Result | list[ga.Result]
+        if starts > 1:  # the GA's best and its next distinct individuals, then spread heights
+            guesses = [best] + distinct_individuals(best, starts - 1)
+        else:
+            guesses = best
+        free = ocp.solve(problem, method.replace(continuation=(robot.friction_smoothing,)),
+                         initial_guess=guesses, executor=executor)
+        # the free optimum is the lowest feasible end (converged, every constraint holding between
+        # the points): the order is about walks; a J that is not its walk's integral is still
+        # reported, by its run's success and failure
+        if not free.feasible:  # from the GA's trajectory at the final ε directly: the continuation
+            again = ocp.solve(problem, method, initial_guess=guesses, executor=executor)
+            if again.feasible or not free.converged:
+                free = again
+        for known in known_optima:
+            if known.feasible and (not free.feasible or getattr(known, cost) < getattr(free, cost)):
+                free = known
+        if getattr(free, cost) > refinement.objective * (1 + ORDER_TOLERANCE):
+            # a local optimum above the refined polynomial, a feasible walk of the same problem:
+            # the free solve again from that walk, kept where it is better
+            again = ocp.solve(problem, method, initial_guess=_refined_trajectory(refinement, best))
+            if again.feasible and getattr(again, cost) < getattr(free, cost):
+                free = again
 
-    # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
-    on_quadrature = free.transcription.quadrature(
-        best.states_at, robot, step.duration, free.transcription.layout.durations(free.w),
-        own_sign=True)
-    values = {
-        "ga": float(getattr(best, cost)),
-        "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
-        "cmaes": float(getattr(peer, cost)),
-        "refined": float(refinement.objective),
-        "free": float(getattr(free, cost)),
-    }
-    gaps = {
-        "refined_vs_ga": 1.0 - values["refined"] / values["ga"],
-        "free_vs_ga": 1.0 - values["free"] / values["ga"],
-        "free_vs_refined": 1.0 - values["free"] / values["refined"],
-        "quadrature": values["ga_on_collocation_quadrature"] / values["ga"] - 1.0,
-        "cmaes_vs_ga": 1.0 - values["cmaes"] / values["ga"],
-    }
-    metrics = {
-        "ga": margins(best.sample(samples), robot),
-        "cmaes": margins(peer.sample(samples), robot),
-        "refined": margins(_refined_trajectory(refinement, best).sample(samples), robot),
-        "free": margins(free.sample(samples), robot),
-    }
-    order_ok, message = order_message(values)
-    tolerance = study.ga.refinement.refine_tolerance
-    if free.violations:
-        worst = max(free.violations, key=free.violations.__getitem__)
-        order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "
-                                    f"(g = {free.violations[worst]:.3g}); " + message)
-    if not np.all(refinement.constraint_max <= tolerance):
-        order_ok, message = False, (f"REFINED POLYNOMIAL INFEASIBLE (max g = "
-                                    f"{np.max(refinement.constraint_max):.3g}); " + message)
-    elif not refinement.success:
-        message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
-    if not free.converged:
-        order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
-    steps.finish()
-    return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement, free,
-                           peer)
+        # the GA's polynomial with its own friction signs (exact friction: not the free optimum's)
+        on_quadrature = free.transcription.quadrature(
+            best.states_at, robot, step.duration, free.transcription.layout.durations(free.w),
+            own_sign=True)
+        values = {
+            "ga": float(getattr(best, cost)),
+            "ga_on_collocation_quadrature": on_quadrature[ocp.COSTS.index(cost)],
+            "cmaes": float(getattr(peer, cost)),
+            "refined": float(refinement.objective),
+            "free": float(getattr(free, cost)),
+        }
+        gaps = {
+            "refined_vs_ga": 1.0 - values["refined"] / values["ga"],
+            "free_vs_ga": 1.0 - values["free"] / values["ga"],
+            "free_vs_refined": 1.0 - values["free"] / values["refined"],
+            "quadrature": values["ga_on_collocation_quadrature"] / values["ga"] - 1.0,
+            "cmaes_vs_ga": 1.0 - values["cmaes"] / values["ga"],
+        }
+        metrics = {
+            "ga": margins(best.sample(samples), robot),
+            "cmaes": margins(peer.sample(samples), robot),
+            "refined": margins(_refined_trajectory(refinement, best).sample(samples), robot),
+            "free": margins(free.sample(samples), robot),
+        }
+        order_ok, message = order_message(values)
+        tolerance = study.ga.refinement.refine_tolerance
+        if free.violations:
+            worst = max(free.violations, key=free.violations.__getitem__)
+            order_ok, message = False, (f"FREE COLLOCATION VIOLATES {worst} BETWEEN ITS POINTS "
+                                        f"(g = {free.violations[worst]:.3g}); " + message)
+        if not np.all(refinement.constraint_max <= tolerance):
+            order_ok, message = False, (f"REFINED POLYNOMIAL INFEASIBLE (max g = "
+                                        f"{np.max(refinement.constraint_max):.3g}); " + message)
+        elif not refinement.success:
+            message += f" (refinement feasible but stopped at Ipopt's {refinement.status!r})"
+        if not free.converged:
+            order_ok, message = False, f"FREE COLLOCATION FAILED ({free.status}); " + message
+        steps.finish()
+        return CrossValidation(cost, values, gaps, metrics, order_ok, message, best, refinement,
+                               free, peer)
 
 
 def summary(report: CrossValidation) -> str:

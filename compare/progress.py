@@ -194,6 +194,20 @@ class Steps:
 
 
 @contextmanager
+def reporting(progress: Progress | bool | None, description: str, **bar: Any
+              ) -> Iterator[Progress]:
+    """Where a long job reports, ``progress`` checked first (:func:`check_progress`): the
+    callable itself, else :func:`update_bar`'s bar of ``description`` (``None``: on a terminal,
+    ``True``: always; ``bar`` its options), or :func:`silent` when the bar is off."""
+    check_progress(progress)
+    if callable(progress):
+        yield progress
+        return
+    with update_bar(description, progress, **bar) as shown:
+        yield shown or silent
+
+
+@contextmanager
 def update_bar(description: str, progress: bool | None = None, *, lines: bool = False,
                unit: str = "run", best: str = "best", failures: bool = False
                ) -> Iterator[Progress | None]:

@@ -25,7 +25,7 @@ from ocp.collocation import check_mesh
 
 from .crossval import STAGES as CROSSVAL_STAGES
 from .crossval import CrossValidation, crossvalidate, reference_method
-from .progress import Progress, Steps, Update, check_progress, silent, update_bar
+from .progress import Progress, Steps, Update, reporting, silent
 from .settings import Study, check_study, gene_ranges_with
 from .tables import METHODS, height_name
 from .workers import (MAX_WORKERS, Beside, SerialExecutor, check_executor, open_executor,
@@ -382,44 +382,40 @@ def sensitivity(study: Study, *, seed: int = 0, intervals: int = 40,
     if known_runs is not None and not isinstance(known_runs, dict):
         raise ValueError(f"known_runs = {known_runs!r:.80} is not allowed: a dict of (method, "
                          f"name) to the study's runs (run_both), or None")
-    check_progress(progress)
-    if not callable(progress):
-        with update_bar("sensitivity", progress) as bar:
-            return sensitivity(study, seed=seed, intervals=intervals, executor=executor,
-                               progress=bar or silent, known_runs=known_runs)
-    settings = study.comparison
-    robot = study.problem.robot
-    heights = list(settings.heights)
-    configurations = [(friction, float(radius), "preset")
-                      for friction in settings.sensitivity_friction
-                      for radius in settings.sensitivity_pinion_radius]
-    configurations += [(robot.friction, robot.pinion_radius, variant)
-                       for variant in settings.gene_ranges]
-    labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
-    names = run_names(heights)
-    own = {name: known_runs[("collocation", name)] for name in names} if known_runs else None
-    known: dict[int, dict[str, Reductions]] = {}
-    jobs = []
-    for index, (f, r, v) in enumerate(configurations):
-        same_robot = own is not None and (f, r) == (robot.friction, robot.pinion_radius)
-        if same_robot and v == "preset":
-            assert known_runs is not None     # same_robot needs own, taken from known_runs
-            known[index] = comparison_of(known_runs, names, study).reductions
-            continue
-        jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
-                     heights, None if v == "preset" else settings.gene_ranges[v], seed,
-                     intervals, own if same_robot else None))
-    outcomes = _outcomes(_configuration_reductions, jobs, executor)
-    results: list[dict[str, Reductions]] = []
-    for index, label in enumerate(labels):
-        results.append(known[index] if index in known else next(outcomes))
-        progress(Update(index + 1, len(labels), f"sensitivity: {label}"))
-    return Sensitivity(
-        tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
-        tuple(c[2] for c in configurations),
-        {m: np.array([r[m].vs_torque_change for r in results]) for m in METHODS},
-        {m: np.array([r[m].vs_constant_height for r in results]) for m in METHODS},
-        {m: tuple(r[m].best_height for r in results) for m in METHODS})
+    with reporting(progress, "sensitivity") as progress:
+        settings = study.comparison
+        robot = study.problem.robot
+        heights = list(settings.heights)
+        configurations = [(friction, float(radius), "preset")
+                          for friction in settings.sensitivity_friction
+                          for radius in settings.sensitivity_pinion_radius]
+        configurations += [(robot.friction, robot.pinion_radius, variant)
+                           for variant in settings.gene_ranges]
+        labels = [f"friction={f}, r={r:g} m, genes={v}" for f, r, v in configurations]
+        names = run_names(heights)
+        own = {name: known_runs[("collocation", name)] for name in names} if known_runs else None
+        known: dict[int, dict[str, Reductions]] = {}
+        jobs = []
+        for index, (f, r, v) in enumerate(configurations):
+            same_robot = own is not None and (f, r) == (robot.friction, robot.pinion_radius)
+            if same_robot and v == "preset":
+                assert known_runs is not None     # same_robot needs own, taken from known_runs
+                known[index] = comparison_of(known_runs, names, study).reductions
+                continue
+            jobs.append((study.with_problem(robot=robot.replace(friction=f, pinion_radius=r)),
+                         heights, None if v == "preset" else settings.gene_ranges[v], seed,
+                         intervals, own if same_robot else None))
+        outcomes = _outcomes(_configuration_reductions, jobs, executor)
+        results: list[dict[str, Reductions]] = []
+        for index, label in enumerate(labels):
+            results.append(known[index] if index in known else next(outcomes))
+            progress(Update(index + 1, len(labels), f"sensitivity: {label}"))
+        return Sensitivity(
+            tuple(labels), tuple(c[0] for c in configurations), tuple(c[1] for c in configurations),
+            tuple(c[2] for c in configurations),
+            {m: np.array([r[m].vs_torque_change for r in results]) for m in METHODS},
+            {m: np.array([r[m].vs_constant_height for r in results]) for m in METHODS},
+            {m: tuple(r[m].best_height for r in results) for m in METHODS})
 
 
 def progress_steps(study: Study, *, with_crossval: bool = True,
@@ -490,33 +486,28 @@ def reproduce(study: Study | None = None, *, seed: int = 0, intervals: int = 40,
     check_executor(executor)
     total = progress_steps(study, with_crossval=with_crossval, with_sensitivity=with_sensitivity,
                            consistent=consistent)
-    check_progress(progress)
-    if not callable(progress):
-        with update_bar("reproduce", progress) as bar:
-            return reproduce(study, seed=seed, intervals=intervals,
-                             with_sensitivity=with_sensitivity, with_crossval=with_crossval,
-                             consistent=consistent, executor=executor, progress=bar or silent)
-    started = time.perf_counter()
-    steps = Steps(progress, total)
-    width = parallelism(executor)
-    arguments = (seed, intervals, with_crossval, consistent,
-                 min(width, os.cpu_count() or 1, MAX_WORKERS))
-    beside = (Beside(_consistent_part, arguments, steps)
-              if consistent is not None and width > 1 else None)
+    with reporting(progress, "reproduce") as progress:
+        started = time.perf_counter()
+        steps = Steps(progress, total)
+        width = parallelism(executor)
+        arguments = (seed, intervals, with_crossval, consistent,
+                     min(width, os.cpu_count() or 1, MAX_WORKERS))
+        beside = (Beside(_consistent_part, arguments, steps)
+                  if consistent is not None and width > 1 else None)
 
-    def in_process() -> Reproduction | None:
-        return (None if consistent is None
-                else _consistent_part(seed, intervals, with_crossval, consistent, width,
-                                      progress=steps))
-    try:
-        result = _paper_part(study, seed, intervals, with_sensitivity, with_crossval, executor,
-                             steps, started, beside.result if beside else in_process)
-    except BaseException:
-        if beside is not None:
-            beside.cancel()
-        raise
-    steps.finish()
-    return result
+        def in_process() -> Reproduction | None:
+            return (None if consistent is None
+                    else _consistent_part(seed, intervals, with_crossval, consistent, width,
+                                          progress=steps))
+        try:
+            result = _paper_part(study, seed, intervals, with_sensitivity, with_crossval, executor,
+                                 steps, started, beside.result if beside else in_process)
+        except BaseException:
+            if beside is not None:
+                beside.cancel()
+            raise
+        steps.finish()
+        return result
 
 
 def _consistent_part(seed: int, intervals: int, with_crossval: bool, study: Study,

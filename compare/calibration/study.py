@@ -50,7 +50,7 @@ from ga.cmaes import pycma_seed
 from ocp.checks import SEED_MAX, check_int, check_seed
 from ga.settings import GENERATIONS_RANGE
 
-from ..progress import Progress, Update, check_progress, silent, update_bar
+from ..progress import Progress, Update, reporting
 from ..settings import Study, check_study
 from ..workers import SerialExecutor, check_executor, run_in_processes
 from .problem import (PHASES, RAW_FIELDS, Observable, Unknowns, distance, evaluate_set,
@@ -350,17 +350,12 @@ def calibrate(budget: int, *, seed: int = 0, seeds: Sequence[int] | None = None,
     settings = study_settings(budget, seed=seed, seeds=seeds, heights=heights,
                               generations=generations, batch=batch, study=study)
     check_executor(executor)
-    check_progress(progress)
-    if not callable(progress):
-        with update_bar("calibrate", progress, unit="ev", best="distance") as advance:
-            return calibrate(budget, seed=seed, seeds=seeds, heights=heights,
-                             generations=generations, batch=batch, executor=executor, out=out,
-                             study=study, progress=advance or silent, overwrite=overwrite)
-    if out is not None:
-        replaceable(out, overwrite, "out")
-    with one_writer(out) if out is not None else contextlib.nullcontext():
-        return _study(study, settings, executor, None if out is None else Path(out), progress,
-                      overwrite)
+    with reporting(progress, "calibrate", unit="ev", best="distance") as progress:
+        if out is not None:
+            replaceable(out, overwrite, "out")
+        with one_writer(out) if out is not None else contextlib.nullcontext():
+            return _study(study, settings, executor, None if out is None else Path(out), progress,
+                          overwrite)
 
 
 def _study(study: Study, settings: dict[str, Any], executor: Executor | None, out: Path | None,

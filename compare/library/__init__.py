@@ -49,7 +49,7 @@ import ocp
 from ocp.checks import check_choice, check_int, check_real
 from ocp.solver import MAX_DENSE_REPAIRS
 
-from ..progress import Progress, check_progress, silent, update_bar
+from ..progress import Progress, reporting
 from ..workers import SerialExecutor, check_executor
 from .grid import candidates, check_grid, grid_values, seed_index
 from .march import March
@@ -150,20 +150,15 @@ def sweep(lengths: Any = DEFAULT_LENGTHS, durations: Any = DEFAULT_DURATIONS,
         raise ValueError(f"costs = {costs!r} is not allowed: one or more distinct of {ocp.COSTS}")
     checkpoint_seconds = check_real("checkpoint_seconds", checkpoint_seconds, 0.0)
     check_executor(executor)
-    check_progress(progress)
-    if not callable(progress):
-        with update_bar("library", progress, unit="pt", failures=True) as report:
-            return sweep(lengths, durations, costs, settings=settings,
-                         executor=executor, out=out, checkpoint_seconds=checkpoint_seconds,
-                         progress=report or silent, command=command, overwrite=overwrite)
-    library = Library(robot, settings, lengths, durations,
-                      {cost: Sweep(cost, lengths, durations, {}) for cost in costs})
-    if out is None:
-        return _march(library, executor, progress, None, checkpoint_seconds, command, False)
-    replaceable(out, overwrite, "out")
-    with one_writer(out):
-        return _march(library, executor, progress, Path(out), checkpoint_seconds, command,
-                      overwrite)
+    with reporting(progress, "library", unit="pt", failures=True) as progress:
+        library = Library(robot, settings, lengths, durations,
+                          {cost: Sweep(cost, lengths, durations, {}) for cost in costs})
+        if out is None:
+            return _march(library, executor, progress, None, checkpoint_seconds, command, False)
+        replaceable(out, overwrite, "out")
+        with one_writer(out):
+            return _march(library, executor, progress, Path(out), checkpoint_seconds, command,
+                          overwrite)
 
 
 def _march(library: Library, executor: Executor | None,
